@@ -1,0 +1,1 @@
+"""Subcommands of ``spectracad``: one module each, with ``register(subparsers)``."""

@@ -1,0 +1,1 @@
+"""Qt-free orchestration of the render pipeline (see DESIGN.md)."""

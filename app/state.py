@@ -1,0 +1,1 @@
+"""Qt-free evented application state."""
