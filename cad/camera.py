@@ -1,0 +1,120 @@
+"""Pinhole and orthographic cameras: primary rays and pixel footprints."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, dtype=float)
+    n = np.linalg.norm(v)
+    if not np.isfinite(n) or n == 0:
+        raise ValueError(f"direction must be a non-zero finite vector, got {v}")
+    return v / n
+
+
+@dataclass(frozen=True)
+class Camera:
+    """Perspective camera.
+
+    Parameters
+    ----------
+    eye, target : (3,) mm
+    up : (3,) approximate up direction (orthogonalised against the view direction).
+    fov_deg : vertical field of view, degrees.
+    width, height : image size, pixels.
+    """
+
+    eye: tuple = (0.0, -100.0, 0.0)
+    target: tuple = (0.0, 0.0, 0.0)
+    up: tuple = (0.0, 0.0, 1.0)
+    fov_deg: float = 30.0
+    width: int = 640
+    height: int = 480
+
+    orthographic = False
+
+    def __post_init__(self):
+        if self.width < 1 or self.height < 1:
+            raise ValueError(f"image size must be positive, got {self.width}×{self.height}")
+        if not 0.1 <= self.fov_deg < 179:
+            raise ValueError(f"fov_deg must be in [0.1, 179), got {self.fov_deg}")
+        self.basis()  # validates eye/target/up
+
+    def basis(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Orthonormal (right, true_up, forward) world vectors."""
+        forward = _unit(np.subtract(self.target, self.eye))
+        right = np.cross(forward, _unit(self.up))
+        if np.linalg.norm(right) < 1e-9:
+            raise ValueError("camera up is parallel to the view direction")
+        right = _unit(right)
+        return right, np.cross(right, forward), forward
+
+    def resized(self, width: int, height: int) -> "Camera":
+        """The same view at another resolution (e.g. the quarter-resolution pass)."""
+        return replace(self, width=int(width), height=int(height))
+
+    def _screen_offsets(self) -> tuple[np.ndarray, np.ndarray]:
+        """Pixel-centre offsets on the image plane at unit distance: (W,), (H,)."""
+        half_h = np.tan(np.radians(self.fov_deg) / 2.0)
+        half_w = half_h * self.width / self.height
+        xs = ((np.arange(self.width) + 0.5) / self.width * 2.0 - 1.0) * half_w
+        ys = (1.0 - (np.arange(self.height) + 0.5) / self.height * 2.0) * half_h
+        return xs, ys
+
+    def rays(self) -> tuple[np.ndarray, np.ndarray]:
+        """Primary rays, row-major from the top-left pixel.
+
+        Returns
+        -------
+        origins, directions : (H*W, 3) float64; directions are unit.
+        """
+        right, up, forward = self.basis()
+        xs, ys = self._screen_offsets()
+        d = forward + xs[None, :, None] * right + ys[:, None, None] * up
+        d = d.reshape(-1, 3)
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        o = np.broadcast_to(np.asarray(self.eye, float), d.shape).copy()
+        return o, d
+
+    def pixel_size_at(self, distance: float) -> float:
+        """Edge length (mm) of one pixel's footprint at ``distance`` mm from the eye."""
+        return 2.0 * float(distance) * np.tan(np.radians(self.fov_deg) / 2.0) / self.height
+
+
+@dataclass(frozen=True)
+class OrthographicCamera:
+    """Parallel-projection camera; ``view_height`` is the visible height in mm."""
+
+    eye: tuple = (0.0, -100.0, 0.0)
+    target: tuple = (0.0, 0.0, 0.0)
+    up: tuple = (0.0, 0.0, 1.0)
+    view_height: float = 100.0
+    width: int = 640
+    height: int = 480
+
+    orthographic = True
+    basis = Camera.basis
+    resized = Camera.resized
+
+    def __post_init__(self):
+        if self.width < 1 or self.height < 1 or not self.view_height > 0:
+            raise ValueError("orthographic camera needs positive size and view_height")
+        self.basis()
+
+    def rays(self) -> tuple[np.ndarray, np.ndarray]:
+        """Parallel primary rays: origins on the eye plane, one direction. (H*W, 3) each."""
+        right, up, forward = self.basis()
+        half_h = self.view_height / 2.0
+        half_w = half_h * self.width / self.height
+        xs = ((np.arange(self.width) + 0.5) / self.width * 2.0 - 1.0) * half_w
+        ys = (1.0 - (np.arange(self.height) + 0.5) / self.height * 2.0) * half_h
+        o = np.asarray(self.eye, float) + xs[None, :, None] * right + ys[:, None, None] * up
+        o = o.reshape(-1, 3)
+        return o, np.broadcast_to(forward, o.shape).copy()
+
+    def pixel_size_at(self, distance: float) -> float:
+        """Footprint (mm) of one pixel; independent of distance for parallel projection."""
+        return self.view_height / self.height
