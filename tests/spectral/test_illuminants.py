@@ -1,0 +1,132 @@
+"""Illuminants: every name loads, reference shapes, formulas, files and their validation."""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import colour
+import numpy as np
+import pytest
+
+import spectral
+from spectral import SpectralError, SpectralWarning
+from spectral.illuminants import DAYLIGHT_CCT_FACTOR, illuminant, illuminant_names
+
+WL = spectral.WAVELENGTHS
+REL_TOL = 1e-6
+DAYLIGHT_TOL = 2e-3  # D65 table vs the D-series formula (rounding of M1, M2 and the table)
+
+
+def test_every_listed_name_loads_normalised():
+    names = illuminant_names()
+    assert names[0] == "A" and "Kinoton 75P" in names and "D:6500" in names
+    for name in names:
+        spd = illuminant(name)
+        assert spd.shape == WL.shape and np.all(np.isfinite(spd)) and spd.min() >= 0
+        assert np.interp(560, WL, spd) == pytest.approx(1.0) or spd.max() == pytest.approx(1.0)
+
+
+def test_truncated_builtin_warns_on_extrapolation():
+    with pytest.warns(SpectralWarning, match="extrapolated"):
+        illuminant("ISO 7589 Photographic Daylight")
+
+
+def test_A_matches_blackbody_2856K_shape():
+    a = illuminant("A")
+    bb = colour.colorimetry.planck_law(WL * 1e-9, 2856.0)
+    np.testing.assert_allclose(a, bb / np.interp(560, WL, bb), rtol=2e-3)
+    np.testing.assert_allclose(illuminant("blackbody:2856"), a, rtol=2e-3)
+
+
+def test_daylight_formula_reproduces_D65():
+    d65 = illuminant("D65")
+    np.testing.assert_allclose(illuminant("D:6500"), d65, rtol=DAYLIGHT_TOL, atol=DAYLIGHT_TOL)
+    # the CIE's nominal 6500 K is 6504 K on the modern temperature scale
+    assert 6500 * DAYLIGHT_CCT_FACTOR == pytest.approx(6504, abs=0.5)
+
+
+@pytest.mark.parametrize("bad", ["blackbody:50", "D:3000", "D:abc", "no-such-light", "blackbody:nan"])
+def test_bad_specs_raise(bad):
+    with pytest.raises(SpectralError):
+        illuminant(bad)
+
+
+def test_other_grids_and_copies():
+    wl = spectral.make_grid(400, 700, 1)
+    spd = illuminant("D65", wl)
+    assert spd.shape == wl.shape and spd[160] == pytest.approx(1.0)
+    spd[:] = 0  # a copy: the cache is not affected
+    assert illuminant("D65", wl)[160] == pytest.approx(1.0)
+
+
+def _write_csv(path, wl, values, header=True):
+    lines = (["wavelength,value"] if header else []) + [f"{w},{v}" for w, v in zip(wl, values)]
+    path.write_text("\n".join(lines))
+    return path
+
+
+@pytest.mark.parametrize("header", [True, False])
+def test_csv_round_trip(tmp_path, header):
+    ref = illuminant("FL11")
+    path = _write_csv(tmp_path / "fl11.csv", WL, ref * 3.0, header)
+    np.testing.assert_allclose(illuminant(path), ref, rtol=REL_TOL)
+
+
+def test_json_forms_round_trip(tmp_path):
+    ref = illuminant("A")
+    a = tmp_path / "a.json"
+    a.write_text(json.dumps({"wavelengths": WL.tolist(), "values": (ref * 7).tolist()}))
+    b = tmp_path / "b.json"
+    b.write_text(json.dumps(np.column_stack([WL, ref]).tolist()))
+    np.testing.assert_allclose(illuminant(str(a)), ref, rtol=REL_TOL)
+    np.testing.assert_allclose(illuminant(b), ref, rtol=REL_TOL)
+
+
+def test_spdx_round_trip_with_colour_writer(tmp_path):
+    ref = illuminant("D50")
+    sd = colour.SpectralDistribution(dict(zip(WL, ref * 2.0)))
+    tm = colour.SpectralDistribution_IESTM2714(
+        path=str(tmp_path / "d50.spdx"), header=colour.io.Header_IESTM2714(manufacturer="test"),
+        spectral_quantity="relative", data=sd.values, domain=sd.wavelengths)
+    tm.write()
+    np.testing.assert_allclose(illuminant(tmp_path / "d50.spdx"), ref, rtol=REL_TOL)
+
+
+@pytest.mark.parametrize(
+    ("wl", "values", "message"),
+    [
+        ([400, 500, 500, 600], [1, 1, 1, 1], "strictly increasing"),
+        ([600, 500, 400, 300], [1, 1, 1, 1], "strictly increasing"),
+        ([400, 500, 600, 700], [1, np.nan, 1, 1], "finite"),
+        ([400, 500, 600, 700], [1, -0.5, 1, 1], "non-negative"),
+        ([900, 1000, 1100, 1200], [1, 1, 1, 1], "overlap"),
+    ],
+)
+def test_bad_files_raise_with_reason(tmp_path, wl, values, message):
+    path = _write_csv(tmp_path / "bad.csv", wl, values)
+    with pytest.raises(SpectralError, match=message):
+        illuminant(path)
+
+
+def test_partial_file_warns_on_extrapolation(tmp_path):
+    path = _write_csv(tmp_path / "part.csv", [450, 560, 700], [1, 2, 3])
+    with pytest.warns(SpectralWarning, match="extrapolated"):
+        spd = illuminant(path)
+    assert spd[0] == pytest.approx(0.5)
+
+
+def test_malformed_files(tmp_path):
+    (tmp_path / "x.json").write_text("{not json")
+    (tmp_path / "y.spdx").write_text("<IESTM2714></IESTM2714>")
+    (tmp_path / "z.csv").write_text("a,b\n400,1\nfoo,bar\n")
+    for name, msg in (("x.json", "JSON"), ("y.spdx", "SpectralData"), ("z.csv", "line 3")):
+        with pytest.raises(SpectralError, match=msg):
+            illuminant(tmp_path / name)
+
+
+def test_default_names_do_not_warn():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for name in ("D65", "A", "Kinoton 75P", "FL11", "LED-B1"):
+            illuminant(name)
