@@ -8,3 +8,10 @@ from cad.gbuffer import GBuffer
 from cad.mesh import Mesh
 
 __all__ = ["CADError", "CADLoadError", "CADWarning", "GBuffer", "Mesh"]
+from cad.camera import Camera, OrthographicCamera  # noqa: E402
+from cad.lights import DirectionalLight, PointLight  # noqa: E402
+from cad.raycast import Tracer, raycast  # noqa: E402
+from cad.views import VIEW_NAMES, standard_view  # noqa: E402
+
+__all__ += ["Camera", "OrthographicCamera", "DirectionalLight", "PointLight", "Tracer", "raycast",
+            "VIEW_NAMES", "standard_view"]

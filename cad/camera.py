@@ -52,7 +52,7 @@ class Camera:
         right = _unit(right)
         return right, np.cross(right, forward), forward
 
-    def resized(self, width: int, height: int) -> "Camera":
+    def resized(self, width: int, height: int) -> Camera:
         """The same view at another resolution (e.g. the quarter-resolution pass)."""
         return replace(self, width=int(width), height=int(height))
 
@@ -78,6 +78,25 @@ class Camera:
         d /= np.linalg.norm(d, axis=1, keepdims=True)
         o = np.broadcast_to(np.asarray(self.eye, float), d.shape).copy()
         return o, d
+
+    def ray_rows(self, start: int, stop: int, origin=(0.0, 0.0, 0.0), scale: float = 1.0):
+        """Float32 primary rays of image rows ``[start, stop)`` in a shifted, scaled frame.
+
+        The ray tracer works in ``x' = (x - origin) / scale`` (unit-size scene) and
+        generates rays block by block in worker threads; this is :meth:`rays` for one block.
+
+        Returns
+        -------
+        origins : (n, 3) float32, C-contiguous, n = (stop - start) * width.
+        directions : (n, 3) float32, unit.
+        """
+        right, up, forward = (b.astype(np.float32) for b in self.basis())
+        xs, ys = (a.astype(np.float32) for a in self._screen_offsets())
+        d = forward + xs[None, :, None] * right + ys[start:stop, None, None] * up
+        d = d.reshape(-1, 3)
+        d /= np.sqrt(np.einsum("ij,ij->i", d, d))[:, None]
+        eye = ((np.asarray(self.eye, float) - origin) / scale).astype(np.float32)
+        return np.broadcast_to(eye, d.shape).copy(), d
 
     def pixel_size_at(self, distance: float) -> float:
         """Edge length (mm) of one pixel's footprint at ``distance`` mm from the eye."""
@@ -114,6 +133,21 @@ class OrthographicCamera:
         o = np.asarray(self.eye, float) + xs[None, :, None] * right + ys[:, None, None] * up
         o = o.reshape(-1, 3)
         return o, np.broadcast_to(forward, o.shape).copy()
+
+    def ray_rows(self, start: int, stop: int, origin=(0.0, 0.0, 0.0), scale: float = 1.0):
+        """Float32 rays of rows ``[start, stop)`` in ``x' = (x - origin) / scale``.
+
+        See :meth:`Camera.ray_rows`; here directions is (1, 3): one for all rays.
+        """
+        right, up, forward = self.basis()
+        half_h = self.view_height / 2.0
+        half_w = half_h * self.width / self.height
+        xs = ((np.arange(self.width) + 0.5) / self.width * 2.0 - 1.0) * half_w
+        ys = (1.0 - (np.arange(start, stop) + 0.5) / self.height * 2.0) * half_h
+        eye = (np.asarray(self.eye, float) - origin) / scale
+        o = eye + (xs[None, :, None] * right + ys[:, None, None] * up) / scale
+        o = np.ascontiguousarray(o.reshape(-1, 3), dtype=np.float32)
+        return o, forward.astype(np.float32)[None, :].copy()
 
     def pixel_size_at(self, distance: float) -> float:
         """Footprint (mm) of one pixel; independent of distance for parallel projection."""
