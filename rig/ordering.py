@@ -1,0 +1,230 @@
+"""Ordering of plan steps to minimise acquisition time, and the duration estimate.
+
+The cost model (:class:`CostModel`) prices a sequence of steps: stage moves (trapezoidal
+profile per axis, axes moving together, so a move lasts as long as its slowest axis, plus
+settling and the ``Q:`` position check), filter changes (the wheel turns the short way
+round), exposures plus read-out, dark frames (one per distinct exposure, refreshed at each
+white-reference step) and the white-reference steps themselves.
+
+Pose orders tried: nested serpentines with every axis priority (slowest axis outermost is
+among them; the outer axes are binned at the grid step), and a greedy nearest neighbour in
+move time for plans up to :data:`GREEDY_MAX` poses. Band orders tried: all filters per pose
+(alternating up/down so consecutive poses share a filter) and all poses per filter
+(serpentine over the poses, reversed every pass). The cheapest combination wins.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rig.kinematics import AXES, sample_to_stage_angles
+from rig.plan import Plan, Step
+
+GREEDY_MAX = 6000
+ORDERS = ("pose-major", "band-major")
+
+
+@dataclass(frozen=True)
+class CostModel:
+    """Timings of the rig (seconds, degrees). Defaults: the seed rig class (SHOT-702 at
+    400 pulses/°, FW102C-class wheel, ORCA-ER-class camera)."""
+
+    speed_deg_s: dict = field(default_factory=lambda: {"arm": 10.0, "yaw": 20.0, "tilt": 20.0,
+                                                       "spin": 30.0})
+    accel_deg_s2: dict = field(default_factory=lambda: {"arm": 20.0, "yaw": 40.0, "tilt": 40.0,
+                                                        "spin": 60.0})
+    settle_s: float = 0.3
+    query_s: float = 0.05
+    filter_base_s: float = 0.3
+    filter_per_slot_s: float = 0.2
+    n_filter_slots: int = 16
+    readout_s: float = 0.11
+    frame_overhead_s: float = 0.02
+
+    def move_time(self, from_deg: np.ndarray, to_deg: np.ndarray) -> np.ndarray:
+        """Duration (...) of simultaneous moves between stage vectors (..., 4)."""
+        d = np.abs(np.asarray(to_deg, float) - np.asarray(from_deg, float))
+        v = np.array([self.speed_deg_s[a] for a in AXES])
+        acc = np.array([self.accel_deg_s2[a] for a in AXES])
+        t = np.where(d > v * v / acc, d / v + v / acc, 2.0 * np.sqrt(d / acc))
+        moving = np.any(d > 1e-9, axis=-1)
+        return np.where(moving, t.max(axis=-1) + self.settle_s + self.query_s, 0.0)
+
+    def filter_time(self, from_band, to_band) -> np.ndarray:
+        d = np.abs(np.asarray(to_band) - np.asarray(from_band))
+        d = np.minimum(d, self.n_filter_slots - d)
+        return np.where(d > 0, self.filter_base_s + self.filter_per_slot_s * d, 0.0)
+
+    def frame_time(self, exposure_s) -> np.ndarray:
+        return np.asarray(exposure_s) + self.readout_s + self.frame_overhead_s
+
+
+@dataclass(frozen=True)
+class Duration:
+    """Estimated duration of a plan, seconds, by component."""
+
+    move_s: float
+    filter_s: float
+    exposure_s: float
+    dark_s: float
+
+    @property
+    def total_s(self) -> float:
+        return self.move_s + self.filter_s + self.exposure_s + self.dark_s
+
+    def __str__(self) -> str:
+        return (f"{self.total_s / 3600:.2f} h (moves {self.move_s / 3600:.2f} h, filters "
+                f"{self.filter_s / 3600:.2f} h, exposures {self.exposure_s / 3600:.2f} h, "
+                f"darks {self.dark_s / 3600:.2f} h)")
+
+
+def white_stage(plan: Plan) -> np.ndarray:
+    """Stage vector (4,) of the white-reference geometry (theta_i, 0, theta_o, π)."""
+    ti, to = plan.white_angles
+    stage, ok = sample_to_stage_angles(ti, 0.0, to, np.pi)
+    if not ok:
+        raise ValueError(f"white reference geometry {np.degrees([ti, to])}° unreachable")
+    return stage
+
+
+def step_stages(plan: Plan, steps) -> np.ndarray:
+    """Stage vectors (S, 4) of a step sequence (white steps at :func:`white_stage`)."""
+    poses = np.array([s.pose for s in steps])
+    out = np.empty((len(poses), 4))
+    out[poses >= 0] = plan.stages[poses[poses >= 0]]
+    out[poses < 0] = white_stage(plan)
+    return out
+
+
+def estimate_duration(plan: Plan, cost: CostModel | None = None, steps=None) -> Duration:
+    """Estimated duration of ``plan`` (its ordered steps, or the naive order if unordered).
+
+    Frames per band are ``plan.hdr.expected_frames`` at the start exposure; darks are one
+    frame per distinct exposure of the bracket ladder, refreshed at every white step.
+    """
+    cost = cost or CostModel()
+    steps = list(steps or plan.steps or naive_steps(plan))
+    stages = step_stages(plan, steps)
+    move = float(cost.move_time(stages[:-1], stages[1:]).sum())
+    band_seq = np.array([b for s in steps for b in s.bands])
+    filt = float(cost.filter_time(band_seq[:-1], band_seq[1:]).sum())
+    frame = float(cost.frame_time(plan.hdr.start_s))
+    exposure = len(band_seq) * plan.hdr.expected_frames * frame
+    dark = sum(1 for s in steps if s.is_white) * _dark_time(plan, cost)
+    return Duration(move, filt, exposure, dark)
+
+
+def naive_steps(plan: Plan) -> list[Step]:
+    """The seed's order: grid order, every filter at every pose (1..N each time), white at start."""
+    bands = tuple(plan.bands)
+    steps = [Step(-1, bands)]
+    steps += [Step(int(p), bands) for p in range(plan.n_poses)]
+    return steps
+
+
+def serpentine(stages: np.ndarray, priority, bin_deg: float) -> np.ndarray:
+    """Pose indices in nested serpentine order: ``priority[0]`` outermost (binned at
+    ``bin_deg``), each inner axis reversing direction whenever an outer bin changes."""
+    keys = [np.round(stages[:, a] / bin_deg).astype(int) for a in priority[:-1]]
+    keys.append(stages[:, priority[-1]])
+    order = np.lexsort(keys[::-1])
+    return _snake(order, keys, 0, False)
+
+
+def _snake(idx: np.ndarray, keys, level: int, reverse: bool) -> np.ndarray:
+    """Forward boustrophedon of ``idx`` from ``level`` down; ``reverse`` mirrors it exactly."""
+    if level == len(keys) - 1 or idx.size <= 1:
+        out = idx[np.argsort(keys[level][idx], kind="stable")]
+    else:
+        vals = keys[level][idx]
+        out = np.concatenate([_snake(idx[vals == g], keys, level + 1, bool(j % 2))
+                              for j, g in enumerate(np.unique(vals))])
+    return out[::-1] if reverse else out
+
+
+def greedy(stages: np.ndarray, cost: CostModel, start: np.ndarray) -> np.ndarray:
+    """Nearest neighbour in move time from ``start`` (O(P²), for modest plans)."""
+    left = np.ones(len(stages), bool)
+    order = np.empty(len(stages), int)
+    here = start
+    for k in range(len(stages)):
+        t = cost.move_time(here, stages)
+        t[~left] = np.inf
+        j = int(np.argmin(t))
+        order[k], left[j], here = j, False, stages[j]
+    return order
+
+
+def _pose_orders(plan: Plan, cost: CostModel, bin_deg: float) -> list[np.ndarray]:
+    orders = [np.arange(plan.n_poses)]
+    orders += [serpentine(plan.stages, prio, bin_deg) for prio in itertools.permutations(range(4))]
+    if plan.n_poses <= GREEDY_MAX:
+        orders.append(greedy(plan.stages, cost, white_stage(plan)))
+    return orders
+
+
+def _insert_white(poses: np.ndarray, every: int) -> np.ndarray:
+    """Pose sequence with -1 (white) at the start, every ``every`` samples and at the end."""
+    cuts = np.arange(every, len(poses), every)
+    return np.concatenate([[-1], np.insert(poses, cuts, -1), [-1]])
+
+
+def _layout(plan: Plan, pose_order: np.ndarray, order: str):
+    """(step poses, step band tuples) of a pose order under a band strategy of :data:`ORDERS`."""
+    bands = tuple(plan.bands)
+    if order == "pose-major":
+        seq = _insert_white(np.asarray(pose_order), plan.white_every)
+        k = np.cumsum(seq >= 0)                     # alternate direction sample by sample
+        return seq, [bands if (p < 0 or k[i] % 2) else bands[::-1] for i, p in enumerate(seq)]
+    seqs, step_bands = [], []
+    for k, b in enumerate(bands):
+        seq = _insert_white(pose_order if k % 2 == 0 else pose_order[::-1],
+                            plan.white_every * len(bands))
+        seqs.append(seq)
+        step_bands += [(b,)] * len(seq)
+    return np.concatenate(seqs), step_bands
+
+
+def _fast_cost(plan: Plan, cost: CostModel, pose_order: np.ndarray, order: str) -> float:
+    """Total of :func:`estimate_duration` for a layout, from arrays (no Step objects)."""
+    bands = np.asarray(plan.bands)
+    if order == "pose-major":
+        seq = _insert_white(np.asarray(pose_order), plan.white_every)
+        fwd = (np.cumsum(seq >= 0) % 2 == 1) | (seq < 0)
+        first, last = np.where(fwd, bands[0], bands[-1]), np.where(fwd, bands[-1], bands[0])
+        inner = float(cost.filter_time(bands[:-1], bands[1:]).sum()) * len(seq)
+    else:
+        seq = np.concatenate([_insert_white(pose_order if k % 2 == 0 else pose_order[::-1],
+                                            plan.white_every * len(bands))
+                              for k in range(len(bands))])
+        n_per = len(seq) // len(bands)
+        first = last = np.repeat(bands, n_per)
+        inner = 0.0
+    stages = np.where((seq >= 0)[:, None], plan.stages[np.maximum(seq, 0)], white_stage(plan))
+    move = float(cost.move_time(stages[:-1], stages[1:]).sum())
+    filt = inner + float(cost.filter_time(last[:-1], first[1:]).sum())
+    return move + filt + float(np.sum(seq < 0)) * _dark_time(plan, cost)
+
+
+def _dark_time(plan: Plan, cost: CostModel) -> float:
+    ladder = plan.hdr.start_s * plan.hdr.factor ** np.arange(-2, 3)
+    return float(cost.frame_time(ladder).sum())
+
+
+def order_plan(plan: Plan, cost: CostModel | None = None) -> Plan:
+    """The plan with its steps in the cheapest order found (see module docstring).
+
+    Exposure time does not depend on the order, so candidates are compared on moves,
+    filter changes and darks only.
+    """
+    cost = cost or CostModel()
+    steps = np.diff(np.concatenate([v for v in plan.grid.nodes.values()]))
+    bin_deg = float(np.degrees(np.min(steps[steps > 0]))) if np.any(steps > 0) else 10.0
+    candidates = [(_fast_cost(plan, cost, poses, order), k, order, poses)
+                  for k, poses in enumerate(_pose_orders(plan, cost, bin_deg)) for order in ORDERS]
+    _, _, order, poses = min(candidates, key=lambda c: c[:2])
+    seq, step_bands = _layout(plan, poses, order)
+    return plan.with_steps([Step(int(p), b) for p, b in zip(seq, step_bands)], order)
