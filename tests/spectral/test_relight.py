@@ -100,3 +100,18 @@ def test_exposure_scales_linearly():
 def test_bad_input(call):
     with pytest.raises(SpectralError):
         call()
+
+
+#: Y error of a white through the default 16-band camera and a Wiener G (estimation error)
+WIENER_WHITE_RTOL = 0.01
+
+
+@pytest.mark.parametrize("name", ["D65", "A", "FL11", "E"])
+def test_white_through_default_bands_and_wiener(name):
+    import spectral
+
+    bands = spectral.BandModel.default()
+    G = spectral.wiener_matrix(bands.H, prior="ohta", noise=1e-4)
+    c = bands.H @ np.full(bands.wavelengths.size, 1.0 / np.pi)
+    XYZ = relight_matrix(G, spectral.illuminant(name, bands.wavelengths), bands.wavelengths) @ c
+    assert XYZ[1] == pytest.approx(100.0, rel=WIENER_WHITE_RTOL)
