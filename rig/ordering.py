@@ -29,37 +29,67 @@ ORDERS = ("pose-major", "band-major")
 
 @dataclass(frozen=True)
 class CostModel:
-    """Timings of the rig (seconds, degrees). Defaults: the seed rig class (SHOT-702 at
-    400 pulses/°, FW102C-class wheel, ORCA-ER-class camera)."""
+    """Timings of the rig, vectorised for planning: the same numbers and speed profile as
+    :class:`rig.sim.timing.TimingModel` (build one with :meth:`from_timing`).
 
-    speed_deg_s: dict = field(default_factory=lambda: {"arm": 10.0, "yaw": 20.0, "tilt": 20.0,
-                                                       "spin": 30.0})
-    accel_deg_s2: dict = field(default_factory=lambda: {"arm": 20.0, "yaw": 40.0, "tilt": 40.0,
-                                                        "spin": 60.0})
-    settle_s: float = 0.3
-    query_s: float = 0.05
-    filter_base_s: float = 0.3
-    filter_per_slot_s: float = 0.2
+    Stage moves: Sigma Koki trapezoid (start speed, linear ramp over ``accel_s`` to
+    ``speed_pps``), all axes at once (a move lasts as long as its longest axis), then
+    settling and ``commands_per_move`` exchanges (set-up, go, busy poll, ``Q:`` check).
+    """
+
+    pulses_per_degree: dict = field(default_factory=lambda: dict.fromkeys(AXES, 400.0))
+    start_pps: float = 500.0
+    speed_pps: float = 4000.0
+    accel_s: float = 0.2
+    settle_s: float = 0.05
+    command_s: float = 0.005
+    commands_per_move: int = 4
+    filter_base_s: float = 0.25
+    filter_per_slot_s: float = 0.15
     n_filter_slots: int = 16
-    readout_s: float = 0.11
-    frame_overhead_s: float = 0.02
+    readout_s: float = 0.112
+    frame_overhead_s: float = 0.01
+
+    @classmethod
+    def from_timing(cls, timing, pulses_per_degree: dict | None = None, **overrides) -> CostModel:
+        """Cost model with the numbers of a ``TimingModel`` (duck-typed: its attributes)."""
+        ppd = pulses_per_degree or dict.fromkeys(AXES, float(timing.pulses_per_degree))
+        return cls(pulses_per_degree=dict(ppd), start_pps=timing.stage_start_pps,
+                   speed_pps=timing.stage_speed_pps, accel_s=timing.stage_accel_s,
+                   settle_s=timing.stage_settle_s, command_s=timing.command_s,
+                   filter_base_s=timing.filter_base_s, filter_per_slot_s=timing.filter_per_slot_s,
+                   n_filter_slots=timing.filter_slots, readout_s=timing.readout_s, **overrides)
 
     def move_time(self, from_deg: np.ndarray, to_deg: np.ndarray) -> np.ndarray:
         """Duration (...) of simultaneous moves between stage vectors (..., 4)."""
-        d = np.abs(np.asarray(to_deg, float) - np.asarray(from_deg, float))
-        v = np.array([self.speed_deg_s[a] for a in AXES])
-        acc = np.array([self.accel_deg_s2[a] for a in AXES])
-        t = np.where(d > v * v / acc, d / v + v / acc, 2.0 * np.sqrt(d / acc))
-        moving = np.any(d > 1e-9, axis=-1)
-        return np.where(moving, t.max(axis=-1) + self.settle_s + self.query_s, 0.0)
+        ppd = np.array([self.pulses_per_degree[a] for a in AXES])
+        d = np.abs(np.asarray(to_deg, float) - np.asarray(from_deg, float)) * ppd
+        s, f, r = self.start_pps, max(self.speed_pps, self.start_pps), self.accel_s
+        ramp = 0.5 * (s + f) * r                       # pulses covered while accelerating
+        if r <= 0 or f == s:
+            t = d / f
+        else:
+            a = (f - s) / r
+            t_half = (-s + np.sqrt(s * s + a * d)) / a   # s t + a t²/2 = d/2
+            t = np.where(d >= 2 * ramp, 2 * r + (d - 2 * ramp) / f, 2 * t_half)
+        moving = np.any(d >= 0.5, axis=-1)             # under half a pulse: no move
+        overhead = self.settle_s + self.commands_per_move * self.command_s
+        return np.where(moving, t.max(axis=-1) + overhead, 0.0)
 
     def filter_time(self, from_band, to_band) -> np.ndarray:
-        d = np.abs(np.asarray(to_band) - np.asarray(from_band))
+        d = np.abs(np.asarray(to_band) - np.asarray(from_band)) % self.n_filter_slots
         d = np.minimum(d, self.n_filter_slots - d)
         return np.where(d > 0, self.filter_base_s + self.filter_per_slot_s * d, 0.0)
 
     def frame_time(self, exposure_s) -> np.ndarray:
         return np.asarray(exposure_s) + self.readout_s + self.frame_overhead_s
+
+
+def as_cost(timing) -> CostModel:
+    """A :class:`CostModel` from None (defaults), a CostModel, or a ``TimingModel``."""
+    if timing is None:
+        return CostModel()
+    return timing if isinstance(timing, CostModel) else CostModel.from_timing(timing)
 
 
 @dataclass(frozen=True)
@@ -105,7 +135,7 @@ def estimate_duration(plan: Plan, cost: CostModel | None = None, steps=None) -> 
     Frames per band are ``plan.hdr.expected_frames`` at the start exposure; darks are one
     frame per distinct exposure of the bracket ladder, refreshed at every white step.
     """
-    cost = cost or CostModel()
+    cost = as_cost(cost)
     steps = list(steps or plan.steps or naive_steps(plan))
     stages = step_stages(plan, steps)
     move = float(cost.move_time(stages[:-1], stages[1:]).sum())
@@ -220,7 +250,7 @@ def order_plan(plan: Plan, cost: CostModel | None = None) -> Plan:
     Exposure time does not depend on the order, so candidates are compared on moves,
     filter changes and darks only.
     """
-    cost = cost or CostModel()
+    cost = as_cost(cost)
     steps = np.diff(np.concatenate([v for v in plan.grid.nodes.values()]))
     bin_deg = float(np.degrees(np.min(steps[steps > 0]))) if np.any(steps > 0) else 10.0
     candidates = [(_fast_cost(plan, cost, poses, order), k, order, poses)

@@ -84,7 +84,7 @@ def test_slow_filters_favour_band_major_and_slow_stages_pose_major():
     axes = ("arm", "yaw", "tilt", "spin")
     slow_filter = CostModel(filter_base_s=30.0)
     assert order_plan(plan, slow_filter).order == "band-major"
-    slow_stage = CostModel(speed_deg_s=dict.fromkeys(axes, 0.5), filter_base_s=0.0,
+    slow_stage = CostModel(pulses_per_degree=dict.fromkeys(axes, 1e4), filter_base_s=0.0,
                            filter_per_slot_s=0.0)
     assert order_plan(plan, slow_stage).order == "pose-major"
 
@@ -93,6 +93,20 @@ def test_serpentine_reverses_inner_axis_between_outer_bins():
     stages = np.array([[0, 0, 0, 0], [0, 0, 0, 10], [10, 0, 0, 0], [10, 0, 0, 10]], float)
     order = serpentine(stages, (0, 1, 2, 3), bin_deg=10.0)
     assert order.tolist() == [0, 1, 3, 2]
+
+
+def test_cost_model_matches_the_simulators_timing_model():
+    from rig.sim.timing import TimingModel
+
+    timing = TimingModel()
+    cost = CostModel.from_timing(timing)
+    for delta in (0.01, 0.3, 5.0, 90.0):
+        expected = timing.move_time(delta) - timing.stage_settle_s
+        got = cost.move_time(np.zeros(4), [delta, 0, 0, 0]) - cost.settle_s \
+            - cost.commands_per_move * cost.command_s
+        assert got == pytest.approx(expected, rel=1e-12)
+    for a, b in ((1, 2), (1, 16), (3, 11)):
+        assert cost.filter_time(a, b) == pytest.approx(timing.filter_time(a, b))
 
 
 def test_estimate_counts_frames_and_moves():
