@@ -31,6 +31,9 @@ the CMFs (:func:`spectral.colorimetry.spectra_to_XYZ` with k = 1) gives the same
 
 from __future__ import annotations
 
+import sys
+import types
+
 import numpy as np
 
 from spectral.colorimetry import DEFAULT_OBSERVER, cmfs, white_normalisation
@@ -163,3 +166,15 @@ def spectral_radiance(
         raise SpectralError(f"signals have {c.shape[-1]} bands, G expects {G.shape[1]}")
     k = exposure_constant(S, wl, observer, exposure)
     return (c @ G.T) * (k * S)
+
+
+class _CallableModule(types.ModuleType):
+    """``spectral.relight`` names both this module and its main function: importing the
+    submodule binds the package attribute to the module, so the module forwards calls
+    to :func:`relight` and ``spectral.relight(bands, matrices)`` works either way."""
+
+    def __call__(self, bands_by_group: dict, matrices_by_group: dict) -> np.ndarray:
+        return relight(bands_by_group, matrices_by_group)
+
+
+sys.modules[__name__].__class__ = _CallableModule

@@ -115,3 +115,11 @@ def test_white_through_default_bands_and_wiener(name):
     c = bands.H @ np.full(bands.wavelengths.size, 1.0 / np.pi)
     XYZ = relight_matrix(G, spectral.illuminant(name, bands.wavelengths), bands.wavelengths) @ c
     assert XYZ[1] == pytest.approx(100.0, rel=WIENER_WHITE_RTOL)
+
+
+def test_package_name_relight_is_callable():
+    import spectral
+
+    bands, M3 = np.ones((2, 2, 3), np.float32), np.eye(3)
+    np.testing.assert_array_equal(spectral.relight({"g": bands}, {"g": M3}), bands)
+    assert spectral.relight.relight_matrix is relight_matrix
