@@ -96,8 +96,7 @@ def _snr_variance(text: str, H: np.ndarray, R: np.ndarray) -> float:
 def pinv_matrix(H, wavelengths: np.ndarray = WAVELENGTHS, **_) -> np.ndarray:
     """Pseudo-inverse G = H⁺ (M, N): the minimum-norm solution of H G = I."""
     H = _check_H(H, wavelengths)
-    G, *_ = np.linalg.lstsq(H, np.eye(H.shape[0]), rcond=None)
-    return G
+    return _lstsq_inverse(H, "pinv")
 
 
 def tikhonov_matrix(H, lam: float = 1e-3, wavelengths: np.ndarray = WAVELENGTHS, **_) -> np.ndarray:
@@ -118,8 +117,7 @@ def pca_matrix(H, prior=DEFAULT_PRIOR, k: int | None = None, wavelengths: np.nda
     if not 1 <= k <= H.shape[1]:
         raise SpectralError(f"pca: k must be in [1, {H.shape[1]}], got {k}")
     B = leading_basis(prior, k, wavelengths)
-    coeffs, *_ = np.linalg.lstsq(H @ B, np.eye(H.shape[0]), rcond=None)
-    return B @ coeffs
+    return B @ _lstsq_inverse(H @ B, "pca")
 
 
 def _wiener_entry(H, prior=DEFAULT_PRIOR, noise=1e-4, wavelengths=WAVELENGTHS, signal=DEFAULT_SIGNAL, **_):
@@ -154,17 +152,31 @@ def _check_H(H, wavelengths) -> np.ndarray:
     return H
 
 
+def _lstsq_inverse(A: np.ndarray, what: str) -> np.ndarray:
+    """Minimum-norm X with A X = I (A⁺), warning when A is ill-conditioned."""
+    sv = np.linalg.svd(A, compute_uv=False)
+    cond = sv[0] / sv[-1] if sv.size and sv[-1] > 0 else np.inf
+    if cond >= COND_WARN:
+        _warn_conditioning(what, cond)
+    X, *_ = np.linalg.lstsq(A, np.eye(A.shape[0]), rcond=RCOND)
+    return X
+
+
+def _warn_conditioning(what: str, cond: float) -> None:
+    warnings.warn(
+        f"{what}: system is ill-conditioned (condition number {cond:.3g} > {COND_WARN:.0e}); "
+        "using the minimum-norm least-squares solution",
+        SpectralWarning,
+        stacklevel=4,
+    )
+
+
 def _solve_sym(A: np.ndarray, B: np.ndarray, what: str) -> np.ndarray:
     """Solve A X = B (A symmetric PSD, N × N); lstsq with a warning when ill-conditioned."""
     cond = np.linalg.cond(A) if A.size else 1.0
     if np.isfinite(cond) and cond < COND_WARN:
         return np.linalg.solve(A, B)
-    warnings.warn(
-        f"{what}: system is ill-conditioned (condition number {cond:.3g} > {COND_WARN:.0e}); "
-        "using the minimum-norm least-squares solution",
-        SpectralWarning,
-        stacklevel=3,
-    )
+    _warn_conditioning(what, cond)
     X, *_ = np.linalg.lstsq(A, B, rcond=RCOND)
     return X
 

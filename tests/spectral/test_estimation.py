@@ -61,3 +61,112 @@ def test_default_accuracy_train_ohta_test_tcs_vs(default_bands):
     G = wiener_matrix(b.H, "ohta", (b.noise, c.mean(axis=0)))
     err = estimate_error(F, c @ G.T, "D65")
     assert err["mean_dE00"] <= ACCURACY_MEAN_DE00 and err["max_dE00"] <= ACCURACY_MAX_DE00
+
+
+PERFECT_WHITE_DE00 = 0.5
+BOUNDED_RMS = 1.0  # reflectance units: an estimate never strays further than "black for white"
+
+
+@pytest.mark.parametrize("n", range(1, 17))
+@pytest.mark.parametrize("method", sorted(ESTIMATORS))
+def test_every_estimator_finite_for_any_band_count(n, method):
+    H = BandModel.gaussian_set(n).H
+    G = estimation_matrix(method, H)
+    err = training_error(G, H, "tcs", "D65")
+    assert G.shape == (WL.size, n) and np.all(np.isfinite(G))
+    assert err["rms"] < BOUNDED_RMS
+
+
+def test_no_warning_in_the_default_well_posed_case(default_bands):
+    # our warnings are errors in the test run: reaching the asserts proves there was none
+    for noise in (1e-4, 0.0, "snr:40", default_bands.noise):
+        G = wiener_matrix(default_bands.H, "ohta", noise)
+        assert np.all(np.isfinite(G))
+
+
+@pytest.mark.parametrize("method", ["wiener", "pinv"])
+def test_rank_deficient_H_warns_with_condition_number_and_stays_bounded(default_bands, method):
+    H = np.vstack([default_bands.H, default_bands.H[:3]])  # duplicated filters
+    with pytest.warns(SpectralWarning, match=r"condition number \S+"):
+        G = estimation_matrix(method, H, noise=0.0) if method == "wiener" else estimation_matrix(method, H)
+    err = training_error(G, H, "tcs", "D65")
+    assert np.all(np.isfinite(G)) and err["rms"] < BOUNDED_RMS and err["mean_dE00"] < 1.0
+
+
+def test_overlapping_bands_zero_noise():
+    H = BandModel.gaussian_set(16, fwhm_nm=150).H
+    with pytest.warns(SpectralWarning, match="condition number"):
+        G = wiener_matrix(H, "ohta", 0.0)
+    assert training_error(G, H, "tcs", "D65")["mean_dE00"] < 1.0
+
+
+@pytest.mark.parametrize("noise", [0.0, 1e6])
+def test_extreme_noise_levels(default_bands, noise):
+    G = wiener_matrix(default_bands.H, "ohta", noise)
+    err = training_error(G, default_bands.H, "vs", "D65")
+    assert np.all(np.isfinite(G)) and err["rms"] < BOUNDED_RMS
+
+
+def test_huge_noise_shrinks_to_zero(default_bands):
+    # with Rn >> H R Hᵀ the Wiener estimate tends to R Hᵀ c / σ²: vanishing
+    G = wiener_matrix(default_bands.H, "ohta", 1e6)
+    assert np.abs(G).max() < 1e-5
+
+
+def test_zero_H_gives_zero_estimate():
+    G = wiener_matrix(np.zeros((4, WL.size)), "ohta", 1e-4)
+    np.testing.assert_array_equal(G, 0.0)
+
+
+def test_perfect_white_is_recovered(default_bands):
+    b = default_bands
+    G = wiener_matrix(b.H, "ohta", (b.noise, b.white_signal()))
+    white = np.ones(WL.size)
+    err = estimate_error(white, b.H @ white @ G.T, "D65")
+    assert err["max_dE00"] <= PERFECT_WHITE_DE00
+
+
+def test_noise_forms_agree(default_bands):
+    H, n = default_bands.H, default_bands.noise
+    var = n.variance(0.5)
+    G1 = wiener_matrix(H, "ohta", var)
+    for form in (np.full(16, var), np.eye(16) * var, n, (n, 0.5)):
+        np.testing.assert_allclose(wiener_matrix(H, "ohta", form), G1, rtol=1e-10)
+
+
+def test_snr_noise_matches_definition(default_bands):
+    H = default_bands.H
+    R = spectral.prior_covariance("ohta")
+    power = np.trace(H @ R @ H.T) / 16
+    np.testing.assert_allclose(wiener_matrix(H, "ohta", "snr:30"), wiener_matrix(H, "ohta", power / 1e3),
+                               rtol=1e-10)
+
+
+@pytest.mark.parametrize("bad", ["snr:x", "db:30", np.ones((3, 3)), -np.ones(16)])
+def test_bad_noise(default_bands, bad):
+    with pytest.raises(SpectralError):
+        wiener_matrix(default_bands.H, "ohta", bad)
+
+
+def test_bad_inputs():
+    with pytest.raises(SpectralError, match="unknown estimator"):
+        estimation_matrix("magic", np.ones((2, WL.size)))
+    with pytest.raises(SpectralError, match="H must be"):
+        wiener_matrix(np.ones((2, 7)))
+    with pytest.raises(SpectralError, match="NaN"):
+        wiener_matrix(np.full((2, WL.size), np.nan))
+
+
+def test_wiener_uses_the_formula(default_bands):
+    H = default_bands.H
+    R = spectral.prior_covariance("babelcolor")
+    Rn = np.diag(np.linspace(1e-5, 1e-4, 16))
+    G = wiener_matrix(H, R, Rn)
+    # G (H R Hᵀ + Rn) = R Hᵀ, checked without any inverse
+    np.testing.assert_allclose(G @ (H @ R @ H.T + Rn), R @ H.T, atol=1e-12)
+
+
+def test_tikhonov_tends_to_pinv(default_bands):
+    H = default_bands.H
+    np.testing.assert_allclose(estimation_matrix("tikhonov", H, lam=1e-12), estimation_matrix("pinv", H),
+                               atol=1e-6)
