@@ -102,34 +102,36 @@ def relight(bands_by_group: dict, matrices_by_group: dict) -> np.ndarray:
 
     Returns
     -------
-    (H, W, 3) float32 XYZ (0–100 scale at exposure 1), Σ_groups c @ Mᵀ.
+    (H, W, 3) float32 XYZ (0–100 scale at exposure 1), Σ_groups c @ Mᵀ. The array is a
+    view on a channel-planar (3, H·W) buffer; ``np.ascontiguousarray`` it if needed.
 
     Notes
     -----
-    Memory-bound: each band image is viewed as (H·W, N) without a copy and multiplied
-    in float32 into one preallocated output.
+    Memory-bound: each band image is viewed as (H·W, N) without a copy and the product
+    is formed as M (3 × N) @ cᵀ into one preallocated (3, H·W) float32 buffer. That
+    operand order matters: OpenBLAS runs the skinny (H·W × N) @ (N × 3) product
+    multi-threaded and, on a loaded 2-core machine, 10–20× slower than a plain copy.
     """
     if not bands_by_group:
         raise SpectralError("relight needs at least one band image")
     missing = [g for g in bands_by_group if g not in matrices_by_group]
     if missing:
         raise SpectralError(f"no relight matrix for light group(s) {missing}")
-    out = tmp = None
+    acc = tmp = out_shape = None
     for group, bands in bands_by_group.items():
         flat, shape = _flat_view(bands, group)
-        Mt = np.ascontiguousarray(np.asarray(matrices_by_group[group], np.float32).T)
-        if Mt.shape != (flat.shape[1], 3):
-            raise SpectralError(
-                f"group {group!r}: matrix must be (3, {flat.shape[1]}), got {Mt.T.shape}"
-            )
-        if out is None:
-            out, out_shape = np.matmul(flat, Mt), shape
-        else:
-            if shape != out_shape:
-                raise SpectralError(f"group {group!r}: image {shape} differs from {out_shape}")
-            tmp = np.matmul(flat, Mt, out=tmp)
-            out += tmp
-    return out.reshape(out_shape + (3,))
+        M = np.ascontiguousarray(matrices_by_group[group], dtype=np.float32)
+        if M.shape != (3, flat.shape[1]):
+            want = (3, flat.shape[1])
+            raise SpectralError(f"group {group!r}: matrix must be {want}, got {M.shape}")
+        if acc is None:
+            acc, out_shape = np.matmul(M, flat.T), shape
+            continue
+        if shape != out_shape:
+            raise SpectralError(f"group {group!r}: image {shape} differs from {out_shape}")
+        tmp = np.matmul(M, flat.T, out=tmp)
+        acc += tmp
+    return acc.T.reshape(out_shape + (3,))
 
 
 def _flat_view(bands: np.ndarray, group) -> tuple[np.ndarray, tuple]:
