@@ -15,3 +15,9 @@ from cad.views import VIEW_NAMES, standard_view  # noqa: E402
 
 __all__ += ["Camera", "OrthographicCamera", "DirectionalLight", "PointLight", "Tracer", "raycast",
             "VIEW_NAMES", "standard_view"]
+from cad.load import load  # noqa: E402
+from cad.lod import MeshCache, deflection_for  # noqa: E402
+from cad.scene import Part, Scene  # noqa: E402
+from cad.tessellate import tessellate  # noqa: E402
+
+__all__ += ["load", "tessellate", "deflection_for", "MeshCache", "Scene", "Part"]

@@ -1,0 +1,237 @@
+"""``cad.load``: a CAD file (STEP, IGES, BREP, cadquery script) to a :class:`cad.Scene`.
+
+Every solid becomes one named :class:`cad.Part`; shell and surface models give one part per
+shell (loose faces are sewn into shells first). Bad input raises :class:`cad.CADLoadError`
+with the reason; repairs are reported as :class:`cad.CADWarning` and in ``Scene.warnings``.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections import Counter
+from pathlib import Path
+
+from OCP.BRep import BRep_Builder, BRep_Tool
+from OCP.BRepBuilderAPI import BRepBuilderAPI_Sewing
+from OCP.BRepTools import BRepTools
+from OCP.TopAbs import TopAbs_FACE, TopAbs_SHELL, TopAbs_SOLID
+from OCP.TopoDS import TopoDS_Shape
+from OCP.TopTools import TopTools_IndexedMapOfShape
+
+from cad import step_xcaf
+from cad.errors import CADLoadError, CADWarning
+from cad.repair import count, repair_solid, subshapes
+from cad.scene import Part, Scene
+from cad.script import run_script
+from cad.step_xcaf import RawShape
+
+_STEP_HEAD = b"ISO-10303-21"
+_STEP_TAIL = b"END-ISO-10303-21"
+_TAIL_BYTES = 4096
+
+
+def _check_step_text(path: Path) -> None:
+    """Cheap text checks before the kernel sees the file (truncation does not always fail it)."""
+    with path.open("rb") as fh:
+        head = fh.read(256).lstrip(b"\xef\xbb\xbf \t\r\n")
+        fh.seek(0, 2)
+        size = fh.tell()
+        fh.seek(max(0, size - _TAIL_BYTES))
+        tail = fh.read()
+    if size == 0:
+        raise CADLoadError(path, "empty file (0 bytes)")
+    if not head.startswith(_STEP_HEAD):
+        raise CADLoadError(path, f"not a STEP file: expected it to start with "
+                                 f"'ISO-10303-21;', found {head[:20]!r}")
+    if _STEP_TAIL not in tail:
+        raise CADLoadError(path, f"truncated: the file ({size} bytes) ends without "
+                                 f"'END-ISO-10303-21;' (cut short while writing or copying?)")
+
+
+def _read_step(path: Path) -> tuple[list[RawShape], list[str]]:
+    _check_step_text(path)
+    return step_xcaf.read_step(path)
+
+
+def _read_iges(path: Path) -> tuple[list[RawShape], list[str]]:
+    return step_xcaf.read_iges(path)
+
+
+def _read_brep(path: Path) -> tuple[list[RawShape], list[str]]:
+    shape = TopoDS_Shape()
+    with step_xcaf.quiet_kernel():
+        ok = BRepTools.Read_s(shape, str(path), BRep_Builder())
+    if not ok or shape.IsNull():
+        raise CADLoadError(path, "the BREP reader could not parse the file")
+    return [RawShape(path.stem, shape, None, None, [])], []
+
+
+def _read_script(path: Path) -> tuple[list[RawShape], list[str]]:
+    return run_script(path), []
+
+
+_READERS = {
+    ".step": _read_step,
+    ".stp": _read_step,
+    ".igs": _read_iges,
+    ".iges": _read_iges,
+    ".brep": _read_brep,
+    ".py": _read_script,
+}
+
+SCRIPT_REFUSAL = ("is a Python (cadquery) script: loading it runs its code. Load it only if you "
+                  "trust it: cad.load(path, allow_scripts=True), or --allow-scripts on the CLI")
+
+
+def load(path, *, allow_scripts: bool = False) -> Scene:
+    """Load a CAD file into a scene of named parts (millimetres).
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.step``/``.stp``, ``.igs``/``.iges``, ``.brep``, or a cadquery ``.py`` script whose
+        ``result`` variable (or ``show_object`` calls) is a Workplane, Shape or Assembly.
+        Extensions are case-insensitive.
+    allow_scripts : bool
+        Scripts are code: they run only when this is True.
+
+    Returns
+    -------
+    Scene
+
+    Raises
+    ------
+    CADLoadError
+        Unsupported extension, missing file, refused script, truncated or garbled file,
+        no usable geometry (empty shells, tessellated-only STEP).
+    """
+    path = Path(path)
+    reader = _READERS.get(path.suffix.lower())
+    if reader is None:
+        raise CADLoadError(path, f"unsupported extension {path.suffix or '(none)'!r}; expected "
+                                 f"one of {', '.join(sorted(_READERS))}")
+    if not path.is_file():
+        raise CADLoadError(path, "no such file" if not path.exists() else "not a regular file")
+    if path.suffix.lower() == ".py" and not allow_scripts:
+        raise CADLoadError(path, SCRIPT_REFUSAL)
+    raws, notes = reader(path)
+    parts, more = _parts_from(raws, path)
+    notes = notes + more
+    for note in notes:
+        warnings.warn(f"{path.name}: {note}", CADWarning, stacklevel=2)
+    return Scene(parts=parts, path=path, warnings=notes)
+
+
+def _parts_from(raws: list[RawShape], path: Path) -> tuple[list[Part], list[str]]:
+    """Split raw shapes into solid/shell parts, repair them, name them uniquely."""
+    named: list[tuple[tuple[str, ...], Part]] = []
+    loose: list[tuple[RawShape, TopoDS_Shape]] = []
+    empty: list[str] = []
+    for raw in raws:
+        pieces = subshapes(raw.shape, TopAbs_SOLID) or subshapes(raw.shape, TopAbs_SHELL)
+        if not pieces:
+            loose.extend((raw, f) for f in subshapes(raw.shape, TopAbs_FACE))
+            if raw.shape.ShapeType() in (TopAbs_SHELL, TopAbs_SOLID):
+                empty.append(raw.name)
+        for k, piece in enumerate(pieces):
+            if count(piece, TopAbs_FACE) == 0:
+                empty.append(raw.name)
+                continue
+            named.append((_piece_path(raw, k, len(pieces)), _make_part(raw, piece)))
+    named.extend(_sew_loose(loose))
+    notes: list[str] = []
+    if not named:
+        raise CADLoadError(path, _no_geometry_reason(raws, empty))
+    if empty:
+        notes.append(f"skipped {len(empty)} empty shell(s) with no faces: {', '.join(empty)}")
+    _check_geometric(path, [p for _, p in named])
+    parts = []
+    for name, (_, part) in zip(_unique_names([n for n, _ in named]), named, strict=True):
+        part.name = name
+        if part.shape.ShapeType() == TopAbs_SOLID:
+            part.shape, fixes = repair_solid(name, part.shape)
+            notes.extend(fixes)
+        parts.append(part)
+    return parts, notes
+
+
+def _piece_path(raw: RawShape, k: int, n: int) -> tuple[str, ...]:
+    return raw.path if n == 1 else (*raw.path[:-1], f"{raw.path[-1]}_{k + 1}")
+
+
+def _make_part(raw: RawShape, piece: TopoDS_Shape) -> Part:
+    color, name = raw.color, None
+    for sub, sub_name, sub_color in raw.sub_labels:
+        if sub.IsSame(piece):
+            name, color = sub_name, color or sub_color
+    part = Part(name=name or raw.name, shape=piece, color=color or _face_color(raw, piece),
+                material=raw.material)
+    return part
+
+
+def _face_color(raw: RawShape, piece: TopoDS_Shape):
+    """The most common face colour of a piece (files often colour faces, not solids)."""
+    if not raw.sub_labels:
+        return None
+    faces = TopTools_IndexedMapOfShape()
+    for f in subshapes(piece, TopAbs_FACE):
+        faces.Add(f)
+    votes = Counter(c for s, _, c in raw.sub_labels if c is not None and faces.Contains(s))
+    return votes.most_common(1)[0][0] if votes else None
+
+
+def _sew_loose(loose: list[tuple[RawShape, TopoDS_Shape]]) -> list[tuple[tuple[str, ...], Part]]:
+    """Sew loose faces (surface models, typically IGES) into shells: one part per shell."""
+    if not loose:
+        return []
+    sewing = BRepBuilderAPI_Sewing(1e-3)  # mm: joins edges that meet within 1 µm
+    for _, face in loose:
+        sewing.Add(face)
+    sewing.Perform()
+    sewn = sewing.SewedShape()
+    shells = subshapes(sewn, TopAbs_SHELL)
+    rest = [f for f in subshapes(sewn, TopAbs_FACE)
+            if not any(_contains(s, f) for s in shells)]
+    first = loose[0][0]
+    stem = first.name if first.name != "FACE" else "surface"
+    pieces = shells + rest
+    return [((stem if len(pieces) == 1 else f"{stem}_{k + 1}",),
+             Part(name=stem, shape=p, color=first.color, material=first.material))
+            for k, p in enumerate(pieces)]
+
+
+def _contains(shape: TopoDS_Shape, face: TopoDS_Shape) -> bool:
+    return any(f.IsSame(face) for f in subshapes(shape, TopAbs_FACE))
+
+
+def _no_geometry_reason(raws: list[RawShape], empty: list[str]) -> str:
+    if empty:
+        return f"empty shell: {', '.join(empty)} has no faces, so there is no geometry to show"
+    if not raws:
+        return "no geometry: the file holds no solids, shells or faces"
+    return "no geometry: the file's shapes have no faces (wires or points only?)"
+
+
+def _check_geometric(path: Path, parts: list[Part]) -> None:
+    """Reject tessellated-only models: faces carrying triangles but no surface to evaluate."""
+    for part in parts:
+        faces = subshapes(part.shape, TopAbs_FACE)
+        if faces and not any(BRep_Tool.IsGeometric_s(f) for f in faces):
+            raise CADLoadError(path, f"tessellated-only: part {part.name!r} has triangles but no "
+                                     f"B-rep surfaces the kernel can evaluate (export as B-rep)")
+
+
+def _unique_names(paths: list[tuple[str, ...]]) -> list[str]:
+    """Leaf names, qualified by as much of the assembly path as it takes to tell repeats apart."""
+    names = [p[-1] for p in paths]
+    for depth in range(2, max(len(p) for p in paths) + 1):
+        dup = {n for n, c in Counter(names).items() if c > 1}
+        if not dup:
+            break
+        names = ["/".join(p[-depth:]) if n in dup else n for n, p in zip(names, paths, strict=True)]
+    seen: Counter = Counter()
+    out = []
+    for n in names:
+        seen[n] += 1
+        out.append(n if seen[n] == 1 else f"{n}#{seen[n]}")
+    return out

@@ -1,0 +1,121 @@
+"""Level of detail: the deflection a view needs, and meshes cached per power-of-two level.
+
+A camera that orbits at a fixed distance needs the same deflection, so it must never
+re-tessellate; zooming in needs finer triangles only once the pixel footprint has shrunk by
+more than 2×. Levels are powers of two in mm: a needed deflection d maps to the level
+2**floor(log2 d) ≤ d, so a cached mesh is always at least as fine as asked.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import weakref
+
+import numpy as np
+
+from cad.mesh import Mesh
+from cad.scene import Part, Scene
+from cad.tessellate import PartMesh, combine, face_offsets, select_parts, tessellate_part
+
+# Deflection limits relative to the scene's bounding-box diagonal: below 1e-5 BRepMesh
+# produces millions of triangles for no visible gain; above 2 % curved parts turn faceted.
+MIN_RELATIVE_DEFLECTION = 1e-5
+MAX_RELATIVE_DEFLECTION = 2e-2
+
+
+def nearest_distance(scene: Scene, eye) -> float:
+    """Distance (mm) from ``eye`` to the nearest point of the scene's bounding box (0 inside)."""
+    lo, hi = scene.bounds
+    eye = np.asarray(eye, dtype=float)
+    return float(np.linalg.norm(eye - np.clip(eye, lo, hi)))
+
+
+def deflection_for(scene: Scene, camera, pixel_fraction: float = 0.5) -> float:
+    """Chordal deflection (mm) whose error stays under ``pixel_fraction`` of a pixel.
+
+    The footprint is taken at the nearest point of the scene's bounds, the worst case for any
+    visible part; for an orthographic camera it does not depend on distance.
+
+    Parameters
+    ----------
+    scene : Scene
+    camera : cad.Camera or cad.OrthographicCamera
+        Anything with ``eye`` and ``pixel_size_at(distance_mm)``.
+    pixel_fraction : float
+        Allowed chord error in pixels (> 0).
+
+    Returns
+    -------
+    float
+        Deflection in mm, clamped to [1e-5, 2e-2] × the scene's bounding-box diagonal.
+    """
+    if not pixel_fraction > 0:
+        raise ValueError(f"pixel_fraction must be positive, got {pixel_fraction}")
+    size = scene.size
+    floor = MIN_RELATIVE_DEFLECTION * size
+    # A camera inside the bounds sees something arbitrarily close: use the finest level.
+    distance = max(nearest_distance(scene, camera.eye), 1e-3 * size)
+    wanted = pixel_fraction * camera.pixel_size_at(distance)
+    return float(np.clip(wanted, floor, MAX_RELATIVE_DEFLECTION * size))
+
+
+def level_of(deflection: float) -> int:
+    """Power-of-two level whose deflection 2**level is the largest one ≤ ``deflection``."""
+    if not (math.isfinite(deflection) and deflection > 0):
+        raise ValueError(f"deflection must be a positive finite length in mm, got {deflection}")
+    return math.floor(math.log2(deflection))
+
+
+class MeshCache:
+    """Tessellations per (part, deflection level), reused while the level does not change.
+
+    ``get`` returns the very same :class:`Mesh` object for a repeated request, so consumers
+    can key their own caches (e.g. a BVH) on the mesh's identity.
+
+    Attributes
+    ----------
+    stats : dict
+        ``gets``, ``hits`` and ``misses`` (per part), ``tessellations`` (parts meshed).
+    """
+
+    def __init__(self, angular_deflection: float = 0.5):
+        self.angular_deflection = float(angular_deflection)
+        self._parts: weakref.WeakKeyDictionary[Part, dict[int, PartMesh]] = (
+            weakref.WeakKeyDictionary())
+        self._meshes: weakref.WeakKeyDictionary[Scene, dict[tuple, Mesh]] = (
+            weakref.WeakKeyDictionary())
+        self.stats = {"gets": 0, "hits": 0, "misses": 0, "tessellations": 0}
+
+    def get(self, scene: Scene, deflection: float, *, parts=None) -> Mesh:
+        """Mesh of the scene at the level of ``deflection`` (mm), tessellating only what is new."""
+        level = level_of(deflection)
+        indices = select_parts(scene, parts)
+        key = (level, tuple(indices))
+        self.stats["gets"] += 1
+        meshes = self._meshes.setdefault(scene, {})
+        if key in meshes:
+            self.stats["hits"] += len(indices)
+            return meshes[key]
+        t0 = time.perf_counter()
+        offsets = face_offsets(scene)
+        pieces = [self._part(scene.parts[i], i, offsets[i], level) for i in indices]
+        mesh = combine(pieces, scene, 2.0**level, level=level,
+                       time_ms=(time.perf_counter() - t0) * 1e3)
+        meshes[key] = mesh
+        return mesh
+
+    def _part(self, part: Part, index: int, offset: int, level: int) -> PartMesh:
+        levels = self._parts.setdefault(part, {})
+        if level in levels:
+            self.stats["hits"] += 1
+        else:
+            self.stats["misses"] += 1
+            self.stats["tessellations"] += 1
+            levels[level] = tessellate_part(part, index, offset, 2.0**level,
+                                            self.angular_deflection)
+        return levels[level]
+
+    def clear(self) -> None:
+        self._parts.clear()
+        self._meshes.clear()
