@@ -24,3 +24,77 @@ class RigError(Exception):
 
 class RigWarning(UserWarning):
     """A recoverable rig event (a retry, a reconnect, lamp drift corrected)."""
+
+
+class DeviceTimeout(RigError):
+    """A device did not answer (completely) within the operation's timeout.
+
+    Attributes
+    ----------
+    timeout_s : float or None
+        The timeout that expired (seconds, wall clock).
+    """
+
+    def __init__(self, message: str, *, sent=None, received=None, timeout_s: float | None = None):
+        self.timeout_s = timeout_s
+        super().__init__(message, sent=sent, received=received)
+
+
+class ProtocolError(RigError):
+    """A reply that does not parse, or is not the one the protocol allows here (garbled bytes)."""
+
+
+class DeviceRejected(ProtocolError):
+    """The device refused a command (Sigma Koki ``NG``, Thorlabs ``Command error ...``)."""
+
+
+class DeviceBusy(RigError):
+    """The device is still executing a previous action (stage moving) and refused a new one."""
+
+
+class LimitSwitchError(RigError):
+    """A stage stopped on a limit switch before reaching its target.
+
+    Attributes
+    ----------
+    axis : int
+    target_deg, reached_deg : float
+    """
+
+    def __init__(self, message: str, *, axis: int, target_deg: float, reached_deg: float,
+                 sent=None, received=None):
+        self.axis, self.target_deg, self.reached_deg = axis, target_deg, reached_deg
+        super().__init__(message, sent=sent, received=received)
+
+
+class PositionMismatch(RigError):
+    """The position a device reports after a move differs from the commanded one.
+
+    Attributes
+    ----------
+    expected, actual : tuple
+        Commanded and reported positions (device units, e.g. pulses or filter slot).
+    """
+
+    def __init__(self, message: str, *, expected, actual, sent=None, received=None):
+        self.expected, self.actual = expected, actual
+        super().__init__(f"{message}: expected {expected}, got {actual}", sent=sent,
+                         received=received)
+
+
+class PortLost(RigError):
+    """The serial port vanished (cable pulled, USB adapter reset) and could not be reopened."""
+
+
+class MeasurementError(RigError):
+    """A device reported a measurement failure (e.g. PR-655 status code other than 0).
+
+    Attributes
+    ----------
+    code : int
+        The device's status code.
+    """
+
+    def __init__(self, message: str, *, code: int, sent=None, received=None):
+        self.code = code
+        super().__init__(message, sent=sent, received=received)
