@@ -1,0 +1,109 @@
+"""``spectracad render PART``: headless spectral render of a CAD part to images."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from app.settings import CameraSpec, LightSpec, RenderSettings
+
+
+def register(sub) -> None:
+    p = sub.add_parser("render", help="render a CAD part headless", description=__doc__)
+    p.add_argument("part", nargs="?", help="STEP/IGES/BREP file or cadquery script (.py)")
+    p.add_argument("--out", default="out/render.png", help="sRGB PNG (default: %(default)s)")
+    p.add_argument("--settings", help="view settings JSON (as exported by the GUI); flags override")
+    p.add_argument("--width", type=int)
+    p.add_argument("--height", type=int)
+    p.add_argument("--view", help="iso, front, back, left, right, top, bottom")
+    p.add_argument("--camera", help="eye,target,up,fov: 10 numbers ex,ey,ez,tx,ty,tz,ux,uy,uz,fov")
+    p.add_argument("--light", action="append", metavar="DIRECTION",
+                   help="x,y,z direction the light travels; 'point:x,y,z' for a point light; "
+                        "append '@intensity'; repeatable")
+    p.add_argument("--material", help="bundled material name or .h5 file (spectracad materials)")
+    p.add_argument("--material-map", action="append", default=[], metavar="PART=MATERIAL")
+    p.add_argument("--illuminant", help="e.g. D65, A, FL11, blackbody:3200, D:5000, file.csv")
+    p.add_argument("--prior", help="prior of the Wiener estimation (e.g. ohta, markov:0.98)")
+    p.add_argument("--estimator", help="wiener, pinv, tikhonov, pca")
+    p.add_argument("--exposure", type=float)
+    p.add_argument("--display", help="sRGB, P3, six-primary or a display profile JSON")
+    p.add_argument("--display-method", help="spectral, matrix-switching or lut")
+    p.add_argument("--shading", choices=["spectral", "lambert"], default="spectral",
+                   help="lambert: geometry check (normals and shadows), no materials")
+    p.add_argument("--gbuffer-out", help="write the G-buffer arrays (.npz)")
+    p.add_argument("--bands-out", help="band images, 32-bit float TIFF")
+    p.add_argument("--spectral-out", help="spectral radiance, OpenEXR (Fichet et al. 2021 layout)")
+    p.add_argument("--signals-out", help="display signals, 16-bit TIFF (six-primary: 6 samples)")
+    p.add_argument("--json", help="run report: timings (ms), triangle and ray counts")
+    p.add_argument("--allow-scripts", action="store_true", help="allow cadquery .py scripts (runs code)")
+    p.set_defaults(func=run)
+
+
+def _floats(text: str, n: int, what: str) -> tuple[float, ...]:
+    try:
+        vals = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        vals = ()
+    if len(vals) != n:
+        raise ValueError(f"{what}: expected {n} comma-separated numbers, got {text!r}")
+    return vals
+
+
+def parse_light(text: str) -> LightSpec:
+    kind, _, rest = text.rpartition(":") if text.startswith("point:") else ("directional", "", text)
+    vec, _, inten = rest.partition("@")
+    return LightSpec(kind=kind or "directional", vector=_floats(vec, 3, "--light"),
+                     intensity=float(inten) if inten else 1.0)
+
+
+def settings_from_args(args) -> RenderSettings:
+    s = RenderSettings.from_json(args.settings) if args.settings else RenderSettings()
+    changes = {k: getattr(args, k) for k in ("width", "height", "material", "illuminant", "prior",
+                                             "estimator", "exposure", "display")
+               if getattr(args, k) is not None}
+    if args.part:
+        changes["part"] = args.part
+    if args.display_method:
+        changes["display_method"] = args.display_method
+    if args.material_map:
+        pairs = [m.split("=", 1) for m in args.material_map]
+        if any(len(p) != 2 for p in pairs):
+            raise ValueError("--material-map takes PART=MATERIAL")
+        changes["material_map"] = {**s.material_map, **dict(pairs)}
+    if args.view:
+        changes["camera"] = CameraSpec(view=args.view, fov_deg=s.camera.fov_deg)
+    if args.camera:
+        v = _floats(args.camera, 10, "--camera")
+        changes["camera"] = CameraSpec(view="custom", eye=v[0:3], target=v[3:6], up=v[6:9], fov_deg=v[9])
+    if args.light:
+        changes["lights"] = tuple(parse_light(t) for t in args.light)
+    s = s.with_(**changes)
+    if not s.part:
+        raise ValueError("no part given (PART argument or 'part' in --settings)")
+    return s
+
+
+def run(args) -> int:
+    from app import outputs
+    from app.pipeline import Pipeline
+
+    settings = settings_from_args(args)
+    t0 = time.perf_counter()
+    pipe = Pipeline.from_settings(settings, allow_scripts=args.allow_scripts)
+    load_ms = (time.perf_counter() - t0) * 1e3
+    for w in pipe.scene.warnings:
+        print(f"warning: {Path(settings.part).name}: {w}", file=sys.stderr)
+    if args.shading == "lambert":
+        report = outputs.render_lambert(pipe, args.out)
+    else:
+        report = outputs.render_and_write(pipe, args)
+    report["timings_ms"] = {"load": round(load_ms, 2), **report["timings_ms"]}
+    outputs.print_report(report, args.out)
+    if args.gbuffer_out:
+        pipe.gbuffer().save_npz(args.gbuffer_out)
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(report, indent=2, default=float) + "\n")
+    return 0

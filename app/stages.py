@@ -1,0 +1,180 @@
+"""Small adapters between :class:`app.settings.RenderSettings` and the pure stages.
+
+They translate plain settings into ``cad``/``spectral`` objects, and cache what is
+costly to rebuild (material files, estimation matrices, display profiles).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+import cad
+import spectral
+from app.settings import CameraSpec, LightSpec
+from spectral import colorimetry
+
+RGB_DISPLAYS = {"srgb": "sRGB", "p3": "Display P3", "display p3": "Display P3"}
+
+
+# ---------------------------------------------------------------------- geometry
+def make_camera(spec: CameraSpec, bounds, width: int, height: int):
+    """A ``cad.Camera`` from settings: explicit eye/target, or a standard view framing bounds."""
+    if spec.eye is not None and spec.target is not None:
+        return cad.Camera(eye=spec.eye, target=spec.target, up=spec.up, fov_deg=spec.fov_deg,
+                          width=width, height=height)
+    view = spec.view if spec.view in cad.VIEW_NAMES else "iso"
+    return cad.standard_view(bounds, view, width=width, height=height, fov_deg=spec.fov_deg)
+
+
+def spec_to_light(spec: LightSpec):
+    if spec.kind == "directional":
+        return cad.DirectionalLight(direction=spec.vector, intensity=spec.intensity, group=spec.group)
+    if spec.kind == "point":
+        return cad.PointLight(position=spec.vector, intensity=spec.intensity, group=spec.group)
+    raise ValueError(f"unknown light kind {spec.kind!r} (directional or point)")
+
+
+def light_to_spec(light) -> LightSpec:
+    if isinstance(light, LightSpec):
+        return light
+    if isinstance(light, cad.DirectionalLight):
+        return LightSpec("directional", tuple(map(float, light.direction)), float(light.intensity),
+                         light.group)
+    if isinstance(light, cad.PointLight):
+        return LightSpec("point", tuple(map(float, light.position)), float(light.intensity), light.group)
+    raise TypeError(f"not a light: {light!r}")
+
+
+def visible_scene(scene, hidden: tuple[str, ...]):
+    """The scene without hidden parts (the same object when nothing is hidden)."""
+    if not hidden:
+        return scene
+    parts = [p for p in scene.parts if p.name not in set(hidden)]
+    if not parts:
+        raise ValueError("every part is hidden: nothing to render")
+    return type(scene)(parts=parts, path=scene.path, warnings=list(scene.warnings))
+
+
+# ---------------------------------------------------------------------- spectral
+@lru_cache(maxsize=32)
+def material(name: str):
+    """A material by bundled name or file path (cached: tables are loaded once)."""
+    return spectral.load_material(name)
+
+
+def common_band_model(materials: list):
+    """The (H, band centres) all materials share; a clear error when they differ."""
+    first = materials[0]
+    for m in materials[1:]:
+        if m.H.shape != first.H.shape or not np.allclose(m.H, first.H):
+            raise ValueError(
+                f"materials {first.name!r} and {m.name!r} were measured with different band "
+                "models; import one through VMSC into the other's bands"
+            )
+    return first
+
+
+def _noise_value(noise, band_source):
+    if noise == "camera":
+        return getattr(band_source, "noise_variance", 1e-5)
+    return noise
+
+
+@lru_cache(maxsize=64)
+def _estimation_cached(H_bytes: bytes, shape: tuple, estimator: str, prior: str, noise, wl_bytes: bytes):
+    H = np.frombuffer(H_bytes).reshape(shape)
+    wl = np.frombuffer(wl_bytes)
+    G = spectral.estimation_matrix(estimator, H, prior=prior, noise=noise, wavelengths=wl)
+    G.setflags(write=False)
+    return G
+
+
+def estimation_matrix(material_like, estimator: str, prior: str, noise, wavelengths) -> np.ndarray:
+    """G (M, N) for a material's band model (cached on H, method, prior and noise)."""
+    H = np.ascontiguousarray(material_like.H, dtype=float)
+    noise = _noise_value(noise, material_like)
+    return _estimation_cached(H.tobytes(), H.shape, estimator, prior, noise,
+                              np.ascontiguousarray(wavelengths, float).tobytes())
+
+
+def shade(gb, materials_by_part: dict, interpolation: str) -> dict:
+    """Band images per light group from a G-buffer (``spectral.shade``)."""
+    mats = [materials_by_part.get(name) for name in gb.part_names]
+    return spectral.shade(
+        gb.theta_i, gb.phi_i, gb.theta_o, gb.phi_o, gb.visibility, gb.light_scale,
+        gb.part_id, gb.hit, mats, gb.light_groups, method=interpolation,
+    )
+
+
+# ---------------------------------------------------------------------- display
+@dataclass(frozen=True)
+class Shown:
+    srgb: np.ndarray
+    signals: np.ndarray | None
+    gamut_mask: np.ndarray | None
+
+
+def display_profile(name: str):
+    """"sRGB"/"P3" (monitor spaces) or a ``spectral.DisplayProfile`` by name or JSON path."""
+    if str(name).lower() in RGB_DISPLAYS:
+        return RGB_DISPLAYS[str(name).lower()]
+    return _profile_cached(str(name))
+
+
+@lru_cache(maxsize=16)
+def _profile_cached(name: str):
+    return spectral.DisplayProfile.load(name)
+
+
+def display(XYZ: np.ndarray, pipeline, settings) -> Shown:
+    """XYZ -> what the monitor shows, plus six-primary signals when that display is chosen."""
+    profile = display_profile(settings.display)
+    if isinstance(profile, str):
+        linear, oog = colorimetry.XYZ_to_RGB_display(XYZ, profile)
+        srgb = np.round(colorimetry.encode_sRGB(linear) * 255).astype(np.uint8)
+        return Shown(srgb, linear.astype(np.float32), oog)
+    from spectral.display import XYZ_to_display_signals, softproof_sRGB8
+
+    kwargs = {}
+    if settings.display_method == "spectral":
+        kwargs["spectra"] = pipeline.spectral_image()
+    signals, mask = XYZ_to_display_signals(XYZ, profile, settings.display_method,
+                                           return_mask=True, **kwargs)
+    return Shown(softproof_sRGB8(signals, profile), signals.astype(np.float32), mask)
+
+
+# ---------------------------------------------------------------------- probe
+def probe(pipeline, x: int, y: int) -> dict:
+    """Part, material, local angles, band signals, spectrum v = W G c, XYZ and Lab of one pixel."""
+    gb = pipeline.gbuffer()
+    h, w = gb.shape
+    if not (0 <= x < w and 0 <= y < h):
+        raise ValueError(f"pixel ({x}, {y}) outside the {w}×{h} image")
+    out = {"x": x, "y": y, "hit": bool(gb.hit[y, x])}
+    if not out["hit"]:
+        return out
+    name = gb.part_names[gb.part_id[y, x]]
+    s = pipeline.settings
+    bands = pipeline.band_images()
+    G = pipeline.G()
+    wl = pipeline.wavelengths
+    v = np.zeros(wl.size)
+    XYZ = np.zeros(3)
+    for group, img in bands.items():
+        S = spectral.illuminant(pipeline.illuminant_of(group), wl)
+        c = img[y, x].astype(float)
+        v += spectral.relight.spectral_radiance(c, G, S, wl, exposure=s.exposure)
+        XYZ += spectral.relight_matrix(G, S, wl, exposure=s.exposure) @ c
+    white = colorimetry.illuminant_white_XYZ(spectral.illuminant(s.illuminant, wl), wl)
+    out.update(
+        part=name, material=s.material_map.get(name, s.material),
+        theta_i_deg=np.degrees(gb.theta_i[:, y, x]), phi_i_deg=np.degrees(gb.phi_i[:, y, x]),
+        theta_o_deg=float(np.degrees(gb.theta_o[y, x])), phi_o_deg=float(np.degrees(gb.phi_o[y, x])),
+        visibility=gb.visibility[:, y, x].copy(),
+        bands={g: img[y, x].copy() for g, img in bands.items()},
+        wavelengths=wl, spectrum=v, XYZ=XYZ, Lab=colorimetry.XYZ_to_Lab(XYZ, white),
+    )
+    return out
