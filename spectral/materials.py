@@ -48,15 +48,20 @@ def band_matrix(material) -> np.ndarray | None:
     return None
 
 
+def _real(a) -> np.ndarray:
+    """A float array, keeping float32 input float32 (G-buffer angles are float32)."""
+    a = np.asarray(a)
+    return a if a.dtype.kind == "f" else a.astype(float)
+
+
 def _cos_theta(theta) -> np.ndarray:
-    return np.clip(np.cos(np.asarray(theta, float)), 0.0, None)
+    return np.clip(np.cos(_real(theta)), 0.0, None)
 
 
 def _cos_mirror(theta_i, phi_i, theta_o, phi_o) -> np.ndarray:
     """cos of the angle between the mirror direction of ωi and ωo."""
-    ti, to = np.asarray(theta_i, float), np.asarray(theta_o, float)
-    dphi = np.asarray(phi_i, float) - np.asarray(phi_o, float)
-    return np.cos(ti) * np.cos(to) - np.sin(ti) * np.sin(to) * np.cos(dphi)
+    ti, to = _real(theta_i), _real(theta_o)
+    return np.cos(ti) * np.cos(to) - np.sin(ti) * np.sin(to) * np.cos(_real(phi_i) - _real(phi_o))
 
 
 def _bands_vector(x, n: int | None, what: str) -> np.ndarray:
@@ -147,8 +152,9 @@ class PhongMaterial(_Counted):
         cos_i = _cos_theta(theta_i)
         self._count(cos_i.shape)
         lobe = np.clip(_cos_mirror(theta_i, phi_i, theta_o, phi_o), 0.0, None) ** self.exponent
-        lobe = np.where(np.cos(np.asarray(theta_o, float)) > 0, lobe, 0.0)
-        return cos_i[..., None] * (self.kd + lobe[..., None] * self.ks)
+        lobe = np.where(np.cos(_real(theta_o)) > 0, lobe, 0)
+        kd, ks = self.kd.astype(lobe.dtype), self.ks.astype(lobe.dtype)
+        return cos_i[..., None] * (kd + lobe[..., None] * ks)
 
 
 class AnalyticMaterial(_Counted):

@@ -111,7 +111,7 @@ def shade(
     groups = list(dict.fromkeys(light_groups))
     out: dict[str, np.ndarray] = {}
     n_bands = None
-    parts = np.unique(pid[hit_flat]) if L else np.array([], int)
+    parts = _part_ids(pid[hit_flat]) if L else []
     for part in parts:
         pix = np.flatnonzero(hit_flat & (pid == part))
         lit_l, lit_k = np.nonzero(flat["vis"][:, pix] > 0)
@@ -135,6 +135,13 @@ def shade(
     return {g: a.reshape(shape + (a.shape[1],)) for g, a in out.items()}
 
 
+def _part_ids(ids: np.ndarray) -> np.ndarray:
+    """Distinct part ids present (bincount: a linear pass, no sort, for ids ≥ 0)."""
+    if ids.size == 0:
+        return ids
+    return np.flatnonzero(np.bincount(ids)) if ids.min() >= 0 else np.unique(ids)
+
+
 def _check_bands(c: np.ndarray, n: int, n_bands, part) -> int:
     if c.ndim != 2 or c.shape[0] != n:
         raise SpectralError(f"part {part}: material returned shape {c.shape}, expected ({n}, N)")
@@ -144,10 +151,22 @@ def _check_bands(c: np.ndarray, n: int, n_bands, part) -> int:
 
 
 def _scatter(out, c, w, p, lit_l, light_groups) -> None:
-    """Add w·c into each light's group image; within one light every pixel occurs once."""
-    for l in np.unique(lit_l):
-        sel = lit_l == l
-        out[light_groups[l]][p[sel]] += w[sel, None] * c[sel]
+    """Put w·c into each light's group image (float32).
+
+    Within one light every pixel occurs once, and parts own disjoint pixels, so the
+    first light of a group for this part assigns and later ones add (no np.add.at).
+    """
+    lights = np.flatnonzero(np.bincount(lit_l))
+    written = set()
+    for l in lights:
+        sel = slice(None) if lights.size == 1 else np.flatnonzero(lit_l == l)
+        contrib = np.multiply(c[sel], w[sel, None], dtype=np.float32)
+        group = light_groups[l]
+        if group in written:
+            out[group][p[sel]] += contrib
+        else:
+            out[group][p[sel]] = contrib
+            written.add(group)
 
 
 def _guess_bands(materials, default) -> int:
