@@ -1,0 +1,163 @@
+"""Rig configuration: the ``rig.toml`` schema, read with :mod:`tomllib`.
+
+Example (every key optional except the ports of the devices you use)::
+
+    name = "seed rig"
+
+    [geometry]                       # rig.kinematics: travel and view limits
+    min_separation_deg = 10          # light arm vs camera
+    limits_deg = { arm = [10, 170], yaw = [-95, 95], tilt = [-95, 95], spin = [-180, 180] }
+
+    [stages.light]                   # SHOT-702 driving (arm, yaw)
+    port = "/dev/ttyUSB0"
+    pulses_per_degree = [400, 400]   # never hard-coded in the drivers
+    [stages.sample]                  # SHOT-702 driving (tilt, spin)
+    port = "/dev/ttyUSB1"
+    pulses_per_degree = [400, 400]
+
+    [filters]                        # FW102C-dialect turret
+    port = "/dev/ttyUSB2"
+    positions = 16
+    band_slots = []                  # slot of band k (default k + 1)
+
+    [camera]
+    backend = "dcam"                 # "dcam" (pylablib), "micromanager", "sim"
+    roi = [622, 462, 100, 100]       # sample region (x, y, w, h), unbinned pixels
+    full_scale = 4095
+
+    [hdr]                            # rig.plan.HDRPolicy fields
+    start_s = 0.05
+    factor = 4.0
+
+    [timing]                         # rig.sim.timing.TimingModel fields (planner + simulator)
+    stage_speed_pps = 4000
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rig.errors import RigError
+from rig.kinematics import AXES, RigGeometry
+from rig.plan import HDRPolicy
+from rig.sim.timing import TimingModel
+
+#: stage controller name -> the kinematic axes it drives (controller axes 1, 2)
+STAGE_AXES = {"light": ("arm", "yaw"), "sample": ("tilt", "spin")}
+
+
+@dataclass(frozen=True)
+class StageConfig:
+    port: str | None = None
+    pulses_per_degree: tuple[float, float] = (400.0, 400.0)
+
+
+@dataclass(frozen=True)
+class RigConfig:
+    """A parsed ``rig.toml`` (see module docstring)."""
+
+    name: str = "simulated rig"
+    geometry: RigGeometry = RigGeometry()
+    stages: dict = field(default_factory=lambda: {k: StageConfig() for k in STAGE_AXES})
+    filter_port: str | None = None
+    filter_positions: int = 16
+    band_slots: tuple[int, ...] = ()
+    camera_backend: str = "sim"
+    roi: tuple[int, int, int, int] | None = None
+    full_scale: float = 4095.0
+    hdr: HDRPolicy = HDRPolicy()
+    timing: TimingModel = TimingModel()
+
+    def slot(self, band: int) -> int:
+        """Filter slot (1-based) of band index ``band``."""
+        return int(self.band_slots[band]) if self.band_slots else int(band) + 1
+
+    def pulses_per_degree(self) -> dict[str, float]:
+        """Kinematic axis -> pulses per degree."""
+        return {axis: float(self.stages[ctrl].pulses_per_degree[i])
+                for ctrl, axes in STAGE_AXES.items() for i, axis in enumerate(axes)}
+
+    def to_dict(self) -> dict:
+        """The ``rig.toml`` layout as plain values (inverse: :func:`config_from_dict`)."""
+        d = {"name": self.name,
+             "geometry": {"min_separation_deg": self.geometry.min_separation_deg,
+                          "limits_deg": {k: list(v) for k, v in self.geometry.limits_deg.items()}},
+             "stages": {k: {"port": v.port, "pulses_per_degree": list(v.pulses_per_degree)}
+                        for k, v in self.stages.items()},
+             "filters": {"port": self.filter_port, "positions": self.filter_positions,
+                         "band_slots": list(self.band_slots)},
+             "camera": {"backend": self.camera_backend, "full_scale": self.full_scale,
+                        "roi": None if self.roi is None else list(self.roi)},
+             "hdr": dataclasses.asdict(self.hdr), "timing": dataclasses.asdict(self.timing)}
+        return _drop_none(d)
+
+
+def _drop_none(d):
+    """TOML has no null: keys whose value is None are left out."""
+    if isinstance(d, dict):
+        return {k: _drop_none(v) for k, v in d.items() if v is not None}
+    return d
+
+
+def _section(data: dict, key: str) -> dict:
+    value = data.get(key, {})
+    if not isinstance(value, dict):
+        raise RigError(f"rig config: [{key}] must be a table, got {type(value).__name__}")
+    return value
+
+
+def _fields(cls, values: dict, where: str):
+    known = {f.name for f in dataclasses.fields(cls)}
+    unknown = set(values) - known
+    if unknown:
+        raise RigError(f"rig config [{where}]: unknown keys {sorted(unknown)}; known {sorted(known)}")
+    return cls(**values)
+
+
+def config_from_dict(data: dict) -> RigConfig:
+    """Build and check a :class:`RigConfig` from parsed TOML (or :meth:`RigConfig.to_dict`)."""
+    geo = _section(data, "geometry")
+    limits = {a: tuple(float(v) for v in geo.get("limits_deg", {}).get(a, lim))
+              for a, lim in RigGeometry().limits_deg.items()}
+    unknown_axes = set(geo.get("limits_deg", {})) - set(AXES)
+    if unknown_axes:
+        raise RigError(f"rig config [geometry.limits_deg]: unknown axes {sorted(unknown_axes)}")
+    geometry = RigGeometry(limits, float(geo.get("min_separation_deg", 10.0)))
+    stages = {}
+    for ctrl in STAGE_AXES:
+        s = _section(_section(data, "stages"), ctrl)
+        ppd = tuple(float(v) for v in s.get("pulses_per_degree", (400.0, 400.0)))
+        if len(ppd) != 2 or min(ppd) <= 0:
+            raise RigError(f"rig config [stages.{ctrl}]: pulses_per_degree must be two positive "
+                           f"numbers, got {ppd}")
+        stages[ctrl] = StageConfig(s.get("port"), ppd)
+    filters, camera = _section(data, "filters"), _section(data, "camera")
+    roi = camera.get("roi")
+    return RigConfig(
+        name=str(data.get("name", "rig")), geometry=geometry, stages=stages,
+        filter_port=filters.get("port"), filter_positions=int(filters.get("positions", 16)),
+        band_slots=tuple(int(v) for v in filters.get("band_slots", ())),
+        camera_backend=str(camera.get("backend", "sim")),
+        roi=None if roi is None else tuple(int(v) for v in roi),
+        full_scale=float(camera.get("full_scale", 4095)),
+        hdr=_fields(HDRPolicy, dict(data.get("hdr", {})), "hdr"),
+        timing=_fields(TimingModel, dict(data.get("timing", {})), "timing"))
+
+
+def load_config(path: str | Path) -> RigConfig:
+    """Read ``rig.toml``; errors name the file and the offending key."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except FileNotFoundError:
+        raise
+    except tomllib.TOMLDecodeError as exc:
+        raise RigError(f"{path}: not valid TOML: {exc}") from exc
+    try:
+        return config_from_dict(data)
+    except (TypeError, ValueError) as exc:
+        raise RigError(f"{path}: {exc}") from exc

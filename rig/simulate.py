@@ -1,0 +1,98 @@
+"""A complete simulated acquisition: SimRig (simulators behind ptys, real drivers) + Runner.
+
+Everything needed to rebuild the simulated rig is written to the journal (sample, seed,
+camera size, lamp drift, clock), so :func:`resume_simulated` continues a run from its
+directory alone - in a new process after a crash or ``kill -9``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from rig.config import RigConfig
+from rig.errors import RigError
+from rig.journal import Journal, find_journal
+from rig.plan import Plan
+from rig.runner import Progress, Runner
+from rig.sim.faults import LampDrift
+from rig.sim.rig import SimRig
+from rig.sim.samples import sample_from_spec, spectralon
+from rig.sim.timing import SimClock
+from rig.sim.world import SimWorld
+
+#: camera of simulated runs unless told otherwise: small, so runs are fast
+DEFAULT_SENSOR = (24, 24)
+
+
+def _sim_spec(sample: str, seed: int, sensor_shape, lamp_drift: LampDrift | None,
+              acceleration: float) -> dict:
+    return {"sample": sample, "seed": seed, "sensor_shape": list(sensor_shape),
+            "lamp_drift": dataclasses.asdict(lamp_drift or LampDrift()),
+            "acceleration": "inf" if math.isinf(acceleration) else acceleration}
+
+
+def _band_meta(world: SimWorld) -> dict:
+    b = world.bands
+    return {"H": np.asarray(b.H).tolist(), "wavelengths": np.asarray(b.wavelengths).tolist(),
+            "centers_nm": np.asarray(b.centers_nm).tolist()}
+
+
+def run_simulated(plan: Plan, run_dir, *, sample: str = "red-satin", seed: int = 0,
+                  sensor_shape=DEFAULT_SENSOR, lamp_drift: LampDrift | None = None,
+                  acceleration: float = math.inf, store_images: bool = False,
+                  config: RigConfig | None = None, faults=None,
+                  on_progress: Callable[[Progress], None] | None = None,
+                  runner_hook: Callable[[Runner], None] | None = None) -> Runner:
+    """Run (or resume, if ``run_dir`` holds a journal) ``plan`` on a fresh simulated rig.
+
+    Returns the finished :class:`Runner` (``.state``, ``.error``, ``.journal``).
+    ``runner_hook`` receives the runner before it starts (e.g. to pause or abort it).
+    """
+    spec = _sim_spec(sample, seed, sensor_shape, lamp_drift, acceleration)
+    config = config or RigConfig()
+    virtual = sample_from_spec(sample)
+    white = spectralon()
+    clock = SimClock(acceleration)
+    world = SimWorld(virtual, clock=clock, timing=config.timing, lamp_drift=lamp_drift)
+    with SimRig(virtual, world=world, faults=faults, seed=seed,
+                pulses_per_degree=config.stages["light"].pulses_per_degree[0],
+                camera_kwargs={"sensor_shape": tuple(sensor_shape)}) as rig:
+        devices = rig.connect()
+
+        def select_target(name: str) -> None:
+            world.sample = white if name == "white" else virtual
+
+        try:
+            runner = Runner(plan, devices, run_dir, config=config, seed=seed, world=world,
+                            store_images=store_images, select_target=select_target,
+                            on_progress=on_progress,
+                            meta={"simulation": spec, "sample": sample, "bands": _band_meta(world)})
+            if runner_hook is not None:
+                runner_hook(runner)
+            runner.run()
+            runner.journal.close()
+        finally:
+            devices.close()
+    return runner
+
+
+def resume_simulated(run_dir, **kwargs) -> Runner:
+    """Continue the simulated run of ``run_dir`` with the settings its journal recorded."""
+    run_dir = find_journal(run_dir)
+    with Journal(run_dir) as j:
+        spec, plan_d, cfg = j.meta("simulation"), j.meta("plan"), j.meta("config")
+        store_images = bool(j.meta("store_images", False))
+    if spec is None:
+        raise RigError(f"{run_dir}: not a simulated run (no simulation settings in the journal)")
+    from rig.config import config_from_dict
+
+    acc = spec["acceleration"]
+    return run_simulated(Plan.from_dict(plan_d), run_dir, sample=spec["sample"],
+                         seed=spec["seed"], sensor_shape=tuple(spec["sensor_shape"]),
+                         lamp_drift=LampDrift(**spec["lamp_drift"]),
+                         acceleration=math.inf if acc == "inf" else float(acc),
+                         store_images=store_images, config=config_from_dict(cfg), **kwargs)
