@@ -77,7 +77,7 @@ def render_lambert(pipe, out) -> dict:
     rgb[~gb.hit] = (40, 40, 48)
     images.write_png(_mkparent(out), rgb)
     return {"timings_ms": _rounded(timings), "triangles": int(pipe._last_mesh.n_triangles),
-            "rays": int(gb.stats.get("primary_rays", 0) + gb.stats.get("shadow_rays", 0)),
+            "rays": int(gb.stats.get("n_primary_rays", 0) + gb.stats.get("n_shadow_rays", 0)),
             "size": [gb.shape[1], gb.shape[0]], "hit_pixels": int(gb.hit.sum())}
 
 

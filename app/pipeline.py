@@ -41,6 +41,7 @@ class Pipeline:
         self._cache: dict[str, tuple] = {}
         self._camera_override = None
         self._last_mesh = None
+        self._tracer = None
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -172,11 +173,11 @@ class Pipeline:
     def mesh(self, timings: dict | None = None, camera=None):
         timings = {} if timings is None else timings
         camera = camera or self.camera()
-        scene = stages.visible_scene(self.scene, self.settings.hidden_parts)
-        deflection = cad.deflection_for(scene, camera, self.settings.pixel_fraction)
+        visible = stages.visible_parts(self.scene, self.settings.hidden_parts)
+        deflection = cad.deflection_for(self.scene, camera, self.settings.pixel_fraction)
         before = self._mesh_cache.stats.get("tessellations", 0)
         t0 = time.perf_counter()
-        mesh = self._mesh_cache.get(scene, deflection)
+        mesh = self._mesh_cache.get(self.scene, deflection, parts=visible)
         self._last_mesh = mesh
         if self._mesh_cache.stats.get("tessellations", 0) != before:
             timings["tessellate"] = (time.perf_counter() - t0) * 1e3
@@ -188,8 +189,10 @@ class Pipeline:
         camera = self.camera()
         mesh = self.mesh(timings, camera)
         lights = self.lights()
+        if self._tracer is None or self._tracer.mesh is not mesh:
+            self._tracer = cad.Tracer(mesh)  # the BVH survives camera and light changes
         key = (id(mesh), camera, tuple(self.settings.lights))
-        gb = self._cached("raycast", key, lambda: cad.raycast(mesh, camera, lights), timings)
+        gb = self._cached("raycast", key, lambda: cad.raycast(self._tracer, camera, lights), timings)
         if "raycast" in timings:
             for k, v in gb.stats.items():
                 if k.endswith("_ms"):
@@ -229,7 +232,7 @@ class Pipeline:
         mesh = self._last_mesh
         stats = {"triangles": mesh.n_triangles if mesh is not None else 0,
                  "width": s.width, "height": s.height,
-                 "rays": gb.stats.get("primary_rays", 0) + gb.stats.get("shadow_rays", 0)}
+                 "rays": gb.stats.get("n_primary_rays", 0) + gb.stats.get("n_shadow_rays", 0)}
         return Frame(srgb=shown.srgb, XYZ=XYZ, bands=bands, hit=gb.hit, signals=shown.signals,
                      gamut_mask=shown.gamut_mask, timings=timings, stats=stats)
 

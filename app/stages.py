@@ -48,14 +48,14 @@ def light_to_spec(light) -> LightSpec:
     raise TypeError(f"not a light: {light!r}")
 
 
-def visible_scene(scene, hidden: tuple[str, ...]):
-    """The scene without hidden parts (the same object when nothing is hidden)."""
+def visible_parts(scene, hidden: tuple[str, ...]) -> list[str] | None:
+    """Names of the parts to mesh (None: all of them)."""
     if not hidden:
-        return scene
-    parts = [p for p in scene.parts if p.name not in set(hidden)]
-    if not parts:
+        return None
+    names = [n for n in scene.part_names if n not in set(hidden)]
+    if not names:
         raise ValueError("every part is hidden: nothing to render")
-    return type(scene)(parts=parts, path=scene.path, warnings=list(scene.warnings))
+    return names
 
 
 # ---------------------------------------------------------------------- spectral
@@ -77,9 +77,11 @@ def common_band_model(materials: list):
     return first
 
 
-def _noise_value(noise, band_source):
+def _noise_value(noise):
+    """"camera": the default camera's noise variance at mid-scale signal (12-bit, KAF-8300)."""
     if noise == "camera":
-        return getattr(band_source, "noise_variance", 1e-5)
+        model = spectral.BandModel.default().noise
+        return float(np.mean(model.variance(0.5)))
     return noise
 
 
@@ -95,17 +97,34 @@ def _estimation_cached(H_bytes: bytes, shape: tuple, estimator: str, prior: str,
 def estimation_matrix(material_like, estimator: str, prior: str, noise, wavelengths) -> np.ndarray:
     """G (M, N) for a material's band model (cached on H, method, prior and noise)."""
     H = np.ascontiguousarray(material_like.H, dtype=float)
-    noise = _noise_value(noise, material_like)
+    noise = _noise_value(noise)
     return _estimation_cached(H.tobytes(), H.shape, estimator, prior, noise,
                               np.ascontiguousarray(wavelengths, float).tobytes())
 
 
-def shade(gb, materials_by_part: dict, interpolation: str) -> dict:
+class _Interpolated:
+    """A measured material evaluated with a chosen interpolation method."""
+
+    def __init__(self, material, method: str):
+        self.material, self.method = material, method
+        self.n_bands, self.H = material.n_bands, material.H
+
+    def evaluate(self, theta_i, phi_i, theta_o, phi_o):
+        return self.material.evaluate(theta_i, phi_i, theta_o, phi_o, method=self.method)
+
+
+def _with_method(material, method: str):
+    if material is None or method == "multilinear" or not hasattr(material, "grid"):
+        return material
+    return _Interpolated(material, method)
+
+
+def shade(gb, materials_by_part: dict, interpolation: str, on_evaluate=None) -> dict:
     """Band images per light group from a G-buffer (``spectral.shade``)."""
-    mats = [materials_by_part.get(name) for name in gb.part_names]
+    mats = [_with_method(materials_by_part.get(name), interpolation) for name in gb.part_names]
     return spectral.shade(
         gb.theta_i, gb.phi_i, gb.theta_o, gb.phi_o, gb.visibility, gb.light_scale,
-        gb.part_id, gb.hit, mats, gb.light_groups, method=interpolation,
+        gb.part_id, gb.hit, mats, gb.light_groups, on_evaluate=on_evaluate,
     )
 
 

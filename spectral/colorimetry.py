@@ -161,18 +161,22 @@ def gamut_map_linear_RGB(rgb: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np
 
     Returns
     -------
-    (mapped RGB in [0, 1] (..., 3), out_of_gamut mask (...) bool).
+    (mapped RGB in [0, 1] (..., 3), same float dtype as ``rgb``; out_of_gamut mask (...) bool).
     """
-    rgb = np.asarray(rgb, float)
-    Yc = np.clip(np.asarray(Y, float), 0.0, None)[..., None]
-    lo = rgb.min(axis=-1, keepdims=True)
+    rgb = np.array(rgb, dtype=np.result_type(rgb, np.float32))
+    flat, Yf = rgb.reshape(-1, 3), np.broadcast_to(np.asarray(Y, rgb.dtype), rgb.shape[:-1]).reshape(-1)
+    # column-wise min/max: numpy's axis=1 reduction over 3-element rows is ~30x slower
+    lo = np.minimum(np.minimum(flat[:, 0], flat[:, 1]), flat[:, 2])
+    hi = np.maximum(np.maximum(flat[:, 0], flat[:, 1]), flat[:, 2])
     neg = lo < 0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(neg, Yc / (Yc - lo), 1.0)  # fraction of chroma kept
-    t = np.clip(np.nan_to_num(t, nan=0.0), 0.0, 1.0)
-    mapped = Yc + t * (rgb - Yc)
-    out = neg[..., 0] | (rgb.max(axis=-1) > 1.0 + 1e-9)
-    return np.clip(mapped, 0.0, 1.0), out
+    out = neg | (hi > 1.0 + 1e-6)
+    if neg.any():  # desaturate only the few pixels that need it
+        Yc = np.clip(Yf[neg], 0.0, None)[:, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.nan_to_num(Yc / (Yc - lo[neg][:, None]), nan=0.0)
+        flat[neg] = Yc + np.clip(t, 0.0, 1.0) * (flat[neg] - Yc)
+    np.clip(flat, 0.0, 1.0, out=flat)
+    return rgb, out.reshape(rgb.shape[:-1])
 
 
 def XYZ_to_RGB_display(
@@ -180,25 +184,49 @@ def XYZ_to_RGB_display(
 ) -> tuple[np.ndarray, np.ndarray]:
     """XYZ (..., 3, 0–100) to *linear* display RGB in [0, 1] with the gamut policy.
 
-    ``adapt_from`` (white XYZ) chromatically adapts (CAT02) to the space's white first.
+    Float32 input stays float32 (images); ``adapt_from`` (white XYZ) chromatically
+    adapts (CAT02) to the space's white first.
 
     Returns
     -------
     (linear RGB (..., 3), out_of_gamut mask (...)).
     """
-    X = np.asarray(XYZ, float) / 100.0
+    X = np.asarray(XYZ)
+    dtype = np.float32 if X.dtype == np.float32 else np.float64
+    X = X.astype(dtype, copy=False)
+    M = XYZ_to_RGB_matrix(space) / 100.0
     if adapt_from is not None:
         sp = _rgb_space(space)
         w_dst = colour.xy_to_XYZ(sp.whitepoint)
         w_src = np.asarray(adapt_from, float) / np.asarray(adapt_from, float)[1]
-        X = colour.adaptation.chromatic_adaptation_VonKries(X, w_src, w_dst, transform="CAT02")
-    rgb = X @ XYZ_to_RGB_matrix(space).T
-    return gamut_map_linear_RGB(rgb, X[..., 1])
+        M = M @ colour.adaptation.matrix_chromatic_adaptation_VonKries(w_src, w_dst, "CAT02")
+    # np.dot on a 2-D view: matmul on (H, W, 3) stacks is ~10x slower for a 3x3 matrix
+    rgb = np.dot(X.reshape(-1, 3), M.T.astype(dtype)).reshape(X.shape)
+    return gamut_map_linear_RGB(rgb, X[..., 1] / 100.0)
+
+
+_ENCODE_LUT_SIZE = 65536  # 16-bit index: < 0.05 8-bit LSB error even on the linear toe
+
+
+@lru_cache(maxsize=1)
+def _encode_lut() -> np.ndarray:
+    x = np.linspace(0.0, 1.0, _ENCODE_LUT_SIZE)
+    lut = np.asarray(colour.models.eotf_inverse_sRGB(x), np.float32)
+    lut.setflags(write=False)
+    return lut
 
 
 def encode_sRGB(linear: np.ndarray) -> np.ndarray:
-    """sRGB transfer function (IEC 61966-2-1) on linear values in [0, 1]."""
-    return np.asarray(colour.models.eotf_inverse_sRGB(np.clip(linear, 0.0, 1.0)), float)
+    """sRGB transfer function (IEC 61966-2-1) on linear values in [0, 1].
+
+    Float32 images go through a 65 536-entry table of colour-science's curve (fast);
+    anything else through colour-science directly.
+    """
+    a = np.asarray(linear)
+    if a.dtype != np.float32:
+        return np.asarray(colour.models.eotf_inverse_sRGB(np.clip(a, 0.0, 1.0)), float)
+    idx = np.clip(a, 0.0, 1.0) * np.float32(_ENCODE_LUT_SIZE - 1)
+    return _encode_lut()[(idx + np.float32(0.5)).astype(np.uint16)]
 
 
 def decode_sRGB(encoded: np.ndarray) -> np.ndarray:
@@ -209,4 +237,5 @@ def decode_sRGB(encoded: np.ndarray) -> np.ndarray:
 def XYZ_to_sRGB8(XYZ: np.ndarray, space: str = "sRGB", adapt_from=None) -> np.ndarray:
     """XYZ (..., 3, 0–100) to 8-bit encoded RGB (..., 3) uint8 (sRGB curve; P3 uses it too)."""
     linear, _ = XYZ_to_RGB_display(XYZ, space, adapt_from)
-    return np.round(encode_sRGB(linear) * 255.0).astype(np.uint8)
+    enc = encode_sRGB(linear) * 255.0
+    return (enc + 0.5).astype(np.uint8)
