@@ -142,15 +142,26 @@ class BandModel:
         filters = bandpass_transmittance(wl, np.asarray(DEFAULT_CENTERS_NM), DEFAULT_FWHM_NM)
         H = _scale_to_white(illuminant(DEFAULT_LAMP, wl) * kaf8300_qe(wl) * filters)
         return cls(
-            H, wl, np.asarray(DEFAULT_CENTERS_NM), np.full(len(DEFAULT_CENTERS_NM), DEFAULT_FWHM_NM),
-            tuple(f"F{c:.0f}" for c in DEFAULT_CENTERS_NM), CameraNoise(),
+            H,
+            wl,
+            np.asarray(DEFAULT_CENTERS_NM),
+            np.full(len(DEFAULT_CENTERS_NM), DEFAULT_FWHM_NM),
+            tuple(f"F{c:.0f}" for c in DEFAULT_CENTERS_NM),
+            CameraNoise(),
             "xenon (Kinoton 75P) x 16 band-pass 400-700/20 nm FWHM 20 nm (Butterworth n=2.8, "
             "T=0.55) x KAF-8300 QE; per-band exposure: white = 0.5 full scale",
         )
 
     @classmethod
-    def gaussian(cls, centers_nm, fwhm_nm, wavelengths: np.ndarray = WAVELENGTHS,
-                 lamp=None, qe=None, noise: CameraNoise | None = None) -> BandModel:
+    def gaussian(
+        cls,
+        centers_nm,
+        fwhm_nm,
+        wavelengths: np.ndarray = WAVELENGTHS,
+        lamp=None,
+        qe=None,
+        noise: CameraNoise | None = None,
+    ) -> BandModel:
         """Gaussian bands (× optional lamp and QE arrays (M,), or lamp an illuminant spec)."""
         wl = np.asarray(wavelengths, dtype=float)
         c = np.atleast_1d(np.asarray(centers_nm, dtype=float))
@@ -160,12 +171,26 @@ class BandModel:
         sigma = w[:, None] / (2.0 * np.sqrt(2.0 * np.log(2.0)))
         rows = np.exp(-0.5 * ((wl[None, :] - c[:, None]) / sigma) ** 2)
         rows = rows * _spectral_factor(lamp, wl, "lamp") * _spectral_factor(qe, wl, "qe")
-        return cls(_scale_to_white(rows), wl, c, w, tuple(f"G{x:.0f}" for x in c), noise,
-                   f"{c.size} Gaussian bands")
+        return cls(
+            _scale_to_white(rows),
+            wl,
+            c,
+            w,
+            tuple(f"G{x:.0f}" for x in c),
+            noise,
+            f"{c.size} Gaussian bands",
+        )
 
     @classmethod
-    def gaussian_set(cls, n: int, lo: float = 400.0, hi: float = 700.0, fwhm_nm: float | None = None,
-                     wavelengths: np.ndarray = WAVELENGTHS, **kwargs) -> BandModel:
+    def gaussian_set(
+        cls,
+        n: int,
+        lo: float = 400.0,
+        hi: float = 700.0,
+        fwhm_nm: float | None = None,
+        wavelengths: np.ndarray = WAVELENGTHS,
+        **kwargs,
+    ) -> BandModel:
         """n Gaussian bands evenly spread over [lo, hi]; FWHM defaults to the spacing."""
         if int(n) < 1:
             raise SpectralError(f"need at least one band, got n={n}")
@@ -178,11 +203,20 @@ class BandModel:
         """A spectroradiometer: one band per grid sample, c = f (not scaled)."""
         wl = np.asarray(wavelengths, dtype=float)
         step = np.gradient(wl) if wl.size > 1 else np.ones(1)
-        return cls(np.eye(wl.size), wl, wl, step, tuple(f"{x:g} nm" for x in wl), None,
-                   "identity (spectroradiometer)")
+        return cls(
+            np.eye(wl.size),
+            wl,
+            wl,
+            step,
+            tuple(f"{x:g} nm" for x in wl),
+            None,
+            "identity (spectroradiometer)",
+        )
 
     @classmethod
-    def from_rgb_camera(cls, name_or_csv: str | Path, wavelengths: np.ndarray = WAVELENGTHS) -> BandModel:
+    def from_rgb_camera(
+        cls, name_or_csv: str | Path, wavelengths: np.ndarray = WAVELENGTHS
+    ) -> BandModel:
         """An RGB camera: colour's MSDS_CAMERA_SENSITIVITIES, a bundled camera
         (:data:`RGB_CAMERA_FILES`) or a CSV (wavelength, r, g, b[, ...]; header optional).
 
@@ -197,20 +231,35 @@ class BandModel:
         if np.any(rows.sum(axis=1) <= 0):
             raise SpectralError(f"camera {name_or_csv}: a channel has no sensitivity on the grid")
         centers = (rows * wl).sum(axis=1) / rows.sum(axis=1)
-        return cls(_scale_to_white(rows), wl, centers, _fwhm_of(rows, wl), tuple(names), None,
-                   f"RGB camera {name_or_csv}")
+        return cls(
+            _scale_to_white(rows),
+            wl,
+            centers,
+            _fwhm_of(rows, wl),
+            tuple(names),
+            None,
+            f"RGB camera {name_or_csv}",
+        )
 
     # --- JSON ---------------------------------------------------------------
 
     def to_json(self, path: str | Path) -> None:
         """Write the model as JSON (format in docs/formats.md, "Band model (JSON)")."""
         doc = {
-            "format": JSON_FORMAT, "version": JSON_VERSION, "description": self.description,
+            "format": JSON_FORMAT,
+            "version": JSON_VERSION,
+            "description": self.description,
             "noise": None if self.noise is None else self.noise.to_dict(),
             "bands": [
-                {"name": n, "center_nm": float(c), "fwhm_nm": float(w),
-                 "sensitivity": np.column_stack([self.wavelengths, row]).tolist()}
-                for n, c, w, row in zip(self.names, self.centers_nm, self.fwhm_nm, self.H)
+                {
+                    "name": n,
+                    "center_nm": float(c),
+                    "fwhm_nm": float(w),
+                    "sensitivity": np.column_stack([self.wavelengths, row]).tolist(),
+                }
+                for n, c, w, row in zip(
+                    self.names, self.centers_nm, self.fwhm_nm, self.H, strict=True
+                )
             ],
         }
         Path(path).write_text(json.dumps(doc, indent=1))
@@ -223,8 +272,14 @@ class BandModel:
         return cls(**parse_band_json(path))
 
 
-def bandpass_transmittance(wavelengths, centers_nm, fwhm_nm, peak: float = FILTER_PEAK,
-                           order: float = FILTER_ORDER, blocking: float = FILTER_BLOCKING) -> np.ndarray:
+def bandpass_transmittance(
+    wavelengths,
+    centers_nm,
+    fwhm_nm,
+    peak: float = FILTER_PEAK,
+    order: float = FILTER_ORDER,
+    blocking: float = FILTER_BLOCKING,
+) -> np.ndarray:
     """Butterworth-like interference filter transmittance (0–1).
 
     Parameters

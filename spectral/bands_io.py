@@ -28,7 +28,11 @@ def rgb_camera_sensitivities(name_or_csv: str | Path) -> tuple[list[str], np.nda
     key = str(name_or_csv)
     if key in colour.MSDS_CAMERA_SENSITIVITIES:
         msds = colour.MSDS_CAMERA_SENSITIVITIES[key]
-        return list(msds.labels), np.asarray(msds.wavelengths, float), np.asarray(msds.values, float).T
+        return (
+            list(msds.labels),
+            np.asarray(msds.wavelengths, float),
+            np.asarray(msds.values, float).T,
+        )
     if key in RGB_CAMERA_FILES:
         import resources
 
@@ -36,7 +40,9 @@ def rgb_camera_sensitivities(name_or_csv: str | Path) -> tuple[list[str], np.nda
     path = Path(key)
     if not path.is_file():
         known = [*colour.MSDS_CAMERA_SENSITIVITIES, *RGB_CAMERA_FILES]
-        raise SpectralError(f"unknown RGB camera {key!r}: not a file, and not one of {', '.join(known)}")
+        raise SpectralError(
+            f"unknown RGB camera {key!r}: not a file, and not one of {', '.join(known)}"
+        )
     return read_multicolumn_csv(path)
 
 
@@ -50,7 +56,9 @@ def read_multicolumn_csv(path: str | Path) -> tuple[list[str], np.ndarray, np.nd
     path = Path(path)
     header, rows = None, []
     for number, line in enumerate(path.read_text().splitlines(), start=1):
-        fields = [f.strip() for f in line.split("#", 1)[0].replace(";", ",").replace("\t", ",").split(",")]
+        fields = [
+            f.strip() for f in line.split("#", 1)[0].replace(";", ",").replace("\t", ",").split(",")
+        ]
         fields = [f for f in fields if f]
         if not fields:
             continue
@@ -61,10 +69,15 @@ def read_multicolumn_csv(path: str | Path) -> tuple[list[str], np.ndarray, np.nd
                 raise SpectralError(f"{path.name}: line {number} is not numeric: {line!r}") from exc
             header = fields
     if not rows or len({len(r) for r in rows}) != 1 or len(rows[0]) < 2:
-        raise SpectralError(f"{path.name}: need rows of 'wavelength, value[, value ...]' of equal length")
+        raise SpectralError(
+            f"{path.name}: need rows of 'wavelength, value[, value ...]' of equal length"
+        )
     arr = np.asarray(rows, dtype=float)
-    names = header[1:] if header is not None and len(header) == arr.shape[1] else [
-        f"c{i}" for i in range(1, arr.shape[1])]
+    names = (
+        header[1:]
+        if header is not None and len(header) == arr.shape[1]
+        else [f"c{i}" for i in range(1, arr.shape[1])]
+    )
     wl, values = validate_spectrum(arr[:, 0], arr[:, 1:].T, what=path.name)
     return names, wl, values
 
@@ -88,17 +101,24 @@ def parse_band_json(path: str | Path) -> dict:
         try:
             arr = np.asarray(band["sensitivity"], dtype=float)
         except (KeyError, TypeError, ValueError) as exc:
-            raise SpectralError(f"{path.name}: band {i} needs 'sensitivity' [[nm, value], ...]") from exc
+            raise SpectralError(
+                f"{path.name}: band {i} needs 'sensitivity' [[nm, value], ...]"
+            ) from exc
         if arr.ndim != 2 or arr.shape[1] != 2:
-            raise SpectralError(f"{path.name}: band {i} sensitivity has shape {arr.shape}, expected (K, 2)")
+            raise SpectralError(
+                f"{path.name}: band {i} sensitivity has shape {arr.shape}, expected (K, 2)"
+            )
         wl, v = validate_spectrum(arr[:, 0], arr[:, 1], what=f"{path.name} band {i}")
         if grid is not None and (wl.shape != grid.shape or not np.allclose(wl, grid)):
-            raise SpectralError(f"{path.name}: band {i} is on a different wavelength grid than band 0")
+            raise SpectralError(
+                f"{path.name}: band {i} is on a different wavelength grid than band 0"
+            )
         grid = wl
         rows.append(v)
     noise = doc.get("noise")
     return {
-        "H": np.stack(rows), "wavelengths": grid,
+        "H": np.stack(rows),
+        "wavelengths": grid,
         "centers_nm": [float(b.get("center_nm", np.nan)) for b in bands],
         "fwhm_nm": [float(b.get("fwhm_nm", np.nan)) for b in bands],
         "names": [str(b.get("name", f"band{i}")) for i, b in enumerate(bands)],

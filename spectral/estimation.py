@@ -32,8 +32,9 @@ RCOND = 1e-12
 DEFAULT_SIGNAL = 0.5  # mid-scale, for camera-noise models
 
 
-def wiener_matrix(H, prior=DEFAULT_PRIOR, noise=1e-4, wavelengths: np.ndarray = WAVELENGTHS,
-                  signal=DEFAULT_SIGNAL) -> np.ndarray:
+def wiener_matrix(
+    H, prior=DEFAULT_PRIOR, noise=1e-4, wavelengths: np.ndarray = WAVELENGTHS, signal=DEFAULT_SIGNAL
+) -> np.ndarray:
     """Wiener estimation matrix G = R Hᵀ (H R Hᵀ + Rn)⁻¹.
 
     Parameters
@@ -75,7 +76,9 @@ def noise_covariance(noise, H: np.ndarray, R: np.ndarray, signal=DEFAULT_SIGNAL)
     elif Rn.shape == (n,):
         Rn = np.diag(Rn)
     if Rn.shape != (n, n) or not np.all(np.isfinite(Rn)):
-        raise SpectralError(f"noise covariance must be finite, scalar, ({n},) or ({n}, {n}); got {Rn.shape}")
+        raise SpectralError(
+            f"noise covariance must be finite, scalar, ({n},) or ({n}, {n}); got {Rn.shape}"
+        )
     if np.any(np.diag(Rn) < 0):
         raise SpectralError(f"noise variance must be >= 0, got min {np.diag(Rn).min():g}")
     return Rn
@@ -109,9 +112,10 @@ def tikhonov_matrix(H, lam: float = 1e-3, wavelengths: np.ndarray = WAVELENGTHS,
     return _solve_sym(A, H, "tikhonov").T
 
 
-def pca_matrix(H, prior=DEFAULT_PRIOR, k: int | None = None, wavelengths: np.ndarray = WAVELENGTHS,
-               **_) -> np.ndarray:
-    """Basis estimator G = B (H B)⁺, B the k (default min(N, 8)) leading eigenvectors of the prior."""
+def pca_matrix(
+    H, prior=DEFAULT_PRIOR, k: int | None = None, wavelengths: np.ndarray = WAVELENGTHS, **_
+) -> np.ndarray:
+    """Basis estimator G = B (H B)⁺; B: the k (default min(N, 8)) leading prior eigenvectors."""
     H = _check_H(H, wavelengths)
     k = min(H.shape[0], 8) if k is None else int(k)
     if not 1 <= k <= H.shape[1]:
@@ -120,7 +124,9 @@ def pca_matrix(H, prior=DEFAULT_PRIOR, k: int | None = None, wavelengths: np.nda
     return B @ _lstsq_inverse(H @ B, "pca")
 
 
-def _wiener_entry(H, prior=DEFAULT_PRIOR, noise=1e-4, wavelengths=WAVELENGTHS, signal=DEFAULT_SIGNAL, **_):
+def _wiener_entry(
+    H, prior=DEFAULT_PRIOR, noise=1e-4, wavelengths=WAVELENGTHS, signal=DEFAULT_SIGNAL, **_
+):
     return wiener_matrix(H, prior, noise, wavelengths, signal)
 
 
@@ -138,7 +144,9 @@ def estimation_matrix(method: str, H, **params) -> np.ndarray:
     try:
         estimator = ESTIMATORS[method]
     except KeyError:
-        raise SpectralError(f"unknown estimator {method!r}; known: {', '.join(ESTIMATORS)}") from None
+        raise SpectralError(
+            f"unknown estimator {method!r}; known: {', '.join(ESTIMATORS)}"
+        ) from None
     return estimator(H, **params)
 
 
@@ -181,16 +189,23 @@ def _solve_sym(A: np.ndarray, B: np.ndarray, what: str) -> np.ndarray:
     return X
 
 
-def simulate_signals(H, reflectances, noise: CameraNoise | None, rng: np.random.Generator) -> np.ndarray:
-    """Camera signals c = H f + Gaussian noise of the camera model (K, N) for reflectances (K, M)."""
+def simulate_signals(
+    H, reflectances, noise: CameraNoise | None, rng: np.random.Generator
+) -> np.ndarray:
+    """Signals c = H f + Gaussian camera noise, (K, N), for reflectances (K, M)."""
     c = np.atleast_2d(np.asarray(reflectances, dtype=float)) @ np.asarray(H, dtype=float).T
     if noise is None:
         return c
     return c + rng.standard_normal(c.shape) * np.sqrt(noise.variance(c))
 
 
-def estimate_error(reflectances, estimates, illuminant, wavelengths: np.ndarray = WAVELENGTHS,
-                   observer: str | None = None) -> dict:
+def estimate_error(
+    reflectances,
+    estimates,
+    illuminant,
+    wavelengths: np.ndarray = WAVELENGTHS,
+    observer: str | None = None,
+) -> dict:
     """Colour and spectral error of estimated reflectances (K, M) against the true ones (K, M).
 
     Returns
@@ -201,18 +216,37 @@ def estimate_error(reflectances, estimates, illuminant, wavelengths: np.ndarray 
     from spectral import colorimetry
     from spectral.illuminants import illuminant as load_illuminant
 
-    F, F_hat = np.atleast_2d(np.asarray(reflectances, float)), np.atleast_2d(np.asarray(estimates, float))
-    S = load_illuminant(illuminant, wavelengths) if isinstance(illuminant, str) else np.asarray(illuminant, float)
+    F, F_hat = (
+        np.atleast_2d(np.asarray(reflectances, float)),
+        np.atleast_2d(np.asarray(estimates, float)),
+    )
+    S = (
+        load_illuminant(illuminant, wavelengths)
+        if isinstance(illuminant, str)
+        else np.asarray(illuminant, float)
+    )
     obs = colorimetry.DEFAULT_OBSERVER if observer is None else observer
     white = colorimetry.illuminant_white_XYZ(S, wavelengths, obs)
-    dE = colorimetry.delta_E00_XYZ(colorimetry.reflectance_to_XYZ(F, S, wavelengths, obs),
-                                   colorimetry.reflectance_to_XYZ(F_hat, S, wavelengths, obs), white)
-    return {"mean_dE00": float(np.mean(dE)), "max_dE00": float(np.max(dE)),
-            "rms": float(np.sqrt(np.mean((F_hat - F) ** 2)))}
+    dE = colorimetry.delta_E00_XYZ(
+        colorimetry.reflectance_to_XYZ(F, S, wavelengths, obs),
+        colorimetry.reflectance_to_XYZ(F_hat, S, wavelengths, obs),
+        white,
+    )
+    return {
+        "mean_dE00": float(np.mean(dE)),
+        "max_dE00": float(np.max(dE)),
+        "rms": float(np.sqrt(np.mean((F_hat - F) ** 2))),
+    }
 
 
-def training_error(G, H, reflectances, illuminant, wavelengths: np.ndarray = WAVELENGTHS,
-                   observer: str | None = None) -> dict:
+def training_error(
+    G,
+    H,
+    reflectances,
+    illuminant,
+    wavelengths: np.ndarray = WAVELENGTHS,
+    observer: str | None = None,
+) -> dict:
     """Noise-free error of G on known reflectances (the GUI shows it).
 
     Parameters
@@ -227,7 +261,10 @@ def training_error(G, H, reflectances, illuminant, wavelengths: np.ndarray = WAV
     """
     from spectral.priors import reflectance_set
 
-    F = reflectance_set(reflectances, wavelengths) if isinstance(reflectances, str) else np.atleast_2d(
-        np.asarray(reflectances, dtype=float))
+    F = (
+        reflectance_set(reflectances, wavelengths)
+        if isinstance(reflectances, str)
+        else np.atleast_2d(np.asarray(reflectances, dtype=float))
+    )
     F_hat = (F @ np.asarray(H, float).T) @ np.asarray(G, float).T
     return estimate_error(F, F_hat, illuminant, wavelengths, observer)

@@ -194,7 +194,9 @@ def _read_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
             rows.append((float(fields[0]), float(fields[1])))
         except (ValueError, IndexError) as exc:
             if rows:  # only a first line may be a header
-                raise SpectralError(f"{path.name}: line {number} is not 'wavelength, value': {line!r}") from exc
+                raise SpectralError(
+                    f"{path.name}: line {number} is not 'wavelength, value': {line!r}"
+                ) from exc
     if not rows:
         raise SpectralError(f"{path.name}: no (wavelength, value) rows found")
     arr = np.asarray(rows, dtype=float)
@@ -212,7 +214,9 @@ def _read_json(path: Path) -> tuple[np.ndarray, np.ndarray]:
     try:
         arr = np.asarray(pairs, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise SpectralError(f"{path.name}: 'data' must be a list of [wavelength, value] pairs") from exc
+        raise SpectralError(
+            f"{path.name}: 'data' must be a list of [wavelength, value] pairs"
+        ) from exc
     if arr.ndim != 2 or arr.shape[1] != 2:
         raise SpectralError(
             f"{path.name}: expected {{'wavelengths': [...], 'values': [...]}} or a list of "
@@ -234,5 +238,7 @@ def _read_spdx(path: Path) -> tuple[np.ndarray, np.ndarray]:
         wl = [float(e.attrib["wavelength"]) for e in points]
         values = [float(e.text) for e in points]
     except (KeyError, TypeError, ValueError) as exc:
-        raise SpectralError(f"{path.name}: SpectralData needs a numeric wavelength and value") from exc
+        raise SpectralError(
+            f"{path.name}: SpectralData needs a numeric wavelength and value"
+        ) from exc
     return np.asarray(wl), np.asarray(values)

@@ -41,7 +41,10 @@ DEFAULT_PRIOR = "ohta"
 
 def _sds(collection) -> list[tuple[np.ndarray, np.ndarray]]:
     """(wavelengths, values) per sample: samples of one set may differ in range."""
-    return [(np.asarray(sd.wavelengths, float), np.asarray(sd.values, float)) for sd in collection.values()]
+    return [
+        (np.asarray(sd.wavelengths, float), np.asarray(sd.values, float))
+        for sd in collection.values()
+    ]
 
 
 def _colourchecker(name: str):
@@ -86,8 +89,12 @@ def _reflectances(name: str, grid: tuple[float, ...]) -> np.ndarray:
     if name in REFLECTANCE_SETS:
         with warnings.catch_warnings():  # documented end-value extension of built-in sets
             warnings.simplefilter("ignore", SpectralWarning)
-            return np.stack([resample(src_wl, values, wl, what=f"reflectance set {name!r}")
-                             for src_wl, values in REFLECTANCE_SETS[name]()])
+            return np.stack(
+                [
+                    resample(src_wl, values, wl, what=f"reflectance set {name!r}")
+                    for src_wl, values in REFLECTANCE_SETS[name]()
+                ]
+            )
     if os.path.isfile(name):
         from spectral.bands_io import read_multicolumn_csv
 
@@ -107,7 +114,9 @@ def second_moment(reflectances: np.ndarray) -> np.ndarray:
     return F.T @ F / F.shape[0]
 
 
-def markov(rho: float, wavelengths: np.ndarray = WAVELENGTHS, scale: float = MARKOV_SCALE) -> np.ndarray:
+def markov(
+    rho: float, wavelengths: np.ndarray = WAVELENGTHS, scale: float = MARKOV_SCALE
+) -> np.ndarray:
     """First-order Markov prior σ² ρ^|i−j| (M, M), ρ in [0, 1) per grid sample."""
     if not 0.0 <= rho < 1.0:
         raise SpectralError(f"markov prior: rho must be in [0, 1), got {rho:g}")
@@ -127,7 +136,7 @@ PRIORS["markov:0.99"] = lambda wavelengths=WAVELENGTHS: markov(0.99, wavelengths
 
 
 def prior_names() -> list[str]:
-    """Prior names for the GUI (registry keys; any ``markov:<rho>``, ``a+b`` or CSV path works too)."""
+    """Prior names for the GUI (registry keys; ``markov:<rho>``, ``a+b``, CSV paths work too)."""
     return list(PRIORS)
 
 
@@ -142,7 +151,9 @@ def prior_covariance(name, wavelengths: np.ndarray = WAVELENGTHS) -> np.ndarray:
     if not isinstance(name, (str, os.PathLike)):
         R = np.asarray(name, dtype=float)
         if R.shape != (wl.size, wl.size) or not np.all(np.isfinite(R)):
-            raise SpectralError(f"prior matrix must be finite, shape {(wl.size, wl.size)}, got {R.shape}")
+            raise SpectralError(
+                f"prior matrix must be finite, shape {(wl.size, wl.size)}, got {R.shape}"
+            )
         return R
     key = os.fspath(name)
     if key in PRIORS:

@@ -29,7 +29,9 @@ def vmsc_matrix(H_v, G_src) -> np.ndarray:
     """(N_v, N_src) matrix H_v G_src mapping source-device signals to virtual-camera signals."""
     Hv, G = _H(H_v), np.asarray(G_src, dtype=float)
     if G.ndim != 2 or G.shape[0] != Hv.shape[1]:
-        raise SpectralError(f"G_src must be ({Hv.shape[1]}, N_src) to match H_v {Hv.shape}, got {G.shape}")
+        raise SpectralError(
+            f"G_src must be ({Hv.shape[1]}, N_src) to match H_v {Hv.shape}, got {G.shape}"
+        )
     return Hv @ G
 
 
@@ -43,7 +45,7 @@ def to_bands(H_v, G_src, c_src) -> np.ndarray:
 
 
 def spectra_to_bands(H_v, s) -> np.ndarray:
-    """Virtual-camera signals (..., N_v) of spectra s (..., M) (reflectance or relative radiance)."""
+    """Virtual-camera signals (..., N_v) of spectra s (..., M) (reflectance, relative radiance)."""
     Hv, s = _H(H_v), np.asarray(s, dtype=float)
     if s.shape[-1] != Hv.shape[1]:
         raise SpectralError(f"spectra have {s.shape[-1]} samples, H_v expects {Hv.shape[1]}")

@@ -11,7 +11,7 @@ from spectral import BandModel, CameraNoise, SpectralError
 from spectral.bands import WHITE_SIGNAL, bandpass_transmittance, kaf8300_qe
 
 WL = spectral.WAVELENGTHS
-SCAN_RMS_TOL = 0.005      # rms residual of the shape model fitted to a scan (transmission 0-1)
+SCAN_RMS_TOL = 0.005  # rms residual of the shape model fitted to a scan (transmission 0-1)
 THORLABS_CWL_TOL_NM = 2.0  # Thorlabs' tolerances for FB-10 filters: CWL ±2 nm, FWHM 10 ±2 nm
 THORLABS_FWHM_TOL_NM = 2.0
 
@@ -37,8 +37,11 @@ def test_default_on_a_1nm_grid_has_20nm_fwhm():
 
 @pytest.mark.parametrize("name", ["FB450-10", "FB550-10", "FB650-10"])
 def test_filter_shape_model_fits_thorlabs_scans(shared_data, name):
-    data = np.genfromtxt(shared_data / "spectral" / "thorlabs_filters_thor2" / f"{name}_transmission.csv",
-                         delimiter=",", skip_header=2)
+    data = np.genfromtxt(
+        shared_data / "spectral" / "thorlabs_filters_thor2" / f"{name}_transmission.csv",
+        delimiter=",",
+        skip_header=2,
+    )
     keep = (data[:, 0] >= 380) & (data[:, 0] <= 780)
     wl, T = data[keep, 0], data[keep, 1] / 100.0
     nominal = float(name[2:5])

@@ -1,4 +1,4 @@
-"""Estimators: Wiener reproduces in-span spectra, stays finite where methods fail, reaches the accuracy target."""
+"""Estimators: in-span reproduction, stability where methods fail, the accuracy target."""
 
 from __future__ import annotations
 
@@ -88,7 +88,11 @@ def test_no_warning_in_the_default_well_posed_case(default_bands):
 def test_rank_deficient_H_warns_with_condition_number_and_stays_bounded(default_bands, method):
     H = np.vstack([default_bands.H, default_bands.H[:3]])  # duplicated filters
     with pytest.warns(SpectralWarning, match=r"condition number \S+"):
-        G = estimation_matrix(method, H, noise=0.0) if method == "wiener" else estimation_matrix(method, H)
+        G = (
+            estimation_matrix(method, H, noise=0.0)
+            if method == "wiener"
+            else estimation_matrix(method, H)
+        )
     err = training_error(G, H, "tcs", "D65")
     assert np.all(np.isfinite(G)) and err["rms"] < BOUNDED_RMS and err["mean_dE00"] < 1.0
 
@@ -138,8 +142,9 @@ def test_snr_noise_matches_definition(default_bands):
     H = default_bands.H
     R = spectral.prior_covariance("ohta")
     power = np.trace(H @ R @ H.T) / 16
-    np.testing.assert_allclose(wiener_matrix(H, "ohta", "snr:30"), wiener_matrix(H, "ohta", power / 1e3),
-                               rtol=1e-10)
+    np.testing.assert_allclose(
+        wiener_matrix(H, "ohta", "snr:30"), wiener_matrix(H, "ohta", power / 1e3), rtol=1e-10
+    )
 
 
 @pytest.mark.parametrize("bad", ["snr:x", "db:30", np.ones((3, 3)), -np.ones(16)])
@@ -168,5 +173,53 @@ def test_wiener_uses_the_formula(default_bands):
 
 def test_tikhonov_tends_to_pinv(default_bands):
     H = default_bands.H
-    np.testing.assert_allclose(estimation_matrix("tikhonov", H, lam=1e-12), estimation_matrix("pinv", H),
-                               atol=1e-6)
+    np.testing.assert_allclose(
+        estimation_matrix("tikhonov", H, lam=1e-12), estimation_matrix("pinv", H), atol=1e-6
+    )
+
+
+def test_error_helpers(default_bands):
+    b = default_bands
+    F = reflectance_set("vs")
+    assert np.array_equal(simulate_signals(b.H, F, None, np.random.default_rng(0)), F @ b.H.T)
+    c1 = simulate_signals(b.H, F, b.noise, np.random.default_rng(3))
+    c2 = simulate_signals(b.H, F, b.noise, np.random.default_rng(3))
+    np.testing.assert_array_equal(c1, c2)  # seeded
+    exact = estimate_error(F, F, "D65")
+    assert exact == {"mean_dE00": 0.0, "max_dE00": 0.0, "rms": 0.0}
+    G = wiener_matrix(b.H, "ohta", 0.0)
+    err = training_error(G, b.H, F, spectral.illuminant("A"))
+    assert (
+        set(err) == {"mean_dE00", "max_dE00", "rms"} and 0 < err["mean_dE00"] <= err["max_dE00"] < 1
+    )
+
+
+# NOTES.md: 2 LSB of 12-bit noise, ColorChecker prior, independent set: ~0.06 mean / 0.3 max.
+NOTES_MEAN_DE00, NOTES_MAX_DE00 = 0.15, 0.5  # "much worse means a bug"
+LSB_12BIT = 1.0 / 4096
+
+
+def _two_lsb_signals(H, F, rng):
+    c = F @ H.T
+    return c + rng.normal(scale=2 * LSB_12BIT, size=c.shape)
+
+
+def test_two_lsb_noise_matches_the_notes_figure(default_bands):
+    H = default_bands.H
+    F = reflectance_set("tcs+vs")
+    G = wiener_matrix(H, "ohta", (2 * LSB_12BIT) ** 2)
+    err = estimate_error(F, _two_lsb_signals(H, F, np.random.default_rng(2)) @ G.T, "D65")
+    assert err["mean_dE00"] <= NOTES_MEAN_DE00 and err["max_dE00"] <= NOTES_MAX_DE00
+
+
+def test_leave_one_out_ohta_two_lsb(default_bands):
+    H = default_bands.H
+    F = reflectance_set("ohta")
+    rng = np.random.default_rng(4)
+    estimates = []
+    for i in range(F.shape[0]):
+        R = np.delete(F, i, axis=0)
+        G = wiener_matrix(H, R.T @ R / R.shape[0], (2 * LSB_12BIT) ** 2)
+        estimates.append(_two_lsb_signals(H, F[i : i + 1], rng) @ G.T)
+    err = estimate_error(F, np.vstack(estimates), "D65")
+    assert err["mean_dE00"] <= ACCURACY_MEAN_DE00 and err["max_dE00"] <= ACCURACY_MAX_DE00

@@ -46,7 +46,9 @@ def test_daylight_formula_reproduces_D65():
     assert 6500 * DAYLIGHT_CCT_FACTOR == pytest.approx(6504, abs=0.5)
 
 
-@pytest.mark.parametrize("bad", ["blackbody:50", "D:3000", "D:abc", "no-such-light", "blackbody:nan"])
+@pytest.mark.parametrize(
+    "bad", ["blackbody:50", "D:3000", "D:abc", "no-such-light", "blackbody:nan"]
+)
 def test_bad_specs_raise(bad):
     with pytest.raises(SpectralError):
         illuminant(bad)
@@ -61,7 +63,9 @@ def test_other_grids_and_copies():
 
 
 def _write_csv(path, wl, values, header=True):
-    lines = (["wavelength,value"] if header else []) + [f"{w},{v}" for w, v in zip(wl, values)]
+    lines = (["wavelength,value"] if header else []) + [
+        f"{w},{v}" for w, v in zip(wl, values, strict=True)
+    ]
     path.write_text("\n".join(lines))
     return path
 
@@ -85,10 +89,14 @@ def test_json_forms_round_trip(tmp_path):
 
 def test_spdx_round_trip_with_colour_writer(tmp_path):
     ref = illuminant("D50")
-    sd = colour.SpectralDistribution(dict(zip(WL, ref * 2.0)))
+    sd = colour.SpectralDistribution(dict(zip(WL, ref * 2.0, strict=True)))
     tm = colour.SpectralDistribution_IESTM2714(
-        path=str(tmp_path / "d50.spdx"), header=colour.io.Header_IESTM2714(manufacturer="test"),
-        spectral_quantity="relative", data=sd.values, domain=sd.wavelengths)
+        path=str(tmp_path / "d50.spdx"),
+        header=colour.io.Header_IESTM2714(manufacturer="test"),
+        spectral_quantity="relative",
+        data=sd.values,
+        domain=sd.wavelengths,
+    )
     tm.write()
     np.testing.assert_allclose(illuminant(tmp_path / "d50.spdx"), ref, rtol=REL_TOL)
 
@@ -130,3 +138,25 @@ def test_default_names_do_not_warn():
         warnings.simplefilter("error")
         for name in ("D65", "A", "Kinoton 75P", "FL11", "LED-B1"):
             illuminant(name)
+
+
+def test_narrow_line_is_normalised_to_its_peak(tmp_path):
+    # no power at 560 nm: fall back to peak 1 rather than dividing by ~0
+    path = _write_csv(tmp_path / "laser.csv", [380, 630, 632, 634, 780], [0, 0, 5, 0, 0])
+    spd = illuminant(path, spectral.make_grid(380, 780, 1))
+    assert spd.max() == pytest.approx(1.0) and np.all(np.isfinite(spd))
+
+
+def test_all_zero_file_raises(tmp_path):
+    with pytest.raises(SpectralError, match="no power"):
+        illuminant(_write_csv(tmp_path / "zero.csv", [380, 780], [0, 0]))
+
+
+def test_edited_file_is_reread(tmp_path):
+    path = _write_csv(tmp_path / "s.csv", WL, np.ones(WL.size))
+    first = illuminant(path)
+    _write_csv(path, WL, WL / 560.0)
+    import os
+
+    os.utime(path, (1, 1))  # a distinct modification time, without sleeping
+    assert not np.allclose(illuminant(path), first)

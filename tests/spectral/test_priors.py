@@ -7,7 +7,14 @@ import pytest
 
 import spectral
 from spectral import SpectralError
-from spectral.priors import MARKOV_SCALE, markov, prior_covariance, prior_names, reflectance_set, second_moment
+from spectral.priors import (
+    MARKOV_SCALE,
+    markov,
+    prior_covariance,
+    prior_names,
+    reflectance_set,
+    second_moment,
+)
 
 WL = spectral.WAVELENGTHS
 SYM_TOL = 1e-12
@@ -46,7 +53,7 @@ def test_markov():
 def test_user_csv(tmp_path):
     F = reflectance_set("vs")
     rows = ["nm," + ",".join(f"s{i}" for i in range(F.shape[0]))]
-    rows += [f"{w}," + ",".join(f"{v:.9g}" for v in col) for w, col in zip(WL, F.T)]
+    rows += [f"{w}," + ",".join(f"{v:.9g}" for v in col) for w, col in zip(WL, F.T, strict=True)]
     path = tmp_path / "train.csv"
     path.write_text("\n".join(rows))
     np.testing.assert_allclose(prior_covariance(str(path)), second_moment(F), rtol=1e-7)
