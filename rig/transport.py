@@ -77,12 +77,14 @@ class Transport:
         Bounds of :meth:`reconnect`.
     history : int
         Number of exchanges kept in :attr:`history`.
+    opener : callable() -> pyserial-like object, optional
+        Replaces ``serial.serial_for_url`` (scripted ports in tests, custom adapters).
     """
 
     def __init__(self, url: str, settings: dict | None = None, *, eol: bytes = b"\r\n",
                  read_eol: bytes | None = None, timeout: float = DEFAULT_TIMEOUT_S,
                  reconnect_attempts: int = 20, reconnect_delay_s: float = 0.05,
-                 history: int = 2000):
+                 history: int = 2000, opener=None):
         self.url = url
         self.settings = dict(settings or {})
         self.eol = eol
@@ -93,6 +95,8 @@ class Transport:
         self.history: collections.deque[Exchange] = collections.deque(maxlen=history)
         self.stats = TransportStats()
         self.last_sent: bytes | None = None
+        self._opener = opener or (
+            lambda: serial.serial_for_url(self.url, timeout=self.timeout, **self.settings))
         self._ser: serial.SerialBase | None = None
         self.open()
 
@@ -100,7 +104,7 @@ class Transport:
     def open(self) -> None:
         """Open the port (again); raises :class:`PortLost` if it cannot be opened."""
         try:
-            self._ser = serial.serial_for_url(self.url, timeout=self.timeout, **self.settings)
+            self._ser = self._opener()
         except (serial.SerialException, OSError, ValueError) as exc:
             raise PortLost(f"cannot open {self.url}: {exc}") from exc
 

@@ -18,6 +18,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import numpy as np
+
 from rig.errors import (
     DeviceBusy,
     DeviceRejected,
@@ -173,9 +175,9 @@ class Shot702:
 
     # -- motion -------------------------------------------------------------------------
     def _pulses(self, axis: Axis, deg) -> list[int]:
-        values = deg if axis == "W" else (deg,)
-        k = (0, 1) if axis == "W" else (int(axis) - 1,)
-        if axis not in (1, 2, "W") or len(values) != len(k):
+        values = tuple(np.atleast_1d(np.asarray(deg, dtype=float))) if axis == "W" else (deg,)
+        k = (0, 1) if axis == "W" else (int(axis) - 1,) if axis in (1, 2) else ()
+        if not k or len(values) != len(k):
             raise RigError(f"axis must be 1, 2 or 'W' with two angles, got {axis!r}, {deg!r}")
         return [int(round(v * self.ppd[i])) for v, i in zip(values, k, strict=True)]
 

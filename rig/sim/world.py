@@ -53,8 +53,8 @@ class SimWorld:
         self.geometry = geometry or stage_to_sample_angles
         self.clock = clock or SimClock(1000.0)
         self.timing = timing or TimingModel()
-        self.bands = bands if bands is not None else spectral.BandModel.default(wavelengths)
-        self.wavelengths = np.asarray(self.bands.wavelengths, float)
+        self._bands = bands
+        self._band_grid = np.asarray(wavelengths, float)
         self.lamp_drift = lamp_drift or LampDrift()
         self.lamp_irradiance = float(lamp_irradiance)
         self.lamp_on = True
@@ -62,6 +62,17 @@ class SimWorld:
         # axis -> (from_deg, to_deg, t_start, t_end): a stage moves linearly in sim time
         self._motion = {axis: (0.0, 0.0, 0.0, 0.0) for axis in axes}
         self.lock = threading.RLock()
+
+    @property
+    def bands(self):
+        """The band model (loaded on first use: stage-only simulations never need it)."""
+        if self._bands is None:
+            self._bands = spectral.BandModel.default(self._band_grid)
+        return self._bands
+
+    @property
+    def wavelengths(self) -> np.ndarray:
+        return np.asarray(self.bands.wavelengths, float)
 
     # -- state written by the simulators ------------------------------------------------
     def move_stage(self, axis: str, to_deg: float, duration_s: float = 0.0) -> float:
