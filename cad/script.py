@@ -61,6 +61,6 @@ def _to_raw(path: Path, obj, name: str) -> list[RawShape]:
 def _assembly_raw(path: Path, assy) -> list[RawShape]:
     with tempfile.TemporaryDirectory(prefix="spectracad-") as tmp:
         step = Path(tmp) / f"{path.stem}.step"
-        assy.save(str(step), exportType="STEP")
+        assy.export(str(step), exportType="STEP")
         raws, _ = read_step(step)
     return raws

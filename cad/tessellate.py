@@ -16,6 +16,8 @@ from OCP.BRep import BRep_Tool
 from OCP.BRepLib import BRepLib_ToolTriangulatedShape
 from OCP.BRepMesh import BRepMesh_IncrementalMesh
 from OCP.BRepTools import BRepTools
+from OCP.GeomAbs import GeomAbs_Plane
+from OCP.GeomAdaptor import GeomAdaptor_Surface
 from OCP.gp import gp_Pnt, gp_Vec
 from OCP.TopAbs import TopAbs_FACE, TopAbs_REVERSED
 from OCP.TopLoc import TopLoc_Location
@@ -76,27 +78,35 @@ def _orthonormal_tangents(du: np.ndarray, dv: np.ndarray, n: np.ndarray) -> np.n
     return t / tn[:, None]
 
 
+def _derivatives(surface, uv: np.ndarray) -> np.ndarray:
+    """(N, 6) ∂P/∂u and ∂P/∂v at each uv; evaluated once for a plane, where they are constant."""
+    p, du, dv = gp_Pnt(), gp_Vec(), gp_Vec()
+    if GeomAdaptor_Surface(surface).GetType() == GeomAbs_Plane:
+        surface.D1(0.0, 0.0, p, du, dv)
+        return np.broadcast_to([*du.Coord(), *dv.Coord()], (len(uv), 6))
+    out = np.empty((len(uv), 6))
+    for i, (u, v) in enumerate(uv.tolist()):
+        surface.D1(u, v, p, du, dv)
+        out[i] = (*du.Coord(), *dv.Coord())
+    return out
+
+
 def _face_arrays(face, tri, loc: TopLoc_Location):
     """Positions, normals, uv, tangents (world frame) and triangles (0-based) of one face."""
     n_nodes, n_tris = tri.NbNodes(), tri.NbTriangles()
     if not tri.HasNormals():
         BRepLib_ToolTriangulatedShape.ComputeNormals_s(face, tri)
     surface = BRep_Tool.Surface_s(face, TopLoc_Location())  # untransformed, like the nodes
-    p, du, dv = gp_Pnt(), gp_Vec(), gp_Vec()
-    rows = np.empty((n_nodes, 14))
-    for i in range(1, n_nodes + 1):
-        node, uvn, nrm = tri.Node(i), tri.UVNode(i), tri.Normal(i)
-        u, v = uvn.X(), uvn.Y()
-        surface.D1(u, v, p, du, dv)
-        rows[i - 1] = (node.X(), node.Y(), node.Z(), nrm.X(), nrm.Y(), nrm.Z(), u, v,
-                       du.X(), du.Y(), du.Z(), dv.X(), dv.Y(), dv.Z())
+    rows = np.array([(*tri.Node(i).Coord(), *tri.Normal(i).Coord(), *tri.UVNode(i).Coord())
+                     for i in range(1, n_nodes + 1)]).reshape(n_nodes, 8)
+    derivs = _derivatives(surface, rows[:, 6:8])
     tris = np.array([tri.Triangle(i).Get() for i in range(1, n_tris + 1)], dtype=np.int32) - 1
     rot, shift = _transform(loc)
     pos = rows[:, 0:3] @ rot.T + shift
     # Locations are rigid in practice; normalising after the rotation also absorbs a scale.
     nrm = rows[:, 3:6] @ rot.T
     nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
-    tangents = _orthonormal_tangents(rows[:, 8:11] @ rot.T, rows[:, 11:14] @ rot.T, nrm)
+    tangents = _orthonormal_tangents(derivs[:, :3] @ rot.T, derivs[:, 3:] @ rot.T, nrm)
     if face.Orientation() == TopAbs_REVERSED:  # the material is on the other side
         tris, nrm = tris[:, [0, 2, 1]], -nrm
     return pos, nrm, rows[:, 6:8].copy(), tangents, _drop_degenerate(pos, tris)

@@ -200,3 +200,18 @@ def test_script_error_is_a_load_error(tmp_path):
     path.write_text("1 / 0\n")
     with pytest.raises(CADLoadError, match="ZeroDivisionError"):
         cad.load(path, allow_scripts=True)
+
+
+# --- bundled demo ----------------------------------------------------------------------------
+
+def test_demo_script_matches_its_step_export():
+    from resources import path as resource
+
+    step = cad.load(resource("demo", "demo_part.step"))
+    script = cad.load(resource("demo", "demo_part.py"), allow_scripts=True)
+    assert step.part_names == script.part_names == ("body", "grip", "button", "lens_ring", "lens")
+    assert step.warnings == [] and script.warnings == []
+    for a, b in zip(step.bounds, script.bounds, strict=True):
+        np.testing.assert_allclose(a, b, atol=1e-3)
+    for p, q in zip(step.parts, script.parts, strict=True):
+        np.testing.assert_allclose(p.color, q.color, atol=COLOR_TOL)
