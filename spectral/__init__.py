@@ -43,6 +43,12 @@ _LAZY = {
     "material_names": "spectral.library",
     "load_material": "spectral.library",
     "DisplayProfile": "spectral.display.profile",
+    "display_profile_names": "spectral.display.profile",
+    "DISPLAY_METHODS": "spectral.display.methods",
+    "XYZ_to_display_signals": "spectral.display.methods",
+    "signals_to_XYZ": "spectral.display.softproof",
+    "signals_to_spectra": "spectral.display.softproof",
+    "softproof_sRGB8": "spectral.display.softproof",
     "colorimetry": "spectral.colorimetry",
 }
 

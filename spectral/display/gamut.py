@@ -1,0 +1,136 @@
+"""The display gamut as a zonotope in XYZ, the in-gamut test, and out-of-gamut mapping.
+
+Geometry
+--------
+With linear drives a in [0, 1]^P the black-subtracted XYZ t = XYZ − XYZ_black = Cᵀ a
+(C the (P, 3) primaries' XYZ) fills the zonotope Z = {Cᵀ a}. Every facet normal of a
+3-D zonotope is a cross product c_i × c_j of two generators, so
+
+    t ∈ Z  ⇔  h_min(n) ≤ n·t ≤ h_max(n) for every such n,
+    h_max(n) = Σ_k max(n·c_k, 0),  h_min(n) = Σ_k min(n·c_k, 0).
+
+Out-of-gamut policy ``"lab-neutral"``
+-------------------------------------
+In CIELAB relative to the display white: lightness is clamped to the display's range
+[L*(black), 100]; the colour then moves on the straight line towards the display's
+neutral of that lightness (the grey drive a = y·1 with the same Y), keeping L* exactly
+and hue angle (exactly when black is neutral), and a binary search on the chroma
+fraction keeps the largest fraction still inside Z. ``"clip"`` leaves the colour
+alone; each method then clips its signals to [0, 1].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import colour
+import numpy as np
+
+from spectral.colorimetry import XYZ_to_Lab
+from spectral.errors import SpectralError
+
+OUT_OF_GAMUT = ("lab-neutral", "clip")
+#: generators closer than this (sine of the angle) are treated as parallel
+PARALLEL_SIN = 1e-4
+#: in-gamut tolerance on n·t, in XYZ units (white Y = 100)
+INSIDE_TOL = 1e-6
+_BISECTIONS = 30
+
+
+@dataclass(frozen=True, eq=False)
+class Zonotope:
+    """H-representation of the gamut: unit normals (F, 3) with bounds h_min, h_max (F,)."""
+
+    generators: np.ndarray
+    normals: np.ndarray
+    h_min: np.ndarray
+    h_max: np.ndarray
+
+    def contains(self, t: np.ndarray, tol: float = INSIDE_TOL) -> np.ndarray:
+        """Mask (...) of black-subtracted XYZ t (..., 3) inside the gamut."""
+        d = np.asarray(t) @ self.normals.T
+        return np.all((d >= self.h_min - tol) & (d <= self.h_max + tol), axis=-1)
+
+
+def non_parallel_pairs(C: np.ndarray) -> list[tuple[int, int, np.ndarray]]:
+    """(i, j, unit normal c_i × c_j) for generator pairs not within PARALLEL_SIN of parallel."""
+    unit = C / np.linalg.norm(C, axis=1, keepdims=True)
+    out = []
+    for i in range(len(C)):
+        for j in range(i + 1, len(C)):
+            n = np.cross(unit[i], unit[j])
+            s = np.linalg.norm(n)
+            if s > PARALLEL_SIN:
+                out.append((i, j, n / s))
+    return out
+
+
+def zonotope(C: np.ndarray) -> Zonotope:
+    """Zonotope of generators C (P, 3)."""
+    pairs = non_parallel_pairs(C)
+    if not pairs:
+        raise SpectralError("primaries are all parallel in XYZ: the gamut has no volume")
+    N = np.array([n for _, _, n in pairs])
+    d = C @ N.T  # (P, F)
+    return Zonotope(C, N, np.minimum(d, 0).sum(axis=0), np.maximum(d, 0).sum(axis=0))
+
+
+@lru_cache(maxsize=32)
+def profile_zonotope(profile) -> Zonotope:
+    """Cached gamut geometry of a profile (profiles hash by identity)."""
+    return zonotope(profile.primaries_XYZ())
+
+
+def in_gamut(XYZ: np.ndarray, profile) -> np.ndarray:
+    """Mask (...) of XYZ (..., 3) the display can show exactly."""
+    return profile_zonotope(profile).contains(np.asarray(XYZ, float) - profile.black_XYZ())
+
+
+def Lab_to_XYZ(Lab: np.ndarray, white_XYZ: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`spectral.colorimetry.XYZ_to_Lab` (same white, 0–100 scale)."""
+    white = np.asarray(white_XYZ, float)
+    xy = colour.XYZ_to_xy(white / 100.0)
+    return np.asarray(colour.Lab_to_XYZ(np.asarray(Lab, float), xy), float) * white[1]
+
+
+def map_lab_neutral(XYZ: np.ndarray, profile) -> tuple[np.ndarray, np.ndarray]:
+    """Apply the ``"lab-neutral"`` policy (module docstring) to XYZ (..., 3).
+
+    Returns
+    -------
+    (mapped XYZ (..., 3), out_of_gamut mask (...)); in-gamut colours are returned unchanged.
+    """
+    X = np.array(XYZ, dtype=float)
+    oog = ~in_gamut(X, profile)
+    if np.any(oog):
+        X[oog] = _map_points(X[oog], profile)
+    return X, oog
+
+
+def _neutral_XYZ(Y: np.ndarray, profile) -> np.ndarray:
+    """XYZ (N, 3) of the display's grey drive with luminance Y (N,), clamped to the range."""
+    B, W = profile.black_XYZ(), profile.white
+    y = np.clip((Y - B[1]) / (W[1] - B[1]), 0.0, 1.0)
+    return B + y[:, None] * (W - B)
+
+
+def _map_points(X: np.ndarray, profile) -> np.ndarray:
+    W = profile.white
+    Lab = XYZ_to_Lab(np.clip(X, 0, None), W)
+    L_black = float(XYZ_to_Lab(profile.black_XYZ(), W)[0])
+    Lab[:, 0] = np.clip(np.nan_to_num(Lab[:, 0]), L_black, 100.0)
+    Y = Lab_to_XYZ(np.column_stack([Lab[:, 0], np.zeros((len(Lab), 2))]), W)[:, 1]
+    anchor = XYZ_to_Lab(_neutral_XYZ(Y, profile), W)
+    anchor[:, 0] = Lab[:, 0]
+    delta = np.nan_to_num(Lab - anchor)
+    lo, hi = np.zeros(len(X)), np.ones(len(X))
+    for _ in range(_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        ok = in_gamut(Lab_to_XYZ(anchor + mid[:, None] * delta, W), profile)
+        lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+    out = Lab_to_XYZ(anchor + lo[:, None] * delta, W)
+    # The anchor itself can miss the gamut by rounding when black is not neutral: use the grey drive.
+    bad = ~in_gamut(out, profile)
+    out[bad] = _neutral_XYZ(Y[bad], profile)
+    return out

@@ -1,0 +1,103 @@
+"""Registry of XYZ -> display-signal methods and the one dispatcher.
+
+Every method maps black-subtracted XYZ t (N, 3) to *linear* drives (N, P) (possibly
+outside [0, 1] for colours outside the gamut); the dispatcher handles the gamut policy,
+the clip to [0, 1] and the inverse tone response, so all methods share them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from spectral.display import lut, matrix_switching, spectral_method
+from spectral.display.gamut import OUT_OF_GAMUT, in_gamut, map_lab_neutral
+from spectral.errors import SpectralError
+
+_SNAP = 1e-9
+
+
+def _exact(func):
+    def run(t, profile, spectra=None, **_):
+        return func(t, profile, spectra)
+
+    run.__doc__ = func.__doc__
+    return run
+
+
+#: method name -> function(t (N, 3), profile, spectra=None, **options) -> linear drives (N, P)
+DISPLAY_METHODS = {
+    "spectral": _exact(spectral_method.linear_drive),
+    "matrix-switching": _exact(matrix_switching.linear_drive),
+    "lut": lut.linear_drive,
+}
+
+
+def _check(method: str, out_of_gamut: str) -> None:
+    if method not in DISPLAY_METHODS:
+        raise SpectralError(f"display method {method!r} unknown; known: {', '.join(DISPLAY_METHODS)}")
+    if out_of_gamut not in OUT_OF_GAMUT:
+        raise SpectralError(f"out_of_gamut {out_of_gamut!r} unknown; known: {', '.join(OUT_OF_GAMUT)}")
+
+
+def _flat_spectra(spectra, lead: tuple, profile) -> np.ndarray | None:
+    if spectra is None:
+        return None
+    v = np.asarray(spectra, float)
+    M = profile.wavelengths.size
+    if v.shape != lead + (M,):
+        raise SpectralError(f"spectra must have shape {lead + (M,)} (XYZ's leading axes and the "
+                            f"profile's {M} wavelengths), got {v.shape}")
+    return v.reshape(-1, M)
+
+
+def XYZ_to_display_signals(
+    XYZ: np.ndarray,
+    profile,
+    method: str = "spectral",
+    *,
+    spectra: np.ndarray | None = None,
+    lut_size: int = 33,
+    lut_base: str = "spectral",
+    out_of_gamut: str = "lab-neutral",
+    return_mask: bool = False,
+):
+    """Display drive signals for XYZ colours.
+
+    Parameters
+    ----------
+    XYZ : (..., 3) on the 0–100 scale (the display white has Y = 100).
+    profile : DisplayProfile.
+    method : key of :data:`DISPLAY_METHODS`.
+    spectra : (..., M) target spectra on ``profile.wavelengths`` for the spectral method
+        (shape only; see :mod:`spectral.display.spectral_method`); ignored by the others.
+    lut_size, lut_base : table size per axis and the exact method it is built with.
+    out_of_gamut : ``"lab-neutral"`` or ``"clip"`` (see :mod:`spectral.display.gamut`).
+    return_mask : also return the gamut-warning mask.
+
+    Returns
+    -------
+    signals : (..., P) float in [0, 1] (float32 for the LUT method, float64 otherwise).
+    mask : (...) bool, True where the colour was outside the gamut (or not finite);
+        only with ``return_mask``.
+    """
+    _check(method, out_of_gamut)
+    X = np.asarray(XYZ, float)
+    if X.shape[-1:] != (3,):
+        raise SpectralError(f"XYZ must have shape (..., 3), got {X.shape}")
+    lead = X.shape[:-1]
+    v = _flat_spectra(spectra, lead, profile)
+    flat = X.reshape(-1, 3)
+    bad = ~np.all(np.isfinite(flat), axis=1)
+    flat = np.where(bad[:, None], profile.black_XYZ(), flat)
+    if out_of_gamut == "lab-neutral":
+        flat, mask = map_lab_neutral(flat, profile)
+    else:
+        mask = ~in_gamut(flat, profile)
+    t = flat - profile.black_XYZ()
+    a = DISPLAY_METHODS[method](t, profile, v, lut_size=lut_size, lut_base=lut_base)
+    # Round-off below SNAP would be amplified by an inverse gamma (1e-11 -> 1e-5): drop it.
+    a = np.where(a < _SNAP, 0.0, np.where(a > 1.0 - _SNAP, 1.0, a)).astype(a.dtype, copy=False)
+    signals = profile.tone.to_signals(a).reshape(lead + (-1,))
+    if return_mask:
+        return signals, (mask | bad).reshape(lead)
+    return signals

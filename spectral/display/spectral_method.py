@@ -1,0 +1,194 @@
+"""The spectral method (Natural Vision): match XYZ exactly, then the spectrum as closely as possible.
+
+For black-subtracted XYZ t (3,) and a target spectrum r (M,) (emitted minus black), the
+linear drives a (P,) solve
+
+    min ½‖Φ a − r‖² + ½ε‖a − y·1‖²   subject to   C a = t,  0 ≤ a ≤ 1,
+
+Φ (M, P) the primaries' SPDs, C (3, P) their XYZ, y = t_Y / Σ_k C_Yk the colour's
+luminance relative to white; the tiny ε = 1e-9 keeps the problem strictly convex.
+Without bounds the minimiser is closed form (Lagrange multipliers: one (P+3)-square
+KKT system for every pixel). Where a drive would leave [0, 1] an active-set
+iteration (primal, from the feasible matrix-switching drives; Nocedal & Wright,
+Numerical Optimization, 2006, §16.5) fixes drives at their bounds and re-solves the
+reduced KKT system, vectorised by grouping pixels with the same working set; the rare
+pixel that does not settle in ``_MAX_ITER`` rounds gets the exact optimum by
+enumerating the 3^P active sets.
+
+Target spectra are used only for their shape: each is scaled so its XYZ best fits the
+colour's XYZ. With no target spectrum the target is the display's own white spectrum
+scaled to the colour's luminance (r = y Σ_k Φ_k): the metamer of the colour closest
+to the display's neutral, so the display white gives all-ones drive exactly. Colours
+outside the gamut get the equality-constrained solution without bounds (the
+dispatcher clips it).
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from spectral.display.gamut import profile_zonotope
+from spectral.errors import SpectralError
+
+_EPS = 1e-9
+_MAX_ITER = 30
+_FEAS_TOL = 1e-9
+_TIE_TOL = 1e-10
+
+
+@dataclass(frozen=True, eq=False)
+class _Problem:
+    Phi: np.ndarray  # (M, P) scaled primaries
+    phi_scale: float
+    Q: np.ndarray  # (P, P)
+    C: np.ndarray  # (3, P) scaled XYZ of the primaries
+    c_scale: float
+    white_Y: float  # Σ_k C_Yk, unscaled
+
+
+@lru_cache(maxsize=32)
+def _problem(profile) -> _Problem:
+    Phi = profile.primaries.T
+    s = float(np.sqrt(np.trace(Phi.T @ Phi) / Phi.shape[1]))
+    Phi = Phi / s
+    P = Phi.shape[1]
+    C = profile.primaries_XYZ().T
+    cs = float(np.linalg.norm(C) / np.sqrt(P))
+    Q = Phi.T @ Phi + _EPS * np.eye(P)
+    return _Problem(Phi, s, Q, C / cs, cs, float(C[1].sum()))
+
+
+def _targets(t: np.ndarray, profile, prob: _Problem, spectra) -> tuple[np.ndarray, np.ndarray]:
+    """(q = Φᵀr + εy1 (N, P), y (N,)) in scaled units."""
+    y = t[:, 1] / prob.white_Y
+    default = y[:, None] * prob.Phi.sum(axis=1)[None, :]
+    if spectra is None:
+        r = default
+    else:
+        v = np.asarray(spectra, float).reshape(-1, prob.Phi.shape[0])
+        xyz_v = profile.spectra_to_XYZ(v)
+        target = t + profile.black_XYZ()
+        den = np.einsum("nk,nk->n", xyz_v, xyz_v)
+        scale = np.where(den > 0, np.einsum("nk,nk->n", target, xyz_v) / np.where(den > 0, den, 1), 0)
+        r = (scale[:, None] * v - profile.black[None, :]) / prob.phi_scale
+        r = np.where((den > 0)[:, None], r, default)
+    return r @ prob.Phi + _EPS * y[:, None], y
+
+
+def _solve_pattern(prob: _Problem, state: np.ndarray, q: np.ndarray, tc: np.ndarray):
+    """Solve with drives fixed where state is 1 (at 0) or 2 (at 1). Returns a (n, P), mu (n, 3)."""
+    P = len(state)
+    F, U = np.flatnonzero(state == 0), np.flatnonzero(state == 2)
+    a = np.zeros((len(q), P))
+    a[:, U] = 1.0
+    nf = len(F)
+    K = np.zeros((nf + 3, nf + 3))
+    K[:nf, :nf] = prob.Q[np.ix_(F, F)]
+    K[:nf, nf:] = prob.C[:, F].T
+    K[nf:, :nf] = prob.C[:, F]
+    rhs = np.concatenate([q[:, F] - prob.Q[np.ix_(F, U)].sum(axis=1),
+                          tc - prob.C[:, U].sum(axis=1)], axis=1)
+    if nf >= 3 and np.linalg.cond(K) < 1e12:
+        sol = np.linalg.solve(K, rhs.T).T
+    else:
+        sol = np.linalg.lstsq(K, rhs.T, rcond=None)[0].T
+    a[:, F] = sol[:, :nf]
+    return a, sol[:, nf:]
+
+
+def _solve_grouped(prob, states, q, tc):
+    P = states.shape[1]
+    codes = states @ (3 ** np.arange(P))
+    a, mu = np.empty((len(q), P)), np.empty((len(q), 3))
+    uniq, inv = np.unique(codes, return_inverse=True)
+    for u, code in enumerate(uniq):
+        sel = inv == u
+        a[sel], mu[sel] = _solve_pattern(prob, states[np.argmax(sel)], q[sel], tc[sel])
+    return a, mu
+
+
+def _step(a, d, state):
+    """Longest feasible step (≤ 1) along d for the free drives, and the blocking drive/bound."""
+    free = state == 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lo = np.where(free & (d < -_TIE_TOL), a / -d, np.inf)
+        hi = np.where(free & (d > _TIE_TOL), (1.0 - a) / d, np.inf)
+    ratio = np.minimum(lo, hi)
+    k = np.argmin(ratio, axis=1)
+    rows = np.arange(len(a))
+    return np.minimum(1.0, ratio[rows, k]), k, np.where(lo[rows, k] <= hi[rows, k], 1, 2)
+
+
+def _active_set(prob: _Problem, q: np.ndarray, tc: np.ndarray, a0: np.ndarray) -> np.ndarray:
+    """Primal active-set QP (Nocedal & Wright 2006, alg. 16.3) from a feasible start a0 (n, P).
+
+    Vectorised: pixels sharing a working set (drive fixed at 0, at 1, or free) are solved
+    together; each round moves every unsettled pixel to its working-set optimum or to the
+    first bound in the way, or frees the bound with the most wrong-signed multiplier.
+    """
+    a = np.clip(a0, 0.0, 1.0)
+    state = np.where(a <= _TIE_TOL, 1, np.where(a >= 1 - _TIE_TOL, 2, 0))
+    a = np.where(state == 1, 0.0, np.where(state == 2, 1.0, a))
+    todo = np.arange(len(a))
+    for _ in range(_MAX_ITER):
+        st = state[todo]
+        star, mu = _solve_grouped(prob, st, q[todo], tc[todo])
+        d = star - a[todo]
+        moving = np.abs(d).max(axis=1) > 1e-12
+        step, k, bound = _step(a[todo], d, st)
+        a[todo[moving]] += step[moving, None] * d[moving]
+        blocked = moving & (step < 1.0)
+        state[todo[blocked], k[blocked]] = bound[blocked]
+        a[todo[blocked], k[blocked]] = np.where(bound[blocked] == 1, 0.0, 1.0)
+        g = star @ prob.Q - q[todo] + mu @ prob.C  # = λ_lower − λ_upper on fixed drives
+        wrong = np.where(st == 1, -g, np.where(st == 2, g, -np.inf))
+        worst = np.argmax(wrong, axis=1)
+        wv = wrong[np.arange(len(todo)), worst]
+        release = ~moving & (wv > _TIE_TOL)
+        state[todo[release], worst[release]] = 0
+        todo = todo[moving | release]
+        if len(todo) == 0:
+            return a
+    a[todo] = _enumerate(prob, q[todo], tc[todo])
+    return a
+
+
+def _enumerate(prob: _Problem, q: np.ndarray, tc: np.ndarray) -> np.ndarray:
+    """Exact optimum by trying every active set (fallback for pixels the iteration leaves)."""
+    P = q.shape[1]
+    best = np.full(len(q), np.inf)
+    a_best = np.clip(_solve_pattern(prob, np.zeros(P, int), q, tc)[0], 0, 1)
+    for state in itertools.product((0, 1, 2), repeat=P):
+        a, _ = _solve_pattern(prob, np.array(state), q, tc)
+        ok = (np.abs(a @ prob.C.T - tc).max(axis=1) < 1e-7) & np.all(
+            (a > -_FEAS_TOL) & (a < 1 + _FEAS_TOL), axis=1)
+        obj = 0.5 * np.einsum("np,pk,nk->n", a, prob.Q, a) - np.einsum("np,np->n", q, a)
+        better = ok & (obj < best)
+        best[better], a_best[better] = obj[better], a[better]
+    return a_best
+
+
+def linear_drive(t: np.ndarray, profile, spectra=None) -> np.ndarray:
+    """Linear drives (N, P) of black-subtracted XYZ t (N, 3) (module docstring); not clipped.
+
+    ``spectra`` : (N, M) target spectra on ``profile.wavelengths`` or None.
+    """
+    t = np.asarray(t, float).reshape(-1, 3)
+    prob = _problem(profile)
+    if spectra is not None and np.shape(spectra)[-1] != prob.Phi.shape[0]:
+        raise SpectralError(f"target spectra have {np.shape(spectra)[-1]} samples, the profile's "
+                            f"grid has {prob.Phi.shape[0]}")
+    q, _ = _targets(t, profile, prob, spectra)
+    tc = t / prob.c_scale
+    a, _ = _solve_pattern(prob, np.zeros(profile.n_primaries, int), q, tc)
+    inside = profile_zonotope(profile).contains(t)
+    bad = inside & np.any((a < -_FEAS_TOL) | (a > 1 + _FEAS_TOL), axis=1)
+    if np.any(bad):
+        from spectral.display.matrix_switching import linear_drive as feasible_start
+
+        a[bad] = _active_set(prob, q[bad], tc[bad], feasible_start(t[bad], profile))
+    return a
