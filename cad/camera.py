@@ -87,16 +87,21 @@ class Camera:
 
         Returns
         -------
-        origins : (n, 3) float32, C-contiguous, n = (stop - start) * width.
-        directions : (n, 3) float32, unit.
+        origins : (n, 3) float32, n = (stop - start) * width; a read-only broadcast
+            of the eye (stride 0: every ray starts there), which embreex accepts.
+        directions : (n, 3) float32, C-contiguous, unit.
         """
-        right, up, forward = (b.astype(np.float32) for b in self.basis())
         xs, ys = (a.astype(np.float32) for a in self._screen_offsets())
-        d = forward + xs[None, :, None] * right + ys[start:stop, None, None] * up
-        d = d.reshape(-1, 3)
-        d /= np.sqrt(np.einsum("ij,ij->i", d, d))[:, None]
+        ys = ys[start:stop, None]
+        # The basis is orthonormal, so |forward + x right + y up|² = 1 + x² + y²: the
+        # normalisation is an outer product, and each component is two fused passes.
+        inv = 1.0 / np.sqrt(np.float32(1) + xs * xs + ys * ys)
+        d = np.empty((len(ys), len(xs), 3), np.float32)
+        for k, (r, u, f) in enumerate(zip(*self.basis(), strict=True)):
+            np.multiply(np.float32(f) + xs * np.float32(r) + ys * np.float32(u), inv, out=d[..., k])
         eye = ((np.asarray(self.eye, float) - origin) / scale).astype(np.float32)
-        return np.broadcast_to(eye, d.shape).copy(), d
+        d = d.reshape(-1, 3)
+        return np.broadcast_to(eye, d.shape), d
 
     def pixel_size_at(self, distance: float) -> float:
         """Edge length (mm) of one pixel's footprint at ``distance`` mm from the eye."""

@@ -21,8 +21,10 @@ import numpy as np
 from embreex.mesh_construction import TriangleMesh
 from embreex.rtcore_scene import EmbreeScene
 
+from cad import kernels
 from cad.frames import dot, local_angles, orient_frame
 from cad.gbuffer import GBuffer
+from cad.lights import DirectionalLight
 from cad.mesh import Mesh
 
 #: Rays per block handed to one worker (large enough to amortise Python overhead,
@@ -145,8 +147,13 @@ def _empty_gbuffer(H: int, W: int, L: int) -> dict:
 class _Cast:
     """The state of one :func:`raycast` call: flat output views and the stages over blocks."""
 
-    def __init__(self, tracer: Tracer, camera, lights, pool: ThreadPoolExecutor):
+    def __init__(self, tracer: Tracer, camera, lights, pool: ThreadPoolExecutor, *,
+                 shadows: bool = True, compiled: bool = True):
         self.tr, self.cam, self.lights, self.pool = tracer, camera, tuple(lights), pool
+        self.shadows = shadows
+        self.compiled = compiled and kernels.frame_block is not None
+        if self.compiled and not camera.orthographic:  # pixel offsets for kernels.pinhole_rays
+            self._offsets = tuple(a.astype(np.float32) for a in camera._screen_offsets())
         self.H, self.W = camera.height, camera.width
         self.out = _empty_gbuffer(self.H, self.W, len(self.lights))
         n = self.H * self.W
@@ -168,9 +175,18 @@ class _Cast:
         rows = max(1, BLOCK_RAYS // self.W)
         self.map(self._primary_block, [(r, min(r + rows, self.H)) for r in range(0, self.H, rows)])
 
+    def _rays(self, r0: int, r1: int):
+        """Float32 rays of rows [r0, r1) in the unit frame (compiled for pinhole cameras)."""
+        if not (self.compiled and not self.cam.orthographic):
+            return self.cam.ray_rows(r0, r1, self.tr.origin, self.tr.scale)
+        xs, ys = self._offsets
+        d = np.empty(((r1 - r0) * self.W, 3), np.float32)
+        kernels.pinhole_rays(xs, ys[r0:r1], *self.cam.basis(), d)
+        return np.broadcast_to(self.eye, d.shape), d
+
     def _primary_block(self, rows) -> None:
         r0, r1 = rows
-        o, d = self.cam.ray_rows(r0, r1, self.tr.origin, self.tr.scale)
+        o, d = self._rays(r0, r1)
         res = self.tr.scene.run(o, d, output=1)
         sl = slice(r0 * self.W, r1 * self.W)
         self.prim[sl] = res["primID"]
@@ -180,7 +196,35 @@ class _Cast:
     # -- stage 2: frames, positions, angles -------------------------------------------
     def frames(self) -> None:
         self.hits = np.flatnonzero(self.prim >= 0)
-        self.map(self._frame_block, _blocks(len(self.hits), BLOCK_RAYS))
+        self.flat["hit"][self.hits] = True
+        self.flat["part_id"][self.hits] = self.tr._part_ids[self.prim[self.hits]]
+        self.flat["face_id"][self.hits] = self.tr._face_ids[self.prim[self.hits]]
+        if self.compiled:
+            self.light_table = kernels.light_table(self.lights, self.tr.origin, self.tr.scale)
+            self.map(self._frame_block_compiled, _blocks(len(self.hits), BLOCK_RAYS))
+        else:
+            self.map(self._frame_block, _blocks(len(self.hits), BLOCK_RAYS))
+
+    def _frame_block_compiled(self, sl: slice) -> None:
+        idx, f, tr, n_lights = self.hits[sl], self.flat, self.tr, len(self.lights)
+        m = len(idx)
+        sh = (np.empty((n_lights, m, 3), np.float32), np.empty((n_lights, m, 3), np.float32),
+              np.empty((n_lights, m), np.float32), np.empty((n_lights, m), np.int64),
+              np.zeros(n_lights, np.int64))
+        out = tuple(f[k] for k in ("depth", "position", "geometric_normal", "shading_normal",
+                                   "tangent", "bitangent", "uv", "theta_o", "phi_o",
+                                   "theta_i", "phi_i", "light_scale", "visibility"))
+        view = -self.cam.basis()[2]
+        kernels.frame_block(idx, self.prim, self.bary, self.tfar, tr._corners, tr._tri_normals,
+                            self.eye, view, bool(self.cam.orthographic), float(tr.scale),
+                            tr.origin, out, self.light_table, bool(self.shadows),
+                            float(SHADOW_OFFSET), float(SHADOW_TFAR_MARGIN), sh)
+        for k, light in enumerate(self.lights):
+            count = int(sh[4][k])
+            if count:
+                dirs = sh[1][k, :1] if isinstance(light, DirectionalLight) else sh[1][k, :count]
+                tfar = None if isinstance(light, DirectionalLight) else sh[2][k, :count]
+                self.shadow_jobs[k].append((idx[sh[3][k, :count]], sh[0][k, :count], dirs, tfar))
 
     def _frame_block(self, sl: slice) -> None:
         idx = self.hits[sl]
@@ -193,10 +237,7 @@ class _Cast:
         ng, n, t, b = orient_frame(self.tr._tri_normals[tri], attr[:, _N], attr[:, _T], view)
         theta_o, phi_o, _ = local_angles(view, n, t, b)
         f, tr = self.flat, self.tr
-        f["hit"][idx] = True
         f["depth"][idx] = self.tfar[idx] * np.float32(tr.scale)
-        f["part_id"][idx] = tr._part_ids[tri]
-        f["face_id"][idx] = tr._face_ids[tri]
         f["position"][idx] = p * np.float32(tr.scale) + tr.origin.astype(np.float32)
         for key, val in (("geometric_normal", ng), ("shading_normal", n), ("tangent", t),
                          ("bitangent", b), ("uv", attr[:, _UV]), ("theta_o", theta_o),
@@ -249,7 +290,7 @@ class _Cast:
 
 
 def raycast(mesh, camera, lights=(), *, threads: int | None = None,
-            shadows: bool = True) -> GBuffer:
+            shadows: bool = True, compiled: bool = True) -> GBuffer:
     """Ray cast ``mesh`` from ``camera`` to a G-buffer, with local angles per light.
 
     Parameters
@@ -263,6 +304,9 @@ def raycast(mesh, camera, lights=(), *, threads: int | None = None,
     shadows : bool
         Trace shadow rays; if False visibility only says whether the light is above
         the shading horizon.
+    compiled : bool
+        Use the numba kernel (:mod:`cad.kernels`) for frames and angles; False (or numba
+        missing) runs the numpy reference (:mod:`cad.frames`), 5–10× slower.
 
     Returns
     -------
@@ -278,8 +322,7 @@ def raycast(mesh, camera, lights=(), *, threads: int | None = None,
     lights = tuple(lights)
     times = {}
     with ThreadPoolExecutor(threads) as pool:
-        cast = _Cast(tracer, camera, lights, pool)
-        cast.shadows = shadows
+        cast = _Cast(tracer, camera, lights, pool, shadows=shadows, compiled=compiled)
         if tracer.scene is not None:
             for stage in ("primary", "frames", "shadow"):
                 t0 = time.perf_counter()
@@ -295,7 +338,7 @@ def raycast(mesh, camera, lights=(), *, threads: int | None = None,
         frames_angles_ms=times.get("frames", 0.0), shadow_rays_ms=times.get("shadow", 0.0),
         n_primary_rays=camera.width * camera.height, n_shadow_rays=int(n_shadow),
         n_hits=n_hits, n_triangles=tracer.mesh.n_triangles, n_lights=len(lights),
-        threads=threads, robust=tracer.robust,
+        threads=threads, robust=tracer.robust, compiled=cast.compiled,
     )
     stats["total_ms"] = (time.perf_counter() - t_start) * 1e3
     return GBuffer(**cast.out, light_groups=tuple(li.group for li in lights),

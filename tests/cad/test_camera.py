@@ -38,7 +38,7 @@ def test_basis_is_right_handed_and_orthonormal(camera):
 def test_ray_rows_match_rays_in_the_scaled_frame(camera, origin, scale):
     o_ref, d_ref = camera.rays()
     o, d = camera.ray_rows(2, 5, origin, scale)
-    assert o.dtype == d.dtype == np.float32 and o.flags.c_contiguous and d.flags.c_contiguous
+    assert o.dtype == d.dtype == np.float32 and d.flags.c_contiguous
     rows = slice(2 * 13, 5 * 13)
     expect_o = (o_ref[rows] - np.asarray(origin, float)) / scale
     np.testing.assert_allclose(o, expect_o, rtol=RAY_TOL, atol=RAY_TOL * np.abs(expect_o).max())

@@ -168,13 +168,18 @@ def test_directional_theta_i_is_the_incidence_angle(incidence_deg):
     assert np.all(gb.light_scale[0][gb.hit] == 1)
 
 
-def test_phi_wraps_into_zero_two_pi():
-    # Towards the light: +x with a hair of −y, so φ is just below 2π (not −ε).
-    light = cad.DirectionalLight(direction=(-1.0, 1e-4, -1.0))
-    gb = cad.raycast(grid_plane(10.0), top_camera(50.0), [light])
+@pytest.mark.parametrize("hair", [1e-4, 1e-9])
+@pytest.mark.parametrize("compiled", [True, False])
+def test_phi_wraps_into_zero_two_pi(hair, compiled):
+    # Towards the light: +x with a hair of −y, so φ is just below 2π (not −ε), and for
+    # the finest hair so close that float32 would round it up to 2π itself.
+    light = cad.DirectionalLight(direction=(-1.0, hair, -1.0))
+    gb = cad.raycast(grid_plane(10.0), top_camera(50.0), [light], compiled=compiled)
     phi = gb.phi_i[0][gb.hit]
     assert np.all((phi >= 0) & (phi < 2 * np.pi))
-    np.testing.assert_allclose(phi, 2 * np.pi - 1e-4 * np.sqrt(2), atol=ANGLE_TOL)
+    expected = 2 * np.pi - hair * np.sqrt(2)
+    circular = np.minimum(np.abs(phi - expected), 2 * np.pi - np.abs(phi - expected))
+    assert circular.max() < ANGLE_TOL
 
 
 @settings(max_examples=25, deadline=None)
@@ -357,15 +362,52 @@ def test_bad_input_is_refused():
         cad.PointLight((0, 0, 1), intensity=-1)
 
 
-@pytest.mark.skipif(not hasattr(cad, "tessellate"), reason="cad.tessellate not landed yet")
 def test_tessellated_cadquery_sphere_normals():
-    cq = pytest.importorskip("cadquery")
-    scene = cad.Scene.from_shapes([cq.Workplane().sphere(5.0).val()]) if hasattr(
-        cad.Scene, "from_shapes") else pytest.skip("no Scene constructor from shapes")
-    mesh = cad.tessellate(scene, 0.01)
-    gb = cad.raycast(mesh, cad.views.standard_view(mesh.bounds, "iso", 80, 60))
-    exact = gb.position[gb.hit] / 5.0
-    cos = np.einsum("ij,ij->i", exact / np.linalg.norm(exact, axis=1, keepdims=True),
-                    gb.shading_normal[gb.hit])
-    assert np.all(cos > np.cos(np.radians(2.0)))
+    import cadquery as cq
+
+    radius, deflection = 5.0, 0.02
+    scene = cad.Scene([cad.Part("sphere", cq.Workplane().sphere(radius).val().wrapped)])
+    mesh = cad.tessellate(scene, deflection)
+    light = cad.DirectionalLight((0.3, 0.2, -1.0))
+    gb = cad.raycast(mesh, cad.standard_view(scene.bounds, "iso", 96, 72), [light])
+    assert gb.hit.sum() > 1000
+    assert_no_nan(gb)
     assert_orthonormal_right_handed(gb)
+    p = gb.position[gb.hit].astype(float)
+    np.testing.assert_allclose(np.linalg.norm(p, axis=1), radius, atol=2 * deflection)
+    # Normals interpolated from exact surface normals: within the chord angle √(8δ/r).
+    cos = np.einsum("ij,ij->i", p / np.linalg.norm(p, axis=1, keepdims=True),
+                    gb.shading_normal[gb.hit])
+    assert np.all(cos > np.cos(np.sqrt(8 * deflection / radius)))
+    # A lit convex body never shadows itself where its normal faces the light.
+    towards = -np.asarray(light.direction)
+    facing = gb.shading_normal[gb.hit] @ towards > 0.05
+    assert np.all(gb.visibility[0][gb.hit][facing] == 1)
+
+
+@pytest.mark.parametrize("view", ["iso", "top"])
+def test_compiled_kernel_matches_the_numpy_reference(view):
+    lifted = scaled(grid_plane(5.0), 1, (0, 20, 1))
+    mesh = merged(box_on_plane(), uv_sphere(3.0, (20, 20, 3)), lifted)
+    lights = [cad.DirectionalLight((1, 0.3, -1)), cad.PointLight((30, -20, 40), 3.0, "fill")]
+    for cam in (cad.standard_view(mesh.bounds, view, 96, 72),
+                cad.standard_view(mesh.bounds, view, 96, 72, orthographic=True)):
+        fast, ref = (cad.raycast(mesh, cam, lights, compiled=c) for c in (True, False))
+        assert fast.stats["compiled"] and not ref.stats["compiled"]
+        np.testing.assert_array_equal(fast.hit, ref.hit)
+        # The two ray generators differ in the last float32 bit: a ray exactly on a shared
+        # edge may pick the other triangle (same surface, so every value below still agrees).
+        same = fast.hit & (fast.face_id == ref.face_id)  # merged(): one face id per triangle
+        assert same.sum() > 0.99 * fast.hit.sum()
+        for name in ("depth", "position", "geometric_normal", "shading_normal", "tangent",
+                     "bitangent", "uv", "light_scale", "theta_o", "theta_i"):
+            a, b = getattr(fast, name), getattr(ref, name)
+            per_light = name in ("light_scale", "theta_i")  # (L, H, W)
+            a, b = (a[:, same], b[:, same]) if per_light else (a[same], b[same])
+            # float32 arccos in the reference loses ~3e-4 rad next to the normal
+            atol = 5e-4 if name.startswith("theta") else 1e-4
+            np.testing.assert_allclose(a, b, rtol=1e-4, atol=atol, err_msg=name)
+        dphi = np.abs(fast.phi_i - ref.phi_i)
+        dphi = np.minimum(dphi, 2 * np.pi - dphi)[:, same & (fast.theta_i.min(0) > 1e-2)]
+        assert dphi.max() < 1e-3
+        assert (fast.visibility != ref.visibility).mean() < 1e-3
