@@ -1,0 +1,138 @@
+"""Acquisition runner on the simulated rig (pty simulators, real drivers, virtual clock)."""
+
+import threading
+
+import numpy as np
+import pytest
+
+from rig.ordering import order_plan
+from rig.plan import build_plan, make_grid
+from rig.runner import Runner
+from rig.sim.faults import FaultPlan
+from rig.simulate import run_simulated
+
+BANDS = (0, 7, 12)
+WAIT_S = 60.0            # generous wall-clock bound on thread hand-offs
+
+
+@pytest.fixture(scope="module")
+def plan():
+    return order_plan(build_plan(make_grid(45.0, isotropic=True), BANDS, white_every=3))
+
+
+def _taken(journal):
+    return sorted((s.pose, s.band) for s in journal.samples() if s.pose >= 0)
+
+
+def _expected(plan):
+    return sorted((p, b) for p in range(plan.n_poses) for b in BANDS)
+
+
+def test_run_records_every_pose_band_once_at_the_planned_position(plan, tmp_path):
+    reports = []
+    r = run_simulated(plan, tmp_path, sample="lambert:0.4", seed=1, on_progress=reports.append)
+    assert r.state == "done", r.error
+    with r.journal.__class__(tmp_path) as j:
+        assert _taken(j) == _expected(plan)
+        for (step, pose, _, _), s in zip(j.steps(), plan.steps):
+            assert pose == s.pose
+        states = [j.db.execute("SELECT state FROM steps WHERE step=?", (i,)).fetchone()
+                  for i in range(len(plan.steps))]
+    assert all(st is not None for st in states)
+    assert reports[-1].steps_done == len(plan.steps) and reports[-1].eta_s == 0.0
+    assert all(p.eta_s >= 0 for p in reports)
+
+
+def test_pause_resume_and_abort_from_another_thread(plan, tmp_path):
+    paused, resumed = threading.Event(), threading.Event()
+
+    def on_progress(p):
+        if p.state == "paused":
+            paused.set()
+
+    def hook(runner: Runner):
+        runner.pause()                 # takes effect before the first step
+        threading.Thread(target=_resume_later, args=(runner,), daemon=True).start()
+
+    def _resume_later(runner):
+        assert paused.wait(WAIT_S)
+        assert runner.journal.done_steps() == set()      # nothing ran while paused
+        runner.resume()
+        resumed.set()
+
+    r = run_simulated(plan, tmp_path, sample="lambert:0.4", seed=1, on_progress=on_progress,
+                      runner_hook=hook)
+    assert resumed.is_set() and r.state == "done"
+
+
+def test_abort_keeps_committed_steps_and_resume_completes(plan, tmp_path):
+    def abort_after_two(p):
+        if p.steps_done == 2:
+            holder[0].abort()
+
+    holder = []
+    r = run_simulated(plan, tmp_path, sample="lambert:0.4", seed=1, on_progress=abort_after_two,
+                      runner_hook=holder.append)
+    assert r.state == "aborted"
+    from rig.journal import Journal
+
+    with Journal(tmp_path) as j:
+        assert j.done_steps() == {0, 1}
+    from rig.simulate import resume_simulated
+
+    r2 = resume_simulated(tmp_path)
+    assert r2.state == "done"
+    with Journal(tmp_path) as j:
+        assert _taken(j) == _expected(plan)
+
+
+def test_garbled_and_lost_replies_are_recovered(plan, tmp_path):
+    faults = {name: FaultPlan(seed=4, rates={"garble": 0.03, "drop": 0.02})
+              for name in ("light", "sample", "filters")}
+    r = run_simulated(plan, tmp_path, sample="lambert:0.4", seed=1, faults=faults)
+    assert r.state == "done", r.error
+    from rig.journal import Journal
+
+    with Journal(tmp_path) as j:
+        assert _taken(j) == _expected(plan)
+
+
+def test_a_limit_switch_pauses_cleanly_with_a_message(plan, tmp_path):
+    faults = {"light": FaultPlan(rates={"limit": 1.0})}
+    seen = threading.Event()
+
+    def on_progress(p):
+        if p.state == "paused":
+            seen.set()
+            holder[0].abort()
+
+    holder = []
+    r = run_simulated(plan, tmp_path, sample="lambert:0.4", seed=1, faults=faults,
+                      on_progress=on_progress, runner_hook=holder.append)
+    assert seen.is_set() and r.state == "aborted"
+    assert "limit switch" in r.fault and "step 0" in r.fault
+    from rig.journal import Journal
+
+    with Journal(tmp_path) as j:
+        assert j.samples() == []       # nothing recorded at the wrong position
+
+
+def test_full_images_stream_to_the_store(plan, tmp_path):
+    r = run_simulated(plan, tmp_path, sample="lambert:0.4", seed=1, store_images=True)
+    assert r.state == "done"
+    from rig.journal import Journal
+    from rig.store import ImageStore
+
+    store = ImageStore(tmp_path)
+    with Journal(tmp_path) as j:
+        samples = j.samples()
+    assert all(len(s.images) == len(s.exposures) for s in samples)
+    frame = store.get(samples[-1].images[0])
+    assert frame.dtype == np.uint16 and frame.ndim == 2
+
+
+def test_unordered_plan_is_refused(tmp_path):
+    from rig.errors import RigError
+
+    with pytest.raises(RigError, match="order it first"):
+        Runner(build_plan(make_grid(45.0), BANDS), None, tmp_path)
