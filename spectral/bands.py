@@ -55,7 +55,7 @@ class CameraNoise:
     full_well_e: float = 25500.0
     read_noise_e: float = 9.3
     bits: int = 12
-    dark_current_e_s: float = 0.04
+    dark_current: float = 0.04  # e⁻ / (s · pixel)
     exposure_s: float = 1.0
     frames: int = 1  # frames averaged per measurement
 
@@ -72,7 +72,7 @@ class CameraNoise:
         """
         s = np.clip(np.asarray(signal_fraction, dtype=float), 0.0, None)
         fw = self.full_well_e
-        electrons = s / fw + (self.dark_current_e_s * self.exposure_s) / fw
+        electrons = s / fw + (self.dark_current * self.exposure_s) / fw
         read = (self.read_noise_e / fw) ** 2
         lsb = 1.0 / (2**self.bits)
         return (electrons + read + lsb**2 / 12.0) / self.frames
@@ -81,7 +81,7 @@ class CameraNoise:
         return dataclasses.asdict(self)
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class BandModel:
     """Sensitivities of an N-band camera on an M-sample grid.
 
@@ -122,6 +122,23 @@ class BandModel:
         if len(names) != n:
             raise SpectralError(f"band model: {len(names)} names for {n} bands")
         object.__setattr__(self, "names", names)
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, BandModel):
+            return NotImplemented
+        return (
+            self.H.shape == other.H.shape
+            and np.array_equal(self.H, other.H)
+            and np.array_equal(self.wavelengths, other.wavelengths)
+            and np.array_equal(self.centers_nm, other.centers_nm, equal_nan=True)
+            and np.array_equal(self.fwhm_nm, other.fwhm_nm, equal_nan=True)
+            and (self.names, self.noise, self.description)
+            == (other.names, other.noise, other.description)
+        )
+
+    def __hash__(self) -> int:
+        # arrays are read-only, so the model can key caches (e.g. of G per band model)
+        return hash((self.H.tobytes(), self.wavelengths.tobytes(), self.names, self.noise))
 
     @property
     def n_bands(self) -> int:

@@ -124,3 +124,11 @@ def test_camera_noise_figures():
     assert n.variance(0.5) == pytest.approx(floor + 0.5 / 25500)
     assert n.variance(np.ones((2, 3))).shape == (2, 3)
     assert CameraNoise(frames=4).variance(0.5) == pytest.approx(n.variance(0.5) / 4)
+
+
+def test_equality_and_hash(tmp_path):
+    a, b = BandModel.default(), BandModel.default()
+    assert a == b and hash(a) == hash(b) and len({a, b}) == 1
+    assert a != BandModel.gaussian_set(16)
+    a.to_json(tmp_path / "a.json")
+    assert BandModel.from_json(tmp_path / "a.json") == a
