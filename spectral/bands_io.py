@@ -1,4 +1,5 @@
-"""Reading band-model files: RGB camera sensitivity CSVs and band-model JSON.
+"""Reading spectral tables: multi-column CSV (illuminants, camera sensitivities,
+training reflectances) and band-model JSON.
 
 Kept apart from :mod:`spectral.bands` so that the model stays small; the JSON
 format is documented in docs/formats.md, section "Band model (JSON)".
@@ -7,6 +8,7 @@ format is documented in docs/formats.md, section "Band model (JSON)".
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import colour
@@ -46,8 +48,12 @@ def rgb_camera_sensitivities(name_or_csv: str | Path) -> tuple[list[str], np.nda
     return read_multicolumn_csv(path)
 
 
+_SEPARATORS = re.compile(r"\s*[,;\t]\s*|\s+")
+
+
 def read_multicolumn_csv(path: str | Path) -> tuple[list[str], np.ndarray, np.ndarray]:
-    """Read ``wavelength, v1, v2, ...`` rows (header optional).
+    """Read ``wavelength, v1, v2, ...`` rows (header optional; ``#`` comments; separated by
+    commas, semicolons, tabs or spaces).
 
     Returns
     -------
@@ -56,10 +62,7 @@ def read_multicolumn_csv(path: str | Path) -> tuple[list[str], np.ndarray, np.nd
     path = Path(path)
     header, rows = None, []
     for number, line in enumerate(path.read_text().splitlines(), start=1):
-        fields = [
-            f.strip() for f in line.split("#", 1)[0].replace(";", ",").replace("\t", ",").split(",")
-        ]
-        fields = [f for f in fields if f]
+        fields = [f for f in _SEPARATORS.split(line.split("#", 1)[0].strip()) if f]
         if not fields:
             continue
         try:

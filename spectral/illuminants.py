@@ -184,23 +184,10 @@ def read_spd_file(path: Spec) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _read_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    rows = []
-    for number, line in enumerate(path.read_text().splitlines(), start=1):
-        fields = line.split("#", 1)[0].replace(";", ",").replace("\t", ",").replace(" ", ",")
-        fields = [f for f in fields.split(",") if f]
-        if not fields:
-            continue
-        try:
-            rows.append((float(fields[0]), float(fields[1])))
-        except (ValueError, IndexError) as exc:
-            if rows:  # only a first line may be a header
-                raise SpectralError(
-                    f"{path.name}: line {number} is not 'wavelength, value': {line!r}"
-                ) from exc
-    if not rows:
-        raise SpectralError(f"{path.name}: no (wavelength, value) rows found")
-    arr = np.asarray(rows, dtype=float)
-    return arr[:, 0], arr[:, 1]
+    from spectral.bands_io import read_multicolumn_csv
+
+    _, wl, values = read_multicolumn_csv(path)
+    return wl, values[0]
 
 
 def _read_json(path: Path) -> tuple[np.ndarray, np.ndarray]:

@@ -160,3 +160,13 @@ def test_edited_file_is_reread(tmp_path):
 
     os.utime(path, (1, 1))  # a distinct modification time, without sleeping
     assert not np.allclose(illuminant(path), first)
+
+
+@pytest.mark.parametrize("sep", [",", ";", "\t", " ", ", "])
+def test_csv_separators_and_comments(tmp_path, sep):
+    ref = illuminant("D65")
+    lines = ["# measured with a spectroradiometer", f"nm{sep}W/m2/nm"]
+    lines += [f"{w}{sep}{v}  # row" for w, v in zip(WL, ref, strict=True)]
+    path = tmp_path / "d65.txt"
+    path.write_text("\n".join(lines))
+    np.testing.assert_allclose(illuminant(path), ref, rtol=REL_TOL)
