@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -152,10 +153,16 @@ class BandModel:
 
     @classmethod
     def default(cls, wavelengths: np.ndarray = WAVELENGTHS) -> BandModel:
-        """The seed rig: xenon lamp × 16 band-pass filters 400–700 nm / 20 nm FWHM × KAF-8300."""
+        """The seed rig: xenon lamp × 16 band-pass filters 400–700 nm / 20 nm FWHM × KAF-8300.
+
+        Cached per grid (the model is immutable), so calling it often is cheap.
+        """
+        return _default_model(tuple(np.asarray(wavelengths, dtype=float).tolist()))
+
+    @classmethod
+    def _build_default(cls, wl: np.ndarray) -> BandModel:
         from spectral.illuminants import illuminant
 
-        wl = np.asarray(wavelengths, dtype=float)
         filters = bandpass_transmittance(wl, np.asarray(DEFAULT_CENTERS_NM), DEFAULT_FWHM_NM)
         H = _scale_to_white(illuminant(DEFAULT_LAMP, wl) * kaf8300_qe(wl) * filters)
         return cls(
@@ -315,11 +322,21 @@ def bandpass_transmittance(
     return peak / (1.0 + x ** (2.0 * order)) + blocking
 
 
-def kaf8300_qe(wavelengths: np.ndarray = WAVELENGTHS) -> np.ndarray:
-    """Quantum efficiency (0–1) of the KAF-8300 CCD (bundled gunagala curve), (M,)."""
+@lru_cache(maxsize=16)
+def _default_model(grid: tuple[float, ...]) -> BandModel:
+    return BandModel._build_default(np.asarray(grid))
+
+
+@lru_cache(maxsize=1)
+def _qe_table() -> np.ndarray:
     import resources
 
-    data = np.genfromtxt(resources.path(*QE_FILE), delimiter=",", skip_header=1)
+    return np.genfromtxt(resources.path(*QE_FILE), delimiter=",", skip_header=1)
+
+
+def kaf8300_qe(wavelengths: np.ndarray = WAVELENGTHS) -> np.ndarray:
+    """Quantum efficiency (0–1) of the KAF-8300 CCD (bundled gunagala curve), (M,)."""
+    data = _qe_table()
     return resample_zero(data[:, 0], data[:, 1], np.asarray(wavelengths, dtype=float))
 
 
