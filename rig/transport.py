@@ -27,7 +27,16 @@ import serial
 
 from rig.errors import DeviceTimeout, PortLost, ProtocolError, RigError
 
+try:  # POSIX: tcdrain on a vanished pty / USB adapter raises termios.error, not OSError
+    from termios import error as _TermiosError
+except ImportError:  # pragma: no cover - Windows
+    _TermiosError = OSError
+
 log = logging.getLogger("rig.transport")
+
+#: what pyserial raises when the device behind an open port vanished (TypeError: select()
+#: on a descriptor closed under it)
+PORT_ERRORS = (serial.SerialException, OSError, TypeError, _TermiosError)
 
 T = TypeVar("T")
 
@@ -112,7 +121,7 @@ class Transport:
         if self._ser is not None:
             try:
                 self._ser.close()
-            except (serial.SerialException, OSError):
+            except PORT_ERRORS:
                 pass  # closing a port that already vanished is not an error
             self._ser = None
 
@@ -170,7 +179,7 @@ class Transport:
         try:
             self._port().write(data)
             self._port().flush()
-        except (serial.SerialException, OSError) as exc:
+        except PORT_ERRORS as exc:
             raise PortLost(f"{self.url}: write failed: {exc}", sent=data) from exc
 
     def read_until(self, marker: bytes, timeout: float | None = None) -> bytes:
@@ -188,8 +197,7 @@ class Transport:
         try:
             port.timeout = limit
             data = port.read_until(marker)
-        except (serial.SerialException, OSError, TypeError) as exc:
-            # pyserial raises TypeError from select() on a port closed under it
+        except PORT_ERRORS as exc:
             raise PortLost(f"{self.url}: read failed: {exc}", sent=self.last_sent) from exc
         self._log("rx", data)
         if not data.endswith(marker):
@@ -206,7 +214,7 @@ class Transport:
         try:
             dropped = port.read(port.in_waiting) if port.in_waiting else b""
             port.reset_input_buffer()
-        except (serial.SerialException, OSError, TypeError) as exc:
+        except PORT_ERRORS as exc:
             raise PortLost(f"{self.url}: flush failed: {exc}", sent=self.last_sent) from exc
         self.stats.flushed_bytes += len(dropped)
         self._log("flush", dropped)

@@ -9,7 +9,8 @@ last spectrum; ``Q`` leaves remote mode. Status 0 is success; other codes raise
 
 Recovery: a garbled or truncated spectrum after ``M5`` is fetched again with ``D5``
 (the measurement is not repeated); silence is taken as "not in remote mode" and
-``PHOTO`` is sent again; a lost port is reopened and remote mode re-entered.
+``PHOTO`` is sent again; a lost port is reopened and remote mode re-entered; transient
+status codes (sync lost, adaptive integration too long) are measured again.
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ from rig.transport import Transport, with_retries
 SERIAL_SETTINGS = {"baudrate": 9600, "bytesize": 8, "parity": "N", "stopbits": 1, "rtscts": True}
 EOL = b"\r"  # commands; replies end with CR LF
 N_SAMPLES = {"PR-655": 101, "PR-670": 201}
+#: status codes worth measuring again (sync with a flickering source, adaptive timing)
+TRANSIENT = frozenset({7, 8, 16})
 
 #: status codes of a measurement (PR-655/670 manual, error code table)
 STATUS_MESSAGES = {
@@ -141,10 +144,14 @@ class PR655:
             Status code other than 0 (low light, overload, sync...), with ``.code``.
         """
         timeout = self.measure_timeout_s if timeout is None else timeout
-        for _ in range(self.retries):
+        for attempt in range(self.retries):
             try:
                 self.t.write_line("M5")
                 return self._read_spectrum(timeout)
+            except MeasurementError as exc:
+                if exc.code not in TRANSIENT or attempt + 1 == self.retries:
+                    raise
+                self.t.stats.retries += 1
             except ProtocolError:
                 self.t.flush(0.05)
                 return self.last_spectrum()  # measured, only the transfer failed

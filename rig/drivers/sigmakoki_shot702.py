@@ -197,31 +197,30 @@ class Shot702:
         return MoveStatus(self, axis, target)
 
     def _go(self, setup: str, axis: Axis, target: list[int]) -> None:
-        """Set up then go; a lost ``G:`` reply is resolved by reading the controller back."""
+        """Set up then go. A lost or garbled ``G:`` reply is resolved by reading the
+        controller back; a refused or unexecuted ``G:`` is re-issued as an absolute move."""
         self._command(setup)
-        try:
-            reply = self.t.query("G:", self.query_timeout_s)
-        except (DeviceTimeout, ProtocolError, PortLost) as exc:
-            self._recover_go(exc, axis, target)
-            return
-        if reply == "NG":
-            raise DeviceRejected("G: refused", sent=b"G:\r\n", received=b"NG")
-        if reply != "OK":
-            self._recover_go(ProtocolError("G: reply", received=reply.encode()), axis, target)
-
-    def _recover_go(self, exc: RigError, axis: Axis, target: list[int]) -> None:
-        if isinstance(exc, PortLost):
-            self.t.reconnect()
-        else:
-            self.t.flush(0.01)
-        st = self.status()
-        if st.busy or self._at(st, axis, target):
-            return  # the G: was executed; only its reply was lost
-        # not started: re-issue as an absolute move, safe to repeat whatever happened
-        self._command(f"A:{axis}" + "".join(_signed(p) for p in target))
-        reply = self._query("G:")
-        if reply != "OK":
-            raise ProtocolError("G: failed twice", sent=b"G:\r\n", received=reply.encode()) from exc
+        for _ in range(self.retries):
+            try:
+                reply = self.t.query("G:", self.query_timeout_s)
+            except PortLost:
+                self.t.reconnect()
+                reply = None
+            except (DeviceTimeout, ProtocolError):
+                self.t.flush(0.01)
+                reply = None
+            if reply == "OK":
+                return
+            st = self.status()
+            if reply != "NG" and (st.busy or self._at(st, axis, target)):
+                return  # the G: was executed; only its reply was lost
+            if st.busy:
+                self.wait_until_ready()  # refused because another motion was running
+            self.t.stats.retries += 1
+            # not started: absolute set-up to the original target, safe to repeat
+            self._command(f"A:{axis}" + "".join(_signed(p) for p in target))
+        raise DeviceRejected(f"G: not executed after {self.retries} attempts", sent=b"G:\r\n",
+                             received=None if reply is None else reply.encode())
 
     def _at(self, st: StageStatus, axis: Axis, target: list[int]) -> bool:
         got = list(st.positions_pulses) if axis == "W" else [st.positions_pulses[int(axis) - 1]]

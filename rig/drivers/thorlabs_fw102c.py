@@ -5,8 +5,8 @@ sends the reply line of a query, then the prompt ``> ``; errors are reply lines
 ``Command error CMD_NOT_DEFINED`` / ``Command error CMD_ARG_INVALID``. Commands used:
 ``pos=n``, ``pos?``, ``pcount?``, ``speed=0|1``, ``*idn?``.
 
-Every ``pos=n`` is confirmed with ``pos?``. ``pos=n`` is idempotent, so a garbled or lost
-reply is flushed and the command repeated (a bounded number of times).
+Every ``pos=n`` is confirmed with ``pos?``. ``pos=n`` is idempotent, so a garbled, lost or
+rejected reply is flushed and the command repeated (a bounded number of times).
 Sixteen filters on two chained wheels: :class:`ChainedWheels`.
 """
 
@@ -52,8 +52,8 @@ class FW102C:
             if errors:
                 raise DeviceRejected(f"{command}: {errors[0]}", sent=self.t.last_sent, received=raw)
             return lines[1:]
-        # a rejected command is deterministic (bad command or argument): never retried
-        return with_retries(once, self.t, attempts=self.retries, never=(DeviceRejected,))
+        # a rejection is retried too (bounded): a line hit by noise reads as CMD_NOT_DEFINED
+        return with_retries(once, self.t, attempts=self.retries)
 
     def _query_int(self, command: str) -> int:
         lines = self.exchange(command)

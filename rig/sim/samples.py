@@ -95,11 +95,12 @@ class TabulatedSample:
         else:
             dphi = np.abs((po - pi_ + 180.0) % 360.0 - 180.0)
             pts = np.stack([ti, to, dphi], axis=-1)
-        f = np.maximum(self._interp(pts), 0.0)
+        lead = pts.shape[:-1]
+        f = np.maximum(self._interp(pts.reshape(-1, pts.shape[-1])), 0.0)
+        f = f.reshape(*lead, self.wavelengths.size)
         below = (wi[..., 2] <= 0) | (wo[..., 2] <= 0)
         f = np.where(below[..., None], 0.0, f)
-        wl = np.asarray(wavelengths, float)
-        return np.apply_along_axis(lambda s: np.interp(wl, self.wavelengths, s), -1, f)
+        return _interp_last(np.asarray(wavelengths, float), self.wavelengths, f)
 
 
 class AnalyticSample(CallableSample):
@@ -109,6 +110,15 @@ class AnalyticSample(CallableSample):
         fn = model.brdf if hasattr(model, "brdf") else model
         super().__init__(fn, name or type(model).__name__)
         self.model = model
+
+
+def _interp_last(x_new: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """np.interp along the last axis of y (..., K), clamped at the ends, vectorised."""
+    if x.size == 1:
+        return np.broadcast_to(y, (*y.shape[:-1], x_new.size)).copy()
+    i = np.clip(np.searchsorted(x, x_new) - 1, 0, x.size - 2)
+    t = np.clip((x_new - x[i]) / (x[i + 1] - x[i]), 0.0, 1.0)
+    return y[..., i] * (1.0 - t) + y[..., i + 1] * t
 
 
 def _angles_deg(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -63,6 +63,7 @@ class SimPR655(SimDevice):
         self._parse_remote = False  # the parser runs ahead of execution within one read
         self.last: tuple[int, np.ndarray] | None = None
         self.measurements = 0
+        world.lamp_spd(self.wavelengths)  # warm the lamp spectrum before serving
 
     def feed(self, data: bytes) -> list[str]:
         """Remote mode starts on the bytes ``PHOTO``, ends on ``Q``; else lines end with CR."""
@@ -79,6 +80,10 @@ class SimPR655(SimDevice):
                 self._parse_remote = True
                 continue
             stripped = self._buffer.lstrip(b"\r\n")
+            if stripped.startswith(b"PHOTO"):  # re-sent by a host that lost track: answered
+                self._buffer = stripped[5:]
+                commands.append("PHOTO")
+                continue
             if stripped[:1] == b"Q":
                 self._buffer = stripped[1:]
                 self._parse_remote = False

@@ -55,6 +55,7 @@ class SimWorld:
         self.timing = timing or TimingModel()
         self._bands = bands
         self._band_grid = np.asarray(wavelengths, float)
+        self._lamp_cache: dict[bytes, np.ndarray] = {}
         self.lamp_drift = lamp_drift or LampDrift()
         self.lamp_irradiance = float(lamp_irradiance)
         self.lamp_on = True
@@ -149,8 +150,12 @@ class SimWorld:
 
     def lamp_spd(self, wavelengths: np.ndarray) -> np.ndarray:
         """Spectral irradiance (W m⁻² nm⁻¹) on the sample (M,), including drift."""
-        e = np.asarray(spectral.illuminant(LAMP_NAME, np.asarray(wavelengths, float)), float)
-        return self.lamp_irradiance * self.lamp_factor() * e / e.max()
+        wl = np.asarray(wavelengths, float)
+        key = wl.tobytes()
+        if key not in self._lamp_cache:  # loading the SPD is slow: never inside a reply
+            e = np.asarray(spectral.illuminant(LAMP_NAME, wl), float)
+            self._lamp_cache[key] = e / e.max()
+        return self.lamp_irradiance * self.lamp_factor() * self._lamp_cache[key]
 
     def radiance(self, wavelengths: np.ndarray) -> np.ndarray:
         """Spectral radiance (W sr⁻¹ m⁻² nm⁻¹) the spectroradiometer sees: E(λ) f cos θi."""

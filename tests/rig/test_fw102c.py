@@ -30,8 +30,8 @@ def test_queries_strip_echo_and_prompt(scripted):
     drv.set_speed(False)
 
 
-def test_command_error_raises_without_retry(scripted):
-    drv = wheel(scripted, [(b"pos=3\r", b"pos=3\rCommand error CMD_ARG_INVALID\r> ")])
+def test_command_error_is_retried_then_raised(scripted):
+    drv = wheel(scripted, [(b"pos=3\r", b"pos=3\rCommand error CMD_ARG_INVALID\r> ")] * 3)
     with pytest.raises(DeviceRejected, match="CMD_ARG_INVALID") as info:
         drv.set_position(3)
     assert info.value.sent == b"pos=3\r"
