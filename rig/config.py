@@ -161,3 +161,38 @@ def load_config(path: str | Path) -> RigConfig:
         return config_from_dict(data)
     except (TypeError, ValueError) as exc:
         raise RigError(f"{path}: {exc}") from exc
+
+
+@dataclass
+class HardwareDevices:
+    """Drivers of a real rig opened from a :class:`RigConfig` (same attributes as the
+    simulated rig's ``RigDevices``: ``light_stage``, ``sample_stage``, ``filters``, ``camera``)."""
+
+    light_stage: object
+    sample_stage: object
+    filters: object
+    camera: object
+
+    def close(self) -> None:
+        for d in (self.light_stage, self.sample_stage, self.filters):
+            d.t.close()
+        self.camera.close()
+
+
+def open_devices(config: RigConfig) -> HardwareDevices:
+    """Open every device of ``config`` (ports, pulses per degree, filter count, camera)."""
+    from rig.drivers import camera as cameras
+    from rig.drivers import sigmakoki_shot702, thorlabs_fw102c
+
+    missing = [k for k, v in config.stages.items() if not v.port]
+    if missing or not config.filter_port:
+        raise RigError(f"rig config: ports missing for {missing + ([] if config.filter_port else ['filters'])}")
+    backends = {"dcam": cameras.DcamCamera, "micromanager": cameras.MicroManagerCamera}
+    if config.camera_backend not in backends:
+        raise RigError(f"rig config [camera]: backend {config.camera_backend!r} is not a real "
+                       f"camera; known {sorted(backends)} (use --simulate for the simulator)")
+    stages = {k: sigmakoki_shot702.connect(v.port, v.pulses_per_degree)
+              for k, v in config.stages.items()}
+    return HardwareDevices(stages["light"], stages["sample"],
+                           thorlabs_fw102c.connect(config.filter_port, config.filter_positions),
+                           backends[config.camera_backend]())

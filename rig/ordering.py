@@ -148,11 +148,9 @@ def estimate_duration(plan: Plan, cost: CostModel | None = None, steps=None) -> 
 
 
 def naive_steps(plan: Plan) -> list[Step]:
-    """The seed's order: grid order, every filter at every pose (1..N each time), white at start."""
+    """The seed's order: grid order, filters 1..N at every pose, the same white schedule."""
     bands = tuple(plan.bands)
-    steps = [Step(-1, bands)]
-    steps += [Step(int(p), bands) for p in range(plan.n_poses)]
-    return steps
+    return [Step(int(p), bands) for p in _insert_white(np.arange(plan.n_poses), plan.white_every)]
 
 
 def serpentine(stages: np.ndarray, priority, bin_deg: float) -> np.ndarray:

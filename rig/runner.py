@@ -88,19 +88,23 @@ class Runner:
     select_target : callable("sample" | "white") putting that target under the beam
     on_progress : callable(Progress), called from the worker thread after every step
     meta : extra run description for the journal (sample, output path...)
+    max_step_attempts : tries of a failing step before the fault pause
+    stop_on_fault : return from :meth:`run` in state "paused" instead of waiting for
+        :meth:`resume` (command-line runs: the operator resumes from the journal later)
     """
 
     def __init__(self, plan: Plan, devices, run_dir, *, config: RigConfig = RigConfig(),
                  seed: int | None = None, store_images: bool = False, world=None,
                  select_target: Callable[[str], None] | None = None,
                  on_progress: Callable[[Progress], None] | None = None,
-                 meta: dict | None = None, max_step_attempts: int = 2):
+                 meta: dict | None = None, max_step_attempts: int = 2,
+                 stop_on_fault: bool = False):
         if not plan.steps:
             raise RigError("plan has no steps: order it first (rig.ordering.order_plan)")
         self.plan, self.dev, self.config = plan, devices, config
         self.seed, self.store_images, self.world = seed, store_images, world
         self.select_target, self.on_progress = select_target, on_progress
-        self.max_step_attempts = max_step_attempts
+        self.max_step_attempts, self.stop_on_fault = max_step_attempts, stop_on_fault
         self.journal = Journal(run_dir)
         self.store = ImageStore(run_dir)
         self._init_meta(meta or {})
@@ -159,6 +163,8 @@ class Runner:
             return self._finish("done")
         except _Aborted:
             return self._finish("aborted")
+        except _Stopped:
+            return self._finish("paused")
         except BaseException as exc:       # report, never lose the reason
             self.error = exc
             log.exception("acquisition failed")
@@ -195,6 +201,8 @@ class Runner:
                 if attempt < self.max_step_attempts:
                     continue
                 self.fault = f"paused at step {index} (pose {step.pose}): {exc}"
+                if self.stop_on_fault:
+                    raise _Stopped() from exc
                 self._pause.set()
                 if not self._checkpoint():
                     raise _Aborted() from exc
@@ -364,3 +372,7 @@ class Runner:
 
 class _Aborted(Exception):
     """Internal: abort requested while paused on a fault."""
+
+
+class _Stopped(Exception):
+    """Internal: a fault stopped a run with ``stop_on_fault``."""

@@ -46,7 +46,8 @@ def run_simulated(plan: Plan, run_dir, *, sample: str = "red-satin", seed: int =
                   acceleration: float = math.inf, store_images: bool = False,
                   config: RigConfig | None = None, faults=None,
                   on_progress: Callable[[Progress], None] | None = None,
-                  runner_hook: Callable[[Runner], None] | None = None) -> Runner:
+                  runner_hook: Callable[[Runner], None] | None = None,
+                  stop_on_fault: bool = False) -> Runner:
     """Run (or resume, if ``run_dir`` holds a journal) ``plan`` on a fresh simulated rig.
 
     Returns the finished :class:`Runner` (``.state``, ``.error``, ``.journal``).
@@ -69,7 +70,7 @@ def run_simulated(plan: Plan, run_dir, *, sample: str = "red-satin", seed: int =
         try:
             runner = Runner(plan, devices, run_dir, config=config, seed=seed, world=world,
                             store_images=store_images, select_target=select_target,
-                            on_progress=on_progress,
+                            on_progress=on_progress, stop_on_fault=stop_on_fault,
                             meta={"simulation": spec, "sample": sample, "bands": _band_meta(world)})
             if runner_hook is not None:
                 runner_hook(runner)

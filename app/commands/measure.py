@@ -1,0 +1,209 @@
+"""``spectracad measure``: measure a material on the rig (or the simulated rig).
+
+Examples::
+
+    spectracad measure --simulate --sample red-satin --step 20 --bands all --out satin.h5
+    spectracad measure --simulate --sample lambert:0.5 --step 45 --bands 1,8,16 --dry-run
+    spectracad measure --config rig.toml --step 20 --out satin.h5
+    spectracad measure --resume satin.h5.run
+
+The run directory (``<out>.run`` by default) holds the journal and the image store; a run
+interrupted for any reason continues with ``--resume`` and loses at most one step.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+#: samples whose BRDF does not depend on azimuth (measured on the isotropic 3-D grid)
+ISOTROPIC_SAMPLES = ("lambert", "plastic", "gold", "copper", "spectralon")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("measure", help="measure a material (rig or simulated rig)",
+                       description=__doc__, formatter_class=_raw())
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--simulate", action="store_true", help="use the simulated rig")
+    src.add_argument("--config", help="rig.toml of the real rig")
+    src.add_argument("--resume", metavar="JOURNAL", help="continue the run in this directory")
+    p.add_argument("--sample", default="red-satin",
+                   help="virtual sample: red-satin, plastic, gold, copper, lambert:<r> (simulate)")
+    p.add_argument("--step", type=float, default=20.0, help="angular step (degrees)")
+    p.add_argument("--theta-max", type=float, default=80.0, help="largest θ node (degrees)")
+    p.add_argument("--symmetry", choices=("auto", "isotropic", "anisotropic"), default="auto",
+                   help="auto: isotropic grid for samples known to be isotropic")
+    p.add_argument("--no-reciprocity", action="store_true", help="measure (i,o) and (o,i) both")
+    p.add_argument("--bands", default="all", help="'all', or filter numbers '1,5,9' / '1-8'")
+    p.add_argument("--scene", help="G-buffer angles (.npz with theta_i, phi_i, theta_o, phi_o, "
+                                   "hit): measure only the cells the scene uses")
+    p.add_argument("--margin", type=int, default=1, help="scene plan: extra nodes around cells")
+    p.add_argument("--white-every", type=int, default=40, help="poses between white references")
+    p.add_argument("--out", help="material file to write (.h5)")
+    p.add_argument("--run-dir", help="journal + images directory (default <out>.run)")
+    p.add_argument("--dry-run", action="store_true", help="print plan size and duration only")
+    p.add_argument("--seed", type=int, default=0, help="noise seed of the simulation")
+    p.add_argument("--accel", type=float, default=math.inf,
+                   help="simulated seconds per wall second (default: virtual clock)")
+    p.add_argument("--store-images", action="store_true", help="keep the full frames (BTF)")
+    p.set_defaults(func=run)
+
+
+def _raw():
+    import argparse
+
+    return argparse.RawDescriptionHelpFormatter
+
+
+def parse_bands(text: str, n: int) -> tuple[int, ...]:
+    """0-based band indices from 'all', '1,5,9' or '1-8' (1-based filter numbers)."""
+    if text == "all":
+        return tuple(range(n))
+    out = []
+    for part in text.split(","):
+        lo, _, hi = part.partition("-")
+        try:
+            a, b = int(lo), int(hi or lo)
+        except ValueError:
+            raise ValueError(f"--bands: {part!r} is not a filter number or range") from None
+        if not 1 <= a <= b <= n:
+            raise ValueError(f"--bands: {part!r} outside 1..{n}")
+        out += range(a - 1, b)
+    return tuple(sorted(set(out)))
+
+
+def _isotropic(args) -> bool:
+    if args.symmetry != "auto":
+        return args.symmetry == "isotropic"
+    return bool(args.simulate) and args.sample.split(":")[0] in ISOTROPIC_SAMPLES
+
+
+def build_cli_plan(args, config):
+    """The ordered plan the options describe (and the full plan, for a scene's saving)."""
+    import spectral
+    from rig.ordering import order_plan
+    from rig.plan import build_plan, make_grid, scene_cell_mask
+
+    n = spectral.BandModel.default().n_bands
+    grid = make_grid(args.step, theta_max_deg=args.theta_max, isotropic=_isotropic(args))
+    common = dict(geometry=config.geometry, reciprocal=not args.no_reciprocity, hdr=config.hdr,
+                  white_every=args.white_every)
+    bands = parse_bands(args.bands, n)
+    mask = None
+    if args.scene:
+        with np.load(args.scene) as g:
+            mask = scene_cell_mask(grid, g["theta_i"], g["phi_i"], g["theta_o"], g["phi_o"],
+                                   g["hit"] if "hit" in g else None, margin=args.margin)
+    plan = order_plan(build_plan(grid, bands, cell_mask=mask, **common), config.timing)
+    full = order_plan(build_plan(grid, bands, **common), config.timing) if args.scene else None
+    return plan, full
+
+
+def _describe(plan, full, config) -> str:
+    from rig.ordering import estimate_duration, naive_steps
+
+    est = estimate_duration(plan, config.timing)
+    naive = estimate_duration(plan, config.timing, naive_steps(plan))
+    lines = [f"plan: {plan.grid.kind} grid {plan.grid.shape}, {plan.n_poses} poses x "
+             f"{len(plan.bands)} bands = {plan.n_samples} samples, {len(plan.steps)} steps "
+             f"({plan.order})",
+             f"estimated duration: {est}",
+             f"the same poses in grid order, filters 1..N each: {naive.total_s / 3600:.2f} h"]
+    if full is not None:
+        t_full = estimate_duration(full, config.timing).total_s
+        lines.append(f"scene-driven: {plan.n_poses} of {full.n_poses} poses; saves "
+                     f"{(t_full - est.total_s) / 3600:.2f} h of {t_full / 3600:.2f} h")
+    return "\n".join(lines)
+
+
+def _progress(p) -> None:
+    if p.steps_done % max(1, p.steps_total // 20) == 0 or p.state != "running":
+        print(f"\r{p.state}: step {p.steps_done}/{p.steps_total}, "
+              f"{p.samples_done}/{p.samples_total} samples, ETA {p.eta_s / 60:.1f} min"
+              + (f" - {p.message}" if p.message else ""), end="", file=sys.stderr, flush=True)
+
+
+def run(args) -> int:
+    from rig.config import RigConfig, load_config
+
+    if args.resume:
+        return _resume(args)
+    config = load_config(args.config) if args.config else RigConfig()
+    plan, full = build_cli_plan(args, config)
+    print(_describe(plan, full, config))
+    if args.dry_run:
+        return 0
+    if not args.out:
+        raise ValueError("--out is required (unless --dry-run)")
+    run_dir = Path(args.run_dir or f"{args.out}.run")
+    if (run_dir / "journal.sqlite").exists() and args.simulate:
+        raise ValueError(f"{run_dir} already holds a run: use --resume {run_dir}, or another "
+                         "--run-dir")
+    from rig.journal import Journal
+
+    with Journal(run_dir) as j:             # a hardware run in an existing directory resumes
+        j.set_meta(out=str(args.out))
+    if args.simulate:
+        from rig.simulate import run_simulated
+
+        runner = run_simulated(plan, run_dir, sample=args.sample, seed=args.seed,
+                               acceleration=args.accel, store_images=args.store_images,
+                               config=config, on_progress=_progress, stop_on_fault=True)
+    else:
+        runner = _run_hardware(plan, run_dir, config, args)
+    return _finish(runner, run_dir, args.out)
+
+
+def _run_hardware(plan, run_dir, config, args):
+    from rig.config import open_devices
+    from rig.runner import Runner
+
+    devices = open_devices(config)
+
+    def select_target(name: str) -> None:
+        input(f"\nput the {'white reference' if name == 'white' else 'sample'} on the table, "
+              "then press Enter ")
+
+    try:
+        runner = Runner(plan, devices, run_dir, config=config, store_images=args.store_images,
+                        select_target=select_target, on_progress=_progress, stop_on_fault=True,
+                        meta={"sample": args.out, "config_file": str(args.config)})
+        runner.run()
+        return runner
+    finally:
+        devices.close()
+
+
+def _resume(args) -> int:
+    from rig.journal import Journal, find_journal
+    from rig.simulate import resume_simulated
+
+    run_dir = find_journal(args.resume)
+    with Journal(run_dir) as j:
+        simulated = j.meta("simulation") is not None
+        out = args.out or j.meta("out")
+    if not simulated:
+        raise ValueError("resuming a hardware run: run the same --config command with "
+                         f"--run-dir {run_dir}")
+    runner = resume_simulated(run_dir, on_progress=_progress, stop_on_fault=True)
+    return _finish(runner, run_dir, out or str(run_dir).removesuffix(".run"))
+
+
+def _finish(runner, run_dir: Path, out: str) -> int:
+    from rig.reduce import reduce_run
+
+    print(file=sys.stderr)
+    if runner.state != "done":
+        reason = runner.fault or (repr(runner.error) if runner.error else runner.state)
+        print(f"acquisition {runner.state}: {reason}\ncontinue with: spectracad measure "
+              f"--resume {run_dir}", file=sys.stderr)
+        return 1
+    with runner.journal.__class__(run_dir) as j:
+        j.set_meta(out=str(out))
+    material = reduce_run(run_dir)
+    material.save(out)
+    print(f"wrote {out} ({material.grid.kind} {material.grid.shape}, {material.n_bands} bands)")
+    return 0
