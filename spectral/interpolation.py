@@ -1,0 +1,190 @@
+"""Interpolation of measured BRDF tables: the registry ``INTERPOLATORS`` and its kernels.
+
+An interpolator is built once per table (``INTERPOLATORS[name](table, grid)``, cached by
+:class:`spectral.MeasuredBRDF`) and then called with flat arrays of query angles already
+inside the measured θ range; it returns (P, N) signals. The grazing-angle and horizon
+policy lives in :meth:`spectral.MeasuredBRDF.evaluate`, shared by every method.
+
+Both grid methods treat the axes by their type:
+
+- θ: clamped to the node range; if the first node is θ = 0 the table row there is
+  averaged over the paired azimuth axis (φ is undefined at the pole), so every method
+  is continuous across the pole;
+- φ: periodic with period 2π (the last node interpolates towards the first);
+- dphi (isotropic grids): mirror-symmetric, queries are folded into [0, π] first.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from spectral.angles import TWO_PI
+from spectral.brdf_grid import AngleGrid, axis_type
+from spectral.errors import SpectralError
+
+#: queries per block: keeps the per-corner temporaries in cache
+CHUNK = 1 << 16
+#: relative tolerance for treating node spacing as uniform (fast index path)
+UNIFORM_RTOL = 1e-9
+
+
+class Axis:
+    """Lookup along one grid axis: nodes, periodicity, and a fast path for uniform spacing."""
+
+    def __init__(self, nodes: np.ndarray, kind: str):
+        self.nodes = np.asarray(nodes, dtype=float)
+        self.n = self.nodes.size
+        self.periodic = kind == "phi" and self.n > 1
+        x = np.append(self.nodes, self.nodes[0] + TWO_PI) if self.periodic else self.nodes
+        self.x = x
+        d = np.diff(x)
+        uniform = d.size > 0 and np.allclose(d, d[0], rtol=UNIFORM_RTOL)
+        self.inv_step = 1.0 / d[0] if uniform else None
+
+    def locate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(i0, i1, t): table indices of the bracketing nodes and the weight of i1, in [0, 1]."""
+        if self.n == 1:
+            zero = np.zeros(q.shape, dtype=np.int32)
+            return zero, zero, np.zeros(q.shape)
+        u = self._unit(q)
+        k = u.astype(np.int32)
+        last = self.x.size - 2
+        np.minimum(k, last, out=k)
+        t = u - k
+        np.clip(t, 0.0, 1.0, out=t)
+        k1 = k + 1
+        if self.periodic:
+            k1[k1 == self.n] = 0
+        return k, k1, t
+
+    def _unit(self, q: np.ndarray) -> np.ndarray:
+        """Query in node units: node k at u = k (fractional in between), clamped to the range."""
+        lo = self.x[0]
+        if self.periodic:
+            # q - 2π floor(q/2π) is a cheaper np.mod
+            q = q - lo
+            q = q - TWO_PI * np.floor(q * (1.0 / TWO_PI))
+            q = q + lo
+        if self.inv_step is not None:
+            u = (q - lo) * self.inv_step
+            return np.clip(u, 0.0, self.x.size - 1.0, out=u)
+        q = np.clip(q, lo, self.x[-1])
+        k = np.clip(np.searchsorted(self.x, q, side="right") - 1, 0, self.x.size - 2)
+        x0 = self.x[k]
+        return k + (q - x0) / (self.x[k + 1] - x0)
+
+
+def pole_averaged(table: np.ndarray, grid: AngleGrid) -> np.ndarray:
+    """Copy of ``table`` (grid shape + (N,)) with θ = 0 rows averaged over their azimuth axis."""
+    out = np.array(table, copy=True)
+    names = grid.names
+    pairs = {"full4d": (("theta_i", "phi_i"), ("theta_o", "phi_o")),
+             "isotropic3d": (("theta_i", "dphi"), ("theta_o", "dphi"))}[grid.kind]
+    for theta_name, phi_name in pairs:
+        if grid[theta_name][0] != 0.0:
+            continue
+        t_ax, p_ax = names.index(theta_name), names.index(phi_name)
+        row = [slice(None)] * out.ndim
+        row[t_ax] = slice(0, 1)
+        out[tuple(row)] = out[tuple(row)].mean(axis=p_ax, keepdims=True)
+    return out
+
+
+class _GridInterpolator:
+    """Shared set-up of the grid methods: flat table, strides and one :class:`Axis` per axis.
+
+    The weighted sum over corners is a sparse (P × K) @ (K × N) product: scipy's CSR kernel
+    is a tight C loop, several times faster than numpy gathers with broadcast weights.
+    """
+
+    def __init__(self, table: np.ndarray, grid: AngleGrid):
+        table = pole_averaged(table, grid)
+        self.grid = grid
+        self.n_bands = table.shape[-1]
+        self.flat = np.ascontiguousarray(table.reshape(-1, self.n_bands))
+        self.strides = [int(np.prod(grid.shape[k + 1:])) for k in range(len(grid.shape))]
+        self.axes = [Axis(grid[n], axis_type(n)) for n in grid.names]
+
+    def coordinates(self, theta_i, phi_i, theta_o, phi_o):
+        """Query angles -> (coordinates along each table axis, extra row scale or None)."""
+        return self.grid.coordinates(theta_i, phi_i, theta_o, phi_o), None
+
+    def __call__(self, theta_i, phi_i, theta_o, phi_o, scale=None) -> np.ndarray:
+        """(P, N) signals at flat query angles; ``scale`` (P,) multiplies each result row."""
+        coords, extra = self.coordinates(theta_i, phi_i, theta_o, phi_o)
+        if extra is not None:
+            scale = extra if scale is None else scale * extra
+        out = np.empty((np.size(theta_i), self.n_bands), dtype=self.flat.dtype)
+        for start in range(0, out.shape[0], CHUNK):
+            sl = slice(start, start + CHUNK)
+            locs = [ax.locate(np.asarray(c, dtype=float)[sl])
+                    for ax, c in zip(self.axes, coords, strict=True)]
+            index, weight = self._corners(locs, None if scale is None else scale[sl])
+            out[sl] = _sparse_rows(index, weight, self.flat)
+        return out
+
+
+class Multilinear(_GridInterpolator):
+    """Multilinear interpolation in the angle grid (2^d corners, d = 3 or 4)."""
+
+    def _corners(self, locs, scale):
+        """Corner-major (2^d, P) flat indices and weights, built axis by axis with 1-D ops."""
+        dtype = self.flat.dtype
+        i0, i1, t = locs[0]
+        t = t.astype(dtype)
+        w0 = 1 - t if scale is None else (1 - t) * scale.astype(dtype)
+        w1 = t if scale is None else t * scale.astype(dtype)
+        index, weight = [i0 * self.strides[0], i1 * self.strides[0]], [w0, w1]
+        for (i0, i1, t), stride in zip(locs[1:], self.strides[1:], strict=True):
+            t = t.astype(dtype)
+            a, b, u = i0 * stride, i1 * stride, 1 - t
+            index = [x + y for x in index for y in (a, b)]
+            weight = [x * y for x in weight for y in (u, t)]
+        return np.stack(index), np.stack(weight)
+
+
+class Nearest(_GridInterpolator):
+    """Value of the nearest node along each axis (piecewise constant)."""
+
+    def _corners(self, locs, scale):
+        idx = sum(np.where(t < 0.5, i0, i1) * s
+                  for (i0, i1, t), s in zip(locs, self.strides, strict=True))
+        w = np.ones(idx.size, dtype=self.flat.dtype) if scale is None else scale
+        return idx[None, :], w[None, :].astype(self.flat.dtype)
+
+
+def _sparse_rows(index: np.ndarray, weight: np.ndarray, flat: np.ndarray) -> np.ndarray:
+    """Σ_c weight[c, p] · flat[index[c, p]] for every query p: (P, N).
+
+    ``index`` and ``weight`` are corner-major (C, P); the CSR matrix wants them row-major.
+    """
+    from scipy.sparse import csr_matrix
+
+    c, p = index.shape
+    indptr = np.arange(0, p * c + 1, c, dtype=np.int32)
+    m = csr_matrix((weight.T.ravel(), index.T.ravel(), indptr),
+                   shape=(p, flat.shape[0]))
+    return m @ flat
+
+
+def _rusinkiewicz(table: np.ndarray, grid: AngleGrid):
+    from spectral.interp_halfdiff import HalfDiff
+
+    return HalfDiff(table, grid)
+
+
+#: name -> factory(table (grid shape + (N,)), grid) -> callable(θi, φi, θo, φo, scale) -> (P, N)
+INTERPOLATORS = {
+    "nearest": Nearest,
+    "multilinear": Multilinear,
+    "rusinkiewicz": _rusinkiewicz,
+}
+
+
+def make_interpolator(method: str, table: np.ndarray, grid: AngleGrid):
+    """Build the interpolator ``method`` (a key of :data:`INTERPOLATORS`) for a table."""
+    factory = INTERPOLATORS.get(method)
+    if factory is None:
+        raise SpectralError(f"unknown interpolation method {method!r}; "
+                            f"expected one of {sorted(INTERPOLATORS)}")
+    return factory(table, grid)

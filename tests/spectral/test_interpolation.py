@@ -1,0 +1,127 @@
+"""Interpolation of measured BRDF tables: node reproduction, φ wrap, pole, grazing policy."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from brdf_testing import lobe_model, sampled
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from spectral import INTERPOLATORS, SpectralError
+from spectral.brdf_grid import AngleGrid
+
+NODE_RTOL = 1e-5          # float32 tables
+HD_NODE_RTOL = 0.03       # rusinkiewicz resamples into a half/difference grid
+GRID_METHODS = ("nearest", "multilinear")
+#: largest change of the signal allowed for a 1e-4 rad step (relative to the peak)
+CONTINUITY_TOL = 2e-3
+
+GRIDS = {
+    "iso20": AngleGrid.isotropic3d(20.0),
+    "full20": AngleGrid.full4d(20.0),
+}
+
+
+@pytest.fixture(scope="module", params=sorted(GRIDS))
+def brdf(request):
+    return sampled(GRIDS[request.param], width=(0.35, 0.35), peak=0.5)
+
+
+def test_registry_names():
+    assert {"nearest", "multilinear", "rusinkiewicz"} <= set(INTERPOLATORS)
+
+
+def test_unknown_method_is_an_error(brdf):
+    with pytest.raises(SpectralError, match="unknown interpolation method"):
+        brdf.evaluate(0.1, 0.0, 0.2, 1.0, method="cubic")
+
+
+@pytest.mark.parametrize("method", GRID_METHODS)
+def test_grid_methods_reproduce_nodes(brdf, method):
+    nodes = brdf.grid.nodes()
+    got = brdf.evaluate(*nodes, method=method)
+    np.testing.assert_allclose(got, brdf.signals, rtol=NODE_RTOL, atol=1e-7)
+
+
+def test_rusinkiewicz_reproduces_nodes(brdf):
+    nodes = brdf.grid.nodes()
+    got = brdf.evaluate(*nodes, method="rusinkiewicz")
+    scale = brdf.signals.max()
+    assert np.max(np.abs(got - brdf.signals)) < HD_NODE_RTOL * scale
+
+
+@pytest.mark.parametrize("method", (*GRID_METHODS, "rusinkiewicz"))
+def test_broadcasting_shapes(brdf, method):
+    ti = np.full((3, 1), 0.3)
+    po = np.linspace(0, 6, 4)
+    out = brdf.evaluate(ti, 0.2, 0.5, po, method=method)
+    assert out.shape == (3, 4, brdf.n_bands)
+    assert brdf.evaluate(0.3, 0.2, 0.5, 1.0, method=method).shape == (brdf.n_bands,)
+
+
+def test_multilinear_between_nodes_is_the_linear_blend():
+    b = sampled(GRIDS["iso20"])
+    t = np.radians([20.0, 40.0])
+    a, c = b.evaluate(t[0], 0.0, 0.5, 1.0), b.evaluate(t[1], 0.0, 0.5, 1.0)
+    np.testing.assert_allclose(b.evaluate(t.mean(), 0.0, 0.5, 1.0), 0.5 * (a + c), rtol=1e-5)
+
+
+@settings(max_examples=40, deadline=None)
+@given(ti=st.floats(0.0, 1.3), to=st.floats(0.0, 1.3), phi=st.floats(0.0, 6.28),
+       eps=st.floats(1e-6, 1e-4))
+def test_continuous_across_phi_zero(ti, to, phi, eps):
+    """φo just below 2π and just above 0 give the same signal (wrap-around)."""
+    for grid in GRIDS.values():
+        b = sampled(grid, width=(0.35, 0.35), peak=0.5)
+        lo = b.evaluate(ti, phi, to, 2 * np.pi - eps)
+        hi = b.evaluate(ti, phi, to, eps)
+        assert np.max(np.abs(lo - hi)) < CONTINUITY_TOL * b.signals.max()
+        lo = b.evaluate(ti, 2 * np.pi - eps, to, phi)
+        hi = b.evaluate(ti, eps, to, phi)
+        assert np.max(np.abs(lo - hi)) < CONTINUITY_TOL * b.signals.max()
+
+
+@settings(max_examples=40, deadline=None)
+@given(to=st.floats(0.0, 1.3), po=st.floats(0.0, 6.28), p1=st.floats(0.0, 6.28),
+       p2=st.floats(0.0, 6.28), eps=st.floats(0.0, 1e-4))
+def test_continuous_at_the_pole(to, po, p1, p2, eps):
+    """At θi → 0 the value no longer depends on φi: all φ nodes at the pole are one point."""
+    for grid in GRIDS.values():
+        b = sampled(grid, width=(0.35, 0.35), peak=0.5)
+        a = b.evaluate(eps, p1, to, po)
+        c = b.evaluate(eps, p2, to, po)
+        assert np.max(np.abs(a - c)) < CONTINUITY_TOL * b.signals.max()
+        a = b.evaluate(to, po, eps, p1)
+        c = b.evaluate(to, po, eps, p2)
+        assert np.max(np.abs(a - c)) < CONTINUITY_TOL * b.signals.max()
+
+
+@pytest.mark.parametrize("method", (*GRID_METHODS, "rusinkiewicz"))
+def test_grazing_policy_is_finite_and_fades(brdf, method):
+    """Beyond the last θ node: hold f, scale by cos θi; 0 at and below the horizon."""
+    t_max = brdf.grid["theta_i"][-1]
+    thetas = np.linspace(t_max, np.pi / 2, 12)
+    out = brdf.evaluate(thetas, 0.0, 0.4, np.pi, method=method)
+    assert np.all(np.isfinite(out))
+    expected = brdf.evaluate(t_max, 0.0, 0.4, np.pi, method=method) * (
+        np.cos(thetas) / np.cos(t_max))[:, None]
+    np.testing.assert_allclose(out, expected, rtol=1e-5, atol=1e-7)
+    held = brdf.evaluate(0.4, 0.0, np.linspace(t_max, 1.5, 5), np.pi, method=method)
+    np.testing.assert_allclose(held, np.broadcast_to(held[0], held.shape), rtol=1e-6)
+    below = brdf.evaluate([0.3, 1.7, np.nan], 0.0, [1.6, 0.3, 0.3], [0.0, 1.0, np.inf],
+                          method=method)
+    np.testing.assert_array_equal(below, 0.0)
+
+
+def test_rusinkiewicz_keeps_a_peak_between_nodes():
+    """A narrow specular peak at θi = θo = 30° (between 20° nodes) survives in half/diff."""
+    width = (0.08, 0.08)
+    b = sampled(GRIDS["iso20"], width=width, peak=5.0)
+    theta = np.radians(np.array([30.0, 50.0]))
+    truth = lobe_model(theta, 0.0, theta, np.pi, width=width, peak=5.0)
+    ml = b.evaluate(theta, 0.0, theta, np.pi, method="multilinear")
+    hd = b.evaluate(theta, 0.0, theta, np.pi, method="rusinkiewicz")
+    err_ml, err_hd = np.abs(ml - truth).max(), np.abs(hd - truth).max()
+    assert err_hd < 0.5 * err_ml
+    assert np.all(hd[:, 0] > 0.7 * truth[:, 0])
