@@ -411,3 +411,22 @@ def test_compiled_kernel_matches_the_numpy_reference(view):
         dphi = np.minimum(dphi, 2 * np.pi - dphi)[:, same & (fast.theta_i.min(0) > 1e-2)]
         assert dphi.max() < 1e-3
         assert (fast.visibility != ref.visibility).mean() < 1e-3
+
+
+def test_robust_mode_closes_the_cracks_at_shared_vertices():
+    # Rays aimed exactly at interior vertices of a fine grid: Embree's fast mode lets many
+    # slip between the triangles sharing the vertex; robust (watertight) mode does not.
+    n, count = 50, 20000
+    plane = grid_plane(1.0, n=n)
+    rng = np.random.default_rng(1)
+    k = rng.integers(1, n, size=(count, 2))
+    targets = np.column_stack([-0.5 + k / n, np.zeros(count)])
+    eye = np.array([0.93, -2.31, 3.9])
+    misses = {}
+    for robust in (True, False):
+        tracer = cad.Tracer(plane, robust=robust)
+        d = targets - eye
+        d = (d / np.linalg.norm(d, axis=1, keepdims=True)).astype(np.float32)
+        o = np.broadcast_to(tracer.to_frame(eye).astype(np.float32), d.shape)
+        misses[robust] = int((tracer.scene.run(o, d, output=1)["primID"] < 0).sum())
+    assert misses[True] <= 0.01 * count and misses[True] * 10 < misses[False]
