@@ -7,8 +7,10 @@ with the reason; repairs are reported as :class:`cad.CADWarning` and in ``Scene.
 
 from __future__ import annotations
 
+import contextlib
 import warnings
 from collections import Counter
+from functools import partial
 from pathlib import Path
 
 from OCP.BRep import BRep_Builder, BRep_Tool
@@ -20,6 +22,7 @@ from OCP.TopTools import TopTools_IndexedMapOfShape
 
 from cad import step_xcaf
 from cad.errors import CADLoadError, CADWarning
+from cad.guard import run_guarded
 from cad.repair import count, repair_solid, subshapes
 from cad.scene import Part, Scene
 from cad.script import run_script
@@ -48,13 +51,21 @@ def _check_step_text(path: Path) -> None:
                                  f"'END-ISO-10303-21;' (cut short while writing or copying?)")
 
 
+def _read_exchange(read, path: Path) -> tuple[list[RawShape], list[str]]:
+    """Sound files in-process; damaged ones in a child process that may crash harmlessly."""
+    try:
+        return read(path)
+    except step_xcaf.DamagedFile:
+        return run_guarded(partial(read, damaged_ok=True), path)
+
+
 def _read_step(path: Path) -> tuple[list[RawShape], list[str]]:
     _check_step_text(path)
-    return step_xcaf.read_step(path)
+    return _read_exchange(step_xcaf.read_step, path)
 
 
 def _read_iges(path: Path) -> tuple[list[RawShape], list[str]]:
-    return step_xcaf.read_iges(path)
+    return _read_exchange(step_xcaf.read_iges, path)
 
 
 def _read_brep(path: Path) -> tuple[list[RawShape], list[str]]:
@@ -114,12 +125,26 @@ def load(path, *, allow_scripts: bool = False) -> Scene:
         raise CADLoadError(path, "no such file" if not path.exists() else "not a regular file")
     if path.suffix.lower() == ".py" and not allow_scripts:
         raise CADLoadError(path, SCRIPT_REFUSAL)
-    raws, notes = reader(path)
-    parts, more = _parts_from(raws, path)
+    with _kernel_errors(path):
+        raws, notes = reader(path)
+        parts, more = _parts_from(raws, path)
     notes = notes + more
     for note in notes:
         warnings.warn(f"{path.name}: {note}", CADWarning, stacklevel=2)
     return Scene(parts=parts, path=path, warnings=notes)
+
+
+@contextlib.contextmanager
+def _kernel_errors(path: Path):
+    """OCCT's exceptions (Standard_OutOfRange, ...) reach Python as unrelated classes of the
+    OCP modules: turn those, and only those, into load errors."""
+    try:
+        yield
+    except Exception as exc:
+        if isinstance(exc, CADLoadError) or not type(exc).__module__.startswith("OCP"):
+            raise
+        raise CADLoadError(path, f"garbled: the kernel failed reading the file "
+                                 f"({type(exc).__name__}: {exc})") from exc
 
 
 def _parts_from(raws: list[RawShape], path: Path) -> tuple[list[Part], list[str]]:

@@ -177,7 +177,7 @@ def _check_notes(reader) -> list[str]:
     The STEP reader runs ShapeFix during transfer (e.g. it re-orients a face whose sense is
     flipped in a closed shell) and records it only in the transfer's check list.
     """
-    ws = reader.Reader().WS() if hasattr(reader, "Reader") else reader.WS()
+    ws = _workspace(reader)
     failed = _messages(ws.ModelCheckList(False), fails=True)
     notes = []
     if failed:
@@ -204,15 +204,25 @@ def _messages(checks, fails: bool) -> dict[str, int]:
     return out
 
 
-def _read(reader, path: Path, kind: str) -> tuple[_Doc, list[str]]:
+class DamagedFile(Exception):
+    """The parse reported failures: translating the file may crash the kernel (see guard.py)."""
+
+
+def _workspace(reader):
+    return reader.Reader().WS() if hasattr(reader, "Reader") else reader.WS()
+
+
+def _read(reader, path: Path, kind: str, damaged_ok: bool) -> tuple[_Doc, list[str]]:
     with quiet_kernel():
-        return _read_quiet(reader, path, kind)
+        return _read_quiet(reader, path, kind, damaged_ok)
 
 
-def _read_quiet(reader, path: Path, kind: str) -> tuple[_Doc, list[str]]:
+def _read_quiet(reader, path: Path, kind: str, damaged_ok: bool) -> tuple[_Doc, list[str]]:
     status = reader.ReadFile(str(path))
     if status != IFSelect_ReturnStatus.IFSelect_RetDone:
         raise CADLoadError(path, f"the {kind} reader could not parse the file ({status.name})")
+    if not damaged_ok and _messages(_workspace(reader).ModelCheckList(False), fails=True):
+        raise DamagedFile(path)
     doc = _new_document()
     try:
         ok = reader.Transfer(doc)
@@ -233,23 +243,24 @@ def _collect(read: tuple[_Doc, list[str]]) -> tuple[list[RawShape], list[str]]:
     return out, notes
 
 
-def read_step(path: Path) -> tuple[list[RawShape], list[str]]:
+def read_step(path: Path, *, damaged_ok: bool = False) -> tuple[list[RawShape], list[str]]:
     """All simple shapes of a STEP file, with XCAF names, colours and materials (mm).
 
-    Returns the shapes and warning lines (entities the reader had to skip).
+    Returns the shapes and warning lines (entities the reader had to skip). Raises
+    :class:`DamagedFile` when the parse failed somewhere, unless ``damaged_ok``.
     """
     reader = STEPCAFControl_Reader()
     reader.SetColorMode(True)
     reader.SetNameMode(True)
     reader.SetMatMode(True)
     reader.SetLayerMode(False)
-    return _collect(_read(reader, path, "STEP"))
+    return _collect(_read(reader, path, "STEP", damaged_ok))
 
 
-def read_iges(path: Path) -> tuple[list[RawShape], list[str]]:
-    """All simple shapes of an IGES file, with names and colours (mm)."""
+def read_iges(path: Path, *, damaged_ok: bool = False) -> tuple[list[RawShape], list[str]]:
+    """All simple shapes of an IGES file, with names and colours (mm); see :func:`read_step`."""
     reader = IGESCAFControl_Reader()
     reader.SetColorMode(True)
     reader.SetNameMode(True)
     reader.SetLayerMode(False)
-    return _collect(_read(reader, path, "IGES"))
+    return _collect(_read(reader, path, "IGES", damaged_ok))

@@ -126,9 +126,28 @@ def test_garbled_step_loads_what_survives_with_a_warning(data_dir):
     assert [str(w.message).split(": ", 1)[1] for w in record] == scene.warnings
 
 
+def test_tessellated_only_step(data_dir):
+    with pytest.raises(CADLoadError, match="tessellated-only"):
+        cad.load(data_dir / "cad_broken" / "DERIVED_tessellated_only.stp")
+
+
+def test_step_that_crashes_the_kernel_is_a_load_error(data_dir):
+    """screw.step with 200 bytes changed: translating it segfaults OCCT (in a child here)."""
+    with pytest.raises(CADLoadError, match="garbled: the kernel crashed"):
+        cad.load(data_dir / "cad_broken" / "DERIVED_fuzzed_screw.stp")
+
+
+def test_truncated_brep(tmp_path, data_dir):
+    path = tmp_path / "half.brep"
+    path.write_bytes((data_dir / "cad" / "bottle.brep").read_bytes()[:200_000])
+    with pytest.raises(CADLoadError, match="BREP"):
+        cad.load(path)
+
+
 def test_every_broken_file_is_covered(data_dir):
     covered = {"DERIVED_truncated_ec_soapbox-A.stp", "dodgy_Bo001_empty_outer_shell.stp",
-               "dodgy_Tsh010_reversed_face_normal.stp", "occt_bug32314_corrupted.stp"}
+               "dodgy_Tsh010_reversed_face_normal.stp", "occt_bug32314_corrupted.stp",
+               "DERIVED_tessellated_only.stp", "DERIVED_fuzzed_screw.stp"}
     assert {p.name for p in (data_dir / "cad_broken").iterdir()} == covered
 
 
