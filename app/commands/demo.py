@@ -19,6 +19,11 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+#: Materials of the demo part's other parts; the body takes ``--material``.
+DEMO_MATERIALS = {"grip": "matte-paint", "button": "glossy-plastic", "lens_ring": "metal",
+                  "lens": "glossy-plastic"}
+
+
 def demo_part() -> Path:
     import resources
 
@@ -33,6 +38,9 @@ def run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     pipe = Pipeline.from_file(demo_part(), size=(args.width, args.height), material=args.material)
+    for part, material in DEMO_MATERIALS.items():
+        if part in pipe.scene.part_names:
+            pipe.set_material(material, part)
     load_ms = (time.perf_counter() - t0) * 1e3
     for name, illum in (("demo.png", "D65"), ("demo_A.png", "A")):
         pipe.set_illuminant(illum)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import sys
 import time
 from pathlib import Path
 
@@ -93,8 +92,6 @@ def run(args) -> int:
     t0 = time.perf_counter()
     pipe = Pipeline.from_settings(settings, allow_scripts=args.allow_scripts)
     load_ms = (time.perf_counter() - t0) * 1e3
-    for w in pipe.scene.warnings:
-        print(f"warning: {Path(settings.part).name}: {w}", file=sys.stderr)
     if args.shading == "lambert":
         report = outputs.render_lambert(pipe, args.out)
     else:

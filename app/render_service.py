@@ -1,0 +1,154 @@
+"""Renders off the calling thread: frozen requests in, frames out, stale work dropped.
+
+Qt-free. One worker thread owns the :class:`~app.pipeline.Pipeline` (its caches are
+not thread-safe), takes the newest request, and hands each result to a callback
+together with the request. A request superseded before it starts is never run; a
+result superseded before it is delivered is dropped (``is_current`` says so), so a
+slow full-resolution render never replaces a newer view. The Qt layer adapts the
+callback to a queued signal (``app.qt.worker``).
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import threading
+from dataclasses import dataclass, replace
+
+from app.settings import RenderSettings
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class RenderRequest:
+    """One render to do: the full settings, a scale (0.25 = quarter-resolution pass), an id."""
+
+    settings: RenderSettings
+    scale: float = 1.0
+    serial: int = 0
+    probe: tuple[int, int] | None = None
+
+    def scaled_settings(self) -> RenderSettings:
+        s = self.settings
+        if self.scale == 1.0:
+            return s
+        return replace(s, width=max(8, int(s.width * self.scale)),
+                       height=max(8, int(s.height * self.scale)))
+
+
+class RenderService:
+    """A single worker thread that renders the newest :class:`RenderRequest`.
+
+    Parameters
+    ----------
+    pipeline_factory : callable(settings) -> Pipeline, called in the worker when the part changes.
+    on_result : callable(request, frame), called in the worker thread.
+    on_error : callable(request, exception), called in the worker thread.
+    synchronous : run requests in the calling thread (tests, scripts).
+    """
+
+    def __init__(self, pipeline_factory, on_result, on_error, *, synchronous: bool = False):
+        self._factory = pipeline_factory
+        self._on_result, self._on_error = on_result, on_error
+        self._serial = itertools.count(1)
+        self._latest = 0
+        self._pending: list[RenderRequest] = []
+        self._cv = threading.Condition()
+        self._stop = False
+        self.pipeline = None
+        self._part = None
+        self.synchronous = synchronous
+        self._thread = None
+        if not synchronous:
+            self._thread = threading.Thread(target=self._loop, name="render-worker", daemon=True)
+            self._thread.start()
+
+    # ---------------------------------------------------------------- API (any thread)
+    def submit(self, settings: RenderSettings, *, progressive: bool = False, probe=None) -> int:
+        """Queue a render (a quarter-resolution pass first when ``progressive``); returns its id."""
+        serial = next(self._serial)
+        scales = (0.25, 1.0) if progressive else (1.0,)
+        reqs = [RenderRequest(settings, s, serial, probe) for s in scales]
+        with self._cv:
+            self._latest = serial
+            self._pending = reqs  # anything older is stale: drop it unstarted
+            self._cv.notify()
+        if self.synchronous:
+            self._drain()
+        return serial
+
+    def is_current(self, request: RenderRequest) -> bool:
+        return request.serial == self._latest
+
+    def call(self, fn):
+        """Run ``fn(pipeline)`` in the worker after queued renders (probe, exports)."""
+        done, box = threading.Event(), {}
+
+        def job(pipe):
+            try:
+                box["value"] = fn(pipe)
+            except Exception as exc:  # handed back to the caller, never lost
+                box["error"] = exc
+            finally:
+                done.set()
+
+        with self._cv:
+            self._pending.append(job)
+            self._cv.notify()
+        if self.synchronous:
+            self._drain()
+        done.wait()
+        if "error" in box:
+            raise box["error"]
+        return box.get("value")
+
+    def close(self, timeout: float = 10.0) -> None:
+        with self._cv:
+            self._stop = True
+            self._pending.clear()
+            self._cv.notify()
+        if self._thread is not None:
+            self._thread.join(timeout)
+
+    # ---------------------------------------------------------------- worker
+    def _loop(self) -> None:
+        while True:
+            with self._cv:
+                while not self._pending and not self._stop:
+                    self._cv.wait()
+                if self._stop:
+                    return
+                item = self._pending.pop(0)
+            self._run(item)
+
+    def _drain(self) -> None:
+        while True:
+            with self._cv:
+                if not self._pending:
+                    return
+                item = self._pending.pop(0)
+            self._run(item)
+
+    def _pipeline_for(self, settings: RenderSettings):
+        if self.pipeline is None or settings.part != self._part:
+            self.pipeline = self._factory(settings)
+            self._part = settings.part
+        self.pipeline.settings = settings
+        return self.pipeline
+
+    def _run(self, item) -> None:
+        if callable(item):
+            item(self.pipeline)
+            return
+        if not self.is_current(item):
+            return
+        try:
+            pipe = self._pipeline_for(item.scaled_settings())
+            frame = pipe.render()
+        except Exception as exc:  # reported to the GUI's notifier, the worker keeps running
+            log.exception("render failed")
+            self._on_error(item, exc)
+            return
+        if self.is_current(item):
+            self._on_result(item, frame)

@@ -1,0 +1,185 @@
+"""PyVista viewport: raster preview while the camera moves, the spectral image at rest.
+
+The tessellated mesh is drawn by VTK (part colours, a headlight) so orbit, pan and
+zoom stay interactive. Every camera change restarts a debounce timer; when the camera
+has rested for ``REST_MS`` the viewport emits ``camera_rested(CameraSpec, w, h)`` and
+the session renders exactly that camera. The spectral frame is shown pixel for pixel
+as a 2-D image actor over the 3-D scene (an image layer), and hidden again as soon as
+the camera moves, so a stale image is never shown over a different view.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pyvista as pv
+from pyvistaqt import QtInteractor
+from PySide6.QtCore import QTimer, Signal
+from PySide6.QtWidgets import QVBoxLayout, QWidget
+from vtkmodules.vtkRenderingCore import vtkActor2D, vtkImageMapper
+
+from app.settings import CameraSpec
+
+REST_MS = 150
+BACKGROUND = (0.16, 0.16, 0.19)
+PREVIEW_GREY = (0.7, 0.7, 0.72)
+
+
+def mesh_to_polydata(mesh) -> pv.PolyData:
+    """A ``cad.Mesh`` as PolyData with a ``part`` cell array (triangle -> part index)."""
+    tris = np.asarray(mesh.triangles, dtype=np.int64)
+    faces = np.column_stack([np.full(len(tris), 3, dtype=np.int64), tris]).ravel()
+    poly = pv.PolyData(np.asarray(mesh.vertices, dtype=float), faces)
+    poly.cell_data["part"] = np.asarray(mesh.part_ids, dtype=np.int32)
+    return poly
+
+
+def camera_spec(vtk_camera) -> CameraSpec:
+    """The VTK camera as plain data (VTK's view angle is vertical, like ``cad.Camera``)."""
+    return CameraSpec(view="custom", eye=tuple(map(float, vtk_camera.GetPosition())),
+                      target=tuple(map(float, vtk_camera.GetFocalPoint())),
+                      up=tuple(map(float, vtk_camera.GetViewUp())),
+                      fov_deg=float(vtk_camera.GetViewAngle()))
+
+
+class Viewport(QWidget):
+    """The centre widget: a :class:`pyvistaqt.QtInteractor` with a spectral image layer."""
+
+    camera_rested = Signal(object, int, int)
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        self.plotter = QtInteractor(self, auto_update=False)
+        self.plotter.set_background(BACKGROUND)
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.addWidget(self.plotter.interactor)
+        self._rest = QTimer(self, singleShot=True, interval=REST_MS)
+        self._rest.timeout.connect(self._emit_rest)
+        self._image_mapper = vtkImageMapper()
+        self._image_mapper.SetColorWindow(255.0)
+        self._image_mapper.SetColorLevel(127.5)
+        self._image_actor = vtkActor2D()
+        self._image_actor.SetMapper(self._image_mapper)
+        self._image_actor.VisibilityOff()
+        self.plotter.renderer.AddActor2D(self._image_actor)
+        self._shown_camera = self._known_camera = None
+        self._light_actors: list = []
+        self._observer = self.plotter.camera.AddObserver("ModifiedEvent", self._camera_moved)
+        self.image_shown = False
+
+    # ------------------------------------------------------------------ scene
+    def set_mesh(self, mesh, colors: list[tuple], bounds) -> None:
+        """Replace the preview mesh; ``colors`` per part index (RGB 0–1)."""
+        self.plotter.remove_actor("preview", render=False)
+        if mesh is not None and mesh.n_triangles:
+            poly = mesh_to_polydata(mesh)
+            rgb = np.array([colors[i] if i < len(colors) and colors[i] else PREVIEW_GREY
+                            for i in range(len(mesh.part_names) or 1)], float)
+            poly.cell_data["rgb"] = (rgb[poly.cell_data["part"]] * 255).astype(np.uint8)
+            self.plotter.add_mesh(poly, scalars="rgb", rgb=True, name="preview", smooth_shading=True,
+                                  reset_camera=False, render=False)
+        self.bounds = bounds
+        self.refresh()
+
+    def set_lights(self, directions: list, bounds) -> None:
+        """Arrows showing where each directional light comes from."""
+        for actor in self._light_actors:
+            self.plotter.remove_actor(actor, render=False)
+        lo, hi = (np.asarray(b, float) for b in bounds)
+        centre, size = (lo + hi) / 2, float(np.linalg.norm(hi - lo))
+        self._light_actors = []
+        for i, d in enumerate(directions):
+            d = np.asarray(d, float) / np.linalg.norm(d)
+            arrow = pv.Arrow(start=centre - d * size * 0.9, direction=d, scale=size * 0.3)
+            self._light_actors.append(self.plotter.add_mesh(arrow, color="gold", name=f"light{i}",
+                                                            reset_camera=False, render=False))
+        self.refresh()
+
+    # ------------------------------------------------------------------ camera
+    def set_camera(self, cam) -> None:
+        """Put the VTK camera where a ``cad.Camera`` (or CameraSpec with eye) is."""
+        c = self.plotter.camera
+        c.SetPosition(*map(float, cam.eye))
+        c.SetFocalPoint(*map(float, cam.target))
+        c.SetViewUp(*map(float, cam.up))
+        c.SetViewAngle(float(cam.fov_deg))
+        self.plotter.renderer.ResetCameraClippingRange()
+        self.refresh()
+
+    def camera_spec(self) -> CameraSpec:
+        return camera_spec(self.plotter.camera)
+
+    def pixel_size(self) -> tuple[int, int]:
+        w, h = self.plotter.window_size
+        return int(w), int(h)
+
+    def _camera_moved(self, *_):
+        spec = self.camera_spec()
+        if spec == self._known_camera:  # clipping-range updates modify the camera too
+            return
+        self._known_camera = spec
+        if self._shown_camera is not None and spec != self._shown_camera:
+            self._image_actor.VisibilityOff()
+            self.image_shown = False
+        self._rest.start()
+
+    def _emit_rest(self):
+        self.plotter.renderer.ResetCameraClippingRange()
+        w, h = self.pixel_size()
+        self.camera_rested.emit(self.camera_spec(), w, h)
+
+    def resizeEvent(self, event):
+        super().resizeEvent(event)
+        self._image_actor.VisibilityOff()
+        self.image_shown = False
+        self._rest.start()
+
+    # ------------------------------------------------------------------ image layer
+    def show_image(self, rgb8: np.ndarray, camera: CameraSpec, size: tuple[int, int]) -> bool:
+        """Show a frame rendered for ``camera`` at full ``size`` (w, h) (a pass may be smaller).
+
+        Returns False, showing nothing, when the view moved or was resized since.
+        """
+        w, h = self.pixel_size()
+        if camera != self.camera_spec() or tuple(size) != (w, h):
+            return False
+        img = _fit(rgb8, w, h)
+        data = pv.ImageData(dimensions=(w, h, 1))
+        data.point_data["rgb"] = np.ascontiguousarray(img[::-1].reshape(-1, 3))  # VTK rows go up
+        self._image_mapper.SetInputData(data)
+        self._image_actor.VisibilityOn()
+        self._shown_camera = camera
+        self.image_shown = True
+        self.refresh()
+        return True
+
+    def hide_image(self) -> None:
+        self._image_actor.VisibilityOff()
+        self.image_shown = False
+        self.refresh()
+
+    def refresh(self) -> None:
+        self.plotter.render()
+
+    def screenshot(self) -> np.ndarray:
+        """What the viewport shows now, (H, W, 3) uint8."""
+        self.plotter.render()
+        return np.asarray(self.plotter.screenshot(return_img=True))[..., :3]
+
+    def close_viewport(self) -> None:
+        self._rest.stop()
+        self.plotter.camera.RemoveObserver(self._observer)
+        self._image_mapper.SetInputData(None)
+        self.plotter.renderer.RemoveActor2D(self._image_actor)
+        self._image_actor = self._image_mapper = None
+        self.plotter.close()
+
+
+def _fit(rgb8: np.ndarray, w: int, h: int) -> np.ndarray:
+    """Nearest-neighbour scale (quarter-resolution passes) to exactly (h, w)."""
+    ih, iw = rgb8.shape[:2]
+    if (iw, ih) == (w, h):
+        return rgb8
+    rows = np.minimum((np.arange(h) * ih) // h, ih - 1)
+    cols = np.minimum((np.arange(w) * iw) // w, iw - 1)
+    return rgb8[rows][:, cols]

@@ -1,0 +1,69 @@
+"""The render worker: results of the newest request only, errors reported, never lost."""
+
+import threading
+
+import pytest
+
+from app.pipeline import Pipeline
+from app.render_service import RenderService
+from app.settings import RenderSettings
+from tests.app.conftest import SMALL
+
+
+@pytest.fixture
+def settings(demo_path):
+    return RenderSettings(part=str(demo_path), width=SMALL[0], height=SMALL[1])
+
+
+def _service(results, errors, synchronous):
+    return RenderService(Pipeline.from_settings, lambda r, f: results.append((r, f)),
+                         lambda r, e: errors.append((r, e)), synchronous=synchronous)
+
+
+def test_progressive_request_gives_quarter_then_full(settings):
+    results, errors = [], []
+    svc = _service(results, errors, synchronous=True)
+    svc.submit(settings, progressive=True)
+    assert not errors
+    assert [r.scale for r, _ in results] == [0.25, 1.0]
+    assert results[1][1].size == SMALL and results[0][1].size == (SMALL[0] // 4, SMALL[1] // 4)
+
+
+def test_stale_requests_are_dropped(settings):
+    results, errors = [], []
+    gate = threading.Event()
+
+    def slow_factory(s):
+        gate.wait(30)  # hold the worker so the next submits queue up
+        return Pipeline.from_settings(s)
+
+    svc = RenderService(slow_factory, lambda r, f: results.append((r, f)),
+                        lambda r, e: errors.append((r, e)))
+    try:
+        svc.submit(settings)
+        svc.submit(settings.with_(illuminant="A"))
+        last = svc.submit(settings.with_(illuminant="FL11"))
+        gate.set()
+        svc.call(lambda pipe: None)  # runs after the queue: everything is delivered by now
+    finally:
+        svc.close()
+    assert not errors
+    assert [r.serial for r, _ in results] == [last]
+    assert results[0][0].settings.illuminant == "FL11"
+
+
+def test_errors_reach_the_callback_and_the_worker_survives(settings):
+    results, errors = [], []
+    svc = _service(results, errors, synchronous=True)
+    svc.submit(settings.with_(part="/no/such/file.step"))
+    assert len(errors) == 1 and "no such file" in str(errors[0][1])
+    svc.submit(settings)
+    assert len(results) == 1
+
+
+def test_call_propagates_exceptions(settings):
+    svc = _service([], [], synchronous=True)
+    svc.submit(settings)
+    assert svc.call(lambda pipe: pipe.scene.part_names)[0] == "body"
+    with pytest.raises(ZeroDivisionError):
+        svc.call(lambda pipe: 1 / 0)
