@@ -14,7 +14,7 @@ from spectral.display.gamut import in_gamut
 from spectral.display.lut import cached_table
 from spectral.display.methods import DISPLAY_METHODS, XYZ_to_display_signals
 from spectral.display.profile import DisplayProfile
-from spectral.display.softproof import signals_to_XYZ
+from spectral.display.softproof import signals_to_spectra, signals_to_XYZ
 from spectral.display.tone import ToneResponse
 
 EXACT = ("spectral", "matrix-switching")
@@ -108,16 +108,16 @@ def test_spectral_method_recovers_a_reproducible_spectrum():
 
 def test_spectral_target_beats_default_on_its_spectrum():
     p = PROFILES["six-primary"]
-    refl = 0.2 + 0.6 * _gauss(600, 80)
-    XYZ = p.spectra_to_XYZ(refl * p.white[1] / p.spectra_to_XYZ(refl)[1] * 0 + refl)
-    spec = signals_to_XYZ  # noqa: F841  (keep import used)
-    with_target = XYZ_to_display_signals(XYZ, p, "spectral", spectra=refl)
+    target = 0.2 + 0.6 * _gauss(600, 80)  # a smooth emission spectrum the display cannot copy
+    XYZ = 0.5 * p.spectra_to_XYZ(target)
+    with_target = XYZ_to_display_signals(XYZ, p, "spectral", spectra=target)
     default = XYZ_to_display_signals(XYZ, p, "spectral")
-    emitted = lambda s: p.black + p.tone.to_linear(s) @ p.primaries  # noqa: E731
     assert np.allclose(signals_to_XYZ(with_target, p), XYZ, atol=XYZ_TOL)
-    scale = lambda v: v / np.linalg.norm(v)  # noqa: E731
-    assert np.linalg.norm(scale(emitted(with_target)) - scale(refl)) <= np.linalg.norm(
-        scale(emitted(default)) - scale(refl)) + 1e-12
+
+    def error(s):
+        return np.linalg.norm(signals_to_spectra(s, p) - 0.5 * target)
+
+    assert error(with_target) < error(default)
 
 
 @pytest.mark.parametrize("method", sorted(DISPLAY_METHODS))
