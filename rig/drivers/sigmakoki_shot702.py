@@ -94,11 +94,13 @@ class Shot702:
     query_timeout_s : float, timeout of one status exchange.
     poll_s : float, interval of ``!:`` polls while waiting.
     tolerance_pulses : int, accepted |reported − commanded| after a move.
+    confirm_reads : int, consecutive agreeing ``Q:`` readings that confirm a move (2: a
+        reply corrupted into other valid digits, which RS-232 cannot detect, is caught).
     """
 
     def __init__(self, transport: Transport, pulses_per_degree: tuple[float, float] = (400, 400),
                  *, retries: int = 3, query_timeout_s: float = 0.5, poll_s: float = 0.01,
-                 tolerance_pulses: int = 0):
+                 tolerance_pulses: int = 0, confirm_reads: int = 2):
         if len(pulses_per_degree) != 2 or min(pulses_per_degree) <= 0:
             raise RigError("pulses_per_degree must be two positive numbers, "
                            f"got {pulses_per_degree}")
@@ -106,6 +108,7 @@ class Shot702:
         self.ppd = tuple(float(p) for p in pulses_per_degree)
         self.retries, self.query_timeout_s, self.poll_s = retries, query_timeout_s, poll_s
         self.tolerance_pulses = tolerance_pulses
+        self.confirm_reads = max(int(confirm_reads), 1)
 
     # -- exchanges ----------------------------------------------------------------------
     def _query(self, command: str) -> str:
@@ -132,26 +135,36 @@ class Shot702:
 
     # -- status -------------------------------------------------------------------------
     def status(self) -> StageStatus:
-        """Positions, limit flags and busy flag (``Q:``)."""
-        line = self._query("Q:")
-        try:
-            return parse_status(line, self.ppd)
-        except ProtocolError:
-            self.t.flush(0.01)
-            return parse_status(self._query("Q:"), self.ppd)
+        """Positions, limit flags and busy flag (``Q:``), retried on garbled replies."""
+        return with_retries(lambda: parse_status(self.t.query("Q:", self.query_timeout_s),
+                                                 self.ppd), self.t, attempts=self.retries)
 
     def is_busy(self) -> bool:
         """``!:``: True while a motion is in progress."""
-        for _ in range(self.retries):
-            reply = self._query("!:")
-            if reply in ("B", "R"):
-                return reply == "B"
-            self.t.flush(0.01)
-        raise ProtocolError(f"!: expected B or R, got {reply!r}", sent=b"!:\r\n",
-                            received=reply.encode())
+        def once() -> bool:
+            reply = self.t.query("!:", self.query_timeout_s)
+            if reply not in ("B", "R"):
+                raise ProtocolError(f"!: expected B or R, got {reply!r}", sent=b"!:\r\n",
+                                    received=reply.encode())
+            return reply == "B"
+        return with_retries(once, self.t, attempts=self.retries)
+
+    def confirmed_status(self) -> StageStatus:
+        """``Q:`` until ``confirm_reads`` consecutive readings agree (bounded)."""
+        readings = [self.status()]
+        for _ in range(self.confirm_reads + self.retries):
+            if len(readings) >= self.confirm_reads and all(
+                    (r.positions_pulses, r.limits) == (readings[-1].positions_pulses,
+                                                       readings[-1].limits)
+                    for r in readings[-self.confirm_reads:]):
+                return readings[-1]
+            readings.append(self.status())
+        raise ProtocolError(f"Q: readings disagree: {[r.raw for r in readings]}", sent=b"Q:\r\n",
+                            received=readings[-1].raw.encode())
 
     def wait_until_ready(self, timeout: float = 60.0) -> StageStatus:
-        """Poll ``!:`` until ready, then return the confirmed ``Q:`` status.
+        """Poll ``!:`` until ready, then return the confirmed ``Q:`` status
+        (:meth:`confirmed_status`).
 
         Raises
         ------
@@ -164,7 +177,7 @@ class Shot702:
                 raise DeviceTimeout(f"stage still busy after {timeout:g} s", sent=b"!:\r\n",
                                     received=b"B", timeout_s=timeout)
             time.sleep(self.poll_s)
-        return self.status()
+        return self.confirmed_status()
 
     def _poll_busy(self) -> bool:
         try:

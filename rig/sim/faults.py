@@ -13,6 +13,9 @@ Faults (names used in plans and in :attr:`FaultInjector.injected`):
     the command is neither executed nor answered.
 ``garble``
     the command is executed and its reply is corrupted (bytes flipped to non-ASCII).
+``corrupt``
+    the command is executed and one digit of its reply becomes another digit: still
+    valid ASCII, undetectable by parsing (caught by reading twice).
 ``ng``
     the device rejects the command (not executed; Sigma Koki ``NG``, Thorlabs
     ``Command error``, PR-655 error status).
@@ -34,7 +37,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-FAULTS = ("drop", "ignore", "garble", "ng", "disconnect", "disconnect_after", "limit")
+FAULTS = ("drop", "ignore", "garble", "corrupt", "ng", "disconnect", "disconnect_after",
+          "limit")
 
 
 @dataclass
@@ -120,6 +124,18 @@ class FaultInjector:
             idx = self._rng.choice(len(data), size=n, replace=False)
         for i in idx:
             data[i] |= 0x80
+        return bytes(data)
+
+
+    def corrupt(self, reply: bytes) -> bytes:
+        """Change one digit of a reply into another digit (garble when there is none)."""
+        digits = [i for i, b in enumerate(reply) if 0x30 <= b <= 0x39]
+        if not digits:
+            return self.garble(reply)
+        data = bytearray(reply)
+        with self._lock:
+            i = digits[int(self._rng.integers(len(digits)))]
+            data[i] = 0x30 + (data[i] - 0x30 + int(self._rng.integers(1, 10))) % 10
         return bytes(data)
 
 

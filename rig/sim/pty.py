@@ -177,6 +177,8 @@ class PtyServer:
             return True
         if fault == "garble":
             reply = self.faults.garble(reply)
+        elif fault == "corrupt":
+            reply = self.faults.corrupt(reply)
         self._write(reply)
         return True
 

@@ -64,7 +64,7 @@ def test_absolute_move_survives_a_fault_on_setup(stage):
     assert st.positions_pulses == world_pulses(world)
 
 
-STATUS_FAULTS = ["drop", "garble", "disconnect"]
+STATUS_FAULTS = ["drop", "garble", "corrupt", "disconnect"]
 
 
 @pytest.mark.parametrize("stage", [faults_on(p, f) for p in ("Q:", "!:") for f in STATUS_FAULTS],

@@ -23,9 +23,9 @@ def q(p1: int, p2: int, flags: str = "K,K,R") -> bytes:
     return f"{format_position(p1)},{format_position(p2)},{flags}\r\n".encode()
 
 
-def driver(scripted, script, ppd=(400, 400)):
+def driver(scripted, script, ppd=(400, 400), confirm_reads=1):
     t, port = scripted(script)
-    return Shot702(t, ppd, poll_s=0.0, query_timeout_s=0.01), port
+    return Shot702(t, ppd, poll_s=0.0, query_timeout_s=0.01, confirm_reads=confirm_reads), port
 
 
 def test_status_parses_positions_flags_and_busy():
@@ -66,6 +66,21 @@ def test_relative_move_reads_position_first(scripted):
     move = drv.move_relative_deg(2, -1.0)
     assert move.target == [-400] and move.target_deg == (-1.0,)
     move.wait()
+
+
+def test_confirmation_reads_until_two_readings_agree(scripted):
+    drv, _ = driver(scripted, [
+        (b"A:1+P400\r\n", b"OK\r\n"), (b"G:\r\n", b"OK\r\n"), (b"!:\r\n", READY),
+        (b"Q:\r\n", q(460, 0)), (b"Q:\r\n", q(400, 0)), (b"Q:\r\n", q(400, 0)),
+    ], confirm_reads=2)
+    assert drv.move_and_confirm(1, 1.0).positions_pulses == (400, 0)
+
+
+def test_readings_that_never_agree_raise(scripted):
+    drv, _ = driver(scripted, [(b"Q:\r\n", q(k, 0)) for k in range(1 + 2 + 3)], confirm_reads=2)
+    drv.retries = 3
+    with pytest.raises(ProtocolError, match="disagree"):
+        drv.confirmed_status()
 
 
 def test_wrong_reported_position_raises(scripted):
