@@ -153,6 +153,8 @@ def _parts_from(raws: list[RawShape], path: Path) -> tuple[list[Part], list[str]
     loose: list[tuple[RawShape, TopoDS_Shape]] = []
     empty: list[str] = []
     for raw in raws:
+        if not _meaningful(raw.name):
+            raw.name, raw.path = path.stem, (*raw.path[:-1], path.stem)
         pieces = subshapes(raw.shape, TopAbs_SOLID) or subshapes(raw.shape, TopAbs_SHELL)
         if not pieces:
             loose.extend((raw, f) for f in subshapes(raw.shape, TopAbs_FACE))
@@ -178,6 +180,15 @@ def _parts_from(raws: list[RawShape], path: Path) -> tuple[list[Part], list[str]
             notes.extend(fixes)
         parts.append(part)
     return parts, notes
+
+
+# Names exporters write when the user gave none: the file's own name says more.
+_PLACEHOLDER_NAMES = {"", "part", "face", "shell", "solid", "document", "the product name"}
+
+
+def _meaningful(name: str) -> bool:
+    low = name.strip().lower()
+    return low not in _PLACEHOLDER_NAMES and not low.startswith("open cascade step translator")
 
 
 def _piece_path(raw: RawShape, k: int, n: int) -> tuple[str, ...]:
@@ -218,7 +229,7 @@ def _sew_loose(loose: list[tuple[RawShape, TopoDS_Shape]]) -> list[tuple[tuple[s
     rest = [f for f in subshapes(sewn, TopAbs_FACE)
             if not any(_contains(s, f) for s in shells)]
     first = loose[0][0]
-    stem = first.name if first.name != "FACE" else "surface"
+    stem = first.name
     pieces = shells + rest
     return [((stem if len(pieces) == 1 else f"{stem}_{k + 1}",),
              Part(name=stem, shape=p, color=first.color, material=first.material))

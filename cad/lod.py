@@ -9,6 +9,7 @@ more than 2×. Levels are powers of two in mm: a needed deflection d maps to the
 from __future__ import annotations
 
 import math
+import threading
 import time
 import weakref
 
@@ -86,9 +87,18 @@ class MeshCache:
         self._meshes: weakref.WeakKeyDictionary[Scene, dict[tuple, Mesh]] = (
             weakref.WeakKeyDictionary())
         self.stats = {"gets": 0, "hits": 0, "misses": 0, "tessellations": 0}
+        self._lock = threading.Lock()
 
     def get(self, scene: Scene, deflection: float, *, parts=None) -> Mesh:
-        """Mesh of the scene at the level of ``deflection`` (mm), tessellating only what is new."""
+        """Mesh of the scene at the level of ``deflection`` (mm), tessellating only what is new.
+
+        Thread-safe: tessellation runs in workers, and BRepMesh writes its triangulation onto
+        the shared shape, so two workers must never mesh one part at once.
+        """
+        with self._lock:
+            return self._get(scene, deflection, parts)
+
+    def _get(self, scene: Scene, deflection: float, parts) -> Mesh:
         level = level_of(deflection)
         indices = select_parts(scene, parts)
         key = (level, tuple(indices))

@@ -75,13 +75,15 @@ class Scene:
 
 
 def shape_bounds(shape: TopoDS_Shape) -> tuple[np.ndarray, np.ndarray]:
-    """Tight axis-aligned bounds (lo, hi) of a shape, each (3,) mm.
+    """Conservative axis-aligned bounds (lo, hi) of a shape, each (3,) mm.
 
-    ``AddOptimal`` rather than ``Add``: the plain box of a B-spline face is its control
-    polygon's, which can be far larger than the surface and would mislead camera framing.
+    Exact for analytic faces; a B-spline face contributes its control polygon's box, which
+    can be larger than the surface (the soap box: 10 % per side). ``AddOptimal`` would be
+    tight but costs 2 s on the soap box, more than loading it. The triangulation is not used,
+    so the bounds do not depend on whether (or how finely) the shape has been meshed.
     """
     box = Bnd_Box()
-    BRepBndLib.AddOptimal_s(shape, box, False, False)
+    BRepBndLib.Add_s(shape, box, False)
     if box.IsVoid():
         raise ValueError("shape has no geometry to bound")
     lo, hi = box.CornerMin(), box.CornerMax()

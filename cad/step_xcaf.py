@@ -142,7 +142,7 @@ def _attrs(doc: _Doc, first: TDF_Label, second: TDF_Label, inherited: dict) -> d
         return getter(first) or getter(second) or inherited.get(key)
 
     return {
-        "name": doc.name(first) or doc.name(second) or inherited.get("name") or "part",
+        "name": doc.name(first) or doc.name(second) or inherited.get("name") or "",
         "color": pick(doc.color, "color"),
         "material": pick(doc.material, "material"),
         "own": True,

@@ -74,6 +74,13 @@ def test_as1_assembly_names_colours_materials(loaded):
     assert by_leaf["nut_1"] == {((1.0, 0.0, 0.0), None)}
 
 
+def test_placeholder_names_give_way_to_the_file_name(loaded):
+    # ec_soapbox-A.stp names its product "the product name"; the IGES lens has bare faces
+    assert loaded["ec_soapbox-A.stp"].part_names == ("ec_soapbox-A",)
+    assert loaded["sunglasses_lens.igs"].part_names == ("sunglasses_lens",)
+    assert loaded["bottle.brep"].part_names == ("bottle",)
+
+
 def test_as1_instances_are_placed_apart(loaded):
     bolts = [p for p in loaded["as1-oc-214-mat.stp"].parts if p.name.endswith("bolt_1")]
     centres = np.array([np.mean(p.bounds(), axis=0) for p in bolts])

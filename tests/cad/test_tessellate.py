@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -245,3 +247,20 @@ def test_cache_coarser_level_really_has_fewer_triangles():
     fine = cache.get(scene, 0.01).n_triangles
     coarse = cache.get(scene, 0.5).n_triangles
     assert coarse < fine / 4
+
+
+def test_cache_is_shared_safely_between_threads():
+    scene, cache = sphere_scene(), cad.MeshCache()
+    with ThreadPoolExecutor(4) as pool:
+        meshes = list(pool.map(lambda _: cache.get(scene, 0.05), range(8)))
+    assert cache.stats["tessellations"] == 1 and all(m is meshes[0] for m in meshes)
+
+
+def test_cache_parts_subset_shares_part_meshes():
+    box = BRepPrimAPI_MakeBox(gp_Pnt(30, 0, 0), 1, 2, 3).Shape()
+    scene, cache = Scene([Part("ball", sphere_scene().parts[0].shape), Part("box", box)]), \
+        cad.MeshCache()
+    both = cache.get(scene, 0.1)
+    box_only = cache.get(scene, 0.1, parts=["box"])
+    assert cache.stats["tessellations"] == 2
+    assert box_only.n_triangles == both.stats["triangles_per_part"]["box"]
