@@ -109,30 +109,30 @@ def _light(k, p, ng, n, t, b, j, i, lights, shadows, offset, margin, scale, out,
         sh_count[k] = m + 1
 
 
-def _frame_block(idx, prim, bary, tfar, corners, tri_n, eye, view_dir, ortho, scale, origin,
+def _frame_block(idx, prim, bary_u, bary_v, corners, tri_n, eye, view_dir, ortho, scale, origin,
                  out, lights, shadows, offset, margin, sh):
-    """Fill the outputs of the hits ``idx`` (flat pixel indices) of one block.
+    """Fill the outputs of the hits of one block: hit j is pixel ``idx[j]`` (flat index),
+    triangle ``prim[j]``, barycentrics ``bary_u[j], bary_v[j]``.
 
-    ``out`` = (depth, pos, ng, n, t, b, uv, theta_o, phi_o, theta_i, phi_i, light_scale,
+    ``out`` = (pos, ng, n, t, b, uv, theta_o, phi_o, theta_i, phi_i, light_scale,
     visibility), flat (n_pixels, ...) / (L, n_pixels); ``lights`` (L, 5) rows of
     (kind, x, y, z, intensity) in the unit frame; ``sh`` = per-light shadow-ray buffers
     (origins (L, m, 3), dirs (L, m, 3), tfar (L, m), hit index in the block (L, m), count (L,)).
     """
-    depth, pos, ng_o, n_o, t_o, b_o, uv_o, th_o, ph_o, th_i, ph_i, lscale, vis = out
+    pos, ng_o, n_o, t_o, b_o, uv_o, th_o, ph_o, th_i, ph_i, lscale, vis = out
     for k in range(lights.shape[0]):
         sh[4][k] = 0
     view = (float(view_dir[0]), float(view_dir[1]), float(view_dir[2]))
     for j in range(idx.shape[0]):
         i = idx[j]
-        tri = prim[i]
+        tri = prim[j]
         c = corners[tri]
-        u, v = bary[i, 0], bary[i, 1]
+        u, v = bary_u[j], bary_v[j]
         p = _lerp3(c, 0, u, v)
         if not ortho:
             view = _unit_or((eye[0] - p[0], eye[1] - p[1], eye[2] - p[2]), (0.0, 0.0, 1.0))
         ng0 = (float(tri_n[tri, 0]), float(tri_n[tri, 1]), float(tri_n[tri, 2]))
         ng, n, t, b = _frame(c, u, v, ng0, view)
-        depth[i] = tfar[i] * scale
         for q in range(3):
             pos[i, q] = p[q] * scale + origin[q]
             ng_o[i, q], n_o[i, q], t_o[i, q], b_o[i, q] = ng[q], n[q], t[q], b[q]

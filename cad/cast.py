@@ -1,0 +1,188 @@
+"""One :func:`cad.raycast` call: the image cut into row blocks, each fully processed by a worker.
+
+A block goes through every stage in one go (primary rays, frames and angles, shadow
+rays) while its data are hot in cache, and no stage waits for the whole image. The
+stage times in the stats are summed over workers (equal to wall time with one thread).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from cad import kernels
+from cad.frames import dot, local_angles, orient_frame
+from cad.lights import DirectionalLight
+
+#: Rays per block handed to one worker (large enough to amortise Python overhead,
+#: small enough that a block's temporaries stay in cache and threads balance).
+BLOCK_RAYS = 32768
+#: Shadow-ray origins are lifted off the surface by this fraction of the scene extent
+#: (embreex fixes tnear = 0, so without it rays re-hit their own triangle: acne).
+#: float32 position error in the unit-size frame is ~1e-7, far below it.
+SHADOW_OFFSET = np.float32(2e-5)
+#: Point-light shadow rays stop this fraction short of the light (a lamp may touch a surface).
+SHADOW_TFAR_MARGIN = np.float32(1.0 - 1e-5)
+#: Layout of the tracer's per-corner attribute table: position, normal, tangent, uv.
+_P, _N, _T, _UV = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 11)
+PER_LIGHT = ("theta_i", "phi_i", "visibility", "light_scale")
+#: Output order of kernels.frame_block.
+_KERNEL_OUT = ("position", "geometric_normal", "shading_normal", "tangent", "bitangent", "uv",
+               "theta_o", "phi_o", "theta_i", "phi_i", "light_scale", "visibility")
+
+
+def empty_gbuffer(H: int, W: int, L: int) -> dict:
+    """G-buffer arrays; depth and ids are written in full by every block, the rest zeroed."""
+    f32 = np.float32
+    return dict(
+        hit=np.empty((H, W), bool), depth=np.empty((H, W), f32),
+        part_id=np.empty((H, W), np.int32), face_id=np.empty((H, W), np.int32),
+        position=np.zeros((H, W, 3), f32), geometric_normal=np.zeros((H, W, 3), f32),
+        shading_normal=np.zeros((H, W, 3), f32), tangent=np.zeros((H, W, 3), f32),
+        bitangent=np.zeros((H, W, 3), f32), uv=np.zeros((H, W, 2), f32),
+        theta_o=np.zeros((H, W), f32), phi_o=np.zeros((H, W), f32),
+        theta_i=np.zeros((L, H, W), f32), phi_i=np.zeros((L, H, W), f32),
+        visibility=np.zeros((L, H, W), f32), light_scale=np.zeros((L, H, W), f32),
+    )
+
+
+class BlockCaster:
+    """Fills a G-buffer block by block from a :class:`cad.raycast.Tracer`."""
+
+    def __init__(self, tracer, camera, lights, *, shadows: bool = True, compiled: bool = True):
+        self.tr, self.cam, self.lights, self.shadows = tracer, camera, tuple(lights), shadows
+        self.compiled = compiled and kernels.frame_block is not None
+        if self.compiled:
+            self.light_table = kernels.light_table(self.lights, tracer.origin, tracer.scale)
+        if self.compiled and not camera.orthographic:  # pixel offsets for kernels.pinhole_rays
+            self._offsets = tuple(a.astype(np.float32) for a in camera._screen_offsets())
+        self.H, self.W = camera.height, camera.width
+        self.out = empty_gbuffer(self.H, self.W, len(self.lights))
+        n = self.H * self.W
+        # Flat views: (H, W, ...) -> (n, ...) and per-light (L, H, W) -> (L, n).
+        self.flat = {k: (v.reshape(len(v), n) if k in PER_LIGHT else v.reshape(n, *v.shape[2:]))
+                     for k, v in self.out.items()}
+        self.eye = tracer.to_frame(camera.eye).astype(np.float32)
+        self.view_dir = -camera.basis()[2]  # towards the eye, for parallel projection
+        self.times = dict(primary=0.0, frames=0.0, shadow=0.0)
+        self.n_shadow = 0
+        self._lock = threading.Lock()
+
+    def run(self, pool: ThreadPoolExecutor) -> None:
+        rows = max(1, BLOCK_RAYS // self.W)
+        blocks = [(r, min(r + rows, self.H)) for r in range(0, self.H, rows)]
+        if self.tr.scene is None:  # an empty mesh: every pixel is a miss
+            for r0, r1 in blocks:
+                self._write_misses(slice(r0 * self.W, r1 * self.W))
+            return
+        for _ in pool.map(self._block, blocks):  # re-raises worker exceptions here
+            pass
+
+    def _write_misses(self, sl: slice) -> None:
+        f = self.flat
+        f["hit"][sl], f["depth"][sl], f["part_id"][sl], f["face_id"][sl] = False, np.inf, -1, -1
+
+    def _rays(self, r0: int, r1: int):
+        """Float32 rays of rows [r0, r1) in the unit frame (compiled for pinhole cameras)."""
+        if not (self.compiled and not self.cam.orthographic):
+            return self.cam.ray_rows(r0, r1, self.tr.origin, self.tr.scale)
+        xs, ys = self._offsets
+        d = np.empty(((r1 - r0) * self.W, 3), np.float32)
+        kernels.pinhole_rays(xs, ys[r0:r1], *self.cam.basis(), d)
+        return np.broadcast_to(self.eye, d.shape), d
+
+    def _block(self, rows) -> None:
+        t0 = time.perf_counter()
+        r0, r1 = rows
+        base, sl, f, tr = r0 * self.W, slice(r0 * self.W, r1 * self.W), self.flat, self.tr
+        res = tr.scene.run(*self._rays(r0, r1), output=1)
+        prim = res["primID"]
+        local = np.flatnonzero(prim >= 0)
+        tri, idx = prim[local], local + base
+        self._write_misses(sl)
+        f["hit"][idx] = True
+        f["depth"][idx] = res["tfar"][local] * np.float32(tr.scale)
+        f["part_id"][idx], f["face_id"][idx] = tr.part_ids[tri], tr.face_ids[tri]
+        t1 = time.perf_counter()
+        u, v = res["u"][local], res["v"][local]
+        frames = self._frames_compiled if self.compiled else self._frames_numpy
+        jobs = frames(idx, tri, u, v)
+        t2 = time.perf_counter()
+        n_shadow = sum(self._shadow(*job) for job in jobs)
+        t3 = time.perf_counter()
+        with self._lock:
+            for key, dt in (("primary", t1 - t0), ("frames", t2 - t1), ("shadow", t3 - t2)):
+                self.times[key] += dt * 1e3
+            self.n_shadow += n_shadow
+
+    def _shadow(self, k: int, idx, origins, dirs, tfar) -> int:
+        """Trace light k's shadow rays of one block; returns how many."""
+        if len(idx):
+            hit = self.tr.scene.run(origins, dirs, dists=tfar, query="OCCLUDED")
+            self.flat["visibility"][k, idx[hit >= 0]] = 0
+        return len(idx)
+
+    # -- frames and angles: compiled kernel ---------------------------------------------
+    def _frames_compiled(self, idx, tri, u, v) -> list:
+        n_lights, m, tr = len(self.lights), len(idx), self.tr
+        sh = (np.empty((n_lights, m, 3), np.float32), np.empty((n_lights, m, 3), np.float32),
+              np.empty((n_lights, m), np.float32), np.empty((n_lights, m), np.int64),
+              np.zeros(n_lights, np.int64))
+        out = tuple(self.flat[k] for k in _KERNEL_OUT)
+        kernels.frame_block(idx, tri, u, v, tr.corners, tr.tri_normals, self.eye, self.view_dir,
+                            bool(self.cam.orthographic), float(tr.scale), tr.origin, out,
+                            self.light_table, bool(self.shadows), float(SHADOW_OFFSET),
+                            float(SHADOW_TFAR_MARGIN), sh)
+        jobs = []
+        for k, light in enumerate(self.lights):
+            count = int(sh[4][k])
+            parallel = isinstance(light, DirectionalLight)  # one direction, no distance
+            dirs = sh[1][k, :1] if parallel else sh[1][k, :count]
+            tfar = None if parallel else sh[2][k, :count]
+            jobs.append((k, idx[sh[3][k, :count]], sh[0][k, :count], dirs, tfar))
+        return jobs
+
+    # -- frames and angles: numpy reference -----------------------------------------------
+    def _frames_numpy(self, idx, tri, u, v) -> list:
+        u, v = u[:, None], v[:, None]
+        c = self.tr.corners[tri]
+        attr = (np.float32(1) - u - v) * c[:, 0] + u * c[:, 1] + v * c[:, 2]
+        p = np.ascontiguousarray(attr[:, _P])
+        if self.cam.orthographic:
+            view = self.view_dir.astype(np.float32)[None, :]
+        else:
+            view = self.eye - p
+            view /= np.sqrt(dot(view, view))[:, None]
+        ng, n, t, b = orient_frame(self.tr.tri_normals[tri], attr[:, _N], attr[:, _T], view)
+        theta_o, phi_o, _ = local_angles(view, n, t, b)
+        f, tr = self.flat, self.tr
+        f["position"][idx] = p * np.float32(tr.scale) + tr.origin.astype(np.float32)
+        for key, val in (("geometric_normal", ng), ("shading_normal", n), ("tangent", t),
+                         ("bitangent", b), ("uv", attr[:, _UV]), ("theta_o", theta_o),
+                         ("phi_o", phi_o)):
+            f[key][idx] = val
+        return [self._light_numpy(k, light, idx, p, ng, n, t, b)
+                for k, light in enumerate(self.lights)]
+
+    def _light_numpy(self, k, light, idx, p, ng, n, t, b) -> tuple:
+        dirs, dist_mm, scale = light.towards(p, self.tr.origin, self.tr.scale)
+        dirs = dirs.astype(np.float32, copy=False)
+        theta, phi, cos_i = local_angles(dirs, n, t, b)
+        f = self.flat
+        f["theta_i"][k, idx], f["phi_i"][k, idx] = theta, phi
+        f["light_scale"][k, idx] = scale
+        lit = cos_i > 0
+        f["visibility"][k, idx] = lit
+        sel = np.flatnonzero(lit) if self.shadows else np.zeros(0, np.int64)
+        d = dirs if len(dirs) == 1 else dirs[sel]
+        g = ng[sel]
+        side = np.where(dot(g, d) < 0, -SHADOW_OFFSET, SHADOW_OFFSET)  # the light's side
+        origins = np.ascontiguousarray(p[sel] + side[:, None] * g)
+        tfar = None
+        if np.isfinite(dist_mm).any():
+            tfar = (dist_mm[sel] / np.float32(self.tr.scale) * SHADOW_TFAR_MARGIN)
+            tfar = tfar.astype(np.float32)
+        return k, idx[sel], origins, np.ascontiguousarray(d), tfar
