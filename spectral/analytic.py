@@ -24,25 +24,15 @@ from collections.abc import Callable
 
 import numpy as np
 
+from spectral.angles import angles_to_direction, direction_to_angles
 from spectral.errors import SpectralError
 
 EPS = 1e-9
 
 
-def angles_to_dirs(theta, phi) -> np.ndarray:
-    """Unit vectors (..., 3) from polar θ and azimuth φ (radians; φ from the tangent x)."""
-    t, p = np.broadcast_arrays(np.asarray(theta, float), np.asarray(phi, float))
-    s = np.sin(t)
-    return np.stack([s * np.cos(p), s * np.sin(p), np.cos(t)], axis=-1)
-
-
-def dirs_to_angles(w) -> tuple[np.ndarray, np.ndarray]:
-    """(θ, φ) radians of direction vectors (..., 3) (normalised here); φ in [0, 2π)."""
-    w = np.asarray(w, float)
-    n = np.linalg.norm(w, axis=-1)
-    theta = np.arccos(np.clip(w[..., 2] / np.maximum(n, EPS), -1.0, 1.0))
-    phi = np.mod(np.arctan2(w[..., 1], w[..., 0]), 2 * np.pi)
-    return theta, phi
+#: Unit vectors (..., 3) from (θ, φ) and back, shared with the measured tables.
+angles_to_dirs = angles_to_direction
+dirs_to_angles = direction_to_angles
 
 
 def sigmoid_spectrum(
