@@ -24,6 +24,8 @@ Example (every key optional except the ports of the devices you use)::
     backend = "dcam"                 # "dcam" (pylablib), "micromanager", "sim"
     roi = [622, 462, 100, 100]       # sample region (x, y, w, h), unbinned pixels
     full_scale = 4095
+    gain_e_per_dn = 4.5              # conversion and read noise: HDR weights, ROI SNR
+    read_noise_dn = 2.0
 
     [hdr]                            # rig.plan.HDRPolicy fields
     start_s = 0.05
@@ -68,6 +70,8 @@ class RigConfig:
     camera_backend: str = "sim"
     roi: tuple[int, int, int, int] | None = None
     full_scale: float = 4095.0
+    gain_e_per_dn: float = 4.5
+    read_noise_dn: float = 2.0
     hdr: HDRPolicy = HDRPolicy()
     timing: TimingModel = TimingModel()
 
@@ -90,6 +94,7 @@ class RigConfig:
              "filters": {"port": self.filter_port, "positions": self.filter_positions,
                          "band_slots": list(self.band_slots)},
              "camera": {"backend": self.camera_backend, "full_scale": self.full_scale,
+                        "gain_e_per_dn": self.gain_e_per_dn, "read_noise_dn": self.read_noise_dn,
                         "roi": None if self.roi is None else list(self.roi)},
              "hdr": dataclasses.asdict(self.hdr), "timing": dataclasses.asdict(self.timing)}
         return _drop_none(d)
@@ -143,6 +148,8 @@ def config_from_dict(data: dict) -> RigConfig:
         camera_backend=str(camera.get("backend", "sim")),
         roi=None if roi is None else tuple(int(v) for v in roi),
         full_scale=float(camera.get("full_scale", 4095)),
+        gain_e_per_dn=float(camera.get("gain_e_per_dn", 4.5)),
+        read_noise_dn=float(camera.get("read_noise_dn", 2.0)),
         hdr=_fields(HDRPolicy, dict(data.get("hdr", {})), "hdr"),
         timing=_fields(TimingModel, dict(data.get("timing", {})), "timing"))
 

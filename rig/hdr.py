@@ -95,9 +95,10 @@ class Bracket:
 
 def auto_bracket(acquire: Callable[[int], np.ndarray], start_k: int, *, k_min: int, k_max: int,
                  saturation: float = FULL_SCALE_12BIT, low_fraction: float = 0.25,
-                 max_frames: int = 8, roi=None) -> Bracket:
+                 max_frames: int = 8, roi=None,
+                 enough: Callable[[int, np.ndarray], bool] | None = None) -> Bracket:
     """Take frames until the shortest has no saturated ROI pixel and the longest reaches
-    ``low_fraction`` of full scale (or the ladder ends).
+    ``low_fraction`` of full scale, or satisfies ``enough`` (or the ladder ends).
 
     Parameters
     ----------
@@ -105,6 +106,8 @@ def auto_bracket(acquire: Callable[[int], np.ndarray], start_k: int, *, k_min: i
     start_k : first ladder index (e.g. the previous pose's choice for this band)
     k_min, k_max : shortest and longest allowed ladder indices
     roi : index expression selecting the region of interest of a frame (None: whole frame)
+    enough : callable(k, roi frame) -> bool, optional; a dim frame that satisfies it ends
+        the lengthening (e.g. :func:`roi_snr` above a target: the ROI mean is what is kept)
 
     Raises
     ------
@@ -130,12 +133,31 @@ def auto_bracket(acquire: Callable[[int], np.ndarray], start_k: int, *, k_min: i
     if peak >= saturation:
         raise SaturatedError(f"ROI saturated ({peak:.0f} DN >= {saturation}) at the shortest "
                              f"exposure (ladder index {k_min})")
-    top = taken[hi][roi].max()
-    while top < low_fraction * saturation and hi < k_max:   # lengthen while too dim
+    def dim(k: int, roi_frame: np.ndarray) -> bool:
+        if roi_frame.max() >= low_fraction * saturation:
+            return False
+        return enough is None or not enough(k, roi_frame)
+
+    top = taken[hi][roi]
+    while dim(hi, top) and hi < k_max:               # lengthen while too dim
         hi += 1
-        top = take(hi).max()
+        top = take(hi)
     order = sorted(taken)
     return Bracket(indices=tuple(order), frames=tuple(taken[i] for i in order))
+
+
+def roi_snr(frame, dark, *, gain: float = 4.5, read_noise_dn: float = 2.0) -> float:
+    """Signal-to-noise ratio of the ROI mean of one dark-subtracted frame.
+
+    frame, dark : ROI arrays (DN); gain : electrons per DN; read_noise_dn : DN rms.
+    The dark frame's own read noise is counted (variance 2 read²).
+    """
+    signal = np.asarray(frame, float) - np.asarray(dark, float)
+    mean = float(signal.mean())
+    if mean <= 0:
+        return 0.0
+    var_pixel = mean / gain + 2.0 * read_noise_dn ** 2
+    return mean * np.sqrt(signal.size / var_pixel)
 
 
 def roi_mean(image: np.ndarray, roi=None) -> float:

@@ -129,11 +129,18 @@ def step_stages(plan: Plan, steps) -> np.ndarray:
     return out
 
 
-def estimate_duration(plan: Plan, cost: CostModel | None = None, steps=None) -> Duration:
+def estimate_duration(plan: Plan, cost=None, steps=None, *, frames_per_band=None,
+                      exposure_s=None, dark_per_frame: bool = False) -> Duration:
     """Estimated duration of ``plan`` (its ordered steps, or the naive order if unordered).
 
-    Frames per band are ``plan.hdr.expected_frames`` at the start exposure; darks are one
-    frame per distinct exposure of the bracket ladder, refreshed at every white step.
+    Parameters
+    ----------
+    cost : CostModel, a ``TimingModel``, or None (defaults)
+    frames_per_band, exposure_s : HDR profile: frames per band and mean exposure (s), each
+        a number or a mapping band -> number (e.g. measured on a coarse pilot run);
+        default ``plan.hdr.expected_frames`` frames at ``plan.hdr.start_s``
+    dark_per_frame : a dark frame after every frame (the seed's habit) instead of one per
+        distinct exposure, refreshed at every white step
     """
     cost = as_cost(cost)
     steps = list(steps or plan.steps or naive_steps(plan))
@@ -141,10 +148,22 @@ def estimate_duration(plan: Plan, cost: CostModel | None = None, steps=None) -> 
     move = float(cost.move_time(stages[:-1], stages[1:]).sum())
     band_seq = np.array([b for s in steps for b in s.bands])
     filt = float(cost.filter_time(band_seq[:-1], band_seq[1:]).sum())
-    frame = float(cost.frame_time(plan.hdr.start_s))
-    exposure = len(band_seq) * plan.hdr.expected_frames * frame
-    dark = sum(1 for s in steps if s.is_white) * _dark_time(plan, cost)
+    frames = _per_band(frames_per_band, plan.hdr.expected_frames, band_seq)
+    exposure_each = _per_band(exposure_s, plan.hdr.start_s, band_seq)
+    exposure = float(np.sum(frames * cost.frame_time(exposure_each)))
+    if dark_per_frame:
+        dark = exposure
+    else:
+        dark = sum(1 for s in steps if s.is_white) * _dark_time(plan, cost)
     return Duration(move, filt, exposure, dark)
+
+
+def _per_band(value, default: float, band_seq: np.ndarray) -> np.ndarray:
+    if value is None:
+        return np.full(band_seq.shape, float(default))
+    if isinstance(value, dict):
+        return np.array([float(value[int(b)]) for b in band_seq])
+    return np.full(band_seq.shape, float(value))
 
 
 def naive_steps(plan: Plan) -> list[Step]:

@@ -47,6 +47,10 @@ class HDRPolicy:
     low_fraction : float
         A bracket is complete when its longest frame reaches this fraction of full scale
         (or ``max_s``) and its shortest frame has no saturated ROI pixel (or ``min_s``).
+    target_snr : float
+        A frame whose ROI-mean signal-to-noise ratio reaches this also ends the lengthening
+        (the ROI mean is the BRDF sample: averaging the ROI buys SNR that a single pixel
+        would need a long exposure for). 0 disables.
     max_frames : int
         Bound on frames per band (a fault, not a loop, if the scene never settles).
     expected_frames : float
@@ -58,6 +62,7 @@ class HDRPolicy:
     max_s: float = 8.0
     factor: float = 4.0
     low_fraction: float = 0.25
+    target_snr: float = 300.0
     max_frames: int = 8
     expected_frames: float = 2.0
 

@@ -33,7 +33,7 @@ import numpy as np
 
 from rig.config import STAGE_AXES, RigConfig
 from rig.errors import PositionMismatch, RigError
-from rig.hdr import auto_bracket, ladder, merge_hdr
+from rig.hdr import auto_bracket, ladder, merge_hdr, roi_snr
 from rig.journal import Dark, Journal, Sample
 from rig.kinematics import AXES
 from rig.ordering import estimate_duration, white_stage
@@ -272,11 +272,13 @@ class Runner:
                                self._k.get(key, 0), k_min=k_min, k_max=k_max,
                                saturation=self.config.full_scale,
                                low_fraction=self.plan.hdr.low_fraction,
-                               max_frames=self.plan.hdr.max_frames, roi=self._roi)
+                               max_frames=self.plan.hdr.max_frames, roi=self._roi,
+                               enough=self._snr_enough)
         darks = np.stack([self._dark(k)[self._roi] for k in bracket.indices])
         frames = np.stack([f[self._roi] for f in bracket.frames])
         exposures = ladder(np.array(bracket.indices), self.plan.hdr.start_s, self.plan.hdr.factor)
-        res = merge_hdr(frames, exposures, darks, saturation=self.config.full_scale)
+        res = merge_hdr(frames, exposures, darks, saturation=self.config.full_scale,
+                        read_noise_dn=self.config.read_noise_dn, gain=self.config.gain_e_per_dn)
         unsaturated = [k for k, f in zip(bracket.indices, frames)
                        if f.max() < self.config.full_scale]
         self._k[key] = max(unsaturated) if unsaturated else min(bracket.indices)
@@ -288,6 +290,14 @@ class Runner:
         return Sample(step=index, band=band, pose=step.pose, signal=float(np.mean(rate)),
                       var=float(np.var(rate) / rate.size), exposures=bracket.indices,
                       n_saturated=int(res.saturated.sum()), timestamp=self._now(), images=names)
+
+    def _snr_enough(self, k: int, roi_frame: np.ndarray) -> bool:
+        target = self.plan.hdr.target_snr
+        if target <= 0:
+            return False
+        snr = roi_snr(roi_frame, self._dark(k)[self._roi], gain=self.config.gain_e_per_dn,
+                      read_noise_dn=self.config.read_noise_dn)
+        return snr >= target
 
     def _frame(self, index: int, band: int, k: int, target: np.ndarray) -> np.ndarray:
         cam = self.dev.camera

@@ -114,3 +114,19 @@ def test_bracket_fails_cleanly_when_the_shortest_exposure_saturates():
         auto_bracket(_scene(np.array([1e9])), 0, k_min=-1, k_max=2)
     with pytest.raises(SaturatedError, match="not settled"):
         auto_bracket(_scene(np.array([1e9])), 0, k_min=-10, k_max=2, max_frames=2)
+
+
+def test_roi_snr_of_a_shot_noise_limited_frame():
+    from rig.hdr import roi_snr
+
+    frame, dark = np.full((10, 10), 110.0), np.full((10, 10), 10.0)
+    # 100 DN x 1 e/DN = 100 e per pixel, no read noise: per-pixel SNR 10, 100 pixels -> 100
+    assert roi_snr(frame, dark, gain=1.0, read_noise_dn=0.0) == pytest.approx(100.0)
+    assert roi_snr(dark, frame) == 0.0
+
+
+def test_an_snr_criterion_ends_the_lengthening_early():
+    acquire = _scene(np.array([10.0]))
+    full = auto_bracket(acquire, 0, k_min=-2, k_max=3)
+    early = auto_bracket(acquire, 0, k_min=-2, k_max=3, enough=lambda k, f: k >= 1)
+    assert full.indices == (0, 1, 2, 3) and early.indices == (0, 1)

@@ -1,0 +1,168 @@
+"""Rig benchmark: simulated duration of the seed protocol, naive order vs the planner.
+
+    .venv/bin/python bench/rig.py            # timing table (+ pilot run, scene plan)
+    .venv/bin/python bench/rig.py --rss      # also peak RSS of runs with full image storage
+
+Timing model: rig.sim.timing.TimingModel defaults (printed), the same numbers the
+simulators run on. The HDR profile (frames per band, mean exposure per band) comes from a
+pilot simulated run of the virtual red satin on a coarse (45°) grid, and the cost model
+is checked against the simulated clock of that pilot run.
+
+The seed protocol: full 4-D grid at 20° (θ 0..80°, φ 0..340°), 16 bands, HDR.
+Steps, cumulative: naive (every grid cell, grid order, filters 1..16 at each pose, a dark
+frame after every frame) -> dark frames cached per exposure and white epoch -> ordering
+(serpentine / greedy poses, alternating filter direction) -> reciprocity -> scene-driven
+(cells the demo scene's G-buffer uses, margin 1 node). For isotropic samples the
+isotropic 3-D grid replaces the 4-D one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from rig.journal import Journal  # noqa: E402
+from rig.ordering import CostModel, estimate_duration, naive_steps, order_plan  # noqa: E402
+from rig.plan import HDRPolicy, build_plan, make_grid, scene_cell_mask  # noqa: E402
+from rig.sim.timing import TimingModel  # noqa: E402
+from rig.simulate import run_simulated  # noqa: E402
+
+SEED_HOURS = 13.0
+TARGET_HOURS = SEED_HOURS / 4
+BANDS = tuple(range(16))
+
+
+def pilot(timing: TimingModel, target_snr: float) -> dict:
+    """Coarse simulated run: HDR profile per band and the cost model's accuracy."""
+    hdr = dataclasses.replace(HDRPolicy(), target_snr=target_snr)
+    plan = order_plan(build_plan(make_grid(45.0), BANDS, hdr=hdr), timing)
+    with tempfile.TemporaryDirectory() as d:
+        t0 = time.perf_counter()
+        r = run_simulated(plan, d, sample="red-satin", seed=5)
+        wall = time.perf_counter() - t0
+        with Journal(d) as j:
+            samples = [s for s in j.samples() if s.pose >= 0]
+            steps = j.steps()
+    frames = {b: np.mean([len(s.exposures) for s in samples if s.band == b]) for b in BANDS}
+    expo = {b: np.mean([np.mean(plan.hdr.start_s * plan.hdr.factor ** np.array(s.exposures))
+                        for s in samples if s.band == b]) for b in BANDS}
+    sim_s = steps[-1][3] - steps[0][2]
+    est = estimate_duration(plan, timing, frames_per_band=frames, exposure_s=expo).total_s
+    return {"state": r.state, "poses": plan.n_poses, "frames": frames, "exposure": expo,
+            "sim_s": sim_s, "estimate_s": est, "wall_s": wall}
+
+
+def demo_scene_angles():
+    """Local angles of the demo scene (320 x 240, its default light), or None."""
+    try:
+        from app.commands.demo import demo_part
+        from app.pipeline import Pipeline
+
+        g = Pipeline.from_file(demo_part(), size=(320, 240), material="red-satin").gbuffer()
+    except Exception as exc:                    # the bench reports what it could not do
+        print(f"(scene-driven plan skipped: {exc!r})")
+        return None
+    hit = g.hit[None] & (g.visibility > 0)
+    return g.theta_i, g.phi_i, g.theta_o[None], g.phi_o[None], hit
+
+
+def table(timing: TimingModel, seed_hdr: dict, snr_hdr: dict, angles) -> list:
+    seed = dict(frames_per_band=seed_hdr["frames"], exposure_s=seed_hdr["exposure"])
+    hdr = dict(frames_per_band=snr_hdr["frames"], exposure_s=snr_hdr["exposure"])
+    grid = make_grid(20.0)
+    full = build_plan(grid, BANDS, reciprocal=False)
+    rows = [("naive: all cells, grid order, dark per frame, HDR to 25% FS", full.n_poses,
+             estimate_duration(full, timing, naive_steps(full), dark_per_frame=True, **seed)),
+            ("+ HDR stops at ROI-mean SNR 300", full.n_poses,
+             estimate_duration(full, timing, naive_steps(full), dark_per_frame=True, **hdr)),
+            ("+ darks cached per exposure and white epoch", full.n_poses,
+             estimate_duration(full, timing, naive_steps(full), **hdr))]
+    ordered = order_plan(full, timing)
+    rows.append((f"+ ordering ({ordered.order})", full.n_poses,
+                 estimate_duration(ordered, timing, **hdr)))
+    recip = order_plan(build_plan(grid, BANDS, reciprocal=True), timing)
+    rows.append(("+ reciprocity", recip.n_poses, estimate_duration(recip, timing, **hdr)))
+    if angles is not None:
+        for margin in (1, 0):
+            mask = scene_cell_mask(grid, *angles, margin=margin)
+            scene = order_plan(build_plan(grid, BANDS, cell_mask=mask), timing)
+            rows.append((f"+ scene-driven (demo scene, margin {margin}: {mask.mean():.0%} of cells)",
+                         scene.n_poses, estimate_duration(scene, timing, **hdr)))
+    iso = order_plan(build_plan(make_grid(20.0, isotropic=True), BANDS), timing)
+    rows.append(("isotropic sample instead: 3-D grid + reciprocity", iso.n_poses,
+                 estimate_duration(iso, timing, **hdr)))
+    return rows
+
+
+_RSS_CHILD = """
+import json, resource, sys, tempfile
+from rig.ordering import order_plan
+from rig.plan import build_plan, make_grid
+from rig.simulate import run_simulated
+step = float(sys.argv[1])
+plan = order_plan(build_plan(make_grid(step, isotropic=True), (0, 7, 12)))
+with tempfile.TemporaryDirectory() as d:
+    r = run_simulated(plan, d, sample="red-satin", seed=1, store_images=True,
+                      sensor_shape=(1024, 1344))
+    import pathlib
+    size = sum(p.stat().st_size for p in pathlib.Path(d).rglob("*.npy"))
+print(json.dumps({"state": r.state, "poses": plan.n_poses, "stored_mb": size / 2**20,
+                  "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def rss() -> list[dict]:
+    """Peak RSS of full-frame (1024 x 1344) runs of two plan sizes, in fresh processes."""
+    out = []
+    for step in (45.0, 30.0):
+        res = subprocess.run([sys.executable, "-c", _RSS_CHILD, str(step)], cwd=ROOT,
+                             capture_output=True, text=True, check=True)
+        out.append(json.loads(res.stdout.strip().splitlines()[-1]))
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--rss", action="store_true", help="measure peak RSS with image storage")
+    args = ap.parse_args()
+    timing = TimingModel()
+    print("timing model:", json.dumps(dataclasses.asdict(timing)))
+    print("cost model:", CostModel.from_timing(timing))
+    profiles = {}
+    for snr in (0.0, 300.0):
+        prof = profiles[snr] = pilot(timing, snr)
+        print(f"pilot (red satin, 45° 4-D, {prof['poses']} poses x 16 bands, target SNR {snr:g}):"
+              f" simulated {prof['sim_s'] / 3600:.3f} h, estimate {prof['estimate_s'] / 3600:.3f} h"
+              f" (ratio {prof['sim_s'] / prof['estimate_s']:.3f}), wall {prof['wall_s']:.1f} s")
+        print("  frames/band", [round(v, 2) for v in prof["frames"].values()])
+        print("  mean exposure/band (s)", [round(v, 3) for v in prof["exposure"].values()])
+    rows = table(timing, profiles[0.0], profiles[300.0], demo_scene_angles())
+    base = rows[0][2].total_s
+    print(f"\n{'seed protocol, 20° grid, 16 bands, HDR':66s} {'poses':>6s} {'hours':>7s} {'x':>6s}")
+    for name, poses, d in rows:
+        print(f"{name:66s} {poses:6d} {d.total_s / 3600:7.2f} {base / d.total_s:6.2f}")
+        print(f"{'':66s}        {d}")
+    best = min(d.total_s for _, _, d in rows[:-1]) / 3600
+    print(f"\nbest anisotropic plan: {best:.2f} h (target {TARGET_HOURS:.2f} h: "
+          f"{'met' if best < TARGET_HOURS else 'NOT met'})")
+    if args.rss:
+        for r in rss():
+            print(f"full images, {r['poses']} poses x 3 bands, 1024x1344: stored "
+                  f"{r['stored_mb']:.0f} MB, peak RSS {r['peak_rss_mb']:.0f} MB ({r['state']})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
