@@ -12,8 +12,9 @@ Usage::
     .venv/bin/python resources/materials/make_materials.py red-satin  # some
     .venv/bin/python resources/materials/make_materials.py --out /tmp/m
 
-The list of materials, their models and grids is :data:`MATERIALS`; README.md in this
-directory describes each one and why its grid was chosen.
+The list of materials, their models and grids is :data:`MATERIALS`; real measured
+materials imported through VMSC (``spectral.importers``) are :data:`IMPORTED`. README.md
+in this directory describes each one and why its grid was chosen.
 """
 
 from __future__ import annotations
@@ -90,6 +91,29 @@ MATERIALS = {
 }
 
 
+#: Real measured materials imported through VMSC: name -> (source file candidates, grid step °).
+#: The RGL EPFL data are CC0 (tests/data/NOTICE.md, ../shared/data/MANIFEST.md).
+IMPORTED = {
+    "rgl-satin": (("tests/data/brdf/satin_rosaline_rgb.bsdf",
+                   "../shared/data/brdf/rgl_epfl/satin_rosaline_rgb.bsdf"), 5.0),
+}
+
+
+def import_measured(name: str, bands: BandModel | None = None) -> MeasuredBRDF:
+    """The imported material ``name`` of :data:`IMPORTED`, converted to ``bands`` by VMSC."""
+    from spectral.importers import load_rgl_bsdf
+
+    candidates, step = IMPORTED[name]
+    repo = HERE.parents[1]
+    source = next((repo / c for c in candidates if (repo / c).is_file()), None)
+    if source is None:
+        raise FileNotFoundError(f"{name}: none of the source files {candidates} exists")
+    brdf = load_rgl_bsdf(source, bands=bands, grid_step_deg=step)
+    brdf.name = name
+    brdf.provenance = {**brdf.provenance, "script": "resources/materials/make_materials.py"}
+    return brdf
+
+
 def sample(name: str, bands: BandModel | None = None) -> MeasuredBRDF:
     """The material ``name`` of :data:`MATERIALS` as a MeasuredBRDF (float32 signals)."""
     spec = MATERIALS[name]
@@ -107,18 +131,20 @@ def sample(name: str, bands: BandModel | None = None) -> MeasuredBRDF:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("names", nargs="*", help=f"materials (default all): {', '.join(MATERIALS)}")
+    known = [*MATERIALS, *IMPORTED]
+    parser.add_argument("names", nargs="*", help=f"materials (default all): {', '.join(known)}")
     parser.add_argument("--out", type=Path, default=HERE, help="output directory")
     args = parser.parse_args(argv)
-    unknown = [n for n in args.names if n not in MATERIALS]
+    unknown = [n for n in args.names if n not in known]
     if unknown:
-        parser.error(f"unknown material(s) {unknown}; known: {', '.join(MATERIALS)}")
+        parser.error(f"unknown material(s) {unknown}; known: {', '.join(known)}")
     args.out.mkdir(parents=True, exist_ok=True)
     bands = BandModel.default()
-    for name in args.names or MATERIALS:
+    for name in args.names or known:
         path = args.out / f"{name}.h5"
-        sample(name, bands).save(path)
-        print(f"{path}: {MATERIALS[name].grid.describe()}, {path.stat().st_size / 1e6:.2f} MB")
+        brdf = sample(name, bands) if name in MATERIALS else import_measured(name, bands)
+        brdf.save(path)
+        print(f"{path}: {brdf.grid.describe()}, {path.stat().st_size / 1e6:.2f} MB")
     return 0
 
 

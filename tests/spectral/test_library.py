@@ -16,7 +16,7 @@ from spectral.library import load_material, material_names, material_path
 from spectral.materials import AnalyticMaterial, Material
 from spectral.shading import shade
 
-EXPECTED = {"red-satin", "red-satin-5deg", "matte-paint", "glossy-plastic", "metal"}
+EXPECTED = {"red-satin", "red-satin-5deg", "matte-paint", "glossy-plastic", "metal", "rgl-satin"}
 MAX_FILE_MB = 5.0
 #: float32 storage of the generated signals
 STORE_RTOL = 1e-6
@@ -88,3 +88,12 @@ def test_measured_material_shades():
                 np.full((H, W), np.pi, np.float32), np.ones_like(theta), np.ones_like(theta),
                 np.zeros((H, W), np.int32), np.ones((H, W), bool), [brdf], ("D65",))["D65"]
     np.testing.assert_allclose(out[0, 0], brdf.evaluate(0.4, 0.0, 0.4, np.pi), rtol=1e-5)
+
+
+def test_rgl_satin_is_the_imported_measurement(data_dir):
+    from spectral.importers.rgb_source import file_digest
+
+    brdf = load_material("rgl-satin")
+    source = data_dir / "brdf" / "satin_rosaline_rgb.bsdf"
+    assert brdf.provenance["source_sha256"] == file_digest(source)
+    assert brdf.isotropic and brdf.grid.kind == "isotropic3d"
