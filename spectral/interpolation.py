@@ -120,7 +120,7 @@ class _GridInterpolator:
             locs = [ax.locate(np.asarray(c, dtype=float)[sl])
                     for ax, c in zip(self.axes, coords, strict=True)]
             index, weight = self._corners(locs, None if scale is None else scale[sl])
-            out[sl] = _sparse_rows(index, weight, self.flat)
+            _sparse_rows(index, weight, self.flat, out[sl])
         return out
 
 
@@ -153,18 +153,29 @@ class Nearest(_GridInterpolator):
         return idx[None, :], w[None, :].astype(self.flat.dtype)
 
 
-def _sparse_rows(index: np.ndarray, weight: np.ndarray, flat: np.ndarray) -> np.ndarray:
-    """Σ_c weight[c, p] · flat[index[c, p]] for every query p: (P, N).
+try:  # the C kernel behind csr_matrix @ dense: called directly it accumulates in place
+    from scipy.sparse._sparsetools import csr_matvecs as _csr_matvecs
+except ImportError:  # pragma: no cover - private scipy API moved: use the public product
+    _csr_matvecs = None
 
-    ``index`` and ``weight`` are corner-major (C, P); the CSR matrix wants them row-major.
+
+def _sparse_rows(index: np.ndarray, weight: np.ndarray, flat: np.ndarray,
+                 out: np.ndarray) -> None:
+    """out[p] = Σ_c weight[c, p] · flat[index[c, p]] for every query p: out (P, N).
+
+    ``index`` and ``weight`` are corner-major (C, P); the CSR layout wants them row-major.
     """
-    from scipy.sparse import csr_matrix
-
     c, p = index.shape
     indptr = np.arange(0, p * c + 1, c, dtype=np.int32)
-    m = csr_matrix((weight.T.ravel(), index.T.ravel(), indptr),
-                   shape=(p, flat.shape[0]))
-    return m @ flat
+    cols, data = index.T.astype(np.int32).ravel(), weight.T.ravel()
+    if _csr_matvecs is not None and out.flags.c_contiguous and data.dtype == flat.dtype:
+        out[...] = 0
+        _csr_matvecs(p, flat.shape[0], flat.shape[1], indptr, cols, data, flat.ravel(),
+                     out.reshape(-1))
+        return
+    from scipy.sparse import csr_matrix
+
+    out[...] = csr_matrix((data, cols, indptr), shape=(p, flat.shape[0])) @ flat
 
 
 def _rusinkiewicz(table: np.ndarray, grid: AngleGrid):
