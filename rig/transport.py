@@ -195,7 +195,8 @@ class Transport:
         port = self._port()
         limit = self.timeout if timeout is None else timeout
         try:
-            port.timeout = limit
+            if port.timeout != limit:  # pyserial re-applies termios on every timeout change
+                port.timeout = limit
             data = port.read_until(marker)
         except PORT_ERRORS as exc:
             raise PortLost(f"{self.url}: read failed: {exc}", sent=self.last_sent) from exc
