@@ -49,8 +49,13 @@ class Zonotope:
 
     def contains(self, t: np.ndarray, tol: float = INSIDE_TOL) -> np.ndarray:
         """Mask (...) of black-subtracted XYZ t (..., 3) inside the gamut."""
-        d = np.asarray(t) @ self.normals.T
-        return np.all((d >= self.h_min - tol) & (d <= self.h_max + tol), axis=-1)
+        mid, half = 0.5 * (self.h_max + self.h_min), 0.5 * (self.h_max - self.h_min) + tol
+        # one slab test per normal, |n·t − mid| ≤ half, on scaled normals; (F, n) layout so
+        # the reduction runs over contiguous rows
+        t = np.asarray(t)
+        flat = t.reshape(-1, 3)
+        d = (self.normals / half[:, None]) @ flat.T - (mid / half)[:, None]
+        return (np.abs(d).max(axis=0) <= 1.0).reshape(t.shape[:-1])
 
 
 def non_parallel_pairs(C: np.ndarray) -> list[tuple[int, int, np.ndarray]]:
@@ -108,6 +113,11 @@ def map_lab_neutral(XYZ: np.ndarray, profile) -> tuple[np.ndarray, np.ndarray]:
     return X, oog
 
 
+def _strictly_inside(XYZ: np.ndarray, profile) -> np.ndarray:
+    """Inside by at least INSIDE_TOL: mapped colours are then feasible for every method."""
+    return profile_zonotope(profile).contains(XYZ - profile.black_XYZ(), tol=-INSIDE_TOL)
+
+
 def _neutral_XYZ(Y: np.ndarray, profile) -> np.ndarray:
     """XYZ (N, 3) of the display's grey drive with luminance Y (N,), clamped to the range."""
     B, W = profile.black_XYZ(), profile.white
@@ -127,7 +137,7 @@ def _map_points(X: np.ndarray, profile) -> np.ndarray:
     lo, hi = np.zeros(len(X)), np.ones(len(X))
     for _ in range(_BISECTIONS):
         mid = 0.5 * (lo + hi)
-        ok = in_gamut(Lab_to_XYZ(anchor + mid[:, None] * delta, W), profile)
+        ok = _strictly_inside(Lab_to_XYZ(anchor + mid[:, None] * delta, W), profile)
         lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
     out = Lab_to_XYZ(anchor + lo[:, None] * delta, W)
     # The anchor itself can miss the gamut by rounding when black is not neutral: use the grey drive.

@@ -38,6 +38,7 @@ class Pyramids:
     M: np.ndarray
     R: np.ndarray
     E: np.ndarray
+    G: np.ndarray  # (3, F) facet normals / facet offset: the gauge t·n/h picks the exit facet
 
 
 def _facets(C: np.ndarray):
@@ -71,7 +72,9 @@ def build_pyramids(C: np.ndarray) -> Pyramids:
     # One solve per pyramid against the identity, once per profile, so that every pixel
     # costs one (3F)-column matmul instead of F separate solves.
     R = np.linalg.solve(M, np.broadcast_to(np.eye(3), M.shape)).reshape(-1, 3)
-    return Pyramids(M, R, np.array(Es))
+    n = np.cross(M[:, :, 1], M[:, :, 2])  # normal of the facet plane v0 + span(c_i, c_j)
+    h = np.einsum("fk,fk->f", n, M[:, :, 0])
+    return Pyramids(M, R, np.array(Es), (n / h[:, None]).T)
 
 
 @lru_cache(maxsize=32)
@@ -94,11 +97,30 @@ def linear_drive(t: np.ndarray, profile, spectra=None) -> np.ndarray:
     return out
 
 
+def _coefficients(t: np.ndarray, pyr: Pyramids, idx: np.ndarray) -> np.ndarray:
+    """(α, β, γ) (n, 3) of colours t (n, 3) in pyramids idx (n,)."""
+    R = pyr.R.reshape(-1, 3, 3)
+    return np.einsum("nij,nj->ni", R[idx], t)
+
+
+def _slack(c: np.ndarray) -> np.ndarray:
+    a, b, g = c[..., 0], c[..., 1], c[..., 2]
+    return np.minimum(np.minimum(np.minimum(a, b), g), np.minimum(a - b, a - g))  # ≥ 0 inside
+
+
 def _solve_chunk(t: np.ndarray, pyr: Pyramids) -> np.ndarray:
-    coef = (t @ pyr.R.T).reshape(len(t), -1, 3)  # (n, F, 3)
-    v = _violation(coef)
-    # the first accepted pyramid, else the least violated one
-    idx = np.where(np.any(v <= _ACCEPT_TOL, axis=1), np.argmax(v <= _ACCEPT_TOL, axis=1),
-                   np.argmin(v, axis=1))
-    c = coef[np.arange(len(t)), idx]
-    return np.einsum("npk,nk->np", pyr.E[idx], c)
+    # The ray from black through t leaves the gamut through the facet of largest gauge
+    # t·n/h: one small matmul picks the pyramid; the exhaustive test is only a fallback
+    # (outside the cone of the primaries, ambiguous facets of near-parallel primaries).
+    idx = np.argmax(pyr.G.T @ t.T, axis=0)
+    coef = _coefficients(t, pyr, idx)
+    bad = _slack(coef) < -_ACCEPT_TOL
+    if np.any(bad):
+        all_coef = (t[bad] @ pyr.R.T).reshape(-1, len(pyr.M), 3)
+        ok = _slack(all_coef) >= -_ACCEPT_TOL
+        first = np.argmax(ok, axis=1)
+        none = ~ok[np.arange(len(first)), first]
+        first[none] = np.argmin(_violation(all_coef[none]), axis=1)
+        idx[bad] = first
+        coef[bad] = all_coef[np.arange(len(first)), first]
+    return np.einsum("npk,nk->np", pyr.E[idx], coef)

@@ -148,11 +148,19 @@ class DisplayProfile:
 
     def primaries_XYZ(self, observer: str = "CIE 1931 2°") -> np.ndarray:
         """(P, 3) XYZ each primary adds at full drive (display scale, white Y = 100)."""
-        return self.spectra_to_XYZ(self.primaries, observer)
+        return self._xyz(observer)[0].copy()
 
     def black_XYZ(self, observer: str = "CIE 1931 2°") -> np.ndarray:
         """(3,) XYZ of black (all signals 0)."""
-        return self.spectra_to_XYZ(self.black, observer)
+        return self._xyz(observer)[1].copy()
+
+    def _xyz(self, observer: str) -> tuple[np.ndarray, np.ndarray]:
+        # cached per observer: the conversions ask for these on every call
+        cache = self.__dict__.setdefault("_xyz_cache", {})
+        if observer not in cache:
+            cache[observer] = (self.spectra_to_XYZ(self.primaries, observer),
+                               self.spectra_to_XYZ(self.black, observer))
+        return cache[observer]
 
     def peak_luminance(self) -> float | None:
         """White luminance in cd/m² when the SPDs are radiometric, else None."""

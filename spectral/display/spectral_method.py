@@ -62,21 +62,21 @@ def _problem(profile) -> _Problem:
     return _Problem(Phi, s, Q, C / cs, cs, float(C[1].sum()))
 
 
-def _targets(t: np.ndarray, profile, prob: _Problem, spectra) -> tuple[np.ndarray, np.ndarray]:
-    """(q = Φᵀr + εy1 (N, P), y (N,)) in scaled units."""
+def _targets(t: np.ndarray, profile, prob: _Problem, spectra) -> np.ndarray:
+    """q = Φᵀr + εy1 (N, P) in scaled units, r the (scaled) target spectra or the default."""
     y = t[:, 1] / prob.white_Y
-    default = y[:, None] * prob.Phi.sum(axis=1)[None, :]
+    white_q = prob.Phi.sum(axis=1) @ prob.Phi  # Φᵀ(Φ1): the default target, before y
+    q_default = y[:, None] * (white_q + _EPS)[None, :]
     if spectra is None:
-        r = default
-    else:
-        v = np.asarray(spectra, float).reshape(-1, prob.Phi.shape[0])
-        xyz_v = profile.spectra_to_XYZ(v)
-        target = t + profile.black_XYZ()
-        den = np.einsum("nk,nk->n", xyz_v, xyz_v)
-        scale = np.where(den > 0, np.einsum("nk,nk->n", target, xyz_v) / np.where(den > 0, den, 1), 0)
-        r = (scale[:, None] * v - profile.black[None, :]) / prob.phi_scale
-        r = np.where((den > 0)[:, None], r, default)
-    return r @ prob.Phi + _EPS * y[:, None], y
+        return q_default
+    v = np.asarray(spectra, float).reshape(-1, prob.Phi.shape[0])
+    xyz_v = profile.spectra_to_XYZ(v)
+    den = np.einsum("nk,nk->n", xyz_v, xyz_v)
+    usable = den > 0
+    scale = np.einsum("nk,nk->n", t + profile.black_XYZ(), xyz_v) / np.where(usable, den, 1.0)
+    r = (scale[:, None] * v - profile.black[None, :]) / prob.phi_scale
+    q = r @ prob.Phi + _EPS * y[:, None]
+    return np.where(usable[:, None], q, q_default)
 
 
 def _solve_pattern(prob: _Problem, state: np.ndarray, q: np.ndarray, tc: np.ndarray):
@@ -182,7 +182,7 @@ def linear_drive(t: np.ndarray, profile, spectra=None) -> np.ndarray:
     if spectra is not None and np.shape(spectra)[-1] != prob.Phi.shape[0]:
         raise SpectralError(f"target spectra have {np.shape(spectra)[-1]} samples, the profile's "
                             f"grid has {prob.Phi.shape[0]}")
-    q, _ = _targets(t, profile, prob, spectra)
+    q = _targets(t, profile, prob, spectra)
     tc = t / prob.c_scale
     a, _ = _solve_pattern(prob, np.zeros(profile.n_primaries, int), q, tc)
     inside = profile_zonotope(profile).contains(t)
@@ -190,5 +190,8 @@ def linear_drive(t: np.ndarray, profile, spectra=None) -> np.ndarray:
     if np.any(bad):
         from spectral.display.matrix_switching import linear_drive as feasible_start
 
-        a[bad] = _active_set(prob, q[bad], tc[bad], feasible_start(t[bad], profile))
+        start = np.clip(feasible_start(t[bad], profile), 0.0, 1.0)
+        # Colours within the in-gamut tolerance but a hair outside are matched at the
+        # start's XYZ (≤ INSIDE_TOL away), so every active-set problem is feasible.
+        a[bad] = _active_set(prob, q[bad], start @ prob.C.T, start)
     return a

@@ -1,0 +1,169 @@
+"""Benchmark of the display conversion (issue 4 §6).
+
+    .venv/bin/python bench/display.py [XYZ.npy] [--profile six-primary] [--size 1000]
+
+Input: an (H, W, 3) XYZ image (0–100 scale) from a real render, or by default a synthetic
+1 MP image: the 24 ColorChecker patches (Ohta) under D65 with smooth shading gradients
+(5–100 % of full light) and a specular highlight per patch (a white component of up to
+35 %, pushing the brightest pixels past the display white: out-of-gamut handling is timed).
+
+Prints and writes bench/results/display.json: time per method on all pixels (best of
+``--repeat``), the ratio of the LUT method's time to a plain XYZ -> sRGB conversion
+(spectral.colorimetry.XYZ_to_sRGB8) of the same pixels (target ≤ 3), round-trip ΔE00 of the
+in-gamut pixels per method (targets: exact methods max ≤ 0.01, LUT mean ≤ 0.3), the gamut
+volume ratio versus sRGB, Pointer coverage and observer metamerism per method. The spectral
+method with per-pixel target spectra is timed on a 0.25 MP crop (the (H, W, 81) spectra of
+1 MP alone are 650 MB).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+# Single-threaded BLAS: on this shared 2-core machine multi-threaded OpenBLAS makes the
+# many small (N, 3) @ (3, k) products ~10x slower under load. Baseline and methods alike.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from spectral.colorimetry import XYZ_to_sRGB8, delta_E00_XYZ, white_normalisation  # noqa: E402
+from spectral.display.gamut import in_gamut  # noqa: E402
+from spectral.display.lut import cached_table  # noqa: E402
+from spectral.display.methods import DISPLAY_METHODS, XYZ_to_display_signals  # noqa: E402
+from spectral.display.metrics import (  # noqa: E402
+    colorchecker_reflectances,
+    gamut_volume_ratio,
+    observer_metamerism,
+    pointer_coverage,
+)
+from spectral.display.profile import DisplayProfile  # noqa: E402
+from spectral.display.softproof import signals_to_XYZ  # noqa: E402
+from spectral.wavelengths import WAVELENGTHS  # noqa: E402
+
+TARGETS = {"lut_over_srgb": 3.0, "exact_max_dE": 0.01, "lut_mean_dE": 0.3}
+
+
+def _d65() -> np.ndarray:
+    import colour
+
+    sd = colour.SDS_ILLUMINANTS["D65"].copy().align(colour.SpectralShape(380, 780, 5))
+    return np.asarray(sd.values, float)
+
+
+def synthetic_scene(size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(patch index (H, W), shading (H, W), highlight (H, W)) of the ColorChecker scene."""
+    y, x = np.mgrid[0:size, 0:size] / size
+    row, col = np.minimum((y * 4).astype(int), 3), np.minimum((x * 6).astype(int), 5)
+    u, v = x * 6 - col, y * 4 - row  # position inside the patch, [0, 1)
+    shading = 0.05 + 0.95 * np.clip(np.cos(1.3 * (u - 0.3)) * np.cos(1.1 * (v - 0.3)), 0, 1) ** 2
+    highlight = 0.35 * np.exp(-((u - 0.3) ** 2 + (v - 0.3) ** 2) / 0.004)
+    return row * 6 + col, shading, highlight
+
+
+def scene_XYZ(size: int):
+    S = _d65()
+    k = white_normalisation(S)
+    R = colorchecker_reflectances(WAVELENGTHS)
+    idx, shade, hl = synthetic_scene(size)
+    from spectral.colorimetry import spectra_to_XYZ
+
+    patch_XYZ = spectra_to_XYZ(R * S, k=k)
+    white = spectra_to_XYZ(S, k=k)
+    XYZ = shade[..., None] * patch_XYZ[idx] + hl[..., None] * white
+    return XYZ, (idx, shade, hl, R, S)
+
+
+def scene_spectra(parts, crop: slice) -> np.ndarray:
+    idx, shade, hl, R, S = parts
+    return (shade[crop, crop, None] * R[idx[crop, crop]] + hl[crop, crop, None]) * S
+
+
+def best_time(fn, repeat: int) -> tuple[float, object]:
+    best, out = np.inf, None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("xyz", nargs="?", help="(H, W, 3) XYZ .npy (default: synthetic scene)")
+    ap.add_argument("--profile", default="six-primary")
+    ap.add_argument("--size", type=int, default=1000, help="synthetic image side (default 1000)")
+    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--lut-size", type=int, default=33)
+    ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "display.json"))
+    args = ap.parse_args(argv)
+
+    p = DisplayProfile.load(args.profile)
+    if args.xyz:
+        XYZ, parts = np.load(args.xyz).astype(float), None
+    else:
+        XYZ, parts = scene_XYZ(args.size)
+    flat = XYZ.reshape(-1, 3)
+    inside = in_gamut(flat, p)
+    res = {"profile": p.name, "pixels": int(len(flat)), "source": args.xyz or "synthetic ColorChecker",
+           "in_gamut_share": float(inside.mean()), "targets": TARGETS, "methods": {}}
+    t_srgb, _ = best_time(lambda: XYZ_to_sRGB8(XYZ), args.repeat)
+    res["xyz_to_srgb8_s"] = t_srgb
+    t0 = time.perf_counter()
+    cached_table(p, args.lut_size, "spectral")
+    res["lut_build_s"] = time.perf_counter() - t0
+    for m in DISPLAY_METHODS:
+        t, s = best_time(lambda m=m: XYZ_to_display_signals(XYZ, p, m, lut_size=args.lut_size), args.repeat)
+        dE = delta_E00_XYZ(flat[inside], signals_to_XYZ(s.reshape(-1, p.n_primaries)[inside], p), p.white)
+        res["methods"][m] = {"time_s": t, "ms_per_MP": 1e9 * t / len(flat),
+                             "round_trip_dE00_mean": float(dE.mean()), "round_trip_dE00_max": float(dE.max())}
+    res["lut_over_srgb"] = res["methods"]["lut"]["time_s"] / t_srgb
+    if parts is not None:
+        crop = slice(0, args.size // 2)
+        spectra, X = scene_spectra(parts, crop), XYZ[crop, crop]
+        t, s = best_time(lambda: XYZ_to_display_signals(X, p, "spectral", spectra=spectra), args.repeat)
+        ok = in_gamut(X, p)
+        dE = delta_E00_XYZ(X[ok], signals_to_XYZ(s[ok], p), p.white)
+        res["methods"]["spectral+target"] = {
+            "time_s": t, "pixels": int(X.size // 3), "ms_per_MP": 1e9 * t / (X.size // 3),
+            "round_trip_dE00_mean": float(dE.mean()), "round_trip_dE00_max": float(dE.max())}
+    res["gamut_volume_vs_sRGB"] = gamut_volume_ratio(p, "sRGB")
+    res["pointer_coverage"] = pointer_coverage(p)
+    meta = observer_metamerism(p)
+    res["metamerism_in_gamut"] = int(meta["in_gamut"].sum())
+    res["metamerism_dE00_mean"] = {m: {o: float(v.mean()) for o, v in meta[m].items()}
+                                   for m in DISPLAY_METHODS}
+    report(res)
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(res, indent=1) + "\n")
+    print(f"\nwritten {args.out}")
+    return 0
+
+
+def report(res: dict) -> None:
+    print(f"profile {res['profile']}, {res['pixels'] / 1e6:.2f} MP ({res['source']}), "
+          f"{100 * res['in_gamut_share']:.1f} % in gamut")
+    print(f"XYZ -> sRGB8 baseline: {1e3 * res['xyz_to_srgb8_s']:.0f} ms; LUT build "
+          f"{1e3 * res['lut_build_s']:.0f} ms (once per profile/size/base)")
+    print(f"{'method':18s} {'time ms':>9s} {'ms/MP':>8s} {'ΔE00 mean':>10s} {'ΔE00 max':>9s}")
+    for m, r in res["methods"].items():
+        print(f"{m:18s} {1e3 * r['time_s']:9.0f} {r['ms_per_MP']:8.0f} "
+              f"{r['round_trip_dE00_mean']:10.5f} {r['round_trip_dE00_max']:9.5f}")
+    print(f"LUT / XYZ->sRGB8 time ratio: {res['lut_over_srgb']:.2f} (target ≤ {TARGETS['lut_over_srgb']:g})")
+    print(f"gamut volume vs sRGB: {res['gamut_volume_vs_sRGB']:.3f}; Pointer coverage "
+          f"{100 * res['pointer_coverage']:.1f} %")
+    obs = list(next(iter(res["metamerism_dE00_mean"].values())))
+    print(f"metamerism (ColorChecker/D65, {res['metamerism_in_gamut']} in gamut), mean ΔE00: "
+          + "; ".join(f"{m}: " + ", ".join(f"{o} {v[o]:.3f}" for o in obs[1:])
+                      for m, v in res["metamerism_dE00_mean"].items()))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
