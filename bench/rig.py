@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import math
 import subprocess
 import sys
 import tempfile
@@ -98,7 +97,8 @@ def table(timing: TimingModel, seed_hdr: dict, snr_hdr: dict, angles) -> list:
         for margin in (1, 0):
             mask = scene_cell_mask(grid, *angles, margin=margin)
             scene = order_plan(build_plan(grid, BANDS, cell_mask=mask), timing)
-            rows.append((f"+ scene-driven (demo scene, margin {margin}: {mask.mean():.0%} of cells)",
+            name = f"+ scene-driven (demo scene, margin {margin}: {mask.mean():.0%} of cells)"
+            rows.append((name,
                          scene.n_poses, estimate_duration(scene, timing, **hdr)))
     iso = order_plan(build_plan(make_grid(20.0, isotropic=True), BANDS), timing)
     rows.append(("isotropic sample instead: 3-D grid + reciprocity", iso.n_poses,

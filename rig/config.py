@@ -118,7 +118,8 @@ def _fields(cls, values: dict, where: str):
     known = {f.name for f in dataclasses.fields(cls)}
     unknown = set(values) - known
     if unknown:
-        raise RigError(f"rig config [{where}]: unknown keys {sorted(unknown)}; known {sorted(known)}")
+        raise RigError(f"rig config [{where}]: unknown keys {sorted(unknown)}; "
+                       f"known {sorted(known)}")
     return cls(**values)
 
 
@@ -193,7 +194,8 @@ def open_devices(config: RigConfig) -> HardwareDevices:
 
     missing = [k for k, v in config.stages.items() if not v.port]
     if missing or not config.filter_port:
-        raise RigError(f"rig config: ports missing for {missing + ([] if config.filter_port else ['filters'])}")
+        missing += [] if config.filter_port else ["filters"]
+        raise RigError(f"rig config: ports missing for {missing}")
     backends = {"dcam": cameras.DcamCamera, "micromanager": cameras.MicroManagerCamera}
     if config.camera_backend not in backends:
         raise RigError(f"rig config [camera]: backend {config.camera_backend!r} is not a real "

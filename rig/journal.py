@@ -146,7 +146,8 @@ class Journal:
                        tuple(json.loads(r[8] or "[]"))) for r in rows]
 
     def steps(self) -> list[tuple[int, int, float, float]]:
-        return self.db.execute("SELECT step, pose, t_start, t_end FROM steps ORDER BY step").fetchall()
+        q = "SELECT step, pose, t_start, t_end FROM steps ORDER BY step"
+        return self.db.execute(q).fetchall()
 
     def darks(self, epoch: int | None = None) -> list[Dark]:
         q, args = "SELECT * FROM darks", ()

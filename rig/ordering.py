@@ -274,4 +274,4 @@ def order_plan(plan: Plan, cost: CostModel | None = None) -> Plan:
                   for k, poses in enumerate(_pose_orders(plan, cost, bin_deg)) for order in ORDERS]
     _, _, order, poses = min(candidates, key=lambda c: c[:2])
     seq, step_bands = _layout(plan, poses, order)
-    return plan.with_steps([Step(int(p), b) for p, b in zip(seq, step_bands)], order)
+    return plan.with_steps([Step(int(p), b) for p, b in zip(seq, step_bands, strict=True)], order)

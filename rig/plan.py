@@ -78,7 +78,8 @@ class AngleGrid:
         if self.kind not in KINDS:
             raise RigError(f"grid kind must be one of {sorted(KINDS)}, got {self.kind!r}")
         if tuple(self.nodes) != KINDS[self.kind]:
-            raise RigError(f"{self.kind} grid needs nodes {KINDS[self.kind]}, got {tuple(self.nodes)}")
+            raise RigError(f"{self.kind} grid needs nodes {KINDS[self.kind]}, "
+                           f"got {tuple(self.nodes)}")
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -93,7 +94,8 @@ class AngleGrid:
         return ti, np.zeros_like(ti), to, dphi
 
     def to_dict(self) -> dict:
-        return {"kind": self.kind, "nodes": {k: np.asarray(v).tolist() for k, v in self.nodes.items()}}
+        nodes = {k: np.asarray(v).tolist() for k, v in self.nodes.items()}
+        return {"kind": self.kind, "nodes": nodes}
 
     @classmethod
     def from_dict(cls, d: dict) -> AngleGrid:
@@ -111,7 +113,8 @@ def make_grid(step_deg: float | None = 20.0, *, theta_max_deg: float = 80.0,
     if phi_nodes_deg is None:
         phi_nodes_deg = (np.arange(0.0, 180.0 + 1e-9, step_deg) if isotropic
                          else np.arange(0.0, 360.0 - 1e-9, step_deg))
-    th, ph = np.radians(np.asarray(theta_nodes_deg, float)), np.radians(np.asarray(phi_nodes_deg, float))
+    th = np.radians(np.asarray(theta_nodes_deg, float))
+    ph = np.radians(np.asarray(phi_nodes_deg, float))
     if th.size == 0 or ph.size == 0 or th.max() >= np.pi / 2 or th.min() < 0:
         raise RigError(f"theta nodes must lie in [0, 90)°, got {np.degrees(th)}")
     if isotropic:
@@ -169,7 +172,8 @@ class Plan:
     @property
     def n_samples(self) -> int:
         """Pose x band measurements (white reference excluded)."""
-        return sum(len(s.bands) for s in self.steps if not s.is_white) or self.n_poses * len(self.bands)
+        taken = sum(len(s.bands) for s in self.steps if not s.is_white)
+        return taken or self.n_poses * len(self.bands)
 
     def to_dict(self) -> dict:
         """JSON-ready description; :meth:`from_dict` inverts it exactly."""
@@ -230,7 +234,8 @@ def build_plan(grid: AngleGrid, bands, *, geometry: RigGeometry = DEFAULT_GEOMET
                reciprocal: bool = True, cell_mask: np.ndarray | None = None,
                hdr: HDRPolicy = HDRPolicy(), white_every: int = 40) -> Plan:
     """The poses needed to fill ``grid`` (or the cells of ``cell_mask``), one per distinct
-    physical configuration, with their stage vectors. Unordered: see :func:`rig.ordering.order_plan`.
+    physical configuration, with their stage vectors. Unordered: see
+    :func:`rig.ordering.order_plan`.
 
     Parameters
     ----------
@@ -255,7 +260,8 @@ def build_plan(grid: AngleGrid, bands, *, geometry: RigGeometry = DEFAULT_GEOMET
     factor = np.ones(len(keys))
     hit = cell_pose >= 0
     factor[hit] = np.cos(ti[hit]) / np.cos(angles[cell_pose[hit], 0])
-    return Plan(grid=grid, angles=angles, stages=stages[ok], cell_pose=cell_pose.reshape(grid.shape),
+    return Plan(grid=grid, angles=angles, stages=stages[ok],
+                cell_pose=cell_pose.reshape(grid.shape),
                 cell_factor=factor.reshape(grid.shape), bands=tuple(int(b) for b in bands),
                 hdr=hdr, reciprocal=reciprocal, white_every=white_every)
 
@@ -300,10 +306,10 @@ def angle_histogram(grid: AngleGrid, theta_i, phi_i, theta_o, phi_o, hit=None) -
         dphi = np.abs(np.mod(po - pi_ + np.pi, 2 * np.pi) - np.pi)   # folded to [0, π]
         coords, periodic = (ti, to, dphi), (False, False, False)
     brackets = [_node_brackets(np.asarray(n), c, p)
-                for n, c, p in zip(grid.nodes.values(), coords, periodic)]
+                for n, c, p in zip(grid.nodes.values(), coords, periodic, strict=True)]
     counts = np.zeros(grid.shape)
     for corner in itertools.product((0, 1), repeat=len(brackets)):
-        np.add.at(counts, tuple(b[c] for b, c in zip(brackets, corner)), 1.0)
+        np.add.at(counts, tuple(b[c] for b, c in zip(brackets, corner, strict=True)), 1.0)
     return counts
 
 

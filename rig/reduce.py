@@ -111,7 +111,8 @@ def calibrated_pose_signals(journal: Journal, plan: Plan, H: np.ndarray,
     return values, report
 
 
-def reduce_run(run_dir, bands=None, *, white_reflectance=None, name: str = "") -> spectral.MeasuredBRDF:
+def reduce_run(run_dir, bands=None, *, white_reflectance=None,
+               name: str = "") -> spectral.MeasuredBRDF:
     """The material of a (complete) run directory.
 
     Parameters

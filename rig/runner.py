@@ -93,7 +93,7 @@ class Runner:
         :meth:`resume` (command-line runs: the operator resumes from the journal later)
     """
 
-    def __init__(self, plan: Plan, devices, run_dir, *, config: RigConfig = RigConfig(),
+    def __init__(self, plan: Plan, devices, run_dir, *, config: RigConfig | None = None,
                  seed: int | None = None, store_images: bool = False, world=None,
                  select_target: Callable[[str], None] | None = None,
                  on_progress: Callable[[Progress], None] | None = None,
@@ -101,6 +101,7 @@ class Runner:
                  stop_on_fault: bool = False):
         if not plan.steps:
             raise RigError("plan has no steps: order it first (rig.ordering.order_plan)")
+        config = config or RigConfig()
         self.plan, self.dev, self.config = plan, devices, config
         self.seed, self.store_images, self.world = seed, store_images, world
         self.select_target, self.on_progress = select_target, on_progress
@@ -279,13 +280,13 @@ class Runner:
         exposures = ladder(np.array(bracket.indices), self.plan.hdr.start_s, self.plan.hdr.factor)
         res = merge_hdr(frames, exposures, darks, saturation=self.config.full_scale,
                         read_noise_dn=self.config.read_noise_dn, gain=self.config.gain_e_per_dn)
-        unsaturated = [k for k, f in zip(bracket.indices, frames)
+        unsaturated = [k for k, f in zip(bracket.indices, frames, strict=True)
                        if f.max() < self.config.full_scale]
         self._k[key] = max(unsaturated) if unsaturated else min(bracket.indices)
         names = ()
         if self.store_images:
             names = tuple(self.store.put(self.store.frame_name(index, band, k), f)
-                          for k, f in zip(bracket.indices, bracket.frames))
+                          for k, f in zip(bracket.indices, bracket.frames, strict=True))
         rate = res.rate
         return Sample(step=index, band=band, pose=step.pose, signal=float(np.mean(rate)),
                       var=float(np.var(rate) / rate.size), exposures=bracket.indices,

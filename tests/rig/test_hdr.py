@@ -99,7 +99,7 @@ def _scene(rate_roi):
 
 def test_bracket_shortens_until_nothing_saturates_then_stops():
     b = auto_bracket(_scene(np.array([1e5, 1e6])), 0, k_min=-4, k_max=3)
-    first_clean = min(k for k, f in zip(b.indices, b.frames) if f.max() < FS)
+    first_clean = min(k for k, f in zip(b.indices, b.frames, strict=True) if f.max() < FS)
     assert first_clean == min(b.indices)
     assert 0 in b.indices
 

@@ -89,7 +89,8 @@ def test_retroreflection_blocked_by_the_light_arm():
 def test_separation_limit_is_the_light_camera_angle():
     geo = RigGeometry(min_separation_deg=15.0)
     # in-plane, same side: phase angle = |θi - θo|
-    _, ok = sample_to_stage_angles(np.radians([30.0, 30.0]), 0.0, np.radians([16.0, 14.0]), 0.0, geo)
+    ti, to = np.radians([30.0, 30.0]), np.radians([16.0, 14.0])
+    _, ok = sample_to_stage_angles(ti, 0.0, to, 0.0, geo)
     assert ok.tolist() == [False, True]   # 14° blocked, 16° clear
 
 

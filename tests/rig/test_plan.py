@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from rig.errors import RigError
-from rig.kinematics import RigGeometry, stage_to_sample_angles, angles_to_vectors
+from rig.kinematics import RigGeometry, angles_to_vectors, stage_to_sample_angles
 from rig.ordering import CostModel, estimate_duration, naive_steps, order_plan, serpentine
 from rig.plan import (
     Plan,

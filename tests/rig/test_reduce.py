@@ -36,7 +36,8 @@ def lambert_run(tmp_path_factory):
 def test_lambertian_material_matches_the_analytic_signal(lambert_run, tmp_path):
     plan, run_dir = lambert_run
     m = reduce_run(run_dir)
-    assert m.grid.kind == "isotropic3d" and m.isotropic and m.signals.shape == plan.grid.shape + (3,)
+    assert m.grid.kind == "isotropic3d" and m.isotropic
+    assert m.signals.shape == plan.grid.shape + (3,)
     np.testing.assert_allclose(m.signals, _lambert_expected(m, plan), rtol=CAL_TOL)
     assert m.provenance["cells_filled_nearest"] == int((plan.cell_pose < 0).sum())
     m.save(tmp_path / "m.h5")
@@ -56,7 +57,8 @@ def test_drift_correction_removes_the_lamp_drift(lambert_run):
 def test_white_expected_of_a_perfect_diffuser():
     H = np.array([[1.0, 2.0], [0.5, 0.0]])
     np.testing.assert_allclose(white_expected(H, np.ones(2), 0.0), [3 / np.pi, 0.5 / np.pi])
-    np.testing.assert_allclose(white_expected(H, np.ones(2), np.pi / 3), [1.5 / np.pi, 0.25 / np.pi])
+    np.testing.assert_allclose(white_expected(H, np.ones(2), np.pi / 3),
+                               [1.5 / np.pi, 0.25 / np.pi])
 
 
 def test_drift_reference_interpolates_and_holds_at_the_ends():

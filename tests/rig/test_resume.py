@@ -34,10 +34,10 @@ kw = dict(on_progress=progress)
 if resume:
     resume_simulated(run_dir, **kw)
 else:
-    run_simulated(plan, run_dir, sample="red-satin", seed=%d, lamp_drift=LampDrift(**%r),
+    run_simulated(plan, run_dir, sample="red-satin", seed=SEED_, lamp_drift=LampDrift(**DRIFT_),
                   store_images=True, **kw)
 print("finished", flush=True)
-""" % (SEED, DRIFT))
+""").replace("SEED_", str(SEED)).replace("DRIFT_", repr(DRIFT))
 
 
 def _plan():

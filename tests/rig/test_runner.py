@@ -34,7 +34,7 @@ def test_run_records_every_pose_band_once_at_the_planned_position(plan, tmp_path
     assert r.state == "done", r.error
     with r.journal.__class__(tmp_path) as j:
         assert _taken(j) == _expected(plan)
-        for (step, pose, _, _), s in zip(j.steps(), plan.steps):
+        for (_, pose, _, _), s in zip(j.steps(), plan.steps, strict=True):
             assert pose == s.pose
         states = [j.db.execute("SELECT state FROM steps WHERE step=?", (i,)).fetchone()
                   for i in range(len(plan.steps))]
