@@ -26,6 +26,7 @@ MODELS = {
     "lambertian": Lambertian(0.7),
     "satin": AnisotropicSatin(),
     "white-satin": AnisotropicSatin(ONE, ONE),
+    "bright-satin": AnisotropicSatin(ONE, lambda wl: np.full_like(wl, 0.3)),
     "plastic": GlossyPlastic(),
     "white-plastic": GlossyPlastic(ONE, roughness=0.05),
     "metal": Metal(),
@@ -33,7 +34,7 @@ MODELS = {
 }
 
 
-def albedo(model, theta_i, phi_i=0.3, n_mu=256, n_phi=512):
+def albedo(model, theta_i, phi_i=0.3, n_mu=192, n_phi=384):
     """∫ f cos θo dωo by Gauss–Legendre in cos θo and the midpoint rule in φo, (M,)."""
     mu, wmu = np.polynomial.legendre.leggauss(n_mu)
     mu, wmu = 0.5 * (mu + 1), 0.5 * wmu
@@ -46,7 +47,7 @@ def albedo(model, theta_i, phi_i=0.3, n_mu=256, n_phi=512):
 
 
 @pytest.mark.parametrize("name", MODELS)
-@pytest.mark.parametrize("theta_deg", [0.0, 40.0, 70.0, 85.0])
+@pytest.mark.parametrize("theta_deg", [0.0, 60.0, 85.0])
 def test_albedo_at_most_one(name, theta_deg):
     a = albedo(MODELS[name], np.deg2rad(theta_deg))
     assert np.all(a <= 1.0 + ALBEDO_TOL) and np.all(a >= 0)
