@@ -8,7 +8,9 @@ primary and shadow rays per second, total G-buffer time, and THE ratio
     / bare embreex ``run()`` of the same primary rays on one thread,
 
 both measured in the same run, interleaved, best of ``--repeat`` each (the machine is
-shared: best-of filters out other people's load). Target: ratio <= 1.5.
+shared: best-of filters out other people's load). Target: ratio <= 1.5. Also the CPU
+time of both (all threads): their ratio is the work the G-buffer adds, independent of
+load; the wall ratio approaches cpu_ratio / cores when the cores are free.
 
 Usage: .venv/bin/python bench/geometry.py [--repeat 7] [--threads N] [--width 1024 --height 768]
 Writes bench/results/geometry.json.
@@ -49,6 +51,13 @@ def timed(fn):
     return out, (time.perf_counter() - t0) * 1e3
 
 
+def cpu_timed(fn):
+    """Wall ms and CPU ms of all threads of this process (immune to other people's load)."""
+    c0, t0 = time.process_time(), time.perf_counter()
+    out = fn()
+    return out, (time.perf_counter() - t0) * 1e3, (time.process_time() - c0) * 1e3
+
+
 def bench_part(path: Path, width: int, height: int, repeat: int, threads: int | None) -> dict:
     scene, load_ms = timed(lambda: cad.load(path))
     camera = cad.standard_view(scene.bounds, "iso", width, height)
@@ -57,13 +66,17 @@ def bench_part(path: Path, width: int, height: int, repeat: int, threads: int | 
     tracer, bvh_ms = timed(lambda: cad.Tracer(mesh))
     cad.raycast(tracer, camera, [LIGHT], threads=threads)  # warm-up: numba cache, page faults
     origins, dirs = camera.ray_rows(0, height, tracer.origin, tracer.scale)
-    bare_ms, full_ms, best = [], [], None
+    bare_ms, full_ms, bare_cpu, full_cpu, best = [], [], [], [], None
     for _ in range(repeat):  # interleaved, so both see the same background load
-        bare_ms.append(timed(lambda: tracer.scene.run(origins, dirs, output=1))[1])
-        gb, ms = timed(lambda: cad.raycast(tracer, camera, [LIGHT], threads=threads))
+        _, ms, cpu = cpu_timed(lambda: tracer.scene.run(origins, dirs, output=1))
+        bare_ms.append(ms)
+        bare_cpu.append(cpu)
+        gb, ms, cpu = cpu_timed(lambda: cad.raycast(tracer, camera, [LIGHT], threads=threads))
         full_ms.append(ms)
+        full_cpu.append(cpu)
         if best is None or ms < best[1]:
             best = (gb.stats, ms)
+        del gb  # as a viewer does: the previous G-buffer's memory is reused
     stats, full = best
     n_rays = width * height
     return dict(
@@ -76,6 +89,8 @@ def bench_part(path: Path, width: int, height: int, repeat: int, threads: int | 
         primary_mrays_s=n_rays / stats["primary_rays_ms"] / 1e3,
         shadow_mrays_s=stats["n_shadow_rays"] / max(stats["shadow_rays_ms"], 1e-9) / 1e3,
         bare_run_1thread_ms=min(bare_ms), gbuffer_ms=full, ratio=full / min(bare_ms),
+        bare_cpu_ms=min(bare_cpu), gbuffer_cpu_ms=min(full_cpu),
+        cpu_ratio=min(full_cpu) / min(bare_cpu),
         bare_run_all_ms=bare_ms, gbuffer_all_ms=full_ms,
     )
 
@@ -84,7 +99,8 @@ ROWS = [("triangles", "{:,}"), ("deflection_mm", "{:.4f}"), ("load_ms", "{:.0f}"
         ("tessellate_ms", "{:.0f}"), ("bvh_build_ms", "{:.1f}"), ("hit_fraction", "{:.2f}"),
         ("primary_rays_ms", "{:.1f}"), ("primary_mrays_s", "{:.1f}"), ("n_shadow_rays", "{:,}"),
         ("shadow_rays_ms", "{:.1f}"), ("shadow_mrays_s", "{:.1f}"), ("frames_angles_ms", "{:.1f}"),
-        ("gbuffer_ms", "{:.1f}"), ("bare_run_1thread_ms", "{:.1f}"), ("ratio", "{:.2f}")]
+        ("gbuffer_ms", "{:.1f}"), ("bare_run_1thread_ms", "{:.1f}"), ("ratio", "{:.2f}"),
+        ("gbuffer_cpu_ms", "{:.1f}"), ("bare_cpu_ms", "{:.1f}"), ("cpu_ratio", "{:.2f}")]
 
 
 def table(results: dict) -> str:
@@ -110,6 +126,8 @@ def main(argv=None) -> int:
     worst = max(r["ratio"] for r in results.values())
     verdict = "meets" if worst <= TARGET_RATIO else "MISSES"
     print(f"ratio G-buffer / bare 1-thread run(): worst {worst:.2f} ({verdict} target <= 1.5)")
+    print("cpu_ratio: CPU time of all threads over the bare run's; wall ratio >= cpu_ratio / cores,"
+          " reached only when the cores are free")
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps(dict(
         width=args.width, height=args.height, repeat=args.repeat, cpus=os.cpu_count(),
