@@ -1,5 +1,8 @@
 """Measurement rig: transports, device drivers, simulators, planning, acquisition, reduction."""
 
-from rig.errors import RigError, RigWarning
+from rig.errors import (DeviceBusy, DeviceRejected, DeviceTimeout, LimitSwitchError,
+                        MeasurementError, PortLost, PositionMismatch, ProtocolError, RigError,
+                        RigWarning)
 
-__all__ = ["RigError", "RigWarning"]
+__all__ = ["RigError", "RigWarning", "DeviceTimeout", "ProtocolError", "DeviceRejected",
+           "DeviceBusy", "LimitSwitchError", "PositionMismatch", "PortLost", "MeasurementError"]
