@@ -133,10 +133,42 @@ def rss() -> list[dict]:
     return out
 
 
+def compare(path: str, against: str = "red-satin") -> dict:
+    """Measured material vs the bundled one and vs the virtual sample's exact band signal
+    ``H (f cos θi)`` at the same nodes: relative differences per cell and band."""
+    import spectral
+    from rig.kinematics import angles_to_vectors
+    from rig.sim.samples import sample_from_spec
+
+    measured = spectral.MeasuredBRDF.load(path)
+    bundled = spectral.load_material(against)
+    ti, pi_, to, po = np.meshgrid(*measured.grid.axes.values(), indexing="ij")
+    wi, wo = angles_to_vectors(ti, pi_), angles_to_vectors(to, po)
+    wl = np.asarray(measured.band_wavelengths)
+    f = np.asarray(sample_from_spec(against).brdf(wi, wo, wl), float)
+    exact = (f * np.cos(ti)[..., None]) @ np.asarray(measured.H).T
+    out = {}
+    for name, ref in (("exact", exact), ("bundled", bundled.table())):
+        if ref.shape != measured.signals.shape:
+            out[name] = f"shapes differ: {ref.shape} vs {measured.signals.shape}"
+            continue
+        scale = np.maximum(np.abs(ref), 0.01 * np.abs(ref).max(axis=tuple(range(ref.ndim - 1))))
+        rel = np.abs(measured.table() - ref) / scale
+        out[name] = {"median": float(np.median(rel)), "p95": float(np.percentile(rel, 95)),
+                     "max": float(rel.max()), "filled_cells":
+                     measured.provenance.get("cells_filled_nearest")}
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--rss", action="store_true", help="measure peak RSS with image storage")
+    ap.add_argument("--compare", metavar="H5", help="only compare a measured red satin with "
+                                                    "the bundled and the exact one")
     args = ap.parse_args()
+    if args.compare:
+        print(json.dumps(compare(args.compare), indent=1))
+        return 0
     timing = TimingModel()
     print("timing model:", json.dumps(dataclasses.asdict(timing)))
     print("cost model:", CostModel.from_timing(timing))
