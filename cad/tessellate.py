@@ -2,8 +2,9 @@
 
 BRepMesh meshes each part; per face the triangulation's nodes, uv and triangles are copied
 out (OCP has no buffer access, so one Python call per node: about 4 µs) and the frame is
-computed in numpy: normals from the surface (``ComputeNormals`` evaluates the surface at
-each node's uv; reversed faces get them negated and their winding swapped), tangents from ∂P/∂u.
+computed in numpy: normals ∂P/∂u × ∂P/∂v from the surface derivatives at each node's uv
+(``ComputeNormals`` where they vanish), tangents from ∂P/∂u; reversed faces get their normals
+negated and their winding swapped.
 """
 
 from __future__ import annotations
@@ -15,10 +16,10 @@ import numpy as np
 from OCP.BRep import BRep_Tool
 from OCP.BRepLib import BRepLib_ToolTriangulatedShape
 from OCP.BRepMesh import BRepMesh_IncrementalMesh
-from OCP.BRepTools import BRepTools
 from OCP.GeomAbs import GeomAbs_Plane
 from OCP.GeomAdaptor import GeomAdaptor_Surface
 from OCP.gp import gp_Pnt, gp_Vec
+from OCP.IMeshTools import IMeshTools_Parameters
 from OCP.TopAbs import TopAbs_FACE, TopAbs_REVERSED
 from OCP.TopLoc import TopLoc_Location
 
@@ -43,6 +44,7 @@ class PartMesh:
     part_index: int
     deflection: float
     time_ms: float
+    brepmesh_ms: float = 0.0  # of time_ms, in BRepMesh (the rest: copying out, frames)
 
     @property
     def n_triangles(self) -> int:
@@ -91,64 +93,129 @@ def _derivatives(surface, uv: np.ndarray) -> np.ndarray:
     return out
 
 
-def _face_arrays(face, tri, loc: TopLoc_Location):
-    """Positions, normals, uv, tangents (world frame) and triangles (0-based) of one face."""
+@dataclass
+class _FaceNodes:
+    """One face's triangulation in world coordinates, before the per-part frame arithmetic."""
+
+    face: object
+    tri: object
+    rot: np.ndarray  # (3, 3) of the face's location
+    pos: np.ndarray  # (n, 3)
+    uv: np.ndarray  # (n, 2)
+    du: np.ndarray  # (n, 3) ∂P/∂u, world
+    dv: np.ndarray  # (n, 3) ∂P/∂v, world
+    tris: np.ndarray  # (t, 3) local node indices, wound for the face's orientation
+    reversed: bool  # the outside is against ∂P/∂u × ∂P/∂v (reversed face or mirrored)
+
+
+def _face_nodes(face, tri, loc: TopLoc_Location) -> _FaceNodes:
+    """Copy a face's nodes, uv and triangles out of OCCT and place them in the world."""
     n_nodes, n_tris = tri.NbNodes(), tri.NbTriangles()
-    if not tri.HasNormals():
-        BRepLib_ToolTriangulatedShape.ComputeNormals_s(face, tri)
     surface = BRep_Tool.Surface_s(face, TopLoc_Location())  # untransformed, like the nodes
-    rows = np.array([(*tri.Node(i).Coord(), *tri.Normal(i).Coord(), *tri.UVNode(i).Coord())
-                     for i in range(1, n_nodes + 1)]).reshape(n_nodes, 8)
-    derivs = _derivatives(surface, rows[:, 6:8])
+    rows = np.array([(*tri.Node(i).Coord(), *tri.UVNode(i).Coord())
+                     for i in range(1, n_nodes + 1)]).reshape(n_nodes, 5)
+    derivs = _derivatives(surface, rows[:, 3:5])
     tris = np.array([tri.Triangle(i).Get() for i in range(1, n_tris + 1)], dtype=np.int32) - 1
-    rot, shift = _transform(loc)
-    pos = rows[:, 0:3] @ rot.T + shift
-    # Locations are rigid in practice; normalising after the rotation also absorbs a scale.
-    nrm = rows[:, 3:6] @ rot.T
-    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
-    tangents = _orthonormal_tangents(derivs[:, :3] @ rot.T, derivs[:, 3:] @ rot.T, nrm)
-    if face.Orientation() == TopAbs_REVERSED:  # the material is on the other side
-        tris, nrm = tris[:, [0, 2, 1]], -nrm
-    return pos, nrm, rows[:, 6:8].copy(), tangents, _drop_degenerate(pos, tris)
+    pos, du, dv = rows[:, :3], derivs[:, :3], derivs[:, 3:]
+    rot = np.eye(3)
+    if not loc.IsIdentity():
+        rot, shift = _transform(loc)
+        pos, du, dv = pos @ rot.T + shift, du @ rot.T, dv @ rot.T
+    # The outside is along ∂P/∂u × ∂P/∂v of the placed surface, unless the face is reversed or
+    # its location mirrors (a mirrored instance: the cross product then points inside).
+    rev = (face.Orientation() == TopAbs_REVERSED) != (np.linalg.det(rot) < 0)
+    return _FaceNodes(face, tri, rot, pos, rows[:, 3:5], du, dv,
+                      tris[:, [0, 2, 1]] if rev else tris, rev)
 
 
-def _drop_degenerate(pos: np.ndarray, tris: np.ndarray) -> np.ndarray:
+def _fallback_normals(f: _FaceNodes, nodes: np.ndarray) -> np.ndarray:
+    """World normals of the surface at some nodes of one face, from ``ComputeNormals``.
+
+    ``ComputeNormals`` ignores the face orientation, like ∂P/∂u × ∂P/∂v; in the world the
+    natural normal of a mirrored surface turns with det(R).
+    """
+    if not f.tri.HasNormals():
+        BRepLib_ToolTriangulatedShape.ComputeNormals_s(f.face, f.tri)
+    local = np.array([f.tri.Normal(int(i) + 1).Coord() for i in nodes]).reshape(-1, 3)
+    return np.sign(np.linalg.det(f.rot)) * local @ f.rot.T
+
+
+def _part_frames(faces: list[_FaceNodes]) -> tuple[np.ndarray, ...]:
+    """Normals and tangents of all nodes of a part at once (numpy per call costs µs: batch).
+
+    The normal is ∂P/∂u × ∂P/∂v in world coordinates, negated on reversed faces; where it
+    vanishes (a sphere's poles, a cone's apex) ``ComputeNormals`` supplies it, falling back
+    to higher derivatives and the neighbouring triangles.
+    """
+    du = np.concatenate([f.du for f in faces])
+    dv = np.concatenate([f.dv for f in faces])
+    n = np.cross(du, dv)
+    length = np.linalg.norm(n, axis=1)
+    scale = np.linalg.norm(du, axis=1) * np.linalg.norm(dv, axis=1)
+    bad = length <= _DEGENERATE * np.maximum(scale, 1.0)
+    if np.any(bad):
+        start = 0
+        for f in faces:
+            stop = start + len(f.pos)
+            local = np.flatnonzero(bad[start:stop])
+            if len(local):
+                n[start + local] = _fallback_normals(f, local)
+            start = stop
+        length[bad] = np.linalg.norm(n[bad], axis=1)
+    n /= length[:, None]
+    flip = np.concatenate([np.full(len(f.pos), -1.0 if f.reversed else 1.0) for f in faces])
+    n *= flip[:, None]  # the outside is on the other side of a reversed face
+    return n, _orthonormal_tangents(du, dv, n)
+
+
+def _drop_degenerate(pos: np.ndarray, tris: np.ndarray, fids: np.ndarray):
     """Triangles of zero area (BRepMesh makes them at poles, between two nodes with the same
     position and different uv): no ray can hit them and their normal is undefined."""
     a, b, c = pos[tris[:, 0]], pos[tris[:, 1]], pos[tris[:, 2]]
     area2 = np.linalg.norm(np.cross(b - a, c - a), axis=1)
     scale2 = np.maximum(np.sum((b - a) ** 2, axis=1), np.sum((c - a) ** 2, axis=1))
-    return tris[area2 > 1e-12 * scale2]
+    keep = area2 > 1e-12 * scale2
+    return tris[keep], fids[keep]
 
 
 def tessellate_part(part: Part, part_index: int, face_offset: int, deflection: float,
                     angular_deflection: float = 0.5) -> PartMesh:
-    """Mesh one part at ``deflection`` mm (its old triangulation is discarded first).
+    """Mesh one part at ``deflection`` mm and copy the triangles out.
 
-    BRepMesh keeps a finer triangulation already stored on the shape when asked for a coarser
-    one, so the shape is cleaned before meshing: the level asked for is the level made.
+    BRepMesh stores its triangulation on the shape and by default keeps a finer one when asked
+    for a coarser one; ``AllowQualityDecrease`` makes it re-mesh to the level asked for, and
+    instances sharing one prototype (the bolts of an assembly) are meshed only once.
     """
     t0 = time.perf_counter()
-    BRepTools.Clean_s(part.shape)
-    BRepMesh_IncrementalMesh(part.shape, float(deflection), False, float(angular_deflection), True)
-    chunks, n_vertices = [], 0
+    params = IMeshTools_Parameters()
+    params.Deflection, params.Angle = float(deflection), float(angular_deflection)
+    params.Relative, params.InParallel, params.AllowQualityDecrease = False, True, True
+    BRepMesh_IncrementalMesh(part.shape, params)
+    brepmesh_ms = (time.perf_counter() - t0) * 1e3
+    faces, ids = [], []
     for k, face in enumerate(subshapes(part.shape, TopAbs_FACE)):
         loc = TopLoc_Location()
         tri = BRep_Tool.Triangulation_s(face, loc)
         if tri is None or tri.NbTriangles() == 0:
             continue  # BRepMesh failed on this face: it stays a hole rather than the part failing
-        pos, nrm, uv, tan, tris = _face_arrays(face, tri, loc)
-        chunks.append((pos, nrm, uv, tan, tris + n_vertices,
-                       np.full(len(tris), face_offset + k, np.int32)))
-        n_vertices += len(pos)
-    if not chunks:
-        empty = np.empty((0, 3))
-        chunks = [(empty, empty, np.empty((0, 2)), empty, np.empty((0, 3), np.int32),
-                   np.empty(0, np.int32))]
-    pos, nrm, uv, tan, tris, fids = (np.concatenate(c) for c in zip(*chunks, strict=True))
-    return PartMesh(vertices=pos, triangles=tris.astype(np.int32), normals=nrm, uv=uv,
-                    tangents=tan, face_ids=fids.astype(np.int32), part_index=part_index,
-                    deflection=float(deflection), time_ms=(time.perf_counter() - t0) * 1e3)
+        faces.append(_face_nodes(face, tri, loc))
+        ids.append(face_offset + k)
+    if not faces:
+        e3 = np.empty((0, 3))
+        return PartMesh(e3, np.empty((0, 3), np.int32), e3, np.empty((0, 2)), e3,
+                        np.empty(0, np.int32), part_index, float(deflection), 0.0)
+    starts = np.cumsum([0] + [len(f.pos) for f in faces[:-1]])
+    pos = np.concatenate([f.pos for f in faces])
+    tris = np.concatenate([f.tris + s for f, s in zip(faces, starts, strict=True)])
+    fids = np.concatenate([np.full(len(f.tris), i, np.int32)
+                           for f, i in zip(faces, ids, strict=True)])
+    normals, tangents = _part_frames(faces)
+    tris, fids = _drop_degenerate(pos, tris, fids)
+    return PartMesh(vertices=pos, triangles=tris.astype(np.int32), normals=normals,
+                    uv=np.concatenate([f.uv for f in faces]), tangents=tangents,
+                    face_ids=fids.astype(np.int32), part_index=part_index,
+                    deflection=float(deflection), time_ms=(time.perf_counter() - t0) * 1e3,
+                    brepmesh_ms=brepmesh_ms)
 
 
 def face_offsets(scene: Scene) -> list[int]:
@@ -175,6 +242,7 @@ def combine(pieces: list[PartMesh], scene: Scene, deflection: float, **stats) ->
             "triangles": int(sum(p.n_triangles for p in pieces)),
             "triangles_per_part": {scene.parts[p.part_index].name: p.n_triangles for p in pieces},
             "tessellate_ms": float(sum(p.time_ms for p in pieces)),
+            "brepmesh_ms": float(sum(p.brepmesh_ms for p in pieces)),
             **stats,
         },
     )
@@ -218,7 +286,9 @@ def tessellate(scene: Scene, deflection: float, angular_deflection: float = 0.5,
     Returns
     -------
     Mesh
-        ``stats`` holds ``triangles``, ``triangles_per_part`` (name -> count), ``time_ms``.
+        ``stats`` holds ``triangles``, ``triangles_per_part`` (name -> count), ``time_ms``
+        (wall time of the call), ``tessellate_ms`` (sum over parts) and ``brepmesh_ms`` (the
+        part of it spent in BRepMesh).
     """
     if not (np.isfinite(deflection) and deflection > 0):
         raise ValueError(f"deflection must be a positive finite length in mm, got {deflection}")

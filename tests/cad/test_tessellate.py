@@ -138,6 +138,18 @@ def test_located_shape_is_placed():
     np.testing.assert_allclose(np.sum(m.tangents * m.normals, axis=1), 0, atol=FRAME_TOL)
 
 
+def test_mirrored_instance_keeps_normals_outward():
+    """A mirrored location turns ∂P/∂u × ∂P/∂v inward; normals and winding must stay outward."""
+    trsf = gp_Trsf()
+    trsf.SetMirror(gp_Ax2(gp_Pnt(50, 0, 0), gp_Dir(1, 0, 0)))
+    mirrored = BRepPrimAPI_MakeSphere(gp_Pnt(*CENTRE), RADIUS).Shape().Moved(TopLoc_Location(trsf))
+    m = cad.tessellate(Scene([Part("mirror", mirrored)]), DEFLECTION)
+    centre = CENTRE * [-1, 1, 1] + [100, 0, 0]
+    np.testing.assert_allclose(m.normals, (m.vertices - centre) / RADIUS, atol=NORMAL_TOL)
+    a, b, c = (m.vertices[m.triangles[:, k]] for k in range(3))
+    assert np.all(np.sum(np.cross(b - a, c - a) * ((a + b + c) / 3 - centre), axis=1) > 0)
+
+
 def test_coarser_deflection_gives_fewer_triangles():
     scene = sphere_scene()
     counts = [cad.tessellate(scene, d).n_triangles for d in (0.01, 0.04, 0.16, 0.64)]
@@ -264,3 +276,39 @@ def test_cache_parts_subset_shares_part_meshes():
     box_only = cache.get(scene, 0.1, parts=["box"])
     assert cache.stats["tessellations"] == 2
     assert box_only.n_triangles == both.stats["triangles_per_part"]["box"]
+
+
+# --- real parts ----------------------------------------------------------------------------
+
+SOLID_FILES = ["as1-oc-214-mat.stp", "bottle.brep", "bug27693_cornetta-step.stp",
+               "bug3883_xr2-ct-214_l-bracket.stp", "ec_soapbox-A.stp", "featuretype.STEP",
+               "red_cube_blue_cylinder.step", "screw.step"]
+# the kernel's own volume is slow on B-spline solids (1 s for the soap box): analytic ones only
+VOLUME_CHECKED = {"bottle.brep", "bug3883_xr2-ct-214_l-bracket.stp", "featuretype.STEP",
+                  "red_cube_blue_cylinder.step", "screw.step"}
+VOLUME_RTOL = 0.03  # chordal error at 4e-3 × the scene diagonal: at most 1.6 % seen
+
+
+def mesh_volumes(m) -> np.ndarray:
+    """Signed volume per part by the divergence theorem: positive iff triangles wind outward."""
+    a, b, c = (m.vertices[m.triangles[:, k]] for k in range(3))
+    return np.bincount(m.part_ids, np.einsum("ij,ij->i", a, np.cross(b, c)) / 6,
+                       minlength=len(m.part_names))
+
+
+@pytest.mark.parametrize("name", SOLID_FILES)
+def test_real_solids_wind_outward_and_keep_their_volume(data_dir, name):
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+
+    scene = cad.load(data_dir / "cad" / name)
+    m = cad.tessellate(scene, scene.size * 4e-3)
+    volumes = mesh_volumes(m)
+    assert np.all(volumes > 0)
+    a, b, c = (m.vertices[m.triangles[:, k]] for k in range(3))
+    agree = np.sum(np.cross(b - a, c - a) * m.normals[m.triangles].sum(axis=1), axis=1)
+    assert np.all(agree > 0), "vertex normals and winding disagree"
+    if name in VOLUME_CHECKED:
+        props = GProp_GProps()
+        BRepGProp.VolumeProperties_s(scene.parts[0].shape, props)
+        assert volumes[0] == pytest.approx(props.Mass(), rel=VOLUME_RTOL)
