@@ -168,6 +168,9 @@ def _run_hardware(plan, run_dir, config, args):
               "then press Enter ")
 
     try:
+        # the controllers' logical origin is the mechanical home (also after a crash)
+        devices.light_stage.home()
+        devices.sample_stage.home()
         runner = Runner(plan, devices, run_dir, config=config, store_images=args.store_images,
                         select_target=select_target, on_progress=_progress, stop_on_fault=True,
                         meta={"sample": args.out, "config_file": str(args.config)})
