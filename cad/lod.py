@@ -26,17 +26,21 @@ MAX_RELATIVE_DEFLECTION = 2e-2
 
 
 def nearest_distance(scene: Scene, eye) -> float:
-    """Distance (mm) from ``eye`` to the nearest point of the scene's bounding box (0 inside)."""
+    """Distance (mm) from ``eye`` to the scene's bounding sphere (0 inside it).
+
+    The sphere rather than the box: the distance then stays the same all around an orbit of
+    the scene's centre, so an orbit can never cross a level boundary and re-tessellate.
+    """
     lo, hi = scene.bounds
-    eye = np.asarray(eye, dtype=float)
-    return float(np.linalg.norm(eye - np.clip(eye, lo, hi)))
+    centre, radius = (lo + hi) / 2, np.linalg.norm(hi - lo) / 2
+    return float(max(np.linalg.norm(np.asarray(eye, dtype=float) - centre) - radius, 0.0))
 
 
 def deflection_for(scene: Scene, camera, pixel_fraction: float = 0.5) -> float:
     """Chordal deflection (mm) whose error stays under ``pixel_fraction`` of a pixel.
 
-    The footprint is taken at the nearest point of the scene's bounds, the worst case for any
-    visible part; for an orthographic camera it does not depend on distance.
+    The footprint is taken at the nearest point of the scene's bounding sphere, the worst case
+    for any visible part; for an orthographic camera it does not depend on distance.
 
     Parameters
     ----------

@@ -186,7 +186,7 @@ def test_deflection_halves_when_twice_as_close():
     scene = sphere_scene()
     far = cad.deflection_for(scene, camera_at(400.0))
     near = cad.deflection_for(scene, camera_at(200.0))
-    # nearest point of the bounding box, not the centre: the ratio is only nearly 2
+    # distances to the bounding sphere (radius 17 mm), not the centre: the ratio is nearly 2
     assert near == pytest.approx(far / 2, rel=0.1)
 
 
@@ -194,7 +194,8 @@ def test_deflection_is_half_a_pixel_at_the_nearest_point():
     scene = sphere_scene()
     cam = Camera(eye=(CENTRE[0], CENTRE[1], CENTRE[2] + 200.0), target=tuple(CENTRE),
                  up=(0, 1, 0), fov_deg=30, width=640, height=480)
-    expected = 0.5 * cam.pixel_size_at(200.0 - RADIUS)  # box top face is at the sphere's top
+    bounding_radius = np.sqrt(3) * RADIUS  # the sphere around the bounding box
+    expected = 0.5 * cam.pixel_size_at(200.0 - bounding_radius)
     assert cad.deflection_for(scene, cam) == pytest.approx(expected, rel=1e-9)
 
 
@@ -217,22 +218,22 @@ def test_deflection_clamped_inside_and_far():
 
 # --- MeshCache -----------------------------------------------------------------------------
 
-@settings(max_examples=20, deadline=None)
-@given(st.floats(0, 2 * np.pi), st.floats(-1.2, 1.2))
-def test_cache_orbit_never_retessellates(azimuth, elevation):
-    cache = ORBIT_CACHE
-    before = cache.stats["tessellations"]
+@pytest.fixture(scope="module")
+def orbit():
+    """A sphere scene and a cache warmed by one view at 150 mm from the centre."""
+    scene, cache = sphere_scene(), cad.MeshCache()
+    cache.get(scene, cad.deflection_for(scene, camera_at(150.0)))
+    return scene, cache
+
+
+@settings(max_examples=25, deadline=None)
+@given(azimuth=st.floats(0, 2 * np.pi), elevation=st.floats(-1.2, 1.2))
+def test_cache_orbit_never_retessellates(orbit, azimuth, elevation):
+    scene, cache = orbit
     d = (np.cos(azimuth) * np.cos(elevation), np.sin(azimuth) * np.cos(elevation),
          np.sin(elevation))
-    cache.get(ORBIT_SCENE, cad.deflection_for(ORBIT_SCENE, camera_at(150.0, d)))
-    assert cache.stats["tessellations"] == before
-
-
-ORBIT_SCENE = sphere_scene()
-ORBIT_CACHE = cad.MeshCache()
-# The orbit at distance 150 needs deflections within 2 % of each other: choose a distance
-# whose level is not on a power-of-two boundary, then warm the cache at it.
-ORBIT_CACHE.get(ORBIT_SCENE, cad.deflection_for(ORBIT_SCENE, camera_at(150.0)))
+    cache.get(scene, cad.deflection_for(scene, camera_at(150.0, d)))
+    assert cache.stats["tessellations"] == 1
 
 
 def test_cache_zoom_beyond_2x_retessellates_finer():
