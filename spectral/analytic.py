@@ -48,6 +48,16 @@ def red_fabric_reflectance(wavelengths) -> np.ndarray:
     return sigmoid_spectrum(wavelengths, 0.03, 0.65, 612.0, 14.0)
 
 
+def satin_sheen(wavelengths) -> np.ndarray:
+    """Specular reflectance of dyed satin fibres: 4 % rising to 20 % past 600 nm (red-tinted)."""
+    return sigmoid_spectrum(wavelengths, 0.04, 0.20, 600.0, 20.0)
+
+
+def blue_plastic_reflectance(wavelengths) -> np.ndarray:
+    """Saturated blue plastic body colour: ~55 % below 480 nm falling to 5 % past 530 nm."""
+    return sigmoid_spectrum(wavelengths, 0.55, 0.05, 505.0, 18.0)
+
+
 def _spectrum(value, wavelengths, what: str) -> np.ndarray:
     """A reflectance given as a scalar, an (M,) array or a callable of wavelengths."""
     wl = np.asarray(wavelengths, float)
@@ -135,11 +145,7 @@ class AnisotropicSatin:
         if nu <= 0 or nv <= 0:
             raise SpectralError(f"Phong exponents must be > 0, got nu={nu}, nv={nv}")
         self.diffuse = diffuse
-        self.specular = (
-            specular
-            if specular is not None
-            else (lambda wl: sigmoid_spectrum(wl, 0.04, 0.20, 600.0, 20.0))
-        )
+        self.specular = satin_sheen if specular is None else specular
         self.nu, self.nv = float(nu), float(nv)
 
     def __call__(self, wi, wo, wavelengths) -> np.ndarray:
@@ -170,11 +176,7 @@ class GlossyPlastic:
     def __init__(self, diffuse=None, roughness: float = 0.12, f0: float = 0.04):
         if not 0 < roughness <= 1:
             raise SpectralError(f"roughness must be in (0, 1], got {roughness}")
-        self.diffuse = (
-            diffuse
-            if diffuse is not None
-            else (lambda wl: sigmoid_spectrum(wl, 0.55, 0.05, 505.0, 18.0))
-        )
+        self.diffuse = blue_plastic_reflectance if diffuse is None else diffuse
         self.roughness, self.f0 = float(roughness), float(f0)
 
     def __call__(self, wi, wo, wavelengths) -> np.ndarray:
