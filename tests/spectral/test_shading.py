@@ -148,3 +148,20 @@ def test_default_grey_needs_a_band_model():
             materials=[None, PhongMaterial(np.ones(2), np.ones(2))],
             light_groups=("a",),
         )
+
+
+#: Y error of a white through the default 16-band camera and a Wiener G (estimation error)
+WIENER_WHITE_RTOL = 0.01
+
+
+@pytest.mark.parametrize("theta", [0.0, 45.0, 75.0])
+def test_white_plane_through_the_default_camera(theta):
+    import spectral
+
+    bands = spectral.BandModel.default()
+    G = spectral.wiener_matrix(bands.H, prior="ohta", noise=1e-4)
+    mat = AnalyticMaterial(Lambertian(1.0), bands)
+    out = shade(**gbuffer([theta]), materials=[mat], light_groups=("A",))
+    M = relight_matrix(G, spectral.illuminant("A", bands.wavelengths), bands.wavelengths)
+    Y = relight(out, {"A": M})[..., 1]
+    np.testing.assert_allclose(Y, 100 * np.cos(np.deg2rad(theta)), rtol=WIENER_WHITE_RTOL)
