@@ -96,7 +96,9 @@ def best_time(fn, repeat: int) -> tuple[float, object]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("xyz", nargs="?", help="(H, W, 3) XYZ .npy (default: synthetic scene)")
     ap.add_argument("--profile", default="six-primary")
     ap.add_argument("--size", type=int, default=1000, help="synthetic image side (default 1000)")
@@ -112,34 +114,55 @@ def main(argv=None) -> int:
         XYZ, parts = scene_XYZ(args.size)
     flat = XYZ.reshape(-1, 3)
     inside = in_gamut(flat, p)
-    res = {"profile": p.name, "pixels": int(len(flat)), "source": args.xyz or "synthetic ColorChecker",
-           "in_gamut_share": float(inside.mean()), "targets": TARGETS, "methods": {}}
+    res = {
+        "profile": p.name,
+        "pixels": int(len(flat)),
+        "source": args.xyz or "synthetic ColorChecker",
+        "in_gamut_share": float(inside.mean()),
+        "targets": TARGETS,
+        "methods": {},
+    }
     t_srgb, _ = best_time(lambda: XYZ_to_sRGB8(XYZ), args.repeat)
     res["xyz_to_srgb8_s"] = t_srgb
     t0 = time.perf_counter()
     cached_table(p, args.lut_size, "spectral")
     res["lut_build_s"] = time.perf_counter() - t0
     for m in DISPLAY_METHODS:
-        t, s = best_time(lambda m=m: XYZ_to_display_signals(XYZ, p, m, lut_size=args.lut_size), args.repeat)
-        dE = delta_E00_XYZ(flat[inside], signals_to_XYZ(s.reshape(-1, p.n_primaries)[inside], p), p.white)
-        res["methods"][m] = {"time_s": t, "ms_per_MP": 1e9 * t / len(flat),
-                             "round_trip_dE00_mean": float(dE.mean()), "round_trip_dE00_max": float(dE.max())}
+        t, s = best_time(
+            lambda m=m: XYZ_to_display_signals(XYZ, p, m, lut_size=args.lut_size), args.repeat
+        )
+        dE = delta_E00_XYZ(
+            flat[inside], signals_to_XYZ(s.reshape(-1, p.n_primaries)[inside], p), p.white
+        )
+        res["methods"][m] = {
+            "time_s": t,
+            "ms_per_MP": 1e9 * t / len(flat),
+            "round_trip_dE00_mean": float(dE.mean()),
+            "round_trip_dE00_max": float(dE.max()),
+        }
     res["lut_over_srgb"] = res["methods"]["lut"]["time_s"] / t_srgb
     if parts is not None:
         crop = slice(0, args.size // 2)
         spectra, X = scene_spectra(parts, crop), XYZ[crop, crop]
-        t, s = best_time(lambda: XYZ_to_display_signals(X, p, "spectral", spectra=spectra), args.repeat)
+        t, s = best_time(
+            lambda: XYZ_to_display_signals(X, p, "spectral", spectra=spectra), args.repeat
+        )
         ok = in_gamut(X, p)
         dE = delta_E00_XYZ(X[ok], signals_to_XYZ(s[ok], p), p.white)
         res["methods"]["spectral+target"] = {
-            "time_s": t, "pixels": int(X.size // 3), "ms_per_MP": 1e9 * t / (X.size // 3),
-            "round_trip_dE00_mean": float(dE.mean()), "round_trip_dE00_max": float(dE.max())}
+            "time_s": t,
+            "pixels": int(X.size // 3),
+            "ms_per_MP": 1e9 * t / (X.size // 3),
+            "round_trip_dE00_mean": float(dE.mean()),
+            "round_trip_dE00_max": float(dE.max()),
+        }
     res["gamut_volume_vs_sRGB"] = gamut_volume_ratio(p, "sRGB")
     res["pointer_coverage"] = pointer_coverage(p)
     meta = observer_metamerism(p)
     res["metamerism_in_gamut"] = int(meta["in_gamut"].sum())
-    res["metamerism_dE00_mean"] = {m: {o: float(v.mean()) for o, v in meta[m].items()}
-                                   for m in DISPLAY_METHODS}
+    res["metamerism_dE00_mean"] = {
+        m: {o: float(v.mean()) for o, v in meta[m].items()} for m in DISPLAY_METHODS
+    }
     report(res)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(res, indent=1) + "\n")
@@ -148,21 +171,36 @@ def main(argv=None) -> int:
 
 
 def report(res: dict) -> None:
-    print(f"profile {res['profile']}, {res['pixels'] / 1e6:.2f} MP ({res['source']}), "
-          f"{100 * res['in_gamut_share']:.1f} % in gamut")
-    print(f"XYZ -> sRGB8 baseline: {1e3 * res['xyz_to_srgb8_s']:.0f} ms; LUT build "
-          f"{1e3 * res['lut_build_s']:.0f} ms (once per profile/size/base)")
+    print(
+        f"profile {res['profile']}, {res['pixels'] / 1e6:.2f} MP ({res['source']}), "
+        f"{100 * res['in_gamut_share']:.1f} % in gamut"
+    )
+    print(
+        f"XYZ -> sRGB8 baseline: {1e3 * res['xyz_to_srgb8_s']:.0f} ms; LUT build "
+        f"{1e3 * res['lut_build_s']:.0f} ms (once per profile/size/base)"
+    )
     print(f"{'method':18s} {'time ms':>9s} {'ms/MP':>8s} {'ΔE00 mean':>10s} {'ΔE00 max':>9s}")
     for m, r in res["methods"].items():
-        print(f"{m:18s} {1e3 * r['time_s']:9.0f} {r['ms_per_MP']:8.0f} "
-              f"{r['round_trip_dE00_mean']:10.5f} {r['round_trip_dE00_max']:9.5f}")
-    print(f"LUT / XYZ->sRGB8 time ratio: {res['lut_over_srgb']:.2f} (target ≤ {TARGETS['lut_over_srgb']:g})")
-    print(f"gamut volume vs sRGB: {res['gamut_volume_vs_sRGB']:.3f}; Pointer coverage "
-          f"{100 * res['pointer_coverage']:.1f} %")
+        print(
+            f"{m:18s} {1e3 * r['time_s']:9.0f} {r['ms_per_MP']:8.0f} "
+            f"{r['round_trip_dE00_mean']:10.5f} {r['round_trip_dE00_max']:9.5f}"
+        )
+    print(
+        f"LUT / XYZ->sRGB8 time ratio: {res['lut_over_srgb']:.2f} "
+        f"(target ≤ {TARGETS['lut_over_srgb']:g})"
+    )
+    print(
+        f"gamut volume vs sRGB: {res['gamut_volume_vs_sRGB']:.3f}; Pointer coverage "
+        f"{100 * res['pointer_coverage']:.1f} %"
+    )
     obs = list(next(iter(res["metamerism_dE00_mean"].values())))
-    print(f"metamerism (ColorChecker/D65, {res['metamerism_in_gamut']} in gamut), mean ΔE00: "
-          + "; ".join(f"{m}: " + ", ".join(f"{o} {v[o]:.3f}" for o in obs[1:])
-                      for m, v in res["metamerism_dE00_mean"].items()))
+    print(
+        f"metamerism (ColorChecker/D65, {res['metamerism_in_gamut']} in gamut), mean ΔE00: "
+        + "; ".join(
+            f"{m}: " + ", ".join(f"{o} {v[o]:.3f}" for o in obs[1:])
+            for m, v in res["metamerism_dE00_mean"].items()
+        )
+    )
 
 
 if __name__ == "__main__":

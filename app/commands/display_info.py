@@ -13,11 +13,16 @@ import numpy as np
 
 
 def register(sub) -> None:
-    p = sub.add_parser("display-info", help="print a display profile's gamut and metamerism",
-                       description=__doc__)
+    p = sub.add_parser(
+        "display-info", help="print a display profile's gamut and metamerism", description=__doc__
+    )
     p.add_argument("profile", help="bundled profile name or FILE.json")
-    p.add_argument("--reference", default="sRGB", help="gamut volume reference (default: %(default)s)")
-    p.add_argument("--samples", type=int, default=2000, help="round-trip colours (default: %(default)s)")
+    p.add_argument(
+        "--reference", default="sRGB", help="gamut volume reference (default: %(default)s)"
+    )
+    p.add_argument(
+        "--samples", type=int, default=2000, help="round-trip colours (default: %(default)s)"
+    )
     p.add_argument("--json", help="also write the figures to this JSON file")
     p.set_defaults(func=run)
 
@@ -35,8 +40,12 @@ def display_figures(profile, reference: str = "sRGB", samples: int = 2000) -> di
     white = profile.white
     meta = observer_metamerism(profile)
     out = {
-        "name": profile.name, "primaries": profile.n_primaries, "channels": list(profile.channel_names),
-        "wiring": profile.wiring, "additive": profile.additive, "tone": profile.tone.kind,
+        "name": profile.name,
+        "primaries": profile.n_primaries,
+        "channels": list(profile.channel_names),
+        "wiring": profile.wiring,
+        "additive": profile.additive,
+        "tone": profile.tone.kind,
         "white_xy": (white[:2] / white.sum()).round(4).tolist(),
         "peak_luminance_cd_m2": profile.peak_luminance(),
         "contrast": None if profile.black_XYZ()[1] <= 0 else round(100.0 / profile.black_XYZ()[1]),
@@ -48,7 +57,8 @@ def display_figures(profile, reference: str = "sRGB", samples: int = 2000) -> di
     for m in DISPLAY_METHODS:
         dE = round_trip_delta_E(profile, m, n=samples)
         out["methods"][m] = {
-            "round_trip_dE00_mean": float(dE.mean()), "round_trip_dE00_max": float(dE.max()),
+            "round_trip_dE00_mean": float(dE.mean()),
+            "round_trip_dE00_max": float(dE.max()),
             "metamerism_dE00_mean": {o: float(v.mean()) for o, v in meta[m].items()},
             "metamerism_dE00_max": {o: float(v.max()) for o, v in meta[m].items()},
         }
@@ -56,21 +66,30 @@ def display_figures(profile, reference: str = "sRGB", samples: int = 2000) -> di
 
 
 def _print(fig: dict, reference: str) -> None:
-    print(f"display {fig['name']}: {fig['primaries']} primaries {', '.join(fig['channels'])}; "
-          f"wiring {fig['wiring']['kind']}; tone {fig['tone']}; additive {fig['additive']}")
+    print(
+        f"display {fig['name']}: {fig['primaries']} primaries {', '.join(fig['channels'])}; "
+        f"wiring {fig['wiring']['kind']}; tone {fig['tone']}; additive {fig['additive']}"
+    )
     lum = fig["peak_luminance_cd_m2"]
-    print(f"white xy {fig['white_xy']}" + (f", {lum:.0f} cd/m²" if lum else "")
-          + (f", contrast {fig['contrast']}:1" if fig["contrast"] else ", black 0"))
+    print(
+        f"white xy {fig['white_xy']}"
+        + (f", {lum:.0f} cd/m²" if lum else "")
+        + (f", contrast {fig['contrast']}:1" if fig["contrast"] else ", black 0")
+    )
     print(f"gamut volume (CIELAB) vs {reference}: {fig[f'gamut_volume_vs_{reference}']:.3f}")
     print(f"Pointer's real-surface gamut covered: {100 * fig['pointer_coverage']:.1f} %")
     obs = list(next(iter(fig["methods"].values()))["metamerism_dE00_mean"])
-    print(f"\nround trip (random in-gamut colours) and observer metamerism (ColorChecker/D65, "
-          f"{fig['metamerism_in_gamut']} in gamut; matched under {obs[0]}), ΔE00 mean/max:")
+    print(
+        f"\nround trip (random in-gamut colours) and observer metamerism (ColorChecker/D65, "
+        f"{fig['metamerism_in_gamut']} in gamut; matched under {obs[0]}), ΔE00 mean/max:"
+    )
     print(f"{'method':18s} {'round trip':>16s} " + " ".join(f"{o:>16s}" for o in obs[1:]))
     for m, f in fig["methods"].items():
         rt = f"{f['round_trip_dE00_mean']:.4f}/{f['round_trip_dE00_max']:.4f}"
-        mm = " ".join(f"{f['metamerism_dE00_mean'][o]:>8.3f}/{f['metamerism_dE00_max'][o]:<7.3f}"
-                      for o in obs[1:])
+        mm = " ".join(
+            f"{f['metamerism_dE00_mean'][o]:>8.3f}/{f['metamerism_dE00_max'][o]:<7.3f}"
+            for o in obs[1:]
+        )
         print(f"{m:18s} {rt:>16s} {mm}")
 
 

@@ -36,8 +36,12 @@ from spectral.display.tone import ToneResponse  # noqa: E402
 from spectral.wavelengths import WAVELENGTHS  # noqa: E402
 
 SIX_PRIMARIES = (  # name, centre nm, FWHM nm
-    ("B1", 440.0, 30.0), ("B2", 475.0, 30.0), ("G1", 510.0, 30.0),
-    ("G2", 545.0, 30.0), ("R1", 590.0, 30.0), ("R2", 635.0, 35.0),
+    ("B1", 440.0, 30.0),
+    ("B2", 475.0, 30.0),
+    ("G1", 510.0, 30.0),
+    ("G2", 545.0, 30.0),
+    ("R1", 590.0, 30.0),
+    ("R2", 635.0, 35.0),
 )
 CONTRAST = 2000.0
 D65_xy = np.array([0.3127, 0.3290])
@@ -63,18 +67,23 @@ def _white_scales(spds: np.ndarray) -> np.ndarray:
 
 
 def six_primary() -> DisplayProfile:
-    spds = np.stack([np.exp(-0.5 * ((WAVELENGTHS - c) / (w / 2.3548)) ** 2)
-                     for _, c, w in SIX_PRIMARIES])
+    spds = np.stack(
+        [np.exp(-0.5 * ((WAVELENGTHS - c) / (w / 2.3548)) ** 2) for _, c, w in SIX_PRIMARIES]
+    )
     spds *= _white_scales(spds)[:, None]
     return DisplayProfile(
-        name="six-primary", wavelengths=WAVELENGTHS, primaries=spds,
-        black=spds.sum(axis=0) / CONTRAST, tone=ToneResponse.gamma_all(2.2, 6),
+        name="six-primary",
+        wavelengths=WAVELENGTHS,
+        primaries=spds,
+        black=spds.sum(axis=0) / CONTRAST,
+        tone=ToneResponse.gamma_all(2.2, 6),
         wiring={"kind": "dual-rgb", "map": [[4, 2, 0], [5, 3, 1]]},
         channel_names=tuple(n for n, _, _ in SIX_PRIMARIES),
         description="Design model of a six-primary projector (two RGB projectors with split "
-                    "filters): Gaussian primaries " + ", ".join(
-                        f"{n} {c:g}/{w:g} nm" for n, c, w in SIX_PRIMARIES)
-                    + f"; D65 white; {CONTRAST:g}:1; gamma 2.2. Not a measured device.")
+        "filters): Gaussian primaries "
+        + ", ".join(f"{n} {c:g}/{w:g} nm" for n, c, w in SIX_PRIMARIES)
+        + f"; D65 white; {CONTRAST:g}:1; gamma 2.2. Not a measured device.",
+    )
 
 
 def _fit_xy(base: np.ndarray, xy: tuple[float, float], tol: float = 1e-7) -> np.ndarray:
@@ -108,6 +117,7 @@ P3_GUESS = ((618.0, 6.0), (535.0, 40.0), (455.0, 25.0))
 
 def _fit_gaussian(xy, guess) -> np.ndarray:
     """Gaussian (centre, FWHM) plus a small flat pedestal (for colours on the locus' edge)."""
+
     def spd(p):
         return _gaussians([p[:2]])[0] + p[2]
 
@@ -124,38 +134,61 @@ def _p3_bases() -> np.ndarray:
     return np.stack([_fit_gaussian(P3_xy[k], g) for k, g in zip("RGB", P3_GUESS, strict=True)])
 
 
-def reference_monitor(name: str, xy: dict, base: np.ndarray, description: str,
-                      tol: float = 1e-7) -> DisplayProfile:
+def reference_monitor(
+    name: str, xy: dict, base: np.ndarray, description: str, tol: float = 1e-7
+) -> DisplayProfile:
     spds = np.stack([_fit_xy(b, xy[k], tol) for b, k in zip(base, "RGB", strict=True)])
     C = spectra_to_XYZ(spds, WAVELENGTHS).T
     spds *= np.linalg.solve(C, colour.xy_to_XYZ(D65_xy))[:, None]
-    return DisplayProfile(name=name, wavelengths=WAVELENGTHS, primaries=spds,
-                          black=np.zeros_like(WAVELENGTHS), tone=ToneResponse("sRGB"),
-                          wiring={"kind": "rgb"}, channel_names=("R", "G", "B"),
-                          description=description)
+    return DisplayProfile(
+        name=name,
+        wavelengths=WAVELENGTHS,
+        primaries=spds,
+        black=np.zeros_like(WAVELENGTHS),
+        tone=ToneResponse("sRGB"),
+        wiring={"kind": "rgb"},
+        channel_names=("R", "G", "B"),
+        description=description,
+    )
 
 
 def measured_rgb(name: str, file_name: str) -> DisplayProfile:
     spds = _measured(name)
     return DisplayProfile(
-        name=file_name, wavelengths=WAVELENGTHS, primaries=spds,
-        black=np.zeros_like(WAVELENGTHS), tone=ToneResponse.gamma_all(2.2, 3),
-        wiring={"kind": "rgb"}, channel_names=("R", "G", "B"), units="W sr-1 m-2 nm-1",
+        name=file_name,
+        wavelengths=WAVELENGTHS,
+        primaries=spds,
+        black=np.zeros_like(WAVELENGTHS),
+        tone=ToneResponse.gamma_all(2.2, 3),
+        wiring={"kind": "rgb"},
+        channel_names=("R", "G", "B"),
+        units="W sr-1 m-2 nm-1",
         description=f"Measured primary SPDs '{name}' from colour-science "
-                    "(colour.MSDS_DISPLAY_PRIMARIES); black 0 and gamma 2.2 assumed.")
+        "(colour.MSDS_DISPLAY_PRIMARIES); black 0 and gamma 2.2 assumed.",
+    )
 
 
 def main() -> None:
     profiles = {
         "six-primary": six_primary(),
-        "sRGB": reference_monitor("sRGB", SRGB_xy, _measured("Typical CRT Brainard 1997"), "sRGB reference monitor (IEC 61966-2-1 "
-                                  "primaries, D65 white, sRGB curve); SPDs: CRT phosphors "
-                                  "(Brainard 1997) reshaped to the exact chromaticities."),
-        "P3": reference_monitor("P3", P3_xy, _p3_bases(), "Display P3 monitor (P3 primaries, "
-                                "D65 white, sRGB curve); SPDs: Gaussians with centre and width "
-                                "fitted to the chromaticities (red within 5e-4 in xy: the "
-                                "standard's red is a hair outside the spectral locus).",
-                                tol=XY_TOL_P3),
+        "sRGB": reference_monitor(
+            "sRGB",
+            SRGB_xy,
+            _measured("Typical CRT Brainard 1997"),
+            "sRGB reference monitor (IEC 61966-2-1 "
+            "primaries, D65 white, sRGB curve); SPDs: CRT phosphors "
+            "(Brainard 1997) reshaped to the exact chromaticities.",
+        ),
+        "P3": reference_monitor(
+            "P3",
+            P3_xy,
+            _p3_bases(),
+            "Display P3 monitor (P3 primaries, "
+            "D65 white, sRGB curve); SPDs: Gaussians with centre and width "
+            "fitted to the chromaticities (red within 5e-4 in xy: the "
+            "standard's red is a hair outside the spectral locus).",
+            tol=XY_TOL_P3,
+        ),
         "apple-studio-display": measured_rgb("Apple Studio Display", "apple-studio-display"),
         "crt-brainard-1997": measured_rgb("Typical CRT Brainard 1997", "crt-brainard-1997"),
     }

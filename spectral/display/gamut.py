@@ -36,6 +36,7 @@ PARALLEL_SIN = 1e-4
 #: in-gamut tolerance on n·t, in XYZ units (white Y = 100)
 INSIDE_TOL = 1e-6
 _BISECTIONS = 30
+_CHUNK = 1 << 14
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,8 +55,14 @@ class Zonotope:
         # the reduction runs over contiguous rows
         t = np.asarray(t)
         flat = t.reshape(-1, 3)
-        d = (self.normals / half[:, None]) @ flat.T - (mid / half)[:, None]
-        return (np.abs(d).max(axis=0) <= 1.0).reshape(t.shape[:-1])
+        N, off = self.normals / half[:, None], (mid / half)[:, None]
+        out = np.empty(len(flat), bool)
+        for i in range(0, len(flat), _CHUNK):  # chunks keep the (F, n) temporaries in cache
+            d = N @ flat[i:i + _CHUNK].T
+            d -= off
+            np.abs(d, out=d)
+            out[i:i + _CHUNK] = d.max(axis=0) <= 1.0
+        return out.reshape(t.shape[:-1])
 
 
 def non_parallel_pairs(C: np.ndarray) -> list[tuple[int, int, np.ndarray]]:
@@ -140,7 +147,7 @@ def _map_points(X: np.ndarray, profile) -> np.ndarray:
         ok = _strictly_inside(Lab_to_XYZ(anchor + mid[:, None] * delta, W), profile)
         lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
     out = Lab_to_XYZ(anchor + lo[:, None] * delta, W)
-    # The anchor itself can miss the gamut by rounding when black is not neutral: use the grey drive.
+    # The anchor can miss the gamut by rounding when black is not neutral: use the grey drive.
     bad = ~in_gamut(out, profile)
     out[bad] = _neutral_XYZ(Y[bad], profile)
     return out

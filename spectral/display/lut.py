@@ -1,4 +1,4 @@
-"""LUT method: a 3-D table of linear drives, precomputed with an exact method, trilinear lookup.
+"""LUT method: a 3-D table of linear drives, precomputed with an exact method, fast lookup.
 
 Table space
 -----------
@@ -8,18 +8,20 @@ subtracted white, every in-gamut u in [0, 1]³) the axes are
     c1 = u_X / S,  c2 = u_Y / S,  s = S / 3,   S = u_X + u_Y + u_Z,
 
 and the table stores q = a / S. The c axes are warped piecewise linearly so that the
-white's c = 1/3 falls on a node (white -> all ones exactly at any size). Both exact methods are positively homogeneous where
-no drive sits at 1 (a(λt) = λ a(t), pyramids with apex at black), so q depends on the
-chromaticity-like (c1, c2) only and is piecewise affine in them: trilinear lookup is
-exact inside every cell that no pyramid boundary crosses, dark colours keep full
-relative precision (a plain XYZ cube would blur every pyramid meeting at black), and
-the s axis only resolves where the upper bounds bite. Nodes outside the gamut hold
-the base method's unclipped linear extension, so cells straddling the gamut boundary
-interpolate sensibly; the dispatcher maps or clips colours before and after lookup.
-Exterior nodes always take the matrix-switching extension (the least violated pyramid's
-affine map): on the gamut surface every colour has one drive vector, so it joins both
-exact methods continuously, and it stays bounded where the spectral method's
-equality-only solution blows up (near-parallel primaries).
+white's c = 1/3 falls on a node (white -> all ones exactly at any size).
+
+Both exact methods are positively homogeneous where no drive sits at 1 (a(λt) = λ a(t):
+pyramids with apex at black), so q depends on (c1, c2) only and is piecewise affine in
+them: the lookup (tetrahedral, piecewise affine) is exact inside every cell no pyramid
+boundary crosses, dark
+colours keep full relative precision (a plain XYZ cube would blur all the pyramids that
+meet at black), and the s axis only matters where upper bounds bite.
+
+Nodes outside the gamut take the matrix-switching extension (the least violated
+pyramid's affine map, unclipped): on the gamut surface every colour has a single drive
+vector, so this joins both exact methods continuously across the boundary, and it stays
+bounded where the spectral method's equality-only solution blows up (near-parallel
+primaries). The dispatcher maps or clips colours before lookup and clips after.
 Built tables are cached per (profile content, size, base method).
 """
 
@@ -36,12 +38,16 @@ LUT_BASES = ("spectral", "matrix-switching")
 _S_MIN = 1e-6
 _CACHE: OrderedDict = OrderedDict()
 _CACHE_SIZE = 8
+_CHUNK = 1 << 14
 
 
 def _base(name: str):
     from spectral.display import matrix_switching, spectral_method
 
-    funcs = {"spectral": spectral_method.linear_drive, "matrix-switching": matrix_switching.linear_drive}
+    funcs = {
+        "spectral": spectral_method.linear_drive,
+        "matrix-switching": matrix_switching.linear_drive,
+    }
     if name not in funcs:
         raise SpectralError(f"LUT base method {name!r} unknown; known: {', '.join(LUT_BASES)}")
     return funcs[name]
@@ -83,7 +89,14 @@ def _warp(n: int) -> tuple[list, list]:
 
 
 def lookup(table: np.ndarray, t: np.ndarray, span: np.ndarray) -> np.ndarray:
-    """Trilinear lookup: black-subtracted XYZ t (N, 3), span = W − B (3,) -> drives (N, P)."""
+    """Table lookup: black-subtracted XYZ t (N, 3), span = W − B (3,) -> drives (N, P)."""
+    out = np.empty((len(t), table.shape[-1]), np.float32)
+    for i in range(0, len(t), _CHUNK):  # chunks keep the temporaries in cache
+        out[i:i + _CHUNK] = _lookup_chunk(table, t[i:i + _CHUNK], span)
+    return out
+
+
+def _lookup_chunk(table: np.ndarray, t: np.ndarray, span: np.ndarray) -> np.ndarray:
     n = table.shape[0]
     u = (np.asarray(t, np.float32) / span.astype(np.float32)).clip(0, None)
     S = u.sum(axis=1)
@@ -95,19 +108,31 @@ def lookup(table: np.ndarray, t: np.ndarray, span: np.ndarray) -> np.ndarray:
     f = x - i0
     flat = table.reshape(n * n * n, -1)
     base = (i0[:, 0] * n + i0[:, 1]) * n + i0[:, 2]
-    out = np.zeros((len(t), table.shape[-1]), np.float32)
-    for dx in (0, 1):
-        wx = f[:, 0] if dx else 1 - f[:, 0]
-        for dy in (0, 1):
-            wxy = wx * (f[:, 1] if dy else 1 - f[:, 1])
-            for dz in (0, 1):
-                w = wxy * (f[:, 2] if dz else 1 - f[:, 2])
-                out += w[:, None] * flat[base + (dx * n + dy) * n + dz]
-    return out * S[:, None]
+    # Tetrahedral interpolation: walk from the cell's low corner to its high corner along
+    # the axes in order of decreasing fraction; 4 corners instead of trilinear's 8, and
+    # still exact wherever the table is affine.
+    fx, fy, fz = f[:, 0], f[:, 1], f[:, 2]
+    # rank of each axis by decreasing fraction (ties: x before y before z), by comparisons
+    rx = (fy > fx).astype(np.intp) + (fz > fx)
+    ry = (fx >= fy).astype(np.intp) + (fz > fy)
+    rz = (fx >= fz).astype(np.intp) + (fy >= fz)
+    o1 = base + (n * n) * (rx == 0) + n * (ry == 0) + (rz == 0)
+    o2 = base + (n * n) * (rx <= 1) + n * (ry <= 1) + (rz <= 1)
+    hi, lo = np.maximum(np.maximum(fx, fy), fz), np.minimum(np.minimum(fx, fy), fz)
+    mid = fx + fy + fz - hi - lo
+    w = np.column_stack([1 - hi, hi - mid, mid - lo, lo])
+    out = flat[base] * w[:, 0:1]
+    for k, idx in ((1, o1), (2, o2), (3, base + (n * n + n + 1))):
+        corner = flat[idx]
+        corner *= w[:, k:k + 1]
+        out += corner
+    out *= S[:, None]
+    return out
 
 
-def linear_drive(t: np.ndarray, profile, spectra=None, *, lut_size: int = 33,
-                 lut_base: str = "spectral", **_) -> np.ndarray:
+def linear_drive(
+    t: np.ndarray, profile, spectra=None, *, lut_size: int = 33, lut_base: str = "spectral", **_
+) -> np.ndarray:
     """Linear drives (N, P) by table lookup (``spectra`` is ignored: the table is spectrum-free)."""
     table = cached_table(profile, lut_size, lut_base)
     return lookup(table, t, profile.white - profile.black_XYZ())

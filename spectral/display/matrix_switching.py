@@ -51,7 +51,8 @@ def _facets(C: np.ndarray):
             pos = [k for k in rest if sign * d[k] > PARALLEL_SIN]
             amb = [k for k in rest if abs(d[k]) <= PARALLEL_SIN][:_MAX_AMBIGUOUS]
             for extra in itertools.chain.from_iterable(
-                    itertools.combinations(amb, r) for r in range(len(amb) + 1)):
+                itertools.combinations(amb, r) for r in range(len(amb) + 1)
+            ):
                 S = pos + list(extra)
                 if S:  # S empty: the facet contains black, no pyramid over it
                     yield i, j, S
@@ -93,7 +94,7 @@ def linear_drive(t: np.ndarray, profile, spectra=None) -> np.ndarray:
     pyr = profile_pyramids(profile)
     out = np.empty((len(t), profile.n_primaries))
     for start in range(0, len(t), _CHUNK):
-        out[start:start + _CHUNK] = _solve_chunk(t[start:start + _CHUNK], pyr)
+        out[start : start + _CHUNK] = _solve_chunk(t[start : start + _CHUNK], pyr)
     return out
 
 

@@ -36,8 +36,11 @@ def read_ramps_csv(path) -> dict:
     """Parse the CSV layout above -> {"wavelengths", "channel" (list), "drive", "spectra"}."""
     path = Path(path)
     try:
-        lines = [ln for ln in path.read_text(encoding="utf-8").splitlines()
-                 if ln.strip() and not ln.lstrip().startswith("#")]
+        lines = [
+            ln
+            for ln in path.read_text(encoding="utf-8").splitlines()
+            if ln.strip() and not ln.lstrip().startswith("#")
+        ]
     except OSError as exc:
         raise SpectralError(f"{path}: cannot read measurements ({exc})") from exc
     rows = list(csv.reader(lines))
@@ -51,8 +54,12 @@ def read_ramps_csv(path) -> dict:
         raise SpectralError(f"{path}: non-numeric or ragged row ({exc})") from exc
     if spectra.ndim != 2 or spectra.shape[1] != wl.size:
         raise SpectralError(f"{path}: rows must have {wl.size} spectral values")
-    return {"wavelengths": wl, "channel": [r[0].strip() for r in rows[1:]], "drive": drive,
-            "spectra": spectra}
+    return {
+        "wavelengths": wl,
+        "channel": [r[0].strip() for r in rows[1:]],
+        "drive": drive,
+        "spectra": spectra,
+    }
 
 
 def write_ramps_csv(path, data: dict) -> Path:
@@ -90,9 +97,15 @@ def _tone_lut(drives: list, levels: list) -> tuple[np.ndarray, np.ndarray]:
     return grid, np.array(curves)
 
 
-def fit_profile(source, *, name: str = "measured", wiring: dict | None = None,
-                channel_names: tuple[str, ...] = (), units: str = "W sr-1 m-2 nm-1",
-                wavelengths: np.ndarray = WAVELENGTHS):
+def fit_profile(
+    source,
+    *,
+    name: str = "measured",
+    wiring: dict | None = None,
+    channel_names: tuple[str, ...] = (),
+    units: str = "W sr-1 m-2 nm-1",
+    wavelengths: np.ndarray = WAVELENGTHS,
+):
     """Build a :class:`DisplayProfile` from ramp measurements (module docstring).
 
     Parameters
@@ -105,8 +118,12 @@ def fit_profile(source, *, name: str = "measured", wiring: dict | None = None,
     from spectral.display.tone import ToneResponse
 
     data = read_ramps_csv(source) if isinstance(source, str | Path) else source
-    spectra = resample(data["wavelengths"], np.asarray(data["spectra"], float), wavelengths,
-                       what="measured spectra")
+    spectra = resample(
+        data["wavelengths"],
+        np.asarray(data["spectra"], float),
+        wavelengths,
+        what="measured spectra",
+    )
     chan = np.array([str(c).strip().lower() for c in data["channel"]])
     drive = np.asarray(data["drive"], float)
     indices = sorted({int(c) for c in chan if c.lstrip("-").isdigit()})
@@ -127,11 +144,18 @@ def fit_profile(source, *, name: str = "measured", wiring: dict | None = None,
     additive, note = _additivity(spectra[chan == "white"], black, primaries, wavelengths)
     P = len(indices)
     wiring = wiring or ({"kind": "6-channel"} if P == 6 else {"kind": "rgb"})
-    return DisplayProfile(name=name, wavelengths=np.asarray(wavelengths, float),
-                          primaries=primaries, black=black,
-                          tone=ToneResponse("lut", drive=grid, linear=curves), wiring=wiring,
-                          additive=additive, channel_names=tuple(channel_names), units=units,
-                          description=f"Fitted to {len(drive)} measured spectra; {note}")
+    return DisplayProfile(
+        name=name,
+        wavelengths=np.asarray(wavelengths, float),
+        primaries=primaries,
+        black=black,
+        tone=ToneResponse("lut", drive=grid, linear=curves),
+        wiring=wiring,
+        additive=additive,
+        channel_names=tuple(channel_names),
+        units=units,
+        description=f"Fitted to {len(drive)} measured spectra; {note}",
+    )
 
 
 def _additivity(white_rows, black, primaries, wl) -> tuple[bool, str]:

@@ -34,9 +34,13 @@ DISPLAY_METHODS = {
 
 def _check(method: str, out_of_gamut: str) -> None:
     if method not in DISPLAY_METHODS:
-        raise SpectralError(f"display method {method!r} unknown; known: {', '.join(DISPLAY_METHODS)}")
+        raise SpectralError(
+            f"display method {method!r} unknown; known: {', '.join(DISPLAY_METHODS)}"
+        )
     if out_of_gamut not in OUT_OF_GAMUT:
-        raise SpectralError(f"out_of_gamut {out_of_gamut!r} unknown; known: {', '.join(OUT_OF_GAMUT)}")
+        raise SpectralError(
+            f"out_of_gamut {out_of_gamut!r} unknown; known: {', '.join(OUT_OF_GAMUT)}"
+        )
 
 
 def _flat_spectra(spectra, lead: tuple, profile) -> np.ndarray | None:
@@ -45,8 +49,10 @@ def _flat_spectra(spectra, lead: tuple, profile) -> np.ndarray | None:
     v = np.asarray(spectra, float)
     M = profile.wavelengths.size
     if v.shape != lead + (M,):
-        raise SpectralError(f"spectra must have shape {lead + (M,)} (XYZ's leading axes and the "
-                            f"profile's {M} wavelengths), got {v.shape}")
+        raise SpectralError(
+            f"spectra must have shape {lead + (M,)} (XYZ's leading axes and the "
+            f"profile's {M} wavelengths), got {v.shape}"
+        )
     return v.reshape(-1, M)
 
 
@@ -87,8 +93,9 @@ def XYZ_to_display_signals(
     lead = X.shape[:-1]
     v = _flat_spectra(spectra, lead, profile)
     flat = X.reshape(-1, 3)
-    bad = ~np.all(np.isfinite(flat), axis=1)
-    flat = np.where(bad[:, None], profile.black_XYZ(), flat)
+    bad = ~np.isfinite(flat).all(axis=1)
+    if bad.any():
+        flat = np.where(bad[:, None], profile.black_XYZ(), flat)
     if out_of_gamut == "lab-neutral":
         flat, mask = map_lab_neutral(flat, profile)
     else:
@@ -96,7 +103,9 @@ def XYZ_to_display_signals(
     t = flat - profile.black_XYZ()
     a = DISPLAY_METHODS[method](t, profile, v, lut_size=lut_size, lut_base=lut_base)
     # Round-off below SNAP would be amplified by an inverse gamma (1e-11 -> 1e-5): drop it.
-    a = np.where(a < _SNAP, 0.0, np.where(a > 1.0 - _SNAP, 1.0, a)).astype(a.dtype, copy=False)
+    np.clip(a, 0.0, 1.0, out=a)
+    a[a < _SNAP] = 0.0
+    a[a > 1.0 - _SNAP] = 1.0
     signals = profile.tone.to_signals(a).reshape(lead + (-1,))
     if return_mask:
         return signals, (mask | bad).reshape(lead)

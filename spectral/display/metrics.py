@@ -65,8 +65,11 @@ def _pointer_XYZ(L: np.ndarray, C: np.ndarray, h: np.ndarray, white_XYZ: np.ndar
     rad = np.radians(h)
     wC = colour.xy_to_XYZ(colour.models.CCS_ILLUMINANT_POINTER_GAMUT) * 100.0
     XYZ = Lab_to_XYZ(np.stack([L, C * np.cos(rad), C * np.sin(rad)], axis=-1), wC)
-    return 100.0 * np.asarray(colour.adaptation.chromatic_adaptation_VonKries(
-        XYZ / 100.0, wC / 100.0, np.asarray(white_XYZ) / white_XYZ[1], transform="CAT02"))
+    return 100.0 * np.asarray(
+        colour.adaptation.chromatic_adaptation_VonKries(
+            XYZ / 100.0, wC / 100.0, np.asarray(white_XYZ) / white_XYZ[1], transform="CAT02"
+        )
+    )
 
 
 def pointer_coverage(profile) -> float:
@@ -82,8 +85,9 @@ def pointer_coverage(profile) -> float:
     return float(np.sum(lo**2) / np.sum(Cmax**2))
 
 
-def round_trip_delta_E(profile, method: str = "spectral", n: int = 2000, seed: int = 0,
-                       **options) -> np.ndarray:
+def round_trip_delta_E(
+    profile, method: str = "spectral", n: int = 2000, seed: int = 0, **options
+) -> np.ndarray:
     """ΔE00 (n,) of XYZ -> signals -> XYZ for n random in-gamut colours (uniform linear drives)."""
     p = _profile(profile)
     a = np.random.default_rng(seed).random((n, p.n_primaries))
@@ -100,8 +104,9 @@ def colorchecker_reflectances(wavelengths: np.ndarray) -> np.ndarray:
     return np.stack([np.asarray(sd.copy().align(shape).values, float) for sd in sds.values()])
 
 
-def observer_metamerism(profile, methods=None, reflectances=None, illuminant=None,
-                        observers=EVALUATION_OBSERVERS) -> dict:
+def observer_metamerism(
+    profile, methods=None, reflectances=None, illuminant=None, observers=EVALUATION_OBSERVERS
+) -> dict:
     """Observer metamerism of each conversion method.
 
     Each reflectance under the illuminant is converted with its CIE 1931 2° XYZ (the spectral
@@ -124,7 +129,11 @@ def observer_metamerism(profile, methods=None, reflectances=None, illuminant=Non
     wl = p.wavelengths
     R = colorchecker_reflectances(wl) if reflectances is None else np.asarray(reflectances, float)
     if illuminant is None:
-        d65 = colour.SDS_ILLUMINANTS["D65"].copy().align(colour.SpectralShape(wl[0], wl[-1], wl[1] - wl[0]))
+        d65 = (
+            colour.SDS_ILLUMINANTS["D65"]
+            .copy()
+            .align(colour.SpectralShape(wl[0], wl[-1], wl[1] - wl[0]))
+        )
         illuminant = np.asarray(d65.values, float)
     S = np.asarray(illuminant, float)
     k_S = white_normalisation(S, wl)
@@ -135,7 +144,12 @@ def observer_metamerism(profile, methods=None, reflectances=None, illuminant=Non
     for m in methods or list(DISPLAY_METHODS):
         sig = XYZ_to_display_signals(XYZ2[ok], p, m, spectra=stimulus[ok])
         emitted = signals_to_spectra(sig, p)
-        out[m] = {o: delta_E00_XYZ(spectra_to_XYZ(emitted, wl, o, p.k),
-                                   spectra_to_XYZ(stimulus[ok], wl, o, k_S),
-                                   spectra_to_XYZ(S, wl, o, k_S)) for o in observers}
+        out[m] = {
+            o: delta_E00_XYZ(
+                spectra_to_XYZ(emitted, wl, o, p.k),
+                spectra_to_XYZ(stimulus[ok], wl, o, k_S),
+                spectra_to_XYZ(S, wl, o, k_S),
+            )
+            for o in observers
+        }
     return out

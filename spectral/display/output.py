@@ -19,8 +19,10 @@ __all__ = ["write_signals_tiff", "write_dual_rgb_pngs", "split_dual_rgb"]
 def split_dual_rgb(signals: np.ndarray, profile) -> tuple[np.ndarray, np.ndarray]:
     """Split (..., P) signals into the two projectors' RGB (..., 3) by the wiring map."""
     if profile.wiring.get("kind") != "dual-rgb":
-        raise SpectralError(f"{profile.name!r} is wired {profile.wiring.get('kind')!r}, "
-                            "not 'dual-rgb': no projector map")
+        raise SpectralError(
+            f"{profile.name!r} is wired {profile.wiring.get('kind')!r}, "
+            "not 'dual-rgb': no projector map"
+        )
     s = np.asarray(signals)
     if s.shape[-1:] != (profile.n_primaries,):
         raise SpectralError(f"signals must have shape (..., {profile.n_primaries}), got {s.shape}")

@@ -1,4 +1,4 @@
-"""Display profiles: primaries' SPDs, black, tone response, wiring (JSON in docs/formats_display.md).
+"""Display profiles: primaries' SPDs, black, tone, wiring (JSON: docs/formats_display.md).
 
 Model (additive display)
 ------------------------
@@ -57,7 +57,8 @@ class DisplayProfile:
     primaries : (P, M) SPD each channel adds at full drive, above black.
     black : (M,) SPD at all-zero drive.
     tone : ToneResponse, per channel drive -> linear light.
-    wiring : {"kind": "6-channel"} | {"kind": "rgb"} | {"kind": "dual-rgb", "map": [[0,1,2],[3,4,5]]}
+    wiring : {"kind": "6-channel"} | {"kind": "rgb"}
+        | {"kind": "dual-rgb", "map": [[0, 1, 2], [3, 4, 5]]}
     white : (3,) XYZ at all-ones drive, Y = 100 (computed; a value given must agree).
     additive : the additivity assumption (conversions always use the additive model).
     """
@@ -92,22 +93,27 @@ class DisplayProfile:
         if not self.channel_names:
             object.__setattr__(self, "channel_names", tuple(f"P{i + 1}" for i in range(len(prim))))
         if len(self.channel_names) != len(prim) or self.units not in UNITS:
-            raise SpectralError(f"{self.name}: {len(self.channel_names)} channel names for "
-                                f"{len(prim)} primaries, units {self.units!r} (known: {UNITS})")
+            raise SpectralError(
+                f"{self.name}: {len(self.channel_names)} channel names for "
+                f"{len(prim)} primaries, units {self.units!r} (known: {UNITS})"
+            )
 
     # ------------------------------------------------------------------ checks
     def _check_tone_wiring(self) -> None:
         n = self.tone.n_channels()
         if n is not None and n != self.n_primaries:
-            raise SpectralError(f"{self.name}: tone response has {n} channels, "
-                                f"profile has {self.n_primaries} primaries")
+            raise SpectralError(
+                f"{self.name}: tone response has {n} channels, "
+                f"profile has {self.n_primaries} primaries"
+            )
         kind = self.wiring.get("kind")
         if kind not in WIRING_KINDS:
             raise SpectralError(f"{self.name}: wiring kind {kind!r} unknown; known: {WIRING_KINDS}")
         need = {"6-channel": 6, "rgb": 3}.get(kind)
         if need is not None and need != self.n_primaries:
-            raise SpectralError(f"{self.name}: wiring {kind!r} needs {need} primaries, "
-                                f"got {self.n_primaries}")
+            raise SpectralError(
+                f"{self.name}: wiring {kind!r} needs {need} primaries, got {self.n_primaries}"
+            )
         if kind == "dual-rgb":
             _check_dual_map(self.wiring.get("map"), self.n_primaries, self.name)
 
@@ -123,8 +129,10 @@ class DisplayProfile:
         if self.white is not None:
             given = np.asarray(self.white, float)
             if given.shape != (3,) or not np.allclose(given, w, rtol=_WHITE_RTOL, atol=0.05):
-                raise SpectralError(f"{self.name}: white XYZ {given.tolist()} disagrees with the "
-                                    f"primaries' sum {np.round(w, 3).tolist()}")
+                raise SpectralError(
+                    f"{self.name}: white XYZ {given.tolist()} disagrees with the "
+                    f"primaries' sum {np.round(w, 3).tolist()}"
+                )
         w.setflags(write=False)
         return w
 
@@ -158,8 +166,10 @@ class DisplayProfile:
         # cached per observer: the conversions ask for these on every call
         cache = self.__dict__.setdefault("_xyz_cache", {})
         if observer not in cache:
-            cache[observer] = (self.spectra_to_XYZ(self.primaries, observer),
-                               self.spectra_to_XYZ(self.black, observer))
+            cache[observer] = (
+                self.spectra_to_XYZ(self.primaries, observer),
+                self.spectra_to_XYZ(self.black, observer),
+            )
         return cache[observer]
 
     def peak_luminance(self) -> float | None:
@@ -201,7 +211,7 @@ class DisplayProfile:
 
     @classmethod
     def from_measurements(cls, source, **kwargs) -> DisplayProfile:
-        """Fit a profile to spectroradiometer ramps; see :func:`spectral.display.measurements.fit_profile`."""
+        """Fit a profile to spectroradiometer ramps (:func:`.measurements.fit_profile`)."""
         from spectral.display.measurements import fit_profile
 
         return fit_profile(source, **kwargs)
@@ -209,11 +219,18 @@ class DisplayProfile:
 
 def _check_dual_map(m, n: int, name: str) -> None:
     flat = np.asarray(m, dtype=object).ravel().tolist() if m is not None else []
-    ok = (isinstance(m, list | tuple) and len(m) == 2 and all(len(x) == 3 for x in m)
-          and all(isinstance(i, int) and 0 <= i < n for i in flat) and len(set(flat)) == 6)
+    ok = (
+        isinstance(m, list | tuple)
+        and len(m) == 2
+        and all(len(x) == 3 for x in m)
+        and all(isinstance(i, int) and 0 <= i < n for i in flat)
+        and len(set(flat)) == 6
+    )
     if not ok:
-        raise SpectralError(f"{name}: dual-rgb map must be two triples of distinct channel "
-                            f"indices in 0..{n - 1}, got {m!r}")
+        raise SpectralError(
+            f"{name}: dual-rgb map must be two triples of distinct channel "
+            f"indices in 0..{n - 1}, got {m!r}"
+        )
 
 
 def _resolve(path_or_name) -> Path:
@@ -226,8 +243,10 @@ def _resolve(path_or_name) -> Path:
     names = {n.lower(): n for n in display_profile_names()}
     key = _ALIASES.get(text.lower(), text).lower()
     if key not in names:
-        raise SpectralError(f"unknown display profile {text!r}; bundled: "
-                            f"{', '.join(display_profile_names())}, or a FILE.json")
+        raise SpectralError(
+            f"unknown display profile {text!r}; bundled: "
+            f"{', '.join(display_profile_names())}, or a FILE.json"
+        )
     return _profiles_dir() / f"{names[key]}.json"
 
 
@@ -245,21 +264,32 @@ def _spectrum(pairs, wl: np.ndarray, what: str) -> np.ndarray:
 def from_json(doc: dict, wavelengths: np.ndarray = WAVELENGTHS, where: str = "profile"):
     """Build a :class:`DisplayProfile` from a parsed JSON document."""
     if doc.get("format") != FORMAT:
-        raise SpectralError(f"{where}: not a display profile (format {doc.get('format')!r}, "
-                            f"expected {FORMAT!r})")
+        raise SpectralError(
+            f"{where}: not a display profile (format {doc.get('format')!r}, expected {FORMAT!r})"
+        )
     if doc.get("version", 0) > VERSION:
         raise SpectralError(f"{where}: version {doc.get('version')} is newer than {VERSION}")
     try:
         prims = doc["primaries"]
-        primaries = np.stack([_spectrum(p["spd"], wavelengths, f"{where}: primary "
-                                        f"{p.get('name', i)}") for i, p in enumerate(prims)])
+        primaries = np.stack(
+            [
+                _spectrum(p["spd"], wavelengths, f"{where}: primary {p.get('name', i)}")
+                for i, p in enumerate(prims)
+            ]
+        )
         return DisplayProfile(
-            name=doc["name"], wavelengths=np.asarray(wavelengths, float), primaries=primaries,
+            name=doc["name"],
+            wavelengths=np.asarray(wavelengths, float),
+            primaries=primaries,
             black=_spectrum(doc["black"], wavelengths, f"{where}: black"),
-            tone=ToneResponse.from_json(doc["tone"]), wiring=dict(doc["wiring"]),
-            white=doc.get("white_XYZ"), additive=bool(doc.get("additive", True)),
+            tone=ToneResponse.from_json(doc["tone"]),
+            wiring=dict(doc["wiring"]),
+            white=doc.get("white_XYZ"),
+            additive=bool(doc.get("additive", True)),
             channel_names=tuple(p.get("name", f"P{i + 1}") for i, p in enumerate(prims)),
-            units=doc.get("units", "relative"), description=doc.get("description", ""))
+            units=doc.get("units", "relative"),
+            description=doc.get("description", ""),
+        )
     except (KeyError, TypeError) as exc:
         raise SpectralError(f"{where}: missing or malformed entry ({exc!r})") from exc
 
@@ -268,10 +298,17 @@ def to_json(p: DisplayProfile) -> dict:
     """The JSON document of a profile (spectra as [[wavelength, value], ...])."""
     pairs = lambda v: np.column_stack([p.wavelengths, v]).round(10).tolist()  # noqa: E731
     return {
-        "format": FORMAT, "version": VERSION, "name": p.name, "description": p.description,
-        "units": p.units, "additive": p.additive, "wiring": p.wiring, "tone": p.tone.to_json(),
+        "format": FORMAT,
+        "version": VERSION,
+        "name": p.name,
+        "description": p.description,
+        "units": p.units,
+        "additive": p.additive,
+        "wiring": p.wiring,
+        "tone": p.tone.to_json(),
         "white_XYZ": np.round(p.white, 6).tolist(),
-        "primaries": [{"name": n, "spd": pairs(v)} for n, v in zip(p.channel_names, p.primaries,
-                                                                    strict=True)],
+        "primaries": [
+            {"name": n, "spd": pairs(v)} for n, v in zip(p.channel_names, p.primaries, strict=True)
+        ],
         "black": pairs(p.black),
     }

@@ -17,8 +17,10 @@ from spectral.errors import SpectralError
 def _linear(signals: np.ndarray, profile) -> np.ndarray:
     s = np.asarray(signals, float)
     if s.shape[-1:] != (profile.n_primaries,):
-        raise SpectralError(f"signals must have shape (..., {profile.n_primaries}) for "
-                            f"{profile.name!r}, got {s.shape}")
+        raise SpectralError(
+            f"signals must have shape (..., {profile.n_primaries}) for "
+            f"{profile.name!r}, got {s.shape}"
+        )
     return profile.tone.to_linear(s)
 
 

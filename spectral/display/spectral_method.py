@@ -1,4 +1,4 @@
-"""The spectral method (Natural Vision): match XYZ exactly, then the spectrum as closely as possible.
+"""The spectral method (Natural Vision): match XYZ exactly, then the spectrum as well as possible.
 
 For black-subtracted XYZ t (3,) and a target spectrum r (M,) (emitted minus black), the
 linear drives a (P,) solve
@@ -90,8 +90,9 @@ def _solve_pattern(prob: _Problem, state: np.ndarray, q: np.ndarray, tc: np.ndar
     K[:nf, :nf] = prob.Q[np.ix_(F, F)]
     K[:nf, nf:] = prob.C[:, F].T
     K[nf:, :nf] = prob.C[:, F]
-    rhs = np.concatenate([q[:, F] - prob.Q[np.ix_(F, U)].sum(axis=1),
-                          tc - prob.C[:, U].sum(axis=1)], axis=1)
+    rhs = np.concatenate(
+        [q[:, F] - prob.Q[np.ix_(F, U)].sum(axis=1), tc - prob.C[:, U].sum(axis=1)], axis=1
+    )
     if nf >= 3 and np.linalg.cond(K) < 1e12:
         sol = np.linalg.solve(K, rhs.T).T
     else:
@@ -105,7 +106,7 @@ def _solve_grouped(prob, states, q, tc):
     codes = states @ (3 ** np.arange(P))
     a, mu = np.empty((len(q), P)), np.empty((len(q), 3))
     uniq, inv = np.unique(codes, return_inverse=True)
-    for u, code in enumerate(uniq):
+    for u in range(len(uniq)):
         sel = inv == u
         a[sel], mu[sel] = _solve_pattern(prob, states[np.argmax(sel)], q[sel], tc[sel])
     return a, mu
@@ -165,7 +166,8 @@ def _enumerate(prob: _Problem, q: np.ndarray, tc: np.ndarray) -> np.ndarray:
     for state in itertools.product((0, 1, 2), repeat=P):
         a, _ = _solve_pattern(prob, np.array(state), q, tc)
         ok = (np.abs(a @ prob.C.T - tc).max(axis=1) < 1e-7) & np.all(
-            (a > -_FEAS_TOL) & (a < 1 + _FEAS_TOL), axis=1)
+            (a > -_FEAS_TOL) & (a < 1 + _FEAS_TOL), axis=1
+        )
         obj = 0.5 * np.einsum("np,pk,nk->n", a, prob.Q, a) - np.einsum("np,np->n", q, a)
         better = ok & (obj < best)
         best[better], a_best[better] = obj[better], a[better]
@@ -180,8 +182,10 @@ def linear_drive(t: np.ndarray, profile, spectra=None) -> np.ndarray:
     t = np.asarray(t, float).reshape(-1, 3)
     prob = _problem(profile)
     if spectra is not None and np.shape(spectra)[-1] != prob.Phi.shape[0]:
-        raise SpectralError(f"target spectra have {np.shape(spectra)[-1]} samples, the profile's "
-                            f"grid has {prob.Phi.shape[0]}")
+        raise SpectralError(
+            f"target spectra have {np.shape(spectra)[-1]} samples, the profile's "
+            f"grid has {prob.Phi.shape[0]}"
+        )
     q = _targets(t, profile, prob, spectra)
     tc = t / prob.c_scale
     a, _ = _solve_pattern(prob, np.zeros(profile.n_primaries, int), q, tc)

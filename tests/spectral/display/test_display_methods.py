@@ -36,9 +36,13 @@ def _XYZ(p, a):
 def _degenerate(eps):
     """Six primaries where G2 is G1 shifted by eps nm: almost the same chromaticity."""
     centres = (440.0, 475.0, 520.0, 520.0 + eps, 590.0, 635.0)
-    return DisplayProfile(name=f"degenerate-{eps}", wavelengths=WAVELENGTHS,
-                          primaries=np.stack([_gauss(c) for c in centres]),
-                          black=np.full(WAVELENGTHS.size, 1e-4), tone=ToneResponse.gamma_all(2.2, 6))
+    return DisplayProfile(
+        name=f"degenerate-{eps}",
+        wavelengths=WAVELENGTHS,
+        primaries=np.stack([_gauss(c) for c in centres]),
+        black=np.full(WAVELENGTHS.size, 1e-4),
+        tone=ToneResponse.gamma_all(2.2, 6),
+    )
 
 
 drives6 = arrays(np.float64, (8, 6), elements=st.floats(0, 1))
@@ -67,11 +71,16 @@ def test_rgb_round_trip_exact_and_methods_agree(name, method, a):
 
 
 @settings(max_examples=30, deadline=None)
-@given(XYZ=arrays(np.float64, (16, 3), elements=st.floats(-50, 300)),
-       method=st.sampled_from(sorted(DISPLAY_METHODS)), policy=st.sampled_from(["lab-neutral", "clip"]))
+@given(
+    XYZ=arrays(np.float64, (16, 3), elements=st.floats(-50, 300)),
+    method=st.sampled_from(sorted(DISPLAY_METHODS)),
+    policy=st.sampled_from(["lab-neutral", "clip"]),
+)
 def test_signals_always_in_unit_range(XYZ, method, policy):
     p = PROFILES["six-primary"]
-    s, mask = XYZ_to_display_signals(XYZ, p, method, out_of_gamut=policy, return_mask=True, lut_size=9)
+    s, mask = XYZ_to_display_signals(
+        XYZ, p, method, out_of_gamut=policy, return_mask=True, lut_size=9
+    )
     assert s.shape == (16, 6) and mask.shape == (16,)
     assert np.all(np.isfinite(s)) and np.all((s >= 0) & (s <= 1))
     assert np.array_equal(mask, ~in_gamut(XYZ, p))
@@ -146,7 +155,9 @@ def test_lighter_than_white_maps_to_white_and_clip_policy_clips():
     p = PROFILES["six-primary"]
     s = XYZ_to_display_signals(p.white * 1.5, p, "spectral")
     assert np.allclose(s, 1.0, atol=1e-6)
-    s = XYZ_to_display_signals(np.array([80.0, 20.0, 0.0]), p, "matrix-switching", out_of_gamut="clip")
+    s = XYZ_to_display_signals(
+        np.array([80.0, 20.0, 0.0]), p, "matrix-switching", out_of_gamut="clip"
+    )
     assert np.all((s >= 0) & (s <= 1)) and (s.min() == 0 or s.max() == 1)
 
 
@@ -162,17 +173,22 @@ def test_lut_accuracy_cache_and_broadcasting():
 
 def test_nan_input_gives_zero_drive_and_is_masked():
     p = PROFILES["sRGB"]
-    s, mask = XYZ_to_display_signals(np.array([[np.nan, 1, 1], [20, 20, 20]]), p, "spectral", return_mask=True)
+    s, mask = XYZ_to_display_signals(
+        np.array([[np.nan, 1, 1], [20, 20, 20]]), p, "spectral", return_mask=True
+    )
     assert np.all(s[0] == 0) and mask.tolist() == [True, False]
 
 
-@pytest.mark.parametrize("kwargs,message", [
-    ({"method": "nope"}, "display method"),
-    ({"out_of_gamut": "nope"}, "out_of_gamut"),
-    ({"spectra": np.ones((2, 5))}, "spectra must have shape"),
-    ({"lut_size": 1, "method": "lut"}, "lut_size"),
-    ({"lut_base": "lut", "method": "lut"}, "LUT base"),
-])
+@pytest.mark.parametrize(
+    "kwargs,message",
+    [
+        ({"method": "nope"}, "display method"),
+        ({"out_of_gamut": "nope"}, "out_of_gamut"),
+        ({"spectra": np.ones((2, 5))}, "spectra must have shape"),
+        ({"lut_size": 1, "method": "lut"}, "lut_size"),
+        ({"lut_base": "lut", "method": "lut"}, "LUT base"),
+    ],
+)
 def test_bad_arguments(kwargs, message):
     with pytest.raises(SpectralError, match=message):
         XYZ_to_display_signals(np.ones((2, 3)), PROFILES["sRGB"], **kwargs)

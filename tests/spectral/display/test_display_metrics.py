@@ -31,8 +31,14 @@ def test_volume_scales_with_a_subgamut():
     """A display whose primaries are mixtures of sRGB's has a strictly smaller gamut."""
     s = DisplayProfile.load("sRGB")
     mix = np.array([[0.8, 0.1, 0.1], [0.1, 0.8, 0.1], [0.1, 0.1, 0.8]])
-    inner = DisplayProfile(name="inner", wavelengths=WAVELENGTHS, primaries=mix @ s.primaries,
-                           black=s.black, tone=ToneResponse("sRGB"), wiring={"kind": "rgb"})
+    inner = DisplayProfile(
+        name="inner",
+        wavelengths=WAVELENGTHS,
+        primaries=mix @ s.primaries,
+        black=s.black,
+        tone=ToneResponse("sRGB"),
+        wiring={"kind": "rgb"},
+    )
     assert gamut_volume_ratio(inner, s) < 1.0
 
 

@@ -23,8 +23,14 @@ def _gauss(c, w=30.0):
 
 
 def _profile(**kw):
-    base = dict(name="t", wavelengths=WAVELENGTHS, primaries=np.stack([_gauss(c) for c in (450, 540, 610)]),
-                black=np.zeros(WAVELENGTHS.size), tone=ToneResponse.gamma_all(2.2, 3), wiring={"kind": "rgb"})
+    base = dict(
+        name="t",
+        wavelengths=WAVELENGTHS,
+        primaries=np.stack([_gauss(c) for c in (450, 540, 610)]),
+        black=np.zeros(WAVELENGTHS.size),
+        tone=ToneResponse.gamma_all(2.2, 3),
+        wiring={"kind": "rgb"},
+    )
     base.update(kw)
     return DisplayProfile(**base)
 
@@ -41,8 +47,13 @@ def test_bundled_profiles_load_with_white_Y_100(name):
     assert np.allclose(p.primaries_XYZ().sum(0) + p.black_XYZ(), p.white)
 
 
-@pytest.mark.parametrize("name,xy", [("sRGB", [(0.64, 0.33), (0.30, 0.60), (0.15, 0.06)]),
-                                     ("P3", [(0.68, 0.32), (0.265, 0.69), (0.15, 0.06)])])
+@pytest.mark.parametrize(
+    "name,xy",
+    [
+        ("sRGB", [(0.64, 0.33), (0.30, 0.60), (0.15, 0.06)]),
+        ("P3", [(0.68, 0.32), (0.265, 0.69), (0.15, 0.06)]),
+    ],
+)
 def test_reference_monitor_chromaticities(name, xy):
     C = DisplayProfile.load(name).primaries_XYZ()
     got = C[:, :2] / C.sum(1, keepdims=True)
@@ -61,7 +72,9 @@ def test_save_load_round_trip(tmp_path):
     p = DisplayProfile.load("six-primary")
     q = DisplayProfile.load(p.save(tmp_path / "p.json"))
     assert np.allclose(q.primaries, p.primaries) and np.allclose(q.black, p.black)
-    assert q.wiring == p.wiring and q.tone.gamma == p.tone.gamma and q.channel_names == p.channel_names
+    assert (
+        q.wiring == p.wiring and q.tone.gamma == p.tone.gamma and q.channel_names == p.channel_names
+    )
 
 
 def _write(tmp_path, doc):
@@ -70,18 +83,33 @@ def _write(tmp_path, doc):
     return path
 
 
-@pytest.mark.parametrize("edit,message", [
-    (lambda d: d["primaries"][0]["spd"][10].__setitem__(1, -1.0), "non-negative"),
-    (lambda d: d["black"][5].pop(), "expected \\[\\[wavelength, value\\]"),
-    (lambda d: d.__setitem__("black", [[380, 0, 0], [385, 0, 0]]), "got shape \\(2, 3\\)"),
-    (lambda d: d.__setitem__("tone", {"kind": "gamma", "gamma": [2.2, 2.2]}), "tone response has 2"),
-    (lambda d: d.__setitem__("tone", {"kind": "lut", "drive": [0, 0.5, 1],
-                                      "linear": [[0, 0.6, 1], [0, 0.4, 1], [0, 0.7, 0.6]]}), "not monotonic"),
-    (lambda d: d.__setitem__("wiring", {"kind": "6-channel"}), "needs 6 primaries"),
-    (lambda d: d.__setitem__("white_XYZ", [50, 100, 50]), "disagrees"),
-    (lambda d: d.__setitem__("format", "other"), "not a display profile"),
-    (lambda d: d.pop("primaries"), "missing"),
-])
+@pytest.mark.parametrize(
+    "edit,message",
+    [
+        (lambda d: d["primaries"][0]["spd"][10].__setitem__(1, -1.0), "non-negative"),
+        (lambda d: d["black"][5].pop(), "expected \\[\\[wavelength, value\\]"),
+        (lambda d: d.__setitem__("black", [[380, 0, 0], [385, 0, 0]]), "got shape \\(2, 3\\)"),
+        (
+            lambda d: d.__setitem__("tone", {"kind": "gamma", "gamma": [2.2, 2.2]}),
+            "tone response has 2",
+        ),
+        (
+            lambda d: d.__setitem__(
+                "tone",
+                {
+                    "kind": "lut",
+                    "drive": [0, 0.5, 1],
+                    "linear": [[0, 0.6, 1], [0, 0.4, 1], [0, 0.7, 0.6]],
+                },
+            ),
+            "not monotonic",
+        ),
+        (lambda d: d.__setitem__("wiring", {"kind": "6-channel"}), "needs 6 primaries"),
+        (lambda d: d.__setitem__("white_XYZ", [50, 100, 50]), "disagrees"),
+        (lambda d: d.__setitem__("format", "other"), "not a display profile"),
+        (lambda d: d.pop("primaries"), "missing"),
+    ],
+)
 def test_validation_errors(tmp_path, edit, message):
     doc = to_json(DisplayProfile.load("sRGB"))
     edit(doc)
@@ -95,8 +123,11 @@ def test_wrong_lengths_and_degenerate_primaries():
     with pytest.raises(SpectralError, match="fewer than 3"):
         _profile(primaries=np.stack([_gauss(540)] * 3))
     with pytest.raises(SpectralError, match="dual-rgb map"):
-        _profile(primaries=np.stack([_gauss(c) for c in (440, 470, 510, 545, 590, 635)]),
-                 tone=ToneResponse.gamma_all(2.2, 6), wiring={"kind": "dual-rgb", "map": [[0, 1, 2], [2, 3, 4]]})
+        _profile(
+            primaries=np.stack([_gauss(c) for c in (440, 470, 510, 545, 590, 635)]),
+            tone=ToneResponse.gamma_all(2.2, 6),
+            wiring={"kind": "dual-rgb", "map": [[0, 1, 2], [2, 3, 4]]},
+        )
 
 
 def test_unknown_name_lists_bundled():
@@ -113,8 +144,10 @@ def test_tone_round_trip_and_lut_inverse():
 
 # ------------------------------------------------------------------ from_measurements
 def _synthetic_measurements(rng, noise=0.0, white=True):
-    true = _profile(primaries=np.stack([_gauss(c) for c in (450, 540, 610)]) * [[2.0], [3.0], [1.5]],
-                    black=0.01 * np.ones(WAVELENGTHS.size))
+    true = _profile(
+        primaries=np.stack([_gauss(c) for c in (450, 540, 610)]) * [[2.0], [3.0], [1.5]],
+        black=0.01 * np.ones(WAVELENGTHS.size),
+    )
     gammas = (1.8, 2.2, 2.6)
     drives = np.linspace(0, 1, 9)
     rows = {"wavelengths": WAVELENGTHS, "channel": [], "drive": [], "spectra": []}
