@@ -86,8 +86,10 @@ def bench_part(path: Path, width: int, height: int, repeat: int, threads: int | 
         n_shadow_rays=stats["n_shadow_rays"], threads=stats["threads"],
         primary_rays_ms=stats["primary_rays_ms"], frames_angles_ms=stats["frames_angles_ms"],
         shadow_rays_ms=stats["shadow_rays_ms"],
-        primary_mrays_s=n_rays / stats["primary_rays_ms"] / 1e3,
-        shadow_mrays_s=stats["n_shadow_rays"] / max(stats["shadow_rays_ms"], 1e-9) / 1e3,
+        # stage times are summed over worker threads: these are rates per thread
+        primary_mrays_s_thread=n_rays / stats["primary_rays_ms"] / 1e3,
+        shadow_mrays_s_thread=stats["n_shadow_rays"] / max(stats["shadow_rays_ms"], 1e-9) / 1e3,
+        bare_mrays_s=n_rays / min(bare_ms) / 1e3,
         bare_run_1thread_ms=min(bare_ms), gbuffer_ms=full, ratio=full / min(bare_ms),
         bare_cpu_ms=min(bare_cpu), gbuffer_cpu_ms=min(full_cpu),
         cpu_ratio=min(full_cpu) / min(bare_cpu),
@@ -97,17 +99,18 @@ def bench_part(path: Path, width: int, height: int, repeat: int, threads: int | 
 
 ROWS = [("triangles", "{:,}"), ("deflection_mm", "{:.4f}"), ("load_ms", "{:.0f}"),
         ("tessellate_ms", "{:.0f}"), ("bvh_build_ms", "{:.1f}"), ("hit_fraction", "{:.2f}"),
-        ("primary_rays_ms", "{:.1f}"), ("primary_mrays_s", "{:.1f}"), ("n_shadow_rays", "{:,}"),
-        ("shadow_rays_ms", "{:.1f}"), ("shadow_mrays_s", "{:.1f}"), ("frames_angles_ms", "{:.1f}"),
+        ("primary_rays_ms", "{:.1f}"), ("primary_mrays_s_thread", "{:.1f}"),
+        ("bare_mrays_s", "{:.1f}"), ("n_shadow_rays", "{:,}"), ("shadow_rays_ms", "{:.1f}"),
+        ("shadow_mrays_s_thread", "{:.1f}"), ("frames_angles_ms", "{:.1f}"),
         ("gbuffer_ms", "{:.1f}"), ("bare_run_1thread_ms", "{:.1f}"), ("ratio", "{:.2f}"),
         ("gbuffer_cpu_ms", "{:.1f}"), ("bare_cpu_ms", "{:.1f}"), ("cpu_ratio", "{:.2f}")]
 
 
 def table(results: dict) -> str:
     names = list(results)
-    lines = [f"{'':22}" + "".join(f"{n:>14}" for n in names)]
+    lines = [f"{'':24}" + "".join(f"{n:>12}" for n in names)]
     for key, fmt in ROWS:
-        lines.append(f"{key:22}" + "".join(f"{fmt.format(results[n][key]):>14}" for n in names))
+        lines.append(f"{key:24}" + "".join(f"{fmt.format(results[n][key]):>12}" for n in names))
     return "\n".join(lines)
 
 

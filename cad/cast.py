@@ -29,23 +29,26 @@ SHADOW_TFAR_MARGIN = np.float32(1.0 - 1e-5)
 #: Layout of the tracer's per-corner attribute table: position, normal, tangent, uv.
 _P, _N, _T, _UV = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 11)
 PER_LIGHT = ("theta_i", "phi_i", "visibility", "light_scale")
-#: Output order of kernels.frame_block.
-_KERNEL_OUT = ("position", "geometric_normal", "shading_normal", "tangent", "bitangent", "uv",
-               "theta_o", "phi_o", "theta_i", "phi_i", "light_scale", "visibility")
+#: Output order of kernels.fill_block.
+_KERNEL_OUT = ("hit", "depth", "part_id", "face_id", "position", "geometric_normal",
+               "shading_normal", "tangent", "bitangent", "uv", "theta_o", "phi_o",
+               "theta_i", "phi_i", "light_scale", "visibility")
 
 
 def empty_gbuffer(H: int, W: int, L: int) -> dict:
-    """G-buffer arrays; depth and ids are written in full by every block, the rest zeroed."""
-    f32 = np.float32
+    """G-buffer arrays: hit, depth and ids uninitialised (every block writes all its pixels),
+    the rest zeroed and written at hits only (np.zeros maps fresh zero pages lazily, so
+    pages holding only missed pixels are never touched)."""
+    f32, new = np.float32, np.zeros  # new: the lazily zeroed fields
     return dict(
         hit=np.empty((H, W), bool), depth=np.empty((H, W), f32),
         part_id=np.empty((H, W), np.int32), face_id=np.empty((H, W), np.int32),
-        position=np.zeros((H, W, 3), f32), geometric_normal=np.zeros((H, W, 3), f32),
-        shading_normal=np.zeros((H, W, 3), f32), tangent=np.zeros((H, W, 3), f32),
-        bitangent=np.zeros((H, W, 3), f32), uv=np.zeros((H, W, 2), f32),
-        theta_o=np.zeros((H, W), f32), phi_o=np.zeros((H, W), f32),
-        theta_i=np.zeros((L, H, W), f32), phi_i=np.zeros((L, H, W), f32),
-        visibility=np.zeros((L, H, W), f32), light_scale=np.zeros((L, H, W), f32),
+        position=new((H, W, 3), f32), geometric_normal=new((H, W, 3), f32),
+        shading_normal=new((H, W, 3), f32), tangent=new((H, W, 3), f32),
+        bitangent=new((H, W, 3), f32), uv=new((H, W, 2), f32),
+        theta_o=new((H, W), f32), phi_o=new((H, W), f32),
+        theta_i=new((L, H, W), f32), phi_i=new((L, H, W), f32),
+        visibility=new((L, H, W), f32), light_scale=new((L, H, W), f32),
     )
 
 
@@ -54,7 +57,7 @@ class BlockCaster:
 
     def __init__(self, tracer, camera, lights, *, shadows: bool = True, compiled: bool = True):
         self.tr, self.cam, self.lights, self.shadows = tracer, camera, tuple(lights), shadows
-        self.compiled = compiled and kernels.frame_block is not None
+        self.compiled = compiled and kernels.fill_block is not None
         if self.compiled:
             self.light_table = kernels.light_table(self.lights, tracer.origin, tracer.scale)
         if self.compiled and not camera.orthographic:  # pixel offsets for kernels.pinhole_rays
@@ -75,8 +78,8 @@ class BlockCaster:
         rows = max(1, BLOCK_RAYS // self.W)
         blocks = [(r, min(r + rows, self.H)) for r in range(0, self.H, rows)]
         if self.tr.scene is None:  # an empty mesh: every pixel is a miss
-            for r0, r1 in blocks:
-                self._write_misses(slice(r0 * self.W, r1 * self.W))
+            for k, v in self.out.items():
+                v[...] = {"depth": np.inf, "part_id": -1, "face_id": -1}.get(k, 0)
             return
         for _ in pool.map(self._block, blocks):  # re-raises worker exceptions here
             pass
@@ -99,17 +102,18 @@ class BlockCaster:
         r0, r1 = rows
         base, sl, f, tr = r0 * self.W, slice(r0 * self.W, r1 * self.W), self.flat, self.tr
         res = tr.scene.run(*self._rays(r0, r1), output=1)
-        prim = res["primID"]
-        local = np.flatnonzero(prim >= 0)
-        tri, idx = prim[local], local + base
-        self._write_misses(sl)
-        f["hit"][idx] = True
-        f["depth"][idx] = res["tfar"][local] * np.float32(tr.scale)
-        f["part_id"][idx], f["face_id"][idx] = tr.part_ids[tri], tr.face_ids[tri]
         t1 = time.perf_counter()
-        u, v = res["u"][local], res["v"][local]
-        frames = self._frames_compiled if self.compiled else self._frames_numpy
-        jobs = frames(idx, tri, u, v)
+        if self.compiled:
+            jobs = self._frames_compiled(base, res)
+        else:
+            prim = res["primID"]
+            local = np.flatnonzero(prim >= 0)
+            tri, idx = prim[local], local + base
+            self._write_misses(sl)
+            f["hit"][idx] = True
+            f["depth"][idx] = res["tfar"][local] * np.float32(tr.scale)
+            f["part_id"][idx], f["face_id"][idx] = tr.part_ids[tri], tr.face_ids[tri]
+            jobs = self._frames_numpy(idx, tri, res["u"][local], res["v"][local])
         t2 = time.perf_counter()
         n_shadow = sum(self._shadow(*job) for job in jobs)
         t3 = time.perf_counter()
@@ -126,23 +130,24 @@ class BlockCaster:
         return len(idx)
 
     # -- frames and angles: compiled kernel ---------------------------------------------
-    def _frames_compiled(self, idx, tri, u, v) -> list:
-        n_lights, m, tr = len(self.lights), len(idx), self.tr
+    def _frames_compiled(self, base: int, res: dict) -> list:
+        n_lights, m, tr = len(self.lights), len(res["primID"]), self.tr
         sh = (np.empty((n_lights, m, 3), np.float32), np.empty((n_lights, m, 3), np.float32),
               np.empty((n_lights, m), np.float32), np.empty((n_lights, m), np.int64),
               np.zeros(n_lights, np.int64))
         out = tuple(self.flat[k] for k in _KERNEL_OUT)
-        kernels.frame_block(idx, tri, u, v, tr.corners, tr.tri_normals, self.eye, self.view_dir,
-                            bool(self.cam.orthographic), float(tr.scale), tr.origin, out,
-                            self.light_table, bool(self.shadows), float(SHADOW_OFFSET),
-                            float(SHADOW_TFAR_MARGIN), sh)
+        kernels.fill_block(base, res["primID"], res["u"], res["v"], res["tfar"], tr.part_ids,
+                           tr.face_ids, tr.corners, tr.tri_normals, self.eye, self.view_dir,
+                           bool(self.cam.orthographic), float(tr.scale), tr.origin, out,
+                           self.light_table, bool(self.shadows), float(SHADOW_OFFSET),
+                           float(SHADOW_TFAR_MARGIN), sh)
         jobs = []
         for k, light in enumerate(self.lights):
             count = int(sh[4][k])
             parallel = isinstance(light, DirectionalLight)  # one direction, no distance
             dirs = sh[1][k, :1] if parallel else sh[1][k, :count]
             tfar = None if parallel else sh[2][k, :count]
-            jobs.append((k, idx[sh[3][k, :count]], sh[0][k, :count], dirs, tfar))
+            jobs.append((k, sh[3][k, :count], sh[0][k, :count], dirs, tfar))
         return jobs
 
     # -- frames and angles: numpy reference -----------------------------------------------

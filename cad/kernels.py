@@ -82,7 +82,7 @@ def _frame(c, u, v, ng, view):
     return ng, n, t, b
 
 
-def _light(k, p, ng, n, t, b, j, i, lights, shadows, offset, margin, scale, out, sh):
+def _light(k, p, ng, n, t, b, i, lights, shadows, offset, margin, scale, out, sh):
     """Angles, intensity, horizon visibility and (if lit) the shadow ray of light k."""
     th_i, ph_i, lscale, vis = out
     sh_org, sh_dir, sh_tfar, sh_sel, sh_count = sh
@@ -105,27 +105,35 @@ def _light(k, p, ng, n, t, b, j, i, lights, shadows, offset, margin, scale, out,
         for q in range(3):
             sh_org[k, m, q] = p[q] + side * ng[q]
             sh_dir[k, m, q] = w[q]
-        sh_tfar[k, m], sh_sel[k, m] = tfar, j
+        sh_tfar[k, m], sh_sel[k, m] = tfar, i
         sh_count[k] = m + 1
 
 
-def _frame_block(idx, prim, bary_u, bary_v, corners, tri_n, eye, view_dir, ortho, scale, origin,
-                 out, lights, shadows, offset, margin, sh):
-    """Fill the outputs of the hits of one block: hit j is pixel ``idx[j]`` (flat index),
-    triangle ``prim[j]``, barycentrics ``bary_u[j], bary_v[j]``.
+def _fill_block(base, prim, bary_u, bary_v, tfar, part_ids, face_ids, corners, tri_n, eye,
+                view_dir, ortho, scale, origin, out, lights, shadows, offset, margin, sh):
+    """Write every G-buffer value of the pixels ``base + j`` from Embree's hit record j.
 
-    ``out`` = (pos, ng, n, t, b, uv, theta_o, phi_o, theta_i, phi_i, light_scale,
-    visibility), flat (n_pixels, ...) / (L, n_pixels); ``lights`` (L, 5) rows of
-    (kind, x, y, z, intensity) in the unit frame; ``sh`` = per-light shadow-ray buffers
-    (origins (L, m, 3), dirs (L, m, 3), tfar (L, m), hit index in the block (L, m), count (L,)).
+    hit, depth and ids are written for every pixel (they come uninitialised); the other
+    outputs only for hits: they come zeroed, and untouched zero pages cost nothing.
+    ``out`` = (hit, depth, part_id, face_id, pos, ng, n, t, b, uv, theta_o, phi_o, theta_i,
+    phi_i, light_scale, visibility), flat (n_pixels, ...) / (L, n_pixels); ``lights``
+    (L, 5) rows of (kind, x, y, z, intensity) in the unit frame; ``sh`` = per-light
+    shadow-ray buffers (origins (L, m, 3), dirs (L, m, 3), tfar (L, m), pixel (L, m),
+    count (L,)).
     """
-    pos, ng_o, n_o, t_o, b_o, uv_o, th_o, ph_o, th_i, ph_i, lscale, vis = out
+    hit, depth, part, face, pos, ng_o, n_o, t_o, b_o, uv_o, th_o, ph_o, th_i, ph_i, lscale, vis \
+        = out
     for k in range(lights.shape[0]):
         sh[4][k] = 0
     view = (float(view_dir[0]), float(view_dir[1]), float(view_dir[2]))
-    for j in range(idx.shape[0]):
-        i = idx[j]
+    for j in range(prim.shape[0]):
+        i = base + j
         tri = prim[j]
+        if tri < 0:
+            hit[i], depth[i], part[i], face[i] = False, np.inf, -1, -1
+            continue
+        hit[i], depth[i] = True, tfar[j] * scale
+        part[i], face[i] = part_ids[tri], face_ids[tri]
         c = corners[tri]
         u, v = bary_u[j], bary_v[j]
         p = _lerp3(c, 0, u, v)
@@ -140,7 +148,7 @@ def _frame_block(idx, prim, bary_u, bary_v, corners, tri_n, eye, view_dir, ortho
         uv_o[i, 1] = (1.0 - u - v) * c[0, 10] + u * c[1, 10] + v * c[2, 10]
         th_o[i], ph_o[i], _ = _angles(view, n, t, b)
         for k in range(lights.shape[0]):
-            _light(k, p, ng, n, t, b, j, i, lights, shadows, offset, margin, scale,
+            _light(k, p, ng, n, t, b, i, lights, shadows, offset, margin, scale,
                    (th_i, ph_i, lscale, vis), sh)
 
 
@@ -160,14 +168,14 @@ if numba is not None:
     _jit = numba.njit(nogil=True, cache=True, inline="always", error_model="numpy")
     _dot, _scaled, _unit_or, _lerp3 = (_jit(f) for f in (_dot, _scaled, _unit_or, _lerp3))
     _angles, _frame, _light = _jit(_angles), _jit(_frame), _jit(_light)
-    frame_block = numba.njit(nogil=True, cache=True, error_model="numpy")(_frame_block)
+    fill_block = numba.njit(nogil=True, cache=True, error_model="numpy")(_fill_block)
     pinhole_rays = numba.njit(nogil=True, cache=True)(_pinhole_rays)
 else:  # pragma: no cover
-    frame_block = pinhole_rays = None
+    fill_block = pinhole_rays = None
 
 
 def light_table(lights, origin, scale) -> np.ndarray:
-    """(L, 5) float64 rows (kind, x, y, z, intensity) for :func:`frame_block`.
+    """(L, 5) float64 rows (kind, x, y, z, intensity) for :func:`fill_block`.
 
     Directional lights store the unit direction towards the light; point lights their
     position in the tracer's unit frame ``(x - origin) / scale``.
