@@ -171,7 +171,8 @@ def _parts_from(raws: list[RawShape], path: Path) -> tuple[list[Part], list[str]
         raise CADLoadError(path, _no_geometry_reason(raws, empty))
     if empty:
         notes.append(f"skipped {len(empty)} empty shell(s) with no faces: {', '.join(empty)}")
-    _check_geometric(path, [p for _, p in named])
+    named, more = _keep_geometric(path, named)
+    notes.extend(more)
     parts = []
     for name, (_, part) in zip(_unique_names([n for n, _ in named]), named, strict=True):
         part.name = name
@@ -248,13 +249,25 @@ def _no_geometry_reason(raws: list[RawShape], empty: list[str]) -> str:
     return "no geometry: the file's shapes have no faces (wires or points only?)"
 
 
-def _check_geometric(path: Path, parts: list[Part]) -> None:
-    """Reject tessellated-only models: faces carrying triangles but no surface to evaluate."""
-    for part in parts:
-        faces = subshapes(part.shape, TopAbs_FACE)
-        if faces and not any(BRep_Tool.IsGeometric_s(f) for f in faces):
-            raise CADLoadError(path, f"tessellated-only: part {part.name!r} has triangles but no "
-                                     f"B-rep surfaces the kernel can evaluate (export as B-rep)")
+def _keep_geometric(path: Path, named: list) -> tuple[list, list[str]]:
+    """Drop tessellated-only pieces (faces with triangles but no surface to evaluate normals,
+    uv and tangents on); raise when nothing else is left."""
+    kept, dropped, partial = [], [], 0
+    for item in named:
+        flags = [BRep_Tool.IsGeometric_s(f) for f in subshapes(item[1].shape, TopAbs_FACE)]
+        if any(flags):
+            kept.append(item)
+            partial += flags.count(False)
+        else:
+            dropped.append(item[1].name)
+    if not kept:
+        raise CADLoadError(path, f"tessellated-only: {', '.join(dropped)} carries triangles but no "
+                                 f"B-rep surfaces the kernel can evaluate (export as B-rep)")
+    notes = [f"left out {len(dropped)} tessellated-only piece(s) without B-rep surfaces: "
+             f"{', '.join(dropped)}"] if dropped else []
+    if partial:
+        notes.append(f"left out {partial} tessellated-only face(s) without a B-rep surface")
+    return kept, notes
 
 
 def _unique_names(paths: list[tuple[str, ...]]) -> list[str]:

@@ -196,8 +196,8 @@ def tessellate_part(part: Part, part_index: int, face_offset: int, deflection: f
     for k, face in enumerate(subshapes(part.shape, TopAbs_FACE)):
         loc = TopLoc_Location()
         tri = BRep_Tool.Triangulation_s(face, loc)
-        if tri is None or tri.NbTriangles() == 0:
-            continue  # BRepMesh failed on this face: it stays a hole rather than the part failing
+        if tri is None or tri.NbTriangles() == 0 or not BRep_Tool.IsGeometric_s(face):
+            continue  # BRepMesh failed, or no surface: a hole rather than the part failing
         faces.append(_face_nodes(face, tri, loc))
         ids.append(face_offset + k)
     if not faces:
