@@ -69,12 +69,19 @@ def angles_to_half_diff(theta_i, phi_i, theta_o, phi_o) -> tuple[np.ndarray, ...
     θh ∈ [0, π/2], θd ∈ [0, π/2], φh and φd ∈ [0, 2π).
     """
     wi = angles_to_direction(theta_i, phi_i)
-    wo = angles_to_direction(theta_o, phi_o)
-    h = wi + wo
-    theta_h, phi_h = direction_to_angles(h)
-    d = _rotate_y(_rotate_z(wi, -phi_h), -theta_h)
-    theta_d, phi_d = direction_to_angles(d)
-    return theta_h, phi_h, theta_d, phi_d
+    h = wi + angles_to_direction(theta_o, phi_o)
+    rho = np.hypot(h[..., 0], h[..., 1])
+    norm = np.hypot(rho, h[..., 2])
+    theta_h, phi_h = np.arctan2(rho, h[..., 2]), np.arctan2(h[..., 1], h[..., 0])
+    # the rotations' sines and cosines come from h itself: no further trigonometry
+    safe = np.where(rho > 0, rho, 1.0)
+    cp, sp = np.where(rho > 0, h[..., 0] / safe, 1.0), np.where(rho > 0, h[..., 1] / safe, 0.0)
+    ct, st = h[..., 2] / norm, rho / norm
+    x = cp * wi[..., 0] + sp * wi[..., 1]
+    y = cp * wi[..., 1] - sp * wi[..., 0]
+    dx, dz = ct * x - st * wi[..., 2], st * x + ct * wi[..., 2]
+    theta_d = np.arctan2(np.hypot(dx, y), dz)
+    return theta_h, wrap_phi(phi_h), theta_d, wrap_phi(np.arctan2(y, dx))
 
 
 def half_diff_to_angles(theta_h, phi_h, theta_d, phi_d) -> tuple[np.ndarray, ...]:

@@ -30,13 +30,17 @@ HALF_PI = 0.5 * np.pi
 #: hd grid resolution: nodes along sqrt(θh/(π/2)), θd and φd (isotropic) ...
 ISO_SHAPE = (46, 46, 46)
 #: ... and along sqrt-θh, φh, θd, φd (full 4D tables)
-FULL_SHAPE = (24, 36, 19, 36)
+FULL_SHAPE = (20, 24, 16, 24)
 #: samples this close to θh = 0 or θd = 0 have an undefined azimuth: replicated over it
 POLE_EPS = 1e-6
 #: full 4D resampling: neighbours, and extra weight of θh distances (keeps peaks)
 IDW_NEIGHBOURS = 8
 THETA_H_WEIGHT = 3.0
 IDW_CHUNK = 1 << 15
+#: approximate neighbour search (relative distance slack): 3x faster, weights barely change
+IDW_EPS = 0.3
+#: isotropic tables with more samples (with symmetry copies) than this use IDW
+DELAUNAY_MAX = 6000
 
 
 class HalfDiff(Multilinear):
@@ -50,8 +54,7 @@ class HalfDiff(Multilinear):
         f = table / np.cos(ti)[..., None]
         points = _hd_points(ti, pi, to, po, self.iso)
         axes_nodes = _hd_axes(ISO_SHAPE if self.iso else FULL_SHAPE, self.iso)
-        resample = _resample if self.iso else _resample_idw
-        hd_table = resample(points, f.reshape(-1, self.n_bands), axes_nodes, self.iso)
+        hd_table = _resample(points, f.reshape(-1, self.n_bands), axes_nodes, self.iso)
         self.flat = np.ascontiguousarray(hd_table.reshape(-1, self.n_bands)).astype(table.dtype)
         shape = hd_table.shape[:-1]
         self.strides = [int(np.prod(shape[k + 1:])) for k in range(len(shape))]
@@ -105,14 +108,26 @@ def _with_ghosts(points: np.ndarray, values: np.ndarray, axes_nodes):
 
 
 def _embed_iso(points: np.ndarray) -> np.ndarray:
-    """(uh, θd, φd) -> (uh, θd cos φd, θd sin φd): θd = 0 is one point whatever φd."""
+    """(uh, θd, φd) -> (w·uh, θd cos φd, θd sin φd): θd = 0 is one point whatever φd;
+    w = THETA_H_WEIGHT for the distance-weighted resampling (1 changes nothing for Delaunay)."""
     uh, td, pd = points.T
-    return np.column_stack([uh, td * np.cos(pd), td * np.sin(pd)])
+    return np.column_stack([THETA_H_WEIGHT * uh, td * np.cos(pd), td * np.sin(pd)])
 
 
 def _resample(points, values, axes_nodes, iso: bool) -> np.ndarray:
-    """Linear (Delaunay) interpolation of the samples at the hd grid nodes, nearest outside."""
+    """hd grid table (axes shape + (N,)) from the samples: Delaunay for small isotropic
+    tables (coarse grids, where peaks need it; qhull is slow on large regular grids),
+    inverse-distance weighting otherwise."""
+    if not iso:
+        return _resample_idw(_embed(points), values, axes_nodes, _embed)
     points, values = _with_ghosts(points, values.astype(float), axes_nodes)
+    if points.shape[0] > DELAUNAY_MAX:
+        return _resample_idw(_embed_iso(points), values, axes_nodes, _embed_iso)
+    return _resample_delaunay(points, values, axes_nodes)
+
+
+def _resample_delaunay(points, values, axes_nodes) -> np.ndarray:
+    """Linear (Delaunay) interpolation of isotropic samples at the hd nodes, nearest outside."""
     points, unique = np.unique(np.round(_embed_iso(points), 9), axis=0, return_index=True)
     values = values[unique]
     mesh = np.meshgrid(*axes_nodes, indexing="ij")
@@ -131,18 +146,20 @@ def _embed(points: np.ndarray) -> np.ndarray:
     return np.column_stack([r * np.cos(ph), r * np.sin(ph), td * np.cos(pd), td * np.sin(pd)])
 
 
-def _resample_idw(points, values, axes_nodes, iso: bool) -> np.ndarray:
-    """Inverse-distance weighting of the nearest samples at the hd grid nodes (full 4D)."""
+def _resample_idw(embedded, values, axes_nodes, embed) -> np.ndarray:
+    """Inverse-distance weighting of the nearest samples (embedded coordinates) at the hd
+    grid nodes (embedded by ``embed``)."""
     from scipy.sparse import csr_matrix
     from scipy.spatial import cKDTree
 
-    tree = cKDTree(_embed(points))
+    tree = cKDTree(embedded)
+    points = embedded
     mesh = np.meshgrid(*axes_nodes, indexing="ij")
-    query = _embed(np.column_stack([m.ravel() for m in mesh]))
+    query = embed(np.column_stack([m.ravel() for m in mesh]))
     out = np.empty((query.shape[0], values.shape[1]))
     k = min(IDW_NEIGHBOURS, points.shape[0])
     for start in range(0, query.shape[0], IDW_CHUNK):
-        d, idx = tree.query(query[start:start + IDW_CHUNK], k=k)
+        d, idx = tree.query(query[start:start + IDW_CHUNK], k=k, eps=IDW_EPS)
         d, idx = d.reshape(len(d), -1), idx.reshape(len(idx), -1)
         w = 1.0 / (d * d + 1e-12)
         w /= w.sum(axis=1, keepdims=True)

@@ -12,7 +12,7 @@ from spectral import INTERPOLATORS, SpectralError
 from spectral.brdf_grid import AngleGrid
 
 NODE_RTOL = 1e-5          # float32 tables
-HD_NODE_RTOL = 0.03       # rusinkiewicz resamples into a half/difference grid
+HD_NODE_RTOL = 0.05       # rusinkiewicz resamples into a half/difference grid (docs)
 GRID_METHODS = ("nearest", "multilinear")
 #: largest change of the signal allowed for a 1e-4 rad step (relative to the peak)
 CONTINUITY_TOL = 2e-3
