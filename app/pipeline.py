@@ -83,7 +83,7 @@ class Pipeline:
 
     def set_material(self, material: str, part: str | None = None) -> None:
         """Material of every part, or of one named part. Re-shades, no ray casting."""
-        spectral.load_material(material)  # validate now
+        stages.material(material)  # validate now
         if part is None:
             self._set(material=material, material_map={})
         else:

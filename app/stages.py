@@ -59,9 +59,25 @@ def visible_parts(scene, hidden: tuple[str, ...]) -> list[str] | None:
 
 
 # ---------------------------------------------------------------------- spectral
-@lru_cache(maxsize=32)
+_REGISTERED: dict[str, object] = {}
+
+
+def register_material(name: str, material_obj) -> None:
+    """Make a material object (e.g. ``spectral.AnalyticMaterial``) usable by name in settings."""
+    if not hasattr(material_obj, "evaluate") or not hasattr(material_obj, "H"):
+        raise TypeError("a material needs .evaluate(theta_i, phi_i, theta_o, phi_o) and .H")
+    _REGISTERED[name] = material_obj
+
+
 def material(name: str):
-    """A material by bundled name or file path (cached: tables are loaded once)."""
+    """A material by registered name, bundled name or file path (files are loaded once)."""
+    if name in _REGISTERED:
+        return _REGISTERED[name]
+    return _load_material(name)
+
+
+@lru_cache(maxsize=32)
+def _load_material(name: str):
     return spectral.load_material(name)
 
 
