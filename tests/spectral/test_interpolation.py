@@ -114,14 +114,16 @@ def test_grazing_policy_is_finite_and_fades(brdf, method):
     np.testing.assert_array_equal(below, 0.0)
 
 
-def test_rusinkiewicz_keeps_a_peak_between_nodes():
-    """A narrow specular peak at θi = θo = 30° (between 20° nodes) survives in half/diff."""
-    width = (0.08, 0.08)
-    b = sampled(GRIDS["iso20"], width=width, peak=5.0)
+@pytest.mark.parametrize("grid, width", [("iso20", (0.08, 0.08)), ("full20", (0.06, 0.2))])
+def test_rusinkiewicz_keeps_a_peak_between_nodes(grid, width):
+    """A narrow specular peak at θi = θo = 30°, 50° (between 20° nodes) survives in half/diff,
+    also for an anisotropic lobe and an azimuth between the φ nodes."""
+    b = sampled(GRIDS[grid], width=width, peak=5.0)
     theta = np.radians(np.array([30.0, 50.0]))
-    truth = lobe_model(theta, 0.0, theta, np.pi, width=width, peak=5.0)
-    ml = b.evaluate(theta, 0.0, theta, np.pi, method="multilinear")
-    hd = b.evaluate(theta, 0.0, theta, np.pi, method="rusinkiewicz")
+    phi = np.radians(10.0) if grid == "full20" else 0.0
+    truth = lobe_model(theta, phi, theta, np.pi + phi, width=width, peak=5.0)
+    ml = b.evaluate(theta, phi, theta, np.pi + phi, method="multilinear")
+    hd = b.evaluate(theta, phi, theta, np.pi + phi, method="rusinkiewicz")
     err_ml, err_hd = np.abs(ml - truth).max(), np.abs(hd - truth).max()
     assert err_hd < 0.5 * err_ml
     assert np.all(hd[:, 0] > 0.7 * truth[:, 0])
