@@ -39,14 +39,19 @@ from rig.sim.timing import TimingModel  # noqa: E402
 from rig.simulate import run_simulated  # noqa: E402
 
 SEED_HOURS = 13.0
+PILOT_FRACTION = 0.04       # random cells of the 20° grid measured by the pilot run
+PILOT_NOISE_FLOOR = HDRPolicy().noise_floor
 TARGET_HOURS = SEED_HOURS / 4
 BANDS = tuple(range(16))
 
 
 def pilot(timing: TimingModel, target_snr: float) -> dict:
     """Coarse simulated run: HDR profile per band and the cost model's accuracy."""
-    hdr = dataclasses.replace(HDRPolicy(), target_snr=target_snr)
-    plan = order_plan(build_plan(make_grid(45.0), BANDS, hdr=hdr), timing)
+    hdr = dataclasses.replace(HDRPolicy(), target_snr=target_snr,
+                              noise_floor=PILOT_NOISE_FLOOR if target_snr else 0.0)
+    grid = make_grid(20.0)
+    cells = np.random.default_rng(0).random(grid.shape) < PILOT_FRACTION
+    plan = order_plan(build_plan(grid, BANDS, hdr=hdr, cell_mask=cells), timing)
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
         r = run_simulated(plan, d, sample="red-satin", seed=5)
@@ -84,7 +89,7 @@ def table(timing: TimingModel, seed_hdr: dict, snr_hdr: dict, angles) -> list:
     full = build_plan(grid, BANDS, reciprocal=False)
     rows = [("naive: all cells, grid order, dark per frame, HDR to 25% FS", full.n_poses,
              estimate_duration(full, timing, naive_steps(full), dark_per_frame=True, **seed)),
-            ("+ HDR stops at ROI-mean SNR 300", full.n_poses,
+            ("+ HDR stops at ROI SNR 300 or noise < 5e-4 of white", full.n_poses,
              estimate_duration(full, timing, naive_steps(full), dark_per_frame=True, **hdr)),
             ("+ darks cached per exposure and white epoch", full.n_poses,
              estimate_duration(full, timing, naive_steps(full), **hdr))]
@@ -175,7 +180,8 @@ def main() -> int:
     profiles = {}
     for snr in (0.0, 300.0):
         prof = profiles[snr] = pilot(timing, snr)
-        print(f"pilot (red satin, 45° 4-D, {prof['poses']} poses x 16 bands, target SNR {snr:g}):"
+        print(f"pilot (red satin, {PILOT_FRACTION:.0%} of the 20° cells: {prof['poses']} poses x 16"
+              f" bands; {'seed HDR' if not snr else 'SNR/noise-floor HDR'}):"
               f" simulated {prof['sim_s'] / 3600:.3f} h, estimate {prof['estimate_s'] / 3600:.3f} h"
               f" (ratio {prof['sim_s'] / prof['estimate_s']:.3f}), wall {prof['wall_s']:.1f} s")
         print("  frames/band", [round(v, 2) for v in prof["frames"].values()])

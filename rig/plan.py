@@ -51,6 +51,11 @@ class HDRPolicy:
         A frame whose ROI-mean signal-to-noise ratio reaches this also ends the lengthening
         (the ROI mean is the BRDF sample: averaging the ROI buys SNR that a single pixel
         would need a long exposure for). 0 disables.
+    noise_floor : float
+        A sample frame whose ROI-mean noise (DN/s) is below this fraction of the band's
+        white-reference rate also ends it: colour depends on noise relative to the white,
+        and 5e-4 (2 LSB of 12 bits at white level) gives ΔE00 well under 0.1 in the
+        Wiener sanity check (NOTES.md). 0 disables.
     max_frames : int
         Bound on frames per band (a fault, not a loop, if the scene never settles).
     expected_frames : float
@@ -63,6 +68,7 @@ class HDRPolicy:
     factor: float = 4.0
     low_fraction: float = 0.25
     target_snr: float = 300.0
+    noise_floor: float = 5e-4
     max_frames: int = 8
     expected_frames: float = 2.0
 

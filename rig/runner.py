@@ -224,7 +224,7 @@ class Runner:
         here = self._positions()
         self._check_position(target, "after the step", here)
         state = {"t": self._now(), "stage": here, "filter": self._filter_slot,
-                 "k": self._k, "epoch": self._epoch}
+                 "k": self._k, "epoch": self._epoch, "white": self._white_rate}
         self.journal.commit_step(index, step.pose, samples, self._new_darks, t_start=t_start,
                                  t_end=state["t"], state=state)
         self._new_darks = []
@@ -274,7 +274,7 @@ class Runner:
                                saturation=self.config.full_scale,
                                low_fraction=self.plan.hdr.low_fraction,
                                max_frames=self.plan.hdr.max_frames, roi=self._roi,
-                               enough=self._snr_enough)
+                               enough=lambda k, f: self._enough(band, step.is_white, k, f))
         darks = np.stack([self._dark(k)[self._roi] for k in bracket.indices])
         frames = np.stack([f[self._roi] for f in bracket.frames])
         exposures = ladder(np.array(bracket.indices), self.plan.hdr.start_s, self.plan.hdr.factor)
@@ -288,17 +288,27 @@ class Runner:
             names = tuple(self.store.put(self.store.frame_name(index, band, k), f)
                           for k, f in zip(bracket.indices, bracket.frames, strict=True))
         rate = res.rate
+        if step.is_white:
+            self._white_rate[str(band)] = float(np.mean(rate))
         return Sample(step=index, band=band, pose=step.pose, signal=float(np.mean(rate)),
                       var=float(np.var(rate) / rate.size), exposures=bracket.indices,
                       n_saturated=int(res.saturated.sum()), timestamp=self._now(), images=names)
 
-    def _snr_enough(self, k: int, roi_frame: np.ndarray) -> bool:
-        target = self.plan.hdr.target_snr
-        if target <= 0:
+    def _enough(self, band: int, white: bool, k: int, roi_frame: np.ndarray) -> bool:
+        """A dim frame is enough when its ROI mean reaches the SNR target, or (samples) when
+        its noise is below ``noise_floor`` of the band's white-reference rate."""
+        hdr, dark = self.plan.hdr, self._dark(k)[self._roi]
+        gain, read = self.config.gain_e_per_dn, self.config.read_noise_dn
+        if hdr.target_snr > 0 and roi_snr(roi_frame, dark, gain=gain,
+                                          read_noise_dn=read) >= hdr.target_snr:
+            return True
+        white_rate = self._white_rate.get(str(band))
+        if white or hdr.noise_floor <= 0 or not white_rate:
             return False
-        snr = roi_snr(roi_frame, self._dark(k)[self._roi], gain=self.config.gain_e_per_dn,
-                      read_noise_dn=self.config.read_noise_dn)
-        return snr >= target
+        t = float(ladder(k, hdr.start_s, hdr.factor))
+        signal = max(float(np.mean(roi_frame - dark)), 0.0)
+        sigma_rate = np.sqrt((signal / gain + 2 * read ** 2) / roi_frame.size) / t
+        return sigma_rate <= hdr.noise_floor * white_rate
 
     def _frame(self, index: int, band: int, k: int, target: np.ndarray) -> np.ndarray:
         cam = self.dev.camera
@@ -336,6 +346,7 @@ class Runner:
                                  if i in self._done)
         self._session_samples, self._t0_wall = 0, time.monotonic()
         self._k, self._epoch, self._filter_slot = {}, 0, 1
+        self._white_rate: dict[str, float] = {}
         self._darks, self._new_darks = {}, []
         r = self.config.roi
         self._roi = (slice(None), slice(None)) if r is None else \
@@ -347,6 +358,7 @@ class Runner:
             return
         log.info("resuming after %d steps (%d orphan files removed)", len(self._done), removed)
         self._k, self._epoch, self._filter_slot = state["k"], state["epoch"], state["filter"]
+        self._white_rate = dict(state.get("white", {}))
         for d in self.journal.darks(self._epoch):
             self._darks[d.k] = np.asarray(self.store.get(d.file, mmap=False))
         self._restore_world(state)

@@ -136,3 +136,19 @@ def test_unordered_plan_is_refused(tmp_path):
 
     with pytest.raises(RigError, match="order it first"):
         Runner(build_plan(make_grid(45.0), BANDS), None, tmp_path)
+
+
+def test_noise_floor_relative_to_white_shortens_dim_samples(tmp_path):
+    import dataclasses
+
+    from rig.journal import Journal
+    from rig.plan import HDRPolicy
+
+    def mean_exposure_index(noise_floor, run_dir):
+        hdr = dataclasses.replace(HDRPolicy(), target_snr=0.0, noise_floor=noise_floor)
+        p = order_plan(build_plan(make_grid(45.0, isotropic=True), (3,), hdr=hdr))
+        assert run_simulated(p, run_dir, sample="lambert:0.02", seed=1).state == "done"
+        with Journal(run_dir) as j:
+            return np.mean([max(s.exposures) for s in j.samples() if s.pose >= 0])
+
+    assert mean_exposure_index(5e-4, tmp_path / "a") < mean_exposure_index(0.0, tmp_path / "b")
