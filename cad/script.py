@@ -1,9 +1,9 @@
 """Running a cadquery script and collecting what it shows (its code runs: callers must opt in).
 
 The script's objects come from ``show_object(obj, name=None, options=None)`` calls (the
-CQ-editor convention) or, failing that, its ``result`` variable. An Assembly goes through a
-temporary STEP export and the XCAF reader, so a script and its committed STEP export load
-into the same part names and colours.
+CQ-editor convention) or, failing that, its ``result`` variable (one object or a list). An
+Assembly goes through a temporary STEP export and the XCAF reader, so a script and its
+committed STEP export load into the same part names and colours.
 """
 
 from __future__ import annotations
@@ -31,7 +31,9 @@ def run_script(path: Path) -> list[RawShape]:
     except Exception as exc:  # the script's own error, whatever it is, is the reason
         raise CADLoadError(path, f"the script raised {type(exc).__name__}: {exc}") from exc
     if not shown and "result" in namespace:
-        shown.append((namespace["result"], None))
+        result = namespace["result"]
+        items = list(result) if isinstance(result, list | tuple) else [result]
+        shown.extend((obj, None) for obj in items)
     if not shown:
         raise CADLoadError(path, "the script showed nothing: set `result` or call show_object()")
     raws: list[RawShape] = []

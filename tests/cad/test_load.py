@@ -221,6 +221,23 @@ def test_script_show_object_names_parts(tmp_path):
     assert scene.part_names == ("cube", "ball")
 
 
+def test_script_result_may_be_a_list(tmp_path):
+    path = tmp_path / "list.py"
+    path.write_text("import cadquery as cq\n"
+                    "result = [cq.Workplane().box(1, 1, 1), cq.Solid.makeSphere(1.0)]\n")
+    assert cad.load(path, allow_scripts=True).part_names == ("object_0", "object_1")
+
+
+def test_script_showing_nothing_or_a_non_shape(tmp_path):
+    path = tmp_path / "nothing.py"
+    path.write_text("x = 1\n")
+    with pytest.raises(CADLoadError, match="showed nothing"):
+        cad.load(path, allow_scripts=True)
+    path.write_text("result = 42\n")
+    with pytest.raises(CADLoadError, match="int, expected a cadquery"):
+        cad.load(path, allow_scripts=True)
+
+
 def test_script_error_is_a_load_error(tmp_path):
     path = tmp_path / "bad.py"
     path.write_text("1 / 0\n")
