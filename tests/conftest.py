@@ -24,3 +24,23 @@ def shared_data() -> Path:
     if not SHARED_DATA.is_dir():
         pytest.skip("../shared/data not present")
     return SHARED_DATA
+
+
+#: image size of pipeline and CLI tests: small, so the suite stays fast on 2 cores
+SMALL = (96, 72)
+
+
+@pytest.fixture(scope="module")
+def demo_path():
+    """The bundled demo part (STEP)."""
+    from app.commands.demo import demo_part
+
+    return str(demo_part())
+
+
+@pytest.fixture
+def pipeline(demo_path):
+    """A fresh pipeline on the demo part: red satin under D65 at :data:`SMALL`."""
+    from app.pipeline import Pipeline
+
+    return Pipeline.from_file(demo_path, size=SMALL, material="red-satin", illuminant="D65")

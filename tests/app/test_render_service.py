@@ -7,7 +7,7 @@ import pytest
 from app.pipeline import Pipeline
 from app.render_service import RenderService
 from app.settings import RenderSettings
-from tests.app.conftest import SMALL
+from tests.conftest import SMALL
 
 
 @pytest.fixture
