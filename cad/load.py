@@ -17,6 +17,7 @@ from OCP.BRep import BRep_Builder, BRep_Tool
 from OCP.BRepBuilderAPI import BRepBuilderAPI_Sewing
 from OCP.BRepTools import BRepTools
 from OCP.TopAbs import TopAbs_FACE, TopAbs_SHELL, TopAbs_SOLID
+from OCP.TopExp import TopExp
 from OCP.TopoDS import TopoDS_Shape
 from OCP.TopTools import TopTools_IndexedMapOfShape
 
@@ -211,8 +212,7 @@ def _face_color(raw: RawShape, piece: TopoDS_Shape):
     if not raw.sub_labels:
         return None
     faces = TopTools_IndexedMapOfShape()
-    for f in subshapes(piece, TopAbs_FACE):
-        faces.Add(f)
+    TopExp.MapShapes_s(piece, TopAbs_FACE, faces)
     votes = Counter(c for s, _, c in raw.sub_labels if c is not None and faces.Contains(s))
     return votes.most_common(1)[0][0] if votes else None
 
@@ -227,18 +227,16 @@ def _sew_loose(loose: list[tuple[RawShape, TopoDS_Shape]]) -> list[tuple[tuple[s
     sewing.Perform()
     sewn = sewing.SewedShape()
     shells = subshapes(sewn, TopAbs_SHELL)
-    rest = [f for f in subshapes(sewn, TopAbs_FACE)
-            if not any(_contains(s, f) for s in shells)]
+    in_shells = TopTools_IndexedMapOfShape()
+    for shell in shells:
+        TopExp.MapShapes_s(shell, TopAbs_FACE, in_shells)
+    rest = [f for f in subshapes(sewn, TopAbs_FACE) if not in_shells.Contains(f)]
     first = loose[0][0]
     stem = first.name
     pieces = shells + rest
     return [((stem if len(pieces) == 1 else f"{stem}_{k + 1}",),
              Part(name=stem, shape=p, color=first.color, material=first.material))
             for k, p in enumerate(pieces)]
-
-
-def _contains(shape: TopoDS_Shape, face: TopoDS_Shape) -> bool:
-    return any(f.IsSame(face) for f in subshapes(shape, TopAbs_FACE))
 
 
 def _no_geometry_reason(raws: list[RawShape], empty: list[str]) -> str:
