@@ -8,9 +8,9 @@ Input: an (H, W, 3) XYZ image (0–100 scale) from a real render, or by default 
 35 %, pushing the brightest pixels past the display white: out-of-gamut handling is timed).
 
 Prints and writes bench/results/display.json: time per method on all pixels (best of
-``--repeat``), the ratio of the LUT method's time to a plain XYZ -> sRGB conversion
-(spectral.colorimetry.XYZ_to_sRGB8) of the same pixels (target ≤ 3), round-trip ΔE00 of the
-in-gamut pixels per method (targets: exact methods max ≤ 0.01, LUT mean ≤ 0.3), the gamut
+``--repeat`` interleaved rounds), the ratio of the LUT method's time to a plain
+XYZ -> sRGB conversion (spectral.colorimetry.XYZ_to_sRGB8) of the same pixels (target
+≤ 3), round-trip ΔE00 of the in-gamut pixels per method (targets: exact methods max ≤ 0.01, LUT mean ≤ 0.3), the gamut
 volume ratio versus sRGB, Pointer coverage and observer metamerism per method. The spectral
 method with per-pixel target spectra is timed on a 0.25 MP crop (the (H, W, 81) spectra of
 1 MP alone are 650 MB).
@@ -86,6 +86,18 @@ def scene_spectra(parts, crop: slice) -> np.ndarray:
     return (shade[crop, crop, None] * R[idx[crop, crop]] + hl[crop, crop, None]) * S
 
 
+def interleaved_times(runs: dict, repeat: int) -> tuple[dict, dict]:
+    """Best time of each callable over ``repeat`` rounds, run in turn so that load changes on
+    a shared machine hit the baseline and the methods alike (the ratio is what counts)."""
+    best, outs = dict.fromkeys(runs, np.inf), {}
+    for _ in range(repeat):
+        for name, fn in runs.items():
+            t0 = time.perf_counter()
+            outs[name] = fn()
+            best[name] = min(best[name], time.perf_counter() - t0)
+    return best, outs
+
+
 def best_time(fn, repeat: int) -> tuple[float, object]:
     best, out = np.inf, None
     for _ in range(repeat):
@@ -102,7 +114,7 @@ def main(argv=None) -> int:
     ap.add_argument("xyz", nargs="?", help="(H, W, 3) XYZ .npy (default: synthetic scene)")
     ap.add_argument("--profile", default="six-primary")
     ap.add_argument("--size", type=int, default=1000, help="synthetic image side (default 1000)")
-    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--lut-size", type=int, default=33)
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "display.json"))
     args = ap.parse_args(argv)
@@ -122,23 +134,21 @@ def main(argv=None) -> int:
         "targets": TARGETS,
         "methods": {},
     }
-    t_srgb, _ = best_time(lambda: XYZ_to_sRGB8(XYZ), args.repeat)
-    res["xyz_to_srgb8_s"] = t_srgb
     t0 = time.perf_counter()
     cached_table(p, args.lut_size, "spectral")
     res["lut_build_s"] = time.perf_counter() - t0
+    runs = {"xyz_to_srgb8": lambda: XYZ_to_sRGB8(XYZ)}
     for m in DISPLAY_METHODS:
-        t, s = best_time(
-            lambda m=m: XYZ_to_display_signals(XYZ, p, m, lut_size=args.lut_size), args.repeat
-        )
-        dE = delta_E00_XYZ(
-            flat[inside], signals_to_XYZ(s.reshape(-1, p.n_primaries)[inside], p), p.white
-        )
+        runs[m] = lambda m=m: XYZ_to_display_signals(XYZ, p, m, lut_size=args.lut_size)
+    times, outs = interleaved_times(runs, args.repeat)
+    res["xyz_to_srgb8_s"] = t_srgb = times["xyz_to_srgb8"]
+    for m in DISPLAY_METHODS:
+        t, s = times[m], outs[m]
+        dE = delta_E00_XYZ(flat[inside], signals_to_XYZ(s.reshape(-1, p.n_primaries)[inside], p),
+                           p.white)
         res["methods"][m] = {
-            "time_s": t,
-            "ms_per_MP": 1e9 * t / len(flat),
-            "round_trip_dE00_mean": float(dE.mean()),
-            "round_trip_dE00_max": float(dE.max()),
+            "time_s": t, "ms_per_MP": 1e9 * t / len(flat),
+            "round_trip_dE00_mean": float(dE.mean()), "round_trip_dE00_max": float(dE.max()),
         }
     res["lut_over_srgb"] = res["methods"]["lut"]["time_s"] / t_srgb
     if parts is not None:

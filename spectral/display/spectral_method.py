@@ -26,7 +26,7 @@ dispatcher clips it).
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
@@ -48,6 +48,7 @@ class _Problem:
     C: np.ndarray  # (3, P) scaled XYZ of the primaries
     c_scale: float
     white_Y: float  # Σ_k C_Yk, unscaled
+    operators: dict = field(default_factory=dict)  # working set -> (F, U, KKT solve)
 
 
 @lru_cache(maxsize=32)
@@ -79,24 +80,40 @@ def _targets(t: np.ndarray, profile, prob: _Problem, spectra) -> np.ndarray:
     return np.where(usable[:, None], q, q_default)
 
 
+def _operator(prob: _Problem, state: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(free F, upper U, X) for a working set: X solves its reduced KKT system, K X = I.
+
+    One factorisation per working set, cached and applied to all its pixels as a matmul
+    (a batched solve with a million right-hand sides is far slower). Singular systems
+    (fewer than 3 free drives) get the least-squares (pseudo-)solution.
+    """
+    if state not in prob.operators:
+        st = np.array(state)
+        F, U = np.flatnonzero(st == 0), np.flatnonzero(st == 2)
+        nf = len(F)
+        K = np.zeros((nf + 3, nf + 3))
+        K[:nf, :nf] = prob.Q[np.ix_(F, F)]
+        K[:nf, nf:] = prob.C[:, F].T
+        K[nf:, :nf] = prob.C[:, F]
+        eye = np.eye(nf + 3)
+        if nf >= 3 and np.linalg.cond(K) < 1e10:
+            X = np.linalg.solve(K, eye)
+        else:
+            X = np.linalg.lstsq(K, eye, rcond=None)[0]
+        prob.operators[state] = (F, U, X)
+    return prob.operators[state]
+
+
 def _solve_pattern(prob: _Problem, state: np.ndarray, q: np.ndarray, tc: np.ndarray):
     """Solve with drives fixed where state is 1 (at 0) or 2 (at 1). Returns a (n, P), mu (n, 3)."""
-    P = len(state)
-    F, U = np.flatnonzero(state == 0), np.flatnonzero(state == 2)
-    a = np.zeros((len(q), P))
-    a[:, U] = 1.0
+    F, U, X = _operator(prob, tuple(int(x) for x in state))
     nf = len(F)
-    K = np.zeros((nf + 3, nf + 3))
-    K[:nf, :nf] = prob.Q[np.ix_(F, F)]
-    K[:nf, nf:] = prob.C[:, F].T
-    K[nf:, :nf] = prob.C[:, F]
-    rhs = np.concatenate(
-        [q[:, F] - prob.Q[np.ix_(F, U)].sum(axis=1), tc - prob.C[:, U].sum(axis=1)], axis=1
-    )
-    if nf >= 3 and np.linalg.cond(K) < 1e12:
-        sol = np.linalg.solve(K, rhs.T).T
-    else:
-        sol = np.linalg.lstsq(K, rhs.T, rcond=None)[0].T
+    rhs = np.empty((len(q), nf + 3))
+    rhs[:, :nf] = q[:, F] - prob.Q[np.ix_(F, U)].sum(axis=1)
+    rhs[:, nf:] = tc - prob.C[:, U].sum(axis=1)
+    sol = rhs @ X.T
+    a = np.zeros((len(q), len(state)))
+    a[:, U] = 1.0
     a[:, F] = sol[:, :nf]
     return a, sol[:, nf:]
 
