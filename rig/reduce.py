@@ -24,6 +24,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 import spectral
 from rig.errors import RigError
@@ -75,10 +76,10 @@ def _fill_nearest(plan: Plan, values: np.ndarray) -> tuple[np.ndarray, int]:
         feats = np.hstack([angles_to_vectors(ti, pi_), angles_to_vectors(to, po)])
         if plan.grid.kind == "isotropic3d":       # rotation-invariant features
             feats = np.c_[np.cos(ti), np.cos(to), np.sum(feats[:, :3] * feats[:, 3:], axis=1)]
-        src = np.flatnonzero(hit)
-        for j in np.flatnonzero(~hit):
-            near = src[np.argmin(np.sum((feats[src] - feats[j]) ** 2, axis=1))]
-            out[j] = out[near] * np.cos(ti[j]) / np.cos(ti[near])
+        src, gaps = np.flatnonzero(hit), np.flatnonzero(~hit)
+        _, k = cKDTree(feats[src]).query(feats[gaps])      # nearest in feature space
+        near = src[k]
+        out[gaps] = out[near] * (np.cos(ti[gaps]) / np.cos(ti[near]))[:, None]
     return out.reshape(shape + (values.shape[1],)), int((~hit).sum())
 
 
