@@ -7,6 +7,7 @@ stage times in the stats are summed over workers (equal to wall time with one th
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -52,10 +53,51 @@ def empty_gbuffer(H: int, W: int, L: int) -> dict:
     )
 
 
+#: Fields the kernel writes at hits only, so recycled arrays must be zeroed first.
+_LAZY_ZERO = ("position", "geometric_normal", "shading_normal", "tangent", "bitangent", "uv",
+              "theta_o", "phi_o") + PER_LIGHT
+
+
+class BufferPool:
+    """Recycles the arrays of G-buffers that nobody holds any more.
+
+    A fresh 80 MB G-buffer costs a page fault per 4 kB on first write, as much CPU as all
+    the frame arithmetic; re-rendering (orbiting, the benchmark) reuses the arrays of an
+    earlier G-buffer once its last user has dropped it. ``keep`` earlier G-buffers are
+    remembered (2: a caller may hold the latest one while asking for the next).
+    """
+
+    def __init__(self, keep: int = 2):
+        self.keep = keep
+        self._spares: list[dict] = []
+        self._lock = threading.Lock()
+
+    @staticmethod
+    def _free(arrays: dict) -> bool:
+        # references: the dict, the loop variable, getrefcount's argument; any view or
+        # GBuffer still alive adds one.
+        return all(sys.getrefcount(a) <= 3 for a in arrays.values())
+
+    def take(self, H: int, W: int, L: int) -> tuple[dict, bool]:
+        """Arrays for an (H, W) G-buffer with L lights, and whether they are recycled."""
+        with self._lock:
+            for k, spare in enumerate(self._spares):
+                if spare["theta_i"].shape == (L, H, W) and self._free(spare):
+                    return self._spares.pop(k), True
+        return empty_gbuffer(H, W, L), False
+
+    def give(self, arrays: dict) -> None:
+        """Remember the arrays of a G-buffer just handed out, for when it is dropped."""
+        with self._lock:
+            self._spares.append(arrays)
+            del self._spares[:-self.keep]
+
+
 class BlockCaster:
     """Fills a G-buffer block by block from a :class:`cad.raycast.Tracer`."""
 
-    def __init__(self, tracer, camera, lights, *, shadows: bool = True, compiled: bool = True):
+    def __init__(self, tracer, camera, lights, *, shadows: bool = True, compiled: bool = True,
+                 pool: BufferPool | None = None):
         self.tr, self.cam, self.lights, self.shadows = tracer, camera, tuple(lights), shadows
         self.compiled = compiled and kernels.fill_block is not None
         if self.compiled:
@@ -63,7 +105,10 @@ class BlockCaster:
         if self.compiled and not camera.orthographic:  # pixel offsets for kernels.pinhole_rays
             self._offsets = tuple(a.astype(np.float32) for a in camera._screen_offsets())
         self.H, self.W = camera.height, camera.width
-        self.out = empty_gbuffer(self.H, self.W, len(self.lights))
+        if pool is None:
+            self.out, self.recycled = empty_gbuffer(self.H, self.W, len(self.lights)), False
+        else:
+            self.out, self.recycled = pool.take(self.H, self.W, len(self.lights))
         n = self.H * self.W
         # Flat views: (H, W, ...) -> (n, ...) and per-light (L, H, W) -> (L, n).
         self.flat = {k: (v.reshape(len(v), n) if k in PER_LIGHT else v.reshape(n, *v.shape[2:]))
@@ -103,6 +148,9 @@ class BlockCaster:
         base, sl, f, tr = r0 * self.W, slice(r0 * self.W, r1 * self.W), self.flat, self.tr
         res = tr.scene.run(*self._rays(r0, r1), output=1)
         t1 = time.perf_counter()
+        if self.recycled:  # warm pages: zeroing the block is a cheap memset
+            for key in _LAZY_ZERO:
+                (f[key][:, sl] if key in PER_LIGHT else f[key][sl]).fill(0)
         if self.compiled:
             jobs = self._frames_compiled(base, res)
         else:

@@ -21,7 +21,7 @@ import numpy as np
 from embreex.mesh_construction import TriangleMesh
 from embreex.rtcore_scene import EmbreeScene
 
-from cad.cast import BlockCaster
+from cad.cast import BlockCaster, BufferPool
 from cad.gbuffer import GBuffer
 from cad.mesh import Mesh
 
@@ -59,12 +59,15 @@ class Tracer:
     origin : (3,) float64 mm, scale : float mm
         The BVH frame: ``x' = (x - origin) / scale``.
     build_ms : float, BVH build time (including Embree's lazy commit).
+    buffers : cad.cast.BufferPool
+        Arrays of earlier G-buffers, reused once their users have dropped them.
     """
 
     def __init__(self, mesh: Mesh, *, robust: bool = True):
         _check_mesh(mesh)
         t0 = time.perf_counter()
         self.mesh, self.robust = mesh, bool(robust)
+        self.buffers = BufferPool()  # G-buffer arrays recycled between raycast calls
         verts = np.asarray(mesh.vertices, dtype=float)
         tris = np.ascontiguousarray(mesh.triangles, dtype=np.int32)
         if len(verts):
@@ -143,15 +146,18 @@ def raycast(mesh, camera, lights=(), *, threads: int | None = None,
     bvh_ms = 0.0 if mesh is tracer else tracer.build_ms
     threads = max(1, int(threads or os.cpu_count() or 1))
     lights = tuple(lights)
-    cast = BlockCaster(tracer, camera, lights, shadows=shadows, compiled=compiled)
+    cast = BlockCaster(tracer, camera, lights, shadows=shadows, compiled=compiled,
+                       pool=tracer.buffers)
     with ThreadPoolExecutor(threads) as pool:
         cast.run(pool)
+    tracer.buffers.give(cast.out)
     stats = dict(
         bvh_build_ms=bvh_ms, primary_rays_ms=cast.times["primary"],
         frames_angles_ms=cast.times["frames"], shadow_rays_ms=cast.times["shadow"],
         n_primary_rays=camera.width * camera.height, n_shadow_rays=cast.n_shadow,
         n_hits=int(np.count_nonzero(cast.out["hit"])), n_triangles=tracer.mesh.n_triangles,
         n_lights=len(lights), threads=threads, robust=tracer.robust, compiled=cast.compiled,
+        recycled_buffers=cast.recycled,
     )
     stats["total_ms"] = (time.perf_counter() - t_start) * 1e3
     return GBuffer(**cast.out, light_groups=tuple(li.group for li in lights),

@@ -219,3 +219,27 @@ def test_robust_mode_closes_the_cracks_at_shared_vertices():
         o = np.broadcast_to(tracer.to_frame(eye).astype(np.float32), d.shape)
         misses[robust] = int((tracer.scene.run(o, d, output=1)["primID"] < 0).sum())
     assert misses[True] <= 0.01 * count and misses[True] * 10 < misses[False]
+
+
+def test_buffers_are_recycled_only_when_nobody_holds_them():
+    mesh, lights = box_on_plane(), [cad.DirectionalLight((1, 0.3, -1))]
+    wide = cad.standard_view(mesh.bounds, "iso", 60, 40)
+    near = cad.Camera(eye=(30, -30, 30), target=(0, 0, 0), fov_deg=20, width=60, height=40)
+    fresh = cad.raycast(mesh, wide, lights)  # its own Tracer: fresh arrays
+    reference = {k: v for k, v in fresh.__dict__.items() if isinstance(v, np.ndarray)}
+    tracer = cad.Tracer(mesh)
+    first = cad.raycast(tracer, near, lights)
+    assert not first.stats["recycled_buffers"]
+    del first
+    again = cad.raycast(tracer, wide, lights)  # `first`'s arrays, cleared and refilled
+    assert again.stats["recycled_buffers"]
+    for name, value in reference.items():
+        np.testing.assert_array_equal(getattr(again, name), value, err_msg=name)
+    held = cad.raycast(tracer, near, lights)  # `again` is alive: fresh arrays
+    assert not held.stats["recycled_buffers"]
+    keep_view = held.position[..., 0]  # a view keeps `held`'s arrays in use
+    del again, held
+    x = cad.raycast(tracer, near, lights)
+    assert x.stats["recycled_buffers"]  # `again`'s arrays; `held`'s are still in use
+    assert not cad.raycast(tracer, near, lights).stats["recycled_buffers"]
+    assert keep_view.shape == (40, 60)
