@@ -128,7 +128,7 @@ class Multilinear(_GridInterpolator):
     """Multilinear interpolation in the angle grid (2^d corners, d = 3 or 4)."""
 
     def _corners(self, locs, scale):
-        """Corner-major (2^d, P) flat indices and weights, built axis by axis with 1-D ops."""
+        """Row-major (P, 2^d) flat indices and weights, built axis by axis with 1-D ops."""
         dtype = self.flat.dtype
         i0, i1, t = locs[0]
         t = t.astype(dtype)
@@ -140,7 +140,7 @@ class Multilinear(_GridInterpolator):
             a, b, u = i0 * stride, i1 * stride, 1 - t
             index = [x + y for x in index for y in (a, b)]
             weight = [x * y for x in weight for y in (u, t)]
-        return np.stack(index), np.stack(weight)
+        return np.stack(index, axis=1), np.stack(weight, axis=1)
 
 
 class Nearest(_GridInterpolator):
@@ -150,7 +150,7 @@ class Nearest(_GridInterpolator):
         idx = sum(np.where(t < 0.5, i0, i1) * s
                   for (i0, i1, t), s in zip(locs, self.strides, strict=True))
         w = np.ones(idx.size, dtype=self.flat.dtype) if scale is None else scale
-        return idx[None, :], w[None, :].astype(self.flat.dtype)
+        return idx[:, None], w[:, None].astype(self.flat.dtype)
 
 
 try:  # the C kernel behind csr_matrix @ dense: called directly it accumulates in place
@@ -161,13 +161,13 @@ except ImportError:  # pragma: no cover - private scipy API moved: use the publi
 
 def _sparse_rows(index: np.ndarray, weight: np.ndarray, flat: np.ndarray,
                  out: np.ndarray) -> None:
-    """out[p] = Σ_c weight[c, p] · flat[index[c, p]] for every query p: out (P, N).
+    """out[p] = Σ_c weight[p, c] · flat[index[p, c]] for every query p: out (P, N).
 
-    ``index`` and ``weight`` are corner-major (C, P); the CSR layout wants them row-major.
+    ``index`` (int32) and ``weight`` are (P, C): exactly the CSR layout of the matrix.
     """
-    c, p = index.shape
+    p, c = index.shape
     indptr = np.arange(0, p * c + 1, c, dtype=np.int32)
-    cols, data = index.T.astype(np.int32).ravel(), weight.T.ravel()
+    cols, data = index.astype(np.int32, copy=False).ravel(), weight.ravel()
     if _csr_matvecs is not None and out.flags.c_contiguous and data.dtype == flat.dtype:
         out[...] = 0
         _csr_matvecs(p, flat.shape[0], flat.shape[1], indptr, cols, data, flat.ravel(),
