@@ -12,12 +12,13 @@ import math
 import threading
 import time
 import weakref
+from collections import OrderedDict
 
 import numpy as np
 
 from cad.mesh import Mesh
-from cad.scene import Part, Scene
-from cad.tessellate import PartMesh, combine, face_offsets, select_parts, tessellate_part
+from cad.scene import Scene
+from cad.tessellate import combine, face_offsets, select_parts, tessellate_part
 
 # Deflection limits relative to the scene's bounding-box diagonal: below 1e-5 BRepMesh
 # produces millions of triangles for no visible gain; above 2 % curved parts turn faceted.
@@ -76,21 +77,26 @@ class MeshCache:
     """Tessellations per (part, deflection level), reused while the level does not change.
 
     ``get`` returns the very same :class:`Mesh` object for a repeated request, so consumers
-    can key their own caches (e.g. a BVH) on the mesh's identity.
+    can key their own caches (e.g. a BVH) on the mesh's identity. Per scene, the
+    ``max_levels`` most recently used levels are kept (a zoom sweep would otherwise hoard
+    every fine mesh it passed through).
 
     Attributes
     ----------
     stats : dict
-        ``gets``, ``hits`` and ``misses`` (per part), ``tessellations`` (parts meshed).
+        ``gets``, ``hits`` and ``misses`` (per part), ``tessellations`` (parts meshed),
+        ``evictions`` (levels dropped).
     """
 
-    def __init__(self, angular_deflection: float = 0.5):
+    def __init__(self, angular_deflection: float = 0.5, max_levels: int = 4):
+        if max_levels < 1:
+            raise ValueError(f"max_levels must be at least 1, got {max_levels}")
         self.angular_deflection = float(angular_deflection)
-        self._parts: weakref.WeakKeyDictionary[Part, dict[int, PartMesh]] = (
+        self.max_levels = int(max_levels)
+        # scene -> level -> ({part index: PartMesh}, {part indices: combined Mesh})
+        self._scenes: weakref.WeakKeyDictionary[Scene, OrderedDict[int, tuple[dict, dict]]] = (
             weakref.WeakKeyDictionary())
-        self._meshes: weakref.WeakKeyDictionary[Scene, dict[tuple, Mesh]] = (
-            weakref.WeakKeyDictionary())
-        self.stats = {"gets": 0, "hits": 0, "misses": 0, "tessellations": 0}
+        self.stats = {"gets": 0, "hits": 0, "misses": 0, "tessellations": 0, "evictions": 0}
         self._lock = threading.Lock()
 
     def get(self, scene: Scene, deflection: float, *, parts=None) -> Mesh:
@@ -100,36 +106,40 @@ class MeshCache:
         the shared shape, so two workers must never mesh one part at once.
         """
         with self._lock:
-            return self._get(scene, deflection, parts)
+            return self._get(scene, level_of(deflection), tuple(select_parts(scene, parts)))
 
-    def _get(self, scene: Scene, deflection: float, parts) -> Mesh:
-        level = level_of(deflection)
-        indices = select_parts(scene, parts)
-        key = (level, tuple(indices))
+    def _get(self, scene: Scene, level: int, indices: tuple[int, ...]) -> Mesh:
         self.stats["gets"] += 1
-        meshes = self._meshes.setdefault(scene, {})
-        if key in meshes:
+        part_meshes, combined = self._level(scene, level)
+        if indices in combined:
             self.stats["hits"] += len(indices)
-            return meshes[key]
+            return combined[indices]
         t0 = time.perf_counter()
         offsets = face_offsets(scene)
-        pieces = [self._part(scene.parts[i], i, offsets[i], level) for i in indices]
-        mesh = combine(pieces, scene, 2.0**level, level=level,
-                       time_ms=(time.perf_counter() - t0) * 1e3)
-        meshes[key] = mesh
-        return mesh
-
-    def _part(self, part: Part, index: int, offset: int, level: int) -> PartMesh:
-        levels = self._parts.setdefault(part, {})
-        if level in levels:
-            self.stats["hits"] += 1
-        else:
+        for i in indices:
+            if i in part_meshes:
+                self.stats["hits"] += 1
+                continue
             self.stats["misses"] += 1
             self.stats["tessellations"] += 1
-            levels[level] = tessellate_part(part, index, offset, 2.0**level,
-                                            self.angular_deflection)
+            part_meshes[i] = tessellate_part(scene.parts[i], i, offsets[i], 2.0**level,
+                                             self.angular_deflection)
+        mesh = combine([part_meshes[i] for i in indices], scene, 2.0**level, level=level,
+                       time_ms=(time.perf_counter() - t0) * 1e3)
+        combined[indices] = mesh
+        return mesh
+
+    def _level(self, scene: Scene, level: int) -> tuple[dict, dict]:
+        """The (part meshes, combined meshes) of one level, most recently used last."""
+        levels = self._scenes.setdefault(scene, OrderedDict())
+        if level not in levels:
+            levels[level] = ({}, {})
+            while len(levels) > self.max_levels:
+                levels.popitem(last=False)
+                self.stats["evictions"] += 1
+        levels.move_to_end(level)
         return levels[level]
 
     def clear(self) -> None:
-        self._parts.clear()
-        self._meshes.clear()
+        with self._lock:
+            self._scenes.clear()

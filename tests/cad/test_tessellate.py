@@ -313,3 +313,17 @@ def test_real_solids_wind_outward_and_keep_their_volume(data_dir, name):
         props = GProp_GProps()
         BRepGProp.VolumeProperties_s(scene.parts[0].shape, props)
         assert volumes[0] == pytest.approx(props.Mass(), rel=VOLUME_RTOL)
+
+
+def test_cache_keeps_only_recent_levels():
+    scene, cache = sphere_scene(), cad.MeshCache(max_levels=2)
+    first = cache.get(scene, 0.4)
+    cache.get(scene, 0.2)
+    assert cache.get(scene, 0.4) is first  # still cached, and now the most recent
+    cache.get(scene, 0.1)  # evicts 0.2, the least recently used
+    assert cache.stats["evictions"] == 1
+    assert cache.get(scene, 0.4) is first
+    cache.get(scene, 0.2)
+    assert cache.stats["tessellations"] == 4
+    with pytest.raises(ValueError):
+        cad.MeshCache(max_levels=0)
