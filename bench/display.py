@@ -10,8 +10,9 @@ Input: an (H, W, 3) XYZ image (0–100 scale) from a real render, or by default 
 Prints and writes bench/results/display.json: time per method on all pixels (best of
 ``--repeat`` interleaved rounds), the ratio of the LUT method's time to a plain
 XYZ -> sRGB conversion (spectral.colorimetry.XYZ_to_sRGB8) of the same pixels (target
-≤ 3), round-trip ΔE00 of the in-gamut pixels per method (targets: exact methods max ≤ 0.01, LUT mean ≤ 0.3), the gamut
-volume ratio versus sRGB, Pointer coverage and observer metamerism per method. The spectral
+≤ 3), round-trip ΔE00 of the in-gamut pixels per method (targets: exact methods max
+≤ 0.01, LUT mean ≤ 0.3), the gamut volume ratio versus sRGB, Pointer coverage and
+observer metamerism per method. The spectral
 method with per-pixel target spectra is timed on a 0.25 MP crop (the (H, W, 81) spectra of
 1 MP alone are 650 MB).
 """
@@ -189,11 +190,11 @@ def report(res: dict) -> None:
         f"XYZ -> sRGB8 baseline: {1e3 * res['xyz_to_srgb8_s']:.0f} ms; LUT build "
         f"{1e3 * res['lut_build_s']:.0f} ms (once per profile/size/base)"
     )
-    print(f"{'method':18s} {'time ms':>9s} {'ms/MP':>8s} {'ΔE00 mean':>10s} {'ΔE00 max':>9s}")
+    print(f"{'method':18s} {'time ms':>9s} {'ms/MP':>8s} {'ΔE00 mean':>10s} {'ΔE00 max':>10s}")
     for m, r in res["methods"].items():
         print(
             f"{m:18s} {1e3 * r['time_s']:9.0f} {r['ms_per_MP']:8.0f} "
-            f"{r['round_trip_dE00_mean']:10.5f} {r['round_trip_dE00_max']:9.5f}"
+            f"{r['round_trip_dE00_mean']:10.2e} {r['round_trip_dE00_max']:10.2e}"
         )
     print(
         f"LUT / XYZ->sRGB8 time ratio: {res['lut_over_srgb']:.2f} "

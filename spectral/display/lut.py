@@ -27,6 +27,7 @@ Built tables are cached per (profile content, size, base method).
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 
 import numpy as np
@@ -38,6 +39,7 @@ LUT_BASES = ("spectral", "matrix-switching")
 _S_MIN = 1e-6
 _CACHE: OrderedDict = OrderedDict()
 _CACHE_SIZE = 8
+_LOCK = threading.Lock()
 _CHUNK = 1 << 14
 
 
@@ -71,15 +73,17 @@ def build_table(profile, size: int = 33, base: str = "spectral") -> np.ndarray:
 
 
 def cached_table(profile, size: int = 33, base: str = "spectral") -> np.ndarray:
-    """:func:`build_table`, cached per (profile fingerprint, size, base)."""
+    """:func:`build_table`, cached per (profile fingerprint, size, base); thread-safe."""
     key = (profile.fingerprint, int(size), base)
-    if key in _CACHE:
-        _CACHE.move_to_end(key)
-        return _CACHE[key]
-    table = build_table(profile, size, base)
-    _CACHE[key] = table
-    while len(_CACHE) > _CACHE_SIZE:
-        _CACHE.popitem(last=False)
+    with _LOCK:
+        if key in _CACHE:
+            _CACHE.move_to_end(key)
+            return _CACHE[key]
+    table = build_table(profile, size, base)  # outside the lock: a build takes ~1 s
+    with _LOCK:
+        _CACHE[key] = table
+        while len(_CACHE) > _CACHE_SIZE:
+            _CACHE.popitem(last=False)
     return table
 
 
