@@ -258,3 +258,29 @@ def test_demo_script_matches_its_step_export():
         np.testing.assert_allclose(a, b, atol=1e-3)
     for p, q in zip(step.parts, script.parts, strict=True):
         np.testing.assert_allclose(p.color, q.color, atol=COLOR_TOL)
+
+
+def test_brep_with_a_flipped_face_is_reoriented(tmp_path):
+    """The BREP reader has no ShapeFix pass: our own edge-use check must catch the flip."""
+    from OCP.BRep import BRep_Builder
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox
+    from OCP.BRepTools import BRepTools
+    from OCP.TopAbs import TopAbs_FACE
+    from OCP.TopoDS import TopoDS_Shell, TopoDS_Solid
+
+    from cad.repair import subshapes
+
+    faces = subshapes(BRepPrimAPI_MakeBox(1.0, 2.0, 3.0).Shape(), TopAbs_FACE)
+    builder, shell, solid = BRep_Builder(), TopoDS_Shell(), TopoDS_Solid()
+    builder.MakeShell(shell)
+    for k, face in enumerate(faces):
+        builder.Add(shell, face.Reversed() if k == 2 else face)
+    builder.MakeSolid(solid)
+    builder.Add(solid, shell)
+    path = tmp_path / "flipped.brep"
+    BRepTools.Write_s(solid, str(path))
+    with pytest.warns(CADWarning, match="inconsistent face orientation"):
+        scene = cad.load(path)
+    mesh = cad.tessellate(scene, 0.01)
+    outward = mesh.vertices - [0.5, 1.0, 1.5]
+    assert np.all(np.sum(mesh.normals * outward, axis=1) > 0)
