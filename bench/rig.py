@@ -165,12 +165,36 @@ def compare(path: str, against: str = "red-satin") -> dict:
     return out
 
 
+def render_differences(materials, reference: str = "red-satin-5deg") -> dict:
+    """Mean and 95th-percentile ΔE00 of demo-scene renders (320 x 240, D65) in each material
+    against the same render in ``reference`` (a stand-in for the spectral ground truth)."""
+    import spectral
+    from app.commands.demo import demo_part
+    from app.pipeline import Pipeline
+    from spectral.colorimetry import delta_E00_XYZ, illuminant_white_XYZ
+
+    p = Pipeline.from_file(demo_part(), size=(320, 240), material=reference)
+    ref, hit = p.render().XYZ, p.gbuffer().hit
+    white = illuminant_white_XYZ(spectral.illuminant("D65", p.wavelengths), p.wavelengths)
+    out = {}
+    for mat in materials:
+        p.set_material(mat)
+        d = delta_E00_XYZ(p.render().XYZ, ref, white)[hit]
+        out[mat] = {"mean_dE00": float(d.mean()), "p95_dE00": float(np.percentile(d, 95))}
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--rss", action="store_true", help="measure peak RSS with image storage")
     ap.add_argument("--compare", metavar="H5", help="only compare a measured red satin with "
                                                     "the bundled and the exact one")
+    ap.add_argument("--render", nargs="+", metavar="MATERIAL",
+                    help="only: ΔE00 of demo renders in these materials vs red-satin-5deg")
     args = ap.parse_args()
+    if args.render:
+        print(json.dumps(render_differences(args.render), indent=1))
+        return 0
     if args.compare:
         print(json.dumps(compare(args.compare), indent=1))
         return 0
