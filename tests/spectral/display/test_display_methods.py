@@ -197,3 +197,26 @@ def test_bad_arguments(kwargs, message):
 def test_bad_XYZ_shape():
     with pytest.raises(SpectralError, match=r"\(\.\.\., 3\)"):
         XYZ_to_display_signals(np.ones((2, 4)), PROFILES["sRGB"])
+
+
+@settings(max_examples=5, deadline=None)
+@given(a=arrays(np.float64, (6, 6), elements=st.floats(0, 1)),
+       centre=st.floats(420, 680), width=st.floats(20, 200))
+def test_spectral_active_set_is_the_exact_optimum(a, centre, width):
+    """Bounded case: the vectorised active set equals brute force over all 3^6 active sets."""
+    from spectral.display import spectral_method as sm
+
+    p = PROFILES["six-primary"]
+    t = a @ p.primaries_XYZ()
+    target = np.broadcast_to(_gauss(centre, width) + 0.05, (len(t), WAVELENGTHS.size))
+    prob = sm._problem(p)
+    q = sm._targets(t, p, prob, target)
+    got = sm.linear_drive(t, p, target)
+    brute = sm._enumerate(prob, q, t / prob.c_scale)
+
+    def objective(x):
+        return 0.5 * np.einsum("np,pk,nk->n", x, prob.Q, x) - np.einsum("np,np->n", q, x)
+
+    assert np.all((got > -1e-9) & (got < 1 + 1e-9))
+    assert np.allclose(got @ p.primaries_XYZ(), t, atol=XYZ_TOL)
+    assert np.all(objective(got) <= objective(brute) + 1e-9)

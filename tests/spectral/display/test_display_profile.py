@@ -194,3 +194,11 @@ def test_read_ramps_csv_bad_header(tmp_path):
     path.write_text("a,b,380\n0,0,1\n")
     with pytest.raises(SpectralError, match="header"):
         read_ramps_csv(path)
+
+
+def test_fitted_lut_profile_survives_json(tmp_path):
+    _, _, _, rows = _synthetic_measurements(np.random.default_rng(2))
+    p = fit_profile(rows, name="fitted")
+    q = DisplayProfile.load(p.save(tmp_path / "fitted.json"))
+    assert q.tone.kind == "lut" and np.allclose(q.tone.linear, p.tone.linear)
+    assert np.allclose(q.white, p.white)
