@@ -25,9 +25,11 @@ def wrap_phi(phi) -> np.ndarray:
 
 def fold_dphi(phi_i, phi_o) -> np.ndarray:
     """|φo − φi| folded into [0, π]: the azimuth difference of an isotropic BRDF."""
-    d = np.asarray(phi_o, dtype=float) - np.asarray(phi_i, dtype=float)
-    # distance to the nearest multiple of 2π, without np.mod (slow) or branches
-    return np.abs(d - TWO_PI * np.round(d * (1.0 / TWO_PI)))
+    d = np.abs(np.asarray(phi_o, dtype=float) - np.asarray(phi_i, dtype=float))
+    if d.size and not d.max() <= TWO_PI:  # rare: azimuths outside [0, 2π) (or NaN)
+        d = np.mod(d, TWO_PI)
+    # distance to the nearest multiple of 2π for d in [0, 2π]
+    return np.pi - np.abs(np.pi - d)
 
 
 def angles_to_direction(theta, phi) -> np.ndarray:

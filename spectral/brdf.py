@@ -124,6 +124,9 @@ class MeasuredBRDF:
     def _grazing(self, ti, pi, to, po):
         """Clamped angles and the row scale (None when every query is inside the measured range)."""
         ti_max, to_max = self.grid["theta_i"][-1], self.grid["theta_o"][-1]
+        if ti.size and ti.max() <= ti_max and to.max() <= to_max and np.isfinite(
+                pi.sum() + po.sum()):
+            return ti, pi, to, po, None   # common case: reductions only, no new arrays
         valid = (ti < HALF_PI) & (to < HALF_PI)  # False for NaN too
         valid &= np.isfinite(pi) & np.isfinite(po)
         beyond = ti > ti_max
