@@ -1,0 +1,394 @@
+"""The Measurement tab: connect to the rig (or the simulated rig), manual control, camera,
+plan editor with the estimated duration, acquisition with progress and coverage, and the
+measured material added to the session's material list.
+
+The tab composes the widgets and wires them to :class:`app.rig_session.RigSession`;
+it computes nothing. Device calls run in one worker thread (:class:`QtRigWorker`), plan
+estimates in another (newest wins), the acquisition in the runner's own thread; all
+results come back through queued signals and are written to the models of
+:class:`app.rig_state.RigState` on the GUI thread. Errors reach :attr:`message` (and the
+window's notifier when there is one) and the tab keeps working.
+
+>>> tab = QtMeasurementTab(output_dir="measurements")        # doctest: +SKIP
+
+:mod:`app.qt.qt_measurement_dock` docks it in the main window.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import fields
+from pathlib import Path
+from types import SimpleNamespace
+
+from PySide6.QtCore import Qt, QTimer, Signal
+from PySide6.QtWidgets import (
+    QGroupBox,
+    QLabel,
+    QScrollArea,
+    QSplitter,
+    QVBoxLayout,
+    QWidget,
+)
+
+from app import rig_session
+from app.qt.qt_camera_view import QtCameraView
+from app.qt.qt_hemisphere import QtHemisphere
+from app.qt.qt_plan_editor import QtPlanEditor
+from app.qt.qt_rig_connect import QtRigConnect
+from app.qt.qt_rig_status import QtRigStatus
+from app.qt.qt_rig_worker import QtLatest, QtRigWorker
+from app.qt.qt_run_panel import QtRunPanel, QtTargetPrompt
+from app.rig_state import Coverage, RigState
+
+#: plan edits settle this long (ms) before the planner runs
+ESTIMATE_DELAY_MS = 150
+DEFAULT_OUTPUT_DIR = Path.home() / "SpectraCAD" / "measurements"
+
+
+def _group(title: str, *widgets) -> QGroupBox:
+    box = QGroupBox(title)
+    layout = QVBoxLayout(box)
+    for w in widgets:
+        layout.addWidget(w)
+    return box
+
+
+class QtMeasurementTab(QWidget):
+    """The rig operator's tab (a standalone widget; see :mod:`app.qt.qt_measurement_dock`).
+
+    Parameters
+    ----------
+    notifier : app.qt.qt_notifier.QtNotifier, optional; errors are also sent there
+    output_dir : where automatically named material files go
+    connect_options : extra :class:`app.rig_state.ConnectSpec` fields (tests: faults,
+        timeouts, sensor size)
+    """
+
+    material_added = Signal(str)                   # path of the new material file
+    run_finished = Signal(str)                     # final state: done, aborted, failed
+    error_shown = Signal(str)
+    status_updated = Signal()
+    snapshot_shown = Signal()
+    plan_ready = Signal()
+    _from_runner = Signal(object, object)          # Progress, Coverage | None (queued)
+
+    def __init__(self, parent=None, *, notifier=None, output_dir=None, connect_options=None):
+        super().__init__(parent)
+        self.state = RigState()
+        self.session = rig_session.RigSession()
+        self.notifier = notifier
+        self.output_dir = Path(output_dir) if output_dir else DEFAULT_OUTPUT_DIR
+        self.connect_options = dict(connect_options or {})
+        self.worker = QtRigWorker(name="rig-devices", parent=self)
+        self._plan_worker = QtRigWorker(name="rig-planner", parent=self)
+        self.planner = QtLatest(self._plan_worker, self)
+        self.plan = None
+        self.message = ""
+        self._snap_pending = False
+        self._out = None
+        self.target_prompt = QtTargetPrompt(self)
+        self._build()
+        self._wire()
+        self._estimate_soon()
+
+    # ------------------------------------------------------------------ composition
+    def _build(self) -> None:
+        s = self.state
+        import spectral
+
+        bands = spectral.BandModel.default()
+        self.band_labels = tuple(f"{c:.0f} nm" for c in bands.centers_nm)
+        self.n_bands = bands.n_bands
+        self.connect_panel = QtRigConnect(s.connection, s.devices)
+        self.status_panel = QtRigStatus(s.devices, band_labels=self.band_labels)
+        self.camera_view = QtCameraView(s.camera)
+        self.plan_editor = QtPlanEditor(s.plan)
+        self.run_panel = QtRunPanel(s.run, s.library)
+        self.hemisphere = QtHemisphere(s.run)
+        self.message_label = QLabel("")
+        self.message_label.setWordWrap(True)
+        self.message_label.setStyleSheet("color: #b00020")
+        left = QWidget()
+        lbox = QVBoxLayout(left)
+        lbox.addWidget(_group("Connection", self.connect_panel))
+        lbox.addWidget(_group("Devices", self.status_panel))
+        lbox.addStretch()
+        right = QWidget()
+        rbox = QVBoxLayout(right)
+        rbox.addWidget(_group("Plan", self.plan_editor))
+        rbox.addWidget(_group("Acquisition", self.run_panel))
+        rbox.addWidget(_group("Coverage", self.hemisphere), 1)
+        splitter = QSplitter(Qt.Horizontal)
+        for w in (left, _group("Camera", self.camera_view), right):
+            scroll = QScrollArea()
+            scroll.setWidget(w)
+            scroll.setWidgetResizable(True)
+            splitter.addWidget(scroll)
+        box = QVBoxLayout(self)
+        box.addWidget(splitter, 1)
+        box.addWidget(self.message_label)
+
+    def _wire(self) -> None:
+        s = self.state
+        self.connect_panel.connect_requested.connect(self.connect_rig)
+        self.connect_panel.disconnect_requested.connect(self.disconnect_rig)
+        self.status_panel.home_requested.connect(self.home)
+        self.status_panel.refresh_requested.connect(self.refresh_status)
+        self.status_panel.jog_requested.connect(self.jog)
+        self.status_panel.filter_requested.connect(self.select_filter)
+        self.camera_view.snap_requested.connect(self.snap)
+        self.run_panel.start_requested.connect(self.start)
+        self.run_panel.pause_requested.connect(self.pause)
+        self.run_panel.resume_requested.connect(self.resume)
+        self.run_panel.abort_requested.connect(self.abort)
+        self._estimate_timer = QTimer(self, singleShot=True, interval=ESTIMATE_DELAY_MS)
+        self._estimate_timer.timeout.connect(self._estimate)
+        s.plan.events.connect(self._plan_edited)
+        s.devices.events.connect(self._update_enabled)
+        s.run.events.state.connect(self._update_enabled)
+        self._from_runner.connect(self._on_progress)
+        self._update_enabled()
+
+    def _update_enabled(self, *_args) -> None:
+        d, r = self.state.devices, self.state.run
+        idle = d.connected and not d.operation
+        self.camera_view.set_enabled(idle)
+        self.plan_editor.set_editable(r.state not in ("starting", "running", "paused",
+                                                      "reducing"))
+        self.run_panel.set_can_start(idle and self.plan is not None)
+
+    # ------------------------------------------------------------------ errors
+    def _fail(self, title: str):
+        def show(exc: BaseException) -> None:
+            self.state.devices.operation = ""
+            self.message = f"{title}: {type(exc).__name__}: {exc}"
+            self.message_label.setText(self.message)
+            if self.notifier is not None:
+                self.notifier.error(title, exc)
+            self.error_shown.emit(self.message)
+        return show
+
+    def _clear_message(self) -> None:
+        self.message = ""
+        self.message_label.setText("")
+
+    # ------------------------------------------------------------------ connection
+    def connect_rig(self) -> None:
+        spec = self.state.connection.to_spec(**self.connect_options)
+        self.state.devices.operation = "connecting"
+        self._clear_message()
+        self.worker.submit(lambda: self.session.connect(spec), self._connected,
+                           self._fail("Connect"))
+
+    def _connected(self, description: str) -> None:
+        d = self.state.devices
+        d.n_slots = self.session.config.filter_positions
+        d.description, d.connected, d.operation = description, True, ""
+        self.refresh_status()
+        self._estimate_soon()
+
+    def disconnect_rig(self) -> None:
+        self.state.camera.live = False
+        self.state.devices.operation = "disconnecting"
+        self.worker.submit(self.session.disconnect, self._disconnected, self._fail("Disconnect"))
+
+    def _disconnected(self, _result=None) -> None:
+        d = self.state.devices
+        d.connected, d.status, d.description, d.operation = False, None, "", ""
+        if self.state.run.state in ("starting", "running", "paused"):
+            self.state.run.state = "aborted"
+
+    # ------------------------------------------------------------------ manual control
+    def _device_op(self, label: str, fn) -> None:
+        self.state.devices.operation = label
+        self._clear_message()
+        self.worker.submit(fn, self._status, self._fail(label))
+
+    def _status(self, status) -> None:
+        d = self.state.devices
+        d.status, d.operation = status, ""
+        self.status_updated.emit()
+
+    def refresh_status(self) -> None:
+        self._device_op("reading status", self.session.status)
+
+    def home(self) -> None:
+        self._device_op("homing", self.session.home)
+
+    def jog(self, axis: str, delta_deg: float) -> None:
+        self._device_op(f"jogging {axis} {delta_deg:+g}°",
+                        lambda: self.session.jog(axis, delta_deg))
+
+    def select_filter(self, slot: int) -> None:
+        self._device_op(f"filter → {slot}", lambda: self.session.set_filter(slot))
+
+    def snap(self) -> None:
+        """One frame at the current exposure (dropped while the previous one is in flight)."""
+        if self._snap_pending:
+            return
+        exposure = self.state.camera.exposure_s
+        self._snap_pending = True
+        self.worker.submit(lambda: self.session.snap(exposure), self._snapped, self._snap_failed)
+
+    def _snapped(self, snapshot) -> None:
+        self._snap_pending = False
+        self.state.camera.snapshot = snapshot
+        self.snapshot_shown.emit()
+
+    def _snap_failed(self, exc) -> None:
+        self._snap_pending = False
+        self.state.camera.live = False
+        self._fail("Snap")(exc)
+
+    # ------------------------------------------------------------------ plan
+    def _plan_edited(self, *_args) -> None:
+        if not self._estimating:      # the planner's own answer is not an edit
+            self._estimate_soon()
+
+    _estimating = False
+
+    def _estimate_soon(self) -> None:
+        self.plan = None
+        self._update_enabled()
+        self._estimate_timer.start()
+
+    def _estimate(self) -> None:
+        m = self.state.plan
+        values = SimpleNamespace(**{f.name: getattr(m, f.name) for f in fields(m)})
+        config, n = self.session.config, self.n_bands
+        self.planner.submit(lambda: rig_session.build_plan(values, config, n),
+                            self._planned, self._plan_failed)
+
+    def _set_plan_info(self, **values) -> None:
+        self._estimating = True
+        try:
+            for key, value in values.items():
+                setattr(self.state.plan, key, value)
+        finally:
+            self._estimating = False
+
+    def _planned(self, result) -> None:
+        plan, duration = result
+        self.plan = plan
+        self._set_plan_info(estimate=rig_session.describe(plan, duration), n_poses=plan.n_poses)
+        if self.state.run.state not in ("running", "paused", "starting"):
+            self.state.run.coverage = Coverage(plan.angles, plan.angles[:0, 0].astype(int),
+                                               plan.angles[:0, 0])
+        self._update_enabled()
+        self.plan_ready.emit()
+
+    def _plan_failed(self, exc) -> None:
+        self.plan = None
+        self._set_plan_info(estimate=f"invalid plan: {exc}", n_poses=0)
+        self._update_enabled()
+
+    # ------------------------------------------------------------------ acquisition
+    def _output_path(self) -> Path:
+        text = self.run_panel.output.text().strip()
+        if text:
+            return Path(text)
+        sample = self.state.connection.sample if self.state.connection.mode == "simulated" \
+            else "measured"
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        return self.output_dir / f"{sample.replace(':', '-')}-{stamp}.h5"
+
+    def start(self) -> None:
+        if self.plan is None or not self.state.devices.connected:
+            self._fail("Start")(RuntimeError("connect to a rig and wait for a valid plan"))
+            return
+        plan, out = self.plan, self._output_path()
+        run_dir = Path(f"{out}.run")
+        self._out = out
+        r = self.state.run
+        r.state, r.progress, r.result, r.run_dir = "starting", None, "", str(run_dir)
+        r.message = f"run directory {run_dir}"
+        self.state.camera.live = False
+        self.state.devices.operation = "acquisition"
+        self._clear_message()
+        self.worker.submit(
+            lambda: self.session.start_run(plan, run_dir, on_progress=self._from_runner.emit,
+                                           select_target=self.target_prompt.wait),
+            lambda _runner: None, self._start_failed)
+
+    def _start_failed(self, exc) -> None:
+        self.state.run.state = "failed"
+        self._fail("Start")(exc)
+
+    def _on_progress(self, progress, coverage) -> None:
+        r = self.state.run
+        if r.state in ("done", "aborted", "failed", "reducing"):
+            return  # a report overtaken by the end of the run
+        r.progress, r.message = progress, progress.message
+        if coverage is not None:
+            r.coverage = coverage
+        if progress.state == "done":
+            r.state = "reducing"
+            out = self._out
+            self.worker.submit(lambda: self.session.finish_run(out), self._material_written,
+                               self._run_failed)
+        elif progress.state in ("aborted", "failed"):
+            self.worker.submit(self.session.release_run, lambda d: self._stopped(progress, d),
+                               self._run_failed)
+        else:
+            r.state = progress.state
+
+    def _material_written(self, path: str) -> None:
+        r = self.state.run
+        r.state, r.result = "done", path
+        r.message = f"material written: {path}"
+        self.state.library.add(path)
+        self.state.devices.operation = ""
+        self.material_added.emit(path)
+        self.run_finished.emit("done")
+        self.refresh_status()
+
+    def _stopped(self, progress, run_dir: str) -> None:
+        r = self.state.run
+        r.state = progress.state
+        r.message = (f"{progress.state}: {progress.steps_done} of {progress.steps_total} steps "
+                     f"kept in the journal {run_dir}")
+        self.state.devices.operation = ""
+        self.target_prompt.release()
+        self.run_finished.emit(progress.state)
+        self.refresh_status()
+
+    def _run_failed(self, exc) -> None:
+        self.state.run.state = "failed"
+        self._fail("Acquisition")(exc)
+        self.run_finished.emit("failed")
+
+    def pause(self) -> None:
+        if self.session.runner is not None:
+            self.session.runner.pause()
+
+    def resume(self) -> None:
+        if self.session.runner is not None:
+            self.state.run.message = ""
+            self.session.runner.resume()
+
+    def abort(self) -> None:
+        if self.session.runner is not None:
+            self.session.runner.abort()
+            self.target_prompt.release()
+
+    # ------------------------------------------------------------------ close
+    def close_tab(self) -> None:
+        """Stop live view and any run (its journal keeps what was measured), close ports."""
+        self.state.camera.live = False
+        self.target_prompt.release()
+        self.worker.close()
+        self._plan_worker.close()
+        self.session.disconnect()
+        self.camera_view.close_view()
+        for panel in (self.connect_panel, self.status_panel, self.plan_editor, self.run_panel,
+                      self.hemisphere):
+            panel.disconnect_model()
+        self.state.plan.events.disconnect(self._plan_edited)
+
+    def closeEvent(self, event):
+        self.close_tab()
+        super().closeEvent(event)
+
+
+__all__ = ["QtMeasurementTab"]

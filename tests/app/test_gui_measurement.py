@@ -1,0 +1,238 @@
+"""The Measurement tab driven against the simulated rig (pytest-qt, under Xvfb).
+
+Tiny plans (45° isotropic grid, 2 bands, a grey Lambertian) on a small simulated
+camera keep the whole file well under a minute. Waits use qtbot.waitSignal/waitUntil.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rig.sim.faults import FaultPlan
+
+pytestmark = pytest.mark.gui
+
+#: ms to wait for one device operation (serial exchanges through ptys, simulated moves)
+OP_MS = 20_000
+#: ms to wait for a tiny acquisition and its reduction
+RUN_MS = 60_000
+#: position readback tolerance (degrees): half a pulse at 400 pulses/°
+POS_TOL = 0.5 / 400
+#: every command of the sample stage but the relative set-up M: is spared by the fault
+#: simulated seconds per wall second of the acquisition tests
+RUN_ACCELERATION = 50.0
+SPARED = ("Q:", "!:", "A:", "G:", "H:", "R:", "L:", "D:", "?:")
+
+
+def _tab(qtbot, tmp_path, acceleration=0.0, **options):
+    from app.qt.qt_measurement import QtMeasurementTab
+
+    tab = QtMeasurementTab(output_dir=tmp_path, connect_options={
+        "sensor_shape": (24, 32), "timeout_s": 0.2, **options})
+    qtbot.addWidget(tab)
+    tab.state.connection.sample = "lambert:0.5"
+    tab.state.connection.acceleration = acceleration  # 0: virtual clock, moves cost no time
+    p = tab.state.plan
+    p.step_deg, p.theta_max_deg, p.bands, p.isotropic = 45.0, 80.0, "1,9", True
+    return tab
+
+
+def _connect(qtbot, tab):
+    with qtbot.waitSignal(tab.status_updated, timeout=OP_MS):
+        tab.connect_panel.connect_button.click()
+    assert tab.state.devices.connected
+    qtbot.waitUntil(lambda: tab.plan is not None, timeout=OP_MS)
+
+
+@pytest.fixture
+def tab(qtbot, tmp_path):
+    tab = _tab(qtbot, tmp_path)
+    yield tab
+    tab.close_tab()
+
+
+@pytest.fixture
+def connected(qtbot, tab):
+    _connect(qtbot, tab)
+    return tab
+
+
+@pytest.fixture
+def slow(qtbot, tmp_path):
+    """Connected at 50x real time: a tiny run lasts about a second, long enough to pause."""
+    tab = _tab(qtbot, tmp_path, acceleration=RUN_ACCELERATION)
+    _connect(qtbot, tab)
+    yield tab
+    tab.close_tab()
+
+
+def test_connect_shows_status_and_plan_estimate(connected, qtbot):
+    tab = connected
+    st = tab.state.devices.status
+    assert set(st.positions) == {"arm", "yaw", "tilt", "spin"}
+    assert tab.status_panel.position_labels["tilt"].text().endswith("°")
+    assert "simulated rig" in tab.connect_panel.description.text()
+    plan = tab.plan
+    assert plan.bands == (0, 8) and plan.grid.kind == "isotropic3d"
+    assert f"{plan.n_poses} poses" in tab.plan_editor.estimate_label.text()
+    assert "estimated" in tab.plan_editor.estimate_label.text()
+    qtbot.waitUntil(tab.run_panel.start_button.isEnabled, timeout=OP_MS)
+    assert not tab.connect_panel.connect_button.isEnabled()
+
+
+def test_plan_edit_updates_estimate(connected, qtbot):
+    tab = connected
+    before = tab.plan.n_poses
+    tab.plan_editor.fields["step_deg"].setValue(20.0)
+    qtbot.waitUntil(lambda: tab.plan is not None and tab.plan.n_poses > before, timeout=OP_MS)
+    assert f"{tab.plan.n_poses} poses" in tab.plan_editor.estimate_label.text()
+    tab.plan_editor.bands.setText("99")
+    tab.plan_editor.bands.editingFinished.emit()
+    qtbot.waitUntil(lambda: "invalid plan" in tab.plan_editor.estimate_label.text(),
+                    timeout=OP_MS)
+    assert tab.plan is None and not tab.run_panel.start_button.isEnabled()
+
+
+def test_jog_home_and_filter_reflected_in_status(connected, qtbot):
+    tab = connected
+    tab.status_panel.jog_axis.setCurrentText("tilt")
+    tab.status_panel.jog_step.setValue(7.5)
+    with qtbot.waitSignal(tab.status_updated, timeout=OP_MS):
+        tab.status_panel.jog_plus.click()
+    assert tab.state.devices.status.positions["tilt"] == pytest.approx(7.5, abs=POS_TOL)
+    assert tab.status_panel.position_labels["tilt"].text() == "+7.500°"
+    assert tab.session.sim.world.stage()["tilt"] == pytest.approx(7.5, abs=POS_TOL)
+    tab.status_panel.filter_slot.setValue(5)
+    with qtbot.waitSignal(tab.status_updated, timeout=OP_MS):
+        tab.status_panel.filter_button.click()
+    assert tab.state.devices.status.filter_slot == 5
+    assert tab.status_panel.filter_label.text().startswith("5 (")
+    assert tab.session.sim.world.filter_slot == 5
+    with qtbot.waitSignal(tab.status_updated, timeout=OP_MS):
+        tab.status_panel.home_button.click()
+    assert all(abs(v) <= POS_TOL for v in tab.state.devices.status.positions.values())
+
+
+def test_snap_shows_frame_with_saturation_overlay(connected, qtbot):
+    tab = connected
+    view = tab.camera_view
+    view.exposure.setValue(10.0)                     # ms
+    with qtbot.waitSignal(tab.snapshot_shown, timeout=OP_MS):
+        view.snap_button.click()
+    snap = tab.state.camera.snapshot
+    assert snap.frame.shape == (24, 32) and snap.frame.dtype == np.uint16
+    assert snap.meta["exposure_s"] == pytest.approx(0.01)
+    assert view.image is not None and view.image.shape == (24, 32, 3)
+    assert not view.picture.pixmap().isNull()
+    dim_saturated = snap.n_saturated
+    view.exposure.setValue(60000.0)                  # a minute: everything saturates
+    with qtbot.waitSignal(tab.snapshot_shown, timeout=OP_MS):
+        view.snap_button.click()
+    snap = tab.state.camera.snapshot
+    assert snap.n_saturated > dim_saturated and snap.n_saturated == snap.frame.size
+    red = np.all(view.image == (255, 0, 0), axis=-1)
+    assert red.all(), "every saturated pixel is overlaid in red"
+    assert f"{snap.n_saturated} saturated" in view.stats.text()
+
+
+def test_live_view_refreshes_frames(connected, qtbot):
+    tab = connected
+    shown = []
+    tab.snapshot_shown.connect(lambda: shown.append(tab.state.camera.snapshot))
+    tab.camera_view.live.setChecked(True)
+    qtbot.waitUntil(lambda: len(shown) >= 2, timeout=OP_MS)
+    tab.camera_view.live.setChecked(False)
+    assert not tab.camera_view.timer.isActive()
+    assert shown[0] is not shown[1]
+
+
+def _start(qtbot, tab):
+    with qtbot.waitSignal(tab._from_runner, timeout=RUN_MS):
+        tab.run_panel.start_button.click()
+
+
+def test_run_pause_resume_finish_adds_material(slow, qtbot):
+    import spectral
+
+    tab = slow
+    _start(qtbot, tab)
+    tab.run_panel.pause_button.click()
+    qtbot.waitUntil(lambda: tab.state.run.state == "paused", timeout=RUN_MS)
+    p = tab.state.run.progress
+    assert p.steps_done < p.steps_total
+    assert tab.run_panel.resume_button.isEnabled() and not tab.run_panel.pause_button.isEnabled()
+    assert not tab.status_panel.home_button.isEnabled(), "no manual control during a run"
+    with qtbot.waitSignal(tab.material_added, timeout=RUN_MS) as blocker:
+        tab.run_panel.resume_button.click()
+    path = blocker.args[0]
+    assert tab.state.run.state == "done"
+    assert tab.state.library.materials == (path,)
+    assert tab.run_panel.materials.item(0).text() == path
+    material = spectral.MeasuredBRDF.load(path)
+    assert material.n_bands == 2
+    assert tab.hemisphere.n_measured == tab.plan.n_poses == tab.hemisphere.n_planned
+    assert tab.run_panel.bar.value() == 1000
+    qtbot.waitUntil(tab.status_panel.home_button.isEnabled, timeout=OP_MS)
+
+
+def test_abort_keeps_measured_steps_in_journal(slow, qtbot):
+    from rig.journal import Journal
+
+    tab = slow
+    _start(qtbot, tab)
+    with qtbot.waitSignal(tab.run_finished, timeout=RUN_MS) as blocker:
+        tab.run_panel.abort_button.click()
+    assert blocker.args == ["aborted"]
+    run = tab.state.run
+    assert run.state == "aborted" and run.result == ""
+    with Journal(run.run_dir) as j:
+        kept = j.done_steps()
+        samples = j.samples()
+    assert 0 < len(kept) < len(tab.plan.steps)
+    assert len(samples) == sum(len(tab.plan.steps[i].bands) for i in kept)
+    assert f"{len(kept)} of {len(tab.plan.steps)} steps kept" in run.message
+    qtbot.waitUntil(tab.run_panel.start_button.isEnabled, timeout=OP_MS)
+    assert tab.state.library.materials == ()
+
+
+def test_fault_injected_timeout_is_shown_and_tab_keeps_working(qtbot, tmp_path):
+    faults = {"sample": FaultPlan(rates={"drop": 1.0}, spare=SPARED)}
+    tab = _tab(qtbot, tmp_path, faults=faults)
+    try:
+        _connect(qtbot, tab)
+        tab.status_panel.jog_axis.setCurrentText("tilt")
+        with qtbot.waitSignal(tab.error_shown, timeout=OP_MS) as blocker:
+            tab.status_panel.jog_plus.click()
+        assert "DeviceTimeout" in blocker.args[0]
+        assert tab.message_label.text() == blocker.args[0]
+        assert tab.state.devices.operation == "" and tab.state.devices.connected
+        # the other stage and the filter wheel still answer
+        tab.status_panel.jog_axis.setCurrentText("arm")
+        tab.status_panel.jog_step.setValue(15.0)
+        with qtbot.waitSignal(tab.status_updated, timeout=OP_MS):
+            tab.status_panel.jog_plus.click()
+        assert tab.state.devices.status.positions["arm"] == pytest.approx(15.0, abs=POS_TOL)
+        assert tab.message_label.text() == ""
+    finally:
+        tab.close_tab()
+
+
+def test_connect_error_is_shown(qtbot, tmp_path):
+    from app.qt.qt_notifier import QtNotifier
+
+    tab = _tab(qtbot, tmp_path)
+    tab.notifier = QtNotifier(dialogs=False)
+    try:
+        tab.state.connection.mode = "ports"
+        tab.state.connection.ports = {"light": str(tmp_path / "no-such-port"),
+                                      "sample": str(tmp_path / "no-such-port"),
+                                      "filters": str(tmp_path / "no-such-port")}
+        with qtbot.waitSignal(tab.error_shown, timeout=OP_MS) as blocker:
+            tab.connect_panel.connect_button.click()
+        assert blocker.args[0].startswith("Connect:")
+        assert tab.notifier.messages[-1][:2] == ("error", "Connect")
+        assert not tab.state.devices.connected
+        assert tab.connect_panel.connect_button.isEnabled()
+    finally:
+        tab.close_tab()
