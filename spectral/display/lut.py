@@ -20,7 +20,7 @@ meet at black), and the s axis only matters where upper bounds bite.
 Nodes outside the gamut take the matrix-switching extension (the least violated
 pyramid's affine map, unclipped): on the gamut surface every colour has a single drive
 vector, so this joins both exact methods continuously across the boundary, and it stays
-bounded where the spectral method's equality-only solution blows up (near-parallel
+bounded where an equality-only solution would blow up (near-parallel
 primaries). The dispatcher maps or clips colours before lookup and clips after.
 Built tables are cached per (profile content, size, base method).
 """

@@ -19,8 +19,9 @@ Target spectra are used only for their shape: each is scaled so its XYZ best fit
 colour's XYZ. With no target spectrum the target is the display's own white spectrum
 scaled to the colour's luminance (r = y Σ_k Φ_k): the metamer of the colour closest
 to the display's neutral, so the display white gives all-ones drive exactly. Colours
-outside the gamut get the equality-constrained solution without bounds (the
-dispatcher clips it).
+outside the gamut (``out_of_gamut="clip"``) get matrix switching's drives (the
+radially scaled exit pyramid, bounded even for near-parallel primaries; on the gamut
+surface both methods agree), which the dispatcher clips.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from functools import lru_cache
 import numpy as np
 
 from spectral.display.gamut import profile_zonotope
+from spectral.display.matrix_switching import linear_drive as pyramid_drive
 from spectral.errors import SpectralError
 
 _EPS = 1e-9
@@ -209,10 +211,10 @@ def linear_drive(t: np.ndarray, profile, spectra=None) -> np.ndarray:
     inside = profile_zonotope(profile).contains(t)
     bad = inside & np.any((a < -_FEAS_TOL) | (a > 1 + _FEAS_TOL), axis=1)
     if np.any(bad):
-        from spectral.display.matrix_switching import linear_drive as feasible_start
-
-        start = np.clip(feasible_start(t[bad], profile), 0.0, 1.0)
+        start = np.clip(pyramid_drive(t[bad], profile), 0.0, 1.0)
         # Colours within the in-gamut tolerance but a hair outside are matched at the
         # start's XYZ (≤ INSIDE_TOL away), so every active-set problem is feasible.
         a[bad] = _active_set(prob, q[bad], start @ prob.C.T, start)
+    if not np.all(inside):
+        a[~inside] = pyramid_drive(t[~inside], profile)
     return a
