@@ -120,10 +120,15 @@ def _resample(points, values, axes_nodes, iso: bool) -> np.ndarray:
     inverse-distance weighting otherwise."""
     if not iso:
         return _resample_idw(_embed(points), values, axes_nodes, _embed)
+    from scipy.spatial import QhullError
+
     points, values = _with_ghosts(points, values.astype(float), axes_nodes)
-    if points.shape[0] > DELAUNAY_MAX:
-        return _resample_idw(_embed_iso(points), values, axes_nodes, _embed_iso)
-    return _resample_delaunay(points, values, axes_nodes)
+    if points.shape[0] <= DELAUNAY_MAX:
+        try:
+            return _resample_delaunay(points, values, axes_nodes)
+        except QhullError:
+            pass  # degenerate tables (a single θ or φ node): no 3D triangulation exists
+    return _resample_idw(_embed_iso(points), values, axes_nodes, _embed_iso)
 
 
 def _resample_delaunay(points, values, axes_nodes) -> np.ndarray:

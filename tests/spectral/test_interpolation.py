@@ -127,3 +127,15 @@ def test_rusinkiewicz_keeps_a_peak_between_nodes(grid, width):
     err_ml, err_hd = np.abs(ml - truth).max(), np.abs(hd - truth).max()
     assert err_hd < 0.5 * err_ml
     assert np.all(hd[:, 0] > 0.7 * truth[:, 0])
+
+
+@pytest.mark.parametrize("method", sorted(INTERPOLATORS))
+def test_degenerate_grid_with_single_nodes(method):
+    """One θi node and one dphi node: every method still answers, finite, at the nodes."""
+    grid = AngleGrid("isotropic3d", {"theta_i": [0.3], "theta_o": [0.0, 0.5, 1.0],
+                                     "dphi": [0.0]})
+    b = sampled(grid, width=(0.35, 0.35), peak=0.5)
+    out = b.evaluate(0.3, 0.0, grid["theta_o"], 0.0, method=method)
+    assert np.all(np.isfinite(out))
+    tol = HD_NODE_RTOL if method == "rusinkiewicz" else NODE_RTOL
+    assert np.max(np.abs(out - b.signals[0, :, 0])) <= tol * b.signals.max()
