@@ -62,10 +62,21 @@ class HalfDiff(Multilinear):
         self.axes = [Axis(n, k) for n, k in zip(axes_nodes, kinds, strict=True)]
 
     def coordinates(self, theta_i, phi_i, theta_o, phi_o):
-        th, ph, td, pd = angles_to_half_diff(theta_i, phi_i, theta_o, phi_o)
-        uh = np.sqrt(th / HALF_PI)
-        coords = (uh, td, _fold_pi(pd)) if self.iso else (uh, ph, td, pd)
-        return coords, np.cos(theta_i)
+        return _hd_coordinates(theta_i, phi_i, theta_o, phi_o, self.iso), np.cos(theta_i)
+
+
+def _hd_coordinates(ti, pi, to, po, iso: bool) -> tuple[np.ndarray, ...]:
+    """Coordinates of the hd grid: (√(θh/90°), θd, φd folded) or (√(θh/90°), φh, θd, φd + φh).
+
+    Full tables use φd + φh, the azimuth of d measured from the tangent: at θh = 0 (where φh
+    is undefined) an anisotropic BRDF depends on that sum only, so with it the coordinates
+    stay continuous across the pole.
+    """
+    th, ph, td, pd = angles_to_half_diff(ti, pi, to, po)
+    uh = np.sqrt(th / HALF_PI)
+    if iso:
+        return uh, td, _fold_pi(pd)
+    return uh, ph, td, np.mod(pd + ph, TWO_PI)
 
 
 def _fold_pi(phi_d):
@@ -83,11 +94,7 @@ def _hd_axes(shape, iso: bool) -> list[np.ndarray]:
 
 def _hd_points(ti, pi, to, po, iso: bool) -> np.ndarray:
     """(K, 3|4) coordinates of the table nodes in the resampling space."""
-    th, ph, td, pd = (a.ravel() for a in angles_to_half_diff(ti, pi, to, po))
-    uh = np.sqrt(th / HALF_PI)
-    if iso:
-        return np.column_stack([uh, td, _fold_pi(pd)])
-    return np.column_stack([uh, ph, td, pd])
+    return np.column_stack([np.ravel(a) for a in _hd_coordinates(ti, pi, to, po, iso)])
 
 
 def _with_ghosts(points: np.ndarray, values: np.ndarray, axes_nodes):
