@@ -44,7 +44,11 @@ DELAUNAY_MAX = 6000
 
 
 class HalfDiff(Multilinear):
-    """Multilinear lookup in a half/difference grid resampled from an angle-grid table."""
+    """Multilinear lookup in a half/difference grid resampled from an angle-grid table,
+    plus a node correction: the residual table − (hd lookup at the nodes), interpolated
+    multilinearly in the angle grid, is added back. The result is exact at the nodes;
+    between them the residual is small wherever the hd grid is accurate, so a peak
+    between nodes is kept."""
 
     def __init__(self, table: np.ndarray, grid: AngleGrid):
         table = pole_averaged(table, grid)
@@ -60,6 +64,13 @@ class HalfDiff(Multilinear):
         self.strides = [int(np.prod(shape[k + 1:])) for k in range(len(shape))]
         kinds = ("theta", "theta", "dphi") if self.iso else ("theta", "phi", "theta", "phi")
         self.axes = [Axis(n, k) for n, k in zip(axes_nodes, kinds, strict=True)]
+        at_nodes = super().__call__(*(a.ravel() for a in (ti, pi, to, po)))
+        self.residual = Multilinear(table - at_nodes.reshape(table.shape), grid)
+
+    def __call__(self, theta_i, phi_i, theta_o, phi_o, scale=None) -> np.ndarray:
+        out = super().__call__(theta_i, phi_i, theta_o, phi_o, scale)
+        out += self.residual(theta_i, phi_i, theta_o, phi_o, scale)
+        return np.maximum(out, 0, out=out)
 
     def coordinates(self, theta_i, phi_i, theta_o, phi_o):
         return _hd_coordinates(theta_i, phi_i, theta_o, phi_o, self.iso), np.cos(theta_i)

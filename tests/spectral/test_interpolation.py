@@ -12,7 +12,6 @@ from spectral import INTERPOLATORS, SpectralError
 from spectral.brdf_grid import AngleGrid
 
 NODE_RTOL = 1e-5          # float32 tables
-HD_NODE_RTOL = 0.05       # rusinkiewicz resamples into a half/difference grid (docs)
 GRID_METHODS = ("nearest", "multilinear")
 #: largest change of the signal allowed for a 1e-4 rad step (relative to the peak)
 CONTINUITY_TOL = 2e-3
@@ -37,18 +36,24 @@ def test_unknown_method_is_an_error(brdf):
         brdf.evaluate(0.1, 0.0, 0.2, 1.0, method="cubic")
 
 
-@pytest.mark.parametrize("method", GRID_METHODS)
-def test_grid_methods_reproduce_nodes(brdf, method):
+@pytest.mark.parametrize("method", (*GRID_METHODS, "rusinkiewicz"))
+def test_every_method_reproduces_the_nodes(brdf, method):
     nodes = brdf.grid.nodes()
     got = brdf.evaluate(*nodes, method=method)
-    np.testing.assert_allclose(got, brdf.signals, rtol=NODE_RTOL, atol=1e-7)
+    np.testing.assert_allclose(got, brdf.signals, rtol=NODE_RTOL, atol=1e-6)
 
 
-def test_rusinkiewicz_reproduces_nodes(brdf):
-    nodes = brdf.grid.nodes()
-    got = brdf.evaluate(*nodes, method="rusinkiewicz")
-    scale = brdf.signals.max()
-    assert np.max(np.abs(got - brdf.signals)) < HD_NODE_RTOL * scale
+def test_rusinkiewicz_is_closer_to_the_model_between_nodes():
+    """Random queries on a glossy anisotropic lobe sampled at 20°: lower RMS error."""
+    width = (0.06, 0.2)
+    b = sampled(GRIDS["full20"], width=width, peak=5.0)
+    rng = np.random.default_rng(1)
+    q = [rng.uniform(0, 1.3, 4000), rng.uniform(0, 6.3, 4000),
+         rng.uniform(0, 1.3, 4000), rng.uniform(0, 6.3, 4000)]
+    truth = lobe_model(*q, width=width, peak=5.0)
+    rms = {m: np.sqrt(np.mean((b.evaluate(*q, method=m) - truth) ** 2))
+           for m in ("multilinear", "rusinkiewicz")}
+    assert rms["rusinkiewicz"] < 0.9 * rms["multilinear"]
 
 
 @pytest.mark.parametrize("method", (*GRID_METHODS, "rusinkiewicz"))
@@ -137,5 +142,4 @@ def test_degenerate_grid_with_single_nodes(method):
     b = sampled(grid, width=(0.35, 0.35), peak=0.5)
     out = b.evaluate(0.3, 0.0, grid["theta_o"], 0.0, method=method)
     assert np.all(np.isfinite(out))
-    tol = HD_NODE_RTOL if method == "rusinkiewicz" else NODE_RTOL
-    assert np.max(np.abs(out - b.signals[0, :, 0])) <= tol * b.signals.max()
+    np.testing.assert_allclose(out, b.signals[0, :, 0], rtol=NODE_RTOL, atol=1e-6)
