@@ -100,35 +100,41 @@ def lookup(table: np.ndarray, t: np.ndarray, span: np.ndarray) -> np.ndarray:
     return out
 
 
+def _axis(c: np.ndarray, n: int, warp: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Cell index (int32) and fraction (float32) of coordinates c in [0, 1] on n nodes."""
+    if warp:  # the piecewise-linear warp of _warp, written out (cheaper than np.interp)
+        k = np.float32(_warp(n)[1][1])
+        x = np.where(c < 1 / 3, c * (3 * k), k + (c - np.float32(1 / 3)) * (1.5 * (n - 1 - k)))
+    else:
+        x = c * np.float32(n - 1)
+    x = np.clip(x, 0, n - 1).astype(np.float32, copy=False)
+    i = np.minimum(x.astype(np.int32), n - 2)
+    return i, x - i
+
+
 def _lookup_chunk(table: np.ndarray, t: np.ndarray, span: np.ndarray) -> np.ndarray:
     n = table.shape[0]
-    u = (np.asarray(t, np.float32) / span.astype(np.float32)).clip(0, None)
+    u = np.asarray(t, np.float32) / span.astype(np.float32)
+    np.maximum(u, 0, out=u)
     S = u.sum(axis=1)
-    safe = np.where(S > 0, S, 1).astype(np.float32)
-    xp, fp = _warp(n)
-    x = np.stack([np.interp(u[:, 0] / safe, xp, fp), np.interp(u[:, 1] / safe, xp, fp),
-                  (S / 3).clip(0, 1) * (n - 1)], axis=1).astype(np.float32)
-    i0 = np.minimum(x.astype(np.intp), n - 2)
-    f = x - i0
+    inv = 1 / np.where(S > 0, S, 1)
+    (ix, fx), (iy, fy) = _axis(u[:, 0] * inv, n, True), _axis(u[:, 1] * inv, n, True)
+    iz, fz = _axis(S / 3, n, False)
     flat = table.reshape(n * n * n, -1)
-    base = (i0[:, 0] * n + i0[:, 1]) * n + i0[:, 2]
+    base = (ix * n + iy) * n + iz
     # Tetrahedral interpolation: walk from the cell's low corner to its high corner along
     # the axes in order of decreasing fraction; 4 corners instead of trilinear's 8, and
-    # still exact wherever the table is affine.
-    fx, fy, fz = f[:, 0], f[:, 1], f[:, 2]
-    # rank of each axis by decreasing fraction (ties: x before y before z), by comparisons
-    rx = (fy > fx).astype(np.intp) + (fz > fx)
-    ry = (fx >= fy).astype(np.intp) + (fz > fy)
-    rz = (fx >= fz).astype(np.intp) + (fy >= fz)
-    o1 = base + (n * n) * (rx == 0) + n * (ry == 0) + (rz == 0)
-    o2 = base + (n * n) * (rx <= 1) + n * (ry <= 1) + (rz <= 1)
-    hi, lo = np.maximum(np.maximum(fx, fy), fz), np.minimum(np.minimum(fx, fy), fz)
+    # still exact wherever the table is affine (ties: either path, same value).
+    big = np.where((fx >= fy) & (fx >= fz), n * n, np.where(fy >= fz, n, 1))
+    small = np.where((fz <= fy) & (fz <= fx), 1, np.where(fy <= fx, n, n * n))
+    hi = np.maximum(np.maximum(fx, fy), fz)
+    lo = np.minimum(np.minimum(fx, fy), fz)
     mid = fx + fy + fz - hi - lo
-    w = np.column_stack([1 - hi, hi - mid, mid - lo, lo])
-    out = flat[base] * w[:, 0:1]
-    for k, idx in ((1, o1), (2, o2), (3, base + (n * n + n + 1))):
+    out = flat[base] * (1 - hi)[:, None]
+    for w, idx in ((hi - mid, base + big), (mid - lo, base + (n * n + n + 1) - small),
+                   (lo, base + (n * n + n + 1))):
         corner = flat[idx]
-        corner *= w[:, k:k + 1]
+        corner *= w[:, None]
         out += corner
     out *= S[:, None]
     return out
