@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import functools
+import itertools
+
 import numpy as np
 import pytest
 from brdf_testing import lobe_model, sampled
@@ -72,34 +75,43 @@ def test_multilinear_between_nodes_is_the_linear_blend():
     np.testing.assert_allclose(b.evaluate(t.mean(), 0.0, 0.5, 1.0), 0.5 * (a + c), rtol=1e-5)
 
 
+_SMOOTH = {}
+CONTINUOUS_METHODS = ("multilinear", "rusinkiewicz")
+
+
+def _smooth(name):
+    """One broad-lobe table per grid, shared by the hypothesis tests (interpolators cached)."""
+    if name not in _SMOOTH:
+        _SMOOTH[name] = sampled(GRIDS[name], width=(0.35, 0.35), peak=0.5)
+    return _SMOOTH[name]
+
+
+def _close(b, a, c):
+    return np.max(np.abs(a - c)) < CONTINUITY_TOL * b.signals.max()
+
+
 @settings(max_examples=40, deadline=None)
 @given(ti=st.floats(0.0, 1.3), to=st.floats(0.0, 1.3), phi=st.floats(0.0, 6.28),
        eps=st.floats(1e-6, 1e-4))
 def test_continuous_across_phi_zero(ti, to, phi, eps):
-    """φo just below 2π and just above 0 give the same signal (wrap-around)."""
-    for grid in GRIDS.values():
-        b = sampled(grid, width=(0.35, 0.35), peak=0.5)
-        lo = b.evaluate(ti, phi, to, 2 * np.pi - eps)
-        hi = b.evaluate(ti, phi, to, eps)
-        assert np.max(np.abs(lo - hi)) < CONTINUITY_TOL * b.signals.max()
-        lo = b.evaluate(ti, 2 * np.pi - eps, to, phi)
-        hi = b.evaluate(ti, eps, to, phi)
-        assert np.max(np.abs(lo - hi)) < CONTINUITY_TOL * b.signals.max()
+    """φ just below 2π and just above 0 give the same signal (wrap-around)."""
+    for name, method in itertools.product(sorted(GRIDS), CONTINUOUS_METHODS):
+        b = _smooth(name)
+        ev = functools.partial(b.evaluate, method=method)
+        assert _close(b, ev(ti, phi, to, 2 * np.pi - eps), ev(ti, phi, to, eps))
+        assert _close(b, ev(ti, 2 * np.pi - eps, to, phi), ev(ti, eps, to, phi))
 
 
 @settings(max_examples=40, deadline=None)
 @given(to=st.floats(0.0, 1.3), po=st.floats(0.0, 6.28), p1=st.floats(0.0, 6.28),
        p2=st.floats(0.0, 6.28), eps=st.floats(0.0, 1e-4))
 def test_continuous_at_the_pole(to, po, p1, p2, eps):
-    """At θi → 0 the value no longer depends on φi: all φ nodes at the pole are one point."""
-    for grid in GRIDS.values():
-        b = sampled(grid, width=(0.35, 0.35), peak=0.5)
-        a = b.evaluate(eps, p1, to, po)
-        c = b.evaluate(eps, p2, to, po)
-        assert np.max(np.abs(a - c)) < CONTINUITY_TOL * b.signals.max()
-        a = b.evaluate(to, po, eps, p1)
-        c = b.evaluate(to, po, eps, p2)
-        assert np.max(np.abs(a - c)) < CONTINUITY_TOL * b.signals.max()
+    """At θ → 0 the value no longer depends on φ: all φ nodes at the pole are one point."""
+    for name, method in itertools.product(sorted(GRIDS), CONTINUOUS_METHODS):
+        b = _smooth(name)
+        ev = functools.partial(b.evaluate, method=method)
+        assert _close(b, ev(eps, p1, to, po), ev(eps, p2, to, po))
+        assert _close(b, ev(to, po, eps, p1), ev(to, po, eps, p2))
 
 
 @pytest.mark.parametrize("method", (*GRID_METHODS, "rusinkiewicz"))
