@@ -56,6 +56,10 @@ class MeasuredBRDF:
         self.n_evaluations = 0
         self.n_samples = 0
 
+    def __repr__(self) -> str:
+        return (f"MeasuredBRDF({self.name!r}, {self.grid.describe()}, {self.n_bands} bands, "
+                f"isotropic={self.isotropic}, reciprocal={self.reciprocal})")
+
     @property
     def n_bands(self) -> int:
         return int(np.shape(self.signals)[-1])

@@ -178,3 +178,8 @@ def test_reciprocal_swap_fills_missing_incidence():
 def test_evaluation_is_counted(iso):
     iso.evaluate(np.zeros(5), 0.0, 0.3, 0.0)
     assert (iso.n_evaluations, iso.n_samples) == (1, 5)
+
+
+def test_repr_is_short(full):
+    text = repr(full)
+    assert "full4d" in text and "8 bands" in text and len(text) < 300
