@@ -36,6 +36,9 @@ def register(sub) -> None:
     p.add_argument("--spectral-out", help="spectral radiance, OpenEXR (Fichet et al. 2021 layout)")
     p.add_argument("--signals-out", help="display signals, 16-bit TIFF (six-primary: 6 samples)")
     p.add_argument("--json", help="run report: timings (ms), triangle and ray counts")
+    p.add_argument("--quality", choices=["manual", "auto"], default="manual",
+                   help="auto: cheapest settings meeting --target-de (app.quality)")
+    p.add_argument("--target-de", type=float, default=1.0, help="ΔE00 budget of --quality auto")
     p.add_argument("--allow-scripts", action="store_true", help="allow cadquery .py scripts (runs code)")
     p.set_defaults(func=run)
 
@@ -92,11 +95,14 @@ def run(args) -> int:
     t0 = time.perf_counter()
     pipe = Pipeline.from_settings(settings, allow_scripts=args.allow_scripts)
     load_ms = (time.perf_counter() - t0) * 1e3
+    choice = _auto_quality(pipe, args) if args.quality == "auto" else None
     if args.shading == "lambert":
         report = outputs.render_lambert(pipe, args.out)
     else:
         report = outputs.render_and_write(pipe, args)
     report["timings_ms"] = {"load": round(load_ms, 2), **report["timings_ms"]}
+    if choice is not None:
+        report["quality"] = {"changes": choice.changes, "reasons": choice.reasons}
     outputs.print_report(report, args.out)
     if args.gbuffer_out:
         pipe.gbuffer().save_npz(args.gbuffer_out)
@@ -104,3 +110,12 @@ def run(args) -> int:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(report, indent=2, default=float) + "\n")
     return 0
+
+
+def _auto_quality(pipe, args):
+    from app import quality
+
+    choice = quality.choose(pipe, args.target_de)
+    pipe.settings = choice.apply(pipe.settings)
+    print("quality auto: " + "\n  ".join(choice.reasons))
+    return choice

@@ -24,6 +24,7 @@ generated from them). Directions are rebuilt from the G-buffer angles here, not 
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -93,8 +94,19 @@ def _box(a: np.ndarray, k: int) -> np.ndarray:
     return a.reshape(h, k, w, k, *a.shape[2:]).mean(axis=(1, 3))
 
 
+def reference_gbuffer(pipe, *, supersample: int = GT_SUPERSAMPLE,
+                      pixel_fraction: float = GT_PIXEL_FRACTION):
+    """The reference G-buffer: the product view's camera at k× resolution, fine mesh."""
+    s = pipe.settings
+    cam = pipe.camera().resized(s.width * supersample, s.height * supersample)
+    deflection = cad.deflection_for(pipe.scene, cam, pixel_fraction)
+    mesh = cad.tessellate(pipe.scene, deflection=deflection)
+    return cad.raycast(mesh, cam, pipe.lights())
+
+
 def reference(pipe, *, supersample: int = GT_SUPERSAMPLE, pixel_fraction: float = GT_PIXEL_FRACTION,
-              step_nm: float = GT_STEP_NM, materials: dict | None = None) -> Reference:
+              step_nm: float = GT_STEP_NM, materials: dict | None = None, gbuffer=None,
+              illuminant: str | None = None) -> Reference:
     """Ground truth of a :class:`app.pipeline.Pipeline`'s current view, at its resolution.
 
     Parameters
@@ -105,28 +117,31 @@ def reference(pipe, *, supersample: int = GT_SUPERSAMPLE, pixel_fraction: float 
     step_nm : wavelength step of the spectral integration, nm.
     materials : part name -> virtual sample; default :func:`virtual_sample` of each part's
         material name.
+    gbuffer : a :func:`reference_gbuffer` to reuse (same view, same ``supersample``).
+    illuminant : override every light group's illuminant (e.g. "FL11").
     """
-    import time
-
     t0 = time.perf_counter()
     s = pipe.settings
-    cam = pipe.camera().resized(s.width * supersample, s.height * supersample)
-    mesh = cad.tessellate(pipe.scene, deflection=cad.deflection_for(pipe.scene, cam, pixel_fraction))
-    gb = cad.raycast(mesh, cam, pipe.lights())
+    gb = gbuffer if gbuffer is not None else reference_gbuffer(
+        pipe, supersample=supersample, pixel_fraction=pixel_fraction)
+    if gb.hit.shape != (s.height * supersample, s.width * supersample):
+        raise ValueError(f"reference G-buffer {gb.hit.shape} is not {supersample}× the view")
     if materials is None:
         materials = {n: virtual_sample(s.material_map.get(n, s.material)) for n in gb.part_names}
     wl = spectral.make_grid(380.0, 780.0, step_nm)
-    illum = {g: spectral.illuminant(pipe.illuminant_of(g), wl) for g in set(gb.light_groups)}
+    illum = {g: spectral.illuminant(illuminant or pipe.illuminant_of(g), wl)
+             for g in set(gb.light_groups)}
     XYZ = _integrate(gb, materials, illum, wl, s.exposure)
-    part = gb.part_id[supersample // 2::supersample, supersample // 2::supersample]
-    return Reference(_box(XYZ, supersample), _box(gb.hit.astype(float), supersample), part,
-                     time.perf_counter() - t0)
+    k = supersample
+    return Reference(_box(XYZ, k), _box(gb.hit.astype(float), k),
+                     gb.part_id[k // 2::k, k // 2::k], time.perf_counter() - t0)
 
 
-def white_XYZ(pipe) -> np.ndarray:
+def white_XYZ(pipe, illuminant: str | None = None) -> np.ndarray:
     """Reference white of the view's key illuminant at the view's exposure (Y = 100·exposure)."""
     wl = spectral.WAVELENGTHS
-    w = colorimetry.illuminant_white_XYZ(spectral.illuminant(pipe.settings.illuminant, wl), wl)
+    spec = illuminant or pipe.settings.illuminant
+    w = colorimetry.illuminant_white_XYZ(spectral.illuminant(spec, wl), wl)
     return np.asarray(w, float) * pipe.settings.exposure
 
 
