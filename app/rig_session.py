@@ -268,14 +268,14 @@ class RigSession:
         material.save(out)
         return str(out)
 
-    def release_run(self) -> str:
-        """Forget a stopped (aborted, failed) runner; returns its run directory."""
+    def release_run(self) -> tuple[str, BaseException | None]:
+        """Forget a stopped (aborted, failed) runner: its run directory and its error."""
         runner, self.runner = self.runner, None
         if runner is None:
-            return ""
+            return "", None
         runner.join()
         runner.journal.close()
-        return str(runner.journal.run_dir)
+        return str(runner.journal.run_dir), runner.error
 
 
 def coverage(journal, plan: Plan) -> Coverage:

@@ -43,6 +43,8 @@ from app.rig_state import Coverage, RigState
 
 #: plan edits settle this long (ms) before the planner runs
 ESTIMATE_DELAY_MS = 150
+#: device operations during which the camera cannot be used
+_EXCLUSIVE = ("acquisition", "connecting", "disconnecting")
 DEFAULT_OUTPUT_DIR = Path.home() / "SpectraCAD" / "measurements"
 
 
@@ -88,9 +90,9 @@ class QtMeasurementTab(QWidget):
         self._snap_pending = False
         self._out = None
         self.target_prompt = QtTargetPrompt(self)
+        self._closed = False
         self._build()
         self._wire()
-        self._estimate_soon()
 
     # ------------------------------------------------------------------ composition
     def _build(self) -> None:
@@ -153,7 +155,8 @@ class QtMeasurementTab(QWidget):
     def _update_enabled(self, *_args) -> None:
         d, r = self.state.devices, self.state.run
         idle = d.connected and not d.operation
-        self.camera_view.set_enabled(idle)
+        # the camera queues behind manual moves; only a run or a (dis)connection owns it
+        self.camera_view.set_enabled(d.connected and d.operation not in _EXCLUSIVE)
         self.plan_editor.set_editable(r.state not in ("starting", "running", "paused",
                                                       "reducing"))
         self.run_panel.set_can_start(idle and self.plan is not None)
@@ -257,6 +260,7 @@ class QtMeasurementTab(QWidget):
         m = self.state.plan
         values = SimpleNamespace(**{f.name: getattr(m, f.name) for f in fields(m)})
         config, n = self.session.config, self.n_bands
+        self._set_plan_info(estimate="estimating…")
         self.planner.submit(lambda: rig_session.build_plan(values, config, n),
                             self._planned, self._plan_failed)
 
@@ -328,7 +332,7 @@ class QtMeasurementTab(QWidget):
             self.worker.submit(lambda: self.session.finish_run(out), self._material_written,
                                self._run_failed)
         elif progress.state in ("aborted", "failed"):
-            self.worker.submit(self.session.release_run, lambda d: self._stopped(progress, d),
+            self.worker.submit(self.session.release_run, lambda res: self._stopped(progress, *res),
                                self._run_failed)
         else:
             r.state = progress.state
@@ -343,13 +347,15 @@ class QtMeasurementTab(QWidget):
         self.run_finished.emit("done")
         self.refresh_status()
 
-    def _stopped(self, progress, run_dir: str) -> None:
+    def _stopped(self, progress, run_dir: str, error) -> None:
         r = self.state.run
         r.state = progress.state
         r.message = (f"{progress.state}: {progress.steps_done} of {progress.steps_total} steps "
                      f"kept in the journal {run_dir}")
         self.state.devices.operation = ""
         self.target_prompt.release()
+        if error is not None:
+            self._fail("Acquisition")(error)
         self.run_finished.emit(progress.state)
         self.refresh_status()
 
@@ -375,6 +381,9 @@ class QtMeasurementTab(QWidget):
     # ------------------------------------------------------------------ close
     def close_tab(self) -> None:
         """Stop live view and any run (its journal keeps what was measured), close ports."""
+        if self._closed:
+            return
+        self._closed = True
         self.state.camera.live = False
         self.target_prompt.release()
         self.worker.close()
@@ -385,6 +394,12 @@ class QtMeasurementTab(QWidget):
                       self.hemisphere):
             panel.disconnect_model()
         self.state.plan.events.disconnect(self._plan_edited)
+
+    def showEvent(self, event):
+        """The first estimate waits until the tab is seen (or a rig is connected)."""
+        super().showEvent(event)
+        if self.plan is None and not self._estimate_timer.isActive():
+            self._estimate_soon()
 
     def closeEvent(self, event):
         self.close_tab()

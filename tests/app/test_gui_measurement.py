@@ -172,6 +172,13 @@ def test_run_pause_resume_finish_adds_material(slow, qtbot):
     material = spectral.MeasuredBRDF.load(path)
     assert material.n_bands == 2
     assert tab.hemisphere.n_measured == tab.plan.n_poses == tab.hemisphere.n_planned
+    tab.show()
+    qtbot.waitExposed(tab)
+    planned, measured = tab.hemisphere.figure.axes[0].collections
+    cov = tab.state.run.coverage
+    assert len(planned.get_offsets()) == len(measured.get_offsets()) == tab.plan.n_poses
+    np.testing.assert_array_equal(measured.get_array(), cov.signal)
+    assert np.ptp(cov.signal) > 0, "signal differs between directions (cos θi)"
     assert tab.run_panel.bar.value() == 1000
     qtbot.waitUntil(tab.status_panel.home_button.isEnabled, timeout=OP_MS)
 
@@ -236,3 +243,14 @@ def test_connect_error_is_shown(qtbot, tmp_path):
         assert tab.connect_panel.connect_button.isEnabled()
     finally:
         tab.close_tab()
+
+
+def test_main_window_docks_the_tab(gui_window, tmp_path):
+    w = gui_window
+    tab = w.measurement_tab
+    assert w.measurement_dock.widget() is tab and tab.notifier is w.notifier
+    window_menu = next(a.menu() for a in w.menuBar().actions() if a.text() == "&Window")
+    assert w.measurement_dock.toggleViewAction() in window_menu.actions()
+    path = str(tmp_path / "measured.h5")
+    tab.material_added.emit(path)
+    assert path in w.scene_tree.materials()
