@@ -54,15 +54,29 @@ def render_and_write(pipe, args) -> dict:
         images.write_spectral_exr(_mkparent(args.spectral_out), pipe.spectral_image(), pipe.wavelengths)
         written["spectral"] = args.spectral_out
     if getattr(args, "signals_out", None):
-        from spectral.display import write_signals_tiff
-
-        if frame.signals is None:
-            raise ValueError("--signals-out needs a display with signals (--display six-primary)")
-        write_signals_tiff(_mkparent(args.signals_out), frame.signals)
-        written["signals"] = args.signals_out
+        written.update(write_signals(pipe, frame, args.signals_out))
     report = run_report(pipe, frame)
     report["written"] = written
     return report
+
+
+def write_signals(pipe, frame, path) -> dict:
+    """Six-primary signals as a 16-bit 6-sample TIFF, plus two 16-bit RGB PNGs
+    (``<stem>_A.png``, ``<stem>_B.png``) when the display is wired as two RGB outputs."""
+    from app import stages
+    from spectral.display import write_dual_rgb_pngs, write_signals_tiff
+
+    profile = stages.display_profile(pipe.settings.display)
+    if isinstance(profile, str) or frame.signals is None or frame.signals.shape[-1] != 6:
+        raise ValueError("--signals-out needs a six-primary display (--display six-primary)")
+    path = _mkparent(path)
+    write_signals_tiff(path, frame.signals)
+    written = {"signals": str(path)}
+    if profile.wiring.get("kind") == "dual-rgb":
+        a, b = path.with_name(path.stem + "_A.png"), path.with_name(path.stem + "_B.png")
+        write_dual_rgb_pngs(a, b, frame.signals, profile)
+        written["dual_rgb"] = [str(a), str(b)]
+    return written
 
 
 def render_lambert(pipe, out) -> dict:

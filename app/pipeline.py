@@ -236,14 +236,21 @@ class Pipeline:
         return Frame(srgb=shown.srgb, XYZ=XYZ, bands=bands, hit=gb.hit, signals=shown.signals,
                      gamut_mask=shown.gamut_mask, timings=timings, stats=stats)
 
-    def spectral_image(self) -> np.ndarray:
-        """v = W G c summed over light groups, (H, W, M) float32 (on demand: probe, export)."""
+    def spectral_samples(self, mask: np.ndarray) -> np.ndarray:
+        """v = W G c summed over light groups at the pixels of ``mask`` (H, W) -> (K, M) float32."""
         G, wl, out = self.G(), self.wavelengths, None
         for group, img in self.band_images().items():
             S = spectral.illuminant(self.illuminant_of(group), wl)
-            v = spectral.relight.spectral_radiance(img, G, S, wl, exposure=self.settings.exposure)
+            v = spectral.relight.spectral_radiance(img[mask], G, S, wl, exposure=self.settings.exposure)
             out = v if out is None else out + v
         return np.asarray(out, dtype=np.float32)
+
+    def spectral_image(self) -> np.ndarray:
+        """v = W G c summed over light groups, (H, W, M) float32 (on demand: export)."""
+        hit = self.gbuffer().hit
+        out = np.zeros(hit.shape + (self.wavelengths.size,), np.float32)
+        out[hit] = self.spectral_samples(hit)
+        return out
 
     # ------------------------------------------------------------------ probe
     def probe(self, x: int, y: int) -> dict:

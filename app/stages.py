@@ -165,20 +165,31 @@ def _profile_cached(name: str):
 
 
 def display(XYZ: np.ndarray, pipeline, settings) -> Shown:
-    """XYZ -> what the monitor shows, plus six-primary signals when that display is chosen."""
+    """XYZ -> what the monitor shows, plus display signals (six-primary: P = 6).
+
+    Only pixels that show a part are converted; the background is black (zero drive).
+    The spectral method matches each pixel's estimated spectrum v = W G c.
+    """
     profile = display_profile(settings.display)
     if isinstance(profile, str):
         linear, oog = colorimetry.XYZ_to_RGB_display(XYZ, profile)
-        srgb = np.round(colorimetry.encode_sRGB(linear) * 255).astype(np.uint8)
+        srgb = (colorimetry.encode_sRGB(linear) * 255 + 0.5).astype(np.uint8)
         return Shown(srgb, linear.astype(np.float32), oog)
     from spectral.display import XYZ_to_display_signals, softproof_sRGB8
 
+    hit = pipeline.gbuffer().hit
     kwargs = {}
     if settings.display_method == "spectral":
-        kwargs["spectra"] = pipeline.spectral_image()
-    signals, mask = XYZ_to_display_signals(XYZ, profile, settings.display_method,
-                                           return_mask=True, **kwargs)
-    return Shown(softproof_sRGB8(signals, profile), signals.astype(np.float32), mask)
+        kwargs["spectra"] = pipeline.spectral_samples(hit)
+    sig_hit, mask_hit = XYZ_to_display_signals(np.asarray(XYZ)[hit], profile, settings.display_method,
+                                               return_mask=True, **kwargs)
+    signals = np.zeros(hit.shape + (profile.n_primaries,), np.float32)
+    signals[hit] = sig_hit
+    mask = np.zeros(hit.shape, bool)
+    mask[hit] = mask_hit
+    srgb = np.zeros(hit.shape + (3,), np.uint8)
+    srgb[hit] = softproof_sRGB8(sig_hit, profile)
+    return Shown(srgb, signals, mask)
 
 
 # ---------------------------------------------------------------------- probe
