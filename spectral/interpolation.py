@@ -114,7 +114,8 @@ class _GridInterpolator:
         coords, extra = self.coordinates(theta_i, phi_i, theta_o, phi_o)
         if extra is not None:
             scale = extra if scale is None else scale * extra
-        out = np.empty((np.size(theta_i), self.n_bands), dtype=self.flat.dtype)
+        # zeros: calloc'd pages that the kernel accumulates into (no separate fill pass)
+        out = np.zeros((np.size(theta_i), self.n_bands), dtype=self.flat.dtype)
         for start in range(0, out.shape[0], CHUNK):
             sl = slice(start, start + CHUNK)
             locs = [ax.locate(np.asarray(c, dtype=float)[sl])
@@ -161,7 +162,8 @@ except ImportError:  # pragma: no cover - private scipy API moved: use the publi
 
 def _sparse_rows(index: np.ndarray, weight: np.ndarray, flat: np.ndarray,
                  out: np.ndarray) -> None:
-    """out[p] = Σ_c weight[p, c] · flat[index[p, c]] for every query p: out (P, N).
+    """out[p] += Σ_c weight[p, c] · flat[index[p, c]] for every query p: out (P, N), zeroed
+    by the caller.
 
     ``index`` (int32) and ``weight`` are (P, C): exactly the CSR layout of the matrix.
     """
@@ -169,13 +171,12 @@ def _sparse_rows(index: np.ndarray, weight: np.ndarray, flat: np.ndarray,
     indptr = np.arange(0, p * c + 1, c, dtype=np.int32)
     cols, data = index.astype(np.int32, copy=False).ravel(), weight.ravel()
     if _csr_matvecs is not None and out.flags.c_contiguous and data.dtype == flat.dtype:
-        out[...] = 0
         _csr_matvecs(p, flat.shape[0], flat.shape[1], indptr, cols, data, flat.ravel(),
                      out.reshape(-1))
         return
     from scipy.sparse import csr_matrix
 
-    out[...] = csr_matrix((data, cols, indptr), shape=(p, flat.shape[0])) @ flat
+    out += csr_matrix((data, cols, indptr), shape=(p, flat.shape[0])) @ flat
 
 
 def _rusinkiewicz(table: np.ndarray, grid: AngleGrid):
