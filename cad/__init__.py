@@ -3,21 +3,20 @@
 No Qt, no PyVista, no spectral code: geometry only.
 """
 
+from cad.camera import Camera, OrthographicCamera
 from cad.errors import CADError, CADLoadError, CADWarning
 from cad.gbuffer import GBuffer
+from cad.lights import DirectionalLight, PointLight
+from cad.load import load
+from cad.lod import MeshCache, deflection_for
 from cad.mesh import Mesh
+from cad.raycast import Tracer, raycast
+from cad.scene import Part, Scene
+from cad.tessellate import tessellate
+from cad.views import VIEW_NAMES, standard_view
 
-__all__ = ["CADError", "CADLoadError", "CADWarning", "GBuffer", "Mesh"]
-from cad.camera import Camera, OrthographicCamera  # noqa: E402
-from cad.lights import DirectionalLight, PointLight  # noqa: E402
-from cad.raycast import Tracer, raycast  # noqa: E402
-from cad.views import VIEW_NAMES, standard_view  # noqa: E402
-
-__all__ += ["Camera", "OrthographicCamera", "DirectionalLight", "PointLight", "Tracer", "raycast",
-            "VIEW_NAMES", "standard_view"]
-from cad.load import load  # noqa: E402
-from cad.lod import MeshCache, deflection_for  # noqa: E402
-from cad.scene import Part, Scene  # noqa: E402
-from cad.tessellate import tessellate  # noqa: E402
-
-__all__ += ["load", "tessellate", "deflection_for", "MeshCache", "Scene", "Part"]
+__all__ = [
+    "CADError", "CADLoadError", "CADWarning", "Camera", "DirectionalLight", "GBuffer", "MeshCache",
+    "Mesh", "OrthographicCamera", "Part", "PointLight", "Scene", "Tracer", "VIEW_NAMES",
+    "deflection_for", "load", "raycast", "standard_view", "tessellate",
+]
