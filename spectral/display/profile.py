@@ -1,4 +1,4 @@
-"""Display profiles: primaries' SPDs, black, tone, wiring (JSON: docs/formats_display.md).
+"""Display profiles: primaries' SPDs, black, tone, wiring (JSON: docs/formats.md, "Display profile").
 
 Model (additive display)
 ------------------------
@@ -204,7 +204,7 @@ class DisplayProfile:
         return from_json(doc, wavelengths, str(path))
 
     def save(self, path) -> Path:
-        """Write the profile as JSON (docs/formats_display.md)."""
+        """Write the profile as JSON (docs/formats.md, "Display profile")."""
         path = Path(path)
         path.write_text(json.dumps(to_json(self), indent=1) + "\n", encoding="utf-8")
         return path
