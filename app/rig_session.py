@@ -278,6 +278,14 @@ class RigSession:
         return str(runner.journal.run_dir), runner.error
 
 
+def journal_plan(run_dir) -> Plan:
+    """The plan a run directory's journal was started with."""
+    from rig.journal import Journal, find_journal
+
+    with Journal(find_journal(run_dir)) as j:
+        return Plan.from_dict(j.meta("plan"))
+
+
 def coverage(journal, plan: Plan) -> Coverage:
     """Measured poses of ``plan`` and their mean band signal, from the journal."""
     sums: dict[int, list[float]] = {}

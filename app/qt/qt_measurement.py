@@ -144,6 +144,7 @@ class QtMeasurementTab(QWidget):
         self.run_panel.pause_requested.connect(self.pause)
         self.run_panel.resume_requested.connect(self.resume)
         self.run_panel.abort_requested.connect(self.abort)
+        self.run_panel.continue_requested.connect(self.continue_run)
         self._estimate_timer = QTimer(self, singleShot=True, interval=ESTIMATE_DELAY_MS)
         self._estimate_timer.timeout.connect(self._estimate)
         s.plan.events.connect(self._plan_edited)
@@ -159,7 +160,7 @@ class QtMeasurementTab(QWidget):
         self.camera_view.set_enabled(d.connected and d.operation not in _EXCLUSIVE)
         self.plan_editor.set_editable(r.state not in ("starting", "running", "paused",
                                                       "reducing"))
-        self.run_panel.set_can_start(idle and self.plan is not None)
+        self.run_panel.set_ready(plan_ok=self.plan is not None, idle=idle)
 
     # ------------------------------------------------------------------ errors
     def _fail(self, title: str):
@@ -298,11 +299,24 @@ class QtMeasurementTab(QWidget):
         return self.output_dir / f"{sample.replace(':', '-')}-{stamp}.h5"
 
     def start(self) -> None:
+        """A new run of the editor's plan into a new run directory."""
         if self.plan is None or not self.state.devices.connected:
             self._fail("Start")(RuntimeError("connect to a rig and wait for a valid plan"))
             return
-        plan, out = self.plan, self._output_path()
-        run_dir = Path(f"{out}.run")
+        out = self._output_path()
+        self._launch(self.plan, out, Path(f"{out}.run"))
+
+    def continue_run(self) -> None:
+        """Continue the last stopped run from its journal: its own plan, nothing repeated."""
+        r = self.state.run
+        if not r.run_dir or self._out is None:
+            self._fail("Continue")(RuntimeError("no stopped run to continue"))
+            return
+        run_dir, out = Path(r.run_dir), self._out
+        self.worker.submit(lambda: rig_session.journal_plan(run_dir),
+                           lambda plan: self._launch(plan, out, run_dir), self._fail("Continue"))
+
+    def _launch(self, plan, out: Path, run_dir: Path) -> None:
         self._out = out
         r = self.state.run
         r.state, r.progress, r.result, r.run_dir = "starting", None, "", str(run_dir)

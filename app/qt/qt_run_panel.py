@@ -24,10 +24,10 @@ from PySide6.QtWidgets import (
 
 from app.rig_session import format_duration
 
-#: run state -> buttons enabled (start, pause, resume, abort)
-_BUTTONS = {"idle": (1, 0, 0, 0), "starting": (0, 0, 0, 1), "running": (0, 1, 0, 1),
-            "paused": (0, 0, 1, 1), "done": (1, 0, 0, 0), "aborted": (1, 0, 0, 0),
-            "failed": (1, 0, 0, 0), "reducing": (0, 0, 0, 0)}
+#: run state -> buttons enabled (start, pause, resume, abort, continue)
+_BUTTONS = {"idle": (1, 0, 0, 0, 0), "starting": (0, 0, 0, 1, 0), "running": (0, 1, 0, 1, 0),
+            "paused": (0, 0, 1, 1, 0), "done": (1, 0, 0, 0, 0), "aborted": (1, 0, 0, 0, 1),
+            "failed": (1, 0, 0, 0, 1), "reducing": (0, 0, 0, 0, 0)}
 
 
 def progress_text(p) -> str:
@@ -38,19 +38,23 @@ def progress_text(p) -> str:
 
 
 class QtRunPanel(QWidget):
-    """``start_requested``, ``pause_requested``, ``resume_requested``, ``abort_requested``."""
+    """``start_requested``, ``pause_requested``, ``resume_requested``, ``abort_requested``,
+    ``continue_requested`` (the last stopped run, from its journal)."""
 
     start_requested = Signal()
     pause_requested = Signal()
     resume_requested = Signal()
     abort_requested = Signal()
+    continue_requested = Signal()
 
     def __init__(self, run, library, parent=None):
         super().__init__(parent)
         self.run, self.library = run, library
         self.output = QLineEdit(placeholderText="material file (.h5); empty: automatic name")
-        self.buttons = [QPushButton(t) for t in ("Start", "Pause", "Resume", "Abort")]
-        self.start_button, self.pause_button, self.resume_button, self.abort_button = self.buttons
+        self.buttons = [QPushButton(t) for t in ("Start", "Pause", "Resume", "Abort", "Continue")]
+        (self.start_button, self.pause_button, self.resume_button, self.abort_button,
+         self.continue_button) = self.buttons
+        self.continue_button.setToolTip("continue the stopped run from its journal")
         self.bar = QProgressBar(minimum=0, maximum=1000)
         self.label = QLabel("")
         self.label.setWordWrap(True)
@@ -67,18 +71,19 @@ class QtRunPanel(QWidget):
         box.addWidget(QLabel("Measured materials"))
         box.addWidget(self.materials)
         for button, signal in zip(self.buttons, (self.start_requested, self.pause_requested,
-                                                 self.resume_requested, self.abort_requested),
+                                                 self.resume_requested, self.abort_requested,
+                                                 self.continue_requested),
                                   strict=True):
             button.clicked.connect(signal)
         run.events.connect(self._sync)
         library.events.materials.connect(self._sync_library)
-        self.can_start = False
+        self.plan_ok = self.idle = False
         self._sync()
         self._sync_library()
 
-    def set_can_start(self, ok: bool) -> None:
-        """Connected, a valid plan, nothing running."""
-        self.can_start = ok
+    def set_ready(self, *, plan_ok: bool, idle: bool) -> None:
+        """Start needs a valid plan and a connected, idle rig; Continue only the rig."""
+        self.plan_ok, self.idle = plan_ok, idle
         self._sync()
 
     def _sync(self, *_args) -> None:
@@ -86,7 +91,8 @@ class QtRunPanel(QWidget):
         enabled = _BUTTONS.get(r.state, (0, 0, 0, 0))
         for button, on in zip(self.buttons, enabled, strict=True):
             button.setEnabled(bool(on))
-        self.start_button.setEnabled(bool(enabled[0]) and self.can_start)
+        self.start_button.setEnabled(bool(enabled[0]) and self.plan_ok and self.idle)
+        self.continue_button.setEnabled(bool(enabled[4]) and self.idle and bool(r.run_dir))
         self.output.setEnabled(bool(enabled[0]))
         p = r.progress
         self.bar.setValue(0 if p is None else int(round(p.fraction * 1000)))

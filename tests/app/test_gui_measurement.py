@@ -201,6 +201,29 @@ def test_abort_keeps_measured_steps_in_journal(slow, qtbot):
     assert f"{len(kept)} of {len(tab.plan.steps)} steps kept" in run.message
     qtbot.waitUntil(tab.run_panel.start_button.isEnabled, timeout=OP_MS)
     assert tab.state.library.materials == ()
+    # continue from the journal: only the missing steps are measured, none twice
+    assert tab.run_panel.continue_button.isEnabled()
+    with qtbot.waitSignal(tab.material_added, timeout=RUN_MS):
+        tab.run_panel.continue_button.click()
+    with Journal(run.run_dir) as j:
+        assert j.done_steps() == set(range(len(tab.plan.steps)))
+        assert len(j.samples()) == sum(len(s.bands) for s in tab.plan.steps)
+
+
+def test_fault_during_a_run_pauses_with_the_message_and_resumes(slow, qtbot):
+    from rig.sim.faults import FaultInjector
+
+    tab = slow
+    filters = tab.session.sim.servers["filters"]
+    _start(qtbot, tab)
+    filters.faults = FaultInjector(FaultPlan(rates={"ng": 1.0}))     # the wheel refuses all
+    qtbot.waitUntil(lambda: tab.state.run.state == "paused", timeout=RUN_MS)
+    assert "paused at step" in tab.state.run.message and "Command error" in tab.state.run.message
+    assert tab.state.run.message in tab.run_panel.label.text()
+    filters.faults = FaultInjector(None)
+    with qtbot.waitSignal(tab.material_added, timeout=RUN_MS):
+        tab.run_panel.resume_button.click()
+    assert tab.state.run.state == "done"
 
 
 def test_fault_injected_timeout_is_shown_and_tab_keeps_working(qtbot, tmp_path):
