@@ -120,9 +120,12 @@ class QtMeasurementTab(QWidget):
         rbox = QVBoxLayout(right)
         rbox.addWidget(_group("Plan", self.plan_editor))
         rbox.addWidget(_group("Acquisition", self.run_panel))
-        rbox.addWidget(_group("Coverage", self.hemisphere), 1)
+        rbox.addStretch()
+        middle = QSplitter(Qt.Vertical)
+        middle.addWidget(_group("Camera", self.camera_view))
+        middle.addWidget(_group("Coverage", self.hemisphere))
         splitter = QSplitter(Qt.Horizontal)
-        for w in (left, _group("Camera", self.camera_view), right):
+        for w in (left, middle, right):
             scroll = QScrollArea()
             scroll.setWidget(w)
             scroll.setWidgetResizable(True)
