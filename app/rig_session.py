@@ -213,11 +213,17 @@ class RigSession:
         return self.runner is not None and self.runner.state in ("idle", "running", "paused")
 
     def start_run(self, plan: Plan, run_dir, *, on_progress: Callable,
-                  select_target: Callable[[str], None] | None = None, meta: dict | None = None):
-        """Start (or, if ``run_dir`` holds a journal, continue) ``plan`` in a runner thread."""
+                  select_target: Callable[[str], None] | None = None, meta: dict | None = None,
+                  resume: bool = False):
+        """Start ``plan`` in a runner thread; ``resume`` continues the journal of ``run_dir``
+        (a new run refuses a directory that already holds one)."""
+        from rig.journal import JOURNAL_NAME
         from rig.runner import Runner
 
         dev = self._require()
+        if not resume and (Path(run_dir) / JOURNAL_NAME).exists():
+            raise RigError(f"{run_dir} already holds a run: continue it, or choose another "
+                           "output file")
         world = self.sim.world if self.sim is not None else None
         if world is not None:
             select_target = self._sim_target(world)

@@ -16,7 +16,6 @@ window's notifier when there is one) and the tab keeps working.
 
 from __future__ import annotations
 
-import time
 from dataclasses import fields
 from pathlib import Path
 from types import SimpleNamespace
@@ -32,13 +31,14 @@ from PySide6.QtWidgets import (
 )
 
 from app import rig_session
+from app.qt.qt_acquisition import QtAcquisition
 from app.qt.qt_camera_view import QtCameraView
 from app.qt.qt_hemisphere import QtHemisphere
 from app.qt.qt_plan_editor import QtPlanEditor
 from app.qt.qt_rig_connect import QtRigConnect
 from app.qt.qt_rig_status import QtRigStatus
 from app.qt.qt_rig_worker import QtLatest, QtRigWorker
-from app.qt.qt_run_panel import QtRunPanel, QtTargetPrompt
+from app.qt.qt_run_panel import QtRunPanel
 from app.rig_state import Coverage, RigState
 
 #: plan edits settle this long (ms) before the planner runs
@@ -73,7 +73,6 @@ class QtMeasurementTab(QWidget):
     status_updated = Signal()
     snapshot_shown = Signal()
     plan_ready = Signal()
-    _from_runner = Signal(object, object)          # Progress, Coverage | None (queued)
 
     def __init__(self, parent=None, *, notifier=None, output_dir=None, connect_options=None):
         super().__init__(parent)
@@ -88,8 +87,7 @@ class QtMeasurementTab(QWidget):
         self.plan = None
         self.message = ""
         self._snap_pending = False
-        self._out = None
-        self.target_prompt = QtTargetPrompt(self)
+        self.acquisition = QtAcquisition(self)
         self._closed = False
         self._build()
         self._wire()
@@ -143,17 +141,19 @@ class QtMeasurementTab(QWidget):
         self.status_panel.jog_requested.connect(self.jog)
         self.status_panel.filter_requested.connect(self.select_filter)
         self.camera_view.snap_requested.connect(self.snap)
-        self.run_panel.start_requested.connect(self.start)
-        self.run_panel.pause_requested.connect(self.pause)
-        self.run_panel.resume_requested.connect(self.resume)
-        self.run_panel.abort_requested.connect(self.abort)
-        self.run_panel.continue_requested.connect(self.continue_run)
+        acq = self.acquisition
+        self.run_panel.start_requested.connect(acq.start)
+        self.run_panel.pause_requested.connect(acq.pause)
+        self.run_panel.resume_requested.connect(acq.resume)
+        self.run_panel.abort_requested.connect(acq.abort)
+        self.run_panel.continue_requested.connect(acq.continue_run)
         self._estimate_timer = QTimer(self, singleShot=True, interval=ESTIMATE_DELAY_MS)
         self._estimate_timer.timeout.connect(self._estimate)
         s.plan.events.connect(self._plan_edited)
         s.devices.events.connect(self._update_enabled)
         s.run.events.state.connect(self._update_enabled)
-        self._from_runner.connect(self._on_progress)
+        self.acquisition.material_added.connect(self.material_added)
+        self.acquisition.run_finished.connect(self.run_finished)
         self._update_enabled()
 
     def _update_enabled(self, *_args) -> None:
@@ -166,7 +166,7 @@ class QtMeasurementTab(QWidget):
         self.run_panel.set_ready(plan_ok=self.plan is not None, idle=idle)
 
     # ------------------------------------------------------------------ errors
-    def _fail(self, title: str):
+    def report_error(self, title: str):
         def show(exc: BaseException) -> None:
             self.state.devices.operation = ""
             self.message = f"{title}: {type(exc).__name__}: {exc}"
@@ -176,7 +176,7 @@ class QtMeasurementTab(QWidget):
             self.error_shown.emit(self.message)
         return show
 
-    def _clear_message(self) -> None:
+    def clear_message(self) -> None:
         self.message = ""
         self.message_label.setText("")
 
@@ -184,9 +184,9 @@ class QtMeasurementTab(QWidget):
     def connect_rig(self) -> None:
         spec = self.state.connection.to_spec(**self.connect_options)
         self.state.devices.operation = "connecting"
-        self._clear_message()
+        self.clear_message()
         self.worker.submit(lambda: self.session.connect(spec), self._connected,
-                           self._fail("Connect"))
+                           self.report_error("Connect"))
 
     def _connected(self, description: str) -> None:
         d = self.state.devices
@@ -198,7 +198,8 @@ class QtMeasurementTab(QWidget):
     def disconnect_rig(self) -> None:
         self.state.camera.live = False
         self.state.devices.operation = "disconnecting"
-        self.worker.submit(self.session.disconnect, self._disconnected, self._fail("Disconnect"))
+        self.worker.submit(self.session.disconnect, self._disconnected,
+                           self.report_error("Disconnect"))
 
     def _disconnected(self, _result=None) -> None:
         d = self.state.devices
@@ -209,8 +210,8 @@ class QtMeasurementTab(QWidget):
     # ------------------------------------------------------------------ manual control
     def _device_op(self, label: str, fn) -> None:
         self.state.devices.operation = label
-        self._clear_message()
-        self.worker.submit(fn, self._status, self._fail(label))
+        self.clear_message()
+        self.worker.submit(fn, self._status, self.report_error(label))
 
     def _status(self, status) -> None:
         d = self.state.devices
@@ -246,7 +247,7 @@ class QtMeasurementTab(QWidget):
     def _snap_failed(self, exc) -> None:
         self._snap_pending = False
         self.state.camera.live = False
-        self._fail("Snap")(exc)
+        self.report_error("Snap")(exc)
 
     # ------------------------------------------------------------------ plan
     def _plan_edited(self, *_args) -> None:
@@ -291,110 +292,6 @@ class QtMeasurementTab(QWidget):
         self._set_plan_info(estimate=f"invalid plan: {exc}", n_poses=0)
         self._update_enabled()
 
-    # ------------------------------------------------------------------ acquisition
-    def _output_path(self) -> Path:
-        text = self.run_panel.output.text().strip()
-        if text:
-            return Path(text)
-        sample = self.state.connection.sample if self.state.connection.mode == "simulated" \
-            else "measured"
-        stamp = time.strftime("%Y%m%d-%H%M%S")
-        return self.output_dir / f"{sample.replace(':', '-')}-{stamp}.h5"
-
-    def start(self) -> None:
-        """A new run of the editor's plan into a new run directory."""
-        if self.plan is None or not self.state.devices.connected:
-            self._fail("Start")(RuntimeError("connect to a rig and wait for a valid plan"))
-            return
-        out = self._output_path()
-        self._launch(self.plan, out, Path(f"{out}.run"))
-
-    def continue_run(self) -> None:
-        """Continue the last stopped run from its journal: its own plan, nothing repeated."""
-        r = self.state.run
-        if not r.run_dir or self._out is None:
-            self._fail("Continue")(RuntimeError("no stopped run to continue"))
-            return
-        run_dir, out = Path(r.run_dir), self._out
-        self.worker.submit(lambda: rig_session.journal_plan(run_dir),
-                           lambda plan: self._launch(plan, out, run_dir), self._fail("Continue"))
-
-    def _launch(self, plan, out: Path, run_dir: Path) -> None:
-        self._out = out
-        r = self.state.run
-        r.state, r.progress, r.result, r.run_dir = "starting", None, "", str(run_dir)
-        r.message = f"run directory {run_dir}"
-        self.state.camera.live = False
-        self.state.devices.operation = "acquisition"
-        self._clear_message()
-        self.worker.submit(
-            lambda: self.session.start_run(plan, run_dir, on_progress=self._from_runner.emit,
-                                           select_target=self.target_prompt.wait),
-            lambda _runner: None, self._start_failed)
-
-    def _start_failed(self, exc) -> None:
-        self.state.run.state = "failed"
-        self._fail("Start")(exc)
-
-    def _on_progress(self, progress, coverage) -> None:
-        r = self.state.run
-        if r.state in ("done", "aborted", "failed", "reducing"):
-            return  # a report overtaken by the end of the run
-        r.progress, r.message = progress, progress.message
-        if coverage is not None:
-            r.coverage = coverage
-        if progress.state == "done":
-            r.state = "reducing"
-            out = self._out
-            self.worker.submit(lambda: self.session.finish_run(out), self._material_written,
-                               self._run_failed)
-        elif progress.state in ("aborted", "failed"):
-            self.worker.submit(self.session.release_run, lambda res: self._stopped(progress, *res),
-                               self._run_failed)
-        else:
-            r.state = progress.state
-
-    def _material_written(self, path: str) -> None:
-        r = self.state.run
-        r.state, r.result = "done", path
-        r.message = f"material written: {path}"
-        self.state.library.add(path)
-        self.state.devices.operation = ""
-        self.material_added.emit(path)
-        self.run_finished.emit("done")
-        self.refresh_status()
-
-    def _stopped(self, progress, run_dir: str, error) -> None:
-        r = self.state.run
-        r.state = progress.state
-        r.message = (f"{progress.state}: {progress.steps_done} of {progress.steps_total} steps "
-                     f"kept in the journal {run_dir}")
-        self.state.devices.operation = ""
-        self.target_prompt.release()
-        if error is not None:
-            self._fail("Acquisition")(error)
-        self.run_finished.emit(progress.state)
-        self.refresh_status()
-
-    def _run_failed(self, exc) -> None:
-        self.state.run.state = "failed"
-        self._fail("Acquisition")(exc)
-        self.run_finished.emit("failed")
-
-    def pause(self) -> None:
-        if self.session.runner is not None:
-            self.session.runner.pause()
-
-    def resume(self) -> None:
-        if self.session.runner is not None:
-            self.state.run.message = ""
-            self.session.runner.resume()
-
-    def abort(self) -> None:
-        if self.session.runner is not None:
-            self.session.runner.abort()
-            self.target_prompt.release()
-
     # ------------------------------------------------------------------ close
     def close_tab(self) -> None:
         """Stop live view and any run (its journal keeps what was measured), close ports."""
@@ -402,7 +299,7 @@ class QtMeasurementTab(QWidget):
             return
         self._closed = True
         self.state.camera.live = False
-        self.target_prompt.release()
+        self.acquisition.target_prompt.release()
         self.worker.close()
         self._plan_worker.close()
         self.session.disconnect()

@@ -148,7 +148,7 @@ def test_live_view_refreshes_frames(connected, qtbot):
 
 
 def _start(qtbot, tab):
-    with qtbot.waitSignal(tab._from_runner, timeout=RUN_MS):
+    with qtbot.waitSignal(tab.acquisition.progress, timeout=RUN_MS):
         tab.run_panel.start_button.click()
 
 

@@ -98,3 +98,18 @@ def test_material_list_adds_each_path_once():
     lib.add("a.h5")
     lib.add("b.h5")
     assert lib.materials == ("a.h5", "b.h5") and len(seen) == 2
+
+
+def test_new_run_refuses_a_directory_holding_a_run(tmp_path):
+    from app.rig_state import ConnectSpec
+
+    session = rig_session.RigSession()
+    session.connect(ConnectSpec(acceleration=0.0, sensor_shape=(8, 8), timeout_s=0.2))
+    try:
+        plan, _ = rig_session.build_plan(PlanModel(bands="1"), session.config, N_BANDS)
+        Journal(tmp_path).close()
+        with pytest.raises(RigError, match="already holds a run"):
+            session.start_run(plan, tmp_path, on_progress=lambda p, c: None)
+        assert session.runner is None
+    finally:
+        session.disconnect()
