@@ -88,7 +88,12 @@ def stability(out_dir: Path) -> list[dict]:
     return [{**r.__dict__, "passed": r.passed} for r in rows]
 
 
-def run(out_dir: Path, quick: bool = True, only: list[str] | None = None) -> dict:
+def run(out_dir: Path, quick: bool = True, only: list[str] | None = None,
+        with_mitsuba: bool = False) -> dict:
+    unknown = set(only or ()) - set(KNOBS) - {"auto", "stability"}
+    if unknown:
+        raise ValueError(f"unknown bench parts {sorted(unknown)}; known: "
+                         f"{', '.join([*KNOBS, 'auto', 'stability'])}")
     t0 = time.perf_counter()
     size = QUICK_SIZE if quick else FULL_SIZE
     ctx = build_context(size, quick, gt.GT_SUPERSAMPLE)
@@ -110,6 +115,18 @@ def run(out_dir: Path, quick: bool = True, only: list[str] | None = None) -> dic
                                   "pareto": [points[i].label for i in front],
                                   "seconds": time.perf_counter() - k0}
         print(f"{name}: {len(points)} settings, {time.perf_counter() - k0:.1f} s", flush=True)
+    if not only or "auto" in only:
+        from bench.accuracy import auto_check
+
+        results["auto"] = auto_check.run(size)
+    if with_mitsuba:
+        from bench.accuracy import mitsuba_compare
+
+        results["mitsuba"] = mitsuba_compare.compare((1024, 768))
+        m = results["mitsuba"]
+        print(f"mitsuba ({m['variant']}): ΔE00 mean {m['dE00_mean']:.2f} at {m['spp_quality']} spp "
+              f"(systematic {m['dE00_systematic']:.2f}), frame ratio {m['frame_ratio']:.2f}, "
+              f"relight ratio {m['relight_ratio']:.3f}", flush=True)
     if not only or "stability" in only:
         results["stability"] = stability(out_dir)
     results["seconds"] = time.perf_counter() - t0
@@ -132,7 +149,7 @@ def main(argv=None) -> int:
     ap.add_argument("--only", nargs="*", help=f"knobs: {', '.join(KNOBS)}")
     ap.add_argument("--mitsuba", action="store_true", help="also compare with Mitsuba 3")
     args = ap.parse_args(argv)
-    res = run(Path(args.out), args.quick, args.only)
+    res = run(Path(args.out), args.quick, args.only, args.mitsuba)
     d = res["default_vs_truth"]
     print(f"default vs ground truth: ΔE00 mean {d['mean']:.3f}, p95 {d['p95']:.3f} "
           f"({res['size'][0]}×{res['size'][1]}); total {res['seconds']:.0f} s")
