@@ -21,7 +21,7 @@ import numpy as np
 from embreex.mesh_construction import TriangleMesh
 from embreex.rtcore_scene import EmbreeScene
 
-from cad.cast import BlockCaster, BufferPool
+from cad.cast import BlockCaster, BufferPool  # noqa: F401 (BufferPool: documented here)
 from cad.gbuffer import GBuffer
 from cad.mesh import Mesh
 
@@ -59,7 +59,7 @@ class Tracer:
     origin : (3,) float64 mm, scale : float mm
         The BVH frame: ``x' = (x - origin) / scale``.
     build_ms : float, BVH build time (including Embree's lazy commit).
-    buffers : cad.cast.BufferPool
+    buffers : BufferPool
         Arrays of earlier G-buffers, reused once their users have dropped them.
     """
 
@@ -138,8 +138,9 @@ def raycast(mesh, camera, lights=(), *, threads: int | None = None,
     cad.GBuffer
         Every field as documented there; ``stats`` holds ray counts (``n_primary_rays``,
         ``n_shadow_rays``, ``n_hits``, ``n_triangles``) and timings in ms: ``bvh_build_ms``
-        and ``total_ms`` wall clock; ``primary_rays_ms`` (incl. ray generation and id/depth
-        writes), ``frames_angles_ms``, ``shadow_rays_ms`` summed over worker threads.
+        and ``total_ms`` wall clock; ``primary_rays_ms`` (incl. ray generation),
+        ``frames_angles_ms`` (incl. writing every output), ``shadow_rays_ms`` summed over
+        worker threads. ``recycled_buffers``: the arrays came from :class:`BufferPool`.
     """
     t_start = time.perf_counter()
     tracer = mesh if isinstance(mesh, Tracer) else Tracer(mesh)
