@@ -21,7 +21,7 @@ import numpy as np
 from embreex.mesh_construction import TriangleMesh
 from embreex.rtcore_scene import EmbreeScene
 
-from cad.cast import BlockCaster, BufferPool  # noqa: F401 (BufferPool: documented here)
+from cad.cast import BlockCaster, BufferPool
 from cad.gbuffer import GBuffer
 from cad.mesh import Mesh
 
