@@ -73,7 +73,13 @@ def _print_summary(s: dict) -> None:
           + "  (directional-hemispherical, θi = 0)")
     print("provenance")
     for key, value in sorted(s["provenance"].items()):
-        print(f"  {key}: {value}")
+        text = str(value)
+        if len(text) > PROVENANCE_WIDTH:  # exposure logs run to megabytes: --json has them whole
+            text = text[:PROVENANCE_WIDTH] + f"… ({len(text)} characters; --json for all)"
+        print(f"  {key}: {text}")
+
+
+PROVENANCE_WIDTH = 160
 
 
 def run_info(args) -> int:
