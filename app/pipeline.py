@@ -21,9 +21,9 @@ import numpy as np
 
 import cad
 import spectral
+from app import stages
 from app.frame import Frame
 from app.settings import CameraSpec, LightSpec, RenderSettings
-from app import stages
 
 
 class Pipeline:
@@ -33,7 +33,7 @@ class Pipeline:
     ``set_*`` methods; :meth:`render` returns a :class:`~app.frame.Frame`.
     """
 
-    def __init__(self, scene: "cad.Scene", settings: RenderSettings | None = None):
+    def __init__(self, scene: cad.Scene, settings: RenderSettings | None = None):
         self.scene = scene
         self.settings = settings or RenderSettings()
         self.counters = {"tessellate": 0, "raycast": 0, "shade": 0, "relight": 0, "display": 0}
@@ -45,7 +45,7 @@ class Pipeline:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_file(cls, path, *, allow_scripts: bool = False, size=(640, 480), **settings) -> "Pipeline":
+    def from_file(cls, path, *, allow_scripts: bool = False, size=(640, 480), **settings) -> Pipeline:
         """Load a CAD file and set up a view; keyword arguments are :class:`RenderSettings` fields."""
         t0 = time.perf_counter()
         scene = cad.load(path, allow_scripts=allow_scripts)
@@ -54,7 +54,7 @@ class Pipeline:
         return p
 
     @classmethod
-    def from_settings(cls, settings: RenderSettings, *, allow_scripts: bool = False) -> "Pipeline":
+    def from_settings(cls, settings: RenderSettings, *, allow_scripts: bool = False) -> Pipeline:
         if not settings.part:
             raise ValueError("settings name no part file")
         scene = cad.load(settings.part, allow_scripts=allow_scripts)

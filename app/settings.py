@@ -65,7 +65,7 @@ class RenderSettings:
         return text
 
     @classmethod
-    def from_json(cls, path_or_text: str | Path) -> "RenderSettings":
+    def from_json(cls, path_or_text: str | Path) -> RenderSettings:
         p = Path(path_or_text) if not str(path_or_text).lstrip().startswith("{") else None
         try:
             data = json.loads(p.read_text() if p else str(path_or_text))
@@ -83,7 +83,7 @@ class RenderSettings:
         data["hidden_parts"] = tuple(data.get("hidden_parts", ()))
         return cls(**data)
 
-    def with_(self, **changes) -> "RenderSettings":
+    def with_(self, **changes) -> RenderSettings:
         return replace(self, **changes)
 
 

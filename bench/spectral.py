@@ -42,7 +42,9 @@ TARGETS = {"relight_over_copy": 2.0, "measured_over_phong": 1.3, "peak_rss_mb": 
 
 
 def default_part() -> Path:
-    for p in (REPO.parent / "shared/data/cad/occt/ec_soapbox-A.stp", REPO / "tests/data/cad/ec_soapbox-A.stp"):
+    candidates = (REPO.parent / "shared/data/cad/occt/ec_soapbox-A.stp",
+                  REPO / "tests/data/cad/ec_soapbox-A.stp")
+    for p in candidates:
         if p.exists():
             return p
     raise FileNotFoundError("soap box part not found")

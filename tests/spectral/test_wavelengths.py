@@ -4,8 +4,14 @@ import numpy as np
 import pytest
 
 from spectral.errors import SpectralError, SpectralWarning
-from spectral.wavelengths import (WAVELENGTHS, check_grid, grid_step, make_grid, resample,
-                                  validate_spectrum)
+from spectral.wavelengths import (
+    WAVELENGTHS,
+    check_grid,
+    grid_step,
+    make_grid,
+    resample,
+    validate_spectrum,
+)
 
 
 def test_default_grid_is_380_780_5nm_and_read_only():
