@@ -25,7 +25,7 @@ from spectral import colorimetry
 
 #: knob (RenderSettings field) -> candidates, cheapest first; the last one is the converged one.
 KNOBS = {
-    "pixel_fraction": (4.0, 2.0, 1.0, 0.5, 0.25, 0.1),
+    "pixel_fraction": (8.0, 4.0, 2.0, 1.0, 0.5, 0.25, 0.1),
     "interpolation": ("nearest", "multilinear"),
 }
 #: wavelength steps (nm), coarsest first, judged against 1 nm

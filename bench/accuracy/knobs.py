@@ -237,7 +237,7 @@ def grid_step(ctx: Context) -> list[Point]:
     names = {p: s.material_map.get(p, s.material) for p in pipe.scene.part_names}
     bands, ms = timed(stages.shade, gb, pipe.materials(), s.interpolation)
     out = [point(ctx, "bundled", "bundled", ms, spectral.relight(bands, M), default=True)]
-    for step in ((10.0, 20.0, 30.0) if ctx.quick else (5.0, 10.0, 20.0, 30.0)):
+    for step in (5.0, 10.0, 20.0, 30.0):
         t0 = time.perf_counter()
         cache = {m: tabulated(m, step) for m in set(names.values())}
         build_ms = (time.perf_counter() - t0) * 1e3
@@ -246,4 +246,31 @@ def grid_step(ctx: Context) -> list[Point]:
         p = point(ctx, f"{step:g}°", step, ms, spectral.relight(bands, M))
         p.extra["tabulate_ms"] = build_ms
         out.append(p)
+    out.append(_rig_point(ctx, names, gb, M))
     return out
+
+
+def _rig_point(ctx, names: dict, gb, M, step: float = 30.0) -> Point:
+    """The satin body measured by the simulated rig (``spectracad measure --simulate``: noise,
+    HDR, white calibration, reduction) at ``step``; 20° takes ~10 min here, so 30° only."""
+    import contextlib
+    import io
+    import tempfile
+    from pathlib import Path
+
+    from app.cli import main
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "satin.h5"
+        t0 = time.perf_counter()
+        with contextlib.redirect_stdout(io.StringIO()):  # its progress lines
+            main(["measure", "--simulate", "--sample", "red-satin", "--step", f"{step:g}",
+                  "--bands", "all", "--out", str(out)])
+        run_s = time.perf_counter() - t0
+        measured = spectral.MeasuredBRDF.load(out)
+    mats = {p: (measured if m == "red-satin" else stages.material(m)) for p, m in names.items()}
+    bands, ms = timed(stages.shade, gb, mats, ctx.pipe.settings.interpolation)
+    p = point(ctx, f"rig {step:g}° (satin)", f"rig {step:g}", ms, spectral.relight(bands, M),
+              group="simulated rig run")
+    p.extra["rig_run_s"] = run_s
+    return p
