@@ -263,7 +263,7 @@ def _rig_point(ctx, names: dict, gb, M, step: float = 30.0) -> Point:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "satin.h5"
         t0 = time.perf_counter()
-        with contextlib.redirect_stdout(io.StringIO()):  # its progress lines
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
             main(["measure", "--simulate", "--sample", "red-satin", "--step", f"{step:g}",
                   "--bands", "all", "--out", str(out)])
         run_s = time.perf_counter() - t0

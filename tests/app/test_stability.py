@@ -151,13 +151,28 @@ def _profile():
     return spectral.DisplayProfile.load("six-primary")
 
 
-def _out_of_gamut(method):
-    p = _profile()
+def _hostile_XYZ() -> np.ndarray:
+    """Spectral-locus colours (460/520/620 nm), then negative, huge, black and NaN XYZ."""
     locus = 60 * colorimetry.cmfs(np.array([460.0, 520.0, 620.0])) / 0.5
-    hostile = np.vstack([locus, [[-5, -5, -5], [1e6, 1e6, 1e6], [0, 0, 0], [np.nan, 1, 1]]])
-    sig, mask = spectral.XYZ_to_display_signals(hostile, p, method, return_mask=True)
-    outside = float(np.maximum(sig - 1, 0).max() + np.maximum(-sig, 0).max())
-    return outside + float(not mask[:3].all()), sig
+    return np.vstack([locus, [[-5, -5, -5], [1e6, 1e6, 1e6], [0, 0, 0], [np.nan, 1, 1]]])
+
+
+def _outside(sig, mask) -> float:
+    """How far signals leave [0, 1], plus 1 if a locus colour was not flagged out of gamut."""
+    sig = np.nan_to_num(np.asarray(sig, float), nan=2.0)  # a NaN signal counts as outside
+    return float(np.maximum(sig - 1, 0).max() + np.maximum(-sig, 0).max()) + float(
+        not mask[:3].all())
+
+
+def _out_of_gamut(method):
+    sig, mask = spectral.XYZ_to_display_signals(_hostile_XYZ(), _profile(), method,
+                                                return_mask=True)
+    return _outside(sig, mask), sig
+
+
+def _out_of_gamut_rgb(space):
+    rgb, mask = colorimetry.XYZ_to_RGB_display(_hostile_XYZ(), space)
+    return _outside(rgb, mask), rgb
 
 
 def _degenerate(method):
@@ -234,6 +249,9 @@ def _other_rows():
     for step in (1.0, 5.0):
         yield "FL11 on a coarse grid", f"{step:g} nm", lambda s=step: _spiky(s), DE_STEP_TOL, \
             "max ΔE00 vs 1 nm, 24 Ohta reflectances"
+    for space in ("sRGB", "Display P3"):
+        yield "out-of-gamut colours", f"{space} monitor", lambda s=space: _out_of_gamut_rgb(s), \
+            0.0, "signal outside [0, 1] + missed gamut warnings"
     for method in spectral.DISPLAY_METHODS:
         yield "out-of-gamut colours", method, lambda m=method: _out_of_gamut(m), 0.0, \
             "signal outside [0, 1] + missed gamut warnings"
