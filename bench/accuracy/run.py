@@ -130,7 +130,12 @@ def run(out_dir: Path, quick: bool = True, only: list[str] | None = None,
     if not only or "stability" in only:
         results["stability"] = stability(out_dir)
     results["seconds"] = time.perf_counter() - t0
-    (out_dir / "results.json").write_text(json.dumps(results, indent=1, default=_json) + "\n")
+    path = out_dir / "results.json"
+    if only and path.is_file():  # a partial run updates its parts of the last full run
+        previous = json.loads(path.read_text())
+        knobs = {**previous.get("knobs", {}), **results.pop("knobs")}
+        results = {**previous, **results, "knobs": knobs, "partial_update": sorted(only)}
+    path.write_text(json.dumps(results, indent=1, default=_json) + "\n")
     return results
 
 
