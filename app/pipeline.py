@@ -24,6 +24,7 @@ import spectral
 from app import stages
 from app.frame import Frame
 from app.settings import CameraSpec, LightSpec, RenderSettings
+from spectral import pixel_kernels
 
 
 class Pipeline:
@@ -215,6 +216,15 @@ class Pipeline:
                                            self.wavelengths, exposure=self.settings.exposure)
                 for g in sorted(groups)}
 
+    def hit_index(self) -> np.ndarray:
+        """Flat indices of the pixels that show a part (kept per G-buffer)."""
+        gb = self.gbuffer()
+        return self._cached("hit_index", (id(gb),), lambda: pixel_kernels.hit_index(gb.hit), {})
+
+    def _relight(self, bands: dict) -> np.ndarray:
+        gb = self.gbuffer()
+        return pixel_kernels.relight_pixels(bands, self.relight_matrices(), gb.hit, self.hit_index())
+
     def render(self) -> Frame:
         """Run the stages whose inputs changed and return the frame."""
         timings: dict = {}
@@ -223,8 +233,7 @@ class Pipeline:
         s = self.settings
         rkey = (id(bands), s.prior, s.estimator, str(s.noise), s.illuminant,
                 tuple(sorted(s.group_illuminants.items())), s.exposure)
-        XYZ = self._cached("relight", rkey,
-                           lambda: spectral.relight(bands, self.relight_matrices()), timings)
+        XYZ = self._cached("relight", rkey, lambda: self._relight(bands), timings)
         dkey = (id(XYZ), s.display, s.display_method)
         shown = self._cached("display", dkey, lambda: stages.display(XYZ, self, s), timings)
         gb = self._cache["raycast"][1]

@@ -14,7 +14,7 @@ import numpy as np
 import cad
 import spectral
 from app.settings import CameraSpec, LightSpec
-from spectral import colorimetry
+from spectral import colorimetry, pixel_kernels
 
 RGB_DISPLAYS = {"srgb": "sRGB", "p3": "Display P3", "display p3": "Display P3"}
 
@@ -171,10 +171,10 @@ def display(XYZ: np.ndarray, pipeline, settings) -> Shown:
     The spectral method matches each pixel's estimated spectrum v = W G c.
     """
     profile = display_profile(settings.display)
-    if isinstance(profile, str):
-        linear, oog = colorimetry.XYZ_to_RGB_display(XYZ, profile)
-        srgb = (colorimetry.encode_sRGB(linear) * 255 + 0.5).astype(np.uint8)
-        return Shown(srgb, linear.astype(np.float32), oog)
+    if isinstance(profile, str):  # a monitor: its encoded RGB is the signal
+        srgb, oog = pixel_kernels.XYZ_to_sRGB8_pixels(XYZ, pipeline.gbuffer().hit, profile,
+                                                      pipeline.hit_index())
+        return Shown(srgb, None, oog)
     from spectral.display import XYZ_to_display_signals, softproof_sRGB8
 
     hit = pipeline.gbuffer().hit

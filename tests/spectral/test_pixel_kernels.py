@@ -1,0 +1,54 @@
+"""Compiled hit-pixel kernels equal the reference relight and sRGB conversion."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from spectral import colorimetry as C
+from spectral import pixel_kernels as K
+from spectral.relight import relight
+
+XYZ_RTOL = 1e-5  # float32 accumulation order differs
+
+
+@pytest.fixture
+def scene():
+    rng = np.random.default_rng(3)
+    h, w, n = 37, 53, 16
+    hit = rng.random((h, w)) < 0.4
+    bands = {"key": rng.random((h, w, n), dtype=np.float32),
+             "fill": rng.random((h, w, n), dtype=np.float32)}
+    mats = {"key": rng.normal(size=(3, n)) * 10, "fill": rng.normal(size=(3, n))}
+    return hit, bands, mats
+
+
+def test_relight_pixels_equals_reference_on_hits_and_zero_elsewhere(scene):
+    hit, bands, mats = scene
+    ref = np.ascontiguousarray(relight(bands, mats))
+    out = K.relight_pixels(bands, mats, hit)
+    np.testing.assert_allclose(out[hit], ref[hit], rtol=XYZ_RTOL, atol=1e-4)
+    assert not out[~hit].any()
+    np.testing.assert_array_equal(out, K.relight_pixels(bands, mats, hit, K.hit_index(hit)))
+
+
+@given(st.lists(st.tuples(st.floats(-20, 150), st.floats(-5, 150), st.floats(-20, 160)),
+                min_size=1, max_size=64))
+@settings(max_examples=100, deadline=None)
+def test_srgb8_pixels_equals_reference_policy(xyz):
+    XYZ = np.array(xyz, np.float32).reshape(1, -1, 3)
+    hit = np.ones(XYZ.shape[:2], bool)
+    ref = C.XYZ_to_sRGB8(XYZ)
+    _, ref_oog = C.XYZ_to_RGB_display(XYZ)
+    out, oog = K.XYZ_to_sRGB8_pixels(XYZ, hit)
+    assert np.abs(out.astype(int) - ref.astype(int)).max() <= 1  # float32 rounding at .5
+    np.testing.assert_array_equal(oog, ref_oog)
+
+
+@pytest.mark.parametrize("space", ["sRGB", "Display P3"])
+def test_srgb8_pixels_leave_background_black(scene, space):
+    hit = scene[0]
+    XYZ = np.full(hit.shape + (3,), 50.0, np.float32)
+    out, oog = K.XYZ_to_sRGB8_pixels(XYZ, hit, space)
+    assert not out[~hit].any() and not oog[~hit].any()
+    assert np.all(out[hit] > 0)
