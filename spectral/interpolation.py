@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from spectral import kernels
 from spectral.angles import TWO_PI
 from spectral.brdf_grid import AngleGrid, axis_type
 from spectral.errors import SpectralError
@@ -93,9 +94,17 @@ def pole_averaged(table: np.ndarray, grid: AngleGrid) -> np.ndarray:
 class _GridInterpolator:
     """Shared set-up of the grid methods: flat table, strides and one :class:`Axis` per axis.
 
-    The weighted sum over corners is a sparse (P × K) @ (K × N) product: scipy's CSR kernel
-    is a tight C loop, several times faster than numpy gathers with broadcast weights.
+    Lookups run in the compiled kernel :func:`spectral.kernels.grid_rows` (one pass per
+    query, threads over query blocks) when numba is there and ``use_kernel`` is true;
+    otherwise in the numpy reference below, which tests compare the kernel against: there
+    the weighted sum over corners is a sparse (P × K) @ (K × N) product (scipy's CSR
+    kernel, several times faster than numpy gathers with broadcast weights).
     """
+
+    #: False: always the numpy reference path (tests set it per instance)
+    use_kernel = True
+    #: nearest node instead of the 2^d-corner multilinear sum (kernel path)
+    nearest = False
 
     def __init__(self, table: np.ndarray, grid: AngleGrid):
         table = pole_averaged(table, grid)
@@ -114,6 +123,8 @@ class _GridInterpolator:
         coords, extra = self.coordinates(theta_i, phi_i, theta_o, phi_o)
         if extra is not None:
             scale = extra if scale is None else scale * extra
+        if self.use_kernel and kernels.AVAILABLE:
+            return self._kernel_call(coords, scale, np.size(theta_i))
         # zeros: calloc'd pages that the kernel accumulates into (no separate fill pass)
         out = np.zeros((np.size(theta_i), self.n_bands), dtype=self.flat.dtype)
         for start in range(0, out.shape[0], CHUNK):
@@ -123,6 +134,29 @@ class _GridInterpolator:
             index, weight = self._corners(locs, None if scale is None else scale[sl])
             _sparse_rows(index, weight, self.flat, out[sl])
         return out
+
+    def _kernel_call(self, coords, scale, n: int) -> np.ndarray:
+        if getattr(self, "_kernel_axes", None) is None:
+            self._kernel_axes = _kernel_axes(self.axes, self.strides)
+        # contiguous float64 columns (no copy when they already are), as a tuple: no stacking
+        cols = tuple(np.ascontiguousarray(np.broadcast_to(np.asarray(c, dtype=float), (n,)))
+                     for c in coords)
+        scale = np.empty(0) if scale is None else np.ascontiguousarray(
+            np.broadcast_to(np.asarray(scale, dtype=float), (n,)))
+        out = np.empty((n, self.n_bands), dtype=self.flat.dtype)
+        kernels.run_blocks(kernels.grid_rows, n, cols, *self._kernel_axes, scale, self.flat,
+                           out, self.nearest)
+        return out
+
+
+def _kernel_axes(axes: list[Axis], strides) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The axes as the kernel's arrays: (d, 4) rows (x size, n, periodic, 1/step or 0),
+    (d, M) node arrays (zero-padded) and (d,) int64 strides."""
+    rows = np.array([(ax.x.size, ax.n, ax.periodic, ax.inv_step or 0.0) for ax in axes], float)
+    x = np.zeros((len(axes), max(ax.x.size for ax in axes)))
+    for a, ax in enumerate(axes):
+        x[a, :ax.x.size] = ax.x
+    return rows, x, np.asarray(strides, dtype=np.int64)
 
 
 class Multilinear(_GridInterpolator):
@@ -146,6 +180,8 @@ class Multilinear(_GridInterpolator):
 
 class Nearest(_GridInterpolator):
     """Value of the nearest node along each axis (piecewise constant)."""
+
+    nearest = True
 
     def _corners(self, locs, scale):
         idx = sum(np.where(t < 0.5, i0, i1) * s

@@ -32,6 +32,7 @@ from collections import OrderedDict
 
 import numpy as np
 
+from spectral import kernels
 from spectral.display.gamut import profile_zonotope
 from spectral.errors import SpectralError
 
@@ -92,8 +93,20 @@ def _warp(n: int) -> tuple[list, list]:
     return [0.0, 1.0 / 3.0, 1.0], [0.0, float(round((n - 1) / 3)), float(n - 1)]
 
 
-def lookup(table: np.ndarray, t: np.ndarray, span: np.ndarray) -> np.ndarray:
-    """Table lookup: black-subtracted XYZ t (N, 3), span = W − B (3,) -> drives (N, P)."""
+def lookup(table: np.ndarray, t: np.ndarray, span: np.ndarray,
+           use_kernel: bool = True) -> np.ndarray:
+    """Table lookup: black-subtracted XYZ t (N, 3), span = W − B (3,) -> drives (N, P) float32.
+
+    ``use_kernel``: the compiled kernel :func:`spectral.kernels.lut_rows` (same arithmetic,
+    one pass per pixel, threads over pixel blocks) when numba is there; False forces the
+    numpy reference below. Non-finite t gives NaN rows in the kernel (the caller masks them).
+    """
+    if use_kernel and kernels.AVAILABLE:
+        t = np.ascontiguousarray(t, dtype=float)
+        out = np.empty((len(t), table.shape[-1]), np.float32)
+        kernels.run_blocks(kernels.lut_rows, len(t), np.ascontiguousarray(table, np.float32),
+                           t, np.asarray(span, np.float32), out)
+        return out
     out = np.empty((len(t), table.shape[-1]), np.float32)
     for i in range(0, len(t), _CHUNK):  # chunks keep the temporaries in cache
         out[i:i + _CHUNK] = _lookup_chunk(table, t[i:i + _CHUNK], span)
