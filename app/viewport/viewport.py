@@ -13,13 +13,14 @@ from __future__ import annotations
 import numpy as np
 import pyvista as pv
 from pyvistaqt import QtInteractor
-from PySide6.QtCore import QTimer, Signal
+from PySide6.QtCore import QEvent, Qt, QTimer, Signal
 from PySide6.QtWidgets import QVBoxLayout, QWidget
 from vtkmodules.vtkRenderingCore import vtkActor2D, vtkImageMapper
 
 from app.settings import CameraSpec
 
 REST_MS = 150
+CLICK_SLOP_PX = 3
 BACKGROUND = (0.16, 0.16, 0.19)
 PREVIEW_GREY = (0.7, 0.7, 0.72)
 
@@ -45,6 +46,7 @@ class Viewport(QWidget):
     """The centre widget: a :class:`pyvistaqt.QtInteractor` with a spectral image layer."""
 
     camera_rested = Signal(object, int, int)
+    clicked = Signal(int, int)  # render-window pixel (x, y), y down; a click without a drag
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -61,11 +63,25 @@ class Viewport(QWidget):
         self._image_actor = vtkActor2D()
         self._image_actor.SetMapper(self._image_mapper)
         self._image_actor.VisibilityOff()
-        self.plotter.renderer.AddActor2D(self._image_actor)
+        self.plotter.renderer.AddViewProp(self._image_actor)
         self._shown_camera = self._known_camera = None
         self._light_actors: list = []
         self._observer = self.plotter.camera.AddObserver("ModifiedEvent", self._camera_moved)
         self.image_shown = False
+        self._press = None
+        self.plotter.interactor.installEventFilter(self)
+
+    def eventFilter(self, obj, event):
+        kind = event.type()
+        if kind == QEvent.MouseButtonPress and event.button() == Qt.LeftButton:
+            self._press = event.position()
+        elif kind == QEvent.MouseButtonRelease and event.button() == Qt.LeftButton and self._press:
+            moved = (event.position() - self._press).manhattanLength()
+            self._press = None
+            if moved <= CLICK_SLOP_PX:
+                ratio = self.plotter.interactor.devicePixelRatioF()
+                self.clicked.emit(int(event.position().x() * ratio), int(event.position().y() * ratio))
+        return False
 
     # ------------------------------------------------------------------ scene
     def set_mesh(self, mesh, colors: list[tuple], bounds) -> None:
@@ -120,6 +136,7 @@ class Viewport(QWidget):
         self._known_camera = spec
         if self._shown_camera is not None and spec != self._shown_camera:
             self._image_actor.VisibilityOff()
+            self._show_3d(True)
             self.image_shown = False
         self._rest.start()
 
@@ -131,6 +148,7 @@ class Viewport(QWidget):
     def resizeEvent(self, event):
         super().resizeEvent(event)
         self._image_actor.VisibilityOff()
+        self._show_3d(True)
         self.image_shown = False
         self._rest.start()
 
@@ -148,6 +166,7 @@ class Viewport(QWidget):
         data.point_data["rgb"] = np.ascontiguousarray(img[::-1].reshape(-1, 3))  # VTK rows go up
         self._image_mapper.SetInputData(data)
         self._image_actor.VisibilityOn()
+        self._show_3d(False)  # the image covers the view: no need to raster the mesh behind it
         self._shown_camera = camera
         self.image_shown = True
         self.refresh()
@@ -155,8 +174,14 @@ class Viewport(QWidget):
 
     def hide_image(self) -> None:
         self._image_actor.VisibilityOff()
+        self._show_3d(True)
         self.image_shown = False
         self.refresh()
+
+    def _show_3d(self, visible: bool) -> None:
+        for actor in self.plotter.renderer.actors.values():
+            if actor is not self._image_actor:
+                actor.SetVisibility(visible)
 
     def refresh(self) -> None:
         self.plotter.render()
@@ -168,9 +193,10 @@ class Viewport(QWidget):
 
     def close_viewport(self) -> None:
         self._rest.stop()
+        self.plotter.interactor.removeEventFilter(self)
         self.plotter.camera.RemoveObserver(self._observer)
         self._image_mapper.SetInputData(None)
-        self.plotter.renderer.RemoveActor2D(self._image_actor)
+        self.plotter.renderer.RemoveViewProp(self._image_actor)
         self._image_actor = self._image_mapper = None
         self.plotter.close()
 

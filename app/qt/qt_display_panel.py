@@ -1,0 +1,153 @@
+"""Display dock: profile and conversion method, gamut warning, chromaticity diagram.
+
+Binds to :class:`app.state.DisplayModel`; the lists come from
+``spectral.display_profile_names()`` and ``spectral.DISPLAY_METHODS``. The diagram
+(colour-science's CIE 1931 plot) shows every display's gamut and a sample of the
+shown frame's pixels; the diagram background is drawn once and only the overlays
+change with each frame.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+from PySide6.QtWidgets import QCheckBox, QComboBox, QFormLayout, QVBoxLayout, QWidget
+
+import spectral
+from app.qt.qt_plots import QtPlot
+
+PIXEL_SAMPLES = 500
+MONITOR_SPACES = {"srgb": "sRGB", "p3": "Display P3"}
+
+
+@lru_cache(maxsize=32)
+def gamut_xy(name: str) -> np.ndarray:
+    """(P, 2) chromaticities of a display's primaries, ordered around the white point."""
+    import colour
+
+    space = MONITOR_SPACES.get(str(name).lower())
+    if space is not None:
+        return np.asarray(colour.RGB_COLOURSPACES[space].primaries, float)
+    XYZ = spectral.DisplayProfile.load(name).primaries_XYZ()
+    xy = XYZ[:, :2] / XYZ.sum(axis=1, keepdims=True)
+    centre = xy.mean(axis=0)
+    order = np.argsort(np.arctan2(*(xy - centre).T[::-1]))
+    return xy[order]
+
+
+def pixel_xy(XYZ: np.ndarray, hit: np.ndarray, n: int = PIXEL_SAMPLES, seed: int = 0) -> np.ndarray:
+    """(≤ n, 2) chromaticities of a random sample of the part's pixels (Y > 0)."""
+    pts = XYZ[hit].reshape(-1, 3)
+    pts = pts[pts.sum(axis=1) > 1e-6]
+    if len(pts) > n:
+        pts = pts[np.random.default_rng(seed).choice(len(pts), n, replace=False)]
+    return pts[:, :2] / pts.sum(axis=1, keepdims=True)
+
+
+class QtDisplayPanel(QWidget):
+    """Profile, method and gamut-warning controls over :class:`DisplayModel`, plus the diagram."""
+
+    def __init__(self, model, parent=None):
+        super().__init__(parent)
+        self.model = model
+        self.profile = QComboBox()
+        self.profile.addItems(spectral.display_profile_names())
+        self.method = QComboBox()
+        self.method.addItems(list(spectral.DISPLAY_METHODS))
+        self.gamut_warning = QCheckBox("Gamut warning overlay")
+        self.diagram = QtPlot(self, size=(3.4, 3.4))
+        self._overlays: list = []
+        self._diagram_drawn = self._pending = False
+        self._frame = self._background = None
+        self.blits = 0
+        form = QFormLayout()
+        form.addRow("Profile", self.profile)
+        form.addRow("Method", self.method)
+        form.addRow("", self.gamut_warning)
+        box = QVBoxLayout(self)
+        box.addLayout(form)
+        box.addWidget(self.diagram)
+        box.addStretch(1)
+        self.profile.activated.connect(lambda _i: setattr(model, "profile", self.profile.currentText()))
+        self.method.activated.connect(lambda _i: setattr(model, "method", self.method.currentText()))
+        self.gamut_warning.toggled.connect(lambda on: setattr(model, "gamut_warning", bool(on)))
+        for name in ("profile", "method", "gamut_warning"):
+            getattr(model.events, name).connect(self._sync)
+        self._sync()
+
+    def _sync(self, *_):
+        for w in (self.profile, self.method, self.gamut_warning):
+            w.blockSignals(True)
+        self.profile.setCurrentText(self.model.profile)
+        self.method.setCurrentText(self.model.method)
+        self.gamut_warning.setChecked(self.model.gamut_warning)
+        for w in (self.profile, self.method, self.gamut_warning):
+            w.blockSignals(False)
+        self.method.setEnabled(self.model.profile.lower() not in MONITOR_SPACES)
+
+    def _draw_background(self):
+        """The CIE 1931 diagram, drawn once; overlays are blitted over a copy of it."""
+        import colour.plotting
+
+        ax = self.diagram.begin()
+        colour.plotting.plot_chromaticity_diagram_CIE1931(axes=ax, show=False, title=False,
+                                                          show_diagram_colours=True)
+        ax.set_xlim(-0.05, 0.8)
+        ax.set_ylim(-0.05, 0.9)
+        self._diagram_drawn = True
+        self.diagram.mpl_connect("draw_event", self._on_full_draw)
+        self.diagram.draw()
+
+    def _on_full_draw(self, _event):
+        canvas = self.diagram
+        self._background = canvas.copy_from_bbox(canvas.figure.bbox)
+        self._blit()
+
+    def _blit(self):
+        """Overlays over the cached diagram: milliseconds, where a full draw takes ~0.5 s."""
+        canvas = self.diagram
+        if self._background is None:
+            return
+        canvas.restore_region(self._background)
+        for artist in self._overlays:
+            canvas.axes.draw_artist(artist)
+        canvas.blit(canvas.figure.bbox)
+        self.blits += 1
+
+    def show_frame(self, frame) -> None:
+        """Gamut polygons of every profile (chosen one bold) and the frame's pixels."""
+        self._frame = frame
+        if not self.isVisible():  # drawn when the dock is shown
+            self._pending = True
+            return
+        self._pending = False
+        if not self._diagram_drawn:
+            self._draw_background()
+        for artist in self._overlays:
+            artist.remove()
+        ax, self._overlays = self.diagram.axes, []
+        for i, name in enumerate(spectral.display_profile_names()):
+            xy = gamut_xy(name)
+            closed = np.vstack([xy, xy[:1]])
+            chosen = name == self.model.profile
+            (line,) = ax.plot(*closed.T, lw=2.0 if chosen else 0.8, color=f"C{i}", label=name,
+                              alpha=1.0 if chosen else 0.7, animated=True)
+            self._overlays.append(line)
+        xy = pixel_xy(frame.XYZ, frame.hit)
+        if len(xy):
+            self._overlays.append(ax.scatter(*xy.T, s=2, c="k", alpha=0.5, label="image pixels",
+                                             animated=True))
+        legend = ax.legend(fontsize=6, loc="upper right")
+        legend.set_animated(True)
+        self._overlays.append(legend)
+        self._blit()
+
+    def showEvent(self, event):
+        super().showEvent(event)
+        if self._pending and self._frame is not None:
+            self.show_frame(self._frame)
+
+    def disconnect_model(self):
+        for name in ("profile", "method", "gamut_warning"):
+            getattr(self.model.events, name).disconnect(self._sync)

@@ -1,0 +1,90 @@
+"""Lights dock: azimuth/elevation sliders and intensity for each directional light.
+
+Binds to :class:`app.state.LightModel`; a slider release sets the model's lights (one
+value), the viewport draws them as arrows. Azimuth is measured in the xy plane from +x,
+elevation above it; the light travels *from* that direction towards the part.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from dataclasses import replace
+from PySide6.QtCore import Qt
+from PySide6.QtWidgets import QDoubleSpinBox, QFormLayout, QGroupBox, QSlider, QVBoxLayout, QWidget
+
+
+def light_angles(vector) -> tuple[float, float]:
+    """(azimuth, elevation) in degrees of where a light travelling along ``vector`` comes from."""
+    d = -np.asarray(vector, float) / np.linalg.norm(vector)
+    return float(np.degrees(np.arctan2(d[1], d[0]))), float(np.degrees(np.arcsin(np.clip(d[2], -1, 1))))
+
+
+def light_vector(azimuth_deg: float, elevation_deg: float) -> tuple[float, float, float]:
+    """The travel direction of a light coming from (azimuth, elevation)."""
+    a, e = np.radians(azimuth_deg), np.radians(elevation_deg)
+    return tuple(float(-x) for x in (np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)))
+
+
+class QtLights(QWidget):
+    """One group box per light: azimuth, elevation, intensity."""
+
+    def __init__(self, model, parent=None):
+        super().__init__(parent)
+        self.model = model
+        self._box = QVBoxLayout(self)
+        self._rows: list[tuple[QSlider, QSlider, QDoubleSpinBox]] = []
+        model.events.lights.connect(self._sync)
+        self._build()
+
+    def _build(self):
+        for i, light in enumerate(self.model.lights):
+            group = QGroupBox(f"Light {i + 1} ({light.kind}, group {light.group})")
+            form = QFormLayout(group)
+            az, el = QSlider(Qt.Horizontal), QSlider(Qt.Horizontal)
+            az.setRange(-180, 180)
+            el.setRange(-89, 89)
+            intensity = QDoubleSpinBox(minimum=0.0, maximum=10.0, singleStep=0.1, decimals=2)
+            form.addRow("Azimuth", az)
+            form.addRow("Elevation", el)
+            form.addRow("Intensity", intensity)
+            for slider in (az, el):
+                slider.sliderReleased.connect(lambda i=i: self._commit(i))
+                slider.valueChanged.connect(lambda _v, i=i, s=slider: None if s.isSliderDown()
+                                            else self._commit(i))
+            intensity.valueChanged.connect(lambda _v, i=i: self._commit(i))
+            self._rows.append((az, el, intensity))
+            self._box.addWidget(group)
+        self._box.addStretch(1)
+        self._sync()
+
+    def _commit(self, i: int) -> None:
+        az, el, intensity = self._rows[i]
+        lights = list(self.model.lights)
+        new = replace(lights[i], intensity=float(intensity.value()))
+        if new.kind == "directional":
+            new = replace(new, vector=light_vector(az.value(), el.value()))
+        lights[i] = new
+        self.model.lights = tuple(lights)
+
+    def set_direction(self, i: int, azimuth: float, elevation: float) -> None:
+        """What moving light i's sliders does (tests, scripting)."""
+        az, el, _ = self._rows[i]
+        az.blockSignals(True)
+        az.setValue(int(round(azimuth)))
+        az.blockSignals(False)
+        el.setValue(int(round(elevation)))
+
+    def _sync(self, *_):
+        for (az, el, intensity), light in zip(self._rows, self.model.lights):
+            for w in (az, el, intensity):
+                w.blockSignals(True)
+            if light.kind == "directional":
+                a, e = light_angles(light.vector)
+                az.setValue(int(round(a)))
+                el.setValue(int(round(e)))
+            intensity.setValue(light.intensity)
+            for w in (az, el, intensity):
+                w.blockSignals(False)
+
+    def disconnect_model(self):
+        self.model.events.lights.disconnect(self._sync)

@@ -1,0 +1,222 @@
+"""The main window: composes the viewport, the docks, the status bar and the action table.
+
+It holds no rendering logic (that is :class:`app.qt.qt_session.Session`); menus and
+shortcuts are data (:data:`ACTIONS`). Settings (recent files, window geometry) persist
+in a QSettings INI file whose path tests inject.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from PySide6.QtCore import QSettings, Qt, QTimer
+from PySide6.QtGui import QAction, QKeySequence
+from PySide6.QtWidgets import QDockWidget, QFileDialog, QMainWindow, QMessageBox, QScrollArea
+
+import cad
+from app.qt import exports
+from app.qt.qt_display_panel import QtDisplayPanel
+from app.qt.qt_lights import QtLights
+from app.qt.qt_measurement_dock import install_measurement_tab
+from app.qt.qt_notifier import QtNotifier
+from app.qt.qt_output_window import QtOutputWindow
+from app.qt.qt_probe import QtProbe
+from app.qt.qt_scene_tree import QtSceneTree
+from app.qt.qt_session import CAD_SUFFIXES, SCRIPT_SUFFIXES, Session
+from app.qt.qt_spectral_panel import QtSpectralPanel
+from app.qt.qt_status import QtStatus
+from app.viewport.viewport import Viewport
+
+MAX_RECENT = 8
+OPEN_FILTER = ("CAD files (*.step *.stp *.iges *.igs *.brep *.brp);;"
+               "cadquery scripts (*.py);;All files (*)")
+
+#: (menu, label, shortcut, method name, argument)
+ACTIONS = (
+    ("&File", "&Open…", QKeySequence.Open, "open_dialog", None),
+    *(("&File/&Export", label, None, "export_dialog", kind)
+      for kind, (label, *_rest) in exports.EXPORTERS.items()),
+    ("&File", "&Quit", QKeySequence.Quit, "close", None),
+    *(("&View", f"{name.capitalize()} view", None, "standard_view", name) for name in cad.VIEW_NAMES),
+    ("&View", "&Fit", "F", "fit_view", None),
+    ("&Window", "&Output window", "Ctrl+Shift+O", "show_output", None),
+)
+
+
+class QtMainWindow(QMainWindow):
+    """SpectraCAD's window; :func:`app.qt.application.make_main_window` builds it."""
+
+    def __init__(self, *, settings_path=None, synchronous: bool = False, dialogs: bool = True,
+                 confirm_script=None):
+        super().__init__()
+        self.setWindowTitle("SpectraCAD")
+        self.setAcceptDrops(True)
+        self.qsettings = (QSettings(str(settings_path), QSettings.IniFormat) if settings_path
+                          else QSettings("SpectraCAD", "SpectraCAD"))
+        self.viewport = Viewport(self)
+        self.setCentralWidget(self.viewport)
+        self.notifier = QtNotifier(self, dialogs=dialogs)
+        self.session = Session(self.viewport, self.notifier, synchronous=synchronous,
+                               confirm_script=confirm_script or self._confirm_script, parent=self)
+        state = self.session.state
+        self.scene_tree = QtSceneTree(state.scene)
+        self.lights_panel = QtLights(state.lights)
+        self.spectral_panel = QtSpectralPanel(state.spectral)
+        self.probe_panel = QtProbe(state.probe)
+        self.display_panel = QtDisplayPanel(state.display)
+        self.status = QtStatus(self)
+        self.setStatusBar(self.status)
+        self.output_window = None
+        self._docks = [self._dock("Scene", self.scene_tree, Qt.LeftDockWidgetArea),
+                       self._dock("Lights", self.lights_panel, Qt.LeftDockWidgetArea),
+                       self._dock("Spectral", self.spectral_panel, Qt.RightDockWidgetArea),
+                       self._dock("Probe", self.probe_panel, Qt.RightDockWidgetArea),
+                       self._dock("Display", self.display_panel, Qt.RightDockWidgetArea)]
+        self.tabifyDockWidget(self._docks[2], self._docks[3])
+        self.tabifyDockWidget(self._docks[3], self._docks[4])
+        self._docks[2].raise_()
+        self.resizeDocks(self._docks[:1] + self._docks[2:3], [220, 330], Qt.Horizontal)
+        self.actions_by_name: dict = {}
+        self._build_menus()
+        self._connect()
+        self.measurement_tab = install_measurement_tab(self)
+        self.restoreGeometry(self.qsettings.value("geometry", b""))
+
+    # ------------------------------------------------------------------ composition
+    def _dock(self, title: str, widget, area) -> QDockWidget:
+        dock = QDockWidget(title, self)
+        dock.setObjectName(title)
+        scroll = QScrollArea()
+        scroll.setWidget(widget)
+        scroll.setWidgetResizable(True)
+        dock.setWidget(scroll)
+        self.addDockWidget(area, dock)
+        return dock
+
+    def _build_menus(self) -> None:
+        menus: dict = {}
+        for path, label, shortcut, method, arg in ACTIONS:
+            menu = self._menu(menus, path)
+            action = QAction(label, self)
+            if shortcut:
+                action.setShortcut(QKeySequence(shortcut))
+            handler = getattr(self, method)
+            action.triggered.connect(lambda _c=False, h=handler, a=arg: h(a) if a is not None else h())
+            menu.addAction(action)
+            self.actions_by_name[(method, arg)] = action
+        self.recent_menu = self._menu(menus, "&File").addMenu("Open &recent")
+        self._fill_recent()
+
+    def _menu(self, menus: dict, path: str):
+        if path not in menus:
+            parent, _, name = path.rpartition("/")
+            menus[path] = (self._menu(menus, parent) if parent else self.menuBar()).addMenu(name)
+        return menus[path]
+
+    def _connect(self) -> None:
+        s = self.session
+        s.frame_shown.connect(self._frame_shown)
+        s.spectral_info.connect(self.spectral_panel.show_info)
+        s.scene_loaded.connect(self._scene_loaded)
+        s.exported.connect(lambda kind, paths: self.status.show_busy(
+            "exported " + ", ".join(str(p) for p in paths)))
+        self.viewport.clicked.connect(self._probe_click)
+
+    # ------------------------------------------------------------------ slots
+    def _frame_shown(self, request, frame) -> None:
+        self.status.show_frame(frame, self.session.last_latency_ms if request.scale == 1.0 else None)
+        if request.scale == 1.0:
+            # after the frame's own slots: the diagram is a side view, never in the way of the image
+            QTimer.singleShot(0, lambda: self.display_panel.show_frame(frame))
+            if self.output_window is not None and self.output_window.isVisible():
+                from app import stages
+
+                self.output_window.show_frame(frame, stages.display_profile(request.settings.display))
+
+    def _probe_click(self, x: int, y: int) -> None:
+        self.session.probe(x, y)
+        self._docks[3].raise_()
+
+    def _scene_loaded(self, path: str) -> None:
+        self.setWindowTitle(f"SpectraCAD — {Path(path).name}")
+        recent = [path] + [p for p in self.recent_files() if p != path]
+        self.qsettings.setValue("recent", recent[:MAX_RECENT])
+        self._fill_recent()
+
+    # ------------------------------------------------------------------ actions
+    def open_file(self, path) -> bool:
+        return self.session.open_file(path)
+
+    def open_dialog(self) -> None:
+        path, _ = QFileDialog.getOpenFileName(self, "Open CAD file", "", OPEN_FILTER)
+        if path:
+            self.open_file(path)
+
+    def export(self, kind: str, path) -> None:
+        self.session.export(kind, path)
+
+    def export_dialog(self, kind: str) -> None:
+        label, filt, suffix, _ = exports.EXPORTERS[kind]
+        path, _ = QFileDialog.getSaveFileName(self, label.rstrip("…"), "view" + suffix, filt)
+        if path:
+            self.export(kind, path)
+
+    def standard_view(self, name: str) -> None:
+        scene = next(iter(self.session._scenes.values()), None)
+        if scene is not None:
+            self.viewport.set_camera(cad.standard_view(scene.bounds, name, *self.viewport.pixel_size()))
+
+    def fit_view(self) -> None:
+        self.viewport.plotter.reset_camera()
+        self.viewport.refresh()
+
+    def show_output(self) -> None:
+        if self.output_window is None:
+            self.output_window = QtOutputWindow(self)
+        self.output_window.show()
+        if self.session.frame is not None:
+            from app import stages
+
+            self.output_window.show_frame(self.session.frame,
+                                          stages.display_profile(self.session.request.settings.display))
+
+    def recent_files(self) -> list[str]:
+        value = self.qsettings.value("recent", [])
+        return [value] if isinstance(value, str) else list(value or [])
+
+    def _fill_recent(self) -> None:
+        self.recent_menu.clear()
+        for path in self.recent_files():
+            self.recent_menu.addAction(path, lambda p=path: self.open_file(p))
+
+    def _confirm_script(self, path: str) -> bool:
+        answer = QMessageBox.question(
+            self, "Run a cadquery script?",
+            f"{Path(path).name} is a Python script: opening it runs its code with your rights.\n"
+            "Open it only if you trust where it comes from. Run it?")
+        return answer == QMessageBox.Yes
+
+    # ------------------------------------------------------------------ drag and drop
+    def dragEnterEvent(self, event):
+        if event.mimeData().hasUrls():
+            event.acceptProposedAction()
+
+    def dropEvent(self, event):
+        for url in event.mimeData().urls():
+            if Path(url.toLocalFile()).suffix.lower() in CAD_SUFFIXES + SCRIPT_SUFFIXES:
+                self.open_file(url.toLocalFile())
+                break
+
+    # ------------------------------------------------------------------ close
+    def closeEvent(self, event):
+        self.qsettings.setValue("geometry", self.saveGeometry())
+        self.qsettings.sync()
+        self.session.close()
+        for panel in (self.scene_tree, self.lights_panel, self.spectral_panel, self.probe_panel,
+                      self.display_panel):
+            panel.disconnect_model()
+        if self.output_window is not None:
+            self.output_window.close()
+        self.notifier.close()
+        self.viewport.close_viewport()
+        super().closeEvent(event)

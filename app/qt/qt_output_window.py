@@ -1,0 +1,77 @@
+"""Output window: the shown frame full-screen on a chosen screen (projector or monitor).
+
+Sources: the sRGB soft proof, or one of the two RGB outputs a dual-projector set-up
+drives with the six-primary signals (``spectral.display.output.split_dual_rgb``). The
+signals are shown 8-bit here; the 16-bit files come from File ▸ Export.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from PySide6.QtCore import Qt
+from PySide6.QtGui import QGuiApplication, QImage, QPixmap
+from PySide6.QtWidgets import QComboBox, QHBoxLayout, QLabel, QPushButton, QVBoxLayout, QWidget
+
+SOURCES = ("sRGB image", "Projector A (signals)", "Projector B (signals)")
+
+
+def output_image(frame, profile, source: str) -> np.ndarray:
+    """(H, W, 3) uint8 of what the output shows for ``source``."""
+    if source == SOURCES[0] or frame.signals is None or isinstance(profile, str):
+        return frame.srgb
+    from spectral.display.output import split_dual_rgb
+
+    a, b = split_dual_rgb(frame.signals, profile)
+    rgb = a if source == SOURCES[1] else b
+    return np.round(np.clip(rgb, 0, 1) * 255).astype(np.uint8)
+
+
+def to_qimage(rgb8: np.ndarray) -> QImage:
+    rgb8 = np.ascontiguousarray(rgb8)
+    h, w = rgb8.shape[:2]
+    return QImage(rgb8.data, w, h, 3 * w, QImage.Format_RGB888).copy()
+
+
+class QtOutputWindow(QWidget):
+    """A top-level window: source and screen choice, full-screen toggle, the image."""
+
+    def __init__(self, parent=None):
+        super().__init__(parent, Qt.Window)
+        self.setWindowTitle("SpectraCAD output")
+        self.source = QComboBox()
+        self.source.addItems(SOURCES)
+        self.screen_choice = QComboBox()
+        self.screen_choice.addItems([s.name() for s in QGuiApplication.screens()])
+        self.full = QPushButton("Full screen")
+        self.image = QLabel(alignment=Qt.AlignCenter)
+        self.image.setStyleSheet("background: black")
+        bar = QHBoxLayout()
+        for w in (QLabel("Show"), self.source, QLabel("on"), self.screen_choice, self.full):
+            bar.addWidget(w)
+        box = QVBoxLayout(self)
+        box.addLayout(bar)
+        box.addWidget(self.image, 1)
+        self.full.clicked.connect(self.toggle_full_screen)
+        self.source.currentTextChanged.connect(lambda _t: self._redraw())
+        self._frame = self._profile = None
+        self.resize(640, 480)
+
+    def show_frame(self, frame, profile) -> None:
+        self._frame, self._profile = frame, profile
+        self._redraw()
+
+    def _redraw(self):
+        if self._frame is None:
+            return
+        self.shown = output_image(self._frame, self._profile, self.source.currentText())
+        self.image.setPixmap(QPixmap.fromImage(to_qimage(self.shown)))
+
+    def toggle_full_screen(self):
+        if self.isFullScreen():
+            self.showNormal()
+            return
+        screens = QGuiApplication.screens()
+        screen = screens[min(self.screen_choice.currentIndex(), len(screens) - 1)]
+        self.setScreen(screen)
+        self.move(screen.geometry().topLeft())
+        self.showFullScreen()

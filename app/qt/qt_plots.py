@@ -1,0 +1,45 @@
+"""A small matplotlib canvas for the docks (plots only draw data they are given).
+
+Drawing a figure costs the GUI thread tens to hundreds of milliseconds, so a plot
+that is not visible (a dock behind another tab) only remembers that it is stale and
+draws when it is shown.
+"""
+
+from __future__ import annotations
+
+from matplotlib.backends.backend_qtagg import FigureCanvasQTAgg
+from matplotlib.figure import Figure
+
+
+class QtPlot(FigureCanvasQTAgg):
+    """One figure with one axes; ``axes`` is cleared by :meth:`begin`, shown by :meth:`end`."""
+
+    def __init__(self, parent=None, *, size=(3.2, 2.0), dpi=90):
+        self.figure = Figure(figsize=size, dpi=dpi, layout="constrained")
+        super().__init__(self.figure)
+        self.setParent(parent)
+        self.axes = self.figure.add_subplot()
+        self.setMinimumHeight(int(size[1] * dpi * 0.8))
+        self.stale = False
+        self.draws = 0
+
+    def begin(self, title: str = ""):
+        self.figure.clear()
+        self.axes = self.figure.add_subplot()
+        self.axes.set_title(title, fontsize=8)
+        self.axes.tick_params(labelsize=7)
+        return self.axes
+
+    def end(self) -> None:
+        if self.isVisible():
+            self.draws += 1
+            self.draw_idle()
+        else:
+            self.stale = True
+
+    def showEvent(self, event):
+        super().showEvent(event)
+        if self.stale:
+            self.stale = False
+            self.draws += 1
+            self.draw_idle()

@@ -1,0 +1,109 @@
+"""Scene tree dock: the parts, a visibility check box and a material combo per part.
+
+Binds to :class:`app.state.SceneModel`: a check box or combo sets one model value; the
+tree rebuilds from the model (inside a signal blocker) when parts or materials change.
+Materials are the bundled library (``spectral.material_names()``) plus material files
+the user loaded ("Load material file…").
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from PySide6.QtCore import Qt, Signal
+from PySide6.QtWidgets import QComboBox, QFileDialog, QTreeWidget, QTreeWidgetItem
+
+import spectral
+
+LOAD_ITEM = "Load material file…"
+
+
+class QtSceneTree(QTreeWidget):
+    """Parts of the open file; columns: part (check = visible), material."""
+
+    material_file_requested = Signal(str)  # part
+
+    def __init__(self, model, parent=None, *, pick_file=None):
+        super().__init__(parent)
+        self.model = model
+        self.pick_file = pick_file or self._dialog
+        self.extra_materials: list[str] = []
+        self.setHeaderLabels(["Part", "Material"])
+        self.setColumnWidth(0, 130)
+        self.setRootIsDecorated(False)
+        self.itemChanged.connect(self._item_changed)
+        model.events.parts.connect(self._rebuild)
+        model.events.material_map.connect(self._sync)
+        model.events.material.connect(self._sync)
+        model.events.hidden_parts.connect(self._sync)
+        self._combos: dict[str, QComboBox] = {}
+        self._rebuild()
+
+    def materials(self) -> list[str]:
+        return list(spectral.material_names()) + self.extra_materials
+
+    def _rebuild(self, *_):
+        self.blockSignals(True)
+        self.clear()
+        self._combos = {}
+        for part in self.model.parts:
+            item = QTreeWidgetItem(self, [part])
+            item.setFlags(item.flags() | Qt.ItemIsUserCheckable)
+            combo = QComboBox()
+            combo.currentTextChanged.connect(lambda text, p=part: self._combo_changed(p, text))
+            self.setItemWidget(item, 1, combo)
+            self._combos[part] = combo
+        self.blockSignals(False)
+        self._sync()
+
+    def _sync(self, *_):
+        """Model -> widgets, with the widgets' signals blocked."""
+        self.blockSignals(True)
+        for i, part in enumerate(self.model.parts):
+            item = self.topLevelItem(i)
+            item.setCheckState(0, Qt.Unchecked if part in self.model.hidden_parts else Qt.Checked)
+            combo = self._combos[part]
+            combo.blockSignals(True)
+            current = self.model.material_of(part)
+            if current not in self.materials():
+                self.extra_materials.append(current)
+            combo.clear()
+            combo.addItems(self.materials() + [LOAD_ITEM])
+            combo.setCurrentText(current)
+            combo.blockSignals(False)
+        self.blockSignals(False)
+
+    def _item_changed(self, item, column):
+        if column == 0:
+            self.model.set_visible(item.text(0), item.checkState(0) == Qt.Checked)
+
+    def _combo_changed(self, part: str, text: str):
+        if text != LOAD_ITEM:
+            self.model.set_material(part, text)
+            return
+        path = self.pick_file()
+        if path:
+            self.extra_materials.append(str(path))
+            self.model.set_material(part, str(path))
+        else:
+            self._sync()
+
+    def _dialog(self) -> str | None:
+        path, _ = QFileDialog.getOpenFileName(self, "Load material", str(Path.home()),
+                                              "Material (*.h5 *.hdf5 *.json)")
+        return path or None
+
+    def set_material(self, part: str, material: str) -> None:
+        """What choosing ``material`` in the part's combo does (tests, scripting)."""
+        self._combos[part].setCurrentText(material)
+
+    def closeEvent(self, event):
+        self.disconnect_model()
+        super().closeEvent(event)
+
+    def disconnect_model(self):
+        for sig, slot in ((self.model.events.parts, self._rebuild),
+                          (self.model.events.material_map, self._sync),
+                          (self.model.events.material, self._sync),
+                          (self.model.events.hidden_parts, self._sync)):
+            sig.disconnect(slot)

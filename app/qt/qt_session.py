@@ -1,0 +1,230 @@
+"""The session: state changes in, render requests out, frames back to the viewport.
+
+It owns the :class:`~app.state.AppState`, the render worker and the viewport binding.
+Any change of a render model submits ``state.to_settings()`` (a camera or size change
+progressively: quarter resolution first); a frame is shown only when it is still the
+newest request and the camera has not moved since (stale frames are dropped). Files
+load in the worker; errors go to the notifier and the window keeps its old scene.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+from PySide6.QtCore import QObject, Signal
+
+import cad
+from app.pipeline import Pipeline
+from app.qt import exports
+from app.qt.qt_worker import QtRenderWorker
+from app.state import AppState
+
+CAD_SUFFIXES = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
+SCRIPT_SUFFIXES = (".py",)
+GAMUT_WARNING_RGB = (255, 0, 255)
+
+
+def with_gamut_warning(srgb: np.ndarray, mask) -> np.ndarray:
+    """The frame with out-of-gamut pixels striped magenta (every other row)."""
+    if mask is None or not mask.any():
+        return srgb
+    out = srgb.copy()
+    stripes = mask.copy()
+    stripes[1::2] = False
+    out[stripes] = GAMUT_WARNING_RGB
+    return out
+
+
+def load_job(path: str, allow_scripts: bool):
+    """Worker job: the scene, a coarse preview mesh and the load warnings."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", cad.CADWarning)
+        scene = cad.load(path, allow_scripts=allow_scripts)
+    mesh = cad.tessellate(scene, deflection=max(scene.size * 2e-3, 1e-3))
+    notes = [str(w.message) for w in caught if issubclass(w.category, cad.CADWarning)]
+    return scene, mesh, notes
+
+
+class Session(QObject):
+    """Binds state, worker and viewport; see the module docstring."""
+
+    scene_loaded = Signal(str)
+    frame_shown = Signal(object, object)  # request, frame
+    spectral_info = Signal(object)
+    exported = Signal(str, object)  # kind, paths
+
+    def __init__(self, viewport, notifier, *, synchronous: bool = False, confirm_script=None,
+                 parent=None):
+        super().__init__(parent)
+        self.state = AppState()
+        self.viewport, self.notifier = viewport, notifier
+        self.confirm_script = confirm_script or (lambda path: False)
+        self._scenes: dict[str, object] = {}
+        self.worker = QtRenderWorker(self._make_pipeline, synchronous=synchronous, parent=self)
+        self.worker.frame_ready.connect(self._on_frame)
+        self.worker.failed.connect(self._on_failed)
+        self.frame = self.request = None
+        self._changed_at = None
+        self.last_latency_ms = None
+        self._progressive_next = False
+        self._loading = False
+        for model in self.state.render_models:
+            model.events.connect(self._on_model_change)
+        self.state.view.events.connect(self._mark_progressive)
+        self.state.spectral.events.connect(self.refresh_spectral_info)
+        self.state.lights.events.lights.connect(self._show_lights)
+        viewport.camera_rested.connect(self._on_camera_rest)
+
+    # ------------------------------------------------------------------ pipeline
+    def _make_pipeline(self, settings):
+        scene = self._scenes.get(str(settings.part))
+        if scene is None:
+            return Pipeline.from_settings(settings)
+        return Pipeline(scene, settings)
+
+    @property
+    def pipeline(self):
+        return self.worker.pipeline
+
+    # ------------------------------------------------------------------ files
+    def open_file(self, path) -> bool:
+        """Load a CAD file in the worker; False if refused (unknown type, script not confirmed)."""
+        path = str(path)
+        suffix = Path(path).suffix.lower()
+        if suffix not in CAD_SUFFIXES + SCRIPT_SUFFIXES:
+            self.notifier.error("Open", f"{Path(path).name}: not a CAD file "
+                                f"({', '.join(CAD_SUFFIXES + SCRIPT_SUFFIXES)})")
+            return False
+        allow = suffix in SCRIPT_SUFFIXES
+        if allow and not self.confirm_script(path):
+            return False
+        self.viewport.hide_image()
+        self.worker.call_async(lambda _pipe: load_job(path, allow),
+                               lambda res: self._loaded(path, *res),
+                               lambda exc: self.notifier.error(f"Open {Path(path).name}", exc))
+        return True
+
+    def _loaded(self, path: str, scene, mesh, notes) -> None:
+        from app.commands.demo import DEMO_MATERIALS, demo_part
+
+        demo = Path(path).resolve() == demo_part().resolve()
+        self._loading = True  # the model changes below submit one render, at the end
+        try:
+            self._scenes = {path: scene}
+            sc = self.state.scene
+            sc.file = path
+            sc.parts = scene.part_names
+            sc.part_colors = {p.name: p.color for p in scene.parts if p.color}
+            sc.material_map = {k: v for k, v in DEMO_MATERIALS.items() if demo and k in scene.part_names}
+            sc.hidden_parts = ()
+            self.viewport.set_mesh(mesh, [p.color for p in scene.parts], scene.bounds)
+            w, h = self.viewport.pixel_size()
+            self.viewport.set_camera(cad.standard_view(scene.bounds, "iso", w, h))
+            v = self.state.view
+            v.camera, v.width, v.height = self.viewport.camera_spec(), w, h
+            self._show_lights()
+        finally:
+            self._loading = False
+        self._progressive_next = True
+        self.submit()
+        if notes:
+            self.notifier.notify("warning", f"Opened {Path(path).name} with repairs", "\n".join(notes))
+        self.scene_loaded.emit(path)
+        self.refresh_spectral_info()
+
+    def _show_lights(self, *_) -> None:
+        scene = next(iter(self._scenes.values()), None)
+        if scene is not None:
+            dirs = [l.vector for l in self.state.lights.lights if l.kind == "directional"]
+            self.viewport.set_lights(dirs, scene.bounds)
+
+    # ------------------------------------------------------------------ renders
+    def _mark_progressive(self, *_):
+        self._progressive_next = True
+
+    def _on_model_change(self, *_):
+        if not self._loading:
+            self.submit()
+
+    def submit(self) -> int | None:
+        """Render the current state (no-op until a part is open)."""
+        if not self.state.scene.file or str(self.state.scene.file) not in self._scenes:
+            return None
+        progressive, self._progressive_next = self._progressive_next, False
+        self._changed_at = time.perf_counter()
+        return self.worker.submit(self.state.to_settings(), progressive=progressive)
+
+    def _on_camera_rest(self, camera, width: int, height: int) -> None:
+        v = self.state.view
+        if (v.camera, v.width, v.height) == (camera, width, height):
+            return  # already rendered (or queued) for this view
+        with v.events.blocked():
+            v.camera, v.width, v.height = camera, width, height
+        self._progressive_next = True
+        self.submit()
+
+    def _on_frame(self, request, frame) -> None:
+        if not self.worker.is_current(request):
+            return  # stale: a newer request exists
+        s = request.settings
+        shown = frame.srgb
+        if self.state.display.gamut_warning:
+            shown = with_gamut_warning(shown, frame.gamut_mask)
+        if not self.viewport.show_image(shown, s.camera, (s.width, s.height)):
+            return
+        if request.scale == 1.0:
+            self.frame, self.request = frame, request
+            if self._changed_at is not None:
+                self.last_latency_ms = (time.perf_counter() - self._changed_at) * 1e3
+        self.frame_shown.emit(request, frame)
+
+    def _on_failed(self, what, exc) -> None:
+        self.notifier.error("Render failed" if what != "task" else "Task failed", exc)
+
+    # ------------------------------------------------------------------ probe, info, export
+    def probe(self, x: int, y: int) -> None:
+        """Probe viewport pixel (x, y) of the shown full-resolution frame."""
+        if self.frame is None:
+            return
+        self.worker.call_async(lambda pipe: pipe.probe(int(x), int(y)),
+                               lambda res: setattr(self.state.probe, "result", res),
+                               lambda exc: self.notifier.error("Probe", exc))
+
+    def refresh_spectral_info(self, *_) -> None:
+        if not self._scenes:
+            return
+        settings = self.state.to_settings()
+        self.worker.call_async(lambda pipe: spectral_info(pipe, settings), self.spectral_info.emit,
+                               lambda exc: self.notifier.error("Spectral settings", exc))
+
+    def export(self, kind: str, path) -> None:
+        frame = self.frame
+        self.worker.call_async(lambda pipe: exports.export(kind, pipe, frame, path),
+                               lambda paths: self.exported.emit(kind, paths),
+                               lambda exc: self.notifier.error(f"Export {kind}", exc))
+
+    def close(self) -> None:
+        for model in self.state.render_models:
+            model.events.disconnect()
+        self.state.lights.events.lights.disconnect()
+        self.viewport.camera_rested.disconnect(self._on_camera_rest)
+        self.worker.close()
+
+
+def spectral_info(pipe, settings) -> dict:
+    """Worker job: what the spectral panel plots (SPD, G, H, training error)."""
+    import spectral
+    from app import stages
+
+    wl = spectral.WAVELENGTHS
+    material = stages.material(settings.material)
+    G = stages.estimation_matrix(material, settings.estimator, settings.prior, settings.noise, wl)
+    spd = spectral.illuminant(settings.illuminant, wl)
+    training = settings.prior if settings.prior in spectral.PRIORS and ":" not in settings.prior else "ohta"
+    error = spectral.training_error(G, material.H, training, spd, wl)
+    return {"wavelengths": wl, "spd": spd, "illuminant": settings.illuminant, "G": G,
+            "H": material.H, "centers_nm": material.band_centers_nm, "training_set": training,
+            "training_error": error, "prior": settings.prior, "estimator": settings.estimator}

@@ -1,0 +1,181 @@
+"""Spectral dock: illuminant (list, CCT slider, SPD file), estimation of G, and its plots.
+
+Binds to :class:`app.state.SpectralModel`. The lists come from the registries
+(``spectral.illuminant_names()``, ``spectral.prior_names()``, ``spectral.ESTIMATORS``).
+The plots (SPD, heat map of G, band sensitivities H) and the training error show the
+data the session computes in the worker (:func:`app.qt.qt_session.spectral_info`).
+"""
+
+from __future__ import annotations
+
+from PySide6.QtCore import Qt
+from PySide6.QtWidgets import (QComboBox, QDoubleSpinBox, QFileDialog, QFormLayout, QHBoxLayout,
+                               QLabel, QPushButton, QSlider, QVBoxLayout, QWidget)
+
+import spectral
+from app.qt.qt_plots import QtPlot
+
+#: CCT formulas the slider drives: prefix -> (min K, max K)
+CCT_KINDS = {"blackbody:": (1000, 20000), "D:": (4000, 25000)}
+NOISE_CHOICES = ("camera", "1e-5", "1e-4", "1e-3", "1e-2")
+
+
+def cct_kind(spec: str) -> str | None:
+    return next((k for k in CCT_KINDS if str(spec).startswith(k)), None)
+
+
+class QtSpectralPanel(QWidget):
+    """Illuminant and G controls over :class:`SpectralModel`, plus the plots."""
+
+    def __init__(self, model, parent=None, *, pick_file=None):
+        super().__init__(parent)
+        self.model = model
+        self.pick_file = pick_file or self._dialog
+        self.illuminant = QComboBox()
+        self.illuminant.addItems(spectral.illuminant_names())
+        self.illuminant.setEditable(True)
+        self.cct = QSlider(Qt.Horizontal)
+        self.cct_label = QLabel()
+        self.import_button = QPushButton("Import SPD…")
+        self.prior = QComboBox()
+        self.prior.addItems(spectral.prior_names())
+        self.rho = QDoubleSpinBox(decimals=3, minimum=0.5, maximum=0.999, singleStep=0.005, value=0.99)
+        self.estimator = QComboBox()
+        self.estimator.addItems(list(spectral.ESTIMATORS))
+        self.noise = QComboBox(editable=True)
+        self.noise.addItems(NOISE_CHOICES)
+        self.error_label = QLabel("training error: –")
+        self.spd_plot, self.G_plot, self.H_plot = QtPlot(self), QtPlot(self), QtPlot(self)
+        self._G_key = None
+        self._layout()
+        self._connect()
+        self._sync()
+
+    def _layout(self):
+        form = QFormLayout()
+        form.addRow("Illuminant", self.illuminant)
+        cct = QHBoxLayout()
+        cct.addWidget(self.cct, 1)
+        cct.addWidget(self.cct_label)
+        form.addRow("CCT", cct)
+        form.addRow("", self.import_button)
+        form.addRow("Prior", self.prior)
+        form.addRow("Markov ρ", self.rho)
+        form.addRow("Estimator", self.estimator)
+        form.addRow("Noise", self.noise)
+        box = QVBoxLayout(self)
+        box.addLayout(form)
+        box.addWidget(self.spd_plot)
+        box.addWidget(self.error_label)
+        box.addWidget(self.G_plot)
+        box.addWidget(self.H_plot)
+        box.addStretch(1)
+
+    def _connect(self):
+        m = self.model
+        self.illuminant.activated.connect(lambda _i: self._set("illuminant", self.illuminant.currentText()))
+        self.illuminant.lineEdit().editingFinished.connect(
+            lambda: self._set("illuminant", self.illuminant.currentText()))
+        self.cct.sliderReleased.connect(self._cct_set)
+        self.cct.valueChanged.connect(self._cct_moved)
+        self.import_button.clicked.connect(self._import)
+        self.prior.activated.connect(lambda _i: self._set("prior", self._prior_text()))
+        self.rho.valueChanged.connect(self._rho_changed)
+        self.estimator.activated.connect(lambda _i: self._set("estimator", self.estimator.currentText()))
+        self.noise.activated.connect(lambda _i: self._set("noise", _noise(self.noise.currentText())))
+        for name in ("illuminant", "prior", "estimator", "noise"):
+            getattr(m.events, name).connect(self._sync)
+
+    # ------------------------------------------------------------------ widget -> model
+    def _set(self, name: str, value) -> None:
+        setattr(self.model, name, value)
+
+    def _prior_text(self) -> str:
+        text = self.prior.currentText()
+        return f"markov:{self.rho.value():g}" if text.startswith("markov:") else text
+
+    def _rho_changed(self, _value):
+        if self.prior.currentText().startswith("markov:"):
+            self._set("prior", self._prior_text())
+
+    def _cct_moved(self, value):
+        self.cct_label.setText(f"{value} K")
+        if not self.cct.isSliderDown():
+            self._cct_set()
+
+    def _cct_set(self):
+        kind = cct_kind(self.model.illuminant) or "blackbody:"
+        self._set("illuminant", f"{kind}{self.cct.value()}")
+
+    def _import(self):
+        path = self.pick_file()
+        if path:
+            self._set("illuminant", str(path))
+
+    def _dialog(self) -> str | None:
+        path, _ = QFileDialog.getOpenFileName(self, "Import illuminant SPD", "",
+                                              "SPD (*.csv *.txt *.json *.spdx)")
+        return path or None
+
+    # ------------------------------------------------------------------ model -> widget
+    def _sync(self, *_):
+        m = self.model
+        widgets = (self.illuminant, self.cct, self.prior, self.rho, self.estimator, self.noise)
+        for w in widgets:
+            w.blockSignals(True)
+        self.illuminant.setCurrentText(m.illuminant)
+        kind = cct_kind(m.illuminant)
+        self.cct.setEnabled(kind is not None)
+        lo, hi = CCT_KINDS.get(kind or "blackbody:")
+        self.cct.setRange(lo, hi)
+        if kind:
+            self.cct.setValue(int(float(m.illuminant[len(kind):])))
+        self.cct_label.setText(f"{self.cct.value()} K" if kind else "–")
+        markov = str(m.prior).startswith("markov:")
+        self.prior.setCurrentText("markov:0.99" if markov else m.prior)
+        self.rho.setEnabled(markov)
+        if markov:
+            self.rho.setValue(float(m.prior.partition(":")[2]))
+        self.estimator.setCurrentText(m.estimator)
+        self.noise.setCurrentText(str(m.noise))
+        for w in widgets:
+            w.blockSignals(False)
+
+    def show_info(self, info: dict) -> None:
+        """Plot the SPD, G and H the worker computed; show the training error."""
+        wl = info["wavelengths"]
+        ax = self.spd_plot.begin(f"Illuminant {info['illuminant']}")
+        ax.plot(wl, info["spd"], color="k", lw=1)
+        ax.set_xlabel("nm", fontsize=7)
+        self.spd_plot.end()
+        e = info["training_error"]
+        self.error_label.setText(f"training error on {info['training_set']}: mean ΔE00 "
+                                 f"{e['mean_dE00']:.2f}, max {e['max_dE00']:.2f}, rms {e['rms']:.4f}")
+        key = (info["estimator"], info["prior"], info["G"].tobytes(), info["H"].tobytes())
+        if key != self._G_key:  # an illuminant change leaves G and H as they are
+            self._G_key = key
+            self._plot_G_H(info, wl)
+
+    def _plot_G_H(self, info: dict, wl) -> None:
+        ax = self.G_plot.begin(f"G ({info['estimator']}, prior {info['prior']})")
+        G = info["G"]
+        ax.imshow(G, aspect="auto", cmap="RdBu_r", extent=(0.5, G.shape[1] + 0.5, wl[-1], wl[0]),
+                  vmin=-abs(G).max(), vmax=abs(G).max())
+        ax.set_xlabel("band", fontsize=7)
+        ax.set_ylabel("nm", fontsize=7)
+        self.G_plot.end()
+        ax = self.H_plot.begin("Band sensitivities H")
+        for row in info["H"]:
+            ax.plot(wl, row, lw=0.8)
+        self.H_plot.end()
+
+    def disconnect_model(self):
+        for name in ("illuminant", "prior", "estimator", "noise"):
+            getattr(self.model.events, name).disconnect(self._sync)
+
+
+def _noise(text: str):
+    try:
+        return float(text)
+    except ValueError:
+        return "camera"

@@ -1,0 +1,208 @@
+"""The main window on the demo scene: render, materials, relight, probe, display, export."""
+
+from __future__ import annotations
+
+import time
+import numpy as np
+import pytest
+from PySide6.QtCore import QPoint, Qt, QTimer
+
+from tests.app.conftest import FRAME_TIMEOUT_MS, wait_full_frame
+
+pytestmark = pytest.mark.gui
+
+#: a pixel's colour counts as changed above this (8-bit levels, any channel)
+CHANGE_LEVELS = 2
+#: the GUI thread's event loop may not stall longer than this during a render
+MAX_STALL_MS = 100
+#: consecutive on-time timer ticks that count as an idle event loop
+IDLE_TICKS = 5
+#: PNG export is lossless; 16-bit signals quantise to 1/65535
+SIGNAL_TOL = 1.0 / 65535
+
+
+@pytest.fixture(scope="module")
+def opened(gui_window, demo_path, request):
+    from pytestqt.qtbot import QtBot
+
+    qtbot = QtBot(request)
+    wait_full_frame(qtbot, gui_window, lambda: gui_window.open_file(demo_path))
+    return gui_window
+
+
+def _select(combo, text: str) -> None:
+    """What a user choosing ``text`` in a combo box does."""
+    i = combo.findText(text)
+    assert i >= 0, f"{text!r} not offered"
+    combo.setCurrentIndex(i)
+    combo.activated.emit(i)
+
+
+def _part_ids(window) -> tuple[np.ndarray, tuple]:
+    gb = window.session.worker.service.call(lambda pipe: pipe.gbuffer())
+    return gb.part_id.copy() * gb.hit + (~gb.hit) * -1, gb.part_names
+
+
+def test_open_part_shows_spectral_render(opened):
+    w = opened
+    frame = w.session.frame
+    shot = w.viewport.screenshot()
+    assert w.viewport.image_shown
+    assert shot.shape[:2] == frame.srgb.shape[:2]
+    hit = frame.hit
+    assert 0.05 < hit.mean() < 0.95, "the part fills part of the view"
+    # the viewport shows the spectral frame pixel for pixel, and the part is not background
+    assert np.abs(shot.astype(int) - frame.srgb).max() <= CHANGE_LEVELS
+    assert np.abs(shot[hit].mean(axis=0) - shot[~hit].mean(axis=0)).max() > 20
+    assert w.scene_tree.topLevelItemCount() == len(w.session.state.scene.parts) == 5
+
+
+def test_material_of_one_part_changes_only_its_pixels(opened, qtbot):
+    w = opened
+    before = w.session.frame.srgb.astype(int)
+    ids, names = _part_ids(w)
+    wait_full_frame(qtbot, w, lambda: w.scene_tree.set_material("body", "matte-paint"))
+    after = w.session.frame.srgb.astype(int)
+    changed = np.abs(after - before).max(axis=2) > CHANGE_LEVELS
+    body = ids == names.index("body")
+    assert changed[body].mean() > 0.5
+    assert not changed[~body].any()
+    assert w.session.state.scene.material_of("body") == "matte-paint"
+
+
+def test_illuminant_change_relights_without_ray_casting(opened, qtbot):
+    w = opened
+    before = w.session.frame.srgb.astype(int)
+    counters = dict(w.session.pipeline.counters)
+    wait_full_frame(qtbot, w, lambda: _select(w.spectral_panel.illuminant, "A"))
+    after = w.session.frame.srgb.astype(int)
+    hit = w.session.frame.hit
+    assert np.abs(after - before).max(axis=2)[hit].mean() > CHANGE_LEVELS
+    # warmer light: red rises relative to blue on the lit part
+    ratio = lambda img: img[hit][:, 0].mean() / max(img[hit][:, 2].mean(), 1)
+    assert ratio(after) > ratio(before)
+    now = w.session.pipeline.counters
+    assert now["raycast"] == counters["raycast"] and now["tessellate"] == counters["tessellate"]
+    assert now["relight"] == counters["relight"] + 1
+    assert w.session.request.settings.illuminant == "A"
+
+
+def test_probe_gives_the_pipeline_spectrum(opened, qtbot):
+    from app.pipeline import Pipeline
+
+    w = opened
+    frame, request = w.session.frame, w.session.request
+    ys, xs = np.nonzero(frame.hit)
+    x, y = int(xs[len(xs) // 2]), int(ys[len(ys) // 2])
+    with qtbot.waitSignal(w.session.state.probe.events.result, timeout=FRAME_TIMEOUT_MS):
+        qtbot.mouseClick(w.viewport.plotter.interactor, Qt.LeftButton, pos=QPoint(x, y))
+    got = w.session.state.probe.result
+    assert (got["x"], got["y"]) == (x, y) and got["hit"]
+    reference = Pipeline.from_settings(request.settings)
+    reference.render()
+    expected = reference.probe(x, y)
+    assert got["part"] == expected["part"]
+    np.testing.assert_allclose(got["spectrum"], expected["spectrum"], rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(w.probe_panel.spectrum(), expected["spectrum"], rtol=1e-6)
+    np.testing.assert_allclose(got["XYZ"], expected["XYZ"], rtol=1e-6)
+
+
+def test_switch_display_profile(opened, qtbot):
+    w = opened
+    before = w.session.frame
+    wait_full_frame(qtbot, w, lambda: _select(w.display_panel.profile, "six-primary"))
+    after = w.session.frame
+    assert w.session.request.settings.display == "six-primary"
+    assert after.signals.shape == before.srgb.shape[:2] + (6,)
+    assert before.signals is None or before.signals.shape[-1] == 3  # a monitor: RGB at most
+    w._docks[4].raise_()  # the display dock draws its diagram when shown
+    qtbot.waitUntil(lambda: len(w.display_panel._overlays) > 3)  # gamuts, pixels, legend
+
+
+def test_export_each_format_and_read_back(opened, qtbot, tmp_path):
+    from app.qt.exports import EXPORTERS
+    from app.settings import RenderSettings
+    from spectral import images
+
+    w = opened
+    if w.session.request.settings.display != "six-primary":
+        wait_full_frame(qtbot, w, lambda: _select(w.display_panel.profile, "six-primary"))
+    frame, settings = w.session.frame, w.session.request.settings
+    written = {}
+    for kind, (*_, suffix, _fn) in EXPORTERS.items():
+        with qtbot.waitSignal(w.session.exported, timeout=FRAME_TIMEOUT_MS) as blocker:
+            w.export(kind, tmp_path / f"view_{kind}{suffix}")
+        written[kind] = blocker.args[1]
+    assert np.array_equal(images.read_png(written["png"][0]), frame.srgb)
+    bands, centers = images.read_band_tiff(written["bands"][0])
+    np.testing.assert_allclose(bands, sum(frame.bands.values()), rtol=1e-6)
+    assert len(centers) == bands.shape[-1]
+    v, wl = images.read_spectral_exr(written["exr"][0])
+    assert v.shape == frame.srgb.shape[:2] + (wl.size,) and wl[0] == 380
+    np.testing.assert_allclose(images.read_signals_tiff(written["signals"][0]), frame.signals,
+                               atol=SIGNAL_TOL)
+    assert len(written["signals"]) == 3  # TIFF + the two projectors' PNGs
+    assert images.read_rgb16_png(written["signals"][1]).shape == frame.srgb.shape
+    assert RenderSettings.from_json(written["settings"][0]) == settings
+
+
+def test_gui_thread_never_stalls_during_a_full_render(opened, qtbot):
+    """Event-loop latency while the worker renders: a 10 ms timer's largest gap.
+
+    The window is from the first tick after the user's action (its slots and repaints
+    have run) to the moment the worker hands the frame over; showing the frame
+    afterwards is GUI work, not render time (reported separately).
+    """
+    w = opened
+    ticks: list[float] = []
+    timer = QTimer(interval=10)
+    timer.timeout.connect(lambda: ticks.append(time.perf_counter()))
+    done: list[float] = []
+    # runs in the worker thread at hand-over: the render's end, before the GUI sees it
+    w.session.worker.frame_ready.connect(lambda r, f: done.append((r.serial, time.perf_counter())),
+                                         Qt.DirectConnection)
+    qtbot.waitUntil(lambda: w.session.worker.busy == 0, timeout=FRAME_TIMEOUT_MS)
+    timer.start()
+    # start from an idle event loop: earlier tests' pending paints are not this render's stall
+    qtbot.waitUntil(lambda: len(ticks) > IDLE_TICKS
+                    and np.diff(ticks[-IDLE_TICKS:]).max() * 1e3 < MAX_STALL_MS / 2,
+                    timeout=FRAME_TIMEOUT_MS)
+    counters = dict(w.session.pipeline.counters)
+    # the light moves: ray casting (shadows), shading, relight and display all run again
+    w.lights_panel.set_direction(0, 60.0, 35.0)
+    n, serial = len(ticks), w.session.worker.service._latest
+    qtbot.waitUntil(lambda: any(s == serial for s, _ in done), timeout=FRAME_TIMEOUT_MS)
+    timer.stop()
+    end = next(t for s, t in done if s == serial)
+    assert w.session.pipeline.counters["raycast"] == counters["raycast"] + 1
+    # from the first tick after the action (its own repaints are done) to the hand-over
+    start = ticks[n]
+    inside = [t for t in ticks if start <= t < end] + [end]
+    gaps_ms = np.diff(inside) * 1e3
+    assert len(gaps_ms) > 5, "the render was too short to measure anything"
+    assert gaps_ms.max() < MAX_STALL_MS, f"event loop stalled {gaps_ms.max():.0f} ms"
+
+
+def test_broken_files_report_errors_and_the_window_keeps_working(opened, qtbot, data_dir):
+    w = opened
+    for path in sorted((data_dir / "cad_broken").iterdir()):
+        if path.suffix.lower() not in (".stp", ".step"):
+            continue
+        with qtbot.waitSignal(w.notifier.notified, timeout=FRAME_TIMEOUT_MS) as blocker:
+            w.open_file(path)
+        level, title, text = blocker.args
+        assert path.name in title + text and level in ("error", "warning")
+        qtbot.waitUntil(lambda: w.session.worker.busy == 0, timeout=FRAME_TIMEOUT_MS)
+    # the window still renders: relight whatever is open now
+    wait_full_frame(qtbot, w, lambda: _select(w.spectral_panel.illuminant, "D50"))
+    assert w.session.frame.hit.any()
+
+
+def test_unknown_files_and_unconfirmed_scripts_are_refused(opened, tmp_path):
+    w = opened
+    n = len(w.notifier.messages)
+    assert not w.open_file(tmp_path / "notes.txt")
+    assert w.notifier.messages[n][0] == "error"
+    script = tmp_path / "part.py"
+    script.write_text("raise SystemExit('must not run')\n")
+    assert not w.open_file(script)  # the test window's confirmation says no
