@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from spectral import kernels
 from spectral.brdf_grid import AngleGrid
 from spectral.interpolation import make_interpolator
 
@@ -128,8 +129,7 @@ class MeasuredBRDF:
     def _grazing(self, ti, pi, to, po):
         """Clamped angles and the row scale (None when every query is inside the measured range)."""
         ti_max, to_max = self.grid["theta_i"][-1], self.grid["theta_o"][-1]
-        if ti.size and ti.max() <= ti_max and to.max() <= to_max and np.isfinite(
-                pi.sum() + po.sum()):
+        if ti.size and _all_inside(ti, pi, to, po, ti_max, to_max):
             return ti, pi, to, po, None   # common case: reductions only, no new arrays
         valid = (ti < HALF_PI) & (to < HALF_PI)  # False for NaN too
         valid &= np.isfinite(pi) & np.isfinite(po)
@@ -200,3 +200,12 @@ class MeasuredBRDF:
             "reciprocal", "provenance", "name", "format_version")}
         fields.update(changes)
         return MeasuredBRDF(signals=signals, grid=grid or self.grid, **fields)
+
+
+def _all_inside(ti, pi, to, po, ti_max, to_max) -> bool:
+    """Every θi ≤ ti_max, θo ≤ to_max and both φ finite: one compiled pass when numba is
+    there (numpy needs four reductions)."""
+    if kernels.AVAILABLE and all(a.dtype == np.float64 and a.flags.c_contiguous
+                                 for a in (ti, pi, to, po)):
+        return bool(kernels.all_inside(ti, pi, to, po, ti_max, to_max))
+    return bool(ti.max() <= ti_max and to.max() <= to_max and np.isfinite(pi.sum() + po.sum()))

@@ -120,10 +120,12 @@ class _GridInterpolator:
 
     def __call__(self, theta_i, phi_i, theta_o, phi_o, scale=None) -> np.ndarray:
         """(P, N) signals at flat query angles; ``scale`` (P,) multiplies each result row."""
-        coords, extra = self.coordinates(theta_i, phi_i, theta_o, phi_o)
+        kernel = self.use_kernel and kernels.AVAILABLE
+        coords, extra = (self._kernel_coordinates if kernel else self.coordinates)(
+            theta_i, phi_i, theta_o, phi_o)
         if extra is not None:
             scale = extra if scale is None else scale * extra
-        if self.use_kernel and kernels.AVAILABLE:
+        if kernel:
             return self._kernel_call(coords, scale, np.size(theta_i))
         # zeros: calloc'd pages that the kernel accumulates into (no separate fill pass)
         out = np.zeros((np.size(theta_i), self.n_bands), dtype=self.flat.dtype)
@@ -134,6 +136,20 @@ class _GridInterpolator:
             index, weight = self._corners(locs, None if scale is None else scale[sl])
             _sparse_rows(index, weight, self.flat, out[sl])
         return out
+
+    def _kernel_coordinates(self, theta_i, phi_i, theta_o, phi_o):
+        """:meth:`coordinates` for the kernel path: the isotropic dphi fold in one compiled
+        pass (numpy's takes 5 array operations). Subclasses with their own coordinates
+        (the half/difference grid) keep them."""
+        if type(self).coordinates is not _GridInterpolator.coordinates or \
+                self.grid.kind != "isotropic3d":
+            return self.coordinates(theta_i, phi_i, theta_o, phi_o)
+        pi, po = (np.ascontiguousarray(a, dtype=float) for a in (phi_i, phi_o))
+        if pi.ndim != 1 or pi.shape != po.shape:
+            return self.coordinates(theta_i, phi_i, theta_o, phi_o)
+        dphi = np.empty_like(pi)
+        kernels.fold_dphi_into(pi, po, dphi)
+        return (theta_i, theta_o, dphi), None
 
     def _kernel_call(self, coords, scale, n: int) -> np.ndarray:
         if getattr(self, "_kernel_axes", None) is None:

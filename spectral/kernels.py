@@ -211,14 +211,35 @@ def _lut_rows(start, stop, table, t, span, out):
             out[p, k] = acc[k] * S
 
 
+def _fold_dphi(phi_i, phi_o, out):
+    """out = |φo − φi| folded into [0, π]: :func:`spectral.angles.fold_dphi`, one pass."""
+    for p in range(phi_i.shape[0]):
+        d = abs(phi_o[p] - phi_i[p])
+        if not d <= _TWO_PI:  # as the reference (NaN stays NaN)
+            d = np.mod(d, _TWO_PI)
+        out[p] = math.pi - abs(math.pi - d)
+
+
+def _all_inside(theta_i, phi_i, theta_o, phi_o, ti_max, to_max):
+    """True when every θi ≤ ti_max, θo ≤ to_max and every φ is finite (NaN: False)."""
+    for p in range(theta_i.shape[0]):
+        if not (theta_i[p] <= ti_max and theta_o[p] <= to_max):
+            return False
+        if not (math.isfinite(phi_i[p]) and math.isfinite(phi_o[p])):
+            return False
+    return True
+
+
 if numba is not None:
     _inline = numba.njit(nogil=True, cache=True, inline="always")
     _locate_block, _unit_nonuniform = _inline(_locate_block), _inline(_unit_nonuniform)
     _lut_axis = _inline(_lut_axis)
     grid_rows = numba.njit(nogil=True, cache=True)(_grid_rows)
     lut_rows = numba.njit(nogil=True, cache=True)(_lut_rows)
+    fold_dphi_into = numba.njit(nogil=True, cache=True)(_fold_dphi)
+    all_inside = numba.njit(nogil=True, cache=True)(_all_inside)
 else:  # pragma: no cover
-    grid_rows = lut_rows = None
+    grid_rows = lut_rows = fold_dphi_into = all_inside = None
 
 
 def _pool() -> ThreadPoolExecutor:

@@ -161,3 +161,30 @@ def test_any_query_matches_reference(ti, pi, to, po, method):
 
 
 _HYPOTHESIS_BRDF = sampled(AngleGrid.full4d(20.0, 80.0), width=(0.1, 0.25))
+
+
+def test_compiled_dphi_fold_matches_angles_fold_dphi():
+    from spectral.angles import fold_dphi
+
+    rng = np.random.default_rng(6)
+    pi, po = rng.uniform(-20.0, 20.0, 2000), rng.uniform(-1.0, 7.0, 2000)
+    pi[:4] = [0.0, 2 * np.pi, np.nan, np.inf]
+    po[:4] = [2 * np.pi, 0.0, 1.0, 1.0]
+    out = np.empty_like(pi)
+    kernels.fold_dphi_into(pi, po, out)
+    with np.errstate(invalid="ignore"):  # np.mod of inf: NaN, as the kernel's
+        expected = fold_dphi(pi, po)
+    np.testing.assert_array_equal(out, expected)
+
+
+@pytest.mark.parametrize("bad", [None, ("ti", 1.5), ("to", np.nan), ("pi", np.inf),
+                                 ("po", np.nan)])
+def test_compiled_range_check_matches_numpy(bad):
+    rng = np.random.default_rng(7)
+    a = {k: rng.uniform(0.0, 1.0, 100) for k in ("ti", "pi", "to", "po")}
+    if bad is not None:
+        a[bad[0]][37] = bad[1]
+    expected = (a["ti"].max() <= 1.2 and a["to"].max() <= 1.1
+                and np.isfinite(a["pi"].sum() + a["po"].sum()))
+    assert kernels.all_inside(a["ti"], a["pi"], a["to"], a["po"], 1.2, 1.1) == expected
+    assert expected == (bad is None)
