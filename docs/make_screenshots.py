@@ -7,6 +7,7 @@ panel, the pixel probe and the display gamut view, at the default window size.
 from __future__ import annotations
 
 import sys
+import tempfile
 from pathlib import Path
 
 from PySide6.QtCore import QEventLoop, QTimer
@@ -45,9 +46,10 @@ def main() -> int:
     from app.commands.demo import demo_part
     from app.qt.application import make_main_window
 
-    app = QApplication.instance() or QApplication(sys.argv[:1])
+    QApplication.instance() or QApplication(sys.argv[:1])
     OUT.mkdir(parents=True, exist_ok=True)
-    w = make_main_window(settings_path=OUT / ".screenshots.ini", dialogs=False)
+    ini = Path(tempfile.mkdtemp()) / "screenshots.ini"  # never the user's own settings
+    w = make_main_window(settings_path=ini, dialogs=False)
     s = w.session
     s.frame_shown.connect(lambda r, f: print(f"frame {f.size} {r.settings.illuminant}: "
                                              f"{ {k: round(v) for k, v in f.timings.items()} }"))

@@ -7,8 +7,9 @@ elevation above it; the light travels *from* that direction towards the part.
 
 from __future__ import annotations
 
-import numpy as np
 from dataclasses import replace
+
+import numpy as np
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QDoubleSpinBox, QFormLayout, QGroupBox, QSlider, QVBoxLayout, QWidget
 
@@ -75,7 +76,7 @@ class QtLights(QWidget):
         el.setValue(int(round(elevation)))
 
     def _sync(self, *_):
-        for (az, el, intensity), light in zip(self._rows, self.model.lights):
+        for (az, el, intensity), light in zip(self._rows, self.model.lights, strict=False):
             for w in (az, el, intensity):
                 w.blockSignals(True)
             if light.kind == "directional":

@@ -67,6 +67,9 @@ class QtMainWindow(QMainWindow):
         self.status = QtStatus(self)
         self.setStatusBar(self.status)
         self.output_window = None
+        self._diagram_frame = None
+        self._diagram_timer = QTimer(self, singleShot=True, interval=0)
+        self._diagram_timer.timeout.connect(self._update_diagram)
         self._docks = [self._dock("Scene", self.scene_tree, Qt.LeftDockWidgetArea),
                        self._dock("Lights", self.lights_panel, Qt.LeftDockWidgetArea),
                        self._dock("Spectral", self.spectral_panel, Qt.RightDockWidgetArea),
@@ -127,11 +130,16 @@ class QtMainWindow(QMainWindow):
         self.status.show_frame(frame, self.session.last_latency_ms if request.scale == 1.0 else None)
         if request.scale == 1.0:
             # after the frame's own slots: the diagram is a side view, never in the way of the image
-            QTimer.singleShot(0, lambda: self.display_panel.show_frame(frame))
+            self._diagram_frame = frame
+            self._diagram_timer.start()
             if self.output_window is not None and self.output_window.isVisible():
                 from app import stages
 
                 self.output_window.show_frame(frame, stages.display_profile(request.settings.display))
+
+    def _update_diagram(self) -> None:
+        if self._diagram_frame is not None:
+            self.display_panel.show_frame(self._diagram_frame)
 
     def _probe_click(self, x: int, y: int) -> None:
         self.session.probe(x, y)
@@ -211,6 +219,8 @@ class QtMainWindow(QMainWindow):
     def closeEvent(self, event):
         self.qsettings.setValue("geometry", self.saveGeometry())
         self.qsettings.sync()
+        self._diagram_timer.stop()
+        self._diagram_frame = None
         self.session.close()
         for panel in (self.scene_tree, self.lights_panel, self.spectral_panel, self.probe_panel,
                       self.display_panel):

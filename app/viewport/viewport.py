@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 import pyvista as pv
-from pyvistaqt import QtInteractor
 from PySide6.QtCore import QEvent, Qt, QTimer, Signal
 from PySide6.QtWidgets import QVBoxLayout, QWidget
+from pyvistaqt import QtInteractor
 from vtkmodules.vtkRenderingCore import vtkActor2D, vtkImageMapper
 
 from app.settings import CameraSpec

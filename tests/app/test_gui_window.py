@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+
 import numpy as np
 import pytest
 from PySide6.QtCore import QPoint, Qt, QTimer
@@ -79,7 +80,8 @@ def test_illuminant_change_relights_without_ray_casting(opened, qtbot):
     hit = w.session.frame.hit
     assert np.abs(after - before).max(axis=2)[hit].mean() > CHANGE_LEVELS
     # warmer light: red rises relative to blue on the lit part
-    ratio = lambda img: img[hit][:, 0].mean() / max(img[hit][:, 2].mean(), 1)
+    def ratio(img):
+        return img[hit][:, 0].mean() / max(img[hit][:, 2].mean(), 1)
     assert ratio(after) > ratio(before)
     now = w.session.pipeline.counters
     assert now["raycast"] == counters["raycast"] and now["tessellate"] == counters["tessellate"]
