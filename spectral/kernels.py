@@ -31,6 +31,7 @@ MIN_BLOCK = 1 << 15
 _TWO_PI = 2.0 * math.pi
 _INV_TWO_PI = 1.0 / _TWO_PI
 _THIRD_F32 = np.float32(1 / 3)
+_S_NORMAL_F32 = np.finfo(np.float32).tiny
 #: queries per block of the grid kernel (its per-axis scratch rows stay in L1)
 _BLOCK = 256
 _POOL: ThreadPoolExecutor | None = None
@@ -187,7 +188,7 @@ def _lut_rows(start, stop, table, t, span, out):
             finite = finite and math.isfinite(t[p, a])
             u[a] = max(np.float32(t[p, a]) / span[a], np.float32(0))
         S = u[0] + u[1] + u[2]
-        inv = np.float32(1) / S if S > 0 else np.float32(1)
+        inv = np.float32(1) / S if S >= _S_NORMAL_F32 else np.float32(1)  # as lut.py
         ix, fx = _lut_axis(u[0] * inv, n, True)
         iy, fy = _lut_axis(u[1] * inv, n, True)
         iz, fz = _lut_axis(S / np.float32(3), n, False)

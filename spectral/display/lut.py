@@ -38,6 +38,8 @@ from spectral.errors import SpectralError
 
 LUT_BASES = ("spectral", "matrix-switching")
 _S_MIN = 1e-6
+#: smallest normal float32: below it a colour is black for the lookup (q · S ≈ 0)
+_S_NORMAL = np.finfo(np.float32).tiny
 _CACHE: OrderedDict = OrderedDict()
 _CACHE_SIZE = 8
 _LOCK = threading.Lock()
@@ -130,7 +132,7 @@ def _lookup_chunk(table: np.ndarray, t: np.ndarray, span: np.ndarray) -> np.ndar
     u = np.asarray(t, np.float32) / span.astype(np.float32)
     np.maximum(u, 0, out=u)
     S = u.sum(axis=1)
-    inv = 1 / np.where(S > 0, S, 1)
+    inv = 1 / np.where(S >= _S_NORMAL, S, 1)  # denormal S: 1/S would overflow to inf
     (ix, fx), (iy, fy) = _axis(u[:, 0] * inv, n, True), _axis(u[:, 1] * inv, n, True)
     iz, fz = _axis(S / 3, n, False)
     flat = table.reshape(n * n * n, -1)

@@ -53,6 +53,15 @@ def test_cell_boundaries_and_ties_match_reference(setup):
     _compare(table, u * span, span)
 
 
+def test_denormal_dark_colours_are_black_in_both_paths():
+    """S below the smallest normal float32 (1/S would overflow): drives ≈ 0, no bad index."""
+    p = DisplayProfile.load("six-primary")
+    table, span = build_table(p, 5), p.white - p.black_XYZ()
+    t = np.array([[0.0, 2.4e-39, 2.4e-39], [1e-40, 0.0, 0.0], [3e-38, 1e-38, 0.0]])
+    a = _compare(table, t, span)
+    assert np.all(np.abs(a) < 1e-30)
+
+
 def test_non_finite_input_gives_nan_rows():
     p = DisplayProfile.load("sRGB")
     table, span = build_table(p, 5), p.white - p.black_XYZ()
