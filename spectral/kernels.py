@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -35,6 +36,7 @@ _S_NORMAL_F32 = np.finfo(np.float32).tiny
 #: queries per block of the grid kernel (its per-axis scratch rows stay in L1)
 _BLOCK = 256
 _POOL: ThreadPoolExecutor | None = None
+_POOL_LOCK = threading.Lock()
 
 
 def _locate_block(q, start, m, x, a, axes, stride, k0, k1, t, u):
@@ -245,9 +247,10 @@ else:  # pragma: no cover
 
 def _pool() -> ThreadPoolExecutor:
     global _POOL
-    if _POOL is None:
-        _POOL = ThreadPoolExecutor(max(1, min(os.cpu_count() or 1, 8)),
-                                   thread_name_prefix="spectral-kernels")
+    with _POOL_LOCK:  # evaluate() may be called from several threads at once
+        if _POOL is None:
+            _POOL = ThreadPoolExecutor(max(1, min(os.cpu_count() or 1, 8)),
+                                       thread_name_prefix="spectral-kernels")
     return _POOL
 
 

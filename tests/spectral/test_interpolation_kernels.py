@@ -188,3 +188,18 @@ def test_compiled_range_check_matches_numpy(bad):
                 and np.isfinite(a["pi"].sum() + a["po"].sum()))
     assert kernels.all_inside(a["ti"], a["pi"], a["to"], a["po"], 1.2, 1.1) == expected
     assert expected == (bad is None)
+
+
+def test_concurrent_callers_get_their_own_results(monkeypatch):
+    """evaluate() from several threads at once (GUI render + export): no shared scratch."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    monkeypatch.setattr(kernels, "MIN_BLOCK", 500)
+    brdf = _HYPOTHESIS_BRDF
+    rng = np.random.default_rng(8)
+    queries = [tuple(rng.uniform(0, 1.4, 3000) for _ in range(4)) for _ in range(6)]
+    expected = [brdf.evaluate(*q) for q in queries]
+    with ThreadPoolExecutor(3) as pool:
+        results = list(pool.map(lambda q: brdf.evaluate(*q), queries))
+    for r, e in zip(results, expected, strict=True):
+        assert np.array_equal(r, e)
