@@ -15,24 +15,48 @@ from PySide6.QtWidgets import QApplication
 
 OUT = Path(__file__).resolve().parent / "screenshots"
 TIMEOUT_MS = 300_000
+RELIGHT_CYCLE = ("A", "FL2", "D50", "LED-B3")
 
 
-def wait(signal, accept=lambda *a: True, timeout=TIMEOUT_MS):
-    """Spin the event loop until ``signal`` fires with arguments ``accept`` likes."""
-    loop = QEventLoop()
+def until(predicate, timeout=TIMEOUT_MS) -> None:
+    """Spin the event loop until ``predicate()`` holds (polled every 20 ms)."""
+    loop, timer, waited = QEventLoop(), QTimer(interval=20), [0]
 
-    def check(*args):
-        if accept(*args):
+    def poll():
+        waited[0] += 20
+        if predicate() or waited[0] > timeout:
             loop.quit()
 
-    signal.connect(check)
-    QTimer.singleShot(timeout, loop.quit)
+    timer.timeout.connect(poll)
+    timer.start()
     loop.exec()
-    signal.disconnect(check)
+    timer.stop()
 
 
-def full(request, frame) -> bool:
-    return request.scale == 1.0
+class Counts:
+    """How often each signal fired (connected before the action, so nothing is missed)."""
+
+    def __init__(self, session):
+        self.frames = self.infos = self.probes = 0
+        session.frame_shown.connect(self._frame)
+        session.spectral_info.connect(self._info)
+        session.state.probe.events.result.connect(self._probe)
+
+    def _frame(self, request, frame):
+        self.frames += request.scale == 1.0
+
+    def _info(self, _info):
+        self.infos += 1
+
+    def _probe(self, _result):
+        self.probes += 1
+
+    def after(self, action, *, frames=1, infos=0, probes=0):
+        """Run ``action()`` and wait for that many more full frames / spectral infos / probes."""
+        target = (self.frames + frames, self.infos + infos, self.probes + probes)
+        action()
+        until(lambda: all(now >= goal for now, goal in
+                          zip((self.frames, self.infos, self.probes), target, strict=True)))
 
 
 def settle(ms: int = 400) -> None:
@@ -53,31 +77,32 @@ def main() -> int:
     s = w.session
     s.frame_shown.connect(lambda r, f: print(f"frame {f.size} {r.settings.illuminant}: "
                                              f"{ {k: round(v) for k, v in f.timings.items()} }"))
-    w.open_file(demo_part())
-    wait(s.frame_shown, full)
-    wait(s.spectral_info)
+    n = Counts(s)
+    n.after(lambda: w.open_file(demo_part()), infos=1)
     settle()
     w.grab().save(str(OUT / "main_D65.png"))
     w._docks[2].widget().grab().save(str(OUT / "spectral_panel.png"))
-    s.state.spectral.illuminant = "A"
-    wait(s.frame_shown, full)
-    wait(s.spectral_info)
+    n.after(lambda: setattr(s.state.spectral, "illuminant", "A"), infos=1)
     settle()
     w.grab().save(str(OUT / "main_A.png"))
     ys, xs = s.frame.hit.nonzero()
     i = len(xs) // 3
-    w._probe_click(int(xs[i]), int(ys[i]))
-    wait(s.state.probe.events.result)
+    n.after(lambda: w._probe_click(int(xs[i]), int(ys[i])), frames=0, probes=1)
     settle()
     w._docks[3].widget().grab().save(str(OUT / "probe.png"))
-    s.state.spectral.illuminant = "D65"
-    s.state.display.profile = "six-primary"
-    wait(s.frame_shown, full)
+    n.after(lambda: setattr(s.state.spectral, "illuminant", "D65"), infos=1)
+    n.after(lambda: setattr(s.state.display, "profile", "six-primary"))
     w._docks[4].raise_()
     settle(800)
     w._docks[4].widget().grab().save(str(OUT / "display_gamut.png"))
     w.grab().save(str(OUT / "main_six_primary.png"))
-    print(f"relight latency (illuminant change -> frame shown): {s.last_latency_ms:.0f} ms")
+    n.after(lambda: setattr(s.state.display, "profile", "sRGB"))
+    print(f"relight latency (illuminant change -> frame shown), {s.frame.size[0]}×{s.frame.size[1]}:")
+    for name in RELIGHT_CYCLE * 3:
+        settle(300)  # a user's pace: the previous change's plots are drawn
+        n.after(lambda name=name: setattr(s.state.spectral, "illuminant", name), infos=1)
+        print(f"  {name}: {s.last_latency_ms:.0f} ms shown; stages "
+              f"{ {k: round(v, 1) for k, v in s.frame.timings.items()} }")
     w.close()
     return 0
 

@@ -148,6 +148,23 @@ def test_export_each_format_and_read_back(opened, qtbot, tmp_path):
     assert RenderSettings.from_json(written["settings"][0]) == settings
 
 
+def test_output_window_shows_the_projector_outputs(opened, qtbot):
+    from app.qt.qt_output_window import SOURCES
+
+    w = opened
+    if w.session.request.settings.display != "six-primary":
+        wait_full_frame(qtbot, w, lambda: _select(w.display_panel.profile, "six-primary"))
+    w.show_output()
+    out = w.output_window
+    assert np.array_equal(out.shown, w.session.frame.srgb)
+    out.source.setCurrentText(SOURCES[1])
+    a = out.shown.copy()
+    out.source.setCurrentText(SOURCES[2])
+    assert a.shape == out.shown.shape == w.session.frame.srgb.shape
+    assert not np.array_equal(a, out.shown)  # the two projectors get different primaries
+    out.close()
+
+
 def test_gui_thread_never_stalls_during_a_full_render(opened, qtbot):
     """Event-loop latency while the worker renders: a 10 ms timer's largest gap.
 
