@@ -24,8 +24,9 @@ def test_reflectance_XYZ_matches_colour_integration(step):
     shape = colour.SpectralShape(380, 780, step)
     patch = colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"]["dark skin"].copy().align(shape)
     ours = C.reflectance_to_XYZ(patch.values, _d65(wl), wl)
-    ref = colour.sd_to_XYZ(patch, illuminant=colour.SDS_ILLUMINANTS["D65"].copy().align(shape),
-                           method="Integration", shape=shape)
+    cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"].copy().align(shape)
+    ref = colour.sd_to_XYZ(patch, cmfs=cmfs, method="Integration",
+                           illuminant=colour.SDS_ILLUMINANTS["D65"].copy().align(shape))
     np.testing.assert_allclose(ours, ref, rtol=1e-6)
 
 
