@@ -76,6 +76,7 @@ class Session(QObject):
         self.state.view.events.connect(self._mark_progressive)
         self.state.spectral.events.connect(self.refresh_spectral_info)
         self.state.lights.events.lights.connect(self._show_lights)
+        self.state.scene.events.hidden_parts.connect(viewport.set_hidden_parts)
         viewport.camera_rested.connect(self._on_camera_rest)
 
     # ------------------------------------------------------------------ pipeline
@@ -210,6 +211,7 @@ class Session(QObject):
         for model in self.state.render_models:
             model.events.disconnect()
         self.state.lights.events.lights.disconnect()
+        self.state.scene.events.hidden_parts.disconnect()
         self.viewport.camera_rested.disconnect(self._on_camera_rest)
         self.worker.close()
 

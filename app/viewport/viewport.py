@@ -65,6 +65,7 @@ class Viewport(QWidget):
         self._image_actor.VisibilityOff()
         self.plotter.renderer.AddViewProp(self._image_actor)
         self._shown_camera = self._known_camera = None
+        self._poly, self._part_names = None, ()
         self._light_actors: list = []
         self._observer = self.plotter.camera.AddObserver("ModifiedEvent", self._camera_moved)
         self.image_shown = False
@@ -86,15 +87,27 @@ class Viewport(QWidget):
     # ------------------------------------------------------------------ scene
     def set_mesh(self, mesh, colors: list[tuple], bounds) -> None:
         """Replace the preview mesh; ``colors`` per part index (RGB 0–1)."""
-        self.plotter.remove_actor("preview", render=False)
+        self._poly, self._part_names = None, ()
         if mesh is not None and mesh.n_triangles:
             poly = mesh_to_polydata(mesh)
             rgb = np.array([colors[i] if i < len(colors) and colors[i] else PREVIEW_GREY
                             for i in range(len(mesh.part_names) or 1)], float)
             poly.cell_data["rgb"] = (rgb[poly.cell_data["part"]] * 255).astype(np.uint8)
-            self.plotter.add_mesh(poly, scalars="rgb", rgb=True, name="preview", smooth_shading=True,
-                                  reset_camera=False, render=False)
+            self._poly, self._part_names = poly, tuple(mesh.part_names)
         self.bounds = bounds
+        self.set_hidden_parts(())
+
+    def set_hidden_parts(self, hidden) -> None:
+        """Leave the named parts out of the raster preview (the render leaves them out too)."""
+        self.plotter.remove_actor("preview", render=False)
+        if self._poly is not None:
+            hidden_ids = [i for i, n in enumerate(self._part_names) if n in set(hidden)]
+            keep = np.nonzero(~np.isin(self._poly.cell_data["part"], hidden_ids))[0]
+            if keep.size:
+                shown = self._poly.extract_cells(keep).extract_surface(algorithm="dataset_surface")
+                actor = self.plotter.add_mesh(shown, scalars="rgb", rgb=True, name="preview",
+                                              smooth_shading=True, reset_camera=False, render=False)
+                actor.SetVisibility(not self.image_shown)
         self.refresh()
 
     def set_lights(self, directions: list, bounds) -> None:

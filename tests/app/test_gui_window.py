@@ -56,6 +56,7 @@ def test_open_part_shows_spectral_render(opened):
     assert np.abs(shot.astype(int) - frame.srgb).max() <= CHANGE_LEVELS
     assert np.abs(shot[hit].mean(axis=0) - shot[~hit].mean(axis=0)).max() > 20
     assert w.scene_tree.topLevelItemCount() == len(w.session.state.scene.parts) == 5
+    assert w.recent_files()[0] == w.session.state.scene.file  # persisted in the injected QSettings
 
 
 def test_material_of_one_part_changes_only_its_pixels(opened, qtbot):
@@ -69,6 +70,24 @@ def test_material_of_one_part_changes_only_its_pixels(opened, qtbot):
     assert changed[body].mean() > 0.5
     assert not changed[~body].any()
     assert w.session.state.scene.material_of("body") == "matte-paint"
+
+
+def test_hiding_a_part_removes_it_from_render_and_preview(opened, qtbot):
+    w = opened
+    ids, names = _part_ids(w)
+    item = w.scene_tree.topLevelItem(names.index("body"))
+    assert item.text(0) == "body"
+    wait_full_frame(qtbot, w, lambda: item.setCheckState(0, Qt.Unchecked))
+    assert w.session.request.settings.hidden_parts == ("body",)
+    new_ids, new_names = _part_ids(w)
+    body = new_names.index("body") if "body" in new_names else -2
+    assert not (new_ids == body).any() and (new_ids >= 0).sum() < (ids >= 0).sum()
+    preview = w.viewport.plotter.actors["preview"].mapper.dataset
+    assert 0 < preview.n_cells < w.viewport._poly.n_cells
+    wait_full_frame(qtbot, w, lambda: item.setCheckState(0, Qt.Checked))
+    assert w.session.request.settings.hidden_parts == ()
+    assert w.viewport.plotter.actors["preview"].mapper.dataset.n_cells == \
+        w.viewport._poly.n_cells
 
 
 def test_illuminant_change_relights_without_ray_casting(opened, qtbot):
