@@ -110,6 +110,7 @@ def test_illuminant_change_relights_without_ray_casting(opened, qtbot):
 
 def test_probe_gives_the_pipeline_spectrum(opened, qtbot):
     from app.pipeline import Pipeline
+    from app.settings import RenderSettings
 
     w = opened
     frame, request = w.session.frame, w.session.request
@@ -119,8 +120,9 @@ def test_probe_gives_the_pipeline_spectrum(opened, qtbot):
         qtbot.mouseClick(w.viewport.plotter.interactor, Qt.LeftButton, pos=QPoint(x, y))
     got = w.session.state.probe.result
     assert (got["x"], got["y"]) == (x, y) and got["hit"]
-    reference = Pipeline.from_settings(request.settings)
-    reference.render()
+    # the view as File ▸ Export ▸ settings writes it: the CLI's pipeline renders the same image
+    reference = Pipeline.from_settings(RenderSettings.from_json(request.settings.to_json()))
+    assert np.array_equal(reference.render().srgb, frame.srgb)
     expected = reference.probe(x, y)
     assert got["part"] == expected["part"]
     np.testing.assert_allclose(got["spectrum"], expected["spectrum"], rtol=1e-6, atol=1e-9)
