@@ -15,6 +15,7 @@ Out-of-gamut policy (:func:`XYZ_to_RGB_display`)
 Linear RGB with a negative component is desaturated towards the neutral of the
 same luminance (Y, Y, Y) just far enough that no component is negative; this
 keeps luminance and, to first order, hue. Components above 1 are then clipped.
+Non-finite colours are shown black and flagged.
 """
 
 from __future__ import annotations
@@ -168,8 +169,12 @@ def gamut_map_linear_RGB(rgb: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np
     # column-wise min/max: numpy's axis=1 reduction over 3-element rows is ~30x slower
     lo = np.minimum(np.minimum(flat[:, 0], flat[:, 1]), flat[:, 2])
     hi = np.maximum(np.maximum(flat[:, 0], flat[:, 1]), flat[:, 2])
+    bad = ~(np.isfinite(lo) & np.isfinite(hi) & np.isfinite(Yf))
+    if bad.any():  # NaN/inf colours are shown black and flagged, never passed on
+        flat[bad], lo[bad], hi[bad] = 0.0, 0.0, 0.0
+        Yf = np.where(bad, 0.0, Yf)
     neg = lo < 0
-    out = neg | (hi > 1.0 + 1e-6)
+    out = neg | (hi > 1.0 + 1e-6) | bad
     if neg.any():  # desaturate only the few pixels that need it
         Yc = np.clip(Yf[neg], 0.0, None)[:, None]
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -201,7 +206,8 @@ def XYZ_to_RGB_display(
         w_src = np.asarray(adapt_from, float) / np.asarray(adapt_from, float)[1]
         M = M @ colour.adaptation.matrix_chromatic_adaptation_VonKries(w_src, w_dst, "CAT02")
     # np.dot on a 2-D view: matmul on (H, W, 3) stacks is ~10x slower for a 3x3 matrix
-    rgb = np.dot(X.reshape(-1, 3), M.T.astype(dtype)).reshape(X.shape)
+    with np.errstate(invalid="ignore"):  # NaN colours are handled by the gamut policy
+        rgb = np.dot(X.reshape(-1, 3), M.T.astype(dtype)).reshape(X.shape)
     return gamut_map_linear_RGB(rgb, X[..., 1] / 100.0)
 
 

@@ -44,6 +44,9 @@ def _srgb8_kernel(XYZ, M, lut, index, out, oog):
     for k in numba.prange(index.size):
         p = index[k]
         X, Y, Z = XYZ[p, 0], XYZ[p, 1], XYZ[p, 2]
+        if not (np.isfinite(X) and np.isfinite(Y) and np.isfinite(Z)):
+            oog[p] = True  # shown black, flagged: the policy of spectral.colorimetry
+            continue
         rgb = np.empty(3, np.float32)
         for i in range(3):
             rgb[i] = M[i, 0] * X + M[i, 1] * Y + M[i, 2] * Z

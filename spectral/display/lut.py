@@ -158,6 +158,29 @@ def _lookup_chunk(table: np.ndarray, t: np.ndarray, span: np.ndarray) -> np.ndar
 def linear_drive(
     t: np.ndarray, profile, spectra=None, *, lut_size: int = 33, lut_base: str = "spectral", **_
 ) -> np.ndarray:
-    """Linear drives (N, P) by table lookup (``spectra`` is ignored: the table is spectrum-free)."""
+    """Linear drives (N, P) by table lookup (``spectra`` is ignored: the table is spectrum-free).
+
+    Each lookup is checked by recomposing its colour (one (P, 3) matmul): where a cell is
+    crossed by a pyramid boundary the piecewise-affine lookup can miss the colour (near-
+    degenerate primaries: ΔE00 ≈ 4 on a 33³ table), and those few colours are solved with
+    the table's exact base method instead.
+    """
     table = cached_table(profile, lut_size, lut_base)
-    return lookup(table, t, profile.white - profile.black_XYZ())
+    a = lookup(table, t, profile.white - profile.black_XYZ())
+    bad = _recompose_misses(a, t, profile)
+    if bad.any():
+        a[bad] = _base(lut_base)(t[bad], profile, None)
+    return a
+
+
+#: a lookup whose recomposed colour misses by more than this share of the colour's own
+#: magnitude (plus a floor of the white's) falls back to the exact method
+_RECOMPOSE_RTOL, _RECOMPOSE_FLOOR = 2e-4, 1e-6
+
+
+def _recompose_misses(a: np.ndarray, t: np.ndarray, profile) -> np.ndarray:
+    """(N,) bool: lookups whose drives, clipped to [0, 1], do not recompose ``t``."""
+    P = profile.primaries_XYZ().astype(a.dtype, copy=False)
+    err = np.abs(np.clip(a, 0.0, 1.0) @ P - t).max(axis=1)
+    scale = np.abs(t).max(axis=1) + _RECOMPOSE_FLOOR * float(np.abs(profile.white).max())
+    return err > _RECOMPOSE_RTOL * scale

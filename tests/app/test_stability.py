@@ -153,7 +153,9 @@ def _profile():
 
 def _hostile_XYZ() -> np.ndarray:
     """Spectral-locus colours (460/520/620 nm), then negative, huge, black and NaN XYZ."""
-    locus = 60 * colorimetry.cmfs(np.array([460.0, 520.0, 620.0])) / 0.5
+    wl = spectral.WAVELENGTHS
+    rows = [int(np.flatnonzero(wl == nm)[0]) for nm in (460.0, 520.0, 620.0)]
+    locus = 60 * colorimetry.cmfs(wl)[rows] / 0.5
     return np.vstack([locus, [[-5, -5, -5], [1e6, 1e6, 1e6], [0, 0, 0], [np.nan, 1, 1]]])
 
 
@@ -285,8 +287,6 @@ def table_markdown(rows: list[Row]) -> str:
 
 #: Rows that fail their tolerance today (the table shows FAIL; strict: fixing one fails here).
 KNOWN_FAILURES = {
-    ("near-degenerate six-primary pyramids", "lut"):
-        "LUT lookup across pyramid boundaries: ΔE00 ≈ 4 at 0.4 P_i + 0.4 P_i+1 (33³ table)",
 }
 
 

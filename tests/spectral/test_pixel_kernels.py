@@ -45,6 +45,16 @@ def test_srgb8_pixels_equals_reference_policy(xyz):
     np.testing.assert_array_equal(oog, ref_oog)
 
 
+def test_nonfinite_colours_are_black_and_flagged_in_both_paths():
+    XYZ = np.array([[[np.nan, 1, 1], [np.inf, 0, 0], [20, 30, 40]]], np.float32)
+    hit = np.ones(XYZ.shape[:2], bool)
+    out, oog = K.XYZ_to_sRGB8_pixels(XYZ, hit)
+    ref = C.XYZ_to_sRGB8(XYZ)
+    _, ref_oog = C.XYZ_to_RGB_display(XYZ)
+    np.testing.assert_array_equal(out, ref)
+    assert not out[0, :2].any() and oog[0, :2].all() and ref_oog[0, :2].all()
+
+
 @pytest.mark.parametrize("space", ["sRGB", "Display P3"])
 def test_srgb8_pixels_leave_background_black(scene, space):
     hit = scene[0]
