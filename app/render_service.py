@@ -18,6 +18,7 @@ from dataclasses import dataclass, replace
 from app.settings import RenderSettings
 
 log = logging.getLogger(__name__)
+_CLOSED = object()  # handed to queued jobs when the service closes under them
 
 
 @dataclass(frozen=True)
@@ -87,6 +88,10 @@ class RenderService:
 
         def job(pipe):
             try:
+                if pipe is _CLOSED:
+                    raise RuntimeError("the render service was closed before this job ran")
+                if pipe is None:
+                    raise RuntimeError("nothing is loaded yet: submit a render first")
                 box["value"] = fn(pipe)
             except Exception as exc:  # handed back to the caller, never lost
                 box["error"] = exc
@@ -106,8 +111,11 @@ class RenderService:
     def close(self, timeout: float = 10.0) -> None:
         with self._cv:
             self._stop = True
+            jobs = [item for item in self._pending if callable(item)]
             self._pending.clear()
             self._cv.notify()
+        for job in jobs:  # release their callers with an error instead of leaving them waiting
+            job(_CLOSED)
         if self._thread is not None:
             self._thread.join(timeout)
 

@@ -67,3 +67,30 @@ def test_call_propagates_exceptions(settings):
     assert svc.call(lambda pipe: pipe.scene.part_names)[0] == "body"
     with pytest.raises(ZeroDivisionError):
         svc.call(lambda pipe: 1 / 0)
+
+
+def test_jobs_before_any_render_and_after_close_fail_clearly(settings):
+    svc = _service([], [], synchronous=True)
+    with pytest.raises(RuntimeError, match="nothing is loaded"):
+        svc.call(lambda pipe: pipe.scene)
+    gate = threading.Event()
+    slow = RenderService(lambda s: gate.wait(30) and Pipeline.from_settings(s),
+                         lambda r, f: None, lambda r, e: None)
+    slow.submit(settings)
+    errors = []
+    waiter = threading.Thread(target=lambda: errors.append(_call_error(slow)))
+    waiter.start()
+    while not slow._pending:  # the job is queued behind the held render
+        threading.Event().wait(0.01)
+    slow.close(timeout=0.1)
+    waiter.join(10)
+    gate.set()
+    assert not waiter.is_alive() and "closed" in str(errors[0])
+
+
+def _call_error(svc):
+    try:
+        svc.call(lambda pipe: None)
+    except RuntimeError as exc:
+        return exc
+    return None
