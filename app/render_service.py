@@ -83,15 +83,16 @@ class RenderService:
         return request.serial == self._latest
 
     def call(self, fn):
-        """Run ``fn(pipeline)`` in the worker after queued renders (probe, exports)."""
+        """Run ``fn(pipeline)`` in the worker after queued renders (probe, exports, loading).
+
+        ``pipeline`` is None until the first render (or a job that sets ``self.pipeline``).
+        """
         done, box = threading.Event(), {}
 
         def job(pipe):
             try:
                 if pipe is _CLOSED:
                     raise RuntimeError("the render service was closed before this job ran")
-                if pipe is None:
-                    raise RuntimeError("nothing is loaded yet: submit a render first")
                 box["value"] = fn(pipe)
             except Exception as exc:  # handed back to the caller, never lost
                 box["error"] = exc

@@ -69,10 +69,9 @@ def test_call_propagates_exceptions(settings):
         svc.call(lambda pipe: 1 / 0)
 
 
-def test_jobs_before_any_render_and_after_close_fail_clearly(settings):
+def test_jobs_before_any_render_get_none_and_jobs_after_close_fail_clearly(settings):
     svc = _service([], [], synchronous=True)
-    with pytest.raises(RuntimeError, match="nothing is loaded"):
-        svc.call(lambda pipe: pipe.scene)
+    assert svc.call(lambda pipe: pipe) is None
     gate = threading.Event()
     slow = RenderService(lambda s: gate.wait(30) and Pipeline.from_settings(s),
                          lambda r, f: None, lambda r, e: None)
