@@ -117,7 +117,15 @@ class Runner:
         hdr = plan.hdr
         self._k_range = (math.floor(math.log(hdr.min_s / hdr.start_s, hdr.factor) + 1e-9),
                          math.floor(math.log(hdr.max_s / hdr.start_s, hdr.factor) + 1e-9))
+        # the journal says which instrument measures (set before the first run), so a
+        # resume measures with the same one; other instruments: rig.spectro_acquire
+        self.instrument = self.journal.meta("instrument", "camera")
+        self._measure_step = self._measure_bands
         self.estimate_s = estimate_duration(plan, config.timing).total_s
+        if self.instrument != "camera":
+            from rig.spectro_acquire import bind_instrument
+
+            bind_instrument(self, self.instrument)
 
     # -- control (any thread) ---------------------------------------------------------------
     def start(self) -> Runner:
@@ -218,7 +226,7 @@ class Runner:
         if self.select_target is not None:
             self.select_target("white" if step.is_white else "sample")
         self._move_to(target)
-        samples = [self._measure_band(index, step, band, target) for band in step.bands]
+        samples = self._measure_step(index, step, target)
         if self._abort.is_set():
             raise _Aborted()
         here = self._positions()
@@ -262,6 +270,9 @@ class Runner:
             raise PositionMismatch(f"stage position {when}: axis -> (target, reported) {wrong}",
                                    expected=tuple(float(t) for t in target),
                                    actual=tuple(float(here[a]) for a in AXES))
+
+    def _measure_bands(self, index: int, step: Step, target: np.ndarray) -> list[Sample]:
+        return [self._measure_band(index, step, band, target) for band in step.bands]
 
     def _measure_band(self, index: int, step: Step, band: int, target: np.ndarray) -> Sample:
         slot = self.config.slot(band)

@@ -6,6 +6,7 @@ Examples::
     spectracad measure --simulate --sample lambert:0.5 --step 45 --bands 1,8,16 --dry-run
     spectracad measure --config rig.toml --step 20 --out satin.h5
     spectracad measure --resume satin.h5.run
+    spectracad measure --simulate --instrument spectroradiometer --step 45 --out satin.h5
 
 The run directory (``<out>.run`` by default) holds the journal and the image store; a run
 interrupted for any reason continues with ``--resume`` and loses at most one step.
@@ -38,6 +39,9 @@ def register(sub) -> None:
                    help="auto: isotropic grid for samples known to be isotropic")
     p.add_argument("--no-reciprocity", action="store_true", help="measure (i,o) and (o,i) both")
     p.add_argument("--bands", default="all", help="'all', or filter numbers '1,5,9' / '1-8'")
+    p.add_argument("--instrument", choices=("camera", "spectroradiometer"), default="camera",
+                   help="camera behind the filters, or the PR-655 (one spectrum per pose; "
+                        "--bands ignored, the material gets every band through VMSC)")
     p.add_argument("--scene", help="G-buffer angles (.npz with theta_i, phi_i, theta_o, phi_o, "
                                    "hit): measure only the cells the scene uses")
     p.add_argument("--margin", type=int, default=1, help="scene plan: extra nodes around cells")
@@ -86,12 +90,14 @@ def build_cli_plan(args, config):
     import spectral
     from rig.ordering import order_plan
     from rig.plan import build_plan, make_grid, scene_cell_mask
+    from rig.spectro_acquire import SPECTRUM_CHANNEL
 
     n = spectral.BandModel.default().n_bands
     grid = make_grid(args.step, theta_max_deg=args.theta_max, isotropic=_isotropic(args))
     common = dict(geometry=config.geometry, reciprocal=not args.no_reciprocity, hdr=config.hdr,
                   white_every=args.white_every)
-    bands = parse_bands(args.bands, n)
+    spectro = getattr(args, "instrument", "camera") == "spectroradiometer"
+    bands = (SPECTRUM_CHANNEL,) if spectro else parse_bands(args.bands, n)
     mask = None
     if args.scene:
         with np.load(args.scene) as g:
@@ -102,9 +108,13 @@ def build_cli_plan(args, config):
     return plan, full
 
 
-def _describe(plan, full, config) -> str:
+def _describe(plan, full, config, instrument: str = "camera") -> str:
     from rig.ordering import estimate_duration, naive_steps
 
+    if instrument == "spectroradiometer":
+        from rig.spectro_acquire import describe_spectro_plan
+
+        return describe_spectro_plan(plan, config.timing)
     est = estimate_duration(plan, config.timing)
     naive = estimate_duration(plan, config.timing, naive_steps(plan))
     lines = [f"plan: {plan.grid.kind} grid {plan.grid.shape}, {plan.n_poses} poses x "
@@ -133,11 +143,14 @@ def run(args) -> int:
         return _resume(args)
     config = load_config(args.config) if args.config else RigConfig()
     plan, full = build_cli_plan(args, config)
-    print(_describe(plan, full, config))
+    print(_describe(plan, full, config, args.instrument))
     if args.dry_run:
         return 0
     if not args.out:
         raise ValueError("--out is required (unless --dry-run)")
+    if args.instrument == "spectroradiometer" and not args.simulate:
+        raise ValueError("--instrument spectroradiometer needs --simulate: the rig config "
+                         "(rig.toml) has no spectroradiometer port yet")
     run_dir = Path(args.run_dir or f"{args.out}.run")
     if (run_dir / "journal.sqlite").exists() and args.simulate:
         raise ValueError(f"{run_dir} already holds a run: use --resume {run_dir}, or another "
@@ -146,6 +159,10 @@ def run(args) -> int:
 
     with Journal(run_dir) as j:             # a hardware run in an existing directory resumes
         j.set_meta(out=str(args.out))
+    if args.instrument != "camera":         # before the first step: a resume keeps it
+        from rig.spectro_acquire import mark_journal
+
+        mark_journal(run_dir, args.instrument)
     if args.simulate:
         from rig.simulate import run_simulated
 
@@ -206,7 +223,12 @@ def _finish(runner, run_dir: Path, out: str) -> int:
         return 1
     with runner.journal.__class__(run_dir) as j:
         j.set_meta(out=str(out))
-    material = reduce_run(run_dir)
-    material.save(out)
+    if runner.instrument == "spectroradiometer":
+        from rig.spectro_reduce import save_spectro_material
+
+        material = save_spectro_material(run_dir, out)
+    else:
+        material = reduce_run(run_dir)
+        material.save(out)
     print(f"wrote {out} ({material.grid.kind} {material.grid.shape}, {material.n_bands} bands)")
     return 0
