@@ -115,6 +115,10 @@ class Pipeline:
         stages.display_profile(profile)  # validate now
         self._set(display=str(profile), display_method=method)
 
+    def set_wavelength_step(self, step: float) -> None:
+        """Render grid step (nm, one of ``settings.WAVELENGTH_STEPS``). Relight only."""
+        self._set(wavelength_step=step)
+
     def set_exposure(self, exposure: float) -> None:
         self._set(exposure=float(exposure))
 
@@ -126,7 +130,8 @@ class Pipeline:
     # ------------------------------------------------------------------ derived
     @property
     def wavelengths(self) -> np.ndarray:
-        return spectral.WAVELENGTHS
+        """The render grid (M,) nm: 380–780 nm at ``settings.wavelength_step``."""
+        return stages.wavelength_grid(self.settings.wavelength_step)
 
     def camera(self):
         """The ``cad`` camera of the current settings."""
@@ -147,6 +152,10 @@ class Pipeline:
     def band_model(self):
         """The band model all materials share (H of the first material)."""
         return stages.common_band_model(list(self.materials().values()))
+
+    def band_matrix(self) -> np.ndarray:
+        """H (N, M) of the shared band model on the render grid (each band's integral kept)."""
+        return stages.band_matrix(self.band_model(), self.wavelengths)
 
     def G(self) -> np.ndarray:
         """Estimation matrix (M, N) for the current prior, estimator and noise."""
@@ -232,7 +241,7 @@ class Pipeline:
         bands = self.band_images(timings)
         s = self.settings
         rkey = (id(bands), s.prior, s.estimator, str(s.noise), s.illuminant,
-                tuple(sorted(s.group_illuminants.items())), s.exposure)
+                tuple(sorted(s.group_illuminants.items())), s.exposure, s.wavelength_step)
         XYZ = self._cached("relight", rkey, lambda: self._relight(bands), timings)
         dkey = (id(XYZ), s.display, s.display_method)
         shown = self._cached("display", dkey, lambda: stages.display(XYZ, self, s), timings)

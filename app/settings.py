@@ -12,6 +12,9 @@ from pathlib import Path
 
 FORMAT = "spectracad-settings"
 VERSION = 1
+#: wavelength grid steps the pipeline renders on (nm); 5 nm is ``spectral.WAVELENGTHS``
+WAVELENGTH_STEPS = (1.0, 5.0, 10.0, 20.0)
+DEFAULT_WAVELENGTH_STEP = 5.0
 
 
 @dataclass(frozen=True)
@@ -57,6 +60,10 @@ class RenderSettings:
     display: str = "sRGB"
     display_method: str = "spectral"
     hidden_parts: tuple[str, ...] = ()
+    wavelength_step: float = DEFAULT_WAVELENGTH_STEP
+
+    def __post_init__(self):
+        object.__setattr__(self, "wavelength_step", check_wavelength_step(self.wavelength_step))
 
     def to_json(self, path: str | Path | None = None) -> str:
         text = json.dumps({"format": FORMAT, "version": VERSION, **asdict(self)}, indent=2)
@@ -85,6 +92,18 @@ class RenderSettings:
 
     def with_(self, **changes) -> RenderSettings:
         return replace(self, **changes)
+
+
+def check_wavelength_step(step) -> float:
+    """``step`` (nm) as a float if it is one of :data:`WAVELENGTH_STEPS`, else a ValueError."""
+    try:
+        value = float(step)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"wavelength_step must be a number of nm, got {step!r}") from exc
+    if value not in WAVELENGTH_STEPS:
+        allowed = ", ".join(f"{s:g}" for s in WAVELENGTH_STEPS)
+        raise ValueError(f"wavelength_step must be one of {allowed} nm, got {step!r}")
+    return value
 
 
 def _tuples(d: dict) -> dict:

@@ -93,6 +93,47 @@ def common_band_model(materials: list):
     return first
 
 
+def wavelength_grid(step: float) -> np.ndarray:
+    """The render grid 380–780 nm at ``step`` nm (5 nm: ``spectral.WAVELENGTHS`` itself)."""
+    if step == spectral.wavelengths.grid_step(spectral.WAVELENGTHS):
+        return spectral.WAVELENGTHS
+    return _grid_cached(float(step))
+
+
+@lru_cache(maxsize=8)
+def _grid_cached(step: float) -> np.ndarray:
+    wl = spectral.make_grid(380.0, 780.0, step)
+    wl.setflags(write=False)
+    return wl
+
+
+def _band_wavelengths(material_like) -> np.ndarray:
+    """Grid of a material's H: measured files carry ``band_wavelengths``, analytic ones ``wavelengths``."""
+    for name in ("band_wavelengths", "wavelengths"):
+        wl = getattr(material_like, name, None)
+        if wl is not None:
+            return np.asarray(wl, float)
+    return spectral.WAVELENGTHS
+
+
+def band_matrix(material_like, wavelengths) -> np.ndarray:
+    """A material's H (N, M) on the render grid, each band's integral kept (cached)."""
+    H = np.ascontiguousarray(material_like.H, dtype=float)
+    src = _band_wavelengths(material_like)
+    wl = np.asarray(wavelengths, float)
+    if src.shape == wl.shape and np.array_equal(src, wl):
+        return H
+    return _band_matrix_cached(H.tobytes(), H.shape, src.tobytes(), wl.tobytes())
+
+
+@lru_cache(maxsize=16)
+def _band_matrix_cached(H_bytes: bytes, shape: tuple, src_bytes: bytes, wl_bytes: bytes):
+    H = spectral.wavelengths.resample_weights(np.frombuffer(src_bytes), np.frombuffer(H_bytes).reshape(shape),
+                                              np.frombuffer(wl_bytes))
+    H.setflags(write=False)
+    return H
+
+
 def _noise_value(noise):
     """"camera": the default camera's noise variance at mid-scale signal (12-bit, KAF-8300)."""
     if noise == "camera":
@@ -111,8 +152,8 @@ def _estimation_cached(H_bytes: bytes, shape: tuple, estimator: str, prior: str,
 
 
 def estimation_matrix(material_like, estimator: str, prior: str, noise, wavelengths) -> np.ndarray:
-    """G (M, N) for a material's band model (cached on H, method, prior and noise)."""
-    H = np.ascontiguousarray(material_like.H, dtype=float)
+    """G (M, N) on ``wavelengths`` for a material's band model (cached on H, method, prior, noise)."""
+    H = band_matrix(material_like, wavelengths)
     noise = _noise_value(noise)
     return _estimation_cached(H.tobytes(), H.shape, estimator, prior, noise,
                               np.ascontiguousarray(wavelengths, float).tobytes())
@@ -152,16 +193,23 @@ class Shown:
     gamut_mask: np.ndarray | None
 
 
-def display_profile(name: str):
-    """"sRGB"/"P3" (monitor spaces) or a ``spectral.DisplayProfile`` by name or JSON path."""
+def display_profile(name: str, wavelengths: np.ndarray | None = None):
+    """"sRGB"/"P3" (monitor spaces) or a ``spectral.DisplayProfile`` by name or JSON path.
+
+    ``wavelengths``: the render grid its spectra are resampled onto (default 5 nm).
+    """
     if str(name).lower() in RGB_DISPLAYS:
         return RGB_DISPLAYS[str(name).lower()]
-    return _profile_cached(str(name))
+    if wavelengths is None or np.array_equal(wavelengths, spectral.WAVELENGTHS):
+        return _profile_cached(str(name))
+    return _profile_cached(str(name), spectral.wavelengths.grid_step(wavelengths))
 
 
 @lru_cache(maxsize=16)
-def _profile_cached(name: str):
-    return spectral.DisplayProfile.load(name)
+def _profile_cached(name: str, step: float | None = None):
+    if step is None:
+        return spectral.DisplayProfile.load(name)
+    return spectral.DisplayProfile.load(name, wavelength_grid(step))
 
 
 def display(XYZ: np.ndarray, pipeline, settings) -> Shown:
@@ -170,7 +218,7 @@ def display(XYZ: np.ndarray, pipeline, settings) -> Shown:
     Only pixels that show a part are converted; the background is black (zero drive).
     The spectral method matches each pixel's estimated spectrum v = W G c.
     """
-    profile = display_profile(settings.display)
+    profile = display_profile(settings.display, pipeline.wavelengths)
     if isinstance(profile, str):  # a monitor: its encoded RGB is the signal
         srgb, oog = pixel_kernels.XYZ_to_sRGB8_pixels(XYZ, pipeline.gbuffer().hit, profile,
                                                       pipeline.hit_index())

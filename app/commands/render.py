@@ -27,6 +27,8 @@ def register(sub) -> None:
     p.add_argument("--prior", help="prior of the Wiener estimation (e.g. ohta, markov:0.98)")
     p.add_argument("--estimator", help="wiener, pinv, tikhonov, pca")
     p.add_argument("--exposure", type=float)
+    p.add_argument("--wavelength-step", type=float, metavar="NM",
+                   help="render grid step: 1, 5 (default), 10 or 20 nm")
     p.add_argument("--display", help="sRGB, P3, six-primary or a display profile JSON")
     p.add_argument("--display-method", help="spectral, matrix-switching or lut")
     p.add_argument("--shading", choices=["spectral", "lambert"], default="spectral",
@@ -63,7 +65,7 @@ def parse_light(text: str) -> LightSpec:
 def settings_from_args(args) -> RenderSettings:
     s = RenderSettings.from_json(args.settings) if args.settings else RenderSettings()
     changes = {k: getattr(args, k) for k in ("width", "height", "material", "illuminant", "prior",
-                                             "estimator", "exposure", "display")
+                                             "estimator", "exposure", "display", "wavelength_step")
                if getattr(args, k) is not None}
     if args.part:
         changes["part"] = args.part
