@@ -89,6 +89,22 @@ class ProbeModel:
     result: dict | None = None
 
 
+@evented
+@dataclass
+class QualityModel:
+    """Render quality: "manual", or "auto" (:func:`app.quality.choose` picks the settings).
+
+    ``changes`` are settings values laid over the other models' (whatever knobs the chooser
+    returned, applied generically); ``report`` says why; ``busy`` while the chooser runs.
+    """
+
+    mode: str = "manual"
+    target_de: float = 1.0
+    changes: dict = field(default_factory=dict)
+    report: str = ""
+    busy: bool = False
+
+
 class AppState:
     """All models of one main window; :meth:`to_settings` is the render request."""
 
@@ -99,6 +115,7 @@ class AppState:
         self.display = DisplayModel()
         self.view = ViewModel()
         self.probe = ProbeModel()
+        self.quality = QualityModel()
 
     @property
     def render_models(self) -> tuple:
@@ -106,6 +123,10 @@ class AppState:
         return self.scene, self.spectral, self.lights, self.display, self.view
 
     def to_settings(self) -> RenderSettings:
+        return self.base_settings().with_(**self.quality.changes)
+
+    def base_settings(self) -> RenderSettings:
+        """The render request without the quality changes (what the auto chooser starts from)."""
         sc, sp, d, v = self.scene, self.spectral, self.display, self.view
         return RenderSettings(
             part=sc.file, width=v.width, height=v.height, camera=v.camera,
@@ -124,6 +145,9 @@ class AppState:
         _assign(self.lights, lights=s.lights)
         _assign(self.display, profile=s.display, method=s.display_method)
         _assign(self.view, camera=s.camera, width=s.width, height=s.height)
+        base = self.base_settings()  # what no other model holds goes into the quality changes
+        self.quality.changes = {f.name: getattr(s, f.name) for f in fields(s)
+                                if getattr(s, f.name) != getattr(base, f.name)}
 
 
 def _assign(model, **values) -> None:

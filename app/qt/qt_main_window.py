@@ -21,6 +21,7 @@ from app.qt.qt_measurement_dock import install_measurement_tab
 from app.qt.qt_notifier import QtNotifier
 from app.qt.qt_output_window import QtOutputWindow
 from app.qt.qt_probe import QtProbe
+from app.qt.qt_quality import QtQuality, QualityRunner
 from app.qt.qt_scene_tree import QtSceneTree
 from app.qt.qt_session import CAD_SUFFIXES, SCRIPT_SUFFIXES, Session
 from app.qt.qt_spectral_panel import QtSpectralPanel
@@ -64,6 +65,8 @@ class QtMainWindow(QMainWindow):
         self.spectral_panel = QtSpectralPanel(state.spectral)
         self.probe_panel = QtProbe(state.probe)
         self.display_panel = QtDisplayPanel(state.display)
+        self.quality_panel = QtQuality(state.quality)
+        self.quality_runner = QualityRunner(state, self.session.worker, self.notifier, parent=self)
         self.status = QtStatus(self)
         self.setStatusBar(self.status)
         self.output_window = None
@@ -74,7 +77,8 @@ class QtMainWindow(QMainWindow):
                        self._dock("Lights", self.lights_panel, Qt.LeftDockWidgetArea),
                        self._dock("Spectral", self.spectral_panel, Qt.RightDockWidgetArea),
                        self._dock("Probe", self.probe_panel, Qt.RightDockWidgetArea),
-                       self._dock("Display", self.display_panel, Qt.RightDockWidgetArea)]
+                       self._dock("Display", self.display_panel, Qt.RightDockWidgetArea),
+                       self._dock("Quality", self.quality_panel, Qt.LeftDockWidgetArea)]
         self.tabifyDockWidget(self._docks[2], self._docks[3])
         self.tabifyDockWidget(self._docks[3], self._docks[4])
         self._docks[2].raise_()
@@ -121,6 +125,7 @@ class QtMainWindow(QMainWindow):
         s.frame_shown.connect(self._frame_shown)
         s.spectral_info.connect(self.spectral_panel.show_info)
         s.scene_loaded.connect(self._scene_loaded)
+        s.state.quality.events.changes.connect(s.submit)  # chosen settings: render with them
         s.exported.connect(lambda kind, paths: self.status.show_busy(
             "exported " + ", ".join(str(p) for p in paths)))
         self.viewport.clicked.connect(self._probe_click)
@@ -221,9 +226,11 @@ class QtMainWindow(QMainWindow):
         self.qsettings.sync()
         self._diagram_timer.stop()
         self._diagram_frame = None
+        self.quality_runner.close()
+        self.session.state.quality.events.changes.disconnect(self.session.submit)
         self.session.close()
         for panel in (self.scene_tree, self.lights_panel, self.spectral_panel, self.probe_panel,
-                      self.display_panel):
+                      self.display_panel, self.quality_panel):
             panel.disconnect_model()
         if self.output_window is not None:
             self.output_window.close()
