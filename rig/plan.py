@@ -6,7 +6,10 @@ which grid cells are *physically distinct* configurations, and measures each one
 - the pole: at theta = 0 every phi is the same direction, measured once;
 - reciprocity (Helmholtz, ``f(wi, wo) = f(wo, wi)``): a pair and its swap share a pose;
 - isotropy: the ``isotropic3d`` grid (theta_i, theta_o, dphi = phi_o - phi_i in [0, π]) is
-  measured with phi_i = 0; configurations equal up to rotation and mirror share a pose.
+  measured with phi_i = 0; configurations equal up to rotation and mirror share a pose;
+- mirror symmetry (``symmetry="mirror_u" | "mirror_v" | "orthotropic"``, full4d grids,
+  :mod:`rig.symmetry`): configurations equal up to the mirrors share a pose, and a few
+  verification poses from the mirrored domain check the assumption.
 
 Because the stored signal includes the cos θi foreshortening, a cell that reuses another
 cell's pose gets the factor ``cos θi(cell) / cos θi(pose)`` (:attr:`Plan.cell_factor`).
@@ -27,10 +30,14 @@ import numpy as np
 
 from rig.errors import RigError
 from rig.kinematics import DEFAULT_GEOMETRY, RigGeometry, angles_to_vectors, sample_to_stage_angles
+from rig.symmetry import add_checks, assign_checked_cells, group, mirror_codes
+from rig.symmetry import canonical_keys as symmetry_keys
 
 KINDS = {"full4d": ("theta_i", "phi_i", "theta_o", "phi_o"),
          "isotropic3d": ("theta_i", "theta_o", "dphi")}
 _KEY_DECIMALS = 6
+#: verification poses of a symmetric plan (mirrored-domain poses compared by the reduction)
+N_VERIFY = 24
 
 
 @dataclass(frozen=True)
@@ -156,6 +163,11 @@ class Plan:
     steps : ordered steps; empty until :func:`rig.ordering.order_plan`
     white_every : int, sample steps between white-reference steps
     white_angles : (theta_i, theta_o) of the white reference (radians), 0°/45° by default
+    symmetry : mirror symmetry assumed (:data:`rig.symmetry.SYMMETRIES`), "none" by default
+    cell_mirror : int array of ``grid.shape``; element code (:data:`rig.symmetry.CODES`)
+        mapping the cell's pose onto the cell, 0 when the pose is the cell (or its reciprocal)
+    checks : (V, 3) int rows (verification pose, reference pose, element code): the pose
+        measured in the mirrored domain and the fundamental-domain pose it must equal
     """
 
     grid: AngleGrid
@@ -170,6 +182,13 @@ class Plan:
     white_angles: tuple[float, float] = (0.0, float(np.radians(45.0)))
     steps: tuple[Step, ...] = ()
     order: str = "unordered"
+    symmetry: str = "none"
+    cell_mirror: np.ndarray | None = None
+    checks: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), int))
+
+    def __post_init__(self):
+        if self.cell_mirror is None:                # plans and journals from before symmetry
+            object.__setattr__(self, "cell_mirror", np.zeros(np.shape(self.cell_pose), int))
 
     @property
     def n_poses(self) -> int:
@@ -188,7 +207,9 @@ class Plan:
                 "cell_factor": self.cell_factor.tolist(), "bands": list(self.bands),
                 "hdr": asdict(self.hdr), "reciprocal": self.reciprocal,
                 "white_every": self.white_every, "white_angles": list(self.white_angles),
-                "steps": [[s.pose, list(s.bands)] for s in self.steps], "order": self.order}
+                "steps": [[s.pose, list(s.bands)] for s in self.steps], "order": self.order,
+                "symmetry": self.symmetry, "cell_mirror": np.asarray(self.cell_mirror).tolist(),
+                "checks": np.asarray(self.checks).tolist()}
 
     @classmethod
     def from_dict(cls, d: dict) -> Plan:
@@ -199,46 +220,38 @@ class Plan:
                    cell_factor=np.asarray(d["cell_factor"], float), bands=tuple(d["bands"]),
                    hdr=HDRPolicy(**d["hdr"]), reciprocal=d["reciprocal"],
                    white_every=d["white_every"], white_angles=tuple(d["white_angles"]),
-                   steps=tuple(Step(p, tuple(b)) for p, b in d["steps"]), order=d["order"])
+                   steps=tuple(Step(p, tuple(b)) for p, b in d["steps"]), order=d["order"],
+                   symmetry=d.get("symmetry", "none"),
+                   cell_mirror=(np.asarray(d["cell_mirror"], int) if "cell_mirror" in d
+                                else None),
+                   checks=np.asarray(d.get("checks", []), int).reshape(-1, 3))
 
     def with_steps(self, steps, order: str) -> Plan:
         return replace(self, steps=tuple(steps), order=order)
 
 
-def _cell_keys(grid: AngleGrid, reciprocal: bool) -> np.ndarray:
-    """One row per cell (flattened); equal rows are the same physical configuration."""
+def _cell_keys(grid: AngleGrid, reciprocal: bool, symmetry: str):
+    """Keys (one row per flattened cell; equal rows = the same physical configuration) and
+    the code of the symmetry element taking each cell to its key (:mod:`rig.symmetry`)."""
     ti, pi_, to, po = (a.ravel() for a in grid.cell_angles())
     wi, wo = angles_to_vectors(ti, pi_), angles_to_vectors(to, po)
-    if grid.kind == "isotropic3d":
-        # invariants of rotation about the normal and of mirroring: cos θi, cos θo, wi·wo
-        a, b = wi[:, 2:], wo[:, 2:]
-        if reciprocal:
-            a, b = np.minimum(a, b), np.maximum(a, b)
-        keys = np.hstack([a, b, np.sum(wi * wo, axis=1, keepdims=True)])
-    else:
-        a, b = wi, wo
-        if reciprocal:
-            first = _lex_less(wi, wo)
-            a, b = np.where(first[:, None], wi, wo), np.where(first[:, None], wo, wi)
-        keys = np.hstack([a, b])
-    return np.round(keys, _KEY_DECIMALS) + 0.0      # + 0.0 folds -0.0 into 0.0
-
-
-def _lex_less(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Row-wise lexicographic u <= v on rounded values (a stable choice of pair order)."""
-    u, v = np.round(u, _KEY_DECIMALS) + 0.0, np.round(v, _KEY_DECIMALS) + 0.0
-    out = np.ones(len(u), bool)
-    decided = np.zeros(len(u), bool)
-    for k in range(u.shape[1]):
-        lt, gt = (u[:, k] < v[:, k]) & ~decided, (u[:, k] > v[:, k]) & ~decided
-        out[gt] = False
-        decided |= lt | gt
-    return out
+    if grid.kind == "full4d":
+        return symmetry_keys(wi, wo, symmetry, reciprocal)
+    if symmetry != "none":
+        raise RigError(f"symmetry {symmetry!r} needs a full4d grid: the isotropic grid "
+                       "already folds every mirror")
+    # invariants of rotation about the normal and of mirroring: cos θi, cos θo, wi·wo
+    a, b = wi[:, 2:], wo[:, 2:]
+    if reciprocal:
+        a, b = np.minimum(a, b), np.maximum(a, b)
+    keys = np.hstack([a, b, np.sum(wi * wo, axis=1, keepdims=True)])
+    return np.round(keys, _KEY_DECIMALS) + 0.0, np.zeros(len(keys), int)
 
 
 def build_plan(grid: AngleGrid, bands, *, geometry: RigGeometry = DEFAULT_GEOMETRY,
                reciprocal: bool = True, cell_mask: np.ndarray | None = None,
-               hdr: HDRPolicy = HDRPolicy(), white_every: int = 40) -> Plan:
+               hdr: HDRPolicy = HDRPolicy(), white_every: int = 40, symmetry: str = "none",
+               n_verify: int = N_VERIFY) -> Plan:
     """The poses needed to fill ``grid`` (or the cells of ``cell_mask``), one per distinct
     physical configuration, with their stage vectors. Unordered: see
     :func:`rig.ordering.order_plan`.
@@ -249,8 +262,12 @@ def build_plan(grid: AngleGrid, bands, *, geometry: RigGeometry = DEFAULT_GEOMET
     bands : sequence of int, band indices to measure
     reciprocal : share poses between (wi, wo) and (wo, wi) (reciprocal samples)
     cell_mask : bool array of ``grid.shape``, optional; cells to measure (scene-driven plans)
+    symmetry : "none", "mirror_u", "mirror_v" or "orthotropic" (:mod:`rig.symmetry`):
+        measure one configuration per mirror orbit, plus ``n_verify`` verification poses
+        from the mirrored domain (compared by the reduction)
     """
-    keys = _cell_keys(grid, reciprocal)
+    group(symmetry)                                         # validates the name
+    keys, codes = _cell_keys(grid, reciprocal, symmetry)
     wanted = np.ones(len(keys), bool) if cell_mask is None else np.asarray(cell_mask, bool).ravel()
     if wanted.size != len(keys):
         raise RigError(f"cell_mask has {wanted.size} cells, grid {grid.shape} has {len(keys)}")
@@ -263,13 +280,27 @@ def build_plan(grid: AngleGrid, bands, *, geometry: RigGeometry = DEFAULT_GEOMET
     cell_pose = np.full(len(keys), -1)
     cell_pose[cells] = np.where(ok[inverse.ravel()], new_index[inverse.ravel()], -1)
     angles = np.stack([ti[rep], pi_[rep], to[rep], po[rep]], axis=1)[ok]
+    stages = stages[ok]
+    cell_mirror = np.zeros(len(keys), int)
+    checks = np.zeros((0, 3), int)
+    if symmetry != "none":
+        wi, wo = _cell_vectors(grid)
+        cell_mirror = mirror_codes(wi, wo, reciprocal, codes, cell_pose, rep[ok])
+        angles, stages, checks = add_checks(angles, stages, symmetry, n_verify, geometry)
+        assign_checked_cells(wi, wo, reciprocal, cell_pose, cell_mirror, angles, checks)
     factor = np.ones(len(keys))
     hit = cell_pose >= 0
     factor[hit] = np.cos(ti[hit]) / np.cos(angles[cell_pose[hit], 0])
-    return Plan(grid=grid, angles=angles, stages=stages[ok],
+    return Plan(grid=grid, angles=angles, stages=stages,
                 cell_pose=cell_pose.reshape(grid.shape),
                 cell_factor=factor.reshape(grid.shape), bands=tuple(int(b) for b in bands),
-                hdr=hdr, reciprocal=reciprocal, white_every=white_every)
+                hdr=hdr, reciprocal=reciprocal, white_every=white_every, symmetry=symmetry,
+                cell_mirror=cell_mirror.reshape(grid.shape), checks=checks)
+
+
+def _cell_vectors(grid: AngleGrid) -> tuple[np.ndarray, np.ndarray]:
+    ti, pi_, to, po = (a.ravel() for a in grid.cell_angles())
+    return angles_to_vectors(ti, pi_), angles_to_vectors(to, po)
 
 
 # --- scene-driven plans: measure only the angle cells a render uses -------------------------

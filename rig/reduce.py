@@ -12,7 +12,11 @@ Signals: each sample is an ROI-mean dark-subtracted rate (DN/s). Per band b:
 3. grid fill: each cell takes its pose's signal times ``plan.cell_factor`` (cos θi of
    the cell over that of the pose, for poses shared through reciprocity); cells the rig
    cannot reach (or a scene-driven plan skipped) take their nearest measured cell's value,
-   and the provenance says how many.
+   and the provenance says how many;
+4. symmetric plans (:mod:`rig.symmetry`): mirrored cells take their pose's signal like any
+   other; the provenance says which cells are mirror copies (``cell_source``) and the
+   verification poses are compared with their mirrored counterparts
+   (``symmetry_check``, a :class:`rig.errors.RigWarning` when above the noise).
 
 Spectroradiometer path: :func:`spectra_to_signals` converts radiance spectra through the
 band model (VMSC, ``spectral.vmsc.spectra_to_bands``).
@@ -31,6 +35,7 @@ from rig.errors import RigError
 from rig.journal import Journal, find_journal
 from rig.kinematics import angles_to_vectors
 from rig.plan import Plan
+from rig.symmetry import check_symmetry, symmetry_provenance
 
 
 def white_expected(H: np.ndarray, reflectance: np.ndarray, theta_i: float) -> np.ndarray:
@@ -84,8 +89,9 @@ def _fill_nearest(plan: Plan, values: np.ndarray) -> tuple[np.ndarray, int]:
 
 
 def calibrated_pose_signals(journal: Journal, plan: Plan, H: np.ndarray,
-                            white_reflectance: np.ndarray) -> tuple[np.ndarray, dict]:
-    """Drift-corrected, white-calibrated signals per pose (P, n_plan_bands) and a report."""
+                            white_reflectance: np.ndarray, *, with_variance: bool = False):
+    """Drift-corrected, white-calibrated signals per pose (P, n_plan_bands) and a report
+    (and, ``with_variance``, the signals' variances (P, n_plan_bands), same scale)."""
     samples = journal.samples()
     bands = list(plan.bands)
     col = {b: j for j, b in enumerate(bands)}
@@ -98,10 +104,12 @@ def calibrated_pose_signals(journal: Journal, plan: Plan, H: np.ndarray,
         raise RigError("no white-reference measurement for some bands: cannot calibrate")
     known = white_expected(H[bands], white_reflectance, plan.white_angles[0])
     values = np.full((plan.n_poses, len(bands)), np.nan)
+    variances = np.full_like(values, np.nan)
     for s in samples:
         if s.pose >= 0:
-            ref = drift_reference(s.timestamp, *white[s.band])
-            values[s.pose, col[s.band]] = s.signal * known[col[s.band]] / ref
+            gain = known[col[s.band]] / drift_reference(s.timestamp, *white[s.band])
+            values[s.pose, col[s.band]] = s.signal * gain
+            variances[s.pose, col[s.band]] = s.var * gain**2
     missing = int(np.isnan(values).sum())
     if missing:
         raise RigError(f"run incomplete: {missing} pose x band samples missing; resume it first")
@@ -109,7 +117,7 @@ def calibrated_pose_signals(journal: Journal, plan: Plan, H: np.ndarray,
     drift = np.array([np.ptp(white[b][1]) / np.mean(white[b][1]) for b in bands])
     report = {"band_scale": (known / mean_white).tolist(), "white_signal_mean": mean_white.tolist(),
               "white_drift_peak_to_peak": drift.tolist(), "n_white_steps": len(white[bands[0]][0])}
-    return values, report
+    return (values, report, variances) if with_variance else (values, report)
 
 
 def reduce_run(run_dir, bands=None, *, white_reflectance=None,
@@ -132,9 +140,11 @@ def reduce_run(run_dir, bands=None, *, white_reflectance=None,
         band_meta = journal.meta("bands")
         H, wl, centers = _band_arrays(bands, band_meta)
         rho = _white_reflectance(white_reflectance, wl)
-        values, report = calibrated_pose_signals(journal, plan, H, rho)
+        values, report, variances = calibrated_pose_signals(journal, plan, H, rho,
+                                                            with_variance=True)
         table, n_filled = _fill_nearest(plan, values)
         provenance = _provenance(journal, plan, report, n_filled)
+        provenance["symmetry_check"] = check_symmetry(plan, values, variances)
     grid = SpectralGrid(plan.grid.kind, dict(plan.grid.nodes))
     sel = list(plan.bands)
     return spectral.MeasuredBRDF(
@@ -178,5 +188,5 @@ def _provenance(journal: Journal, plan: Plan, report: dict, n_filled: int) -> di
         "exposures": json.dumps([[s.pose, s.band, list(s.exposures)] for s in samples]),
         "time_start": steps[0][2] if steps else None, "time_end": steps[-1][3] if steps else None,
         "created": journal.meta("created"), "cells_filled_nearest": n_filled,
-        "calibration": report,
+        "calibration": report, **symmetry_provenance(plan),
     }

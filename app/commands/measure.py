@@ -22,6 +22,8 @@ import numpy as np
 
 #: samples whose BRDF does not depend on azimuth (measured on the isotropic 3-D grid)
 ISOTROPIC_SAMPLES = ("lambert", "plastic", "gold", "copper", "spectralon")
+#: --symmetry values that keep the 4-D grid and measure one mirror image (rig.symmetry)
+MIRRORS = ("mirror_u", "mirror_v", "orthotropic")
 
 
 def register(sub) -> None:
@@ -35,8 +37,13 @@ def register(sub) -> None:
                    help="virtual sample: red-satin, plastic, gold, copper, lambert:<r> (simulate)")
     p.add_argument("--step", type=float, default=20.0, help="angular step (degrees)")
     p.add_argument("--theta-max", type=float, default=80.0, help="largest θ node (degrees)")
-    p.add_argument("--symmetry", choices=("auto", "isotropic", "anisotropic"), default="auto",
-                   help="auto: isotropic grid for samples known to be isotropic")
+    p.add_argument("--symmetry", choices=("auto", "isotropic", "anisotropic", *MIRRORS),
+                   default="auto",
+                   help="auto: isotropic grid for samples known to be isotropic; mirror_u "
+                        "(φ -> -φ), mirror_v (φ -> 180°-φ), orthotropic (both: satin, woven, "
+                        "brushed): measure one mirror image, check it with --verify poses")
+    p.add_argument("--verify", type=int, default=None, metavar="N",
+                   help="verification poses from the mirrored domain (default 24)")
     p.add_argument("--no-reciprocity", action="store_true", help="measure (i,o) and (o,i) both")
     p.add_argument("--bands", default="all", help="'all', or filter numbers '1,5,9' / '1-8'")
     p.add_argument("--instrument", choices=("camera", "spectroradiometer"), default="camera",
@@ -85,6 +92,16 @@ def _isotropic(args) -> bool:
     return bool(args.simulate) and args.sample.split(":")[0] in ISOTROPIC_SAMPLES
 
 
+def _mirror_options(args) -> dict:
+    """build_plan keywords of a mirror --symmetry (none for the others)."""
+    if args.symmetry not in MIRRORS:
+        return {}
+    from rig.plan import N_VERIFY
+
+    verify = N_VERIFY if args.verify is None else args.verify
+    return {"symmetry": args.symmetry, "n_verify": verify}
+
+
 def build_cli_plan(args, config):
     """The ordered plan the options describe (and the full plan, for a scene's saving)."""
     import spectral
@@ -95,7 +112,7 @@ def build_cli_plan(args, config):
     n = spectral.BandModel.default().n_bands
     grid = make_grid(args.step, theta_max_deg=args.theta_max, isotropic=_isotropic(args))
     common = dict(geometry=config.geometry, reciprocal=not args.no_reciprocity, hdr=config.hdr,
-                  white_every=args.white_every)
+                  white_every=args.white_every, **_mirror_options(args))
     spectro = getattr(args, "instrument", "camera") == "spectroradiometer"
     bands = (SPECTRUM_CHANNEL,) if spectro else parse_bands(args.bands, n)
     mask = None
@@ -122,11 +139,22 @@ def _describe(plan, full, config, instrument: str = "camera") -> str:
              f"({plan.order})",
              f"estimated duration: {est}",
              f"the same poses in grid order, filters 1..N each: {naive.total_s / 3600:.2f} h"]
+    if plan.symmetry != "none":
+        lines.append(f"symmetry {plan.symmetry}: {plan.n_poses - len(plan.checks)} poses of the "
+                     f"fundamental domain + {len(plan.checks)} verification poses from the "
+                     f"mirrored domain; mirrored cells copied: {_mirrored(plan)}")
     if full is not None:
         t_full = estimate_duration(full, config.timing).total_s
         lines.append(f"scene-driven: {plan.n_poses} of {full.n_poses} poses; saves "
                      f"{(t_full - est.total_s) / 3600:.2f} h of {t_full / 3600:.2f} h")
     return "\n".join(lines)
+
+
+def _mirrored(plan) -> str:
+    from rig.symmetry import symmetry_provenance
+
+    counts = symmetry_provenance(plan)["cells_mirrored"]
+    return ", ".join(f"{n} ({k})" for k, n in counts.items() if n) or "none"
 
 
 def _progress(p) -> None:
@@ -230,5 +258,14 @@ def _finish(runner, run_dir: Path, out: str) -> int:
     else:
         material = reduce_run(run_dir)
         material.save(out)
+        _print_symmetry_check(material.provenance.get("symmetry_check") or {})
     print(f"wrote {out} ({material.grid.kind} {material.grid.shape}, {material.n_bands} bands)")
     return 0
+
+
+def _print_symmetry_check(check: dict) -> None:
+    if check.get("n_checks"):
+        verdict = "ABOVE THE NOISE: mirrored cells unreliable" if check["above_noise"] else "ok"
+        print(f"symmetry check ({check['symmetry']}, {check['n_checks']} poses): difference "
+              f"{check['z_rms']:.2f}x the noise (rms; limit {check['z_limit']}), median "
+              f"{check['relative']['median']:.3%}, max {check['relative']['max']:.2%}: {verdict}")
