@@ -4,8 +4,10 @@ For the view at hand (its scene, materials, lights and illuminants) :func:`choos
 small probe of the same view with each candidate setting of each knob, cheapest first, and
 keeps the cheapest one whose ΔE00 against the probe's *converged* render (every knob at its
 finest setting) stays within that knob's share of the target. Knobs and candidates are the
-registry :data:`KNOBS`; the wavelength step is judged the same way on the probe's band images
-(relight at 20/10/5 nm against 1 nm). The result says what it chose and why.
+registry :data:`KNOBS`. The knobs in :data:`RELIGHT_KNOBS` (the wavelength step) change only G
+and the relight matrices, so they are judged by relighting the converged probe's band images
+(20/10/5 nm against 1 nm), with no ray cast. The result says what it chose and why, e.g.
+"10 nm is enough for D65" or "FL11 needs 5 nm", with the figures measured.
 
 What the target bounds: the error the chosen settings add over the converged product. The
 product's own floor (band model, estimation, 1 sample per pixel) is not seen here; the bench
@@ -21,17 +23,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 import spectral
+from app.settings import DEFAULT_WAVELENGTH_STEP
 from spectral import colorimetry
 
 #: knob (RenderSettings field) -> candidates, cheapest first; the last one is the converged one.
 KNOBS = {
     "pixel_fraction": (8.0, 4.0, 2.0, 1.0, 0.5, 0.25, 0.1),
     "interpolation": ("nearest", "multilinear"),
+    "wavelength_step": (20.0, 10.0, 5.0, 1.0),
 }
-#: wavelength steps (nm), coarsest first, judged against 1 nm
-STEPS_NM = (20.0, 10.0, 5.0)
-#: the pipeline's grid step (nm): what the render uses whatever step would suffice
-PIPELINE_STEP_NM = float(spectral.wavelengths.grid_step(spectral.WAVELENGTHS))
+#: knobs judged by relighting the converged probe (no ray cast, no shading)
+RELIGHT_KNOBS = ("wavelength_step",)
+#: the render grid step without --quality auto (nm)
+DEFAULT_STEP_NM = DEFAULT_WAVELENGTH_STEP
 #: fraction of the target each knob may use (the knobs' errors add up: 3 knobs, some margin)
 SHARE = 0.3
 PROBE_WIDTH = 160
@@ -44,7 +48,7 @@ class QualityChoice:
     changes: dict
     reasons: list[str]
     figures: dict = field(default_factory=dict)
-    step_nm: float = PIPELINE_STEP_NM
+    step_nm: float = DEFAULT_STEP_NM
     combined_de: float = float("nan")
     seconds: float = 0.0
 
@@ -53,6 +57,13 @@ class QualityChoice:
 
     def report(self) -> str:
         return "\n".join(self.reasons)
+
+    def to_dict(self) -> dict:
+        """Plain JSON data (``render --json``): the same changes and reasons the CLI prints."""
+        figures = {k: {f"{c:g}" if isinstance(c, float) else str(c): {"dE": de, "ms": ms}
+                       for c, (de, ms) in v.items()} for k, v in self.figures.items()}
+        return {"changes": dict(self.changes), "reasons": list(self.reasons), "figures": figures,
+                "combined_de": self.combined_de, "seconds": self.seconds}
 
 
 def _probe(pipe, width: int, **changes):
@@ -79,17 +90,23 @@ def mean_de(XYZ, hit, ref_XYZ, ref_hit, white) -> float:
     return float(np.mean(colorimetry.delta_E00_XYZ(XYZ[mask], ref_XYZ[mask], white)))
 
 
-def _knob_errors(pipe, width: int, ref, white, scale: float, budget: float) -> tuple[dict, dict]:
+def _knob_errors(pipe, width: int, ref_probe, ref, white, scale: float,
+                 budget: float) -> tuple[dict, dict]:
     """Per knob: {candidate: (ΔE, ms)} until the first one within budget; and the pick."""
     figures, picks = {}, {}
+    fixed = {k: KNOBS[k][-1] for k in RELIGHT_KNOBS}  # so geometry errors do not include them
     for name, candidates in KNOBS.items():
         figures[name] = {}
         picks[name] = candidates[-1]
         for value in candidates[:-1]:
-            v = value * scale if name == "pixel_fraction" else value
             t0 = time.perf_counter()
-            frame = _probe(pipe, width, **{name: v}).render()
-            de = mean_de(frame.XYZ, frame.hit, ref.XYZ, ref.hit, white)
+            if name in RELIGHT_KNOBS:
+                XYZ, hit = _relit(ref_probe, name, value)
+            else:
+                v = value * scale if name == "pixel_fraction" else value
+                frame = _probe(pipe, width, **{**fixed, name: v}).render()
+                XYZ, hit = frame.XYZ, frame.hit
+            de = mean_de(XYZ, hit, ref.XYZ, ref.hit, white)
             figures[name][value] = (de, (time.perf_counter() - t0) * 1e3)
             if de <= budget:
                 picks[name] = value
@@ -97,46 +114,47 @@ def _knob_errors(pipe, width: int, ref, white, scale: float, budget: float) -> t
     return figures, picks
 
 
-def _resampled_H(H: np.ndarray, wl_from: np.ndarray, wl: np.ndarray) -> np.ndarray:
-    """H on another grid; c = H f is a sum over samples, so rows scale with the step."""
-    from spectral.wavelengths import grid_step
-
-    rows = np.stack([np.interp(wl, wl_from, row, left=0.0, right=0.0) for row in H])
-    return rows * (grid_step(wl) / grid_step(wl_from))
+def _relit(probe, name: str, value) -> tuple[np.ndarray, np.ndarray]:
+    """XYZ and hit of ``probe`` with one relight knob changed, then the knob set back."""
+    before = probe.settings
+    probe.settings = before.with_(**{name: value})
+    try:
+        frame = probe.render()
+        return frame.XYZ.copy(), frame.hit
+    finally:
+        probe.settings = before
 
 
 def step_errors(probe, white) -> dict:
-    """ΔE00 (mean over hit pixels) of relighting the probe's bands at each step vs 1 nm."""
-    s, bands = probe.settings, probe.band_images()
-    H5, wl5 = probe.band_model().H, probe.wavelengths
-    hit = probe.gbuffer().hit
+    """ΔE00 (mean over hit pixels) of the probe relit at each candidate step against 1 nm.
 
-    def relit(step):
-        wl = spectral.make_grid(380.0, 780.0, step)
-        from app import stages
+    Relight only: ``probe`` keeps its G-buffer and band images (see ``probe.counters``).
+    """
+    steps = KNOBS["wavelength_step"]
+    ref, hit = _relit(probe, "wavelength_step", steps[-1])
+    return {step: mean_de(_relit(probe, "wavelength_step", step)[0], hit, ref, hit, white)
+            for step in steps[:-1]}
 
-        G = spectral.estimation_matrix(s.estimator, _resampled_H(H5, wl5, wl), prior=s.prior,
-                                       noise=stages._noise_value(s.noise), wavelengths=wl)
-        mats = {g: spectral.relight_matrix(G, spectral.illuminant(probe.illuminant_of(g), wl), wl,
-                                           exposure=s.exposure) for g in bands}
-        return spectral.relight(bands, mats)
 
-    ref = relit(1.0)
-    return {step: mean_de(relit(step), hit, ref, hit, white) for step in STEPS_NM}
+def _illuminant_label(pipe) -> str:
+    s = pipe.settings
+    names = dict.fromkeys(pipe.illuminant_of(spec.group) for spec in s.lights)
+    return " + ".join(names) or s.illuminant
 
 
 def _step_reason(errors: dict, budget: float, illuminant: str) -> tuple[float, str]:
-    enough = [s for s in STEPS_NM if errors[s] <= budget]
-    step = max(enough) if enough else 1.0
-    figs = ", ".join(f"{s:g} nm ΔE {errors[s]:.2f}" for s in STEPS_NM)
-    if step >= PIPELINE_STEP_NM:
-        why = (f"wavelength step: {step:g} nm is enough for {illuminant} ({figs}); "
-               f"the pipeline renders at {PIPELINE_STEP_NM:g} nm")
+    """The coarsest step within ``budget`` (1 nm if none) and a sentence with the figures."""
+    steps = KNOBS["wavelength_step"]
+    enough = [s for s in steps[:-1] if s in errors and errors[s] <= budget]
+    step = max(enough) if enough else steps[-1]
+    figs = ", ".join(f"{s:g} nm ΔE {de:.2f}" for s, de in errors.items())
+    coarser_failed = any(s > step for s in errors)
+    if step > DEFAULT_STEP_NM or not coarser_failed:
+        why = f"{step:g} nm is enough for {illuminant}"
     else:
-        why = (f"wavelength step: {illuminant} needs {step:g} nm ({figs}); the pipeline renders at "
-               f"{PIPELINE_STEP_NM:g} nm, so its colours may miss the target by "
-               f"ΔE {errors.get(PIPELINE_STEP_NM, float('nan')):.2f}")
-    return step, why
+        why = f"{illuminant} needs {step:g} nm"
+    return step, (f"wavelength_step = {step:g} nm: {why} (against 1 nm: {figs}; "
+                  f"budget ΔE {budget:.2f})")
 
 
 def choose(pipe, target_de: float = 1.0, probe_width: int | None = None) -> QualityChoice:
@@ -158,20 +176,21 @@ def choose(pipe, target_de: float = 1.0, probe_width: int | None = None) -> Qual
     converged = {k: (v[-1] * scale if k == "pixel_fraction" else v[-1]) for k, v in KNOBS.items()}
     ref_probe = _probe(pipe, width, **converged)
     ref = ref_probe.render()
-    figures, picks = _knob_errors(pipe, width, ref, white, scale, budget)
-    steps = step_errors(ref_probe, white)
-    step, step_why = _step_reason(steps, budget, pipe.settings.illuminant)
+    figures, picks = _knob_errors(pipe, width, ref_probe, ref, white, scale, budget)
     chosen = _probe(pipe, width, **{k: (v * scale if k == "pixel_fraction" else v)
                                      for k, v in picks.items()}).render()
     combined = mean_de(chosen.XYZ, chosen.hit, ref.XYZ, ref.hit, white)
-    reasons = [_knob_reason(k, picks[k], figures[k], budget) for k in KNOBS] + [step_why]
+    reasons = [_knob_reason(k, picks[k], figures[k], budget, pipe) for k in KNOBS]
     reasons.append(f"combined: ΔE {combined:.2f} over the converged probe render "
                    f"(target {target_de:g}, {width}×{ref.hit.shape[0]} probe)")
-    return QualityChoice(dict(picks), reasons, {**figures, "step_nm": steps}, step, combined,
+    return QualityChoice(dict(picks), reasons, figures, picks["wavelength_step"], combined,
                          time.perf_counter() - t0)
 
 
-def _knob_reason(name: str, pick, figures: dict, budget: float) -> str:
+def _knob_reason(name: str, pick, figures: dict, budget: float, pipe=None) -> str:
+    if name == "wavelength_step":
+        errors = {s: de for s, (de, _) in figures.items()}
+        return _step_reason(errors, budget, _illuminant_label(pipe))[1]
     tried = ", ".join(f"{v:g}: ΔE {de:.2f}" if isinstance(v, float) else f"{v}: ΔE {de:.2f}"
                       for v, (de, _) in figures.items())
     last = KNOBS[name][-1]

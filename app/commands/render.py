@@ -104,7 +104,8 @@ def run(args) -> int:
         report = outputs.render_and_write(pipe, args)
     report["timings_ms"] = {"load": round(load_ms, 2), **report["timings_ms"]}
     if choice is not None:
-        report["quality"] = {"changes": choice.changes, "reasons": choice.reasons}
+        report["quality"] = choice.to_dict()
+    report["wavelength_step_nm"] = pipe.settings.wavelength_step
     outputs.print_report(report, args.out)
     if args.gbuffer_out:
         pipe.gbuffer().save_npz(args.gbuffer_out)

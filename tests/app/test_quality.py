@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 
-import numpy as np
 import pytest
 
 from app import quality
@@ -30,7 +29,7 @@ def test_choice_is_a_candidate_and_meets_the_target(demo_pipe):
     for knob, value in choice.changes.items():
         assert value in quality.KNOBS[knob]
     assert choice.combined_de <= 1.0
-    assert len(choice.reasons) == len(quality.KNOBS) + 2  # knobs, wavelength, combined
+    assert len(choice.reasons) == len(quality.KNOBS) + 1  # knobs (wavelength step too), combined
     assert all(k in choice.report() for k in quality.KNOBS)
 
 
@@ -54,11 +53,45 @@ def test_a_spiky_illuminant_needs_a_finer_grid(demo_pipe):
     assert step <= 5.0 and "FL11" in why
 
 
-def test_resampled_band_matrix_keeps_the_signal_of_a_flat_spectrum(demo_pipe):
-    H5, wl5 = demo_pipe.band_model().H, demo_pipe.wavelengths
-    wl1 = np.arange(380.0, 781.0, 1.0)
-    H1 = quality._resampled_H(H5, wl5, wl1)
-    np.testing.assert_allclose(H1.sum(axis=1), H5.sum(axis=1), rtol=0.02)
+@pytest.fixture(scope="module")
+def fl11_pipe(demo_path):
+    return Pipeline.from_file(demo_path, size=SIZE, material="red-satin", illuminant="FL11")
+
+
+def test_the_wavelength_step_is_a_knob_it_applies(demo_pipe, fl11_pipe):
+    smooth = quality.choose(demo_pipe, 1.0, probe_width=PROBE)
+    spiky = quality.choose(fl11_pipe, 1.0, probe_width=PROBE)
+    assert spiky.changes["wavelength_step"] <= quality.DEFAULT_STEP_NM
+    assert smooth.changes["wavelength_step"] > spiky.changes["wavelength_step"]
+    assert smooth.step_nm == smooth.changes["wavelength_step"]
+    why_smooth, why_spiky = (next(r for r in c.reasons if r.startswith("wavelength_step"))
+                             for c in (smooth, spiky))
+    assert f"{smooth.step_nm:g} nm is enough for D65" in why_smooth
+    assert f"FL11 needs {spiky.step_nm:g} nm" in why_spiky
+    # the figures behind the reason: the coarser steps tried for FL11 were over budget
+    budget = quality.SHARE * 1.0
+    tried = spiky.figures["wavelength_step"]
+    assert all(de > budget for step, (de, _) in tried.items() if step > spiky.step_nm)
+    applied = spiky.apply(fl11_pipe.settings)
+    assert applied.wavelength_step == spiky.step_nm
+    assert Pipeline(fl11_pipe.scene, applied).wavelengths.size == round(400 / spiky.step_nm) + 1
+
+
+def test_apply_takes_every_key_of_changes(demo_pipe):
+    choice = quality.choose(demo_pipe, 1.0, probe_width=PROBE)
+    applied = choice.apply(demo_pipe.settings)
+    assert {k: getattr(applied, k) for k in choice.changes} == choice.changes
+
+
+def test_the_step_is_judged_by_relighting_only(demo_pipe):
+    probe = quality._probe(demo_pipe, PROBE)
+    probe.render()
+    before = dict(probe.counters)
+    errors = quality.step_errors(probe, quality._white(demo_pipe))
+    assert set(errors) == set(quality.KNOBS["wavelength_step"][:-1])
+    assert {k: probe.counters[k] - before[k] for k in ("tessellate", "raycast", "shade")} == {
+        "tessellate": 0, "raycast": 0, "shade": 0}
+    assert probe.settings.wavelength_step == demo_pipe.settings.wavelength_step  # set back
 
 
 @pytest.mark.parametrize("bad", [0.0, -1.0, float("nan")])
@@ -75,4 +108,8 @@ def test_render_quality_auto_reports_its_choice(tmp_path, demo_path, capsys, mon
     assert code == 0
     report = json.loads(js.read_text())
     assert set(report["quality"]["changes"]) == set(quality.KNOBS)
-    assert "quality auto:" in capsys.readouterr().out
+    assert report["wavelength_step_nm"] == report["quality"]["changes"]["wavelength_step"]
+    out = capsys.readouterr().out
+    assert "quality auto:" in out
+    assert all(reason in out for reason in report["quality"]["reasons"])  # CLI and JSON agree
+    assert set(report["quality"]["figures"]) == set(quality.KNOBS)
