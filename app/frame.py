@@ -22,6 +22,10 @@ class Frame:
     gamut_mask : (H, W) bool, pixels the display could not reproduce, or None.
     timings : dict stage -> ms for this render (stages not re-run are absent).
     stats : triangle count, resolution, cache use.
+
+    The relit images (``XYZ``, and ``srgb``/``gamut_mask`` of a monitor display) are
+    read-only views of buffers the kernels reuse once no frame refers to them any more
+    (:mod:`spectral.pixel_buffers`): keep the frame, or ``.copy()`` an array to edit it.
     """
 
     srgb: np.ndarray

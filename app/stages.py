@@ -219,13 +219,12 @@ def display(XYZ: np.ndarray, pipeline, settings) -> Shown:
     The spectral method matches each pixel's estimated spectrum v = W G c.
     """
     profile = display_profile(settings.display, pipeline.wavelengths)
+    hit, index = _coverage(XYZ, pipeline)
     if isinstance(profile, str):  # a monitor: its encoded RGB is the signal
-        srgb, oog = pixel_kernels.XYZ_to_sRGB8_pixels(XYZ, pipeline.gbuffer().hit, profile,
-                                                      pipeline.hit_index())
+        srgb, oog = pixel_kernels.XYZ_to_sRGB8_pixels(XYZ, hit, profile, index)
         return Shown(srgb, None, oog)
     from spectral.display import XYZ_to_display_signals, softproof_sRGB8
 
-    hit = pipeline.gbuffer().hit
     kwargs = {}
     if settings.display_method == "spectral":
         kwargs["spectra"] = pipeline.spectral_samples(hit)
@@ -238,6 +237,15 @@ def display(XYZ: np.ndarray, pipeline, settings) -> Shown:
     srgb = np.zeros(hit.shape + (3,), np.uint8)
     srgb[hit] = softproof_sRGB8(sig_hit, profile)
     return Shown(srgb, signals, mask)
+
+
+def _coverage(XYZ: np.ndarray, pipeline) -> tuple[np.ndarray, np.ndarray]:
+    """(hit, flat index) of a relit image: remembered by the kernels' buffer pool, else
+    asked of the pipeline (whose G-buffer lookup rebuilds the camera: ~1 ms per call)."""
+    known = pixel_kernels.coverage(XYZ)
+    if known is not None and known[0].shape == XYZ.shape[:2]:
+        return known
+    return pipeline.gbuffer().hit, pipeline.hit_index()
 
 
 # ---------------------------------------------------------------------- probe
