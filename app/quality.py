@@ -153,7 +153,7 @@ def _step_reason(errors: dict, budget: float, illuminant: str) -> tuple[float, s
         why = f"{step:g} nm is enough for {illuminant}"
     else:
         why = f"{illuminant} needs {step:g} nm"
-    return step, (f"wavelength_step = {step:g} nm: {why} (against 1 nm: {figs}; "
+    return step, (f"wavelength_step = {step:g} nm: {why} (wavelength step against 1 nm: {figs}; "
                   f"budget ΔE {budget:.2f})")
 
 
