@@ -9,8 +9,12 @@ white-reference step) and the white-reference steps themselves.
 Pose orders tried: nested serpentines with every axis priority (slowest axis outermost is
 among them; the outer axes are binned at the grid step), and a greedy nearest neighbour in
 move time for plans up to :data:`GREEDY_MAX` poses. Band orders tried: all filters per pose
-(alternating up/down so consecutive poses share a filter) and all poses per filter
-(serpentine over the poses, reversed every pass). The cheapest combination wins.
+(alternating up/down so consecutive poses share a filter), all poses per filter
+(serpentine over the poses, reversed every pass) and the hybrid between them, all poses of
+a block per filter, block by block, the blocks being the serpentine's outer bins at each
+nesting level (one filter change per band and block; it wins when a move between
+neighbouring poses is shorter than a filter change, i.e. on fine grids). The cheapest
+combination wins.
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ from rig.kinematics import AXES, sample_to_stage_angles
 from rig.plan import Plan, Step
 
 GREEDY_MAX = 6000
-ORDERS = ("pose-major", "band-major")
+ORDERS = ("pose-major", "band-major", "block-major")
 
 
 @dataclass(frozen=True)
@@ -256,6 +260,76 @@ def _fast_cost(plan: Plan, cost: CostModel, pose_order: np.ndarray, order: str) 
     return move + filt + float(np.sum(seq < 0)) * _dark_time(plan, cost)
 
 
+def _block_sequences(plan: Plan, pose_order: np.ndarray, blocks: np.ndarray):
+    """Block-major layout as arrays: per step its pose (-1 white) and its bands.
+
+    Inside a block every band visits the block's poses (the pose order reversed every pass);
+    the band order alternates so that the next block (or white step) starts on the filter
+    in place; white steps (all bands) come between blocks once ``white_every`` poses are done.
+    """
+    bands = np.asarray(plan.bands)
+    seqs, band_runs = [np.array([-1])], [bands]
+    forward, since = False, 0                      # the opening white ends on bands[-1]
+    for b in np.unique(blocks):
+        poses = pose_order[blocks == b]
+        order = bands if forward else bands[::-1]
+        seqs += [poses if k % 2 == 0 else poses[::-1] for k in range(len(bands))]
+        band_runs += [np.full(len(poses), band) for band in order]
+        forward, since = not forward, since + len(poses)
+        if since >= plan.white_every:
+            seqs.append(np.array([-1]))
+            band_runs.append(bands if forward else bands[::-1])
+            forward, since = not forward, 0
+    if seqs[-1][0] != -1 or len(seqs[-1]) != 1:
+        seqs.append(np.array([-1]))
+        band_runs.append(bands if forward else bands[::-1])
+    return seqs, band_runs
+
+
+def _block_layout(plan: Plan, pose_order: np.ndarray, blocks: np.ndarray):
+    seqs, band_runs = _block_sequences(plan, pose_order, blocks)
+    poses, step_bands = [], []
+    for seq, run in zip(seqs, band_runs, strict=True):
+        if len(seq) == 1 and seq[0] < 0:
+            poses.append(-1)
+            step_bands.append(tuple(int(b) for b in run))
+        else:
+            poses += seq.tolist()
+            step_bands += [(int(b),) for b in run]
+    return np.array(poses), step_bands
+
+
+def _block_cost(plan: Plan, cost: CostModel, pose_order: np.ndarray, blocks: np.ndarray) -> float:
+    """Total of :func:`estimate_duration` for a block-major layout, from arrays."""
+    seqs, band_runs = _block_sequences(plan, pose_order, blocks)
+    white = [len(q) == 1 and q[0] < 0 for q in seqs]
+    seq = np.concatenate(seqs)
+    stages = np.where((seq >= 0)[:, None], plan.stages[np.maximum(seq, 0)], white_stage(plan))
+    band_seq = np.concatenate(band_runs)
+    move = float(cost.move_time(stages[:-1], stages[1:]).sum())
+    filt = float(cost.filter_time(band_seq[:-1], band_seq[1:]).sum())
+    return move + filt + sum(white) * _dark_time(plan, cost)
+
+
+def _block_lower_bound(plan: Plan, cost: CostModel, hops: np.ndarray, blocks: np.ndarray):
+    """A bound under :func:`_block_cost` (s): every band pass repeats the block's inner hops
+    (``hops``: move times between consecutive poses of the order), and each block needs
+    one filter change per band after the first. Skips hopeless candidates cheaply."""
+    inner = float(hops[blocks[1:] == blocks[:-1]].sum()) * len(plan.bands)
+    n_blocks = len(np.unique(blocks))
+    one_slot = float(cost.filter_time(0, 1))
+    return inner + n_blocks * (len(plan.bands) - 1) * one_slot
+
+
+def _serpentine_blocks(stages: np.ndarray, priority, bin_deg: float, order: np.ndarray):
+    """Block ids along a serpentine ``order``: one block per bin of the outer ``k`` axes,
+    for k = 1 .. 3 (the nesting levels of :func:`serpentine`)."""
+    keys = np.stack([np.round(stages[order, a] / bin_deg).astype(int) for a in priority[:-1]])
+    for level in range(1, len(priority)):
+        change = np.any(np.diff(keys[:level], axis=1) != 0, axis=0)
+        yield np.concatenate([[0], np.cumsum(change)])
+
+
 def _dark_time(plan: Plan, cost: CostModel) -> float:
     ladder = plan.hdr.start_s * plan.hdr.factor ** np.arange(-2, 3)
     return float(cost.frame_time(ladder).sum())
@@ -270,8 +344,22 @@ def order_plan(plan: Plan, cost: CostModel | None = None) -> Plan:
     cost = as_cost(cost)
     steps = np.diff(np.concatenate([v for v in plan.grid.nodes.values()]))
     bin_deg = float(np.degrees(np.min(steps[steps > 0]))) if np.any(steps > 0) else 10.0
-    candidates = [(_fast_cost(plan, cost, poses, order), k, order, poses)
-                  for k, poses in enumerate(_pose_orders(plan, cost, bin_deg)) for order in ORDERS]
-    _, _, order, poses = min(candidates, key=lambda c: c[:2])
-    seq, step_bands = _layout(plan, poses, order)
+    candidates = [(_fast_cost(plan, cost, poses, order), k, order, poses, None)
+                  for k, poses in enumerate(_pose_orders(plan, cost, bin_deg))
+                  for order in ORDERS[:2]]
+    best = min(candidates, key=lambda c: c[:2])
+    if len(plan.bands) > 1:
+        for k, prio in enumerate(itertools.permutations(range(4))):
+            poses = serpentine(plan.stages, prio, bin_deg)
+            hops = cost.move_time(plan.stages[poses[:-1]], plan.stages[poses[1:]])
+            for blocks in _serpentine_blocks(plan.stages, prio, bin_deg, poses):
+                if _block_lower_bound(plan, cost, hops, blocks) < best[0]:
+                    cand = (_block_cost(plan, cost, poses, blocks), len(candidates) + k,
+                            "block-major", poses, blocks)
+                    best = min(best, cand, key=lambda c: c[:2])
+    _, _, order, poses, blocks = best
+    if order == "block-major":
+        seq, step_bands = _block_layout(plan, poses, blocks)
+    else:
+        seq, step_bands = _layout(plan, poses, order)
     return plan.with_steps([Step(int(p), b) for p, b in zip(seq, step_bands, strict=True)], order)
