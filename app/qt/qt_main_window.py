@@ -26,6 +26,7 @@ from app.qt.qt_scene_tree import QtSceneTree
 from app.qt.qt_session import CAD_SUFFIXES, SCRIPT_SUFFIXES, Session
 from app.qt.qt_spectral_panel import QtSpectralPanel
 from app.qt.qt_status import QtStatus
+from app.viewport.light_gizmo import set_light_direction
 from app.viewport.viewport import Viewport
 
 MAX_RECENT = 8
@@ -129,6 +130,7 @@ class QtMainWindow(QMainWindow):
         s.exported.connect(lambda kind, paths: self.status.show_busy(
             "exported " + ", ".join(str(p) for p in paths)))
         self.viewport.clicked.connect(self._probe_click)
+        self.viewport.light_moved.connect(self._light_moved)
 
     # ------------------------------------------------------------------ slots
     def _frame_shown(self, request, frame) -> None:
@@ -149,6 +151,9 @@ class QtMainWindow(QMainWindow):
     def _probe_click(self, x: int, y: int) -> None:
         self.session.probe(x, y)
         self._docks[3].raise_()
+
+    def _light_moved(self, index: int, vector) -> None:
+        set_light_direction(self.session.state.lights, index, vector)
 
     def _scene_loaded(self, path: str) -> None:
         self.setWindowTitle(f"SpectraCAD — {Path(path).name}")

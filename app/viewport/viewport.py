@@ -10,6 +10,8 @@ the camera moves, so a stale image is never shown over a different view.
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import pyvista as pv
 from PySide6.QtCore import QEvent, Qt, QTimer, Signal
@@ -66,7 +68,7 @@ class Viewport(QWidget):
         self.plotter.renderer.AddViewProp(self._image_actor)
         self._shown_camera = self._known_camera = None
         self._poly, self._part_names = None, ()
-        self._light_actors: list = []
+        self.light_gizmo = LightGizmo(self.plotter, self.light_moved.emit)
         self._observer = self.plotter.camera.AddObserver("ModifiedEvent", self._camera_moved)
         self.image_shown = False
         self._press = None
@@ -111,17 +113,8 @@ class Viewport(QWidget):
         self.refresh()
 
     def set_lights(self, directions: list, bounds) -> None:
-        """Arrows showing where each directional light comes from."""
-        for actor in self._light_actors:
-            self.plotter.remove_actor(actor, render=False)
-        lo, hi = (np.asarray(b, float) for b in bounds)
-        centre, size = (lo + hi) / 2, float(np.linalg.norm(hi - lo))
-        self._light_actors = []
-        for i, d in enumerate(directions):
-            d = np.asarray(d, float) / np.linalg.norm(d)
-            arrow = pv.Arrow(start=centre - d * size * 0.9, direction=d, scale=size * 0.3)
-            self._light_actors.append(self.plotter.add_mesh(arrow, color="gold", name=f"light{i}",
-                                                            reset_camera=False, render=False))
+        """Arrows showing where each directional light comes from, with draggable handles."""
+        self.light_gizmo.set_lights(directions, bounds)
         self.refresh()
 
     # ------------------------------------------------------------------ camera
@@ -199,10 +192,11 @@ class Viewport(QWidget):
     def refresh(self) -> None:
         self.plotter.render()
 
-    def screenshot(self) -> np.ndarray:
-        """What the viewport shows now, (H, W, 3) uint8."""
-        self.plotter.render()
-        return np.asarray(self.plotter.screenshot(return_img=True))[..., :3]
+    def screenshot(self, gizmo: bool = False) -> np.ndarray:
+        """What the viewport shows now, (H, W, 3) uint8; the light gizmo only if ``gizmo``."""
+        with self.light_gizmo.hidden() if not gizmo else contextlib.nullcontext():
+            self.plotter.render()
+            return np.asarray(self.plotter.screenshot(return_img=True))[..., :3]
 
     def close_viewport(self) -> None:
         self._rest.stop()
@@ -211,6 +205,7 @@ class Viewport(QWidget):
         self._image_mapper.SetInputData(None)
         self.plotter.renderer.RemoveViewProp(self._image_actor)
         self._image_actor = self._image_mapper = None
+        self.light_gizmo.close()
         self.plotter.close()
 
 
