@@ -14,7 +14,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from cad import kernels
+from cad import coverage, kernels
 from cad.frames import dot, local_angles, orient_frame
 from cad.lights import DirectionalLight
 
@@ -97,9 +97,11 @@ class BlockCaster:
     """Fills a G-buffer block by block from a :class:`cad.raycast.Tracer`."""
 
     def __init__(self, tracer, camera, lights, *, shadows: bool = True, compiled: bool = True,
-                 pool: BufferPool | None = None):
+                 pool: BufferPool | None = None, cull: bool = True):
         self.tr, self.cam, self.lights, self.shadows = tracer, camera, tuple(lights), shadows
         self.compiled = compiled and kernels.fill_block is not None
+        self.cull = cull and kernels.block_pixels is not None
+        self._bins = None  # per block, the coverage boxes that may meet it (run() sets it)
         if self.compiled:
             self.light_table = kernels.light_table(self.lights, tracer.origin, tracer.scale)
         if self.compiled and not camera.orthographic:  # pixel offsets for kernels.pinhole_rays
@@ -113,10 +115,11 @@ class BlockCaster:
         # Flat views: (H, W, ...) -> (n, ...) and per-light (L, H, W) -> (L, n).
         self.flat = {k: (v.reshape(len(v), n) if k in PER_LIGHT else v.reshape(n, *v.shape[2:]))
                      for k, v in self.out.items()}
+        self._kernel_out = tuple(self.flat[k] for k in _KERNEL_OUT)
         self.eye = tracer.to_frame(camera.eye).astype(np.float32)
         self.view_dir = -camera.basis()[2]  # towards the eye, for parallel projection
-        self.times = dict(primary=0.0, frames=0.0, shadow=0.0)
-        self.n_shadow = 0
+        self.times = dict(coverage=0.0, primary=0.0, frames=0.0, shadow=0.0)
+        self.n_shadow = self.n_cast = 0
         self._lock = threading.Lock()
 
     def run(self, pool: ThreadPoolExecutor) -> None:
@@ -126,38 +129,71 @@ class BlockCaster:
             for k, v in self.out.items():
                 v[...] = {"depth": np.inf, "part_id": -1, "face_id": -1}.get(k, 0)
             return
-        for _ in pool.map(self._block, blocks):  # re-raises worker exceptions here
+        t0 = time.perf_counter()
+        if self.cull:
+            self._boxes = coverage.triangle_boxes(self.tr, self.cam)
+            if self._boxes is not None:
+                self._bins = coverage.bin_boxes(self._boxes, rows, len(blocks))
+        self.times["coverage"] = (time.perf_counter() - t0) * 1e3
+        for _ in pool.map(self._block, enumerate(blocks)):  # re-raises worker exceptions here
             pass
 
     def _write_misses(self, sl: slice) -> None:
         f = self.flat
         f["hit"][sl], f["depth"][sl], f["part_id"][sl], f["face_id"][sl] = False, np.inf, -1, -1
 
-    def _rays(self, r0: int, r1: int):
-        """Float32 rays of rows [r0, r1) in the unit frame (compiled for pinhole cameras)."""
+    def _pixels(self, k: int, r0: int, r1: int):
+        """Flat indices of the pixels of block k (rows [r0, r1)) worth a primary ray, or None
+        for all of them (:mod:`cad.coverage`)."""
+        if self._bins is None:
+            return None
+        order, starts = self._bins
+        pix = np.empty((r1 - r0) * self.W, np.int64)
+        n = kernels.block_pixels(self._boxes, order[starts[k]:starts[k + 1]], r0, r1, self.W, pix)
+        return pix[:n]
+
+    def _rays(self, r0: int, r1: int, pix):
+        """Float32 rays of rows [r0, r1) (of pixels ``pix`` only, unless None) in the unit
+        frame (compiled for pinhole cameras)."""
         if not (self.compiled and not self.cam.orthographic):
-            return self.cam.ray_rows(r0, r1, self.tr.origin, self.tr.scale)
+            o, d = self.cam.ray_rows(r0, r1, self.tr.origin, self.tr.scale)
+            if pix is None:
+                return o, d
+            local = pix - r0 * self.W
+            return tuple(a if len(a) == 1 else np.ascontiguousarray(a[local]) for a in (o, d))
         xs, ys = self._offsets
-        d = np.empty(((r1 - r0) * self.W, 3), np.float32)
-        kernels.pinhole_rays(xs, ys[r0:r1], *self.cam.basis(), d)
+        if pix is None:
+            d = np.empty(((r1 - r0) * self.W, 3), np.float32)
+            kernels.pinhole_rays(xs, ys[r0:r1], *self.cam.basis(), d)
+        else:
+            d = np.empty((len(pix), 3), np.float32)
+            kernels.pinhole_rays_at(xs, ys, pix, *self.cam.basis(), d)
         return np.broadcast_to(self.eye, d.shape), d
 
-    def _block(self, rows) -> None:
+    def _block(self, item) -> None:
         t0 = time.perf_counter()
-        r0, r1 = rows
+        k, (r0, r1) = item
         base, sl, f, tr = r0 * self.W, slice(r0 * self.W, r1 * self.W), self.flat, self.tr
-        res = tr.scene.run(*self._rays(r0, r1), output=1)
+        pix = self._pixels(k, r0, r1)
+        n_cast = (r1 - r0) * self.W if pix is None else len(pix)
+        res = tr.scene.run(*self._rays(r0, r1, pix), output=1) if n_cast else None
         t1 = time.perf_counter()
-        if self.recycled:  # warm pages: zeroing the block is a cheap memset
+        if pix is None:
+            pix = np.arange(base, base + n_cast)
+        if self.compiled and self.recycled:  # zero what the previous frame hit, before
+            prim = res["primID"] if n_cast else np.zeros(0, np.int32)  # hit is rewritten
+            kernels.clear_hits(base, base + (r1 - r0) * self.W, pix, prim, self._kernel_out)
+        elif self.recycled:  # warm pages: zeroing the block is a cheap memset
             for key in _LAZY_ZERO:
                 (f[key][:, sl] if key in PER_LIGHT else f[key][sl]).fill(0)
-        if self.compiled:
-            jobs = self._frames_compiled(base, res)
-        else:
+        self._write_misses(sl)  # then the cast pixels are rewritten
+        jobs = []
+        if n_cast and self.compiled:
+            jobs = self._frames_compiled(pix, res)
+        elif n_cast:
             prim = res["primID"]
             local = np.flatnonzero(prim >= 0)
-            tri, idx = prim[local], local + base
-            self._write_misses(sl)
+            tri, idx = prim[local], pix[local]
             f["hit"][idx] = True
             f["depth"][idx] = res["tfar"][local] * np.float32(tr.scale)
             f["part_id"][idx], f["face_id"][idx] = tr.part_ids[tri], tr.face_ids[tri]
@@ -169,6 +205,7 @@ class BlockCaster:
             for key, dt in (("primary", t1 - t0), ("frames", t2 - t1), ("shadow", t3 - t2)):
                 self.times[key] += dt * 1e3
             self.n_shadow += n_shadow
+            self.n_cast += n_cast
 
     def _shadow(self, k: int, idx, origins, dirs, tfar) -> int:
         """Trace light k's shadow rays of one block; returns how many."""
@@ -178,17 +215,16 @@ class BlockCaster:
         return len(idx)
 
     # -- frames and angles: compiled kernel ---------------------------------------------
-    def _frames_compiled(self, base: int, res: dict) -> list:
+    def _frames_compiled(self, pix, res: dict) -> list:
         n_lights, m, tr = len(self.lights), len(res["primID"]), self.tr
         sh = (np.empty((n_lights, m, 3), np.float32), np.empty((n_lights, m, 3), np.float32),
               np.empty((n_lights, m), np.float32), np.empty((n_lights, m), np.int64),
               np.zeros(n_lights, np.int64))
-        out = tuple(self.flat[k] for k in _KERNEL_OUT)
-        kernels.fill_block(base, res["primID"], res["u"], res["v"], res["tfar"], tr.part_ids,
+        kernels.fill_block(pix, res["primID"], res["u"], res["v"], res["tfar"], tr.part_ids,
                            tr.face_ids, tr.corners, tr.tri_normals, self.eye, self.view_dir,
-                           bool(self.cam.orthographic), float(tr.scale), tr.origin, out,
-                           self.light_table, bool(self.shadows), float(SHADOW_OFFSET),
-                           float(SHADOW_TFAR_MARGIN), sh)
+                           bool(self.cam.orthographic), float(tr.scale), tr.origin,
+                           self._kernel_out, self.light_table, bool(self.shadows),
+                           float(SHADOW_OFFSET), float(SHADOW_TFAR_MARGIN), sh)
         jobs = []
         for k, light in enumerate(self.lights):
             count = int(sh[4][k])

@@ -109,12 +109,12 @@ def _light(k, p, ng, n, t, b, i, lights, shadows, offset, margin, scale, out, sh
         sh_count[k] = m + 1
 
 
-def _fill_block(base, prim, bary_u, bary_v, tfar, part_ids, face_ids, corners, tri_n, eye,
+def _fill_block(pix, prim, bary_u, bary_v, tfar, part_ids, face_ids, corners, tri_n, eye,
                 view_dir, ortho, scale, origin, out, lights, shadows, offset, margin, sh):
-    """Write every G-buffer value of the pixels ``base + j`` from Embree's hit record j.
+    """Write every G-buffer value of the pixels ``pix[j]`` from Embree's hit record j.
 
-    hit, depth and ids are written for every pixel (they come uninitialised); the other
-    outputs only for hits: they come zeroed, and untouched zero pages cost nothing.
+    hit, depth and ids are written for every cast pixel; the other outputs only for
+    hits: they come zeroed, and untouched zero pages cost nothing.
     ``out`` = (hit, depth, part_id, face_id, pos, ng, n, t, b, uv, theta_o, phi_o, theta_i,
     phi_i, light_scale, visibility), flat (n_pixels, ...) / (L, n_pixels); ``lights``
     (L, 5) rows of (kind, x, y, z, intensity) in the unit frame; ``sh`` = per-light
@@ -127,7 +127,7 @@ def _fill_block(base, prim, bary_u, bary_v, tfar, part_ids, face_ids, corners, t
         sh[4][k] = 0
     view = (float(view_dir[0]), float(view_dir[1]), float(view_dir[2]))
     for j in range(prim.shape[0]):
-        i = base + j
+        i = pix[j]
         tri = prim[j]
         if tri < 0:
             hit[i], depth[i], part[i], face[i] = False, np.inf, -1, -1
@@ -164,14 +164,116 @@ def _pinhole_rays(xs, ys, right, up, forward, out):
                 out[r * w + c, k] = (forward[k] + x * right[k] + y * up[k]) * inv
 
 
+def _pinhole_rays_at(xs, ys, pix, right, up, forward, out):
+    """:func:`_pinhole_rays` for the flat pixel indices ``pix`` only (same arithmetic)."""
+    w = xs.shape[0]
+    for j in range(pix.shape[0]):
+        x, y = xs[pix[j] % w], ys[pix[j] // w]
+        inv = 1.0 / math.sqrt(1.0 + x * x + y * y)
+        for k in range(3):
+            out[j, k] = (forward[k] + x * right[k] + y * up[k]) * inv
+
+
+def _block_pixels(boxes, ids, r0, r1, w, pix):
+    """Flat indices (ascending) of the pixels of rows [r0, r1) inside any of the boxes
+    ``boxes[ids]`` (cad.coverage), written to ``pix``; returns how many.
+
+    Each box adds +1 / -1 at its ends on every row it spans; a running sum along the row
+    is then the number of boxes covering each pixel.
+    """
+    diff = np.zeros((r1 - r0, w + 1), np.int32)
+    for q in range(ids.shape[0]):
+        c0, c1, b0, b1 = boxes[ids[q], 0], boxes[ids[q], 1], boxes[ids[q], 2], boxes[ids[q], 3]
+        for r in range(max(b0, r0), min(b1 + 1, r1)):
+            diff[r - r0, c0] += 1
+            diff[r - r0, c1 + 1] -= 1
+    n = 0
+    for r in range(r1 - r0):
+        count = 0
+        for c in range(w):
+            count += diff[r, c]
+            if count > 0:
+                pix[n] = (r0 + r) * w + c
+                n += 1
+    return n
+
+
+def _screen_boxes(corners, eye, right, up, forward, ortho, half_w, half_h, w, h, pad, eps,
+                  out):
+    """Padded pixel boxes of the triangles a primary ray can hit (:mod:`cad.coverage`).
+
+    ``corners`` (T, 3, >=3) unit-frame corner positions; writes (col0, col1, row0, row1)
+    rows, clipped to the image, of the triangles whose box meets it into ``out`` (T, 4)
+    and returns how many, or -1 when a triangle crosses a pinhole's eye plane. Ortho:
+    offsets on the image plane are a, b themselves; a pinhole divides them by depth.
+    """
+    n = 0
+    for tri in range(corners.shape[0]):
+        c_lo, c_hi, r_lo, r_hi = math.inf, -math.inf, math.inf, -math.inf
+        n_behind = 0
+        for k in range(3):
+            v = (corners[tri, k, 0] - eye[0], corners[tri, k, 1] - eye[1],
+                 corners[tri, k, 2] - eye[2])
+            a, b, depth = _dot(v, right), _dot(v, up), _dot(v, forward)
+            if ortho:
+                n_behind += depth < -eps
+            elif depth < eps:
+                n_behind += 1
+                continue
+            else:
+                a, b = a / depth, b / depth
+            col = (a / half_w + 1.0) * (w / 2.0) - 0.5  # inverse of Camera._screen_offsets
+            row = (1.0 - b / half_h) * (h / 2.0) - 0.5
+            c_lo, c_hi = min(c_lo, col), max(c_hi, col)
+            r_lo, r_hi = min(r_lo, row), max(r_hi, row)
+        if n_behind == 3:
+            continue  # wholly behind the eye (plane): no ray reaches it
+        if n_behind and not ortho:
+            return -1
+        c0, c1 = math.floor(c_lo - pad), math.ceil(c_hi + pad)
+        r0, r1 = math.floor(r_lo - pad), math.ceil(r_hi + pad)
+        if c1 < 0 or c0 > w - 1 or r1 < 0 or r0 > h - 1:
+            continue
+        out[n, 0], out[n, 1] = max(c0, 0), min(c1, w - 1)
+        out[n, 2], out[n, 3] = max(r0, 0), min(r1, h - 1)
+        n += 1
+    return n
+
+
+def _clear_hits(lo, hi, pix, prim, out):
+    """Zero the hit-only outputs (see _fill_block) of the pixels [lo, hi) of a recycled
+    G-buffer that its previous frame hit (``hit`` still says so) and this one misses.
+
+    ``pix``/``prim``: the cast pixels and their Embree triangles; the new hits among them
+    are skipped, as :func:`_fill_block` rewrites every such output there.
+    """
+    hit, _, _, _, pos, ng_o, n_o, t_o, b_o, uv_o, th_o, ph_o, th_i, ph_i, lscale, vis = out
+    for j in range(pix.shape[0]):
+        if prim[j] >= 0:
+            hit[pix[j]] = False
+    for i in range(lo, hi):
+        if not hit[i]:
+            continue
+        for q in range(3):
+            pos[i, q] = ng_o[i, q] = n_o[i, q] = t_o[i, q] = b_o[i, q] = 0.0
+        uv_o[i, 0] = uv_o[i, 1] = th_o[i] = ph_o[i] = 0.0
+        for k in range(th_i.shape[0]):
+            th_i[k, i] = ph_i[k, i] = lscale[k, i] = vis[k, i] = 0.0
+
+
 if numba is not None:
     _jit = numba.njit(nogil=True, cache=True, inline="always", error_model="numpy")
     _dot, _scaled, _unit_or, _lerp3 = (_jit(f) for f in (_dot, _scaled, _unit_or, _lerp3))
     _angles, _frame, _light = _jit(_angles), _jit(_frame), _jit(_light)
     fill_block = numba.njit(nogil=True, cache=True, error_model="numpy")(_fill_block)
     pinhole_rays = numba.njit(nogil=True, cache=True)(_pinhole_rays)
+    pinhole_rays_at = numba.njit(nogil=True, cache=True)(_pinhole_rays_at)
+    block_pixels = numba.njit(nogil=True, cache=True)(_block_pixels)
+    clear_hits = numba.njit(nogil=True, cache=True)(_clear_hits)
+    screen_boxes = numba.njit(nogil=True, cache=True, error_model="numpy")(_screen_boxes)
 else:  # pragma: no cover
-    fill_block = pinhole_rays = None
+    fill_block = pinhole_rays = pinhole_rays_at = block_pixels = clear_hits = None
+    screen_boxes = None
 
 
 def light_table(lights, origin, scale) -> np.ndarray:

@@ -115,7 +115,7 @@ class Tracer:
 
 
 def raycast(mesh, camera, lights=(), *, threads: int | None = None,
-            shadows: bool = True, compiled: bool = True) -> GBuffer:
+            shadows: bool = True, compiled: bool = True, cull: bool = True) -> GBuffer:
     """Ray cast ``mesh`` from ``camera`` to a G-buffer, with local angles per light.
 
     Parameters
@@ -132,13 +132,17 @@ def raycast(mesh, camera, lights=(), *, threads: int | None = None,
     compiled : bool
         Use the numba kernel (:mod:`cad.kernels`) for frames and angles; False (or numba
         missing) runs the numpy reference (:mod:`cad.frames`), 5–10× slower.
+    cull : bool
+        Cast primary rays only through pixels that some triangle's padded screen box
+        covers (:mod:`cad.coverage`; the same G-buffer, fewer rays); False casts them all.
 
     Returns
     -------
     cad.GBuffer
         Every field as documented there; ``stats`` holds ray counts (``n_primary_rays``,
-        ``n_shadow_rays``, ``n_hits``, ``n_triangles``) and timings in ms: ``bvh_build_ms``
-        and ``total_ms`` wall clock; ``primary_rays_ms`` (incl. ray generation),
+        ``n_primary_cast``: those actually cast, ``n_shadow_rays``, ``n_hits``,
+        ``n_triangles``) and timings in ms: ``bvh_build_ms``, ``coverage_ms`` and
+        ``total_ms`` wall clock; ``primary_rays_ms`` (incl. ray generation),
         ``frames_angles_ms`` (incl. writing every output), ``shadow_rays_ms`` summed over
         worker threads. ``recycled_buffers``: the arrays came from :class:`BufferPool`.
     """
@@ -148,14 +152,16 @@ def raycast(mesh, camera, lights=(), *, threads: int | None = None,
     threads = max(1, int(threads or os.cpu_count() or 1))
     lights = tuple(lights)
     cast = BlockCaster(tracer, camera, lights, shadows=shadows, compiled=compiled,
-                       pool=tracer.buffers)
+                       pool=tracer.buffers, cull=cull)
     with ThreadPoolExecutor(threads) as pool:
         cast.run(pool)
     tracer.buffers.give(cast.out)
     stats = dict(
-        bvh_build_ms=bvh_ms, primary_rays_ms=cast.times["primary"],
+        bvh_build_ms=bvh_ms, coverage_ms=cast.times["coverage"],
+        primary_rays_ms=cast.times["primary"],
         frames_angles_ms=cast.times["frames"], shadow_rays_ms=cast.times["shadow"],
-        n_primary_rays=camera.width * camera.height, n_shadow_rays=cast.n_shadow,
+        n_primary_rays=camera.width * camera.height, n_primary_cast=cast.n_cast,
+        n_shadow_rays=cast.n_shadow,
         n_hits=int(np.count_nonzero(cast.out["hit"])), n_triangles=tracer.mesh.n_triangles,
         n_lights=len(lights), threads=threads, robust=tracer.robust, compiled=cast.compiled,
         recycled_buffers=cast.recycled,

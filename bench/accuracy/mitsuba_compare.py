@@ -178,25 +178,64 @@ def _delta(frame, img, mask, flip) -> tuple[np.ndarray, float]:
     return d, ratio_Y
 
 
-def compare(size=(1024, 768), spp_quality: int = 256, repeats: int = 3) -> dict:
-    """Render the soap box in both systems; ΔE00 and time ratios (see the module docstring)."""
+def _ours_timed(pipe, repeats: int) -> tuple[list, object]:
+    """Wall times (ms) of ``repeats`` new frames (ray casting onwards, mesh and BVH kept)."""
+    frame, ms = None, []
+    for _ in range(repeats):
+        pipe._cache.clear()
+        t0 = time.perf_counter()
+        frame = pipe.render()
+        ms.append((time.perf_counter() - t0) * 1e3)
+    return ms, frame
+
+
+def _prepare(tmp: Path, size):
+    """Mitsuba, our pipeline on the tabulated Mitsuba material (rendered once, cold) and
+    Mitsuba's 1 spp scene (its JIT warmed up); the tabulation time in s."""
     from app.pipeline import Pipeline
 
     mi = mitsuba()
-    sample = MitsubaSample(mi)
+    t0 = time.perf_counter()
+    mat = tmp / "mitsuba-roughplastic.h5"
+    measured_material(MitsubaSample(mi)).save(mat)
+    tab_s = time.perf_counter() - t0
+    pipe = Pipeline.from_file(SOAP_BOX, size=size, material=str(mat), illuminant="D65")
+    pipe.render()  # cold: tessellation, BVH, everything
+    ply = tmp / "mesh.ply"
+    write_ply(pipe._last_mesh, ply)
+    scene = mi.load_dict(scene_dict(mi, ply, pipe.camera(), pipe.lights()[0], 1))
+    _render(mi, scene)  # JIT warm-up
+    return mi, pipe, scene, tab_s
+
+
+def timing(size=(1024, 768), repeats: int = 5) -> dict:
+    """Frame times only, ours and Mitsuba's 1 spp, interleaved in one run (no ΔE).
+
+    Each round renders one new frame of ours, then one Mitsuba frame, so both see the
+    same machine load; the ratio is of the medians.
+    """
     with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        mat = Path(tmp) / "mitsuba-roughplastic.h5"
-        measured_material(sample).save(mat)
-        tab_s = time.perf_counter() - t0
-        pipe = Pipeline.from_file(SOAP_BOX, size=size, material=str(mat), illuminant="D65")
-        frame = pipe.render()  # cold: tessellation, BVH, everything
-        ours_ms = []
-        for _ in range(repeats):  # a new frame: ray casting onwards, mesh and BVH kept
-            pipe._cache.clear()
-            t0 = time.perf_counter()
-            frame = pipe.render()
-            ours_ms.append((time.perf_counter() - t0) * 1e3)
+        mi, pipe, scene, _ = _prepare(Path(tmp), size)
+        ours_ms, mi_ms, frames = [], [], []
+        for _ in range(repeats):
+            ms, frame = _ours_timed(pipe, 1)
+            ours_ms += ms
+            frames.append(frame.timings)
+            mi_ms.append(_render(mi, scene)[1])
+            del frame
+    ours, theirs = float(np.median(ours_ms)), float(np.median(mi_ms))
+    stages = {k: float(np.median([t.get(k, np.nan) for t in frames])) for k in frames[-1]}
+    return {"variant": mi.variant(), "size": list(size), "repeats": repeats,
+            "load_average": os.getloadavg(), "ours_frame_ms": ours, "mitsuba_1spp_ms": theirs,
+            "frame_ratio": ours / theirs, "ours_ms": ours_ms, "mitsuba_ms": mi_ms,
+            "ours_median_stage_ms": stages}
+
+
+def compare(size=(1024, 768), spp_quality: int = 256, repeats: int = 3) -> dict:
+    """Render the soap box in both systems; ΔE00 and time ratios (see the module docstring)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        mi, pipe, scene, tab_s = _prepare(Path(tmp), size)
+        ours_ms, frame = _ours_timed(pipe, repeats)
         frame_timings = frame.timings
         relight_ms = []
         for ill in ("A", "D65") * ((repeats + 1) // 2):
@@ -204,11 +243,6 @@ def compare(size=(1024, 768), spp_quality: int = 256, repeats: int = 3) -> dict:
             t0 = time.perf_counter()
             frame = pipe.render()
             relight_ms.append((time.perf_counter() - t0) * 1e3)
-        ply = Path(tmp) / "mesh.ply"
-        write_ply(pipe._last_mesh, ply)
-        cam, light = pipe.camera(), pipe.lights()[0]
-        scene = mi.load_dict(scene_dict(mi, ply, cam, light, 1))
-        _render(mi, scene)  # JIT warm-up
         mi_ms = [_render(mi, scene)[1] for _ in range(repeats)]
         low, _ = _render(mi, scene, spp=max(1, spp_quality // 4))
         img, mi_q_ms = _render(mi, scene, spp=spp_quality)
@@ -236,10 +270,24 @@ def compare(size=(1024, 768), spp_quality: int = 256, repeats: int = 3) -> dict:
             "ours_relight_timings_ms": frame.timings}
 
 
-if __name__ == "__main__":
+def main(argv=None) -> int:
+    import argparse
     import json
-    import sys
 
-    quick = "--quick" in sys.argv
-    print(json.dumps(compare((320, 240) if quick else (1024, 768), 64 if quick else 256),
-                     indent=1, default=float))
+    ap = argparse.ArgumentParser(description="Ours versus Mitsuba 3 on the soap box.")
+    ap.add_argument("--quick", action="store_true", help="320×240, 64 spp reference")
+    ap.add_argument("--timing-only", action="store_true",
+                    help="frame times only (ours and Mitsuba 1 spp, interleaved), no ΔE")
+    ap.add_argument("--repeats", type=int, default=None)
+    args = ap.parse_args(argv)
+    size = (320, 240) if args.quick else (1024, 768)
+    if args.timing_only:
+        res = timing(size, args.repeats or 5)
+    else:
+        res = compare(size, 64 if args.quick else 256, args.repeats or 3)
+    print(json.dumps(res, indent=1, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
