@@ -79,7 +79,9 @@ class Runner:
     ----------
     plan : ordered Plan (:func:`rig.ordering.order_plan`)
     devices : object with ``light_stage``, ``sample_stage`` (Shot702), ``filters`` (FW102C)
-        and ``camera`` (Camera protocol), e.g. :meth:`rig.sim.rig.SimRig.connect`
+        and ``camera`` (Camera protocol), e.g. :meth:`rig.sim.rig.SimRig.connect`; a run
+        whose journal names the spectroradiometer (meta ``instrument``) uses ``spectro``
+        (PR655) instead of filters and camera (:mod:`rig.spectro_acquire`)
     run_dir : journal + image store directory; an existing journal is resumed
     config : RigConfig (ROI, band slots, full scale, provenance)
     seed : noise seed of a simulated run (None: leave the camera's noise alone)

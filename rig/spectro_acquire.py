@@ -64,8 +64,9 @@ def estimate_spectro_duration(plan, timing, integration_s: float | None = None) 
     return Duration(move, 0.0, len(plan.steps) * timing.spectro_time(t_int), 0.0)
 
 
-def describe_spectro_plan(plan, timing) -> str:
-    """Plan size and duration bounds, for ``spectracad measure --dry-run``."""
+def describe_spectro_plan(plan, timing, full=None) -> str:
+    """Plan size and duration bounds, for ``spectracad measure --dry-run``; ``full``: the
+    full plan of a scene-driven one (the saving is reported)."""
     longest = estimate_spectro_duration(plan, timing)
     shortest = estimate_spectro_duration(plan, timing, timing.spectro_min_integration_s)
     n_white = sum(1 for s in plan.steps if s.is_white)
@@ -76,7 +77,16 @@ def describe_spectro_plan(plan, timing) -> str:
             f"{longest.move_s / 3600:.2f} h, readings {longest.exposure_s / 3600:.2f} h at "
             f"{timing.spectro_max_integration_s:g} s integration); at least "
             f"{shortest.total_s / 3600:.2f} h if every reading integrates "
-            f"{timing.spectro_min_integration_s:g} s")
+            f"{timing.spectro_min_integration_s:g} s" + _saving(plan, full, timing))
+
+
+def _saving(plan, full, timing) -> str:
+    if full is None:
+        return ""
+    t_full = estimate_spectro_duration(full, timing).total_s
+    t = estimate_spectro_duration(plan, timing).total_s
+    return (f"\nscene-driven: {plan.n_poses} of {full.n_poses} poses; saves "
+            f"{(t_full - t) / 3600:.2f} h of {t_full / 3600:.2f} h")
 
 
 def spectrum_name(index: int) -> str:

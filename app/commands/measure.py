@@ -131,7 +131,7 @@ def _describe(plan, full, config, instrument: str = "camera") -> str:
     if instrument == "spectroradiometer":
         from rig.spectro_acquire import describe_spectro_plan
 
-        return describe_spectro_plan(plan, config.timing)
+        return describe_spectro_plan(plan, config.timing, full)
     est = estimate_duration(plan, config.timing)
     naive = estimate_duration(plan, config.timing, naive_steps(plan))
     lines = [f"plan: {plan.grid.kind} grid {plan.grid.shape}, {plan.n_poses} poses x "

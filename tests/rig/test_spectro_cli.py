@@ -57,3 +57,15 @@ def test_hardware_spectroradiometer_run_is_refused_with_the_reason(tmp_path, cap
             "45", "--out", str(tmp_path / "x.h5")]
     assert main(args) == 2
     assert "needs --simulate" in capsys.readouterr().err
+
+
+def test_scene_driven_dry_run_reports_the_saving(tmp_path, capsys):
+    scene = tmp_path / "g.npz"
+    rng = np.random.default_rng(0)
+    np.savez(scene, theta_i=rng.uniform(0.2, 0.5, 50), phi_i=rng.uniform(0, 1, 50),
+             theta_o=rng.uniform(0.0, 0.3, 50), phi_o=rng.uniform(0, 1, 50))
+    assert main(["measure", "--simulate", "--instrument", "spectroradiometer", "--step", "30",
+                 "--symmetry", "anisotropic", "--scene", str(scene), "--dry-run"]) == 0
+    line = capsys.readouterr().out.split("scene-driven: ")[1]
+    saved, total = float(line.split()[5]), float(line.split()[8])
+    assert 0 < saved < total
