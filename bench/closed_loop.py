@@ -5,12 +5,17 @@ The ground truth (bench/accuracy/ground_truth.py) evaluates the virtual sample's
 BRDF per pixel at 1 nm with no bands and no tables. Every part of the demo scene wears
 the satin here, as in the measurement. The measured files come from
 
-    spectracad measure --simulate --sample red-satin --step 20 --bands all --seed 1 --out out/rig/red_satin_20.h5
+    spectracad measure --simulate --sample red-satin --step 20 --bands all --seed 1 \
+        --out out/rig/red_satin_20.h5
     spectracad measure --simulate --sample red-satin --step 10 --bands all --seed 1 \\
         --scene out/rig/demo_scene_angles.npz --margin 1 --out out/rig/red_satin_10_scene.h5
 
+    spectracad measure --simulate --sample red-satin --step 20 --bands all --seed 1 \
+        --symmetry orthotropic --out out/rig/sym/red_satin_20_ortho.h5
+
 (bench/rig.py writes the scene angles; a full 10° anisotropic run is 41 076 poses, so the
-10° table is scene-driven). Usage: .venv/bin/python bench/closed_loop.py [FILES...]
+10° table is scene-driven; the orthotropic 20° run measures one mirror image of each cell
+plus 24 verification poses, bench/rig.py --symmetric). Usage: .venv/bin/python bench/closed_loop.py [FILES...]
 Writes bench/results/closed_loop.json.
 """
 
@@ -32,6 +37,7 @@ DEFAULT_FILES = {
     "bundled analytic 20°": "red-satin",
     "simulated rig 20° (full plan)": "out/rig/red_satin_20.h5",
     "simulated rig 20° (scene-driven)": "out/rig/red_satin_20_scene.h5",
+    "simulated rig 20° (orthotropic)": "out/rig/sym/red_satin_20_ortho.h5",
     "simulated rig 10° (scene-driven)": "out/rig/red_satin_10_scene.h5",
 }
 RESULTS = REPO / "bench" / "results" / "closed_loop.json"

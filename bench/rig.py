@@ -2,6 +2,7 @@
 
     .venv/bin/python bench/rig.py            # timing table (+ pilot run, scene plan)
     .venv/bin/python bench/rig.py --rss      # also peak RSS of runs with full image storage
+    .venv/bin/python bench/rig.py --symmetric   # also: orthotropic vs full measured material
 
 Timing model: rig.sim.timing.TimingModel defaults (printed), the same numbers the
 simulators run on. The HDR profile (frames per band, mean exposure per band) comes from a
@@ -12,8 +13,22 @@ The seed protocol: full 4-D grid at 20° (θ 0..80°, φ 0..340°), 16 bands, HD
 Steps, cumulative: naive (every grid cell, grid order, filters 1..16 at each pose, a dark
 frame after every frame) -> dark frames cached per exposure and white epoch -> ordering
 (serpentine / greedy poses, alternating filter direction) -> reciprocity -> scene-driven
-(cells the demo scene's G-buffer uses, margin 1 node). For isotropic samples the
-isotropic 3-D grid replaces the 4-D one.
+(cells the demo scene's G-buffer uses, margin 1 node). Mirror symmetries (rig.symmetry):
+orthotropic (mirror u and v) and mirror u alone, with their verification poses, on the full
+grid and with the scene. For isotropic samples the isotropic 3-D grid replaces the 4-D one.
+
+``--symmetric`` measures the virtual red satin twice through the simulated rig (seed 1,
+noise on; the runs are reused when their files exist):
+
+    spectracad measure --simulate --sample red-satin --step 20 --bands all --seed 1 \
+        --out out/rig/sym/red_satin_20_full.h5
+    spectracad measure --simulate --sample red-satin --step 20 --bands all --seed 1 \
+        --symmetry orthotropic --out out/rig/sym/red_satin_20_ortho.h5
+
+and reports their simulated hours, the symmetry check of the orthotropic run, and demo
+renders (320 x 240, D65, every part in the material) of each against the other and
+against the 1 nm ground truth of the virtual sample (bench/closed_loop.py's reference).
+Figures go to bench/results/rig.json.
 """
 
 from __future__ import annotations
@@ -43,6 +58,7 @@ PILOT_FRACTION = 0.04       # random cells of the 20° grid measured by the pilo
 PILOT_NOISE_FLOOR = HDRPolicy().noise_floor
 TARGET_HOURS = SEED_HOURS / 4
 BANDS = tuple(range(16))
+RESULTS = ROOT / "bench" / "results" / "rig.json"
 
 
 def pilot(timing: TimingModel, target_snr: float) -> dict:
@@ -98,11 +114,16 @@ def table(timing: TimingModel, seed_hdr: dict, snr_hdr: dict, angles) -> list:
                  estimate_duration(ordered, timing, **hdr)))
     recip = order_plan(build_plan(grid, BANDS, reciprocal=True), timing)
     rows.append(("+ reciprocity", recip.n_poses, estimate_duration(recip, timing, **hdr)))
+    for sym in ("mirror_u", "orthotropic"):
+        plan = order_plan(build_plan(grid, BANDS, symmetry=sym), timing)
+        rows.append((f"+ {sym} symmetry (incl. {len(plan.checks)} verification poses)",
+                     plan.n_poses, estimate_duration(plan, timing, **hdr)))
     if angles is not None:
-        for margin in (1, 0):
+        for margin, sym in ((1, "none"), (0, "none"), (1, "orthotropic")):
             mask = scene_cell_mask(grid, *angles, margin=margin)
-            scene = order_plan(build_plan(grid, BANDS, cell_mask=mask), timing)
-            name = f"+ scene-driven (demo scene, margin {margin}: {mask.mean():.0%} of cells)"
+            scene = order_plan(build_plan(grid, BANDS, cell_mask=mask, symmetry=sym), timing)
+            name = (f"{'+ ' if sym == 'none' else 'orthotropic + '}scene-driven (demo scene, "
+                    f"margin {margin}: {mask.mean():.0%} of cells)")
             rows.append((name,
                          scene.n_poses, estimate_duration(scene, timing, **hdr)))
     iso = order_plan(build_plan(make_grid(20.0, isotropic=True), BANDS), timing)
@@ -184,11 +205,82 @@ def render_differences(materials, reference: str = "red-satin-5deg") -> dict:
     return out
 
 
+SYM_DIR = ROOT / "out" / "rig" / "sym"
+SYM_RUNS = {"full": [], "orthotropic": ["--symmetry", "orthotropic"]}
+
+
+def symmetric_runs() -> dict:
+    """Material files of the full and the orthotropic measurement (run when missing)."""
+    files = {}
+    for name, extra in SYM_RUNS.items():
+        out = SYM_DIR / f"red_satin_20_{name[:5]}.h5"
+        if not out.exists():
+            cmd = [sys.executable, "-m", "app.cli", "measure", "--simulate", "--sample",
+                   "red-satin", "--step", "20", "--bands", "all", "--seed", "1",
+                   "--out", str(out), *extra]
+            print("running:", " ".join(cmd[2:]), flush=True)
+            subprocess.run(cmd, cwd=ROOT, check=True, stderr=subprocess.DEVNULL)
+        files[name] = out
+    return files
+
+
+def symmetric_comparison(files: dict) -> dict:
+    """Simulated hours and poses of each run, the symmetry check, and demo-render ΔE00 of
+    the orthotropic material against the full one and of both against the ground truth."""
+    import spectral
+    from app.commands.demo import demo_part
+    from app.pipeline import Pipeline
+    from bench.accuracy import ground_truth as gt
+    from spectral.colorimetry import delta_E00_XYZ
+
+    pipe = Pipeline.from_file(demo_part(), size=(320, 240), material="red-satin",
+                              illuminant="D65")
+    satin = gt.virtual_sample("red-satin")
+    truth = gt.reference(pipe, materials={n: satin for n in pipe.scene.part_names})
+    white = gt.white_XYZ(pipe)
+    out, frames = {}, {}
+    for name, path in files.items():
+        prov = spectral.MeasuredBRDF.load(path).provenance
+        pipe.set_material(str(path))
+        frames[name] = pipe.render()
+        out[name] = {"file": str(path.relative_to(ROOT)),
+                     "simulated_h": (prov["time_end"] - prov["time_start"]) / 3600,
+                     "poses": json.loads(prov["plan"])["n_poses"],
+                     "vs_truth": gt.delta_E(frames[name].XYZ, truth, white, hit=frames[name].hit),
+                     "cells_mirrored": prov.get("cells_mirrored"),
+                     "symmetry_check": prov.get("symmetry_check")}
+    hit = frames["full"].hit & frames["orthotropic"].hit
+    d = delta_E00_XYZ(frames["orthotropic"].XYZ, frames["full"].XYZ, white)[hit]
+    out["orthotropic_vs_full"] = {"mean_dE00": float(d.mean()),
+                                  "p95_dE00": float(np.percentile(d, 95)),
+                                  "max_dE00": float(d.max()), "pixels": int(hit.sum())}
+    return out
+
+
+def print_symmetric(res: dict) -> None:
+    for name in SYM_RUNS:
+        r = res[name]
+        print(f"{name:12s} {r['poses']:5d} poses, simulated {r['simulated_h']:.2f} h; demo render vs"
+              f" 1 nm truth ΔE00 mean {r['vs_truth']['mean']:.3f} p95 {r['vs_truth']['p95']:.3f}")
+    c = res["orthotropic"]["symmetry_check"]
+    print(f"symmetry check: {c['n_checks']} verification poses x 16 bands, rms difference "
+          f"{c['z_rms']:.2f}x the noise (max {c['z_max_abs']:.1f}x; per element "
+          f"{ {k: round(v, 2) for k, v in c['per_element'].items()} }), relative median "
+          f"{c['relative']['median']:.3%} p95 {c['relative']['p95']:.2%}: "
+          f"{'ABOVE THE NOISE' if c['above_noise'] else 'within the noise'}")
+    d = res["orthotropic_vs_full"]
+    print(f"demo render, orthotropic vs full material: ΔE00 mean {d['mean_dE00']:.3f} "
+          f"p95 {d['p95_dE00']:.3f} max {d['max_dE00']:.3f} ({d['pixels']} pixels)")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--rss", action="store_true", help="measure peak RSS with image storage")
     ap.add_argument("--compare", metavar="H5", help="only compare a measured red satin with "
                                                     "the bundled and the exact one")
+    ap.add_argument("--symmetric", action="store_true",
+                    help="also measure (or reuse) the full and the orthotropic red satin and "
+                         "compare them")
     ap.add_argument("--render", nargs="+", metavar="MATERIAL",
                     help="only: ΔE00 of demo renders in these materials vs red-satin-5deg")
     args = ap.parse_args()
@@ -217,8 +309,22 @@ def main() -> int:
         print(f"{name:66s} {poses:6d} {d.total_s / 3600:7.2f} {base / d.total_s:6.2f}")
         print(f"{'':66s}        {d}")
     best = min(d.total_s for _, _, d in rows[:-1]) / 3600
-    print(f"\nbest anisotropic plan: {best:.2f} h (target {TARGET_HOURS:.2f} h: "
-          f"{'met' if best < TARGET_HOURS else 'NOT met'})")
+    ortho = next(d for name, _, d in rows if name.startswith("+ orthotropic")).total_s / 3600
+    print(f"\nbest anisotropic plan: {best:.2f} h; full 20° grid of an orthotropic sample "
+          f"(every cell filled, checked): {ortho:.2f} h (target {TARGET_HOURS:.2f} h: "
+          f"{'met' if ortho < TARGET_HOURS else 'NOT met'})")
+    results = {"timing_model": dataclasses.asdict(timing), "rows": [
+        {"plan": name, "poses": poses, "hours": d.total_s / 3600, "moves_h": d.move_s / 3600,
+         "filters_h": d.filter_s / 3600, "exposures_h": d.exposure_s / 3600,
+         "darks_h": d.dark_s / 3600} for name, poses, d in rows],
+        "pilot_ratio_sim_over_estimate": {str(k): v["sim_s"] / v["estimate_s"]
+                                          for k, v in profiles.items()}}
+    if args.symmetric:
+        results["symmetric"] = symmetric_comparison(symmetric_runs())
+        print()
+        print_symmetric(results["symmetric"])
+    RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    RESULTS.write_text(json.dumps(results, indent=1) + "\n")
     if args.rss:
         for r in rss():
             print(f"full images, {r['poses']} poses x 3 bands, 1024x1344: stored "
