@@ -20,11 +20,13 @@ from pyvistaqt import QtInteractor
 from vtkmodules.vtkRenderingCore import vtkActor2D, vtkImageMapper
 
 from app.settings import CameraSpec
+from app.viewport.light_gizmo import LightGizmo
 
 REST_MS = 150
 CLICK_SLOP_PX = 3
 BACKGROUND = (0.16, 0.16, 0.19)
 PREVIEW_GREY = (0.7, 0.7, 0.72)
+MULTI_SAMPLES = 0
 
 
 def mesh_to_polydata(mesh) -> pv.PolyData:
@@ -49,11 +51,17 @@ class Viewport(QWidget):
 
     camera_rested = Signal(object, int, int)
     clicked = Signal(int, int)  # render-window pixel (x, y), y down; a click without a drag
+    light_moved = Signal(int, object)  # directional light index, new travel direction (gizmo)
 
     def __init__(self, parent=None):
         super().__init__(parent)
-        self.plotter = QtInteractor(self, auto_update=False)
+        # no MSAA: under Mesa's software GL (llvmpipe, Xvfb, VMs) pyvista's default 8 samples
+        # make every draw of the view ~4x slower, and each one blocks the GUI thread
+        self.plotter = QtInteractor(self, auto_update=False, multi_samples=MULTI_SAMPLES)
         self.plotter.set_background(BACKGROUND)
+        # pyvistaqt reads dropped files itself (pyvista.read fails on STEP): let drops reach
+        # the main window, which opens them like File ▸ Open
+        self.plotter.interactor.setAcceptDrops(False)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         layout.addWidget(self.plotter.interactor)
