@@ -21,7 +21,21 @@ RGB_DISPLAYS = {"srgb": "sRGB", "p3": "Display P3", "display p3": "Display P3"}
 
 # ---------------------------------------------------------------------- geometry
 def make_camera(spec: CameraSpec, bounds, width: int, height: int):
-    """A ``cad.Camera`` from settings: explicit eye/target, or a standard view framing bounds."""
+    """A ``cad.Camera`` from settings: explicit eye/target, or a standard view framing bounds.
+
+    Cached (cameras are immutable): the pipeline asks for its camera several times per
+    render, and building one costs ~0.7 ms, as much as a relight's whole display stage.
+    """
+    lo, hi = (tuple(map(float, np.ravel(b))) for b in bounds)
+    try:
+        hash(spec)
+    except TypeError:  # a hand-built spec with list fields: not cacheable
+        return _camera_cached.__wrapped__(spec, (lo, hi), int(width), int(height))
+    return _camera_cached(spec, (lo, hi), int(width), int(height))
+
+
+@lru_cache(maxsize=32)
+def _camera_cached(spec: CameraSpec, bounds: tuple, width: int, height: int):
     if spec.eye is not None and spec.target is not None:
         return cad.Camera(eye=spec.eye, target=spec.target, up=spec.up, fov_deg=spec.fov_deg,
                           width=width, height=height)
