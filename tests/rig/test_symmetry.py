@@ -204,3 +204,13 @@ def test_cell_source_names_every_cell():
     cell_pose = np.array([[0, 1], [-1, 2]])
     cell_mirror = np.array([[0, 1], [3, 2]])
     assert cell_source(cell_pose, cell_mirror) == ".unv"
+
+
+def test_scene_driven_symmetric_plan_measures_only_the_wanted_cells():
+    grid = make_grid(30.0)
+    mask = np.random.default_rng(1).random(grid.shape) < 0.3
+    full = build_plan(grid, BANDS3, cell_mask=mask)
+    plan = build_plan(grid, BANDS3, cell_mask=mask, symmetry="orthotropic", n_verify=4)
+    assert np.all(plan.cell_pose[~mask] == -1)
+    np.testing.assert_array_equal(plan.cell_pose[mask] >= 0, full.cell_pose[mask] >= 0)
+    assert plan.n_poses - len(plan.checks) < full.n_poses
