@@ -63,16 +63,17 @@ class QtQuality(QWidget):
         self.busy = QProgressBar()
         self.busy.setRange(0, 0)  # indeterminate: choose() reports no progress
         self.busy.setFormat("choosing settings…")
-        self.settings_label = QLabel()
+        self.settings_label = QLabel(wordWrap=True)
         self.report = QPlainTextEdit(readOnly=True)
         self.report.setLineWrapMode(QPlainTextEdit.WidgetWidth)
         form = QFormLayout()
         form.addRow("Quality", self.mode)
         form.addRow("Target ΔE00", self.target)
-        form.addRow("Settings", self.settings_label)
         box = QVBoxLayout(self)
         box.addLayout(form)
         box.addWidget(self.busy)
+        box.addWidget(QLabel("Settings used:"))
+        box.addWidget(self.settings_label)  # full width: the dock is narrow
         box.addWidget(self.report, 1)
         self.mode.activated.connect(lambda i: setattr(self.model, "mode", self.mode.itemData(i)))
         self.target.valueChanged.connect(lambda v: setattr(self.model, "target_de", float(v)))
@@ -117,7 +118,7 @@ class QualityRunner(QObject):
         super().__init__(parent)
         self.state, self.worker, self.notifier = state, worker, notifier
         self.model = state.quality
-        self._again = False
+        self._again = self._closed = False
         self._timer = QTimer(self, singleShot=True, interval=RERUN_MS)
         self._timer.timeout.connect(self.run)
         self._sources = ((self.model.events.mode, self._mode_changed),
@@ -151,6 +152,8 @@ class QualityRunner(QObject):
                                self._failed)
 
     def _chosen(self, choice) -> None:
+        if self._closed:
+            return
         self.model.busy = False
         again, self._again = self._again, False
         if self.model.mode != "auto":
@@ -158,16 +161,19 @@ class QualityRunner(QObject):
         if again:  # the view or the target changed meanwhile: this choice is stale
             self.run()
         else:
-            self.model.report = choice.report()
+            self.model.report = f"{choice.report()}\n(chosen in {choice.seconds:.1f} s)"
             self.model.changes = dict(choice.changes)  # the next render uses them
 
     def _failed(self, exc) -> None:
+        if self._closed:  # the window closed under the job: nobody to tell
+            return
         self.model.busy = False
         self._again = False
         self.model.report = f"auto quality failed: {exc}"
         self.notifier.error("Auto quality", exc)
 
     def close(self) -> None:
+        self._closed = True
         self._timer.stop()
         for signal, slot in self._sources:
             signal.disconnect(slot)
