@@ -3,7 +3,9 @@
 At 1024×768 on the soap-box part in red satin with one shadowed directional light:
 
 * relight time (illuminant change: ``spectral.relight`` of the band buffer) divided by
-  the time of a plain copy of the same band buffer — target ≤ 2;
+  the time of a plain copy of the same band buffer — target ≤ 2; also the product path
+  (compiled hit-pixel relight + sRGB kernels) and a whole relight ``Pipeline.render()``
+  (illuminant change to a frame ready to show), each over the same copy;
 * frame time with the measured BRDF divided by the frame time with an analytic Phong
   material through the same pipeline (ray cast + shade + relight + display, BVH kept)
   — target ≤ 1.3;
@@ -35,6 +37,7 @@ sys.path.insert(0, str(REPO))
 import spectral  # noqa: E402
 from app import stages  # noqa: E402
 from app.pipeline import Pipeline  # noqa: E402
+from spectral import pixel_kernels  # noqa: E402
 
 RESULTS = REPO / "bench" / "results" / "spectral.json"
 SIZE = (1024, 768)
@@ -70,9 +73,27 @@ def relight_ratio(pipe: Pipeline, repeat: int) -> dict:
         state["i"] ^= 1
         spectral.relight(bands, mats[state["i"]])
 
+    gb = pipe.gbuffer()
+    index = pixel_kernels.hit_index(gb.hit)
+
+    def kernels():  # the product path: hit pixels only, into pooled buffers, then sRGB
+        state["i"] ^= 1
+        XYZ = pixel_kernels.relight_pixels(bands, mats[state["i"]], gb.hit, index)
+        pixel_kernels.XYZ_to_sRGB8_pixels(XYZ, gb.hit, "sRGB", index)
+
+    def render():  # what the user waits for: an illuminant change to a frame ready to show
+        state["i"] ^= 1
+        pipe.set_illuminant(("D65", "A")[state["i"]])
+        pipe.render()
+
     copy_ms = best_ms(lambda: {g: b.copy() for g, b in bands.items()}, repeat)
     relight_ms = best_ms(relight, repeat)
-    return {"relight_ms": relight_ms, "copy_ms": copy_ms, "relight_over_copy": relight_ms / copy_ms}
+    kernel_ms = best_ms(kernels, repeat)
+    render_ms = best_ms(render, repeat)
+    return {"relight_ms": relight_ms, "copy_ms": copy_ms, "relight_over_copy": relight_ms / copy_ms,
+            "relight_kernels_ms": kernel_ms, "relight_render_ms": render_ms,
+            "relight_render_over_copy": render_ms / copy_ms,
+            "relight_render_counters": dict(pipe.counters)}
 
 
 def frame_ms(pipe: Pipeline, repeat: int) -> float:
@@ -145,7 +166,8 @@ def main(argv=None) -> int:
     results.update(frame_ratio(part, args.repeat))
     results["wiener"] = wiener_headline()
     results.update(peak_rss_mb(part))
-    for k in ("relight_ms", "copy_ms", "relight_over_copy", "frame_measured_ms", "frame_phong_ms",
+    for k in ("relight_ms", "copy_ms", "relight_over_copy", "relight_kernels_ms", "relight_render_ms",
+              "relight_render_over_copy", "frame_measured_ms", "frame_phong_ms",
               "measured_over_phong", "peak_rss_mb"):
         print(f"{k:22s} {results[k]:9.2f}")
     for label, r in results["wiener"].items():
