@@ -1,6 +1,7 @@
 """Spectroradiometer acquisition on the simulated rig: PR-655 simulator behind a pty, real
 driver, the runner's journal; end to end, faults, kill -9 and resume."""
 
+import json
 import os
 import signal
 import subprocess
@@ -19,8 +20,13 @@ from rig.sim.faults import FaultPlan, LampDrift
 from rig.sim.samples import sample_from_spec
 from rig.sim.timing import TimingModel
 from rig.simulate import resume_simulated
-from rig.spectro_acquire import (SPECTRUM_CHANNEL, estimate_spectro_duration, mark_journal,
-                                 run_simulated_spectro, spectro_plan)
+from rig.spectro_acquire import (
+    SPECTRUM_CHANNEL,
+    estimate_spectro_duration,
+    mark_journal,
+    run_simulated_spectro,
+    spectro_plan,
+)
 from rig.spectro_reduce import reduce_spectro_run
 
 SAMPLE = "plastic"          # isotropic: the isotropic grid's shared poses are exact
@@ -87,8 +93,6 @@ def test_every_pose_is_read_once_at_its_confirmed_position(run):
     assert sorted(s.pose for s in samples if s.pose >= 0) == list(range(plan.n_poses))
     assert {s.band for s in samples} == {SPECTRUM_CHANNEL}
     assert all(len(s.images) == 1 for s in samples)
-    import json
-
     for step, state in zip(plan.steps, states, strict=True):   # Q: read back after the step
         target = white_stage(plan) if step.is_white else plan.stages[step.pose]
         here = json.loads(state)["stage"]

@@ -13,8 +13,14 @@ from rig.plan import build_plan, make_grid
 from rig.reduce import reduce_run
 from rig.simulate import run_simulated
 from rig.spectro_acquire import run_simulated_spectro, spectro_plan
-from rig.spectro_reduce import (SpectralSamples, radiance_to_brdf, read_spectral_samples,
-                                reduce_spectro_run, white_at, write_spectral_samples)
+from rig.spectro_reduce import (
+    SpectralSamples,
+    radiance_to_brdf,
+    read_spectral_samples,
+    reduce_spectro_run,
+    white_at,
+    write_spectral_samples,
+)
 from spectral.colorimetry import delta_E00_XYZ, reflectance_to_XYZ
 
 EXACT = 1e-12
