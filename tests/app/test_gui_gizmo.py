@@ -119,3 +119,16 @@ def test_moving_the_sliders_moves_the_handle(opened, qtbot):
     wait_full_frame(qtbot, w, lambda: w.lights_panel.set_direction(0, -120.0, 40.0))
     np.testing.assert_allclose(w.viewport.light_gizmo.direction(0), light_vector(-120.0, 40.0),
                                atol=DIR_TOL)
+
+
+@pytest.mark.gui
+def test_a_drag_away_from_the_handles_still_orbits_the_camera(opened, qtbot):
+    w = opened
+    lights, camera = w.session.state.lights.lights, w.viewport.camera_spec()
+    width, height = w.viewport.pixel_size()
+    start = (width * 0.5, height * 0.15)  # empty background, away from the arrow
+    hx, hy = w.viewport.light_gizmo.display_position(0)
+    assert np.hypot(start[0] - hx, start[1] - hy) > 100
+    wait_full_frame(qtbot, w, lambda: _drag(w.viewport, start, (start[0] + 80, start[1])))
+    assert w.viewport.camera_spec() != camera
+    assert w.session.state.lights.lights == lights
