@@ -127,18 +127,14 @@ def resample(
     return out.reshape(v.shape[:-1] + (target.size,))
 
 
-#: sub-step (nm) of the piecewise-linear density that :func:`resample_weights` integrates
-_WEIGHT_SUBSTEP_NM = 0.05
-
-
 def resample_weights(src_wavelengths, weights, wavelengths: np.ndarray = WAVELENGTHS) -> np.ndarray:
     """Resample quadrature weights (rows of a band matrix H) onto another regular grid.
 
     A band signal is a sum over samples, c = Σ_λ H(λ) f(λ), so a row of H is a density
     h(λ) times the step. The density (linear between source samples, zero outside them) is
-    integrated over each target sample's bin [λ − Δ/2, λ + Δ/2], which neither aliases on a
-    coarse grid nor spreads on a fine one, and each row is then scaled so that its sum, the
-    band's integral Σ H = ∫ h dλ (the signal of a flat spectrum), is kept exactly.
+    integrated exactly over each target sample's bin [λ − Δ/2, λ + Δ/2], which neither aliases
+    on a coarse grid nor spreads on a fine one, and each row is then scaled so that its sum,
+    the band's integral Σ H = ∫ h dλ (the signal of a flat spectrum), is kept exactly.
 
     Parameters
     ----------
@@ -157,14 +153,20 @@ def resample_weights(src_wavelengths, weights, wavelengths: np.ndarray = WAVELEN
     if src.shape == target.shape and np.allclose(src, target):
         return w.copy()
     d_src, d = grid_step(src), grid_step(target)
-    lo, hi = min(src[0], target[0] - d / 2), max(src[-1], target[-1] + d / 2)
-    fine = np.linspace(lo, hi, int(np.ceil((hi - lo) / _WEIGHT_SUBSTEP_NM)) + 1)
-    flat = w.reshape(-1, src.size) / d_src
-    dens = np.stack([np.interp(fine, src, row, left=0.0, right=0.0) for row in flat])
-    cum = np.concatenate([np.zeros((dens.shape[0], 1)),
-                          np.cumsum((dens[:, 1:] + dens[:, :-1]) * (np.diff(fine) / 2), axis=1)], axis=1)
+    flat = w.reshape(-1, src.size)
     edges = np.concatenate([target - d / 2, target[-1:] + d / 2])
-    out = np.diff(np.stack([np.interp(edges, fine, row) for row in cum]), axis=1)
-    total, kept = flat.sum(axis=1) * d_src, out.sum(axis=1)
+    out = np.diff(_linear_integral(src, flat / d_src, edges), axis=1)
+    total, kept = flat.sum(axis=1), out.sum(axis=1)
     scale = np.divide(total, kept, out=np.zeros_like(total), where=kept > 0)
     return (out * scale[:, None]).reshape(w.shape[:-1] + (target.size,))
+
+
+def _linear_integral(x: np.ndarray, y: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """∫ from x[0] to ``at`` of the density linear between (x, y (R, K)), zero outside: (R, len(at))."""
+    h = np.diff(x)
+    cum = np.concatenate([np.zeros((y.shape[0], 1)), np.cumsum((y[:, 1:] + y[:, :-1]) * (h / 2), axis=1)],
+                         axis=1)
+    e = np.clip(at, x[0], x[-1])
+    k = np.clip(np.searchsorted(x, e, side="right") - 1, 0, x.size - 2)
+    t = e - x[k]
+    return cum[:, k] + y[:, k] * t + (y[:, k + 1] - y[:, k]) * (t**2 / (2 * h[k]))

@@ -3,15 +3,28 @@
 :data:`app.quality.SHARE` and the candidate lists were set looking at the demo scene only.
 Here each held-back scene (another part, material and illuminant) gets :func:`app.quality.choose`
 at the target, is rendered with the chosen settings and with the defaults, and both are
-measured against the ground truth (pixel-centre and box-filtered references).
+measured against the ground truth (pixel-centre and box-filtered references, 1 nm).
+
+The wavelength step is covered by smooth (A, D65) and spiky (FL11, FL2) illuminants on
+held-back parts: the choice must coarsen the grid only where the ground truth allows it.
+Times (median of :data:`REPEAT`, default and auto alternating): a cold render in a fresh
+pipeline (tessellation, ray cast, shading, relight, display) and a relight after a change
+(relight + display, building H and G on the chosen grid: those caches cleared).
+
+Run: ``.venv/bin/python -m bench.accuracy.auto_check [--json FILE]`` (also part of
+``spectracad bench``).
 """
 
 from __future__ import annotations
 
+import argparse
+import json
+import time
 from pathlib import Path
 
+import numpy as np
+
 from bench.accuracy import ground_truth as gt
-from bench.accuracy.knobs import timed
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -21,6 +34,8 @@ SCENES = {
     "soap box": ("tests/data/cad/ec_soapbox-A.stp", "glossy-plastic", "FL11"),
     "bottle": ("tests/data/cad/bottle.brep", "metal", "A"),
     "screw": ("tests/data/cad/screw.step", "red-satin", "FL11"),
+    "soap box, D65": ("tests/data/cad/ec_soapbox-A.stp", "glossy-plastic", "D65"),
+    "bottle, FL2": ("tests/data/cad/bottle.brep", "metal", "FL2"),
 }
 
 
@@ -39,9 +54,43 @@ def _score(pipe, frame, refs) -> dict:
             for kind, ref in refs.items()}
 
 
+REPEAT = 3  # timings: median of this many, default and auto alternating
+
+
+def relight_ms(pipe) -> float:
+    """One relight + display after a change, G rebuilt on the pipeline's grid (ms, median)."""
+    from app import stages
+
+    pipe.render()
+    s, times = pipe.settings, []
+    for k in range(REPEAT):
+        stages._estimation_cached.cache_clear()
+        stages._band_matrix_cached.cache_clear()
+        pipe.settings = s.with_(exposure=s.exposure * (0.5 + 0.1 * k))  # new relight key, same bands
+        t0 = time.perf_counter()
+        pipe.render()
+        times.append((time.perf_counter() - t0) * 1e3)
+    pipe.settings = s
+    return float(np.median(times))
+
+
+def _cold_renders(scene, variants: dict) -> dict:
+    """label -> (last frame, median ms of a render in a fresh pipeline), labels alternating."""
+    from app.pipeline import Pipeline
+
+    times = {label: [] for label in variants}
+    frames = {}
+    for k in range(REPEAT):
+        for label in (list(variants) if k % 2 == 0 else list(variants)[::-1]):
+            p = Pipeline(scene, variants[label])
+            t0 = time.perf_counter()
+            frames[label] = (p, p.render())
+            times[label].append((time.perf_counter() - t0) * 1e3)
+    return {label: (*frames[label], float(np.median(times[label]))) for label in variants}
+
+
 def check_scene(name: str, size, target: float) -> dict:
     from app import quality
-    from app.pipeline import Pipeline
 
     path, material, illuminant = SCENES[name]
     pipe = _pipeline(path, material, illuminant, size)
@@ -50,11 +99,13 @@ def check_scene(name: str, size, target: float) -> dict:
     choice = quality.choose(pipe, target)
     out = {"material": material, "illuminant": illuminant, "chosen": choice.changes,
            "reasons": choice.reasons, "choose_s": choice.seconds}
-    for label, settings in (("default", pipe.settings), ("auto", choice.apply(pipe.settings))):
-        p = Pipeline(pipe.scene, settings)
-        frame, ms = timed(p.render, repeat=1)
-        out[label] = {"render_ms": ms, "triangles": frame.stats["triangles"],
-                      "dE_mean": _score(p, frame, refs)}
+    variants = {"default": pipe.settings, "auto": choice.apply(pipe.settings)}
+    step = choice.changes.get("wavelength_step", pipe.settings.wavelength_step)
+    if step != pipe.settings.wavelength_step:  # the step's own share of the error and time
+        variants["step only"] = pipe.settings.with_(wavelength_step=step)
+    for label, (p, frame, ms) in _cold_renders(pipe.scene, variants).items():
+        out[label] = {"render_ms": ms, "relight_ms": relight_ms(p), "triangles": frame.stats["triangles"],
+                      "wavelength_step": p.settings.wavelength_step, "dE_mean": _score(p, frame, refs)}
     return out
 
 
@@ -63,9 +114,29 @@ def run(size=(320, 240), target: float = 1.0) -> dict:
     for name in SCENES:
         results[name] = check_scene(name, size, target)
         r = results[name]
-        a, d = r["auto"]["dE_mean"], r["default"]["dE_mean"]
-        print(f"auto {name}: {r['chosen']}, ΔE centre {a['centre']:.2f} "
-              f"box {a['box']:.2f} (default {d['box']:.2f}), "
-              f"{r['auto']['render_ms']:.0f} ms vs default {r['default']['render_ms']:.0f} ms",
-              flush=True)
+        print(f"auto {name} ({r['illuminant']}): {r['chosen']}, choice {r['choose_s']:.1f} s", flush=True)
+        for label in ("default", "auto", "step only"):
+            if label in r:
+                v = r[label]
+                print(f"  {label:9s} {v['wavelength_step']:4g} nm: ΔE box {v['dE_mean']['box']:.2f} "
+                      f"centre {v['dE_mean']['centre']:.2f}; render {v['render_ms']:.0f} ms, "
+                      f"relight {v['relight_ms']:.1f} ms", flush=True)
     return {"target_de": target, "size": list(size), "scenes": results}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", help="write the results here")
+    ap.add_argument("--target-de", type=float, default=1.0)
+    ap.add_argument("--size", default="320x240", help="view size WxH (default %(default)s)")
+    args = ap.parse_args(argv)
+    size = tuple(int(v) for v in args.size.lower().split("x"))
+    results = run(size, args.target_de)
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(results, indent=1, default=float) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
