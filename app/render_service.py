@@ -73,7 +73,9 @@ class RenderService:
         reqs = [RenderRequest(settings, s, serial, probe) for s in scales]
         with self._cv:
             self._latest = serial
-            self._pending = reqs  # anything older is stale: drop it unstarted
+            # older renders are stale: drop them unstarted; queued jobs (probe, export, loading)
+            # still run, in order, ahead of the new renders: their callers are waiting for them
+            self._pending = [item for item in self._pending if callable(item)] + reqs
             self._cv.notify()
         if self.synchronous:
             self._drain()

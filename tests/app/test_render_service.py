@@ -93,3 +93,26 @@ def _call_error(svc):
     except RuntimeError as exc:
         return exc
     return None
+
+
+def test_a_new_render_keeps_jobs_queued_before_it(settings):
+    """A submit drops stale renders but never a queued job: its caller waits for it."""
+    gate = threading.Event()
+    results = []
+    svc = RenderService(lambda s: gate.wait(30) and Pipeline.from_settings(s),
+                        lambda r, f: results.append(r.serial), lambda r, e: None)
+    try:
+        svc.submit(settings)
+        answers = []
+        waiter = threading.Thread(target=lambda: answers.append(svc.call(lambda pipe: "ran")))
+        waiter.start()
+        while not any(callable(item) for item in svc._pending):
+            threading.Event().wait(0.01)
+        last = svc.submit(settings.with_(illuminant="A"))
+        gate.set()
+        waiter.join(30)
+        svc.call(lambda pipe: None)
+    finally:
+        svc.close()
+    assert answers == ["ran"]
+    assert results[-1] == last
