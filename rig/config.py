@@ -20,6 +20,10 @@ Example (every key optional except the ports of the devices you use)::
     positions = 16
     band_slots = []                  # slot of band k (default k + 1)
 
+    [spectroradiometer]              # PR-655/670 instead of turret + camera
+    port = "/dev/ttyUSB3"            # (measure --instrument spectroradiometer)
+    model = "PR-655"
+
     [camera]
     backend = "dcam"                 # "dcam" (pylablib), "micromanager", "sim"
     roi = [622, 462, 100, 100]       # sample region (x, y, w, h), unbinned pixels
@@ -42,6 +46,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from rig.drivers.photoresearch_pr655 import N_SAMPLES
 from rig.errors import RigError
 from rig.kinematics import AXES, RigGeometry
 from rig.plan import HDRPolicy
@@ -68,6 +73,8 @@ class RigConfig:
     filter_positions: int = 16
     band_slots: tuple[int, ...] = ()
     camera_backend: str = "sim"
+    spectro_port: str | None = None
+    spectro_model: str = "PR-655"
     roi: tuple[int, int, int, int] | None = None
     full_scale: float = 4095.0
     gain_e_per_dn: float = 4.5
@@ -93,6 +100,7 @@ class RigConfig:
                         for k, v in self.stages.items()},
              "filters": {"port": self.filter_port, "positions": self.filter_positions,
                          "band_slots": list(self.band_slots)},
+             "spectroradiometer": {"port": self.spectro_port, "model": self.spectro_model},
              "camera": {"backend": self.camera_backend, "full_scale": self.full_scale,
                         "gain_e_per_dn": self.gain_e_per_dn, "read_noise_dn": self.read_noise_dn,
                         "roi": None if self.roi is None else list(self.roi)},
@@ -141,12 +149,21 @@ def config_from_dict(data: dict) -> RigConfig:
                            f"numbers, got {ppd}")
         stages[ctrl] = StageConfig(s.get("port"), ppd)
     filters, camera = _section(data, "filters"), _section(data, "camera")
+    spectro = _section(data, "spectroradiometer")
+    unknown = set(spectro) - {"port", "model"}
+    if unknown:
+        raise RigError(f"rig config [spectroradiometer]: unknown keys {sorted(unknown)}; "
+                       "known ['model', 'port']")
+    if str(spectro.get("model", "PR-655")) not in N_SAMPLES:
+        raise RigError(f"rig config [spectroradiometer]: model must be one of "
+                       f"{sorted(N_SAMPLES)}, got {spectro.get('model')!r}")
     roi = camera.get("roi")
     return RigConfig(
         name=str(data.get("name", "rig")), geometry=geometry, stages=stages,
         filter_port=filters.get("port"), filter_positions=int(filters.get("positions", 16)),
         band_slots=tuple(int(v) for v in filters.get("band_slots", ())),
         camera_backend=str(camera.get("backend", "sim")),
+        spectro_port=spectro.get("port"), spectro_model=str(spectro.get("model", "PR-655")),
         roi=None if roi is None else tuple(int(v) for v in roi),
         full_scale=float(camera.get("full_scale", 4095)),
         gain_e_per_dn=float(camera.get("gain_e_per_dn", 4.5)),
@@ -180,28 +197,46 @@ class HardwareDevices:
     sample_stage: object
     filters: object
     camera: object
+    spectro: object = None
 
     def close(self) -> None:
-        for d in (self.light_stage, self.sample_stage, self.filters):
-            d.t.close()
-        self.camera.close()
+        for d in (self.light_stage, self.sample_stage, self.filters, self.spectro):
+            if d is not None:
+                d.t.close()
+        if self.camera is not None:
+            self.camera.close()
 
 
-def open_devices(config: RigConfig) -> HardwareDevices:
-    """Open every device of ``config`` (ports, pulses per degree, filter count, camera)."""
+def open_devices(config: RigConfig, instrument: str = "camera") -> HardwareDevices:
+    """Open the devices of ``config`` that ``instrument`` measures with.
+
+    ``"camera"``: both stages, the filter turret and the camera; ``"spectroradiometer"``:
+    both stages and the PR-655/670 (no turret, no camera). Ports, pulses per degree and the
+    filter count come from the configuration.
+    """
     from rig.drivers import camera as cameras
-    from rig.drivers import sigmakoki_shot702, thorlabs_fw102c
+    from rig.drivers import photoresearch_pr655, sigmakoki_shot702, thorlabs_fw102c
 
+    if instrument not in ("camera", "spectroradiometer"):
+        raise RigError(f"unknown instrument {instrument!r}; known ['camera', 'spectroradiometer']")
+    spectro = instrument == "spectroradiometer"
     missing = [k for k, v in config.stages.items() if not v.port]
-    if missing or not config.filter_port:
-        missing += [] if config.filter_port else ["filters"]
+    if spectro and not config.spectro_port:
+        missing.append("spectroradiometer")
+    if not spectro and not config.filter_port:
+        missing.append("filters")
+    if missing:
         raise RigError(f"rig config: ports missing for {missing}")
     backends = {"dcam": cameras.DcamCamera, "micromanager": cameras.MicroManagerCamera}
-    if config.camera_backend not in backends:
+    if not spectro and config.camera_backend not in backends:
         raise RigError(f"rig config [camera]: backend {config.camera_backend!r} is not a real "
                        f"camera; known {sorted(backends)} (use --simulate for the simulator)")
     stages = {k: sigmakoki_shot702.connect(v.port, v.pulses_per_degree)
               for k, v in config.stages.items()}
+    if spectro:
+        return HardwareDevices(stages["light"], stages["sample"], None, None,
+                               photoresearch_pr655.connect(config.spectro_port,
+                                                           config.spectro_model))
     return HardwareDevices(stages["light"], stages["sample"],
                            thorlabs_fw102c.connect(config.filter_port, config.filter_positions),
                            backends[config.camera_backend]())

@@ -176,9 +176,9 @@ def run(args) -> int:
         return 0
     if not args.out:
         raise ValueError("--out is required (unless --dry-run)")
-    if args.instrument == "spectroradiometer" and not args.simulate:
-        raise ValueError("--instrument spectroradiometer needs --simulate: the rig config "
-                         "(rig.toml) has no spectroradiometer port yet")
+    if args.instrument == "spectroradiometer" and not args.simulate and not config.spectro_port:
+        raise ValueError("--instrument spectroradiometer on hardware needs [spectroradiometer] "
+                         "port = ... in the rig config (--config rig.toml)")
     run_dir = Path(args.run_dir or f"{args.out}.run")
     if (run_dir / "journal.sqlite").exists() and args.simulate:
         raise ValueError(f"{run_dir} already holds a run: use --resume {run_dir}, or another "
@@ -206,7 +206,7 @@ def _run_hardware(plan, run_dir, config, args):
     from rig.config import open_devices
     from rig.runner import Runner
 
-    devices = open_devices(config)
+    devices = open_devices(config, args.instrument)
 
     def select_target(name: str) -> None:
         input(f"\nput the {'white reference' if name == 'white' else 'sample'} on the table, "

@@ -60,3 +60,23 @@ def test_open_devices_needs_ports_and_a_real_camera():
 
     with pytest.raises(RigError, match="ports missing"):
         open_devices(RigConfig())
+
+
+def test_spectroradiometer_section_round_trips_and_checks_the_model(tmp_path):
+    c = config_from_dict({"spectroradiometer": {"port": "/dev/ttyUSB3", "model": "PR-670"}})
+    assert (c.spectro_port, c.spectro_model) == ("/dev/ttyUSB3", "PR-670")
+    assert config_from_dict(c.to_dict()) == c
+    with pytest.raises(RigError, match="model must be one of"):
+        config_from_dict({"spectroradiometer": {"model": "PR-999"}})
+    with pytest.raises(RigError, match=r"unknown keys \['baud'\]"):
+        config_from_dict({"spectroradiometer": {"baud": 9600}})
+
+
+def test_open_devices_for_the_spectroradiometer_needs_its_port():
+    from rig.config import open_devices
+
+    stages = {"stages": {"light": {"port": "/dev/null-a"}, "sample": {"port": "/dev/null-b"}}}
+    with pytest.raises(RigError, match=r"ports missing for \['spectroradiometer'\]"):
+        open_devices(config_from_dict(stages), "spectroradiometer")
+    with pytest.raises(RigError, match="unknown instrument"):
+        open_devices(config_from_dict(stages), "bolometer")

@@ -6,6 +6,7 @@ import spectral
 from app.cli import main
 from rig.journal import Journal
 from rig.plan import make_grid
+from rig.sim.rig import SimRig
 from rig.spectro_acquire import run_simulated_spectro, spectro_plan
 from rig.spectro_reduce import read_spectral_samples
 
@@ -56,7 +57,43 @@ def test_hardware_spectroradiometer_run_is_refused_with_the_reason(tmp_path, cap
     args = ["measure", "--config", str(cfg), "--instrument", "spectroradiometer", "--step",
             "45", "--out", str(tmp_path / "x.h5")]
     assert main(args) == 2
-    assert "needs --simulate" in capsys.readouterr().err
+    assert "[spectroradiometer] port" in capsys.readouterr().err
+
+
+def test_hardware_path_measures_through_the_configured_ports(tmp_path, monkeypatch):
+    """`measure --config rig.toml --instrument spectroradiometer`: the hardware code path
+    (open_devices from the config's ports, homing, operator prompts) against the pty
+    simulators, which stand in for the devices on those ports."""
+    import math
+
+    from rig.sim.samples import sample_from_spec, spectralon
+    from rig.sim.timing import SimClock
+    from rig.sim.world import SimWorld
+
+    virtual, white = sample_from_spec("plastic"), spectralon()
+    world = SimWorld(virtual, clock=SimClock(math.inf))
+    with SimRig(virtual, world=world, seed=1) as rig:
+        ports = rig.ports
+        cfg = tmp_path / "rig.toml"
+        cfg.write_text(f'''[stages.light]\nport = "{ports['light']}"\n[stages.sample]
+port = "{ports['sample']}"\n[spectroradiometer]\nport = "{ports['spectro']}"\n''')
+        prompts = []
+
+        def operator(prompt):  # the operator puts the asked-for target on the table
+            prompts.append(prompt)
+            world.sample = white if "white reference" in prompt else virtual
+            return ""
+
+        monkeypatch.setattr("builtins.input", operator)
+        out = tmp_path / "hw.h5"
+        args = ["measure", "--config", str(cfg), "--instrument", "spectroradiometer",
+                "--step", "45", "--symmetry", "isotropic", "--white-every", "3", "--out", str(out)]
+        assert main(args) == 0
+    m = spectral.MeasuredBRDF.load(out)
+    assert m.provenance["instrument"] == "spectroradiometer" and m.isotropic
+    assert any("white reference" in p for p in prompts) and math.isfinite(float(m.signals.max()))
+    s = read_spectral_samples(out)
+    assert np.all(s.brdf > 0)
 
 
 def test_scene_driven_dry_run_reports_the_saving(tmp_path, capsys):
