@@ -65,6 +65,10 @@ class BufferPool:
     the frame arithmetic; re-rendering (orbiting, the benchmark) reuses the arrays of an
     earlier G-buffer once its last user has dropped it. ``keep`` earlier G-buffers are
     remembered (2: a caller may hold the latest one while asking for the next).
+
+    The hit mask is never reused: later stages keep it to know which pixels an image
+    covers (spectral.pixel_buffers), so a recycled G-buffer gets a new one (cheap: one
+    byte per pixel, written whole) and the old mask is only read, to clear its hits.
     """
 
     def __init__(self, keep: int = 2):
@@ -74,17 +78,20 @@ class BufferPool:
 
     @staticmethod
     def _free(arrays: dict) -> bool:
-        # references: the dict, the loop variable, getrefcount's argument; any view or
-        # GBuffer still alive adds one.
-        return all(sys.getrefcount(a) <= 3 for a in arrays.values())
+        # references: the dict and getrefcount's argument; any view or GBuffer still
+        # alive adds one.
+        return all(sys.getrefcount(arrays[k]) <= 2 for k in arrays if k != "hit")
 
-    def take(self, H: int, W: int, L: int) -> tuple[dict, bool]:
-        """Arrays for an (H, W) G-buffer with L lights, and whether they are recycled."""
+    def take(self, H: int, W: int, L: int) -> tuple[dict, np.ndarray | None]:
+        """Arrays for an (H, W) G-buffer with L lights, and the previous hit mask of
+        recycled ones (None for fresh arrays)."""
         with self._lock:
             for k, spare in enumerate(self._spares):
                 if spare["theta_i"].shape == (L, H, W) and self._free(spare):
-                    return self._spares.pop(k), True
-        return empty_gbuffer(H, W, L), False
+                    arrays = self._spares.pop(k)
+                    previous, arrays["hit"] = arrays["hit"], np.empty((H, W), bool)
+                    return arrays, previous
+        return empty_gbuffer(H, W, L), None
 
     def give(self, arrays: dict) -> None:
         """Remember the arrays of a G-buffer just handed out, for when it is dropped."""
@@ -108,10 +115,12 @@ class BlockCaster:
             self._offsets = tuple(a.astype(np.float32) for a in camera._screen_offsets())
         self.H, self.W = camera.height, camera.width
         if pool is None:
-            self.out, self.recycled = empty_gbuffer(self.H, self.W, len(self.lights)), False
+            self.out, previous = empty_gbuffer(self.H, self.W, len(self.lights)), None
         else:
-            self.out, self.recycled = pool.take(self.H, self.W, len(self.lights))
+            self.out, previous = pool.take(self.H, self.W, len(self.lights))
+        self.recycled = previous is not None
         n = self.H * self.W
+        self._previous_hit = None if previous is None else previous.reshape(n)
         # Flat views: (H, W, ...) -> (n, ...) and per-light (L, H, W) -> (L, n).
         self.flat = {k: (v.reshape(len(v), n) if k in PER_LIGHT else v.reshape(n, *v.shape[2:]))
                      for k, v in self.out.items()}
@@ -180,13 +189,14 @@ class BlockCaster:
         t1 = time.perf_counter()
         if pix is None:
             pix = np.arange(base, base + n_cast)
-        if self.compiled and self.recycled:  # zero what the previous frame hit, before
-            prim = res["primID"] if n_cast else np.zeros(0, np.int32)  # hit is rewritten
-            kernels.clear_hits(base, base + (r1 - r0) * self.W, pix, prim, self._kernel_out)
+        self._write_misses(sl)  # the cast pixels are rewritten below
+        if self.compiled and self.recycled:  # zero what the previous frame hit and this misses
+            prim = res["primID"] if n_cast else np.zeros(0, np.int32)
+            kernels.clear_hits(base, base + (r1 - r0) * self.W, pix, prim, self._previous_hit,
+                               self._kernel_out)
         elif self.recycled:  # warm pages: zeroing the block is a cheap memset
             for key in _LAZY_ZERO:
                 (f[key][:, sl] if key in PER_LIGHT else f[key][sl]).fill(0)
-        self._write_misses(sl)  # then the cast pixels are rewritten
         jobs = []
         if n_cast and self.compiled:
             jobs = self._frames_compiled(pix, res)

@@ -240,19 +240,20 @@ def _screen_boxes(corners, eye, right, up, forward, ortho, half_w, half_h, w, h,
     return n
 
 
-def _clear_hits(lo, hi, pix, prim, out):
+def _clear_hits(lo, hi, pix, prim, previous, out):
     """Zero the hit-only outputs (see _fill_block) of the pixels [lo, hi) of a recycled
-    G-buffer that its previous frame hit (``hit`` still says so) and this one misses.
+    G-buffer that its previous frame hit (``previous``) and this one misses.
 
-    ``pix``/``prim``: the cast pixels and their Embree triangles; the new hits among them
-    are skipped, as :func:`_fill_block` rewrites every such output there.
+    ``pix``/``prim``: the cast pixels and their Embree triangles; ``hit`` (all False on
+    [lo, hi) when called) gets this frame's hits, and :func:`_fill_block` rewrites every
+    hit-only output there.
     """
     hit, _, _, _, pos, ng_o, n_o, t_o, b_o, uv_o, th_o, ph_o, th_i, ph_i, lscale, vis = out
     for j in range(pix.shape[0]):
         if prim[j] >= 0:
-            hit[pix[j]] = False
+            hit[pix[j]] = True
     for i in range(lo, hi):
-        if not hit[i]:
+        if hit[i] or not previous[i]:
             continue
         for q in range(3):
             pos[i, q] = ng_o[i, q] = n_o[i, q] = t_o[i, q] = b_o[i, q] = 0.0

@@ -233,6 +233,21 @@ def _all_inside(theta_i, phi_i, theta_o, phi_o, ti_max, to_max):
     return True
 
 
+def _scatter_rows(c, w, rows, out, add):
+    """out[rows[j]] = c[j] w[j] (``+=`` when add) in float32, as
+    ``np.multiply(c, w[:, None], dtype=np.float32)`` assigned or added by fancy indexing
+    (which would write a (P, N) temporary and then gather-scatter it)."""
+    nb = c.shape[1]
+    for j in range(rows.shape[0]):
+        r, s = rows[j], w[j]
+        if add:
+            for k in range(nb):
+                out[r, k] += np.float32(c[j, k]) * s
+        else:
+            for k in range(nb):
+                out[r, k] = np.float32(c[j, k]) * s
+
+
 if numba is not None:
     _inline = numba.njit(nogil=True, cache=True, inline="always")
     _locate_block, _unit_nonuniform = _inline(_locate_block), _inline(_unit_nonuniform)
@@ -241,8 +256,9 @@ if numba is not None:
     lut_rows = numba.njit(nogil=True, cache=True)(_lut_rows)
     fold_dphi_into = numba.njit(nogil=True, cache=True)(_fold_dphi)
     all_inside = numba.njit(nogil=True, cache=True)(_all_inside)
+    scatter_rows = numba.njit(nogil=True, cache=True)(_scatter_rows)
 else:  # pragma: no cover
-    grid_rows = lut_rows = fold_dphi_into = all_inside = None
+    grid_rows = lut_rows = fold_dphi_into = all_inside = scatter_rows = None
 
 
 def _pool() -> ThreadPoolExecutor:

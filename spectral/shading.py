@@ -14,6 +14,7 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
+from spectral import kernels
 from spectral.errors import SpectralError
 from spectral.materials import GreyMaterial, band_matrix
 
@@ -160,13 +161,19 @@ def _scatter(out, c, w, p, lit_l, light_groups) -> None:
     written = set()
     for l in lights:
         sel = slice(None) if lights.size == 1 else np.flatnonzero(lit_l == l)
-        contrib = np.multiply(c[sel], w[sel, None], dtype=np.float32)
         group = light_groups[l]
-        if group in written:
+        add = group in written
+        written.add(group)
+        if kernels.AVAILABLE:
+            w_l = np.ascontiguousarray(w[sel], dtype=np.float32)
+            kernels.scatter_rows(np.ascontiguousarray(c[sel]), w_l, np.ascontiguousarray(p[sel]),
+                                 out[group], add)
+            continue
+        contrib = np.multiply(c[sel], w[sel, None], dtype=np.float32)
+        if add:
             out[group][p[sel]] += contrib
         else:
             out[group][p[sel]] = contrib
-            written.add(group)
 
 
 def _guess_bands(materials, default) -> int:

@@ -243,3 +243,23 @@ def test_buffers_are_recycled_only_when_nobody_holds_them():
     assert x.stats["recycled_buffers"]  # `again`'s arrays; `held`'s are still in use
     assert not cad.raycast(tracer, near, lights).stats["recycled_buffers"]
     assert keep_view.shape == (40, 60)
+
+
+def test_a_held_hit_mask_does_not_block_recycling_and_is_never_overwritten():
+    # Later stages keep the hit mask of the frame they drew (pixel buffers); the G-buffer's
+    # other arrays are recycled, with a new mask, and the kept one still says what it said.
+    mesh, lights = box_on_plane(), [cad.DirectionalLight((1, 0.3, -1))]
+    wide = cad.standard_view(mesh.bounds, "iso", 60, 40)
+    near = cad.Camera(eye=(30, -30, 30), target=(0, 0, 0), fov_deg=20, width=60, height=40)
+    tracer = cad.Tracer(mesh)
+    first = cad.raycast(tracer, near, lights)
+    kept = first.hit
+    kept_copy = kept.copy()
+    del first
+    again = cad.raycast(tracer, wide, lights)
+    assert again.stats["recycled_buffers"] and again.hit is not kept
+    np.testing.assert_array_equal(kept, kept_copy)
+    reference = cad.raycast(mesh, wide, lights)  # fresh arrays
+    for name, value in reference.__dict__.items():
+        if isinstance(value, np.ndarray):
+            np.testing.assert_array_equal(getattr(again, name), value, err_msg=name)

@@ -7,6 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from spectral import shading
 from spectral.analytic import Lambertian
 from spectral.errors import SpectralError
 from spectral.materials import AnalyticMaterial, GreyMaterial, PhongMaterial
@@ -165,3 +166,22 @@ def test_white_plane_through_the_default_camera(theta):
     M = relight_matrix(G, spectral.illuminant("A", bands.wavelengths), bands.wavelengths)
     Y = relight(out, {"A": M})[..., 1]
     np.testing.assert_allclose(Y, 100 * np.cos(np.deg2rad(theta)), rtol=WIENER_WHITE_RTOL)
+
+
+@pytest.mark.skipif(not shading.kernels.AVAILABLE, reason="numba not installed")
+def test_compiled_scatter_matches_the_numpy_path_bit_for_bit(monkeypatch):
+    # three lights in two groups, two parts (one float64 material), random shadows and scales
+    rng = np.random.default_rng(7)
+    g = gbuffer([10.0, 40.0, 70.0], H=9, W=11, L=3)
+    g["part_id"][:, 5:] = 1
+    g["visibility"][:] = rng.random(g["visibility"].shape) > 0.3
+    g["light_scale"][:] = rng.uniform(0.1, 3.0, g["light_scale"].shape)
+    mats = {0: PhongMaterial(np.linspace(0.2, 1.0, 5), np.full(5, 0.3), 8),
+            1: AnalyticMaterial(Lambertian(0.7), SimpleNamespace(H=np.eye(M)[:5],
+                                                                 wavelengths=WAVELENGTHS))}
+    fast = shade(**g, materials=mats, light_groups=("A", "B", "A"))
+    monkeypatch.setattr(shading.kernels, "AVAILABLE", False)
+    ref = shade(**g, materials=mats, light_groups=("A", "B", "A"))
+    for group in ("A", "B"):
+        assert fast[group].dtype == ref[group].dtype == np.float32
+        np.testing.assert_array_equal(fast[group], ref[group])
