@@ -19,12 +19,17 @@ def demo_pipe(demo_path):
     return Pipeline.from_file(demo_path, size=SIZE, material="red-satin")
 
 
+@pytest.fixture(scope="module")
+def d65_choice(demo_pipe):
+    return quality.choose(demo_pipe, 1.0, probe_width=PROBE)
+
+
 def _rank(knob: str, value) -> int:
     return quality.KNOBS[knob].index(value)
 
 
-def test_choice_is_a_candidate_and_meets_the_target(demo_pipe):
-    choice = quality.choose(demo_pipe, 1.0, probe_width=PROBE)
+def test_choice_is_a_candidate_and_meets_the_target(d65_choice):
+    choice = d65_choice
     assert set(choice.changes) == set(quality.KNOBS)
     for knob, value in choice.changes.items():
         assert value in quality.KNOBS[knob]
@@ -58,8 +63,8 @@ def fl11_pipe(demo_path):
     return Pipeline.from_file(demo_path, size=SIZE, material="red-satin", illuminant="FL11")
 
 
-def test_the_wavelength_step_is_a_knob_it_applies(demo_pipe, fl11_pipe):
-    smooth = quality.choose(demo_pipe, 1.0, probe_width=PROBE)
+def test_the_wavelength_step_is_a_knob_it_applies(d65_choice, fl11_pipe):
+    smooth = d65_choice
     spiky = quality.choose(fl11_pipe, 1.0, probe_width=PROBE)
     assert spiky.changes["wavelength_step"] <= quality.DEFAULT_STEP_NM
     assert smooth.changes["wavelength_step"] > spiky.changes["wavelength_step"]
@@ -77,8 +82,8 @@ def test_the_wavelength_step_is_a_knob_it_applies(demo_pipe, fl11_pipe):
     assert Pipeline(fl11_pipe.scene, applied).wavelengths.size == round(400 / spiky.step_nm) + 1
 
 
-def test_apply_takes_every_key_of_changes(demo_pipe):
-    choice = quality.choose(demo_pipe, 1.0, probe_width=PROBE)
+def test_apply_takes_every_key_of_changes(demo_pipe, d65_choice):
+    choice = d65_choice
     applied = choice.apply(demo_pipe.settings)
     assert {k: getattr(applied, k) for k in choice.changes} == choice.changes
 
