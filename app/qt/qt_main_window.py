@@ -130,6 +130,7 @@ class QtMainWindow(QMainWindow):
         s.exported.connect(lambda kind, paths: self.status.show_busy(
             "exported " + ", ".join(str(p) for p in paths)))
         self.viewport.clicked.connect(self._probe_click)
+        self._docks[4].visibilityChanged.connect(lambda shown: shown and self._diagram_timer.start())
         self.viewport.light_moved.connect(self._light_moved)
 
     # ------------------------------------------------------------------ slots
@@ -145,7 +146,9 @@ class QtMainWindow(QMainWindow):
                 self.output_window.show_frame(frame, stages.display_profile(request.settings.display))
 
     def _update_diagram(self) -> None:
-        if self._diagram_frame is not None:
+        # a tabified dock behind another tab stays "visible" (moved off-screen): without this
+        # check every full frame redrew the hidden diagram on the GUI thread (0.5 s the first time)
+        if self._diagram_frame is not None and not self._docks[4].visibleRegion().isEmpty():
             self.display_panel.show_frame(self._diagram_frame)
 
     def _probe_click(self, x: int, y: int) -> None:
@@ -166,16 +169,21 @@ class QtMainWindow(QMainWindow):
         return self.session.open_file(path)
 
     def open_dialog(self) -> None:
-        path, _ = QFileDialog.getOpenFileName(self, "Open CAD file", "", OPEN_FILTER)
+        path = self._choose_file("open", "Open CAD file", "", OPEN_FILTER)
         if path:
             self.open_file(path)
+
+    def _choose_file(self, mode: str, caption: str, name: str, filt: str) -> str:
+        """The file chooser (``mode`` "open" or "save"); "" when cancelled. Tests replace it."""
+        ask = QFileDialog.getOpenFileName if mode == "open" else QFileDialog.getSaveFileName
+        return ask(self, caption, name, filt)[0]
 
     def export(self, kind: str, path) -> None:
         self.session.export(kind, path)
 
     def export_dialog(self, kind: str) -> None:
         label, filt, suffix, _ = exports.EXPORTERS[kind]
-        path, _ = QFileDialog.getSaveFileName(self, label.rstrip("…"), "view" + suffix, filt)
+        path = self._choose_file("save", label.rstrip("…"), "view" + suffix, filt)
         if path:
             self.export(kind, path)
 
@@ -208,11 +216,13 @@ class QtMainWindow(QMainWindow):
             self.recent_menu.addAction(path, lambda p=path: self.open_file(p))
 
     def _confirm_script(self, path: str) -> bool:
-        answer = QMessageBox.question(
-            self, "Run a cadquery script?",
-            f"{Path(path).name} is a Python script: opening it runs its code with your rights.\n"
-            "Open it only if you trust where it comes from. Run it?")
-        return answer == QMessageBox.Yes
+        return self._ask("Run a cadquery script?",
+                         f"{Path(path).name} is a Python script: opening it runs its code with your "
+                         "rights.\nOpen it only if you trust where it comes from. Run it?")
+
+    def _ask(self, title: str, text: str) -> bool:
+        """A modal yes/no question; tests replace it."""
+        return QMessageBox.question(self, title, text) == QMessageBox.Yes
 
     # ------------------------------------------------------------------ drag and drop
     def dragEnterEvent(self, event):

@@ -73,5 +73,7 @@ class QtOutputWindow(QWidget):
         screens = QGuiApplication.screens()
         screen = screens[min(self.screen_choice.currentIndex(), len(screens) - 1)]
         self.setScreen(screen)
-        self.move(screen.geometry().topLeft())
+        # the screen's whole geometry first: a bare X server (a projector PC without a window
+        # manager, Xvfb) ignores the full-screen request and would leave the window as it was
+        self.setGeometry(screen.geometry())
         self.showFullScreen()
