@@ -248,6 +248,38 @@ def _scatter_rows(c, w, rows, out, add):
                 out[r, k] = np.float32(c[j, k]) * s
 
 
+def _part_pixels(pid, hit, part, out):
+    """``np.flatnonzero(hit & (pid == part))`` into ``out``; returns the count."""
+    n = 0
+    for i in range(pid.shape[0]):
+        if hit[i] and pid[i] == part:
+            out[n] = i
+            n += 1
+    return n
+
+
+def _count_lit(pix, vis):
+    """How many (light, pixel) pairs of ``pix`` have vis > 0 (vis (L, n_pixels))."""
+    n = 0
+    for l in range(vis.shape[0]):
+        for i in pix:
+            n += vis[l, i] > 0
+    return n
+
+
+def _gather_lit(pix, vis, s, ti, pi, to, po, lit_l, p, ti_o, pi_o, to_o, po_o, w):
+    """The lit samples of :func:`spectral.shading._lit_samples`: for each light l, each
+    pixel i of ``pix`` with vis[l, i] > 0, in that order (``np.nonzero``'s)."""
+    n = 0
+    for l in range(vis.shape[0]):
+        for i in pix:
+            if vis[l, i] > 0:
+                lit_l[n], p[n] = l, i
+                ti_o[n], pi_o[n], to_o[n], po_o[n] = ti[l, i], pi[l, i], to[i], po[i]
+                w[n] = s[l, i] * vis[l, i]
+                n += 1
+
+
 if numba is not None:
     _inline = numba.njit(nogil=True, cache=True, inline="always")
     _locate_block, _unit_nonuniform = _inline(_locate_block), _inline(_unit_nonuniform)
@@ -257,8 +289,12 @@ if numba is not None:
     fold_dphi_into = numba.njit(nogil=True, cache=True)(_fold_dphi)
     all_inside = numba.njit(nogil=True, cache=True)(_all_inside)
     scatter_rows = numba.njit(nogil=True, cache=True)(_scatter_rows)
+    part_pixels = numba.njit(nogil=True, cache=True)(_part_pixels)
+    count_lit = numba.njit(nogil=True, cache=True)(_count_lit)
+    gather_lit = numba.njit(nogil=True, cache=True)(_gather_lit)
 else:  # pragma: no cover
     grid_rows = lut_rows = fold_dphi_into = all_inside = scatter_rows = None
+    part_pixels = count_lit = gather_lit = None
 
 
 def _pool() -> ThreadPoolExecutor:

@@ -114,26 +114,47 @@ def shade(
     n_bands = None
     parts = _part_ids(pid[hit_flat]) if L else []
     for part in parts:
-        pix = np.flatnonzero(hit_flat & (pid == part))
-        lit_l, lit_k = np.nonzero(flat["vis"][:, pix] > 0)
+        lit_l, p, ti, pi, to_p, po_p, w = _lit_samples(int(part), pid, hit_flat, flat, to, po)
         if lit_l.size == 0:
             continue
         material = _material_for(materials, int(part), default)
         if material is None:
             default = material = _default_grey(materials)
-        p = pix[lit_k]
-        c = np.asarray(material.evaluate(flat["ti"][lit_l, p], flat["pi"][lit_l, p], to[p], po[p]))
+        c = np.asarray(material.evaluate(ti, pi, to_p, po_p))
         if on_evaluate is not None:
             on_evaluate(int(part), material, p.size)
         n_bands = _check_bands(c, p.size, n_bands, part)
         if not out:
             out = {g: np.zeros((pid.size, n_bands), np.float32) for g in groups}
-        w = (flat["s"][lit_l, p] * flat["vis"][lit_l, p]).astype(np.float32)
         _scatter(out, c, w, p, lit_l, light_groups)
     if not out:
         n = _guess_bands(materials, default)
         out = {g: np.zeros((pid.size, n), np.float32) for g in groups}
     return {g: a.reshape(shape + (a.shape[1],)) for g, a in out.items()}
+
+
+def _lit_samples(part: int, pid, hit, flat: dict, to, po) -> tuple:
+    """The (light, pixel) samples of ``part`` that the light reaches (visibility > 0),
+    light-major then pixel order, and their angles and weights s·V (float32).
+
+    Returns lit_l, p (int64), θi, φi, θo, φo (the G-buffer's dtypes) and w, each (S,).
+    The compiled path makes the same arrays in two passes instead of ~10 gathers.
+    """
+    if not kernels.AVAILABLE:
+        pix = np.flatnonzero(hit & (pid == part))
+        lit_l, lit_k = np.nonzero(flat["vis"][:, pix] > 0)
+        p = pix[lit_k]
+        w = (flat["s"][lit_l, p] * flat["vis"][lit_l, p]).astype(np.float32)
+        return lit_l, p, flat["ti"][lit_l, p], flat["pi"][lit_l, p], to[p], po[p], w
+    pix = np.empty(pid.size, np.int64)
+    pix = pix[:kernels.part_pixels(pid, hit, part, pix)]
+    n = kernels.count_lit(pix, flat["vis"])
+    lit_l, p = np.empty(n, np.int64), np.empty(n, np.int64)
+    angles = tuple(np.empty(n, a.dtype) for a in (flat["ti"], flat["pi"], to, po))
+    w = np.empty(n, np.float32)
+    kernels.gather_lit(pix, flat["vis"], flat["s"], flat["ti"], flat["pi"], to, po, lit_l, p,
+                       *angles, w)
+    return (lit_l, p, *angles, w)
 
 
 def _part_ids(ids: np.ndarray) -> np.ndarray:
