@@ -221,12 +221,13 @@ def spectral_info(pipe, settings) -> dict:
     import spectral
     from app import stages
 
-    wl = spectral.WAVELENGTHS
+    wl = stages.wavelength_grid(settings.wavelength_step)  # the grid the render uses
     material = stages.material(settings.material)
     G = stages.estimation_matrix(material, settings.estimator, settings.prior, settings.noise, wl)
+    H = stages.band_matrix(material, wl)
     spd = spectral.illuminant(settings.illuminant, wl)
     training = settings.prior if settings.prior in spectral.PRIORS and ":" not in settings.prior else "ohta"
-    error = spectral.training_error(G, material.H, training, spd, wl)
+    error = spectral.training_error(G, H, training, spd, wl)
     return {"wavelengths": wl, "spd": spd, "illuminant": settings.illuminant, "G": G,
-            "H": material.H, "centers_nm": material.band_centers_nm, "training_set": training,
+            "H": H, "centers_nm": material.band_centers_nm, "training_set": training,
             "training_error": error, "prior": settings.prior, "estimator": settings.estimator}

@@ -1,0 +1,21 @@
+"""What the spectral panel plots follows the render's wavelength grid."""
+
+import numpy as np
+import pytest
+
+from app.settings import RenderSettings
+
+
+@pytest.mark.parametrize("step", [5.0, 10.0, 20.0])
+def test_spectral_info_is_on_the_render_grid(step):
+    from app import stages
+    from app.qt.qt_session import spectral_info
+
+    info = spectral_info(None, RenderSettings(material="red-satin", wavelength_step=step))
+    wl = info["wavelengths"]
+    m = wl.size
+    assert m == int(round(400 / step)) + 1 and np.isclose(wl[1] - wl[0], step)
+    assert info["spd"].shape == (m,) and info["G"].shape[0] == m and info["H"].shape[1] == m
+    native = stages.material("red-satin").H
+    np.testing.assert_allclose(info["H"].sum(axis=1), native.sum(axis=1), rtol=1e-9)
+    assert 0 < info["training_error"]["mean_dE00"] < 1.0
