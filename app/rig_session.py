@@ -52,16 +52,22 @@ def build_plan(model: PlanModel, config: RigConfig, n_bands: int) -> tuple[Plan,
         raise RigError(str(exc)) from exc
     hdr = dataclasses.replace(config.hdr, start_s=model.hdr_start_s, factor=model.hdr_factor,
                               max_frames=model.hdr_max_frames)
+    # an isotropic grid has no azimuth to mirror: the symmetry choice waits for a 4-D grid
+    symmetry = "none" if model.isotropic else model.symmetry
     plan = _build(grid, bands, geometry=config.geometry, reciprocal=model.reciprocal,
-                  hdr=HDRPolicy(**dataclasses.asdict(hdr)), white_every=model.white_every)
+                  hdr=HDRPolicy(**dataclasses.asdict(hdr)), white_every=model.white_every,
+                  symmetry=symmetry)
     plan = order_plan(plan, config.timing)
     return plan, estimate_duration(plan, config.timing)
 
 
 def describe(plan: Plan, duration) -> str:
     """One line for the plan editor: size and estimated duration."""
+    checks = len(getattr(plan, "checks", ()))
+    mirrored = (f" ({plan.symmetry}: {checks} of the poses verify the mirror symmetry)"
+                if getattr(plan, "symmetry", "none") != "none" else "")
     return (f"{plan.n_poses} poses × {len(plan.bands)} bands = {plan.n_samples} samples, "
-            f"{len(plan.steps)} steps; estimated {format_duration(duration.total_s)}")
+            f"{len(plan.steps)} steps; estimated {format_duration(duration.total_s)}{mirrored}")
 
 
 def format_duration(seconds: float) -> str:

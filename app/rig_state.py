@@ -123,6 +123,8 @@ class PlanModel:
     theta_max_deg: float = 80.0
     bands: str = "all"
     isotropic: bool = True
+    #: rig.symmetry.SYMMETRIES key; mirror reductions apply to anisotropic (4-D) grids only
+    symmetry: str = "none"
     reciprocal: bool = True
     hdr_start_s: float = 0.05
     hdr_factor: float = 4.0

@@ -11,6 +11,7 @@ from __future__ import annotations
 from PySide6.QtCore import QSignalBlocker
 from PySide6.QtWidgets import (
     QCheckBox,
+    QComboBox,
     QDoubleSpinBox,
     QFormLayout,
     QLabel,
@@ -36,6 +37,11 @@ _NUMBERS = {
                                                               suffix=" poses")),
 }
 _CHECKS = {"isotropic": "Isotropic sample (3-D grid)", "reciprocal": "Use reciprocity"}
+#: mirror symmetries of anisotropic samples (rig.symmetry.SYMMETRIES), with what they mean
+SYMMETRY_LABELS = {"none": "none (measure every azimuth)",
+                   "mirror_u": "mirror about the u axis",
+                   "mirror_v": "mirror about the v axis",
+                   "orthotropic": "orthotropic (satin, woven, brushed)"}
 
 
 class QtPlanEditor(QWidget):
@@ -47,6 +53,11 @@ class QtPlanEditor(QWidget):
         self.fields = {name: make() for name, (_label, make) in _NUMBERS.items()}
         self.bands = QLineEdit(placeholderText="all, or filters 1,5,9 / 1-8")
         self.checks = {name: QCheckBox(label) for name, label in _CHECKS.items()}
+        self.symmetry = QComboBox()
+        for key, label in SYMMETRY_LABELS.items():
+            self.symmetry.addItem(label, key)
+        self.symmetry.setToolTip("Measure one mirror image of each configuration plus "
+                                 "verification poses; only for anisotropic samples")
         self.estimate_label = QLabel("")
         self.estimate_label.setWordWrap(True)
         form = QFormLayout(self)
@@ -56,6 +67,7 @@ class QtPlanEditor(QWidget):
                 form.addRow("Bands", self.bands)
         for box in self.checks.values():
             form.addRow(box)
+        form.addRow("Mirror symmetry", self.symmetry)
         form.addRow("Estimate", self.estimate_label)
         for name, w in self.fields.items():
             cast = int if isinstance(w, QSpinBox) else float
@@ -63,12 +75,14 @@ class QtPlanEditor(QWidget):
         self.bands.editingFinished.connect(lambda: setattr(model, "bands", self.bands.text()))
         for name, box in self.checks.items():
             box.toggled.connect(lambda on, n=name: setattr(model, n, bool(on)))
+        self.symmetry.currentIndexChanged.connect(
+            lambda i: setattr(model, "symmetry", self.symmetry.itemData(i)))
         model.events.connect(self._sync)
         self._sync()
 
     def _sync(self, *_args) -> None:
         m = self.model
-        widgets = [*self.fields.values(), self.bands, *self.checks.values()]
+        widgets = [*self.fields.values(), self.bands, *self.checks.values(), self.symmetry]
         blockers = [QSignalBlocker(w) for w in widgets]
         for name, w in self.fields.items():
             w.setValue(getattr(m, name))
@@ -76,12 +90,15 @@ class QtPlanEditor(QWidget):
             self.bands.setText(m.bands)
         for name, box in self.checks.items():
             box.setChecked(getattr(m, name))
+        self.symmetry.setCurrentIndex(max(self.symmetry.findData(m.symmetry), 0))
+        self.symmetry.setEnabled(self.fields["step_deg"].isEnabled() and not m.isotropic)
         del blockers
         self.estimate_label.setText(m.estimate)
 
     def set_editable(self, editable: bool) -> None:
         for w in (*self.fields.values(), self.bands, *self.checks.values()):
             w.setEnabled(editable)
+        self.symmetry.setEnabled(editable and not self.model.isotropic)
 
     def disconnect_model(self) -> None:
         self.model.events.disconnect(self._sync)

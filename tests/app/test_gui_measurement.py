@@ -277,3 +277,20 @@ def test_main_window_docks_the_tab(gui_window, tmp_path):
     path = str(tmp_path / "measured.h5")
     tab.material_added.emit(path)
     assert path in w.scene_tree.materials()
+
+
+def test_plan_editor_mirror_symmetry_reaches_the_plan(connected, qtbot):
+    tab = connected
+    editor = tab.plan_editor
+    assert not editor.symmetry.isEnabled()  # isotropic grid: nothing to mirror
+    editor.checks["isotropic"].setChecked(False)
+    assert editor.symmetry.isEnabled()
+    qtbot.waitUntil(lambda: tab.plan is not None and tab.plan.grid.kind != "isotropic3d",
+                    timeout=OP_MS)
+    full_poses = tab.plan.n_poses
+    editor.symmetry.setCurrentIndex(editor.symmetry.findData("orthotropic"))
+    assert tab.state.plan.symmetry == "orthotropic"
+    qtbot.waitUntil(lambda: tab.plan is not None and tab.plan.symmetry == "orthotropic",
+                    timeout=OP_MS)
+    assert tab.plan.n_poses < full_poses
+    assert "orthotropic" in editor.estimate_label.text()

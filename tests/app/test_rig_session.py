@@ -113,3 +113,17 @@ def test_new_run_refuses_a_directory_holding_a_run(tmp_path):
         assert session.runner is None
     finally:
         session.disconnect()
+
+
+def test_build_plan_with_a_mirror_symmetry_measures_fewer_poses_and_verifies():
+    base = dict(step_deg=30.0, theta_max_deg=60.0, bands="1", isotropic=False)
+    full, _ = rig_session.build_plan(PlanModel(**base), RigConfig(), N_BANDS)
+    ortho, duration = rig_session.build_plan(PlanModel(**base, symmetry="orthotropic"),
+                                             RigConfig(), N_BANDS)
+    assert ortho.symmetry == "orthotropic" and len(ortho.checks) > 0
+    assert ortho.n_poses < full.n_poses / 2
+    assert "orthotropic" in rig_session.describe(ortho, duration)
+    # the isotropic grid has no azimuth: the choice is kept for later but not applied
+    iso, _ = rig_session.build_plan(PlanModel(**{**base, "isotropic": True},
+                                              symmetry="orthotropic"), RigConfig(), N_BANDS)
+    assert iso.symmetry == "none"
