@@ -83,6 +83,7 @@ def bench_part(path: Path, width: int, height: int, repeat: int, threads: int | 
         file=str(path.relative_to(path.parents[1])), triangles=mesh.n_triangles,
         deflection_mm=deflection, load_ms=load_ms, tessellate_ms=tess_ms, bvh_build_ms=bvh_ms,
         hit_fraction=stats["n_hits"] / n_rays, n_primary_rays=n_rays,
+        n_primary_cast=stats["n_primary_cast"],  # the others cannot hit (cad.coverage)
         n_shadow_rays=stats["n_shadow_rays"], threads=stats["threads"],
         primary_rays_ms=stats["primary_rays_ms"], frames_angles_ms=stats["frames_angles_ms"],
         shadow_rays_ms=stats["shadow_rays_ms"],
@@ -99,6 +100,7 @@ def bench_part(path: Path, width: int, height: int, repeat: int, threads: int | 
 
 ROWS = [("triangles", "{:,}"), ("deflection_mm", "{:.4f}"), ("load_ms", "{:.0f}"),
         ("tessellate_ms", "{:.0f}"), ("bvh_build_ms", "{:.1f}"), ("hit_fraction", "{:.2f}"),
+        ("n_primary_cast", "{:,}"),
         ("primary_rays_ms", "{:.1f}"), ("primary_mrays_s_thread", "{:.1f}"),
         ("bare_mrays_s", "{:.1f}"), ("n_shadow_rays", "{:,}"), ("shadow_rays_ms", "{:.1f}"),
         ("shadow_mrays_s_thread", "{:.1f}"), ("frames_angles_ms", "{:.1f}"),
