@@ -233,12 +233,13 @@ def _all_inside(theta_i, phi_i, theta_o, phi_o, ti_max, to_max):
     return True
 
 
-def _scatter_rows(c, w, rows, out, add):
-    """out[rows[j]] = c[j] w[j] (``+=`` when add) in float32, as
+def _scatter_rows(start, stop, c, w, rows, out, add):
+    """out[rows[j]] = c[j] w[j] (``+=`` when add) in float32 for j in [start, stop), as
     ``np.multiply(c, w[:, None], dtype=np.float32)`` assigned or added by fancy indexing
-    (which would write a (P, N) temporary and then gather-scatter it)."""
+    (which would write a (P, N) temporary and then gather-scatter it). ``rows`` are
+    distinct, so :func:`run_blocks` may split j over threads."""
     nb = c.shape[1]
-    for j in range(rows.shape[0]):
+    for j in range(start, stop):
         r, s = rows[j], w[j]
         if add:
             for k in range(nb):

@@ -187,8 +187,8 @@ def _scatter(out, c, w, p, lit_l, light_groups) -> None:
         written.add(group)
         if kernels.AVAILABLE:
             w_l = np.ascontiguousarray(w[sel], dtype=np.float32)
-            kernels.scatter_rows(np.ascontiguousarray(c[sel]), w_l, np.ascontiguousarray(p[sel]),
-                                 out[group], add)
+            kernels.run_blocks(kernels.scatter_rows, w_l.size, np.ascontiguousarray(c[sel]), w_l,
+                               np.ascontiguousarray(p[sel]), out[group], add)
             continue
         contrib = np.multiply(c[sel], w[sel, None], dtype=np.float32)
         if add:

@@ -179,6 +179,8 @@ def test_compiled_scatter_matches_the_numpy_path_bit_for_bit(monkeypatch):
     mats = {0: PhongMaterial(np.linspace(0.2, 1.0, 5), np.full(5, 0.3), 8),
             1: AnalyticMaterial(Lambertian(0.7), SimpleNamespace(H=np.eye(M)[:5],
                                                                  wavelengths=WAVELENGTHS))}
+    monkeypatch.setattr(shading.kernels, "MIN_BLOCK", 8)  # scatter split over threads
+    monkeypatch.setattr(shading.kernels.os, "cpu_count", lambda: 4)
     fast = shade(**g, materials=mats, light_groups=("A", "B", "A"))
     monkeypatch.setattr(shading.kernels, "AVAILABLE", False)
     ref = shade(**g, materials=mats, light_groups=("A", "B", "A"))
