@@ -6,12 +6,13 @@ A 10 ms QTimer measures the event loop's latency over the whole sequence, the ch
 own preview draws and the frames' display included: its largest gap must stay under
 100 ms, the very first camera change after opening too.
 
-Known to fail (xfail): the full pass re-tessellates the part at the finer pixel footprint
-(~0.5 s in OCP's BRepMesh, which holds the GIL), and every Python callback the GUI thread
-makes meanwhile (the timer's, VTK's render-window callbacks during a preview draw) waits
-for it: gaps of 200-300 ms, the GUI thread asleep, not on the CPU. The test prints the
-measured gaps; it passes once tessellation leaves the worker's GIL (a process, or meshes
-prepared at load).
+Known to fail (xfail): the first change, with the worker idle, costs one ~50 ms gap
+(0.6 s reported before MSAA went off: 3.3x per draw); a change made while a full pass
+runs costs 100-200 ms for the same ~20 ms preview draw. The GUI thread then sleeps (not
+on the CPU) waiting for the GIL: the draw calls back into Python (pyvistaqt's render-window callbacks, the camera observer) and
+the worker holds the GIL in pure-Python/numpy shading and in C calls that never release it
+(OCP's BRepMesh re-tessellating for the finer full pass: 300-600 ms). It passes once the
+render runs outside the GUI's interpreter (a process) or those calls release the GIL.
 """
 
 from __future__ import annotations
@@ -33,9 +34,10 @@ MAX_STALL_MS = 100
 TICK_MS = 10
 #: consecutive on-time ticks that count as an idle event loop
 IDLE_TICKS = 5
-#: an orbit drag: this many mouse moves of this many pixels
-ORBIT_STEPS, ORBIT_STEP_PX = 4, 10
-WHEEL_NOTCHES = 2
+#: one orbit step (a drag: mouse moves of this many pixels) and one wheel notch, each one
+#: event-loop iteration and one preview draw, as a user's input arrives
+ORBIT_STEPS, ORBIT_STEP_PX = 1, 40
+WHEEL_NOTCHES = 1
 
 
 @pytest.fixture(scope="module")
@@ -81,7 +83,7 @@ def zoom(viewport) -> None:
         QApplication.sendEvent(widget, event)
 
 
-@pytest.mark.xfail(reason="the worker's OCP tessellation holds the GIL for 100s of ms (see module)",
+@pytest.mark.xfail(reason="the render worker holds the GIL the preview draw needs (see module)",
                    raises=AssertionError, strict=False)
 def test_first_camera_changes_during_full_renders_never_stall(window, qtbot, demo_path):
     w = window
@@ -104,18 +106,22 @@ def test_first_camera_changes_during_full_renders_never_stall(window, qtbot, dem
     camera = w.viewport.camera_spec()
     changes = {"front view": lambda: w.standard_view("front"),
                "orbit": lambda: orbit(w.viewport), "zoom": lambda: zoom(w.viewport)}
-    during_full = []
+    at = {}  # change -> index of the last tick before it
+    during_full = []  # per change after the first: had the previous full pass ended?
     for name, change in changes.items():
         serial = service._latest
-        # the previous view's full pass runs now: its quarter pass is out, nothing is queued
-        during_full.append((serial, scale_out(handed, serial)) if name != "front view" else None)
+        if name != "front view":  # right after the previous quarter pass: its full pass runs
+            during_full.append((name, (serial, 1.0) in handed))
+        at[name] = len(ticks)
         QTimer.singleShot(0, change)  # from the event loop, like a user's input
-        qtbot.waitUntil(lambda old=camera: w.viewport.camera_spec() != old, timeout=FRAME_TIMEOUT_MS)
+        # the camera rests, a new progressive render starts: on to the next change as soon
+        # as its quarter pass is shown
+        with qtbot.waitSignal(w.session.frame_shown, timeout=FRAME_TIMEOUT_MS,
+                              check_params_cb=lambda r, f, old=serial: r.serial > old
+                              and r.scale == 0.25):
+            pass
+        assert w.viewport.camera_spec() != camera, f"{name} did not move the camera"
         camera = w.viewport.camera_spec()
-        # the camera rests, a new progressive render starts: wait for its quarter pass
-        qtbot.waitUntil(lambda old=serial: service._latest != old
-                        and (service._latest, 0.25) in handed, timeout=FRAME_TIMEOUT_MS)
-        qtbot.waitUntil(lambda: not service._pending, timeout=FRAME_TIMEOUT_MS)
     last = service._latest
     qtbot.waitUntil(lambda: (last, 1.0) in shown, timeout=FRAME_TIMEOUT_MS)
     n = len(ticks)  # and the event loop's work after the last frame (status, diagram)
@@ -123,13 +129,10 @@ def test_first_camera_changes_during_full_renders_never_stall(window, qtbot, dem
     timer.stop()
     assert w.session.request.serial == last and w.session.request.settings.camera == camera
     gaps_ms = np.diff(ticks[first_tick:]) * 1e3
-    for serial, scales in filter(None, during_full):
-        assert scales == [0.25], f"render {serial}: the full pass had already ended ({scales})"
+    assert not any(ended for _, ended in during_full), f"full pass already ended: {during_full}"
+    own = {name: round((ticks[i] - ticks[i - 1]) * 1e3) for name, i in at.items()}
     print(f"\ncamera changes during full renders: {len(gaps_ms)} gaps, max {gaps_ms.max():.0f} ms, "
-          f"median {np.median(gaps_ms):.0f} ms, viewport {w.viewport.pixel_size()}")
+          f"median {np.median(gaps_ms):.0f} ms, gap at each change {own}, "
+          f"viewport {w.viewport.pixel_size()}")
     assert gaps_ms.max() < MAX_STALL_MS, f"event loop stalled {gaps_ms.max():.0f} ms"
 
-
-def scale_out(handed, serial) -> list[float]:
-    """The passes of render ``serial`` the worker has handed over so far."""
-    return [scale for s, scale in handed if s == serial]
