@@ -357,7 +357,7 @@ class Runner:
         self._done = self.journal.done_steps()
         self._samples_done = sum(len(s.bands) for i, s in enumerate(self.plan.steps)
                                  if i in self._done)
-        self._session_samples, self._t0_wall = 0, time.monotonic()
+        self._session_samples, self._t0_wall = 0, self._progress_clock()
         self._k, self._epoch, self._filter_slot = {}, 0, 1
         self._white_rate: dict[str, float] = {}
         self._darks, self._new_darks = {}, []
@@ -389,11 +389,18 @@ class Runner:
     def _now(self) -> float:
         return self.world.clock.now() if self.world is not None else time.time()
 
+    def _progress_clock(self) -> float:
+        """Seconds for elapsed/ETA: wall-clock, except on a virtual simulated clock, whose
+        wall-clock time says nothing (a 9-hour plan runs in minutes): there the rig's time."""
+        if self.world is not None and self.world.clock.virtual:
+            return self.world.clock.now()
+        return time.monotonic()
+
     def progress(self) -> Progress:
         total = len(self.plan.steps)
         samples_total = sum(len(s.bands) for s in self.plan.steps)
         remaining = samples_total - self._samples_done
-        elapsed = time.monotonic() - self._t0_wall
+        elapsed = self._progress_clock() - self._t0_wall
         if self._session_samples:
             eta = elapsed / self._session_samples * remaining
         else:

@@ -41,6 +41,9 @@ def test_run_records_every_pose_band_once_at_the_planned_position(plan, tmp_path
     assert all(st is not None for st in states)
     assert reports[-1].steps_done == len(plan.steps) and reports[-1].eta_s == 0.0
     assert all(p.eta_s >= 0 for p in reports)
+    # virtual clock: elapsed and ETA are the rig's simulated seconds, not the few wall-clock ones
+    half = reports[len(reports) // 2]
+    assert half.eta_s > 0.2 * half.elapsed_s and reports[-1].elapsed_s > 0.5 * r.estimate_s
 
 
 def test_pause_resume_and_abort_from_another_thread(plan, tmp_path):
