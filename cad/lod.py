@@ -15,8 +15,11 @@ import weakref
 from collections import OrderedDict
 
 import numpy as np
+from OCP.TopAbs import TopAbs_FACE
 
+from cad import mesh_worker
 from cad.mesh import Mesh
+from cad.repair import subshapes
 from cad.scene import Scene
 from cad.tessellate import combine, face_offsets, select_parts, tessellate_part
 
@@ -81,22 +84,36 @@ class MeshCache:
     ``max_levels`` most recently used levels are kept (a zoom sweep would otherwise hoard
     every fine mesh it passed through).
 
+    Parameters
+    ----------
+    angular_deflection : float, radians
+    max_levels : int
+    worker : bool or None
+        Mesh in the tessellation child process (:mod:`cad.mesh_worker`), which keeps
+        BRepMesh from holding this process's GIL: True always, False never, None (default)
+        when called off the main thread (a GUI's render worker), not from the main thread
+        (a CLI render, where the child's ~1 s start-up would only add). The meshes are the
+        same either way; a child that cannot start falls back to in-process meshing.
+
     Attributes
     ----------
     stats : dict
         ``gets``, ``hits`` and ``misses`` (per part), ``tessellations`` (parts meshed),
-        ``evictions`` (levels dropped).
+        ``in_worker`` (of those, meshed in the child), ``evictions`` (levels dropped).
     """
 
-    def __init__(self, angular_deflection: float = 0.5, max_levels: int = 4):
+    def __init__(self, angular_deflection: float = 0.5, max_levels: int = 4, *,
+                 worker: bool | None = None):
         if max_levels < 1:
             raise ValueError(f"max_levels must be at least 1, got {max_levels}")
         self.angular_deflection = float(angular_deflection)
         self.max_levels = int(max_levels)
+        self.worker = worker
         # scene -> level -> ({part index: PartMesh}, {part indices: combined Mesh})
         self._scenes: weakref.WeakKeyDictionary[Scene, OrderedDict[int, tuple[dict, dict]]] = (
             weakref.WeakKeyDictionary())
-        self.stats = {"gets": 0, "hits": 0, "misses": 0, "tessellations": 0, "evictions": 0}
+        self.stats = {"gets": 0, "hits": 0, "misses": 0, "tessellations": 0, "in_worker": 0,
+                      "evictions": 0}
         self._lock = threading.Lock()
 
     def get(self, scene: Scene, deflection: float, *, parts=None) -> Mesh:
@@ -116,18 +133,33 @@ class MeshCache:
             return combined[indices]
         t0 = time.perf_counter()
         offsets = face_offsets(scene)
+        child = self._child() if any(i not in part_meshes for i in indices) else None
         for i in indices:
             if i in part_meshes:
                 self.stats["hits"] += 1
                 continue
             self.stats["misses"] += 1
             self.stats["tessellations"] += 1
-            part_meshes[i] = tessellate_part(scene.parts[i], i, offsets[i], 2.0**level,
-                                             self.angular_deflection)
+            part_meshes[i] = self._tessellate(child, scene, i, offsets, 2.0**level)
         mesh = combine([part_meshes[i] for i in indices], scene, 2.0**level, level=level,
-                       time_ms=(time.perf_counter() - t0) * 1e3)
+                       time_ms=(time.perf_counter() - t0) * 1e3, in_worker=child is not None)
         combined[indices] = mesh
         return mesh
+
+    def _child(self):
+        """The tessellation child to use for this call, or None to mesh in process."""
+        use = self.worker
+        if use is None:
+            use = threading.current_thread() is not threading.main_thread()
+        return mesh_worker.shared_worker() if use else None
+
+    def _tessellate(self, child, scene: Scene, i: int, offsets: list[int], deflection: float):
+        if child is None:
+            return tessellate_part(scene.parts[i], i, offsets[i], deflection,
+                                   self.angular_deflection)
+        self.stats["in_worker"] += 1
+        return child.tessellate_part(scene, i, offsets[i], deflection, self.angular_deflection,
+                                     n_faces=len(subshapes(scene.parts[i].shape, TopAbs_FACE)))
 
     def _level(self, scene: Scene, level: int) -> tuple[dict, dict]:
         """The (part meshes, combined meshes) of one level, most recently used last."""
