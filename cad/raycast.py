@@ -9,6 +9,12 @@ do numpy and the numba kernel of :mod:`cad.kernels`, so blocks of rows go throug
 stages (primary rays, frames and angles, shadow rays) in a thread pool
 (:mod:`cad.cast`). The scene commits (builds its BVH) lazily on the first ``run``, so
 :class:`Tracer` fires one warm-up ray before any threads share it.
+
+GIL: embreex's ``TriangleMesh`` copies the buffers element by element through Python
+indexing, holding the GIL (~1.3 µs per triangle: 95 ms for 71 k triangles, a frozen GUI
+thread), and the commit holds it too. Large meshes are therefore added as several geometries
+of at most ``BVH_CHUNK_TRIANGLES`` with a GIL switch between them; one BVH is still built over
+all of them, and ``run`` maps (geomID, primID) back to the mesh's triangle index.
 """
 
 from __future__ import annotations
@@ -24,6 +30,9 @@ from embreex.rtcore_scene import EmbreeScene
 from cad.cast import BlockCaster, BufferPool
 from cad.gbuffer import GBuffer
 from cad.mesh import Mesh
+
+# Triangles per embreex geometry: ~20 ms of GIL per chunk on this machine type.
+BVH_CHUNK_TRIANGLES = 16384
 
 
 def _check_mesh(mesh: Mesh) -> None:
@@ -84,10 +93,7 @@ class Tracer:
         self.face_ids = np.asarray(mesh.face_ids, dtype=np.int32)
         self.scene = None
         if len(tris):
-            self.scene = EmbreeScene(robust=robust)
-            TriangleMesh(self.scene, np.ascontiguousarray(unit, dtype=np.float32), tris)
-            one = np.zeros((1, 3), np.float32)
-            self.scene.run(one, one + np.float32(1), output=1)  # commit: builds the BVH
+            self.scene = _build_scene(np.ascontiguousarray(unit, dtype=np.float32), tris, robust)
         self.build_ms = (time.perf_counter() - t0) * 1e3
 
     @staticmethod
@@ -112,6 +118,40 @@ class Tracer:
     def to_frame(self, points_mm) -> np.ndarray:
         """World mm -> BVH frame."""
         return (np.asarray(points_mm, float) - self.origin) / self.scale
+
+
+class _ChunkedScene:
+    """An EmbreeScene of several geometries whose hits index the one mesh they came from."""
+
+    def __init__(self, scene: EmbreeScene, starts: np.ndarray):
+        self.embree, self.starts = scene, starts  # starts[g]: first mesh triangle of geometry g
+
+    def run(self, *args, **kwargs):
+        res = self.embree.run(*args, **kwargs)
+        if isinstance(res, dict):  # output=1: primID is per geometry; misses stay -1
+            prim, geom = res["primID"], res["geomID"]
+            res["primID"] = np.where(prim >= 0, prim + self.starts[np.maximum(geom, 0)],
+                                     -1).astype(np.int32)
+        return res  # OCCLUDED answers a geomID: >= 0 for a hit either way
+
+
+def _build_scene(unit: np.ndarray, tris: np.ndarray, robust: bool,
+                 chunk: int | None = None):
+    """An embree scene of the triangles, committed; chunked (see the module notes) if large."""
+    chunk = int(chunk or BVH_CHUNK_TRIANGLES)
+    scene = EmbreeScene(robust=robust)
+    starts = np.arange(0, len(tris), chunk, dtype=np.int32)
+    if len(starts) == 1:
+        TriangleMesh(scene, unit, tris)
+    else:
+        for s in starts:
+            used, local = np.unique(tris[s:s + chunk], return_inverse=True)
+            TriangleMesh(scene, np.ascontiguousarray(unit[used]),
+                         local.reshape(-1, 3).astype(np.int32))
+            time.sleep(0)  # hand the GIL to any waiting thread (a GUI) between chunks
+    one = np.zeros((1, 3), np.float32)
+    scene.run(one, one + np.float32(1), output=1)  # commit: builds the BVH
+    return scene if len(starts) == 1 else _ChunkedScene(scene, starts)
 
 
 def raycast(mesh, camera, lights=(), *, threads: int | None = None,
