@@ -61,6 +61,23 @@ class Pipeline:
         scene = cad.load(settings.part, allow_scripts=allow_scripts)
         return cls(scene, settings)
 
+    def derive(self, *, mesh_cache=None, **changes) -> Pipeline:
+        """A pipeline with some settings changed that shares this one's caches.
+
+        The scene, mesh cache (or ``mesh_cache``, a ``cad.MeshCache``, if given), BVH
+        (``cad.Tracer``) and cached stage outputs are shared, so a stage re-runs only where
+        ``changes`` alter its inputs (the cache keys decide): probes of one view with another
+        interpolation or wavelength step re-shade or relight only. Each pipeline's own cache
+        entries are its own (a render of one never replaces the other's frames); ``counters``
+        start at zero. For use on one thread.
+        """
+        p = Pipeline(self.scene, self.settings.with_(**changes))
+        p._mesh_cache = self._mesh_cache if mesh_cache is None else mesh_cache
+        p._tracer, p._last_mesh = self._tracer, self._last_mesh
+        p._camera_override = None if "camera" in changes else self._camera_override
+        p._cache = dict(self._cache)
+        return p
+
     # ------------------------------------------------------------------ inputs
     def _set(self, **changes) -> None:
         self.settings = replace(self.settings, **changes)

@@ -4,9 +4,12 @@ For the view at hand (its scene, materials, lights and illuminants) :func:`choos
 small probe of the same view with each candidate setting of each knob, cheapest first, and
 keeps the cheapest one whose ΔE00 against the probe's *converged* render (every knob at its
 finest setting) stays within that knob's share of the target. Knobs and candidates are the
-registry :data:`KNOBS`. The knobs in :data:`RELIGHT_KNOBS` (the wavelength step) change only G
-and the relight matrices, so they are judged by relighting the converged probe's band images
-(20/10/5 nm against 1 nm), with no ray cast. The result says what it chose and why, e.g.
+registry :data:`KNOBS`. Each candidate's probe is derived from the converged one with that
+knob alone changed (the other knobs converged), sharing its scene, meshes, BVH and stage
+outputs (:meth:`app.pipeline.Pipeline.derive`), so only the stages the knob feeds re-run
+(:data:`STAGE`): a chord-error candidate is tessellated and ray cast once, the interpolation
+is judged by re-shading the converged probe's G-buffer, and the wavelength step (20/10/5 nm
+against 1 nm) by relighting its band images. The result says what it chose and why, e.g.
 "10 nm is enough for D65" or "FL11 needs 5 nm", with the figures measured.
 
 What the target bounds: the error the chosen settings add over the converged product. The
@@ -22,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+import cad
 import spectral
 from app.settings import DEFAULT_WAVELENGTH_STEP
 from spectral import colorimetry
@@ -32,8 +36,13 @@ KNOBS = {
     "interpolation": ("nearest", "multilinear"),
     "wavelength_step": (20.0, 10.0, 5.0, 1.0),
 }
+#: knob -> the first stage it changes; a probe with it changed re-runs that stage and the
+#: later ones only (geometry: tessellation and ray cast; shade: the BRDF lookup on the
+#: converged probe's G-buffer; relight: the converged probe's band images relit)
+STAGE = {"pixel_fraction": "geometry", "interpolation": "shade", "wavelength_step": "relight"}
+GEOMETRY_KNOBS = tuple(k for k, v in STAGE.items() if v == "geometry")
 #: knobs judged by relighting the converged probe (no ray cast, no shading)
-RELIGHT_KNOBS = ("wavelength_step",)
+RELIGHT_KNOBS = tuple(k for k, v in STAGE.items() if v == "relight")
 #: the render grid step without --quality auto (nm)
 DEFAULT_STEP_NM = DEFAULT_WAVELENGTH_STEP
 #: fraction of the target each knob may use (the knobs' errors add up: 3 knobs, some margin)
@@ -66,12 +75,27 @@ class QualityChoice:
                 "combined_de": self.combined_de, "seconds": self.seconds}
 
 
-def _probe(pipe, width: int, **changes):
-    from app.pipeline import Pipeline
+def probe_mesh_cache():
+    """The mesh cache the probes of one choice share: every level a choice can visit fits
+    (with the view's 4 levels the converged mesh would be dropped while the chord-error
+    candidates are tried, and re-tessellated for the re-shaded and the chosen probes)."""
+    return cad.MeshCache(max_levels=len(KNOBS["pixel_fraction"]) + 1)
 
+
+def _probe(pipe, width: int, mesh_cache=None, **changes):
+    """A ``width``-pixel probe of ``pipe``'s view (scene shared, ``pipe`` not changed).
+
+    ``pixel_fraction`` (given, else the view's) is in the view's pixels and scaled here to
+    the probe's, so the probe gets the mesh (deflection level) the full view would get.
+    ``mesh_cache``: shared by the probes of one choice (default: a new
+    :func:`probe_mesh_cache`).
+    """
     s = pipe.settings
     height = max(2, round(width * s.height / s.width))
-    probe = Pipeline(pipe.scene, s.with_(width=width, height=height, **changes))
+    changes["pixel_fraction"] = changes.get("pixel_fraction", s.pixel_fraction) * (width / s.width)
+    probe = pipe.derive(mesh_cache=probe_mesh_cache() if mesh_cache is None else mesh_cache,
+                        width=width, height=height,
+                        **changes)
     probe.set_camera(pipe.camera())
     return probe
 
@@ -90,50 +114,58 @@ def mean_de(XYZ, hit, ref_XYZ, ref_hit, white) -> float:
     return float(np.mean(colorimetry.delta_E00_XYZ(XYZ[mask], ref_XYZ[mask], white)))
 
 
-def _knob_errors(pipe, width: int, ref_probe, ref, white, scale: float,
-                 budget: float) -> tuple[dict, dict]:
-    """Per knob: {candidate: (ΔE, ms)} until the first one within budget; and the pick."""
-    figures, picks = {}, {}
-    fixed = {k: KNOBS[k][-1] for k in RELIGHT_KNOBS}  # so geometry errors do not include them
+def _in_probe(name: str, value, scale: float):
+    """A knob's value as a probe setting (chord errors are in pixels: scaled to the probe's)."""
+    return value * scale if name == "pixel_fraction" else value
+
+
+def _knob_errors(ref_probe, ref, white, scale: float, budget: float) -> tuple[dict, dict, dict]:
+    """Per knob: {candidate: (ΔE, ms)} until the first one within budget; the picks; the probes.
+
+    Each candidate is a probe derived from the converged one (or from the knob's previous
+    candidate, itself derived so) with that knob alone changed, so the other knobs stay
+    converged; the shared caches re-run only the stages the knob feeds (see :data:`STAGE`),
+    and nothing when two chord errors fall on one mesh level. The ms are each probe's own
+    render (what it re-ran).
+    """
+    figures, picks, probes = {}, {}, {}
     for name, candidates in KNOBS.items():
         figures[name] = {}
         picks[name] = candidates[-1]
+        base = ref_probe
         for value in candidates[:-1]:
             t0 = time.perf_counter()
-            if name in RELIGHT_KNOBS:
-                XYZ, hit = _relit(ref_probe, name, value)
-            else:
-                v = value * scale if name == "pixel_fraction" else value
-                frame = _probe(pipe, width, **{**fixed, name: v}).render()
-                XYZ, hit = frame.XYZ, frame.hit
-            de = mean_de(XYZ, hit, ref.XYZ, ref.hit, white)
+            probe = base = base.derive(**{name: _in_probe(name, value, scale)})
+            frame = probe.render()
+            de = mean_de(frame.XYZ, frame.hit, ref.XYZ, ref.hit, white)
             figures[name][value] = (de, (time.perf_counter() - t0) * 1e3)
+            probes[name, value] = probe
             if de <= budget:
                 picks[name] = value
                 break
-    return figures, picks
+    return figures, picks, probes
 
 
-def _relit(probe, name: str, value) -> tuple[np.ndarray, np.ndarray]:
-    """XYZ and hit of ``probe`` with one relight knob changed, then the knob set back."""
-    before = probe.settings
-    probe.settings = before.with_(**{name: value})
-    try:
-        frame = probe.render()
-        return frame.XYZ.copy(), frame.hit
-    finally:
-        probe.settings = before
+def _chosen_render(ref_probe, picks: dict, probes: dict, scale: float):
+    """The probe render at every pick, derived from the probe of the geometry pick (if one was
+    tried) so that its mesh, BVH and G-buffer are reused; the cache keys keep it exact."""
+    base = ref_probe
+    for name in GEOMETRY_KNOBS:
+        base = probes.get((name, picks[name]), base)
+    return base.derive(**{k: _in_probe(k, v, scale) for k, v in picks.items()}).render()
 
 
 def step_errors(probe, white) -> dict:
     """ΔE00 (mean over hit pixels) of the probe relit at each candidate step against 1 nm.
 
-    Relight only: ``probe`` keeps its G-buffer and band images (see ``probe.counters``).
+    Relight only: pipelines derived from ``probe`` share its G-buffer and band images;
+    ``probe`` itself is not changed.
     """
     steps = KNOBS["wavelength_step"]
-    ref, hit = _relit(probe, "wavelength_step", steps[-1])
-    return {step: mean_de(_relit(probe, "wavelength_step", step)[0], hit, ref, hit, white)
-            for step in steps[:-1]}
+    probe.render()  # its caches are what the derived probes share
+    ref = probe.derive(wavelength_step=steps[-1]).render()
+    return {step: mean_de(probe.derive(wavelength_step=step).render().XYZ, ref.hit, ref.XYZ,
+                          ref.hit, white) for step in steps[:-1]}
 
 
 def _illuminant_label(pipe) -> str:
@@ -157,7 +189,13 @@ def _step_reason(errors: dict, budget: float, illuminant: str) -> tuple[float, s
                   f"budget ΔE {budget:.2f})")
 
 
-def choose(pipe, target_de: float = 1.0, probe_width: int | None = None) -> QualityChoice:
+#: the probes' meshes, kept for the next choice on the same scene (the GUI chooses again after
+#: each change of illuminant or material): weakly keyed by scene, dropped with it
+_PROBE_MESHES = probe_mesh_cache()
+
+
+def choose(pipe, target_de: float = 1.0, probe_width: int | None = None,
+           mesh_cache=None) -> QualityChoice:
     """Cheapest settings whose added error stays within ``target_de`` (ΔE00, mean) for ``pipe``.
 
     Parameters
@@ -166,6 +204,9 @@ def choose(pipe, target_de: float = 1.0, probe_width: int | None = None) -> Qual
     target_de : mean ΔE00 budget over the converged render of the same view.
     probe_width : width of the probe renders, pixels (default :data:`PROBE_WIDTH`); the chord
         error is scaled so that the probe's mesh is the one the full view would get.
+    mesh_cache : cad.MeshCache the probes share (default: one kept across choices, so a
+        choice on a scene already probed tessellates nothing; pass a new
+        :func:`probe_mesh_cache` for a cold choice).
     """
     if not np.isfinite(target_de) or target_de <= 0:
         raise ValueError(f"--target-de must be a positive number, got {target_de}")
@@ -173,12 +214,11 @@ def choose(pipe, target_de: float = 1.0, probe_width: int | None = None) -> Qual
     width = min(int(probe_width or PROBE_WIDTH), pipe.settings.width)
     scale = width / pipe.settings.width  # chord error in probe pixels = final pixels × scale
     white, budget = _white(pipe), SHARE * target_de
-    converged = {k: (v[-1] * scale if k == "pixel_fraction" else v[-1]) for k, v in KNOBS.items()}
-    ref_probe = _probe(pipe, width, **converged)
+    cache = _PROBE_MESHES if mesh_cache is None else mesh_cache
+    ref_probe = _probe(pipe, width, cache, **{k: v[-1] for k, v in KNOBS.items()})
     ref = ref_probe.render()
-    figures, picks = _knob_errors(pipe, width, ref_probe, ref, white, scale, budget)
-    chosen = _probe(pipe, width, **{k: (v * scale if k == "pixel_fraction" else v)
-                                     for k, v in picks.items()}).render()
+    figures, picks, probes = _knob_errors(ref_probe, ref, white, scale, budget)
+    chosen = _chosen_render(ref_probe, picks, probes, scale)
     combined = mean_de(chosen.XYZ, chosen.hit, ref.XYZ, ref.hit, white)
     reasons = [_knob_reason(k, picks[k], figures[k], budget, pipe) for k in KNOBS]
     reasons.append(f"combined: ΔE {combined:.2f} over the converged probe render "

@@ -6,12 +6,16 @@ import json
 
 import pytest
 
-from app import quality
+import cad
+import cad.lod
+from app import quality, stages
 from app.cli import main
 from app.pipeline import Pipeline
 
 SIZE = (128, 96)
 PROBE = 64
+#: the same renders through shared or fresh caches: equal but for float summation order
+SAME_DE = 1e-9
 
 
 @pytest.fixture(scope="module")
@@ -88,15 +92,135 @@ def test_apply_takes_every_key_of_changes(demo_pipe, d65_choice):
     assert {k: getattr(applied, k) for k in choice.changes} == choice.changes
 
 
-def test_the_step_is_judged_by_relighting_only(demo_pipe):
+def test_the_step_is_judged_by_relighting_only(demo_pipe, monkeypatch):
     probe = quality._probe(demo_pipe, PROBE)
     probe.render()
-    before = dict(probe.counters)
+    before, calls = dict(probe.counters), _count_calls(monkeypatch)
     errors = quality.step_errors(probe, quality._white(demo_pipe))
     assert set(errors) == set(quality.KNOBS["wavelength_step"][:-1])
-    assert {k: probe.counters[k] - before[k] for k in ("tessellate", "raycast", "shade")} == {
-        "tessellate": 0, "raycast": 0, "shade": 0}
-    assert probe.settings.wavelength_step == demo_pipe.settings.wavelength_step  # set back
+    assert calls == {"tessellate": 0, "raycast": 0, "shade": 0}  # in the derived probes too
+    assert probe.counters == before
+    assert probe.settings.wavelength_step == demo_pipe.settings.wavelength_step  # not changed
+
+
+def _count_calls(monkeypatch) -> dict:
+    """Count tessellations, ray casts and shadings from now on, in any pipeline."""
+    calls = {"tessellate": 0, "raycast": 0, "shade": 0}
+    for owner, attr, key in ((cad.lod, "tessellate_part", "tessellate"), (cad, "raycast", "raycast"),
+                             (stages, "shade", "shade")):
+        monkeypatch.setattr(owner, attr, _counting(getattr(owner, attr), calls, key))
+    return calls
+
+
+def _counting(real, calls: dict, key: str):
+    def counted(*args, **kwargs):
+        calls[key] += 1
+        return real(*args, **kwargs)
+    return counted
+
+
+def _fresh_probe_render(pipe, width: int, **knobs):
+    """A probe render the slow way: a new pipeline (own meshes, BVH and caches), knobs in
+    probe pixels."""
+    s = pipe.settings
+    p = Pipeline(pipe.scene, s.with_(width=width, height=max(2, round(width * s.height / s.width)),
+                                     **knobs))
+    p.set_camera(pipe.camera())
+    return p.render()
+
+
+def _unshared_choice(pipe, target: float, width: int) -> tuple[dict, dict, float]:
+    """(ΔE per knob and candidate, picks, combined ΔE) with nothing shared between probes: each
+    knob's candidates against the converged render with every other knob converged."""
+    scale = width / pipe.settings.width
+    converged = {k: quality._in_probe(k, v[-1], scale) for k, v in quality.KNOBS.items()}
+    ref = _fresh_probe_render(pipe, width, **converged)
+    white, budget = quality._white(pipe), quality.SHARE * target
+    figures, picks = {}, {}
+    for name, candidates in quality.KNOBS.items():
+        figures[name], picks[name] = {}, candidates[-1]
+        for value in candidates[:-1]:
+            knob = {name: quality._in_probe(name, value, scale)}
+            frame = _fresh_probe_render(pipe, width, **{**converged, **knob})
+            figures[name][value] = quality.mean_de(frame.XYZ, frame.hit, ref.XYZ, ref.hit, white)
+            if figures[name][value] <= budget:
+                picks[name] = value
+                break
+    chosen = _fresh_probe_render(pipe, width, **{k: quality._in_probe(k, v, scale)
+                                                 for k, v in picks.items()})
+    return _flat(figures), picks, quality.mean_de(chosen.XYZ, chosen.hit, ref.XYZ, ref.hit, white)
+
+
+def _flat(figures: dict) -> dict:
+    return {(k, c): v[0] if isinstance(v, tuple) else v for k, vs in figures.items() for c, v in vs.items()}
+
+
+def _dE(choice) -> dict:
+    """{(knob, candidate): ΔE} of a choice's figures."""
+    return _flat(choice.figures)
+
+
+@pytest.fixture(scope="module")
+def bottle_pipe(data_dir):
+    return Pipeline.from_file(data_dir / "cad" / "bottle.brep", size=SIZE, material="metal",
+                              illuminant="A")
+
+
+@pytest.mark.parametrize("scene, target", [("demo_pipe", 1.0), ("fl11_pipe", 1.0),
+                                           ("bottle_pipe", 1.0), ("demo_pipe", 0.01)])
+def test_shared_probes_measure_what_unshared_ones_do(request, scene, target):
+    pipe = request.getfixturevalue(scene)
+    choice = quality.choose(pipe, target, probe_width=PROBE, mesh_cache=quality.probe_mesh_cache())
+    figures, picks, combined = _unshared_choice(pipe, target, PROBE)
+    assert choice.changes == picks
+    assert _dE(choice) == pytest.approx(figures, abs=SAME_DE)
+    assert choice.combined_de == pytest.approx(combined, abs=SAME_DE)
+
+
+def test_each_knob_is_judged_with_the_others_converged(demo_pipe, d65_choice):
+    # the view's own knob values must not matter: every probe sets all knobs but the judged one
+    coarse = Pipeline(demo_pipe.scene, demo_pipe.settings.with_(
+        pixel_fraction=8.0, interpolation="nearest", wavelength_step=20.0))
+    choice = quality.choose(coarse, 1.0, probe_width=PROBE)
+    assert choice.changes == d65_choice.changes
+    assert _dE(choice) == pytest.approx(_dE(d65_choice), abs=SAME_DE)
+    assert choice.combined_de == pytest.approx(d65_choice.combined_de, abs=SAME_DE)
+
+
+def test_the_probe_scales_the_views_chord_error(demo_pipe):
+    scale = PROBE / demo_pipe.settings.width
+    assert quality._probe(demo_pipe, PROBE).settings.pixel_fraction == pytest.approx(
+        demo_pipe.settings.pixel_fraction * scale)
+    assert quality._probe(demo_pipe, PROBE, pixel_fraction=2.0).settings.pixel_fraction == (
+        pytest.approx(2.0 * scale))
+
+
+def test_probes_share_meshes_and_cast_only_new_geometry(demo_pipe, monkeypatch):
+    cache = quality.probe_mesh_cache()
+    monkeypatch.setattr(cad, "load", _no_reload)
+    meshed, tracers = [], []
+    real_part, real_tracer = cad.lod.tessellate_part, cad.Tracer
+    monkeypatch.setattr(cad.lod, "tessellate_part",
+                        lambda part, i, *a, **k: meshed.append((i, a[1])) or real_part(part, i, *a, **k))
+    monkeypatch.setattr(cad, "Tracer",
+                        lambda mesh, *a, **k: tracers.append(id(mesh)) or real_tracer(mesh, *a, **k))
+    calls = _count_calls(monkeypatch)
+    choice = quality.choose(demo_pipe, 0.01, probe_width=PROBE, mesh_cache=cache)
+    n_geometry = 1 + len(choice.figures["pixel_fraction"])  # the converged probe + each candidate
+    assert len(meshed) == len(set(meshed)) == cache.stats["tessellations"]  # each level once
+    assert len(set(meshed)) <= n_geometry * len(demo_pipe.scene.part_names)
+    assert len(tracers) == len(set(tracers)) <= n_geometry  # one BVH per mesh
+    # one ray cast per mesh: interpolation and step probes and the chosen render reuse them
+    assert calls["raycast"] == len(tracers)
+    # shading: each geometry probe, each interpolation candidate, and the chosen render at most
+    assert calls["shade"] <= n_geometry + len(choice.figures["interpolation"]) + 1
+    again = quality.choose(demo_pipe, 0.01, probe_width=PROBE, mesh_cache=cache)
+    assert cache.stats["tessellations"] == len(meshed)  # the second choice meshes nothing
+    assert again.changes == choice.changes and _dE(again) == _dE(choice)
+
+
+def _no_reload(*args, **kwargs):
+    raise AssertionError("a probe re-loaded the CAD file")
 
 
 @pytest.mark.parametrize("bad", [0.0, -1.0, float("nan")])
