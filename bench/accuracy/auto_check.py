@@ -7,6 +7,8 @@ measured against the ground truth (pixel-centre and box-filtered references, 1 n
 
 The wavelength step is covered by smooth (A, D65) and spiky (FL11, FL2) illuminants on
 held-back parts: the choice must coarsen the grid only where the ground truth allows it.
+The choice is timed cold (a new probe mesh cache) and again with its meshes kept (what the
+GUI's next choice on the same scene costs); both must choose the same.
 Times (median of :data:`REPEAT`, default and auto alternating): a cold render in a fresh
 pipeline (tessellation, ray cast, shading, relight, display) and a relight after a change
 (relight + display, building H and G on the chosen grid: those caches cleared).
@@ -96,9 +98,14 @@ def check_scene(name: str, size, target: float) -> dict:
     pipe = _pipeline(path, material, illuminant, size)
     refs = {"centre": gt.reference(pipe, supersample=1),
             "box": gt.reference(pipe, supersample=gt.GT_SUPERSAMPLE)}
-    choice = quality.choose(pipe, target)
+    meshes = quality.probe_mesh_cache()  # cold: the scene was never probed
+    choice = quality.choose(pipe, target, mesh_cache=meshes)
+    again = quality.choose(pipe, target, mesh_cache=meshes)  # as the GUI's next choice: meshes kept
+    if (again.changes, again.combined_de) != (choice.changes, choice.combined_de):
+        raise AssertionError(f"{name}: a second choice differs: {again.changes} vs {choice.changes}")
     out = {"material": material, "illuminant": illuminant, "chosen": choice.changes,
-           "reasons": choice.reasons, "choose_s": choice.seconds}
+           "reasons": choice.reasons, "choose_s": choice.seconds, "rechoose_s": again.seconds,
+           "probe_tessellations": meshes.stats["tessellations"]}
     variants = {"default": pipe.settings, "auto": choice.apply(pipe.settings)}
     step = choice.changes.get("wavelength_step", pipe.settings.wavelength_step)
     if step != pipe.settings.wavelength_step:  # the step's own share of the error and time
@@ -114,7 +121,8 @@ def run(size=(320, 240), target: float = 1.0) -> dict:
     for name in SCENES:
         results[name] = check_scene(name, size, target)
         r = results[name]
-        print(f"auto {name} ({r['illuminant']}): {r['chosen']}, choice {r['choose_s']:.1f} s", flush=True)
+        print(f"auto {name} ({r['illuminant']}): {r['chosen']}, choice {r['choose_s']:.2f} s "
+              f"(again, meshes kept: {r['rechoose_s']:.2f} s)", flush=True)
         for label in ("default", "auto", "step only"):
             if label in r:
                 v = r[label]
