@@ -76,7 +76,7 @@ class QualityChoice:
 
 
 def probe_mesh_cache():
-    """The mesh cache the probes of one choice share: every level a choice can visit fits
+    """A mesh cache for the probes of a choice: every level a choice can visit fits
     (with the view's 4 levels the converged mesh would be dropped while the chord-error
     candidates are tried, and re-tessellated for the re-shaded and the chosen probes)."""
     return cad.MeshCache(max_levels=len(KNOBS["pixel_fraction"]) + 1)
@@ -93,9 +93,8 @@ def _probe(pipe, width: int, mesh_cache=None, **changes):
     s = pipe.settings
     height = max(2, round(width * s.height / s.width))
     changes["pixel_fraction"] = changes.get("pixel_fraction", s.pixel_fraction) * (width / s.width)
-    probe = pipe.derive(mesh_cache=probe_mesh_cache() if mesh_cache is None else mesh_cache,
-                        width=width, height=height,
-                        **changes)
+    cache = probe_mesh_cache() if mesh_cache is None else mesh_cache
+    probe = pipe.derive(mesh_cache=cache, width=width, height=height, **changes)
     probe.set_camera(pipe.camera())
     return probe
 
