@@ -16,6 +16,7 @@ import threading
 from dataclasses import dataclass, replace
 
 from app.settings import RenderSettings
+from cad import mesh_worker
 
 log = logging.getLogger(__name__)
 _CLOSED = object()  # handed to queued jobs when the service closes under them
@@ -64,6 +65,11 @@ class RenderService:
         if not synchronous:
             self._thread = threading.Thread(target=self._loop, name="render-worker", daemon=True)
             self._thread.start()
+            # The worker thread's tessellations run in cad.mesh_worker's child process (BRepMesh
+            # would hold the GIL the GUI needs): start it now, its ~2 s of imports off the
+            # first render's path (the wait for it is GIL-free).
+            threading.Thread(target=mesh_worker.shared_worker, name="mesh-worker-start",
+                             daemon=True).start()
 
     # ---------------------------------------------------------------- API (any thread)
     def submit(self, settings: RenderSettings, *, progressive: bool = False, probe=None) -> int:

@@ -18,6 +18,7 @@ from __future__ import annotations
 import atexit
 import io
 import multiprocessing
+import os
 import threading
 import uuid
 import warnings
@@ -32,6 +33,8 @@ POLL_S = 0.25  # how often a waiting parent checks that the child is still alive
 BASE_TIMEOUT_S = 60.0
 PER_FACE_S = 0.05  # budget per face at 1 % of the scene size; scales with size / deflection
 _SCENES_KEPT = 4  # scenes the child keeps (a GUI session reopens a few files)
+#: set to "0" to mesh in process everywhere (a debugging switch: profilers see one process)
+ENV_SWITCH = "SPECTRACAD_MESH_WORKER"
 
 
 def _budget_s(n_faces: int, size: float, deflection: float) -> float:
@@ -243,6 +246,8 @@ _shared_lock = threading.Lock()
 def shared_worker() -> MeshWorker | None:
     """The process-wide worker, started on first use; None (warned once) if it cannot start."""
     global _shared, _shared_failed
+    if os.environ.get(ENV_SWITCH) == "0":
+        return None
     with _shared_lock:
         if _shared_failed:
             return None

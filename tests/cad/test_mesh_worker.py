@@ -17,10 +17,11 @@ FIELDS = ("vertices", "triangles", "normals", "uv", "tangents", "part_ids", "fac
 
 @pytest.fixture(scope="module")
 def worker():
-    w = mesh_worker.MeshWorker()
-    w.start()
+    """The process-wide child (the one the render service uses), closed after this module."""
+    w = mesh_worker.shared_worker()
+    assert w is not None
     yield w
-    w.close()
+    mesh_worker.shutdown()
 
 
 def _assert_same(a: cad.Mesh, b: cad.Mesh) -> None:
@@ -33,7 +34,6 @@ def _assert_same(a: cad.Mesh, b: cad.Mesh) -> None:
 def _both(scene, deflection, worker):
     here = MeshCache(worker=False).get(scene, deflection)
     cache = MeshCache(worker=True)
-    cache._child = lambda: worker  # this module's worker, not the process-wide one
     there = cache.get(scene, deflection)
     assert cache.stats["in_worker"] == len(scene.parts) and there.stats["in_worker"]
     return here, there
@@ -54,9 +54,7 @@ def test_freeform_part_identical(worker, data_dir):
 
 def test_subset_keeps_part_ids(worker):
     scene = cad.load(resource_path("demo", "demo_part.step"))
-    cache = MeshCache(worker=True)
-    cache._child = lambda: worker
-    mesh = cache.get(scene, 0.05, parts=["lens"])
+    mesh = MeshCache(worker=True).get(scene, 0.05, parts=["lens"])
     assert set(np.unique(mesh.part_ids)) == {scene.part_names.index("lens")}
     _assert_same(MeshCache(worker=False).get(scene, 0.05, parts=["lens"]), mesh)
 
@@ -103,6 +101,17 @@ def test_start_failure_warns_once_and_falls_back(monkeypatch):
     cache = MeshCache(worker=True)
     mesh = cache.get(scene, 0.05, parts=["lens"])
     assert cache.stats["in_worker"] == 0 and not mesh.stats["in_worker"]
+
+
+def test_auto_meshes_in_child_off_main_thread(worker):
+    """The default cache, called from a worker thread (a GUI's render service), uses the child."""
+    scene = cad.load(resource_path("demo", "demo_part.step"))
+    cache, box = MeshCache(), {}
+    t = threading.Thread(target=lambda: box.setdefault("mesh", cache.get(scene, 0.05)))
+    t.start()
+    t.join()
+    assert cache.stats["in_worker"] == len(scene.parts)
+    _assert_same(MeshCache(worker=False).get(scene, 0.05), box["mesh"])
 
 
 def test_auto_uses_child_only_off_main_thread(monkeypatch):
