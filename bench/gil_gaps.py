@@ -6,6 +6,7 @@ thread sleeps 5 ms in a loop; its longest wake-up delay beyond the 5 ms is the s
 would have seen. Each case runs in a worker thread, like the render service.
 
     .venv/bin/python bench/gil_gaps.py [--repeat 3] [--parts demo soapbox] [--modes thread process]
+                                       [--bvh-chunk 1000000000]  (one embree geometry: as before)
 
 Figures are medians of ``--repeat`` runs in one process; ``/proc/loadavg`` is printed.
 """
@@ -83,8 +84,13 @@ def main(argv=None) -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--parts", nargs="+", default=["demo", "soapbox"], choices=sorted(PARTS))
     ap.add_argument("--modes", nargs="+", default=["thread", "process"], choices=["thread", "process"])
+    ap.add_argument("--bvh-chunk", type=int, default=None,
+                    help="triangles per embree geometry (default cad.raycast.BVH_CHUNK_TRIANGLES)")
     args = ap.parse_args(argv)
-    print("loadavg", Path("/proc/loadavg").read_text().strip())
+    if args.bvh_chunk:
+        sys.modules["cad.raycast"].BVH_CHUNK_TRIANGLES = args.bvh_chunk
+    print("loadavg", Path("/proc/loadavg").read_text().strip(), " BVH chunk",
+          sys.modules["cad.raycast"].BVH_CHUNK_TRIANGLES)
     if "process" in args.modes:
         mesh_worker.shared_worker()  # start-up (imports) is not part of a tessellation
     for name in args.parts:
