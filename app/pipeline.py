@@ -32,13 +32,18 @@ class Pipeline:
 
     Build with :meth:`from_file` or :meth:`from_settings`; change inputs with the
     ``set_*`` methods; :meth:`render` returns a :class:`~app.frame.Frame`.
+
+    ``mesh_worker``: tessellate in the child process of :mod:`cad.mesh_worker` (True), in
+    this one (False), or (None, default) only when rendering off the main thread, as the
+    GUI's render service does; a CLI render in the main thread skips the child's start-up.
     """
 
-    def __init__(self, scene: cad.Scene, settings: RenderSettings | None = None):
+    def __init__(self, scene: cad.Scene, settings: RenderSettings | None = None, *,
+                 mesh_worker: bool | None = None):
         self.scene = scene
         self.settings = settings or RenderSettings()
         self.counters = {"tessellate": 0, "raycast": 0, "shade": 0, "relight": 0, "display": 0}
-        self._mesh_cache = cad.MeshCache()
+        self._mesh_cache = cad.MeshCache(worker=mesh_worker)
         self._cache: dict[str, tuple] = {}
         self._camera_override = None
         self._last_mesh = None

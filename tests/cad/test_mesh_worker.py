@@ -130,3 +130,4 @@ def test_budget_grows_with_work():
     assert mesh_worker._budget_s(10, 100.0, 1.0) == mesh_worker.BASE_TIMEOUT_S + 10 * mesh_worker.PER_FACE_S
     assert mesh_worker._budget_s(10, 100.0, 0.01) > mesh_worker._budget_s(10, 100.0, 1.0)
     assert mesh_worker._budget_s(20, 100.0, 1.0) > mesh_worker._budget_s(10, 100.0, 1.0)
+
