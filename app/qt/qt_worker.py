@@ -4,15 +4,40 @@ The service calls back in its worker thread; emitting a signal of a QObject that
 on the GUI thread queues the slot there, so widgets are only touched on the GUI thread.
 ``call_async`` runs ``fn(pipeline)`` in the worker without blocking the GUI thread and
 delivers the result (or the exception) through the same queue.
+
+The worker thread runs niced (``WORKER_NICE``, Linux per-thread): on 2 cores the render's
+ray-casting and kernel threads otherwise take the CPU from Mesa's software-GL threads and
+the X server that every preview draw of the GUI thread waits for (camera changes during a
+full pass: max event-loop gap ~120 -> ~100 ms, tests/app/test_gui_camera_stall.py).
 """
 
 from __future__ import annotations
 
+import logging
+import os
 import threading
 
 from PySide6.QtCore import QObject, Signal
 
 from app.render_service import RenderService
+
+log = logging.getLogger(__name__)
+#: niceness added to the render worker thread (Linux: per thread); the threads it starts
+#: (ray-casting pools, numba's workers) inherit it
+WORKER_NICE = int(os.environ.get("SPECTRACAD_WORKER_NICE", "10"))
+
+
+def lower_thread_priority(increment: int = WORKER_NICE) -> bool:
+    """Make the calling thread ``increment`` nicer; False where the OS does not allow it."""
+    if increment <= 0 or not hasattr(os, "setpriority"):
+        return False
+    tid = threading.get_native_id()
+    try:
+        os.setpriority(os.PRIO_PROCESS, tid, os.getpriority(os.PRIO_PROCESS, tid) + increment)
+    except OSError as exc:  # a sandbox may forbid it: the app still works, less smoothly
+        log.warning("could not lower the render thread's priority: %s", exc)
+        return False
+    return True
 
 
 class QtRenderWorker(QObject):
@@ -29,6 +54,7 @@ class QtRenderWorker(QObject):
         self.call_done.connect(self._deliver)
         self._threads: list[threading.Thread] = []
         self.busy = 0
+        self.niced = not synchronous and self.service.call(lambda _pipe: lower_thread_priority())
 
     @property
     def pipeline(self):

@@ -6,13 +6,14 @@ A 10 ms QTimer measures the event loop's latency over the whole sequence, the ch
 own preview draws and the frames' display included: its largest gap must stay under
 100 ms, the very first camera change after opening too.
 
-Known to fail (xfail): the first change, with the worker idle, costs one ~50 ms gap
-(0.6 s reported before MSAA went off: 3.3x per draw); a change made while a full pass
-runs costs 100-200 ms for the same ~20 ms preview draw. The GUI thread then sleeps (not
-on the CPU) waiting for the GIL: the draw calls back into Python (pyvistaqt's render-window callbacks, the camera observer) and
-the worker holds the GIL in pure-Python/numpy shading and in C calls that never release it
-(OCP's BRepMesh re-tessellating for the finer full pass: 300-600 ms). It passes once the
-render runs outside the GUI's interpreter (a process) or those calls release the GIL.
+Known to fail (xfail): on this 2-core machine, the first change (worker idle) costs a
+~45 ms gap (0.6 s was reported with MSAA on); one made while a full pass runs costs
+100-200 ms for the same ~20 ms preview draw (~100-120 ms with the render worker niced).
+The GUI thread then sleeps (not on the CPU) waiting for the GIL: the draw calls back
+into Python (pyvistaqt's render-window callbacks, the camera observer) and the worker
+holds the GIL in pure-Python/numpy shading and in C calls that never release it (OCP's
+BRepMesh re-tessellating for the finer full pass: 300-600 ms). It passes once the render
+runs outside the GUI's interpreter (a process) or those calls release the GIL.
 """
 
 from __future__ import annotations
