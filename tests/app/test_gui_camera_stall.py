@@ -6,14 +6,14 @@ A 10 ms QTimer measures the event loop's latency over the whole sequence, the ch
 own preview draws and the frames' display included: its largest gap must stay under
 100 ms, the very first camera change after opening too.
 
-Known to fail (xfail): on this 2-core machine, the first change (worker idle) costs a
-~45 ms gap (0.6 s was reported with MSAA on); one made while a full pass runs costs
-100-200 ms for the same ~20 ms preview draw (~100-120 ms with the render worker niced).
-The GUI thread then sleeps (not on the CPU) waiting for the GIL: the draw calls back
-into Python (pyvistaqt's render-window callbacks, the camera observer) and the worker
-holds the GIL in pure-Python/numpy shading and in C calls that never release it (OCP's
-BRepMesh re-tessellating for the finer full pass: 300-600 ms). It passes once the render
-runs outside the GUI's interpreter (a process) or those calls release the GIL.
+Marked xfail (not strict) while it sits at the limit: on this 2-core machine the first
+change (worker idle) costs a ~40 ms gap (0.6 s was reported with MSAA on); one made
+while a full pass runs costs 90-110 ms for the same ~17 ms preview draw (100-200 ms
+before the render worker was niced and tessellation moved to a child process). The GUI
+thread then mostly sleeps, off the CPU: the draw calls back into Python (pyvistaqt's
+render-window callbacks, the camera observer, the gizmo's camera sync) and waits for the
+GIL the worker's Python/numpy shading holds, and for Mesa's GL threads. Make it a plain
+test once the render runs outside the GUI's interpreter.
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ def zoom(viewport) -> None:
         QApplication.sendEvent(widget, event)
 
 
-@pytest.mark.xfail(reason="the render worker holds the GIL the preview draw needs (see module)",
+@pytest.mark.xfail(reason="at the limit: the worker's GIL slows preview draws (see module)",
                    raises=AssertionError, strict=False)
 def test_first_camera_changes_during_full_renders_never_stall(window, qtbot, demo_path):
     w = window
