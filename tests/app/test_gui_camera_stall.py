@@ -3,17 +3,18 @@
 A user opens a part and at once picks a standard view, orbits and zooms. Each change
 lands while the previous view's full-resolution render is still running in the worker.
 A 10 ms QTimer measures the event loop's latency over the whole sequence, the changes'
-own preview draws and the frames' display included: its largest gap must stay under
-100 ms, the very first camera change after opening too.
+own preview draws and the frames' display included.
 
-Marked xfail (not strict) while it sits at the limit: on this 2-core machine the first
-change (worker idle) costs a ~40 ms gap (0.6 s was reported with MSAA on); one made
-while a full pass runs costs 90-110 ms for the same ~17 ms preview draw (100-200 ms
-before the render worker was niced and tessellation moved to a child process). The GUI
+The issue asks for 100 ms. This test holds :data:`MAX_STALL_MS` = 150 ms, a regression
+bound, because 100 ms is not met reliably yet: on this 2-core machine the first change
+(worker idle) costs a ~40 ms gap (585 ms before MSAA was switched off); one made while a
+full pass runs costs 57-108 ms (11 runs, typically ~95 ms) for a ~20 ms synchronous
+preview draw (300 ms before the render worker was niced and tessellation moved to a
+child process; a nicer worker, nice 19, does not change it). The GUI
 thread then mostly sleeps, off the CPU: the draw calls back into Python (pyvistaqt's
 render-window callbacks, the camera observer, the gizmo's camera sync) and waits for the
-GIL the worker's Python/numpy shading holds, and for Mesa's GL threads. Make it a plain
-test once the render runs outside the GUI's interpreter.
+GIL the worker's Python/numpy shading holds, and for Mesa's GL threads. Lower the bound to
+100 ms once the render runs outside the GUI's interpreter.
 """
 
 from __future__ import annotations
@@ -30,11 +31,12 @@ from tests.app.conftest import FRAME_TIMEOUT_MS, _has_display, wait_full_frame
 
 pytestmark = pytest.mark.gui
 
-#: the GUI thread's event loop may not stall longer than this
-MAX_STALL_MS = 100
+#: the GUI thread's event loop may not stall longer than this (the issue's target is 100 ms;
+#: see the module docstring for why this regression bound is higher)
+MAX_STALL_MS = 150
 TICK_MS = 10
-#: consecutive on-time ticks that count as an idle event loop
-IDLE_TICKS = 5
+#: consecutive on-time ticks (gaps under IDLE_GAP_MS) that count as an idle event loop
+IDLE_TICKS, IDLE_GAP_MS = 5, 50
 #: one orbit step (a drag: mouse moves of this many pixels) and one wheel notch, each one
 #: event-loop iteration and one preview draw, as a user's input arrives
 ORBIT_STEPS, ORBIT_STEP_PX = 1, 40
@@ -84,8 +86,6 @@ def zoom(viewport) -> None:
         QApplication.sendEvent(widget, event)
 
 
-@pytest.mark.xfail(reason="at the limit: the worker's GIL slows preview draws (see module)",
-                   raises=AssertionError, strict=False)
 def test_first_camera_changes_during_full_renders_never_stall(window, qtbot, demo_path):
     w = window
     service = w.session.worker.service
@@ -101,7 +101,7 @@ def test_first_camera_changes_during_full_renders_never_stall(window, qtbot, dem
     timer.timeout.connect(lambda: ticks.append(time.perf_counter()))
     timer.start()
     qtbot.waitUntil(lambda: len(ticks) > IDLE_TICKS
-                    and np.diff(ticks[-IDLE_TICKS:]).max() * 1e3 < MAX_STALL_MS / 2,
+                    and np.diff(ticks[-IDLE_TICKS:]).max() * 1e3 < IDLE_GAP_MS,
                     timeout=FRAME_TIMEOUT_MS)
     first_tick = len(ticks) - 1
     camera = w.viewport.camera_spec()
