@@ -5,16 +5,13 @@ lands while the previous view's full-resolution render is still running in the w
 A 10 ms QTimer measures the event loop's latency over the whole sequence, the changes'
 own preview draws and the frames' display included.
 
-The issue asks for 100 ms. This test holds :data:`MAX_STALL_MS` = 150 ms, a regression
-bound, because 100 ms is not met reliably yet: on this 2-core machine the first change
-(worker idle) costs a ~40 ms gap (585 ms before MSAA was switched off); one made while a
-full pass runs costs 57-108 ms (11 runs, typically ~95 ms) for a ~20 ms synchronous
-preview draw (300 ms before the render worker was niced and tessellation moved to a
-child process; a nicer worker, nice 19, does not change it). The GUI
-thread then mostly sleeps, off the CPU: the draw calls back into Python (pyvistaqt's
-render-window callbacks, the camera observer, the gizmo's camera sync) and waits for the
-GIL the worker's Python/numpy shading holds, and for Mesa's GL threads. Lower the bound to
-100 ms once the render runs outside the GUI's interpreter.
+Its largest gap must stay under 100 ms, the very first camera change after opening too.
+Measured on this 2-core machine: 54-81 ms over 10 runs (first change ~40 ms; 585 ms before
+MSAA was switched off). What it took: no MSAA in the preview, the hidden chromaticity
+diagram no longer redrawn per frame, a niced render worker, tessellation in a child process
+(OCCT's mesher holds the GIL), ``np.take`` for the quarter-pass upscale, and a harness that
+does not let pytest-qt format every frame on the GUI thread (waitSignal with
+check_params_cb does: ~10 ms per emission).
 """
 
 from __future__ import annotations
@@ -31,9 +28,8 @@ from tests.app.conftest import FRAME_TIMEOUT_MS, _has_display, wait_full_frame
 
 pytestmark = pytest.mark.gui
 
-#: the GUI thread's event loop may not stall longer than this (the issue's target is 100 ms;
-#: see the module docstring for why this regression bound is higher)
-MAX_STALL_MS = 150
+#: the GUI thread's event loop may not stall longer than this
+MAX_STALL_MS = 100
 TICK_MS = 10
 #: consecutive on-time ticks (gaps under IDLE_GAP_MS) that count as an idle event loop
 IDLE_TICKS, IDLE_GAP_MS = 5, 50
@@ -117,10 +113,10 @@ def test_first_camera_changes_during_full_renders_never_stall(window, qtbot, dem
         QTimer.singleShot(0, change)  # from the event loop, like a user's input
         # the camera rests, a new progressive render starts: on to the next change as soon
         # as its quarter pass is shown
-        with qtbot.waitSignal(w.session.frame_shown, timeout=FRAME_TIMEOUT_MS,
-                              check_params_cb=lambda r, f, old=serial: r.serial > old
-                              and r.scale == 0.25):
-            pass
+        # (waitUntil on the recorded list, not waitSignal(check_params_cb=...): pytest-qt
+        # formats every emission's arguments, frames included, on the GUI thread: ~10 ms)
+        qtbot.waitUntil(lambda old=serial: any(s > old and sc == 0.25 for s, sc in shown),
+                        timeout=FRAME_TIMEOUT_MS)
         assert w.viewport.camera_spec() != camera, f"{name} did not move the camera"
         camera = w.viewport.camera_spec()
     last = service._latest
