@@ -20,6 +20,7 @@ class QtPlot(FigureCanvasQTAgg):
         self.setParent(parent)
         self.axes = self.figure.add_subplot()
         self.setMinimumHeight(int(size[1] * dpi * 0.8))
+        self.setMinimumWidth(160)  # shrink with a narrow dock instead of scrolling sideways
         self.stale = False
         self.draws = 0
 

@@ -55,6 +55,7 @@ class QtSpectralPanel(QWidget):
         self.noise = QComboBox(editable=True)
         self.noise.addItems(NOISE_CHOICES)
         self.error_label = QLabel("training error: –")
+        self.error_label.setWordWrap(True)  # a long figure line must not widen the dock
         self.spd_plot, self.G_plot, self.H_plot = QtPlot(self), QtPlot(self), QtPlot(self)
         self._G_key = None
         self._layout()
