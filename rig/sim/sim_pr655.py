@@ -58,6 +58,7 @@ class SimPR655(SimDevice):
         self.world, self.model, self.noise, self.floor = world, model, noise, floor
         self.serial_number = serial_number
         self.wavelengths = np.arange(380.0, 780.0 + 1e-9, MODELS[model])
+        self.seed = int(seed)
         self.rng = np.random.default_rng(seed)
         self.remote = False
         self._parse_remote = False  # the parser runs ahead of execution within one read
@@ -122,6 +123,7 @@ class SimPR655(SimDevice):
         return self._header(INVALID_COMMAND)
 
     def _measure(self) -> tuple[int, np.ndarray]:
+        start = self.world.clock.now()
         clean = self.world.radiance(self.wavelengths)
         peak = float(clean.max()) if clean.size else 0.0
         t = self.world.timing
@@ -131,8 +133,22 @@ class SimPR655(SimDevice):
             return LOW_LIGHT, clean
         if peak > OVERLOAD_LEVEL:
             return OVERLOAD, clean
-        noisy = clean * (1 + self.noise * self.rng.standard_normal(clean.shape))
-        return OK, noisy + self.floor * self.rng.standard_normal(clean.shape)
+        rng = self._noise_rng(start)
+        noisy = clean * (1 + self.noise * rng.standard_normal(clean.shape))
+        return OK, noisy + self.floor * rng.standard_normal(clean.shape)
+
+    def _noise_rng(self, t: float) -> np.random.Generator:
+        """The noise of a reading taken at simulated time ``t``.
+
+        On a virtual clock the noise is keyed by (seed, t): a resumed run re-reads each pose
+        at the same simulated time as an uninterrupted one (the runner restores the clock),
+        so it gets the same noise and the same material, bit for bit. On a real-time clock
+        the times are not reproducible anyway: one seeded stream.
+        """
+        if not self.world.clock.virtual:
+            return self.rng
+        us = int(round(t * 1e6))
+        return np.random.default_rng([self.seed & 0xFFFFFFFF, us & 0xFFFFFFFF, us >> 32])
 
     def _header(self, status: int, values: np.ndarray | None = None) -> bytes:
         if values is None or status != OK:

@@ -253,4 +253,10 @@ def test_kill_9_then_resume_loses_and_duplicates_nothing(tmp_path, run):
                [(i, s.pose) for i, s in enumerate(r.plan.steps)]
     stored = sorted(p.name for p in (tmp_path / "images").iterdir())
     assert stored == [f"s{i:06d}_spectrum.npy" for i in range(n_steps)]   # no orphans
-    assert _close_to_truth(reduce_spectro_run(tmp_path)[1])
+    resumed = reduce_spectro_run(tmp_path)[1]
+    assert _close_to_truth(resumed)
+    # the same seeded run without the kill: the same spectra, bit for bit (virtual clock)
+    whole = tmp_path.parent / f"{tmp_path.name}_whole"
+    r = run_simulated_spectro(_plan(), whole, sample=SAMPLE, seed=SEED)
+    assert r.state == "done", r.error
+    np.testing.assert_array_equal(reduce_spectro_run(whole)[1].brdf, resumed.brdf)
