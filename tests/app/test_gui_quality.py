@@ -13,10 +13,10 @@ from app.settings import RenderSettings
 from app.state import AppState
 from tests.app.conftest import FRAME_TIMEOUT_MS, wait_full_frame
 
-#: the chooser runs in the worker: the GUI's event loop keeps running. Its longest gap stays well
-#: under the choice's duration (it would be all of it on the GUI thread); it is not under 100 ms
-#: because OCP's BRepMesh holds the GIL while it tessellates the probes' meshes (up to ~1 s)
-MAX_GAP_FRACTION = 0.5
+#: the chooser runs in the worker: the GUI's event loop keeps running. Its longest gap stays
+#: under the issue's 100 ms (measured 26-37 ms during a ~0.7 s choice since the probes'
+#: tessellation runs in the mesh child process; 158-239 ms while BRepMesh held the GIL here)
+MAX_GAP_MS = 100
 #: typical event-loop gaps while the worker chooses (10 ms timer; a loaded 2-core box)
 MEDIAN_GAP_MS = 60
 #: a choice renders ~10 probes of the view: generous on a loaded 2-core box
@@ -120,7 +120,8 @@ def test_auto_chooses_shows_the_report_and_the_next_render_uses_it(opened, qtbot
     print(f"choice {choice_ms:.0f} ms, event-loop gaps: max {gaps_ms.max():.0f} ms, "
           f"median {np.median(gaps_ms):.0f} ms")
     assert len(gaps_ms) > 5 and np.median(gaps_ms) < MEDIAN_GAP_MS
-    assert gaps_ms.max() < MAX_GAP_FRACTION * choice_ms, f"GUI blocked {gaps_ms.max():.0f} ms"
+    assert gaps_ms.max() < MAX_GAP_MS, \
+        f"GUI blocked {gaps_ms.max():.0f} ms during a {choice_ms:.0f} ms choice"
     # the next full frame shown is rendered with the chosen settings
     qtbot.waitUntil(lambda: _uses(w.session.request.settings, q.changes), timeout=FRAME_TIMEOUT_MS)
     timer.stop()
