@@ -19,20 +19,26 @@ def _has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-@pytest.fixture(scope="module")
-def gui_window(qapp, tmp_path_factory):
-    """A main window with nothing open yet (module-scoped: one per test file)."""
+def main_window(qapp, tmp_path_factory, **options):
+    """Yield a main window made with ``options`` (its QSettings in a temporary file), then
+    close it; skips without an X server. The body of every module's window fixture."""
     if not _has_display():
         pytest.skip("GUI tests need an X server (run under xvfb-run -a)")
     from app.qt.application import make_main_window
 
     ini = tmp_path_factory.mktemp("qsettings") / "spectracad.ini"
-    window = make_main_window(settings_path=ini, dialogs=False, size=GUI_SIZE,
-                              confirm_script=lambda path: False)
+    window = make_main_window(settings_path=ini, **options)
     yield window
     window.close()
     window.deleteLater()
     qapp.processEvents()
+
+
+@pytest.fixture(scope="module")
+def gui_window(qapp, tmp_path_factory):
+    """A main window with nothing open yet (module-scoped: one per test file)."""
+    yield from main_window(qapp, tmp_path_factory, dialogs=False, size=GUI_SIZE,
+                           confirm_script=lambda path: False)
 
 
 def full_frame(request, frame) -> bool:

@@ -24,7 +24,7 @@ from PySide6.QtCore import QEvent, QPoint, QPointF, Qt, QTimer
 from PySide6.QtGui import QMouseEvent, QWheelEvent
 from PySide6.QtWidgets import QApplication
 
-from tests.app.conftest import FRAME_TIMEOUT_MS, _has_display, wait_full_frame
+from tests.app.conftest import FRAME_TIMEOUT_MS, main_window, wait_full_frame
 
 pytestmark = pytest.mark.gui
 
@@ -42,17 +42,10 @@ WHEEL_NOTCHES = 1
 @pytest.fixture(scope="module")
 def window(qapp, tmp_path_factory):
     """A window at the default size, as `spectracad gui` opens it (nothing loaded yet)."""
-    if not _has_display():
-        pytest.skip("GUI tests need an X server (run under xvfb-run -a)")
-    from app.qt.application import DEFAULT_SIZE, make_main_window
+    from app.qt.application import DEFAULT_SIZE
 
-    ini = tmp_path_factory.mktemp("qsettings") / "spectracad.ini"
-    w = make_main_window(settings_path=ini, dialogs=False, size=DEFAULT_SIZE,
-                         confirm_script=lambda path: False)
-    yield w
-    w.close()
-    w.deleteLater()
-    qapp.processEvents()
+    yield from main_window(qapp, tmp_path_factory, dialogs=False, size=DEFAULT_SIZE,
+                           confirm_script=lambda path: False)
 
 
 def _mouse(widget, kind, pos: QPointF, buttons) -> None:

@@ -13,7 +13,7 @@ from PySide6.QtCore import QMimeData, QPointF, Qt, QUrl
 from PySide6.QtGui import QDragEnterEvent, QDropEvent, QGuiApplication
 from PySide6.QtWidgets import QApplication
 
-from tests.app.conftest import FRAME_TIMEOUT_MS, GUI_SIZE, _has_display, wait_full_frame
+from tests.app.conftest import FRAME_TIMEOUT_MS, GUI_SIZE, main_window, wait_full_frame
 
 pytestmark = [pytest.mark.gui,
               # PySide6 marks QDragEnterEvent's only constructor deprecated (no replacement)
@@ -31,16 +31,7 @@ result = cq.Workplane("XY").box(10, 8, 4)
 @pytest.fixture(scope="module")
 def window(qapp, tmp_path_factory):
     """A window with real notifier dialogs and the window's own script confirmation."""
-    if not _has_display():
-        pytest.skip("GUI tests need an X server (run under xvfb-run -a)")
-    from app.qt.application import make_main_window
-
-    ini = tmp_path_factory.mktemp("qsettings") / "spectracad.ini"
-    w = make_main_window(settings_path=ini, dialogs=True, size=GUI_SIZE)
-    yield w
-    w.close()
-    w.deleteLater()
-    qapp.processEvents()
+    yield from main_window(qapp, tmp_path_factory, dialogs=True, size=GUI_SIZE)
 
 
 def _mime(*paths) -> QMimeData:
