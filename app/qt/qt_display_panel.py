@@ -118,7 +118,9 @@ class QtDisplayPanel(QWidget):
     def show_frame(self, frame) -> None:
         """Gamut polygons of every profile (chosen one bold) and the frame's pixels."""
         self._frame = frame
-        if not self.isVisible():  # drawn when the dock is shown
+        # drawn when shown; visibleRegion, not isVisible: a tabified dock behind another tab
+        # stays "visible" (moved off-screen), and redrawing it cost the GUI thread per frame
+        if not self.isVisible() or self.visibleRegion().isEmpty():
             self._pending = True
             return
         self._pending = False

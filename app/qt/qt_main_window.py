@@ -146,9 +146,8 @@ class QtMainWindow(QMainWindow):
                 self.output_window.show_frame(frame, stages.display_profile(request.settings.display))
 
     def _update_diagram(self) -> None:
-        # a tabified dock behind another tab stays "visible" (moved off-screen): without this
-        # check every full frame redrew the hidden diagram on the GUI thread (0.5 s the first time)
-        if self._diagram_frame is not None and not self._docks[4].visibleRegion().isEmpty():
+        # the panel draws only when on screen; raising its tab (visibilityChanged) comes back here
+        if self._diagram_frame is not None:
             self.display_panel.show_frame(self._diagram_frame)
 
     def _probe_click(self, x: int, y: int) -> None:
