@@ -47,9 +47,11 @@ screenshots: $(TSTAMP) debs
 bench: $(STAMP)
 	$(BIN)/python bench/geometry.py
 
-lint: $(TSTAMP)
-	$(BIN)/ruff check app cad spectral rig tests bench
-	$(BIN)/lint-imports
+## make lint: ruff, the import contracts (forbid by default) and the import-circle check
+lint: | $(TSTAMP)
+	$(BIN)/ruff check app cad spectral rig tests bench tools
+	$(BIN)/lint-imports --no-cache
+	$(BIN)/python -m tools.import_cycles
 
 clean:
 	rm -rf out build *.egg-info

@@ -66,7 +66,7 @@ def write_signals(pipe, frame, path) -> dict:
     from app import stages
     from spectral.display import write_dual_rgb_pngs, write_signals_tiff
 
-    profile = stages.display_profile(pipe.settings.display)
+    profile = stages.display_profile(pipe.settings.display.profile)
     if isinstance(profile, str) or frame.signals is None or frame.signals.shape[-1] != 6:
         raise ValueError("--signals-out needs a six-primary display (--display six-primary)")
     path = _mkparent(path)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import itertools
 import logging
 import threading
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 from app.settings import RenderSettings
 from cad import mesh_worker
@@ -35,8 +35,7 @@ class RenderRequest:
         s = self.settings
         if self.scale == 1.0:
             return s
-        return replace(s, width=max(8, int(s.width * self.scale)),
-                       height=max(8, int(s.height * self.scale)))
+        return s.with_(width=max(8, int(s.width * self.scale)), height=max(8, int(s.height * self.scale)))
 
 
 class RenderService:
@@ -151,7 +150,7 @@ class RenderService:
         if self.pipeline is None or settings.part != self._part:
             self.pipeline = self._factory(settings)
             self._part = settings.part
-        self.pipeline.settings = settings
+        self.pipeline.update(settings)
         return self.pipeline
 
     def _run(self, item) -> None:

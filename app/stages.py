@@ -1,13 +1,13 @@
-"""Small adapters between :class:`app.settings.RenderSettings` and the pure stages.
+"""Pure stages between :class:`app.settings.RenderSettings` and the ``cad``/``spectral`` packages.
 
-They translate plain settings into ``cad``/``spectral`` objects, and cache what is
-costly to rebuild (material files, estimation matrices, display profiles).
+Every function here takes what it needs as arguments and keeps nothing: the pipeline
+(:class:`app.pipeline.Pipeline`) owns every cache and decides, from the settings
+sections, what to recompute.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
@@ -15,32 +15,21 @@ import cad
 import spectral
 from app.settings import CameraSpec, LightSpec
 from spectral import colorimetry, pixel_kernels
+from spectral.library import register_material  # noqa: F401 (public name: app.stages.register_material)
+from spectral.specs import NoiseSpec
 
 RGB_DISPLAYS = {"srgb": "sRGB", "p3": "Display P3", "display p3": "Display P3"}
 
 
 # ---------------------------------------------------------------------- geometry
 def make_camera(spec: CameraSpec, bounds, width: int, height: int):
-    """A ``cad.Camera`` from settings: explicit eye/target, or a standard view framing bounds.
-
-    Cached (cameras are immutable): the pipeline asks for its camera several times per
-    render, and building one costs ~0.7 ms, as much as a relight's whole display stage.
-    """
-    lo, hi = (tuple(map(float, np.ravel(b))) for b in bounds)
-    try:
-        hash(spec)
-    except TypeError:  # a hand-built spec with list fields: not cacheable
-        return _camera_cached.__wrapped__(spec, (lo, hi), int(width), int(height))
-    return _camera_cached(spec, (lo, hi), int(width), int(height))
-
-
-@lru_cache(maxsize=32)
-def _camera_cached(spec: CameraSpec, bounds: tuple, width: int, height: int):
+    """A ``cad.Camera`` from settings: explicit eye/target, or a standard view framing bounds."""
     if spec.eye is not None and spec.target is not None:
         return cad.Camera(eye=spec.eye, target=spec.target, up=spec.up, fov_deg=spec.fov_deg,
-                          width=width, height=height)
+                          width=int(width), height=int(height))
     view = spec.view if spec.view in cad.VIEW_NAMES else "iso"
-    return cad.standard_view(bounds, view, width=width, height=height, fov_deg=spec.fov_deg)
+    lo, hi = (tuple(map(float, np.ravel(b))) for b in bounds)
+    return cad.standard_view((lo, hi), view, width=int(width), height=int(height), fov_deg=spec.fov_deg)
 
 
 def spec_to_light(spec: LightSpec):
@@ -73,25 +62,8 @@ def visible_parts(scene, hidden: tuple[str, ...]) -> list[str] | None:
 
 
 # ---------------------------------------------------------------------- spectral
-_REGISTERED: dict[str, object] = {}
-
-
-def register_material(name: str, material_obj) -> None:
-    """Make a material object (e.g. ``spectral.AnalyticMaterial``) usable by name in settings."""
-    if not hasattr(material_obj, "evaluate") or not hasattr(material_obj, "H"):
-        raise TypeError("a material needs .evaluate(theta_i, phi_i, theta_o, phi_o) and .H")
-    _REGISTERED[name] = material_obj
-
-
 def material(name: str):
-    """A material by registered name, bundled name or file path (files are loaded once)."""
-    if name in _REGISTERED:
-        return _REGISTERED[name]
-    return _load_material(name)
-
-
-@lru_cache(maxsize=32)
-def _load_material(name: str):
+    """A material by registered name, bundled name or file path (loaded anew: callers cache)."""
     return spectral.load_material(name)
 
 
@@ -108,14 +80,9 @@ def common_band_model(materials: list):
 
 
 def wavelength_grid(step: float) -> np.ndarray:
-    """The render grid 380–780 nm at ``step`` nm (5 nm: ``spectral.WAVELENGTHS`` itself)."""
+    """The render grid 380–780 nm at ``step`` nm (5 nm: ``spectral.WAVELENGTHS`` itself), read-only."""
     if step == spectral.wavelengths.grid_step(spectral.WAVELENGTHS):
         return spectral.WAVELENGTHS
-    return _grid_cached(float(step))
-
-
-@lru_cache(maxsize=8)
-def _grid_cached(step: float) -> np.ndarray:
     wl = spectral.make_grid(380.0, 780.0, step)
     wl.setflags(write=False)
     return wl
@@ -131,46 +98,36 @@ def _band_wavelengths(material_like) -> np.ndarray:
 
 
 def band_matrix(material_like, wavelengths) -> np.ndarray:
-    """A material's H (N, M) on the render grid, each band's integral kept (cached)."""
+    """A material's H (N, M) on the render grid, each band's integral kept (read-only)."""
     H = np.ascontiguousarray(material_like.H, dtype=float)
     src = _band_wavelengths(material_like)
     wl = np.asarray(wavelengths, float)
     if src.shape == wl.shape and np.array_equal(src, wl):
         return H
-    return _band_matrix_cached(H.tobytes(), H.shape, src.tobytes(), wl.tobytes())
-
-
-@lru_cache(maxsize=16)
-def _band_matrix_cached(H_bytes: bytes, shape: tuple, src_bytes: bytes, wl_bytes: bytes):
-    H = spectral.wavelengths.resample_weights(np.frombuffer(src_bytes), np.frombuffer(H_bytes).reshape(shape),
-                                              np.frombuffer(wl_bytes))
+    H = spectral.wavelengths.resample_weights(src, H, wl)
     H.setflags(write=False)
     return H
 
 
-def _noise_value(noise):
-    """"camera": the default camera's noise variance at mid-scale signal (12-bit, KAF-8300)."""
-    if noise == "camera":
+def noise_argument(noise):
+    """The ``noise`` argument of :func:`spectral.estimation_matrix` for a :class:`NoiseSpec`.
+
+    "camera": the default camera's noise variance at mid-scale signal (12-bit, KAF-8300).
+    """
+    spec = NoiseSpec.parse(noise)
+    if spec.kind == "camera":
         model = spectral.BandModel.default().noise
         return float(np.mean(model.variance(0.5)))
-    return noise
-
-
-@lru_cache(maxsize=64)
-def _estimation_cached(H_bytes: bytes, shape: tuple, estimator: str, prior: str, noise, wl_bytes: bytes):
-    H = np.frombuffer(H_bytes).reshape(shape)
-    wl = np.frombuffer(wl_bytes)
-    G = spectral.estimation_matrix(estimator, H, prior=prior, noise=noise, wavelengths=wl)
-    G.setflags(write=False)
-    return G
+    return spec.to_json()
 
 
 def estimation_matrix(material_like, estimator: str, prior: str, noise, wavelengths) -> np.ndarray:
-    """G (M, N) on ``wavelengths`` for a material's band model (cached on H, method, prior, noise)."""
+    """G (M, N) on ``wavelengths`` for a material's band model (read-only)."""
     H = band_matrix(material_like, wavelengths)
-    noise = _noise_value(noise)
-    return _estimation_cached(H.tobytes(), H.shape, estimator, prior, noise,
-                              np.ascontiguousarray(wavelengths, float).tobytes())
+    G = spectral.estimation_matrix(estimator, H, prior=str(prior), noise=noise_argument(noise),
+                                   wavelengths=np.asarray(wavelengths, float))
+    G.setflags(write=False)
+    return G
 
 
 class _Interpolated:
@@ -199,6 +156,11 @@ def shade(gb, materials_by_part: dict, interpolation: str, on_evaluate=None) -> 
     )
 
 
+def relight(bands: dict, matrices: dict, hit: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """XYZ (H, W, 3) float32 of the hit pixels (``index``: their flat indices)."""
+    return pixel_kernels.relight_pixels(bands, matrices, hit, index)
+
+
 # ---------------------------------------------------------------------- display
 @dataclass(frozen=True)
 class Shown:
@@ -215,34 +177,32 @@ def display_profile(name: str, wavelengths: np.ndarray | None = None):
     if str(name).lower() in RGB_DISPLAYS:
         return RGB_DISPLAYS[str(name).lower()]
     if wavelengths is None or np.array_equal(wavelengths, spectral.WAVELENGTHS):
-        return _profile_cached(str(name))
-    return _profile_cached(str(name), spectral.wavelengths.grid_step(wavelengths))
+        return spectral.DisplayProfile.load(str(name))
+    step = spectral.wavelengths.grid_step(wavelengths)
+    return spectral.DisplayProfile.load(str(name), wavelength_grid(step))
 
 
-@lru_cache(maxsize=16)
-def _profile_cached(name: str, step: float | None = None):
-    if step is None:
-        return spectral.DisplayProfile.load(name)
-    return spectral.DisplayProfile.load(name, wavelength_grid(step))
-
-
-def display(XYZ: np.ndarray, pipeline, settings) -> Shown:
+def display(XYZ: np.ndarray, hit: np.ndarray, index: np.ndarray, profile, method: str,
+            spectra=None) -> Shown:
     """XYZ -> what the monitor shows, plus display signals (six-primary: P = 6).
 
+    Parameters
+    ----------
+    XYZ : (H, W, 3) relit image; hit (H, W) bool and index (K,) its pixels that show a part.
+    profile : "sRGB"/"Display P3" or a ``spectral.DisplayProfile`` (:func:`display_profile`).
+    method : conversion method (``spectral.DISPLAY_METHODS``).
+    spectra : callable returning the hit pixels' spectra v = W G c (K, M), for the spectral
+        method (called only when needed).
+
     Only pixels that show a part are converted; the background is black (zero drive).
-    The spectral method matches each pixel's estimated spectrum v = W G c.
     """
-    profile = display_profile(settings.display, pipeline.wavelengths)
-    hit, index = _coverage(XYZ, pipeline)
     if isinstance(profile, str):  # a monitor: its encoded RGB is the signal
         srgb, oog = pixel_kernels.XYZ_to_sRGB8_pixels(XYZ, hit, profile, index)
         return Shown(srgb, None, oog)
     from spectral.display import XYZ_to_display_signals, softproof_sRGB8
 
-    kwargs = {}
-    if settings.display_method == "spectral":
-        kwargs["spectra"] = pipeline.spectral_samples(hit)
-    sig_hit, mask_hit = XYZ_to_display_signals(np.asarray(XYZ)[hit], profile, settings.display_method,
+    kwargs = {"spectra": spectra()} if method == "spectral" else {}
+    sig_hit, mask_hit = XYZ_to_display_signals(np.asarray(XYZ)[hit], profile, method,
                                                return_mask=True, **kwargs)
     signals = np.zeros(hit.shape + (profile.n_primaries,), np.float32)
     signals[hit] = sig_hit
@@ -253,19 +213,24 @@ def display(XYZ: np.ndarray, pipeline, settings) -> Shown:
     return Shown(srgb, signals, mask)
 
 
-def _coverage(XYZ: np.ndarray, pipeline) -> tuple[np.ndarray, np.ndarray]:
-    """(hit, flat index) of a relit image: remembered by the kernels' buffer pool, else
-    asked of the pipeline (whose G-buffer lookup rebuilds the camera: ~1 ms per call)."""
-    known = pixel_kernels.coverage(XYZ)
-    if known is not None and known[0].shape == XYZ.shape[:2]:
-        return known
-    return pipeline.gbuffer().hit, pipeline.hit_index()
-
-
 # ---------------------------------------------------------------------- probe
-def probe(pipeline, x: int, y: int) -> dict:
+@dataclass(frozen=True)
+class ProbeInputs:
+    """What a pixel probe needs, gathered by the pipeline."""
+
+    gbuffer: object
+    bands: dict
+    G: np.ndarray
+    wavelengths: np.ndarray
+    illuminants: dict  # group -> (M,) SPD
+    white_illuminant: np.ndarray  # (M,) SPD of the Lab white
+    exposure: float
+    material_of: dict  # part name -> material name
+
+
+def probe(inputs: ProbeInputs, x: int, y: int) -> dict:
     """Part, material, local angles, band signals, spectrum v = W G c, XYZ and Lab of one pixel."""
-    gb = pipeline.gbuffer()
+    gb = inputs.gbuffer
     h, w = gb.shape
     if not (0 <= x < w and 0 <= y < h):
         raise ValueError(f"pixel ({x}, {y}) outside the {w}×{h} image")
@@ -273,24 +238,21 @@ def probe(pipeline, x: int, y: int) -> dict:
     if not out["hit"]:
         return out
     name = gb.part_names[gb.part_id[y, x]]
-    s = pipeline.settings
-    bands = pipeline.band_images()
-    G = pipeline.G()
-    wl = pipeline.wavelengths
+    G, wl, exposure = inputs.G, inputs.wavelengths, inputs.exposure
     v = np.zeros(wl.size)
     XYZ = np.zeros(3)
-    for group, img in bands.items():
-        S = spectral.illuminant(pipeline.illuminant_of(group), wl)
+    for group, img in inputs.bands.items():
+        S = inputs.illuminants[group]
         c = img[y, x].astype(float)
-        v += spectral.relight.spectral_radiance(c, G, S, wl, exposure=s.exposure)
-        XYZ += spectral.relight_matrix(G, S, wl, exposure=s.exposure) @ c
-    white = colorimetry.illuminant_white_XYZ(spectral.illuminant(s.illuminant, wl), wl)
+        v += spectral.spectral_radiance(c, G, S, wl, exposure=exposure)
+        XYZ += spectral.relight_matrix(G, S, wl, exposure=exposure) @ c
+    white = colorimetry.illuminant_white_XYZ(inputs.white_illuminant, wl)
     out.update(
-        part=name, material=s.material_map.get(name, s.material),
+        part=name, material=inputs.material_of[name],
         theta_i_deg=np.degrees(gb.theta_i[:, y, x]), phi_i_deg=np.degrees(gb.phi_i[:, y, x]),
         theta_o_deg=float(np.degrees(gb.theta_o[y, x])), phi_o_deg=float(np.degrees(gb.phi_o[y, x])),
         visibility=gb.visibility[:, y, x].copy(),
-        bands={g: img[y, x].copy() for g, img in bands.items()},
+        bands={g: img[y, x].copy() for g, img in inputs.bands.items()},
         wavelengths=wl, spectrum=v, XYZ=XYZ, Lab=colorimetry.XYZ_to_Lab(XYZ, white),
     )
     return out

@@ -1,84 +1,81 @@
 """Qt-free evented application state: the models the GUI's widgets bind to.
 
+The render models are mirrored generically from the sections of the settings schema
+(:mod:`app.settings`): one evented model per section with the section's fields and
+defaults, plus a few fields the GUI alone needs (the open file's part list, the gamut
+warning overlay). Nothing maps a field by hand: :meth:`AppState.to_settings` builds each
+section from its model's fields, :meth:`AppState.apply_settings` sets each model from
+its section.
+
 Each model is a psygnal evented dataclass: assigning a field emits
 ``model.events.<field>(new_value)`` when the value changed, and ``model.events``
 relays every field change. Widgets set one model value from a slot and update
-themselves from the model inside a signal blocker; the session turns the state into
-a frozen :class:`~app.settings.RenderSettings` (:meth:`AppState.to_settings`) and
-submits it to the render worker. Values are changed only on the GUI thread.
+themselves from the model inside a signal blocker. Values are changed only on the
+GUI thread.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+import dataclasses
+from dataclasses import MISSING, dataclass, field, fields
 
 from psygnal import evented
 
-from app.settings import CameraSpec, LightSpec, RenderSettings
+from app.settings import SECTIONS, RenderSettings, Section
 
 
-@evented
-@dataclass
-class SceneModel:
-    """The open file, its parts, their materials and visibility."""
-
-    file: str | None = None
-    parts: tuple[str, ...] = ()
-    part_colors: dict[str, tuple] = field(default_factory=dict)
-    material: str = "red-satin"
-    material_map: dict[str, str] = field(default_factory=dict)
-    hidden_parts: tuple[str, ...] = ()
-
-    def material_of(self, part: str) -> str:
-        return self.material_map.get(part, self.material)
-
-    def set_material(self, part: str, material: str) -> None:
-        self.material_map = {**self.material_map, part: material}
-
-    def set_visible(self, part: str, visible: bool) -> None:
-        hidden = set(self.hidden_parts)
-        hidden.discard(part) if visible else hidden.add(part)
-        self.hidden_parts = tuple(p for p in self.parts if p in hidden)
+def _copy_default(f: dataclasses.Field):
+    if f.default is not MISSING:
+        return field(default=f.default)
+    return field(default_factory=f.default_factory)
 
 
-@evented
-@dataclass
-class SpectralModel:
-    """Rendering illuminant and the estimation of spectra from band signals (G)."""
+def mirror(section_cls: type[Section], name: str, doc: str, extra=(), methods=None):
+    """An evented dataclass with the fields (and defaults) of a settings section, plus ``extra``.
 
-    illuminant: str = "D65"
-    prior: str = "ohta"
-    estimator: str = "wiener"
-    noise: float | str = "camera"
-    exposure: float = 1.0
-
-
-@evented
-@dataclass
-class LightModel:
-    """Scene lights (plain :class:`LightSpec` data)."""
-
-    lights: tuple[LightSpec, ...] = (LightSpec(),)
+    ``extra``: (name, type, dataclasses.field) triples of GUI-only fields; ``methods``:
+    helpers added to the class namespace.
+    """
+    spec = [(f.name, f.type, _copy_default(f)) for f in fields(section_cls)] + list(extra)
+    cls = dataclasses.make_dataclass(name, spec, namespace={"__doc__": doc, **(methods or {})})
+    cls.section = section_cls
+    cls.__module__ = __name__
+    return evented(cls)
 
 
-@evented
-@dataclass
-class DisplayModel:
-    """Display profile, conversion method and the gamut-warning overlay."""
-
-    profile: str = "sRGB"
-    method: str = "spectral"
-    gamut_warning: bool = False
+def section_fields(model) -> dict:
+    """The model's values of its section's fields."""
+    return {f.name: getattr(model, f.name) for f in fields(model.section)}
 
 
-@evented
-@dataclass
-class ViewModel:
-    """Camera and image size of the spectral render (the viewport's pixel size)."""
+def _material_of(self, part: str) -> str:
+    return self.material_map.get(part, self.material)
 
-    camera: CameraSpec = field(default_factory=CameraSpec)
-    width: int = 800
-    height: int = 600
+
+def _set_material(self, part: str, material: str) -> None:
+    self.material_map = {**self.material_map, part: material}
+
+
+def _set_visible(self, part: str, visible: bool) -> None:
+    hidden = set(self.hidden_parts)
+    hidden.discard(part) if visible else hidden.add(part)
+    self.hidden_parts = tuple(sorted(hidden))  # the schema's canonical order
+
+
+SceneModel = mirror(
+    SECTIONS["scene"], "SceneModel", "The open file, its parts, their materials and visibility.",
+    extra=[("parts", tuple, field(default=())), ("part_colors", dict, field(default_factory=dict))],
+    methods={"material_of": _material_of, "set_material": _set_material, "set_visible": _set_visible})
+ViewModel = mirror(SECTIONS["view"], "ViewModel",
+                   "Camera and image size of the spectral render (the viewport's pixel size).")
+LightModel = mirror(SECTIONS["lights"], "LightModel", "Scene lights (plain LightSpec data).")
+SpectralModel = mirror(SECTIONS["spectral"], "SpectralModel",
+                       "Rendering illuminant and the estimation of spectra from band signals (G).")
+DisplayModel = mirror(SECTIONS["display"], "DisplayModel",
+                      "Display profile, conversion method and the gamut-warning overlay.",
+                      extra=[("gamut_warning", bool, field(default=False))])
+RenderQualityModel = mirror(SECTIONS["quality"], "RenderQualityModel",
+                            "Render quality knobs set by hand (auto quality lays its changes over them).")
 
 
 @evented
@@ -110,49 +107,37 @@ class AppState:
 
     def __init__(self):
         self.scene = SceneModel()
-        self.spectral = SpectralModel()
-        self.lights = LightModel()
-        self.display = DisplayModel()
         self.view = ViewModel()
+        self.lights = LightModel()
+        self.spectral = SpectralModel()
+        self.display = DisplayModel()
+        self.render_quality = RenderQualityModel()
         self.probe = ProbeModel()
         self.quality = QualityModel()
 
     @property
+    def sections(self) -> dict:
+        """Section name -> the model that mirrors it."""
+        return {"scene": self.scene, "view": self.view, "lights": self.lights, "spectral": self.spectral,
+                "display": self.display, "quality": self.render_quality}
+
+    @property
     def render_models(self) -> tuple:
         """The models whose changes need a new render."""
-        return self.scene, self.spectral, self.lights, self.display, self.view
+        return tuple(self.sections.values())
 
     def to_settings(self) -> RenderSettings:
         return self.base_settings().with_(**self.quality.changes)
 
     def base_settings(self) -> RenderSettings:
         """The render request without the quality changes (what the auto chooser starts from)."""
-        sc, sp, d, v = self.scene, self.spectral, self.display, self.view
-        return RenderSettings(
-            part=sc.file, width=v.width, height=v.height, camera=v.camera,
-            lights=self.lights.lights, material=sc.material, material_map=dict(sc.material_map),
-            illuminant=sp.illuminant, prior=sp.prior, estimator=sp.estimator, noise=sp.noise,
-            exposure=sp.exposure, display=d.profile, display_method=d.method,
-            hidden_parts=sc.hidden_parts,
-        )
+        return RenderSettings(**{name: model.section(**section_fields(model))
+                                 for name, model in self.sections.items()})
 
     def apply_settings(self, s: RenderSettings) -> None:
         """Set every model from saved settings (File ▸ Open settings, session restore)."""
-        _assign(self.scene, file=s.part, material=s.material, material_map=dict(s.material_map),
-                hidden_parts=s.hidden_parts)
-        _assign(self.spectral, illuminant=s.illuminant, prior=s.prior, estimator=s.estimator,
-                noise=s.noise, exposure=s.exposure)
-        _assign(self.lights, lights=s.lights)
-        _assign(self.display, profile=s.display, method=s.display_method)
-        _assign(self.view, camera=s.camera, width=s.width, height=s.height)
-        base = self.base_settings()  # what no other model holds goes into the quality changes
-        self.quality.changes = {f.name: getattr(s, f.name) for f in fields(s)
-                                if getattr(s, f.name) != getattr(base, f.name)}
-
-
-def _assign(model, **values) -> None:
-    names = {f.name for f in fields(model)}
-    for key, value in values.items():
-        if key not in names:
-            raise AttributeError(f"{type(model).__name__} has no field {key!r}")
-        setattr(model, key, value)
+        for name, model in self.sections.items():
+            section = getattr(s, name)
+            for f in fields(section):
+                setattr(model, f.name, getattr(section, f.name))
+        self.quality.changes = {}

@@ -45,6 +45,7 @@ _LAZY = {
     "images": "spectral.images",
     "material_names": "spectral.library",
     "load_material": "spectral.library",
+    "register_material": "spectral.library",
     "DisplayProfile": "spectral.display.profile",
     "display_profile_names": "spectral.display.profile",
     "DISPLAY_METHODS": "spectral.display.methods",

@@ -45,8 +45,28 @@ def material_path(name_or_path) -> Path:
     )
 
 
+#: materials registered by name at run time (:func:`register_material`), e.g. analytic ones
+REGISTERED: dict[str, object] = {}
+
+
+def register_material(name: str, material_obj) -> None:
+    """Make a material object (e.g. ``spectral.AnalyticMaterial``) loadable by name.
+
+    The one material registry: :func:`load_material` looks here before the bundled files.
+    """
+    if not hasattr(material_obj, "evaluate") or not hasattr(material_obj, "H"):
+        raise TypeError("a material needs .evaluate(theta_i, phi_i, theta_o, phi_o) and .H")
+    REGISTERED[name] = material_obj
+
+
 def load_material(name_or_path):
-    """Load a bundled material by name, or a material file (.h5), as a MeasuredBRDF."""
+    """A registered material by name, a bundled one by name, or a material file (.h5).
+
+    Registered objects are returned as they are; files are read anew on every call
+    (callers that render keep what they loaded: the pipeline's caches).
+    """
+    if isinstance(name_or_path, str) and name_or_path in REGISTERED:
+        return REGISTERED[name_or_path]
     from spectral.brdf import MeasuredBRDF
 
     return MeasuredBRDF.load(material_path(name_or_path))

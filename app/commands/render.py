@@ -119,6 +119,6 @@ def _auto_quality(pipe, args):
     from app import quality
 
     choice = quality.choose(pipe, args.target_de)
-    pipe.settings = choice.apply(pipe.settings)
+    pipe.update(choice.apply(pipe.settings))
     print("quality auto: " + "\n  ".join(choice.reasons))
     return choice

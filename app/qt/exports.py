@@ -42,10 +42,10 @@ def export_signals(pipe, frame, path) -> list[Path]:
     from spectral.display import write_signals_tiff
     from spectral.display.output import write_dual_rgb_pngs
 
-    profile = stages.display_profile(pipe.settings.display)
+    profile = stages.display_profile(pipe.settings.display.profile)
     if frame.signals is None or isinstance(profile, str) or frame.signals.shape[-1] != 6:
         raise ValueError(f"six-primary signals need a six-primary display profile, "
-                         f"not {pipe.settings.display!r} (Display ▸ profile)")
+                         f"not {pipe.settings.display.profile!r} (Display ▸ profile)")
     p = _parent(path)
     written = [write_signals_tiff(p, frame.signals)]
     if profile.wiring.get("kind") == "dual-rgb":

@@ -34,11 +34,11 @@ class QtLights(QWidget):
         self.model = model
         self._box = QVBoxLayout(self)
         self._rows: list[tuple[QSlider, QSlider, QDoubleSpinBox]] = []
-        model.events.lights.connect(self._sync)
+        model.events.sources.connect(self._sync)
         self._build()
 
     def _build(self):
-        for i, light in enumerate(self.model.lights):
+        for i, light in enumerate(self.model.sources):
             group = QGroupBox(f"Light {i + 1} ({light.kind}, group {light.group})")
             form = QFormLayout(group)
             az, el = QSlider(Qt.Horizontal), QSlider(Qt.Horizontal)
@@ -60,12 +60,12 @@ class QtLights(QWidget):
 
     def _commit(self, i: int) -> None:
         az, el, intensity = self._rows[i]
-        lights = list(self.model.lights)
+        lights = list(self.model.sources)
         new = replace(lights[i], intensity=float(intensity.value()))
         if new.kind == "directional":
             new = replace(new, vector=light_vector(az.value(), el.value()))
         lights[i] = new
-        self.model.lights = tuple(lights)
+        self.model.sources = tuple(lights)
 
     def set_direction(self, i: int, azimuth: float, elevation: float) -> None:
         """What moving light i's sliders does (tests, scripting)."""
@@ -76,7 +76,7 @@ class QtLights(QWidget):
         el.setValue(int(round(elevation)))
 
     def _sync(self, *_):
-        for (az, el, intensity), light in zip(self._rows, self.model.lights, strict=False):
+        for (az, el, intensity), light in zip(self._rows, self.model.sources, strict=False):
             for w in (az, el, intensity):
                 w.blockSignals(True)
             if light.kind == "directional":
@@ -88,4 +88,4 @@ class QtLights(QWidget):
                 w.blockSignals(False)
 
     def disconnect_model(self):
-        self.model.events.lights.disconnect(self._sync)
+        self.model.events.sources.disconnect(self._sync)

@@ -143,7 +143,7 @@ class QtMainWindow(QMainWindow):
             if self.output_window is not None and self.output_window.isVisible():
                 from app import stages
 
-                self.output_window.show_frame(frame, stages.display_profile(request.settings.display))
+                self.output_window.show_frame(frame, stages.display_profile(request.settings.display.profile))
 
     def _update_diagram(self) -> None:
         # the panel draws only when on screen; raising its tab (visibilityChanged) comes back here
@@ -203,7 +203,7 @@ class QtMainWindow(QMainWindow):
             from app import stages
 
             self.output_window.show_frame(self.session.frame,
-                                          stages.display_profile(self.session.request.settings.display))
+                                          stages.display_profile(self.session.request.settings.display.profile))
 
     def recent_files(self) -> list[str]:
         value = self.qsettings.value("recent", [])

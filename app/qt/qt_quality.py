@@ -123,7 +123,7 @@ class QualityRunner(QObject):
         self._timer.timeout.connect(self.run)
         self._sources = ((self.model.events.mode, self._mode_changed),
                          (self.model.events.target_de, self._schedule),
-                         (state.scene.events.file, self._schedule),
+                         (state.scene.events.part, self._schedule),
                          (state.scene.events.material, self._schedule),
                          (state.scene.events.material_map, self._schedule),
                          (state.spectral.events, self._schedule))

@@ -75,7 +75,7 @@ class Session(QObject):
             model.events.connect(self._on_model_change)
         self.state.view.events.connect(self._mark_progressive)
         self.state.spectral.events.connect(self.refresh_spectral_info)
-        self.state.lights.events.lights.connect(self._show_lights)
+        self.state.lights.events.sources.connect(self._show_lights)
         self.state.scene.events.hidden_parts.connect(viewport.set_hidden_parts)
         viewport.camera_rested.connect(self._on_camera_rest)
 
@@ -116,7 +116,7 @@ class Session(QObject):
         try:
             self._scenes = {path: scene}
             sc = self.state.scene
-            sc.file = path
+            sc.part = path
             sc.parts = scene.part_names
             sc.part_colors = {p.name: p.color for p in scene.parts if p.color}
             sc.material_map = {k: v for k, v in DEMO_MATERIALS.items() if demo and k in scene.part_names}
@@ -139,7 +139,7 @@ class Session(QObject):
     def _show_lights(self, *_) -> None:
         scene = next(iter(self._scenes.values()), None)
         if scene is not None:
-            dirs = [l.vector for l in self.state.lights.lights if l.kind == "directional"]
+            dirs = [l.vector for l in self.state.lights.sources if l.kind == "directional"]
             self.viewport.set_lights(dirs, scene.bounds)
 
     # ------------------------------------------------------------------ renders
@@ -152,7 +152,7 @@ class Session(QObject):
 
     def submit(self) -> int | None:
         """Render the current state (no-op until a part is open)."""
-        if not self.state.scene.file or str(self.state.scene.file) not in self._scenes:
+        if not self.state.scene.part or str(self.state.scene.part) not in self._scenes:
             return None
         progressive, self._progressive_next = self._progressive_next, False
         self._changed_at = time.perf_counter()
@@ -210,7 +210,7 @@ class Session(QObject):
     def close(self) -> None:
         for model in self.state.render_models:
             model.events.disconnect()
-        self.state.lights.events.lights.disconnect()
+        self.state.lights.events.sources.disconnect()
         self.state.scene.events.hidden_parts.disconnect()
         self.viewport.camera_rested.disconnect(self._on_camera_rest)
         self.worker.close()

@@ -24,14 +24,24 @@ from PySide6.QtWidgets import (
 
 import spectral
 from app.qt.qt_plots import QtPlot
+from spectral.specs import ILLUMINANT_FORMULAS, MARKOV_RHO, IlluminantSpec, NoiseSpec, PriorSpec
 
-#: CCT formulas the slider drives: prefix -> (min K, max K)
-CCT_KINDS = {"blackbody:": (1000, 20000), "D:": (4000, 25000)}
 NOISE_CHOICES = ("camera", "1e-5", "1e-4", "1e-3", "1e-2")
 
 
-def cct_kind(spec: str) -> str | None:
-    return next((k for k in CCT_KINDS if str(spec).startswith(k)), None)
+def formula_of(spec: str):
+    """The :class:`spectral.specs.Formula` a CCT slider drives for ``spec``, or None."""
+    try:
+        return IlluminantSpec(spec).formula
+    except ValueError:
+        return None
+
+
+def markov_rho(spec: str) -> float | None:
+    try:
+        return PriorSpec(spec).rho
+    except ValueError:
+        return None
 
 
 class QtSpectralPanel(QWidget):
@@ -49,7 +59,8 @@ class QtSpectralPanel(QWidget):
         self.import_button = QPushButton("Import SPD…")
         self.prior = QComboBox()
         self.prior.addItems(spectral.prior_names())
-        self.rho = QDoubleSpinBox(decimals=3, minimum=0.5, maximum=0.999, singleStep=0.005, value=0.99)
+        self.rho = QDoubleSpinBox(decimals=3, minimum=MARKOV_RHO.low, maximum=MARKOV_RHO.high - 1e-3,
+                                  singleStep=MARKOV_RHO.step, value=MARKOV_RHO.default)
         self.estimator = QComboBox()
         self.estimator.addItems(list(spectral.ESTIMATORS))
         self.noise = QComboBox(editable=True)
@@ -93,7 +104,7 @@ class QtSpectralPanel(QWidget):
         self.prior.activated.connect(lambda _i: self._set("prior", self._prior_text()))
         self.rho.valueChanged.connect(self._rho_changed)
         self.estimator.activated.connect(lambda _i: self._set("estimator", self.estimator.currentText()))
-        self.noise.activated.connect(lambda _i: self._set("noise", _noise(self.noise.currentText())))
+        self.noise.activated.connect(lambda _i: self._set_noise(self.noise.currentText()))
         for name in ("illuminant", "prior", "estimator", "noise"):
             getattr(m.events, name).connect(self._sync)
 
@@ -101,12 +112,22 @@ class QtSpectralPanel(QWidget):
     def _set(self, name: str, value) -> None:
         setattr(self.model, name, value)
 
+    def _set_noise(self, text: str) -> None:
+        """A noise the schema accepts goes to the model; anything else is refused, shown, and undone."""
+        try:
+            spec = NoiseSpec.parse(text)
+        except ValueError as exc:
+            self.error_label.setText(f"noise: {exc}")
+            self._sync()
+            return
+        self._set("noise", spec.to_json())
+
     def _prior_text(self) -> str:
         text = self.prior.currentText()
-        return f"markov:{self.rho.value():g}" if text.startswith("markov:") else text
+        return str(PriorSpec.markov(self.rho.value())) if markov_rho(text) is not None else text
 
     def _rho_changed(self, _value):
-        if self.prior.currentText().startswith("markov:"):
+        if markov_rho(self.prior.currentText()) is not None:
             self._set("prior", self._prior_text())
 
     def _cct_moved(self, value):
@@ -115,8 +136,8 @@ class QtSpectralPanel(QWidget):
             self._cct_set()
 
     def _cct_set(self):
-        kind = cct_kind(self.model.illuminant) or "blackbody:"
-        self._set("illuminant", f"{kind}{self.cct.value()}")
+        formula = formula_of(self.model.illuminant) or ILLUMINANT_FORMULAS["blackbody"]
+        self._set("illuminant", f"{formula.prefix}{self.cct.value()}")
 
     def _import(self):
         path = self.pick_file()
@@ -135,18 +156,19 @@ class QtSpectralPanel(QWidget):
         for w in widgets:
             w.blockSignals(True)
         self.illuminant.setCurrentText(m.illuminant)
-        kind = cct_kind(m.illuminant)
-        self.cct.setEnabled(kind is not None)
-        lo, hi = CCT_KINDS.get(kind or "blackbody:")
-        self.cct.setRange(lo, hi)
-        if kind:
-            self.cct.setValue(int(float(m.illuminant[len(kind):])))
-        self.cct_label.setText(f"{self.cct.value()} K" if kind else "–")
-        markov = str(m.prior).startswith("markov:")
-        self.prior.setCurrentText("markov:0.99" if markov else m.prior)
-        self.rho.setEnabled(markov)
-        if markov:
-            self.rho.setValue(float(m.prior.partition(":")[2]))
+        illuminant = IlluminantSpec(m.illuminant) if formula_of(m.illuminant) else None
+        formula = illuminant.formula if illuminant else None
+        self.cct.setEnabled(formula is not None)
+        lo, hi = (formula or ILLUMINANT_FORMULAS["blackbody"]).slider_k
+        self.cct.setRange(int(lo), int(hi))
+        if formula:
+            self.cct.setValue(int(illuminant.kelvin))
+        self.cct_label.setText(f"{self.cct.value()} K" if formula else "–")
+        rho = markov_rho(m.prior)
+        self.prior.setCurrentText(str(PriorSpec.markov(MARKOV_RHO.default)) if rho is not None else m.prior)
+        self.rho.setEnabled(rho is not None)
+        if rho is not None:
+            self.rho.setValue(rho)
         self.estimator.setCurrentText(m.estimator)
         self.noise.setCurrentText(str(m.noise))
         for w in widgets:
@@ -184,9 +206,3 @@ class QtSpectralPanel(QWidget):
         for name in ("illuminant", "prior", "estimator", "noise"):
             getattr(self.model.events, name).disconnect(self._sync)
 
-
-def _noise(text: str):
-    try:
-        return float(text)
-    except ValueError:
-        return "camera"

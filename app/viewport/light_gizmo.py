@@ -28,10 +28,10 @@ ARROW_RGB, HANDLE_RGB, ACTIVE_RGB = (1.0, 0.84, 0.0), (1.0, 0.55, 0.1), (1.0, 1.
 
 def set_light_direction(model, index: int, vector) -> None:
     """Set the travel direction of the ``index``-th directional light of ``model`` (one value)."""
-    lights = list(model.lights)
+    lights = list(model.sources)
     k = [i for i, light in enumerate(lights) if light.kind == "directional"][index]
     lights[k] = replace(lights[k], vector=tuple(float(x) for x in vector))
-    model.lights = tuple(lights)
+    model.sources = tuple(lights)
 
 
 def direction_from(handle, centre) -> np.ndarray | None:

@@ -61,18 +61,15 @@ REPEAT = 3  # timings: median of this many, default and auto alternating
 
 def relight_ms(pipe) -> float:
     """One relight + display after a change, G rebuilt on the pipeline's grid (ms, median)."""
-    from app import stages
-
     pipe.render()
     s, times = pipe.settings, []
     for k in range(REPEAT):
-        stages._estimation_cached.cache_clear()
-        stages._band_matrix_cached.cache_clear()
-        pipe.settings = s.with_(exposure=s.exposure * (0.5 + 0.1 * k))  # new relight key, same bands
+        pipe.memo.clear()  # G and H rebuilt, as the old lru_cache clears did
+        pipe.update(s.with_(exposure=s.exposure * (0.5 + 0.1 * k)))  # new relight key, same bands
         t0 = time.perf_counter()
         pipe.render()
         times.append((time.perf_counter() - t0) * 1e3)
-    pipe.settings = s
+    pipe.update(s)
     return float(np.median(times))
 
 

@@ -104,7 +104,7 @@ def point(ctx, label, value, ms, XYZ, illuminant=None, default=False, group="", 
 
 # ---------------------------------------------------------------------- relight-side knobs
 def _noise():
-    return stages._noise_value("camera")
+    return stages.noise_argument("camera")
 
 
 def relight_on_grid(bands: dict, H, wl, illuminant: str, prior: str, noise, exposure: float,

@@ -58,7 +58,7 @@ def _drop_on_viewport(window, mime: QMimeData) -> bool:
 
 
 def _scene_file(window) -> str:
-    return str(window.session.state.scene.file)
+    return str(window.session.state.scene.part)
 
 
 def _idle(qtbot, window) -> None:
@@ -166,7 +166,7 @@ def test_output_window_full_screen_on_the_chosen_screen(window, qtbot, data_dir)
     if window.session.request is None:
         part = data_dir / "cad" / "red_cube_blue_cylinder.step"
         wait_full_frame(qtbot, window, lambda: window.open_file(part))
-    if window.session.request.settings.display != "six-primary":
+    if window.session.request.settings.display.profile != "six-primary":
         wait_full_frame(qtbot, window, lambda: _select(window.display_panel.profile, "six-primary"))
     window.show_output()
     out = window.output_window

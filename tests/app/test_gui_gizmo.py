@@ -20,13 +20,13 @@ MIN_FOLLOW = 0.5
 
 # ---------------------------------------------------------------- Qt-free helpers
 def test_set_light_direction_counts_directional_lights_only():
-    m = LightModel(lights=(LightSpec(kind="point", vector=(1.0, 2.0, 3.0)), LightSpec()))
+    m = LightModel(sources=(LightSpec(kind="point", vector=(1.0, 2.0, 3.0)), LightSpec()))
     seen = []
-    m.events.lights.connect(seen.append)
+    m.events.sources.connect(seen.append)
     from app.viewport.light_gizmo import set_light_direction
 
     set_light_direction(m, 0, (0.0, 0.0, -1.0))
-    assert m.lights[1].vector == (0.0, 0.0, -1.0) and m.lights[0].vector == (1.0, 2.0, 3.0)
+    assert m.sources[1].vector == (0.0, 0.0, -1.0) and m.sources[0].vector == (1.0, 2.0, 3.0)
     assert len(seen) == 1  # one model value
 
 
@@ -69,7 +69,7 @@ def _drag(viewport, start, end) -> None:
 @pytest.mark.gui
 def test_handle_sits_at_the_arrow_tip_and_shows_over_the_image(opened):
     w = opened
-    gizmo, light = w.viewport.light_gizmo, w.session.state.lights.lights[0]
+    gizmo, light = w.viewport.light_gizmo, w.session.state.lights.sources[0]
     d = np.asarray(light.vector) / np.linalg.norm(light.vector)
     np.testing.assert_allclose(gizmo.handle_position(0), gizmo.tip(d), atol=DIR_TOL)
     np.testing.assert_allclose(gizmo.direction(0), d, atol=DIR_TOL)
@@ -90,15 +90,15 @@ def test_dragging_the_handle_moves_the_light_the_sliders_follow_and_a_render_run
 
     w = opened
     gizmo, model = w.viewport.light_gizmo, w.session.state.lights
-    before = model.lights[0].vector
+    before = model.sources[0].vector
     changes = []
-    model.events.lights.connect(changes.append)
+    model.events.sources.connect(changes.append)
     raycasts = w.session.pipeline.counters["raycast"]
     start = gizmo.display_position(0)
     end = (start[0] + DRAG_PX[0], start[1] + DRAG_PX[1])
     request, frame = wait_full_frame(qtbot, w, lambda: _drag(w.viewport, start, end))
-    model.events.lights.disconnect(changes.append)
-    after = model.lights[0].vector
+    model.events.sources.disconnect(changes.append)
+    after = model.sources[0].vector
     assert len(changes) == 1, "the model is set once, on release"
     assert _angle_deg(before, after) > MIN_TURN_DEG
     np.testing.assert_allclose(after, gizmo.direction(0), atol=DIR_TOL)  # snapped to the new tip
@@ -124,11 +124,11 @@ def test_moving_the_sliders_moves_the_handle(opened, qtbot):
 @pytest.mark.gui
 def test_a_drag_away_from_the_handles_still_orbits_the_camera(opened, qtbot):
     w = opened
-    lights, camera = w.session.state.lights.lights, w.viewport.camera_spec()
+    lights, camera = w.session.state.lights.sources, w.viewport.camera_spec()
     width, height = w.viewport.pixel_size()
     start = (width * 0.5, height * 0.15)  # empty background, away from the arrow
     hx, hy = w.viewport.light_gizmo.display_position(0)
     assert np.hypot(start[0] - hx, start[1] - hy) > 100
     wait_full_frame(qtbot, w, lambda: _drag(w.viewport, start, (start[0] + 80, start[1])))
     assert w.viewport.camera_spec() != camera
-    assert w.session.state.lights.lights == lights
+    assert w.session.state.lights.sources == lights

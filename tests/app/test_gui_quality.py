@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import time
-from dataclasses import fields
 
 import numpy as np
 import pytest
 from PySide6.QtCore import QTimer
 
-from app.settings import RenderSettings
+from app.settings import FLAT, RenderSettings
 from app.state import AppState
 from tests.app.conftest import FRAME_TIMEOUT_MS, wait_full_frame
 
@@ -36,11 +35,13 @@ def test_quality_changes_apply_generically_over_the_models():
     assert state.base_settings() == s.with_(**{k: getattr(RenderSettings(), k) for k in changes})
 
 
-def test_settings_the_models_do_not_hold_round_trip_through_the_quality_changes():
-    s = RenderSettings(part="x.step", illuminant="FL11", pixel_fraction=2.0, interpolation="nearest")
+def test_every_section_is_mirrored_so_applied_settings_need_no_quality_changes():
+    s = RenderSettings(part="x.step", illuminant="FL11", pixel_fraction=2.0, interpolation="nearest",
+                       wavelength_step=10)
     state = AppState()
     state.apply_settings(s)
-    assert state.quality.changes == {"pixel_fraction": 2.0, "interpolation": "nearest"}
+    assert state.quality.changes == {}
+    assert state.render_quality.pixel_fraction == 2.0 and state.spectral.wavelength_step == 10
     assert state.to_settings() == s
     state.apply_settings(RenderSettings(part="x.step"))
     assert state.quality.changes == {}
@@ -127,7 +128,7 @@ def test_auto_chooses_shows_the_report_and_the_next_render_uses_it(opened, qtbot
     timer.stop()
     assert _uses(w.session.pipeline.settings, q.changes)
     assert panel.busy.isHidden() and panel.target.isEnabled()
-    assert set(q.changes) <= {f.name for f in fields(RenderSettings)}
+    assert set(q.changes) <= set(FLAT)
     assert "wavelength step" in q.report and "combined" in q.report
     assert panel.report.toPlainText() == q.report
     for key in q.changes:

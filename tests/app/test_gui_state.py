@@ -40,8 +40,20 @@ def test_state_to_settings_round_trip():
     assert RenderSettings.from_json(state.to_settings().to_json()) == s
 
 
-def test_unknown_field_is_an_error():
-    from app.state import _assign
+def test_models_mirror_the_schema_sections():
+    """Every settings section has a model with exactly its fields (plus GUI-only extras)."""
+    from dataclasses import fields
 
-    with pytest.raises(AttributeError, match="no field 'colour'"):
-        _assign(SceneModel(), colour="red")
+    from app.settings import SECTIONS
+
+    state = AppState()
+    for name, section in SECTIONS.items():
+        model_fields = {f.name for f in fields(state.sections[name])}
+        assert {f.name for f in fields(section)} <= model_fields
+    assert {f.name for f in fields(state.scene)} - {f.name for f in fields(SECTIONS["scene"])} == {
+        "parts", "part_colors"}
+
+
+def test_unknown_field_is_an_error():
+    with pytest.raises(ValueError, match="did you mean 'illuminant'"):
+        RenderSettings(illuminat="A")

@@ -56,7 +56,7 @@ def test_open_part_shows_spectral_render(opened):
     assert np.abs(shot.astype(int) - frame.srgb).max() <= CHANGE_LEVELS
     assert np.abs(shot[hit].mean(axis=0) - shot[~hit].mean(axis=0)).max() > 20
     assert w.scene_tree.topLevelItemCount() == len(w.session.state.scene.parts) == 5
-    assert w.recent_files()[0] == w.session.state.scene.file  # persisted in the injected QSettings
+    assert w.recent_files()[0] == w.session.state.scene.part  # persisted in the injected QSettings
 
 
 def test_material_of_one_part_changes_only_its_pixels(opened, qtbot):
@@ -135,7 +135,7 @@ def test_switch_display_profile(opened, qtbot):
     before = w.session.frame
     wait_full_frame(qtbot, w, lambda: _select(w.display_panel.profile, "six-primary"))
     after = w.session.frame
-    assert w.session.request.settings.display == "six-primary"
+    assert w.session.request.settings.display.profile == "six-primary"
     assert after.signals.shape == before.srgb.shape[:2] + (6,)
     assert before.signals is None or before.signals.shape[-1] == 3  # a monitor: RGB at most
     w._docks[4].raise_()  # the display dock draws its diagram when shown
@@ -148,7 +148,7 @@ def test_export_each_format_and_read_back(opened, qtbot, tmp_path):
     from spectral import images
 
     w = opened
-    if w.session.request.settings.display != "six-primary":
+    if w.session.request.settings.display.profile != "six-primary":
         wait_full_frame(qtbot, w, lambda: _select(w.display_panel.profile, "six-primary"))
     frame, settings = w.session.frame, w.session.request.settings
     written = {}
@@ -173,7 +173,7 @@ def test_output_window_shows_the_projector_outputs(opened, qtbot):
     from app.qt.qt_output_window import SOURCES
 
     w = opened
-    if w.session.request.settings.display != "six-primary":
+    if w.session.request.settings.display.profile != "six-primary":
         wait_full_frame(qtbot, w, lambda: _select(w.display_panel.profile, "six-primary"))
     w.show_output()
     out = w.output_window

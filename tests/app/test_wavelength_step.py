@@ -48,7 +48,7 @@ def test_default_step_is_the_library_grid(pipe):
     material = pipe.band_model()
     np.testing.assert_array_equal(pipe.band_matrix(), material.H)
     G = spectral.estimation_matrix("wiener", material.H, prior="ohta",
-                                   noise=stages._noise_value("camera"),
+                                   noise=stages.noise_argument("camera"),
                                    wavelengths=spectral.WAVELENGTHS)
     np.testing.assert_array_equal(pipe.G(), G)
 
@@ -74,7 +74,7 @@ def test_json_round_trip(tmp_path, step):
 
 def test_json_without_the_key_reads_as_5_nm():
     doc = json.loads(RenderSettings().to_json())
-    del doc["wavelength_step"]
+    del doc["spectral"]["wavelength_step"]
     assert RenderSettings.from_json(json.dumps(doc)).wavelength_step == 5.0
 
 
@@ -86,7 +86,7 @@ def test_bad_step_is_refused(bad):
 
 def test_bad_step_in_json_is_refused():
     doc = json.loads(RenderSettings().to_json())
-    doc["wavelength_step"] = 3
+    doc["spectral"]["wavelength_step"] = 3
     with pytest.raises(ValueError, match="one of 1, 5, 10, 20 nm, got 3"):
         RenderSettings.from_json(json.dumps(doc))
 

@@ -99,7 +99,8 @@ def measure_case(tmp: Path) -> dict[str, np.ndarray]:
     _cli([*MEASURE, "--out", path, "--run-dir", tmp / "run"])
     out: dict[str, np.ndarray] = {}
     with h5py.File(path, "r") as f:
-        f.visititems(lambda key, obj: out.__setitem__(key, obj[()]) if isinstance(obj, h5py.Dataset) else None)
+        f.visititems(lambda key, obj: out.__setitem__(key, obj[()])
+                     if isinstance(obj, h5py.Dataset) else None)
     return {k: np.asarray(v) for k, v in out.items() if np.asarray(v).dtype.kind in "biuf"}
 
 

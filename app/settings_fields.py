@@ -1,0 +1,214 @@
+"""Field types and parsers of the settings schema (:mod:`app.settings`).
+
+Each parser takes a value as it comes from Python, JSON or a widget and returns the
+canonical typed value, or raises ``ValueError`` saying what was expected. The spectral
+ones delegate to ``spectral``'s registries and specs, which own names and ranges.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import asdict, dataclass, fields, is_dataclass
+from pathlib import Path
+
+import spectral
+from spectral.display.methods import DISPLAY_METHODS
+from spectral.specs import IlluminantSpec, NoiseSpec, PriorSpec, choice
+
+WAVELENGTH_STEPS = (1.0, 5.0, 10.0, 20.0)
+#: largest settings document read (bytes): a view is a few kB
+MAX_DOCUMENT_BYTES = 1 << 20
+VIEW_NAMES = ("iso", "front", "back", "left", "right", "top", "bottom", "custom")
+
+
+class SettingsError(ValueError):
+    """Settings that do not fit the schema; one line per problem (file, field, expectation)."""
+
+
+@dataclass(frozen=True)
+class LightSpec:
+    """A light as plain data: ``kind`` "directional" (direction it travels) or "point"."""
+
+    kind: str = "directional"
+    vector: tuple[float, float, float] = (-0.4, 0.5, -0.77)
+    intensity: float = 1.0
+    group: str = "key"
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    """Camera as plain data; ``view`` frames the scene when eye/target are not given."""
+
+    view: str = "iso"
+    eye: tuple[float, float, float] | None = None
+    target: tuple[float, float, float] | None = None
+    up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    fov_deg: float = 30.0
+
+
+# ---------------------------------------------------------------------- scalars
+def _number(value, what: str = "a number") -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"expected {what}, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"expected a finite number, got {value!r}")
+    return value
+
+
+def positive(value) -> float:
+    value = _number(value, "a positive number")
+    if value <= 0:
+        raise ValueError(f"expected a positive number, got {value:g}")
+    return value
+
+
+def pixels(value) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) and not (
+            isinstance(value, float) and value.is_integer()):
+        raise ValueError(f"expected a whole number of pixels, got {value!r}")
+    if value < 1:
+        raise ValueError(f"expected at least 1 pixel, got {value!r}")
+    return int(value)
+
+
+def wavelength_step(step) -> float:
+    """``step`` (nm) as a float if it is one of :data:`WAVELENGTH_STEPS`."""
+    try:
+        value = float(step)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"wavelength_step must be a number of nm, got {step!r}") from exc
+    if value not in WAVELENGTH_STEPS:
+        allowed = ", ".join(f"{s:g}" for s in WAVELENGTH_STEPS)
+        raise ValueError(f"wavelength_step must be one of {allowed} nm, got {step!r}")
+    return value
+
+
+def name(value) -> str:
+    if isinstance(value, os.PathLike):
+        value = os.fspath(value)
+    if not isinstance(value, str) or not value:
+        raise ValueError(f"expected a non-empty name, got {value!r}")
+    return value
+
+
+def optional_path(value) -> str | None:
+    return None if value is None else name(value)
+
+
+def name_map(value) -> dict:
+    if not isinstance(value, dict):
+        raise ValueError(f"expected an object of name -> name, got {type(value).__name__}")
+    return {name(k): name(v) for k, v in value.items()}
+
+
+def sorted_names(value) -> tuple:
+    if isinstance(value, str) or not isinstance(value, (list, tuple, set, frozenset)):
+        raise ValueError(f"expected a list of names, got {value!r}")
+    return tuple(sorted({name(v) for v in value}))
+
+
+# ---------------------------------------------------------------------- geometry
+def _vector(value, what: str) -> tuple[float, float, float]:
+    if isinstance(value, str) or not isinstance(value, (list, tuple)) or len(value) != 3:
+        raise ValueError(f"{what}: expected 3 numbers, got {value!r}")
+    return tuple(_number(v, f"{what}: a number") for v in value)
+
+
+def _from_mapping(cls, value, what: str):
+    if isinstance(value, cls):
+        value = asdict(value)
+    if not isinstance(value, dict):
+        raise ValueError(f"{what}: expected an object, got {type(value).__name__}")
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(value) - known)
+    if unknown:
+        raise ValueError(f"{what}: unknown keys {unknown} (known: {', '.join(sorted(known))})")
+    return value
+
+
+def camera(value) -> CameraSpec:
+    d = _from_mapping(CameraSpec, value, "camera")
+    view = d.get("view", "iso")
+    if view not in VIEW_NAMES:
+        raise ValueError(f"camera.view: expected one of {', '.join(VIEW_NAMES)}, got {view!r}")
+    fov = _number(d.get("fov_deg", 30.0), "camera.fov_deg: a number")
+    if not 0 < fov < 180:
+        raise ValueError(f"camera.fov_deg: expected (0, 180) degrees, got {fov:g}")
+    opt = {k: None if d.get(k) is None else _vector(d[k], f"camera.{k}") for k in ("eye", "target")}
+    return CameraSpec(view=view, up=_vector(d.get("up", (0.0, 0.0, 1.0)), "camera.up"), fov_deg=fov, **opt)
+
+
+def light(value) -> LightSpec:
+    d = _from_mapping(LightSpec, value, "light")
+    kind = d.get("kind", "directional")
+    if kind not in ("directional", "point"):
+        raise ValueError(f"light.kind: expected directional or point, got {kind!r}")
+    intensity = _number(d.get("intensity", 1.0), "light.intensity: a number")
+    if intensity < 0:
+        raise ValueError(f"light.intensity: expected >= 0, got {intensity:g}")
+    return LightSpec(kind=kind, vector=_vector(d.get("vector", LightSpec.vector), "light.vector"),
+                     intensity=intensity, group=name(d.get("group", "key")))
+
+
+def lights(value) -> tuple:
+    if isinstance(value, (str, dict)) or not isinstance(value, (list, tuple)):
+        raise ValueError(f"expected a list of lights, got {type(value).__name__}")
+    return tuple(light(v) for v in value)
+
+
+# ---------------------------------------------------------------------- spectral
+def illuminant(value) -> IlluminantSpec:
+    return IlluminantSpec(value)
+
+
+def group_illuminants(value) -> dict:
+    if not isinstance(value, dict):
+        raise ValueError(f"expected an object of group -> illuminant, got {type(value).__name__}")
+    return {name(k): IlluminantSpec(v) for k, v in value.items()}
+
+
+def prior(value) -> PriorSpec:
+    return PriorSpec(value)
+
+
+def noise(value) -> NoiseSpec:
+    return NoiseSpec.parse(value)
+
+
+estimator = choice(spectral.ESTIMATORS, "estimator")
+interpolation = choice(spectral.INTERPOLATORS, "interpolation")
+display_method = choice(DISPLAY_METHODS, "display method")
+
+
+# ---------------------------------------------------------------------- files
+def to_json(value):
+    """A field value in its settings-file form."""
+    if isinstance(value, NoiseSpec):
+        return value.to_json()
+    if isinstance(value, str):
+        return str(value)
+    if is_dataclass(value):
+        return {k: to_json(v) for k, v in asdict(value).items()}
+    if isinstance(value, dict):
+        return {str(k): to_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_json(v) for v in value]
+    return value
+
+
+def read_document(path_or_text) -> tuple[str, str]:
+    """(text, source name) of a settings document given as JSON text or a path (bounded read)."""
+    text = str(path_or_text)
+    if text.lstrip().startswith(("{", "[")):
+        return text, "settings"
+    path = Path(text)
+    try:
+        if not path.is_file():
+            raise SettingsError(f"{path}: not a regular file")
+        if path.stat().st_size > MAX_DOCUMENT_BYTES:
+            raise SettingsError(f"{path}: larger than {MAX_DOCUMENT_BYTES} bytes: not a settings file")
+        return path.read_text(encoding="utf-8-sig"), str(path)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SettingsError(f"{path}: cannot read: {exc}") from exc
