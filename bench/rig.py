@@ -4,7 +4,7 @@
     .venv/bin/python bench/rig.py --rss      # also peak RSS of runs with full image storage
     .venv/bin/python bench/rig.py --symmetric   # also: orthotropic vs full measured material
 
-Timing model: rig.sim.timing.TimingModel defaults (printed), the same numbers the
+Timing model: rig.timing.TimingModel defaults (printed), the same numbers the
 simulators run on. The HDR profile (frames per band, mean exposure per band) comes from a
 pilot simulated run of the virtual red satin on a coarse (45°) grid, and the cost model
 is checked against the simulated clock of that pilot run.
@@ -50,8 +50,8 @@ sys.path.insert(0, str(ROOT))
 from rig.journal import Journal  # noqa: E402
 from rig.ordering import CostModel, estimate_duration, naive_steps, order_plan  # noqa: E402
 from rig.plan import HDRPolicy, build_plan, make_grid, scene_cell_mask  # noqa: E402
-from rig.sim.timing import TimingModel  # noqa: E402
 from rig.simulate import run_simulated  # noqa: E402
+from rig.timing import TimingModel  # noqa: E402
 
 SEED_HOURS = 13.0
 PILOT_FRACTION = 0.04       # random cells of the 20° grid measured by the pilot run

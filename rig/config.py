@@ -35,7 +35,7 @@ Example (every key optional except the ports of the devices you use)::
     start_s = 0.05
     factor = 4.0
 
-    [timing]                         # rig.sim.timing.TimingModel fields (planner + simulator)
+    [timing]                         # rig.timing.TimingModel fields (planner + simulator)
     stage_speed_pps = 4000
 """
 
@@ -50,7 +50,7 @@ from rig.drivers.photoresearch_pr655 import N_SAMPLES
 from rig.errors import RigError
 from rig.kinematics import AXES, RigGeometry
 from rig.plan import HDRPolicy
-from rig.sim.timing import TimingModel
+from rig.timing import TimingModel
 
 #: stage controller name -> the kinematic axes it drives (controller axes 1, 2)
 STAGE_AXES = {"light": ("arm", "yaw"), "sample": ("tilt", "spin")}

@@ -34,7 +34,7 @@ ORDERS = ("pose-major", "band-major", "block-major")
 @dataclass(frozen=True)
 class CostModel:
     """Timings of the rig, vectorised for planning: the same numbers and speed profile as
-    :class:`rig.sim.timing.TimingModel` (build one with :meth:`from_timing`).
+    :class:`rig.timing.TimingModel` (build one with :meth:`from_timing`).
 
     Stage moves: Sigma Koki trapezoid (start speed, linear ramp over ``accel_s`` to
     ``speed_pps``), all axes at once (a move lasts as long as its longest axis), then

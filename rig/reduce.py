@@ -36,6 +36,7 @@ from rig.journal import Journal, find_journal
 from rig.kinematics import angles_to_vectors
 from rig.plan import Plan
 from rig.symmetry import check_symmetry, symmetry_provenance
+from rig.white_reference import spectralon_reflectance
 
 
 def white_expected(H: np.ndarray, reflectance: np.ndarray, theta_i: float) -> np.ndarray:
@@ -130,7 +131,7 @@ def reduce_run(run_dir, bands=None, *, white_reflectance=None,
     bands : spectral.BandModel of the rig (default: the one recorded in the journal, else
         ``BandModel.default()``)
     white_reflectance : (M,) reflectance of the white reference on the band grid
-        (default: the Spectralon panel data of :mod:`rig.sim.samples`)
+        (default: the Spectralon panel data of :mod:`rig.white_reference`)
     """
     from spectral.brdf_grid import AngleGrid as SpectralGrid
 
@@ -168,8 +169,6 @@ def _band_arrays(bands, band_meta):
 def _white_reflectance(value, wavelengths: np.ndarray) -> np.ndarray:
     if value is not None:
         return np.asarray(value, float)
-    from rig.sim.samples import spectralon_reflectance
-
     nm, r = spectralon_reflectance()
     return np.interp(wavelengths, nm, r)
 

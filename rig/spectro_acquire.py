@@ -49,7 +49,7 @@ def estimate_spectro_duration(plan, timing, integration_s: float | None = None) 
     Parameters
     ----------
     plan : ordered Plan (:func:`spectro_plan`)
-    timing : rig.sim.timing.TimingModel (moves, reading overhead, integration limits)
+    timing : rig.timing.TimingModel (moves, reading overhead, integration limits)
     integration_s : integration time of every reading; default the longest adaptive
         integration (``timing.spectro_max_integration_s``), so the estimate is an upper
         bound: a bright pose integrates for less

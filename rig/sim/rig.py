@@ -22,8 +22,9 @@ from rig.sim.sim_camera import SimCamera
 from rig.sim.sim_fw102c import SimFW102C
 from rig.sim.sim_pr655 import SimPR655
 from rig.sim.sim_shot702 import SimShot702
-from rig.sim.timing import SimClock, TimingModel
+from rig.sim.timing import SimClock
 from rig.sim.world import SimWorld
+from rig.timing import TimingModel
 
 #: controller name -> the two world axes it drives
 STAGE_AXES = {"light": ("arm", "yaw"), "sample": ("tilt", "spin")}

@@ -18,9 +18,8 @@ import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
 from rig.errors import RigError
+from rig.white_reference import SPECTRALON_FILE, spectralon_reflectance  # noqa: F401 (re-export)
 from spectral import analytic
-
-SPECTRALON_FILE = Path(__file__).with_name("data") / "spectralon_panel4_reflectance.txt"
 
 
 @runtime_checkable
@@ -125,12 +124,6 @@ def _angles_deg(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     theta = np.degrees(np.arccos(np.clip(w[..., 2], -1.0, 1.0)))
     phi = np.degrees(np.arctan2(w[..., 1], w[..., 0])) % 360.0
     return theta, phi
-
-
-def spectralon_reflectance() -> tuple[np.ndarray, np.ndarray]:
-    """Measured diffuse reflectance of a Spectralon panel (grit-lab, MIT): (nm, values)."""
-    data = np.loadtxt(SPECTRALON_FILE, delimiter=",", comments="#")
-    return data[:, 0], data[:, 1]
 
 
 def spectralon() -> LambertSample:

@@ -96,7 +96,7 @@ def test_serpentine_reverses_inner_axis_between_outer_bins():
 
 
 def test_cost_model_matches_the_simulators_timing_model():
-    from rig.sim.timing import TimingModel
+    from rig.timing import TimingModel
 
     timing = TimingModel()
     cost = CostModel.from_timing(timing)

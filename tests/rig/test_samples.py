@@ -16,8 +16,8 @@ from rig.sim.samples import (
     VirtualSample,
     sample_from_spec,
     spectralon,
-    spectralon_reflectance,
 )
+from rig.white_reference import spectralon_reflectance
 
 WL = np.arange(400.0, 701.0, 50.0)
 UP = np.array([0.0, 0.0, 1.0])

@@ -18,7 +18,6 @@ from rig.ordering import white_stage
 from rig.plan import make_grid
 from rig.sim.faults import FaultPlan, LampDrift
 from rig.sim.samples import sample_from_spec
-from rig.sim.timing import TimingModel
 from rig.simulate import resume_simulated
 from rig.spectro_acquire import (
     SPECTRUM_CHANNEL,
@@ -28,6 +27,7 @@ from rig.spectro_acquire import (
     spectro_plan,
 )
 from rig.spectro_reduce import reduce_spectro_run
+from rig.timing import TimingModel
 
 SAMPLE = "plastic"          # isotropic: the isotropic grid's shared poses are exact
 SEED = 5

@@ -11,8 +11,9 @@ from hypothesis import strategies as st
 
 from rig.sim.pty import PtyServer
 from rig.sim.sim_shot702 import SimShot702
-from rig.sim.timing import SimClock, TimingModel
+from rig.sim.timing import SimClock
 from rig.sim.world import SimWorld
+from rig.timing import TimingModel
 
 T = TimingModel()
 #: closed-form checks of the trapezoid are exact up to float rounding
