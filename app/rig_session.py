@@ -251,7 +251,8 @@ class RigSession:
             on_progress(p, cov)
 
         self.runner = Runner(plan, dev, run_dir, config=self.config, seed=self.spec.seed
-                             if world is not None else None, world=world,
+                             if world is not None else None,
+                             hooks=self.sim.run_hooks() if world is not None else None,
                              select_target=select_target, on_progress=progress, meta=info)
         return self.runner.start()
 

@@ -48,6 +48,7 @@ from pathlib import Path
 
 from rig.drivers.photoresearch_pr655 import N_SAMPLES
 from rig.errors import RigError
+from rig.instrument import INSTRUMENTS
 from rig.kinematics import AXES, RigGeometry
 from rig.plan import HDRPolicy
 from rig.timing import TimingModel
@@ -217,8 +218,8 @@ def open_devices(config: RigConfig, instrument: str = "camera") -> HardwareDevic
     from rig.drivers import camera as cameras
     from rig.drivers import photoresearch_pr655, sigmakoki_shot702, thorlabs_fw102c
 
-    if instrument not in ("camera", "spectroradiometer"):
-        raise RigError(f"unknown instrument {instrument!r}; known ['camera', 'spectroradiometer']")
+    if instrument not in INSTRUMENTS:
+        raise RigError(f"unknown instrument {instrument!r}; known {list(INSTRUMENTS)}")
     spectro = instrument == "spectroradiometer"
     missing = [k for k, v in config.stages.items() if not v.port]
     if spectro and not config.spectro_port:

@@ -13,17 +13,20 @@ retried ``max_step_attempts`` times; then the runner pauses cleanly with the mes
 Everything committed stays in the journal: ``Runner(..., run_dir)`` on an existing run
 directory resumes after the last committed step.
 
-Determinism (simulation): each frame's noise is seeded from (seed, step, band, ladder
-index) and each dark frame's from (seed, epoch, ladder index); on resume the simulated
-world is put back to the end state of the last committed step (stages, filter, clock)
-- what a real rig does by itself, since killing the software does not move the stages.
-An interrupted and resumed seeded run therefore records exactly the same samples.
+What is measured at a pose is the instrument's business (:mod:`rig.instrument`): the
+runner is given one (``instrument=``) or builds the one its journal names
+(:func:`make_instrument`). The rig's clock and the resume restore are hooks
+(:mod:`rig.hooks`): wall-clock time on hardware; a simulated rig passes its own, which
+on resume puts the simulated world back to the end state of the last committed step
+(stages, filter, clock) - what a real rig does by itself, since killing the software
+does not move the stages. With seeded noise (:mod:`rig.camera_acquire`) an interrupted
+and resumed run therefore records exactly the same samples.
 """
 
 from __future__ import annotations
 
+import enum
 import logging
-import math
 import threading
 import time
 from collections.abc import Callable
@@ -31,18 +34,55 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rig.camera_acquire import CameraMeasurement, seed_camera  # noqa: F401 (public name)
+from rig.camera_acquire import CameraInstrument, seed_camera  # noqa: F401 (public name)
 from rig.config import STAGE_AXES, RigConfig
 from rig.errors import PositionMismatch, RigError
+from rig.hooks import HardwareHooks, RunHooks
+from rig.instrument import INSTRUMENTS, Instrument, StepContext
 from rig.journal import Journal
 from rig.kinematics import AXES
-from rig.ordering import estimate_duration, white_stage
+from rig.ordering import white_stage
 from rig.plan import Plan, Step
+from rig.spectroradiometer import SpectroradiometerInstrument
 from rig.store import ImageStore
 
 log = logging.getLogger("rig.runner")
 
-STATES = ("idle", "running", "paused", "aborted", "done", "failed")
+
+class RunState(enum.StrEnum):
+    """States of a run. The runner takes six of them (:data:`STATES`); an application
+    adds ``STARTING`` (a run requested, its runner not built yet) and ``REDUCING`` (done,
+    the journal being reduced to a material file)."""
+
+    IDLE = "idle"
+    STARTING = "starting"
+    RUNNING = "running"
+    PAUSED = "paused"
+    REDUCING = "reducing"
+    DONE = "done"
+    ABORTED = "aborted"
+    FAILED = "failed"
+
+
+#: the states a :class:`Runner` takes
+STATES = (RunState.IDLE, RunState.RUNNING, RunState.PAUSED, RunState.ABORTED, RunState.DONE,
+          RunState.FAILED)
+#: under way: a stop request applies, the plan may not change
+ACTIVE_STATES = frozenset({RunState.STARTING, RunState.RUNNING, RunState.PAUSED})
+#: the runner has returned; of these, aborted and failed runs can be continued from the journal
+FINAL_STATES = frozenset({RunState.DONE, RunState.ABORTED, RunState.FAILED})
+STOPPED_STATES = frozenset({RunState.ABORTED, RunState.FAILED})
+
+
+def make_instrument(name: str, devices, *, config: RigConfig, seed: int | None = None,
+                    store_images: bool = False) -> Instrument:
+    """The instrument ``name`` (one of :data:`rig.instrument.INSTRUMENTS`) on ``devices``."""
+    if name == "camera":
+        return CameraInstrument(devices.filters, devices.camera, config=config, seed=seed,
+                                store_images=store_images)
+    if name == "spectroradiometer":
+        return SpectroradiometerInstrument(devices.spectro, timing=config.timing)
+    raise RigError(f"unknown instrument {name!r} in the journal; known: {', '.join(INSTRUMENTS)}")
 
 
 @dataclass(frozen=True)
@@ -55,7 +95,7 @@ class Progress:
     samples_total: int
     elapsed_s: float
     eta_s: float
-    state: str
+    state: RunState
     message: str = ""
 
     @property
@@ -63,21 +103,24 @@ class Progress:
         return self.steps_done / self.steps_total if self.steps_total else 1.0
 
 
-class Runner(CameraMeasurement):
+class Runner:
     """Run (or resume) ``plan`` on ``devices`` into the run directory ``run_dir``.
 
     Parameters
     ----------
     plan : ordered Plan (:func:`rig.ordering.order_plan`)
-    devices : object with ``light_stage``, ``sample_stage`` (Shot702), ``filters`` (FW102C)
-        and ``camera`` (Camera protocol), e.g. :meth:`rig.sim.rig.SimRig.connect`; a run
-        whose journal names the spectroradiometer (meta ``instrument``) uses ``spectro``
-        (PR655) instead of filters and camera (:mod:`rig.spectro_acquire`)
+    devices : object with ``light_stage``, ``sample_stage`` (Shot702) and the instrument's
+        devices: ``filters`` (FW102C) and ``camera`` (Camera protocol), or ``spectro``
+        (PR655), e.g. :class:`rig.config.HardwareDevices`
     run_dir : journal + image store directory; an existing journal is resumed
-    config : RigConfig (ROI, band slots, full scale, provenance)
+    config : RigConfig (ROI, band slots, full scale, timing, provenance)
     seed : noise seed of a simulated run (None: leave the camera's noise alone)
     store_images : also keep every raw frame (the BTF), streamed to the store
-    world : the SimWorld of a simulated rig (clock and resume restore); None on hardware
+    instrument : what measures at each pose (:class:`rig.instrument.Instrument`); default
+        the one the journal names (meta ``instrument``, camera if none), built by
+        :func:`make_instrument` from ``devices``, ``config``, ``seed``, ``store_images``
+    hooks : the rig's clock and resume restore (:class:`rig.hooks.RunHooks`); default
+        :class:`rig.hooks.HardwareHooks`; a simulated rig passes its own
     select_target : callable("sample" | "white") putting that target under the beam
     on_progress : callable(Progress), called from the worker thread after every step
     meta : extra run description for the journal (sample, output path...)
@@ -87,7 +130,8 @@ class Runner(CameraMeasurement):
     """
 
     def __init__(self, plan: Plan, devices, run_dir, *, config: RigConfig | None = None,
-                 seed: int | None = None, store_images: bool = False, world=None,
+                 seed: int | None = None, store_images: bool = False,
+                 instrument: Instrument | None = None, hooks: RunHooks | None = None,
                  select_target: Callable[[str], None] | None = None,
                  on_progress: Callable[[Progress], None] | None = None,
                  meta: dict | None = None, max_step_attempts: int = 2,
@@ -96,29 +140,34 @@ class Runner(CameraMeasurement):
             raise RigError("plan has no steps: order it first (rig.ordering.order_plan)")
         config = config or RigConfig()
         self.plan, self.dev, self.config = plan, devices, config
-        self.seed, self.store_images, self.world = seed, store_images, world
+        self.seed, self.store_images = seed, store_images
+        self.hooks = hooks or HardwareHooks()
         self.select_target, self.on_progress = select_target, on_progress
         self.max_step_attempts, self.stop_on_fault = max_step_attempts, stop_on_fault
         self.journal = Journal(run_dir)
         self.store = ImageStore(run_dir)
+        self.instrument = instrument or make_instrument(
+            self.journal.meta("instrument", "camera"), devices, config=config, seed=seed,
+            store_images=store_images)
+        self._check_instrument()
         self._init_meta(meta or {})
-        self.state, self.fault, self.error = "idle", "", None
+        self.state, self.fault, self.error = RunState.IDLE, "", None
         self._pause, self._abort = threading.Event(), threading.Event()
         self._wake = threading.Condition()
         self._thread: threading.Thread | None = None
         self._white = white_stage(plan)
-        hdr = plan.hdr
-        self._k_range = (math.floor(math.log(hdr.min_s / hdr.start_s, hdr.factor) + 1e-9),
-                         math.floor(math.log(hdr.max_s / hdr.start_s, hdr.factor) + 1e-9))
-        # the journal says which instrument measures (set before the first run), so a
-        # resume measures with the same one; other instruments: rig.spectro_acquire
-        self.instrument = self.journal.meta("instrument", "camera")
-        self._measure_step = self._measure_bands
-        self.estimate_s = estimate_duration(plan, config.timing).total_s
-        if self.instrument != "camera":
-            from rig.spectro_acquire import bind_instrument
+        self.estimate_s = self.instrument.estimate(plan)
 
-            bind_instrument(self, self.instrument)
+    def _check_instrument(self) -> None:
+        """The journal names the instrument of its run (a resume measures with the same);
+        a new run with another than the camera records its name."""
+        fresh = self.journal.meta("plan") is None
+        recorded = self.journal.meta("instrument", None if fresh else "camera")
+        name = self.instrument.name
+        if recorded is None and name != "camera":
+            self.journal.set_meta(instrument=name)
+        elif (recorded or "camera") != name:
+            raise RigError(f"{self.journal.run_dir} holds a {recorded} run, not a {name} run")
 
     # -- control (any thread) ---------------------------------------------------------------
     def start(self) -> Runner:
@@ -143,36 +192,36 @@ class Runner(CameraMeasurement):
             self._abort.set()
             self._wake.notify_all()
 
-    def join(self, timeout: float | None = None) -> str:
+    def join(self, timeout: float | None = None) -> RunState:
         if self._thread is not None:
             self._thread.join(timeout)
         return self.state
 
     # -- the run ----------------------------------------------------------------------------
-    def run(self) -> str:
+    def run(self) -> RunState:
         """Execute every step not yet in the journal (synchronously); returns the final state."""
-        self.state = "running"
+        self.state = RunState.RUNNING
         try:
             self._prepare_resume()
             for index, step in enumerate(self.plan.steps):
                 if index in self._done:
                     continue
                 if not self._checkpoint():
-                    return self._finish("aborted")
+                    return self._finish(RunState.ABORTED)
                 self._run_with_retries(index, step)
                 if self._abort.is_set():
-                    return self._finish("aborted")
-            return self._finish("done")
+                    return self._finish(RunState.ABORTED)
+            return self._finish(RunState.DONE)
         except _Aborted:
-            return self._finish("aborted")
+            return self._finish(RunState.ABORTED)
         except _Stopped:
-            return self._finish("paused")
+            return self._finish(RunState.PAUSED)
         except BaseException as exc:       # report, never lose the reason
             self.error = exc
             log.exception("acquisition failed")
-            return self._finish("failed")
+            return self._finish(RunState.FAILED)
 
-    def _finish(self, state: str) -> str:
+    def _finish(self, state: RunState) -> RunState:
         self.state = state
         self._report()
         return state
@@ -181,11 +230,11 @@ class Runner(CameraMeasurement):
         """Wait while paused; False when aborted."""
         with self._wake:
             if self._pause.is_set() and not self._abort.is_set():
-                self.state = "paused"
+                self.state = RunState.PAUSED
                 self._report()
             while self._pause.is_set() and not self._abort.is_set():
                 self._wake.wait(0.1)
-        self.state = "running"
+        self.state = RunState.RUNNING
         return not self._abort.is_set()
 
     def _run_with_retries(self, index: int, step: Step) -> None:
@@ -212,26 +261,25 @@ class Runner(CameraMeasurement):
 
     # -- one step ---------------------------------------------------------------------------
     def _run_step(self, index: int, step: Step) -> None:
-        t_start = self._now()
+        t_start = self.hooks.now()
         target = self._white if step.is_white else self.plan.stages[step.pose]
-        if step.is_white:
-            self._epoch, self._darks, self._new_darks = index, {}, []
         if self.select_target is not None:
             self.select_target("white" if step.is_white else "sample")
         self._move_to(target)
-        samples = self._measure_step(index, step, target)
+        record = self.instrument.measure_step(StepContext(
+            index, step, target, self.hooks.now,
+            lambda reported, when: self._check_position(target, when, reported)))
         if self._abort.is_set():
             raise _Aborted()
         here = self._positions()
         self._check_position(target, "after the step", here)
-        state = {"t": self._now(), "stage": here, "filter": self._filter_slot,
-                 "k": self._k, "epoch": self._epoch, "white": self._white_rate}
-        self.journal.commit_step(index, step.pose, samples, self._new_darks, t_start=t_start,
-                                 t_end=state["t"], state=state)
-        self._new_darks = []
+        state = {"t": self.hooks.now(), "stage": here, **record.state}
+        self.journal.commit_step(index, step.pose, record.samples, record.darks,
+                                 t_start=t_start, t_end=state["t"], state=state)
+        self.instrument.committed()
         self._done.add(index)
-        self._samples_done += len(samples)
-        self._session_samples += len(samples)
+        self._samples_done += len(record.samples)
+        self._session_samples += len(record.samples)
         self._report()
 
     def _move_to(self, target: np.ndarray) -> None:
@@ -275,50 +323,21 @@ class Runner(CameraMeasurement):
         self._done = self.journal.done_steps()
         self._samples_done = sum(len(s.bands) for i, s in enumerate(self.plan.steps)
                                  if i in self._done)
-        self._session_samples, self._t0_wall = 0, self._progress_clock()
-        self._k, self._epoch, self._filter_slot = {}, 0, 1
-        self._white_rate: dict[str, float] = {}
-        self._darks, self._new_darks = {}, []
-        r = self.config.roi
-        self._roi = (slice(None), slice(None)) if r is None else \
-            (slice(r[1], r[1] + r[3]), slice(r[0], r[0] + r[2]))
+        self._session_samples, self._t0_wall = 0, self.hooks.elapsed_clock()
         committed = {d.file for d in self.journal.darks()}
         removed = self.store.discard_uncommitted(self._done, committed)
         state = self.journal.last_state()
+        self.instrument.begin(self.plan, self.store, self.journal, state)
         if state is None:
             return
         log.info("resuming after %d steps (%d orphan files removed)", len(self._done), removed)
-        self._k, self._epoch, self._filter_slot = state["k"], state["epoch"], state["filter"]
-        self._white_rate = dict(state.get("white", {}))
-        for d in self.journal.darks(self._epoch):
-            self._darks[d.k] = np.asarray(self.store.get(d.file, mmap=False))
-        self._restore_world(state)
-
-    def _restore_world(self, state: dict) -> None:
-        """Simulation only: the rig is where the last committed step left it."""
-        if self.world is None:
-            return
-        for axis, deg in state["stage"].items():
-            self.world.set_stage(axis, deg)
-        self.world.set_filter(state["filter"])
-        if self.world.clock.virtual:
-            self.world.clock.advance_to(state["t"])
-
-    def _now(self) -> float:
-        return self.world.clock.now() if self.world is not None else time.time()
-
-    def _progress_clock(self) -> float:
-        """Seconds for elapsed/ETA: wall-clock, except on a virtual simulated clock, whose
-        wall-clock time says nothing (a 9-hour plan runs in minutes): there the rig's time."""
-        if self.world is not None and self.world.clock.virtual:
-            return self.world.clock.now()
-        return time.monotonic()
+        self.hooks.restore(state)
 
     def progress(self) -> Progress:
         total = len(self.plan.steps)
         samples_total = sum(len(s.bands) for s in self.plan.steps)
         remaining = samples_total - self._samples_done
-        elapsed = self._progress_clock() - self._t0_wall
+        elapsed = self.hooks.elapsed_clock() - self._t0_wall
         if self._session_samples:
             eta = elapsed / self._session_samples * remaining
         else:

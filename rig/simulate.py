@@ -1,5 +1,10 @@
 """A complete simulated acquisition: SimRig (simulators behind ptys, real drivers) + Runner.
 
+The simulation entry point of the rig: the one module of ``rig`` outside ``rig/sim``
+that imports the simulator (an import-linter contract holds the rest to it). It passes
+the runner the simulated world's hooks (:class:`rig.sim.world.SimWorldHooks`: clock,
+resume restore); the runner measures with the instrument the journal names.
+
 Everything needed to rebuild the simulated rig is written to the journal (sample, seed,
 camera size, lamp drift, clock), so :func:`resume_simulated` continues a run from its
 directory alone - in a new process after a crash or ``kill -9``.
@@ -22,7 +27,8 @@ from rig.sim.faults import LampDrift
 from rig.sim.rig import SimRig
 from rig.sim.samples import sample_from_spec, spectralon
 from rig.sim.timing import SimClock
-from rig.sim.world import SimWorld
+from rig.sim.world import SimWorld, SimWorldHooks
+from rig.spectroradiometer import mark_journal
 
 #: camera of simulated runs unless told otherwise: small, so runs are fast
 DEFAULT_SENSOR = (24, 24)
@@ -68,7 +74,8 @@ def run_simulated(plan: Plan, run_dir, *, sample: str = "red-satin", seed: int =
             world.sample = white if name == "white" else virtual
 
         try:
-            runner = Runner(plan, devices, run_dir, config=config, seed=seed, world=world,
+            runner = Runner(plan, devices, run_dir, config=config, seed=seed,
+                            hooks=SimWorldHooks(world),
                             store_images=store_images, select_target=select_target,
                             on_progress=on_progress, stop_on_fault=stop_on_fault,
                             meta={"simulation": spec, "sample": sample, "bands": _band_meta(world)})
@@ -79,6 +86,16 @@ def run_simulated(plan: Plan, run_dir, *, sample: str = "red-satin", seed: int =
         finally:
             devices.close()
     return runner
+
+
+def run_simulated_spectro(plan: Plan, run_dir, **kwargs) -> Runner:
+    """:func:`run_simulated` with the spectroradiometer (``kwargs`` alike; the plan from
+    :func:`rig.spectroradiometer.spectro_plan`).
+
+    Resume with :func:`resume_simulated`: the journal names the instrument.
+    """
+    mark_journal(run_dir)
+    return run_simulated(plan, run_dir, **kwargs)
 
 
 def resume_simulated(run_dir, **kwargs) -> Runner:

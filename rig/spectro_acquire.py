@@ -1,145 +1,23 @@
-"""Spectroradiometer acquisition: one PR-655/670 spectrum per plan step, through the runner.
+"""Former home of the spectroradiometer acquisition; its names, kept working.
 
-The runner (:mod:`rig.runner`) does everything that does not depend on the instrument:
-order, stage moves confirmed with ``Q:`` before the reading and checked again after it,
-the white-reference schedule, one journal commit per step, faults, pause / resume /
-abort, progress with ETA. This module only supplies the step's measurement: instead of
-the filter loop and HDR bracketing of the camera, the spectroradiometer measures the
-whole spectrum at once (``M5``, adaptive integration), so a plan has a single channel,
-:data:`SPECTRUM_CHANNEL`, and one reading per step.
-
-Which instrument a run uses is recorded in its journal (meta ``"instrument"``), written
-before the first step (:func:`mark_journal`), so that a resume after ``kill -9`` measures
-with the same instrument. Each reading is stored as ``images/s<step>_spectrum.npy``
-((K, 2): wavelength nm, radiance W sr⁻¹ m⁻² nm⁻¹) by atomic rename before the step's
-commit, so the store's orphan clean-up and the journal's one-transaction-per-step give
-the camera path's guarantee: a crash loses at most the pose in progress, and none is
-recorded twice. Reduction: :mod:`rig.spectro_reduce`.
+The spectroradiometer instrument, its plans and its journal mark now live in
+:mod:`rig.spectroradiometer`; the simulated run :func:`run_simulated_spectro` in the
+simulation entry point :mod:`rig.simulate` (the one module that builds the simulator).
+Production code imports neither this module nor :mod:`rig.simulate`.
 """
 
-from __future__ import annotations
+from rig.simulate import run_simulated_spectro
+from rig.spectroradiometer import (
+    INSTRUMENT,
+    SPECTRUM_CHANNEL,
+    SpectroradiometerInstrument,
+    describe_spectro_plan,
+    estimate_spectro_duration,
+    mark_journal,
+    spectro_plan,
+    spectrum_name,
+)
 
-import functools
-
-import numpy as np
-
-from rig.errors import RigError
-from rig.journal import Journal, Sample
-from rig.ordering import Duration, as_cost, order_plan, step_stages
-from rig.plan import build_plan
-
-INSTRUMENT = "spectroradiometer"
-#: the only "band" of a spectroradiometer plan: the whole spectrum, read at once
-SPECTRUM_CHANNEL = 0
-
-
-def spectro_plan(grid, *, timing=None, **build_kwargs):
-    """Ordered plan for the spectroradiometer: the poses of ``grid``, one reading each.
-
-    ``build_kwargs`` go to :func:`rig.plan.build_plan` (geometry, reciprocal, cell_mask,
-    hdr, white_every); ``timing`` to the ordering's cost model (filter changes cost
-    nothing here, so only stage moves decide the order).
-    """
-    return order_plan(build_plan(grid, (SPECTRUM_CHANNEL,), **build_kwargs), as_cost(timing))
-
-
-def estimate_spectro_duration(plan, timing, integration_s: float | None = None) -> Duration:
-    """Estimated duration of a spectroradiometer plan (seconds, by component).
-
-    Parameters
-    ----------
-    plan : ordered Plan (:func:`spectro_plan`)
-    timing : rig.timing.TimingModel (moves, reading overhead, integration limits)
-    integration_s : integration time of every reading; default the longest adaptive
-        integration (``timing.spectro_max_integration_s``), so the estimate is an upper
-        bound: a bright pose integrates for less
-
-    Returns
-    -------
-    Duration : moves in ``move_s``, readings (integration + overhead) in ``exposure_s``
-    """
-    stages = step_stages(plan, plan.steps)
-    move = float(as_cost(timing).move_time(stages[:-1], stages[1:]).sum())
-    t_int = timing.spectro_max_integration_s if integration_s is None else float(integration_s)
-    return Duration(move, 0.0, len(plan.steps) * timing.spectro_time(t_int), 0.0)
-
-
-def describe_spectro_plan(plan, timing, full=None) -> str:
-    """Plan size and duration bounds, for ``spectracad measure --dry-run``; ``full``: the
-    full plan of a scene-driven one (the saving is reported)."""
-    longest = estimate_spectro_duration(plan, timing)
-    shortest = estimate_spectro_duration(plan, timing, timing.spectro_min_integration_s)
-    n_white = sum(1 for s in plan.steps if s.is_white)
-    return (f"plan: {plan.grid.kind} grid {plan.grid.shape}, {plan.n_poses} poses x 1 "
-            f"spectrum (+{n_white} white references), {len(plan.steps)} steps "
-            f"(spectroradiometer)\n"
-            f"estimated duration: at most {longest.total_s / 3600:.2f} h (moves "
-            f"{longest.move_s / 3600:.2f} h, readings {longest.exposure_s / 3600:.2f} h at "
-            f"{timing.spectro_max_integration_s:g} s integration); at least "
-            f"{shortest.total_s / 3600:.2f} h if every reading integrates "
-            f"{timing.spectro_min_integration_s:g} s" + _saving(plan, full, timing))
-
-
-def _saving(plan, full, timing) -> str:
-    if full is None:
-        return ""
-    t_full = estimate_spectro_duration(full, timing).total_s
-    t = estimate_spectro_duration(plan, timing).total_s
-    return (f"\nscene-driven: {plan.n_poses} of {full.n_poses} poses; saves "
-            f"{(t_full - t) / 3600:.2f} h of {t_full / 3600:.2f} h")
-
-
-def spectrum_name(index: int) -> str:
-    """Store name of step ``index``'s spectrum (matches the store's orphan pattern)."""
-    return f"images/s{index:06d}_spectrum.npy"
-
-
-def measure_spectrum_step(runner, index: int, step, target: np.ndarray) -> list[Sample]:
-    """Measure the step's spectrum (the runner moved and confirmed the stages already).
-
-    Returns one :class:`Sample`: ``signal`` is the instrument's integrated radiance
-    (W sr⁻¹ m⁻²), ``var`` 0 (the instrument reports none), ``images`` the stored spectrum.
-    """
-    if step.bands != (SPECTRUM_CHANNEL,):
-        raise RigError(f"a spectroradiometer step reads channel {SPECTRUM_CHANNEL} only, "
-                       f"got bands {step.bands} (build the plan with spectro_plan)")
-    nm, radiance, status = runner.dev.spectro.measure_spectrum()
-    timestamp = runner._now()
-    name = runner.store.put(spectrum_name(index), np.stack([nm, radiance], axis=1))
-    return [Sample(step=index, band=SPECTRUM_CHANNEL, pose=step.pose,
-                   signal=float(status.integrated), var=0.0, exposures=(), n_saturated=0,
-                   timestamp=timestamp, images=(name,))]
-
-
-def bind_instrument(runner, name: str) -> None:
-    """Make ``runner`` measure with instrument ``name`` (called by the Runner itself)."""
-    if name != INSTRUMENT:
-        raise RigError(f"unknown instrument {name!r} in the journal; known: camera, {INSTRUMENT}")
-    runner._measure_step = functools.partial(measure_spectrum_step, runner)
-    runner.estimate_s = estimate_spectro_duration(runner.plan, runner.config.timing).total_s
-
-
-def mark_journal(run_dir, instrument: str = INSTRUMENT) -> None:
-    """Record the run's instrument before its first step (a resume keeps it).
-
-    Raises
-    ------
-    RigError
-        ``run_dir`` already holds a run measured with another instrument.
-    """
-    with Journal(run_dir) as j:
-        recorded = j.meta("instrument", "camera" if j.meta("plan") is not None else None)
-        if recorded is not None and recorded != instrument:
-            raise RigError(f"{run_dir} holds a {recorded} run, not a {instrument} run")
-        j.set_meta(instrument=instrument)
-
-
-def run_simulated_spectro(plan, run_dir, **kwargs):
-    """:func:`rig.simulate.run_simulated` with the spectroradiometer (``kwargs`` alike).
-
-    Resume with :func:`rig.simulate.resume_simulated`: the journal names the instrument.
-    """
-    from rig.simulate import run_simulated
-
-    mark_journal(run_dir)
-    return run_simulated(plan, run_dir, **kwargs)
+__all__ = ["INSTRUMENT", "SPECTRUM_CHANNEL", "SpectroradiometerInstrument",
+           "describe_spectro_plan", "estimate_spectro_duration", "mark_journal",
+           "run_simulated_spectro", "spectro_plan", "spectrum_name"]

@@ -107,7 +107,7 @@ def build_cli_plan(args, config):
     import spectral
     from rig.ordering import order_plan
     from rig.plan import build_plan, make_grid, scene_cell_mask
-    from rig.spectro_acquire import SPECTRUM_CHANNEL
+    from rig.spectroradiometer import SPECTRUM_CHANNEL
 
     n = spectral.BandModel.default().n_bands
     grid = make_grid(args.step, theta_max_deg=args.theta_max, isotropic=_isotropic(args))
@@ -129,7 +129,7 @@ def _describe(plan, full, config, instrument: str = "camera") -> str:
     from rig.ordering import estimate_duration, naive_steps
 
     if instrument == "spectroradiometer":
-        from rig.spectro_acquire import describe_spectro_plan
+        from rig.spectroradiometer import describe_spectro_plan
 
         return describe_spectro_plan(plan, config.timing, full)
     est = estimate_duration(plan, config.timing)
@@ -188,7 +188,7 @@ def run(args) -> int:
     with Journal(run_dir) as j:             # a hardware run in an existing directory resumes
         j.set_meta(out=str(args.out))
     if args.instrument != "camera":         # before the first step: a resume keeps it
-        from rig.spectro_acquire import mark_journal
+        from rig.spectroradiometer import mark_journal
 
         mark_journal(run_dir, args.instrument)
     if args.simulate:
@@ -251,7 +251,7 @@ def _finish(runner, run_dir: Path, out: str) -> int:
         return 1
     with runner.journal.__class__(run_dir) as j:
         j.set_meta(out=str(out))
-    if runner.instrument == "spectroradiometer":
+    if runner.instrument.name == "spectroradiometer":
         from rig.spectro_reduce import save_spectro_material
 
         material = save_spectro_material(run_dir, out)

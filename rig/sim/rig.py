@@ -23,7 +23,7 @@ from rig.sim.sim_fw102c import SimFW102C
 from rig.sim.sim_pr655 import SimPR655
 from rig.sim.sim_shot702 import SimShot702
 from rig.sim.timing import SimClock
-from rig.sim.world import SimWorld
+from rig.sim.world import SimWorld, SimWorldHooks
 from rig.timing import TimingModel
 
 #: controller name -> the two world axes it drives
@@ -97,6 +97,11 @@ class SimRig:
 
     def __exit__(self, *exc) -> None:
         self.stop()
+
+    def run_hooks(self) -> SimWorldHooks:
+        """The runner's hooks of this rig (``Runner(..., hooks=rig.run_hooks())``): the
+        simulated clock, and the world put back on resume."""
+        return SimWorldHooks(self.world)
 
     def connect(self, timeout: float = 0.5) -> RigDevices:
         """Drivers on the simulators' ports, through real pyserial."""

@@ -10,6 +10,7 @@ the default is the rig's kinematics, :func:`rig.kinematics.stage_to_sample_angle
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable, Mapping
 
 import numpy as np
@@ -162,3 +163,31 @@ class SimWorld:
         """Spectral radiance (W sr⁻¹ m⁻² nm⁻¹) the spectroradiometer sees: E(λ) f cos θi."""
         wl = np.asarray(wavelengths, float)
         return self.lamp_spd(wl) * self._reflected(wl) / np.pi
+
+
+class SimWorldHooks:
+    """The runner's hooks (:class:`rig.hooks.RunHooks`) of a simulated rig on ``world``.
+
+    Timestamps are the simulated clock's; elapsed time and ETA too on a virtual clock,
+    whose wall-clock time says nothing (a 9-hour plan runs in minutes), wall-clock time
+    otherwise. On resume the world is put back where the last committed step left it
+    (stages, filter, a virtual clock's time): what a real rig does by itself, since
+    killing the software does not move the stages.
+    """
+
+    def __init__(self, world: SimWorld):
+        self.world = world
+
+    def now(self) -> float:
+        return self.world.clock.now()
+
+    def elapsed_clock(self) -> float:
+        return self.world.clock.now() if self.world.clock.virtual else time.monotonic()
+
+    def restore(self, state: dict) -> None:
+        for axis, deg in state["stage"].items():
+            self.world.set_stage(axis, deg)
+        if "filter" in state:                   # camera runs (the turret's slot)
+            self.world.set_filter(state["filter"])
+        if self.world.clock.virtual:
+            self.world.clock.advance_to(state["t"])

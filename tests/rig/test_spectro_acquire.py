@@ -173,7 +173,7 @@ def test_persistent_failure_pauses_cleanly_and_resume_completes(tmp_path):
         assert j.done_steps() == set() and j.samples() == []   # nothing recorded wrongly
     r = resume_simulated(tmp_path)
     assert r.state == "done", r.error
-    assert r.instrument == "spectroradiometer"
+    assert r.instrument.name == "spectroradiometer"
 
 
 def test_abort_keeps_what_was_committed_and_resume_finishes(tmp_path):
