@@ -24,6 +24,7 @@ from rig.config import STAGE_AXES, RigConfig, StageConfig, load_config
 from rig.errors import RigError
 from rig.kinematics import AXES
 from rig.plan import HDRPolicy, Plan
+from rig.runner import FINAL_STATES, RunState
 
 #: axis -> (controller, controller axis number)
 AXIS_CONTROLLER = {axis: (ctrl, i + 1) for ctrl, axes in STAGE_AXES.items()
@@ -216,7 +217,7 @@ class RigSession:
     # -- acquisition ------------------------------------------------------------------------
     @property
     def running(self) -> bool:
-        return self.runner is not None and self.runner.state in ("idle", "running", "paused")
+        return self.runner is not None and self.runner.state not in FINAL_STATES
 
     def start_run(self, plan: Plan, run_dir, *, on_progress: Callable,
                   select_target: Callable[[str], None] | None = None, meta: dict | None = None,
@@ -244,7 +245,7 @@ class RigSession:
         def progress(p) -> None:
             now = time.monotonic()
             cov = None
-            if p.state != "running" or now - last[0] >= COVERAGE_INTERVAL_S or \
+            if p.state != RunState.RUNNING or now - last[0] >= COVERAGE_INTERVAL_S or \
                     p.steps_done == p.steps_total:
                 last[0] = now
                 cov = coverage(self.runner.journal, plan) if self.runner is not None else None
@@ -274,7 +275,7 @@ class RigSession:
             raise RigError("no acquisition to finish")
         runner.join()
         runner.journal.close()
-        if runner.state != "done":
+        if runner.state != RunState.DONE:
             raise RigError(f"acquisition {runner.state}: {runner.fault or runner.error}")
         material = reduce_run(runner.journal.run_dir, name=Path(out).stem)
         Path(out).parent.mkdir(parents=True, exist_ok=True)

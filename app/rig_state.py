@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from psygnal import evented
 
+from rig.runner import RunState
+
 #: device name -> label of the serial ports a real rig needs
 PORT_DEVICES = {"light": "Light arm stage (SHOT-702)", "sample": "Sample stage (SHOT-702)",
                 "filters": "Filter turret (FW102C)"}
@@ -139,7 +141,7 @@ class PlanModel:
 class RunModel:
     """The acquisition: state, progress (:class:`rig.runner.Progress`), coverage, result."""
 
-    state: str = "idle"
+    state: str = RunState.IDLE
     progress: object = None
     message: str = ""
     run_dir: str = ""

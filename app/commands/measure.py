@@ -158,7 +158,9 @@ def _mirrored(plan) -> str:
 
 
 def _progress(p) -> None:
-    if p.steps_done % max(1, p.steps_total // 20) == 0 or p.state != "running":
+    from rig.runner import RunState
+
+    if p.steps_done % max(1, p.steps_total // 20) == 0 or p.state != RunState.RUNNING:
         print(f"\r{p.state}: step {p.steps_done}/{p.steps_total}, "
               f"{p.samples_done}/{p.samples_total} samples, ETA {p.eta_s / 60:.1f} min"
               + (f" - {p.message}" if p.message else ""), end="", file=sys.stderr, flush=True)
@@ -242,9 +244,10 @@ def _resume(args) -> int:
 
 def _finish(runner, run_dir: Path, out: str) -> int:
     from rig.reduce import reduce_run
+    from rig.runner import RunState
 
     print(file=sys.stderr)
-    if runner.state != "done":
+    if runner.state != RunState.DONE:
         reason = runner.fault or (repr(runner.error) if runner.error else runner.state)
         print(f"acquisition {runner.state}: {reason}\ncontinue with: spectracad measure "
               f"--resume {run_dir}", file=sys.stderr)

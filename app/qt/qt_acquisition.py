@@ -15,9 +15,10 @@ from PySide6.QtCore import QObject, Signal
 
 from app import rig_session
 from app.qt.qt_run_panel import QtTargetPrompt
+from rig.runner import FINAL_STATES, STOPPED_STATES, RunState
 
 #: run states after which runner reports are stale
-_FINAL = ("done", "aborted", "failed", "reducing")
+_FINAL = FINAL_STATES | {RunState.REDUCING}
 
 
 class QtAcquisition(QObject):
@@ -70,7 +71,7 @@ class QtAcquisition(QObject):
     def _launch(self, plan, out: Path, run_dir: Path, *, resume: bool) -> None:
         self._out = out
         r = self.tab.state.run
-        r.state, r.progress, r.result, r.run_dir = "starting", None, "", str(run_dir)
+        r.state, r.progress, r.result, r.run_dir = RunState.STARTING, None, "", str(run_dir)
         r.message = f"run directory {run_dir}"
         self.tab.state.camera.live = False
         self.tab.state.devices.operation = "acquisition"
@@ -82,7 +83,7 @@ class QtAcquisition(QObject):
             lambda _runner: None, self._start_failed)
 
     def _start_failed(self, exc) -> None:
-        self.tab.state.run.state = "failed"
+        self.tab.state.run.state = RunState.FAILED
         self.tab.report_error("Start")(exc)
 
     def _on_progress(self, progress, coverage) -> None:
@@ -92,12 +93,12 @@ class QtAcquisition(QObject):
         r.progress, r.message = progress, progress.message
         if coverage is not None:
             r.coverage = coverage
-        if progress.state == "done":
-            r.state = "reducing"
+        if progress.state == RunState.DONE:
+            r.state = RunState.REDUCING
             out = self._out
             self.tab.worker.submit(lambda: self.tab.session.finish_run(out), self._material_written,
                                self._run_failed)
-        elif progress.state in ("aborted", "failed"):
+        elif progress.state in STOPPED_STATES:
             self.tab.worker.submit(self.tab.session.release_run,
                                    lambda res: self._stopped(progress, *res), self._run_failed)
         else:
@@ -105,12 +106,12 @@ class QtAcquisition(QObject):
 
     def _material_written(self, path: str) -> None:
         r = self.tab.state.run
-        r.state, r.result = "done", path
+        r.state, r.result = RunState.DONE, path
         r.message = f"material written: {path}"
         self.tab.state.library.add(path)
         self.tab.state.devices.operation = ""
         self.material_added.emit(path)
-        self.run_finished.emit("done")
+        self.run_finished.emit(RunState.DONE)
         self.tab.refresh_status()
 
     def _stopped(self, progress, run_dir: str, error) -> None:
@@ -126,9 +127,9 @@ class QtAcquisition(QObject):
         self.tab.refresh_status()
 
     def _run_failed(self, exc) -> None:
-        self.tab.state.run.state = "failed"
+        self.tab.state.run.state = RunState.FAILED
         self.tab.report_error("Acquisition")(exc)
-        self.run_finished.emit("failed")
+        self.run_finished.emit(RunState.FAILED)
 
     def pause(self) -> None:
         if self.tab.session.runner is not None:

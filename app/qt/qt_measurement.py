@@ -40,6 +40,7 @@ from app.qt.qt_rig_status import QtRigStatus
 from app.qt.qt_rig_worker import QtLatest, QtRigWorker
 from app.qt.qt_run_panel import QtRunPanel
 from app.rig_state import Coverage, RigState
+from rig.runner import ACTIVE_STATES, RunState
 
 #: plan edits settle this long (ms) before the planner runs
 ESTIMATE_DELAY_MS = 150
@@ -161,8 +162,7 @@ class QtMeasurementTab(QWidget):
         idle = d.connected and not d.operation
         # the camera queues behind manual moves; only a run or a (dis)connection owns it
         self.camera_view.set_enabled(d.connected and d.operation not in _EXCLUSIVE)
-        self.plan_editor.set_editable(r.state not in ("starting", "running", "paused",
-                                                      "reducing"))
+        self.plan_editor.set_editable(r.state not in ACTIVE_STATES | {RunState.REDUCING})
         self.run_panel.set_ready(plan_ok=self.plan is not None, idle=idle)
 
     # ------------------------------------------------------------------ errors
@@ -204,8 +204,8 @@ class QtMeasurementTab(QWidget):
     def _disconnected(self, _result=None) -> None:
         d = self.state.devices
         d.connected, d.status, d.description, d.operation = False, None, "", ""
-        if self.state.run.state in ("starting", "running", "paused"):
-            self.state.run.state = "aborted"
+        if self.state.run.state in ACTIVE_STATES:
+            self.state.run.state = RunState.ABORTED
 
     # ------------------------------------------------------------------ manual control
     def _device_op(self, label: str, fn) -> None:
@@ -281,7 +281,7 @@ class QtMeasurementTab(QWidget):
         plan, duration = result
         self.plan = plan
         self._set_plan_info(estimate=rig_session.describe(plan, duration), n_poses=plan.n_poses)
-        if self.state.run.state not in ("running", "paused", "starting"):
+        if self.state.run.state not in ACTIVE_STATES:
             self.state.run.coverage = Coverage(plan.angles, plan.angles[:0, 0].astype(int),
                                                plan.angles[:0, 0])
         self._update_enabled()

@@ -23,11 +23,13 @@ from PySide6.QtWidgets import (
 )
 
 from app.rig_session import format_duration
+from rig.runner import RunState
 
 #: run state -> buttons enabled (start, pause, resume, abort, continue)
-_BUTTONS = {"idle": (1, 0, 0, 0, 0), "starting": (0, 0, 0, 1, 0), "running": (0, 1, 0, 1, 0),
-            "paused": (0, 0, 1, 1, 0), "done": (1, 0, 0, 0, 0), "aborted": (1, 0, 0, 0, 1),
-            "failed": (1, 0, 0, 0, 1), "reducing": (0, 0, 0, 0, 0)}
+_BUTTONS = {RunState.IDLE: (1, 0, 0, 0, 0), RunState.STARTING: (0, 0, 0, 1, 0),
+            RunState.RUNNING: (0, 1, 0, 1, 0), RunState.PAUSED: (0, 0, 1, 1, 0),
+            RunState.DONE: (1, 0, 0, 0, 0), RunState.ABORTED: (1, 0, 0, 0, 1),
+            RunState.FAILED: (1, 0, 0, 0, 1), RunState.REDUCING: (0, 0, 0, 0, 0)}
 
 
 def progress_text(p) -> str:

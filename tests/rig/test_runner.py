@@ -155,3 +155,12 @@ def test_noise_floor_relative_to_white_shortens_dim_samples(tmp_path):
             return np.mean([max(s.exposures) for s in j.samples() if s.pose >= 0])
 
     assert mean_exposure_index(5e-4, tmp_path / "a") < mean_exposure_index(0.0, tmp_path / "b")
+
+
+def test_run_states_are_one_enum_equal_to_their_names():
+    from rig.runner import ACTIVE_STATES, FINAL_STATES, STATES, RunState
+
+    assert STATES == ("idle", "running", "paused", "aborted", "done", "failed")
+    assert all(isinstance(s, str) and s == s.value for s in RunState)
+    assert "paused" in ACTIVE_STATES and "failed" in FINAL_STATES   # plain strings match
+    assert f"{RunState.DONE}: ok" == "done: ok"
