@@ -2,8 +2,8 @@
 
 A real rig needs nothing: timestamps are wall-clock time and, since killing the software
 does not move the stages, the rig is still where the last committed step left it
-(:class:`HardwareHooks`). A simulated rig passes its own (:class:`rig.sim.world.SimWorldHooks`):
-its simulated clock, and a restore that puts the simulated world back. The runner knows
+(:class:`HardwareHooks`). A simulated rig passes its own (``SimWorldHooks`` of the
+simulator's world): its simulated clock, and a restore that puts the simulated world back. The runner knows
 only this protocol, never the simulator.
 """
 

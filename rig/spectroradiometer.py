@@ -15,7 +15,7 @@ with the same instrument. Each reading is stored as ``images/s<step>_spectrum.np
 commit, so the store's orphan clean-up and the journal's one-transaction-per-step give
 the camera path's guarantee: a crash loses at most the pose in progress, and none is
 recorded twice. Reduction: :mod:`rig.spectro_reduce`; a simulated run:
-:func:`rig.simulate.run_simulated_spectro`.
+``run_simulated_spectro`` of the simulation entry point.
 """
 
 from __future__ import annotations

@@ -3,8 +3,8 @@ spectroradiometer reading takes.
 
 The same :class:`TimingModel` gives the planner's duration estimates
 (:mod:`rig.ordering`), the ``[timing]`` table of ``rig.toml`` (:mod:`rig.config`) and the
-simulators' durations (:mod:`rig.sim`), so a plan's estimated time is the simulated time
-of its run. Production code reads it from here; :mod:`rig.sim.timing` re-exports it.
+simulators' durations, so a plan's estimated time is the simulated time of its run. It
+lives here, in the core; the simulator imports it (and its timing module re-exports it).
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """The white reference of the calibration: a Spectralon panel's measured reflectance.
 
 :func:`rig.reduce.reduce_run` calibrates every run against it by default, and the
-simulator's white target (:func:`rig.sim.samples.spectralon`) is a Lambertian with the
-same curve, so a simulated run calibrates to its virtual sample. Data: ``rig/data/``
+simulator's white target (``spectralon()`` of its virtual samples) is a Lambertian with
+the same curve, so a simulated run calibrates to its virtual sample. Data: ``rig/data/``
 (grit-lab Spectralon panel model, MIT; see ``rig/data/README.md``).
 """
 

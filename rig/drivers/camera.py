@@ -1,6 +1,6 @@
 """The ``Camera`` protocol and adapters for real cameras (import-guarded).
 
-Every camera (simulated: :class:`rig.sim.sim_camera.SimCamera`; Hamamatsu DCAM through
+Every camera (simulated: the simulator's ``SimCamera``; Hamamatsu DCAM through
 pylablib: :class:`DcamCamera`; anything Micro-Manager drives through pymmcore-plus:
 :class:`MicroManagerCamera`) has the same settings and one call,
 ``acquire() -> (frame uint16 (h, w), metadata dict)``.
