@@ -34,13 +34,9 @@ class Case:
     bad: Callable[[Any], Any]                 # must raise a RigError carrying `sent`
 
 
-def _pr_act(drv, _target):
-    drv._last = drv.measure_spectrum()
-
-
 def _pr_bad(drv):
     drv.t.write_line("X9")  # unknown command: an error status header
-    drv._read_spectrum(0.5)
+    drv._read_spectrum(0.5)  # private on purpose: the driver sends no raw command publicly
 
 
 CASES = {
@@ -52,7 +48,7 @@ CASES = {
         read_back=lambda d: d.status().positions_deg,
         world_value=lambda w: (w.stage()["arm"], w.stage()["yaw"]),
         targets=((30.0, -12.5), (0.25, 90.0), (-45.0, 0.0)),
-        bad=lambda d: d._command("Z:1"),  # unknown command: NG
+        bad=lambda d: d._command("Z:1"),  # unknown command: NG (private: no public raw command)
     ),
     "fw102c": Case(
         make_sim=lambda w: SimFW102C(w, 16),
@@ -68,8 +64,8 @@ CASES = {
         make_sim=lambda w: SimPR655(w, "PR-655", noise=0.0, floor=0.0),
         connect=lambda port: photoresearch_pr655.connect(port),
         identify=lambda d: d.identify(),
-        act=_pr_act,
-        read_back=lambda d: round(float(d._last[1].max()), 6),
+        act=lambda d, _target: d.measure_spectrum(),
+        read_back=lambda d: round(float(d.last_spectrum()[1].max()), 6),  # D5: the last one
         world_value=lambda w: round(float(w.radiance(np.arange(380.0, 781.0, 4.0)).max()), 6),
         targets=(None, None),
         bad=lambda d: _pr_bad(d),

@@ -66,6 +66,7 @@ def test_chained_wheels_give_sixteen_filters_never_two_in_beam(scripted):
     b = wheel(scripted, [(b"pos=3\r", b"pos=3\r> "), (b"pos?\r", b"pos?\r3\r> ")], positions=6)
     turret = ChainedWheels(a, b)
     assert turret.positions == 16
+    # _split on purpose: the chain's slot mapping at its edges, without a byte script each
     assert turret._split(1) == (2, 1) and turret._split(11) == (12, 1)
     assert turret._split(12) == (1, 2) and turret._split(16) == (1, 6)
     turret.set_position(13)  # wheel A opens first, then B turns to its slot 3
