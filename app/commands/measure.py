@@ -107,7 +107,7 @@ def build_cli_plan(args, config):
     import spectral
     from rig.ordering import order_plan
     from rig.plan import build_plan, make_grid, scene_cell_mask
-    from rig.spectro_acquire import SPECTRUM_CHANNEL
+    from rig.spectroradiometer import SPECTRUM_CHANNEL
 
     n = spectral.BandModel.default().n_bands
     grid = make_grid(args.step, theta_max_deg=args.theta_max, isotropic=_isotropic(args))
@@ -129,7 +129,7 @@ def _describe(plan, full, config, instrument: str = "camera") -> str:
     from rig.ordering import estimate_duration, naive_steps
 
     if instrument == "spectroradiometer":
-        from rig.spectro_acquire import describe_spectro_plan
+        from rig.spectroradiometer import describe_spectro_plan
 
         return describe_spectro_plan(plan, config.timing, full)
     est = estimate_duration(plan, config.timing)
@@ -158,7 +158,9 @@ def _mirrored(plan) -> str:
 
 
 def _progress(p) -> None:
-    if p.steps_done % max(1, p.steps_total // 20) == 0 or p.state != "running":
+    from rig.runner import RunState
+
+    if p.steps_done % max(1, p.steps_total // 20) == 0 or p.state != RunState.RUNNING:
         print(f"\r{p.state}: step {p.steps_done}/{p.steps_total}, "
               f"{p.samples_done}/{p.samples_total} samples, ETA {p.eta_s / 60:.1f} min"
               + (f" - {p.message}" if p.message else ""), end="", file=sys.stderr, flush=True)
@@ -188,7 +190,7 @@ def run(args) -> int:
     with Journal(run_dir) as j:             # a hardware run in an existing directory resumes
         j.set_meta(out=str(args.out))
     if args.instrument != "camera":         # before the first step: a resume keeps it
-        from rig.spectro_acquire import mark_journal
+        from rig.spectroradiometer import mark_journal
 
         mark_journal(run_dir, args.instrument)
     if args.simulate:
@@ -242,16 +244,17 @@ def _resume(args) -> int:
 
 def _finish(runner, run_dir: Path, out: str) -> int:
     from rig.reduce import reduce_run
+    from rig.runner import RunState
 
     print(file=sys.stderr)
-    if runner.state != "done":
+    if runner.state != RunState.DONE:
         reason = runner.fault or (repr(runner.error) if runner.error else runner.state)
         print(f"acquisition {runner.state}: {reason}\ncontinue with: spectracad measure "
               f"--resume {run_dir}", file=sys.stderr)
         return 1
     with runner.journal.__class__(run_dir) as j:
         j.set_meta(out=str(out))
-    if runner.instrument == "spectroradiometer":
+    if runner.instrument.name == "spectroradiometer":
         from rig.spectro_reduce import save_spectro_material
 
         material = save_spectro_material(run_dir, out)

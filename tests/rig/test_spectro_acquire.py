@@ -18,7 +18,6 @@ from rig.ordering import white_stage
 from rig.plan import make_grid
 from rig.sim.faults import FaultPlan, LampDrift
 from rig.sim.samples import sample_from_spec
-from rig.sim.timing import TimingModel
 from rig.simulate import resume_simulated
 from rig.spectro_acquire import (
     SPECTRUM_CHANNEL,
@@ -28,6 +27,7 @@ from rig.spectro_acquire import (
     spectro_plan,
 )
 from rig.spectro_reduce import reduce_spectro_run
+from rig.timing import TimingModel
 
 SAMPLE = "plastic"          # isotropic: the isotropic grid's shared poses are exact
 SEED = 5
@@ -173,7 +173,7 @@ def test_persistent_failure_pauses_cleanly_and_resume_completes(tmp_path):
         assert j.done_steps() == set() and j.samples() == []   # nothing recorded wrongly
     r = resume_simulated(tmp_path)
     assert r.state == "done", r.error
-    assert r.instrument == "spectroradiometer"
+    assert r.instrument.name == "spectroradiometer"
 
 
 def test_abort_keeps_what_was_committed_and_resume_finishes(tmp_path):
