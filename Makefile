@@ -45,7 +45,7 @@ screenshots: $(TSTAMP) debs
 	xvfb-run -a -s "-screen 0 1920x1080x24" $(BIN)/python docs/make_screenshots.py
 
 bench: $(STAMP)
-	$(BIN)/python bench/geometry.py
+	$(BIN)/python -m bench.geometry
 
 lint: $(TSTAMP)
 	$(BIN)/ruff check app cad spectral rig tests bench

@@ -15,7 +15,7 @@ the satin here, as in the measurement. The measured files come from
 
 (bench/rig.py writes the scene angles; a full 10° anisotropic run is 41 076 poses, so the
 10° table is scene-driven; the orthotropic 20° run measures one mirror image of each cell
-plus 24 verification poses, bench/rig.py --symmetric). Usage: .venv/bin/python bench/closed_loop.py [FILES...]
+plus 24 verification poses, python -m bench.rig --symmetric). Usage: python -m bench.closed_loop [FILES...]
 Writes bench/results/closed_loop.json.
 """
 
@@ -25,12 +25,11 @@ import json
 import sys
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+from app.commands.demo import demo_part
+from app.pipeline import Pipeline
+from bench.accuracy import ground_truth as gt
 
-from app.commands.demo import demo_part  # noqa: E402
-from app.pipeline import Pipeline  # noqa: E402
-from bench.accuracy import ground_truth as gt  # noqa: E402
+REPO = Path(__file__).resolve().parents[1]
 
 SIZE = (320, 240)
 DEFAULT_FILES = {

@@ -1,6 +1,6 @@
 """Benchmark of the display conversion (issue 4 §6).
 
-    .venv/bin/python bench/display.py [XYZ.npy] [--profile six-primary] [--size 1000]
+    python -m bench.display [XYZ.npy] [--profile six-primary] [--size 1000]
 
 Input: an (H, W, 3) XYZ image (0–100 scale) from a real render, or by default a synthetic
 1 MP image: the 24 ColorChecker patches (Ohta) under D65 with smooth shading gradients
@@ -33,7 +33,6 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
 from spectral.colorimetry import XYZ_to_sRGB8, delta_E00_XYZ, white_normalisation  # noqa: E402
 from spectral.display.gamut import in_gamut  # noqa: E402

@@ -12,7 +12,7 @@ shared: best-of filters out other people's load). Target: ratio <= 1.5. Also the
 time of both (all threads): their ratio is the work the G-buffer adds, independent of
 load; the wall ratio approaches cpu_ratio / cores when the cores are free.
 
-Usage: .venv/bin/python bench/geometry.py [--repeat 7] [--threads N] [--width 1024 --height 768]
+Usage: python -m bench.geometry [--repeat 7] [--threads N] [--width 1024 --height 768]
 Writes bench/results/geometry.json.
 """
 
@@ -22,14 +22,12 @@ import argparse
 import json
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+import cad
 
-import cad  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 PARTS = {"soapbox": "ec_soapbox-A.stp", "handset": "bug27693_cornetta-step.stp"}
 SEARCH = [ROOT.parent / "shared" / "data" / "cad" / "occt", ROOT / "tests" / "data" / "cad"]

@@ -5,7 +5,7 @@ through OCP, embreex's scene build) freezes the event loop for its whole duratio
 thread sleeps 5 ms in a loop; its longest wake-up delay beyond the 5 ms is the stall a GUI
 would have seen. Each case runs in a worker thread, like the render service.
 
-    .venv/bin/python bench/gil_gaps.py [--repeat 3] [--parts demo soapbox] [--modes thread process]
+    python -m bench.gil_gaps [--repeat 3] [--parts demo soapbox] [--modes thread process]
                                        [--bvh-chunk 1000000000]  (one embree geometry: as before)
 
 Figures are medians of ``--repeat`` runs in one process; ``/proc/loadavg`` is printed.
@@ -20,12 +20,11 @@ import threading
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+import cad
+from cad import mesh_worker
+from cad.lod import MIN_RELATIVE_DEFLECTION, MeshCache
 
-import cad  # noqa: E402
-from cad import mesh_worker  # noqa: E402
-from cad.lod import MIN_RELATIVE_DEFLECTION, MeshCache  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 PARTS = {
     "demo": ROOT / "resources" / "demo" / "demo_part.step",

@@ -1,8 +1,8 @@
 """Rig benchmark: simulated duration of the seed protocol, naive order vs the planner.
 
-    .venv/bin/python bench/rig.py            # timing table (+ pilot run, scene plan)
-    .venv/bin/python bench/rig.py --rss      # also peak RSS of runs with full image storage
-    .venv/bin/python bench/rig.py --symmetric   # also: orthotropic vs full measured material
+    python -m bench.rig            # timing table (+ pilot run, scene plan)
+    python -m bench.rig --rss      # also peak RSS of runs with full image storage
+    python -m bench.rig --symmetric   # also: orthotropic vs full measured material
 
 Timing model: rig.sim.timing.TimingModel defaults (printed), the same numbers the
 simulators run on. The HDR profile (frames per band, mean exposure per band) comes from a
@@ -44,14 +44,13 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from rig.journal import Journal
+from rig.ordering import CostModel, estimate_duration, naive_steps, order_plan
+from rig.plan import HDRPolicy, build_plan, make_grid, scene_cell_mask
+from rig.sim.timing import TimingModel
+from rig.simulate import run_simulated
 
-from rig.journal import Journal  # noqa: E402
-from rig.ordering import CostModel, estimate_duration, naive_steps, order_plan  # noqa: E402
-from rig.plan import HDRPolicy, build_plan, make_grid, scene_cell_mask  # noqa: E402
-from rig.sim.timing import TimingModel  # noqa: E402
-from rig.simulate import run_simulated  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 SEED_HOURS = 13.0
 PILOT_FRACTION = 0.04       # random cells of the 20° grid measured by the pilot run

@@ -13,7 +13,7 @@ At 1024×768 on the soap-box part in red satin with one shadowed directional lig
 * peak resident memory of a whole 1024×768 ``spectracad render`` in a fresh process
   — target ≤ 1 GB.
 
-Usage: .venv/bin/python bench/spectral.py [--repeat 5] [--part FILE]
+Usage: python -m bench.spectral [--repeat 5] [--part FILE]
 Writes bench/results/spectral.json.
 """
 
@@ -31,13 +31,12 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+import spectral
+from app import stages
+from app.pipeline import Pipeline
+from spectral import pixel_kernels
 
-import spectral  # noqa: E402
-from app import stages  # noqa: E402
-from app.pipeline import Pipeline  # noqa: E402
-from spectral import pixel_kernels  # noqa: E402
+REPO = Path(__file__).resolve().parents[1]
 
 RESULTS = REPO / "bench" / "results" / "spectral.json"
 SIZE = (1024, 768)
@@ -128,8 +127,7 @@ def frame_ratio(part: Path, repeat: int) -> dict:
 
 
 def wiener_headline() -> dict:
-    sys.path.insert(0, str(REPO / "bench"))
-    import wiener_accuracy as wa
+    from bench import wiener_accuracy as wa
 
     bands = spectral.BandModel.default()
     rng = np.random.default_rng(0)

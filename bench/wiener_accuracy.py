@@ -10,7 +10,7 @@ ColorChecker sets (ohta, babelcolor, iso17321) measure the same chart and both T
 sets hold TCS01-14, so they are flagged "same samples" (*) when crossed. The Wiener
 noise term is the camera noise at the training set's mean signal (H mean f).
 
-Usage: .venv/bin/python bench/wiener_accuracy.py [--trials 10] [--seed 0]
+Usage: python -m bench.wiener_accuracy [--trials 10] [--seed 0]
 Writes bench/results/wiener.json. Targets: mean ΔE00 ≤ 0.6, max ≤ 2.0.
 """
 
@@ -25,12 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-import spectral  # noqa: E402
-from spectral.errors import SpectralWarning  # noqa: E402
-from spectral.estimation import estimate_error, estimation_matrix, simulate_signals  # noqa: E402
-from spectral.priors import markov, reflectance_set, second_moment  # noqa: E402
+import spectral
+from spectral.errors import SpectralWarning
+from spectral.estimation import estimate_error, estimation_matrix, simulate_signals
+from spectral.priors import markov, reflectance_set, second_moment
 
 PRIORS = ["ohta", "babelcolor", "iso17321", "tcs", "vs", "ohta+tcs", "ohta+tcs+vs", "markov:0.99"]
 TESTS = ["ohta", "babelcolor", "iso17321", "pmc", "tcs", "tcs2024", "vs"]

@@ -10,6 +10,8 @@ installed. Needs a source checkout (the ``bench`` directory next to ``app``).
 
 from __future__ import annotations
 
+import importlib.util
+import subprocess
 import sys
 from pathlib import Path
 
@@ -24,19 +26,22 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def _bench_importable() -> None:
+def _checkout_root() -> Path:
+    """The source checkout this module runs from: the directory holding ``bench/accuracy``."""
     root = Path(__file__).resolve().parents[2]
-    if not (root / "bench" / "accuracy").is_dir():
+    if not (root / "bench" / "accuracy" / "run.py").is_file():
         raise FileNotFoundError(f"spectracad bench needs a source checkout: no {root / 'bench'}")
-    if str(root) not in sys.path:
-        sys.path.insert(0, str(root))
+    return root
 
 
 def run(args) -> int:
-    _bench_importable()
-    from bench.accuracy import run as bench_run
-
-    argv = ["--out", args.out] + (["--quick"] if args.quick else [])
+    argv = ["--out", str(Path(args.out).resolve())] + (["--quick"] if args.quick else [])
     argv += ["--only", *args.only] if args.only else []
     argv += ["--mitsuba"] if args.mitsuba else []
-    return bench_run.main(argv)
+    if importlib.util.find_spec("bench") is not None:
+        from bench.accuracy import run as bench_run
+
+        return bench_run.main(argv)
+    # an installed checkout: bench is not on the path, run it as a module from the root
+    cmd = [sys.executable, "-m", "bench.accuracy.run", *argv]
+    return subprocess.run(cmd, cwd=_checkout_root(), check=False).returncode
