@@ -25,7 +25,7 @@ import json
 import sys
 from pathlib import Path
 
-from app.commands.demo import demo_part
+from app.demo import demo_part
 from app.pipeline import Pipeline
 from bench.accuracy import ground_truth as gt
 

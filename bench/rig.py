@@ -86,7 +86,7 @@ def pilot(timing: TimingModel, target_snr: float) -> dict:
 def demo_scene_angles():
     """Local angles of the demo scene (320 x 240, its default light), or None."""
     try:
-        from app.commands.demo import demo_part
+        from app.demo import demo_part
         from app.pipeline import Pipeline
 
         g = Pipeline.from_file(demo_part(), size=(320, 240), material="red-satin").gbuffer()
@@ -189,7 +189,7 @@ def render_differences(materials, reference: str = "red-satin-5deg") -> dict:
     """Mean and 95th-percentile ΔE00 of demo-scene renders (320 x 240, D65) in each material
     against the same render in ``reference`` (a stand-in for the spectral ground truth)."""
     import spectral
-    from app.commands.demo import demo_part
+    from app.demo import demo_part
     from app.pipeline import Pipeline
     from spectral.colorimetry import delta_E00_XYZ, illuminant_white_XYZ
 
@@ -227,7 +227,7 @@ def symmetric_comparison(files: dict) -> dict:
     """Simulated hours and poses of each run, the symmetry check, and demo-render ΔE00 of
     the orthotropic material against the full one and of both against the ground truth."""
     import spectral
-    from app.commands.demo import demo_part
+    from app.demo import demo_part
     from app.pipeline import Pipeline
     from bench.accuracy import ground_truth as gt
     from spectral.colorimetry import delta_E00_XYZ

@@ -67,7 +67,7 @@ def settle(ms: int = 400) -> None:
 
 def main() -> int:
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    from app.commands.demo import demo_part
+    from app.demo import demo_part
     from app.qt.application import make_main_window
 
     QApplication.instance() or QApplication(sys.argv[:1])

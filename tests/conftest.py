@@ -33,7 +33,7 @@ SMALL = (96, 72)
 @pytest.fixture(scope="module")
 def demo_path():
     """The bundled demo part (STEP)."""
-    from app.commands.demo import demo_part
+    from app.demo import demo_part
 
     return str(demo_part())
 

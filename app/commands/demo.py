@@ -9,6 +9,8 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from app.demo import DEMO
+
 
 def register(sub) -> None:
     p = sub.add_parser("demo", help="render the bundled demo scene", description=__doc__)
@@ -19,17 +21,6 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-#: Materials of the demo part's other parts; the body takes ``--material``.
-DEMO_MATERIALS = {"grip": "matte-paint", "button": "glossy-plastic", "lens_ring": "metal",
-                  "lens": "glossy-plastic"}
-
-
-def demo_part() -> Path:
-    import resources
-
-    return resources.path("demo", "demo_part.step")
-
-
 def run(args) -> int:
     from app.pipeline import Pipeline
     from spectral import images
@@ -37,10 +28,9 @@ def run(args) -> int:
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    pipe = Pipeline.from_file(demo_part(), size=(args.width, args.height), material=args.material)
-    for part, material in DEMO_MATERIALS.items():
-        if part in pipe.scene.part_names:
-            pipe.set_material(material, part)
+    pipe = Pipeline.from_file(DEMO.part, size=(args.width, args.height), material=args.material)
+    for part, material in DEMO.materials_for(pipe.scene.part_names).items():
+        pipe.set_material(material, part)
     load_ms = (time.perf_counter() - t0) * 1e3
     for name, illum in (("demo.png", "D65"), ("demo_A.png", "A")):
         pipe.set_illuminant(illum)

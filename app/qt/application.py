@@ -30,11 +30,11 @@ def run_application(file=None) -> int:
     """Start the GUI with ``file`` (default: the bundled demo scene); returns the exit code."""
     from PySide6.QtWidgets import QApplication
 
-    from app.commands.demo import demo_part
+    from app.demo import DEMO
 
     app = QApplication.instance() or QApplication(sys.argv[:1])
     app.setApplicationName("SpectraCAD")
-    window = make_main_window(file or demo_part())
+    window = make_main_window(file or DEMO.part)
     code = app.exec()
     del window
     return code

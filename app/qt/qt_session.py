@@ -17,6 +17,7 @@ import numpy as np
 from PySide6.QtCore import QObject, Signal
 
 import cad
+from app.demo import scene_materials
 from app.pipeline import Pipeline
 from app.qt import exports
 from app.qt.qt_worker import QtRenderWorker
@@ -109,9 +110,6 @@ class Session(QObject):
         return True
 
     def _loaded(self, path: str, scene, mesh, notes) -> None:
-        from app.commands.demo import DEMO_MATERIALS, demo_part
-
-        demo = Path(path).resolve() == demo_part().resolve()
         self._loading = True  # the model changes below submit one render, at the end
         try:
             self._scenes = {path: scene}
@@ -119,7 +117,7 @@ class Session(QObject):
             sc.file = path
             sc.parts = scene.part_names
             sc.part_colors = {p.name: p.color for p in scene.parts if p.color}
-            sc.material_map = {k: v for k, v in DEMO_MATERIALS.items() if demo and k in scene.part_names}
+            sc.material_map = scene_materials(path, scene.part_names)
             sc.hidden_parts = ()
             self.viewport.set_mesh(mesh, [p.color for p in scene.parts], scene.bounds)
             w, h = self.viewport.pixel_size()

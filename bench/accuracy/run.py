@@ -27,7 +27,7 @@ FULL_SIZE = (640, 480)
 
 def demo_pipeline(size, material: str = "red-satin", illuminant: str = "D65"):
     """The demo view (``spectracad demo``'s part and per-part materials) at ``size``."""
-    from app.commands.demo import DEMO_MATERIALS, demo_part
+    from app.demo import DEMO_MATERIALS, demo_part
     from app.pipeline import Pipeline
 
     pipe = Pipeline.from_file(demo_part(), size=size, material=material, illuminant=illuminant)

@@ -55,6 +55,6 @@ def wait_full_frame(qtbot, window, action, timeout=FRAME_TIMEOUT_MS):
 
 @pytest.fixture(scope="module")
 def demo_path():
-    from app.commands.demo import demo_part
+    from app.demo import demo_part
 
     return str(demo_part())
