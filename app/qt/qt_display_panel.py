@@ -3,46 +3,18 @@
 Binds to :class:`app.state.DisplayModel`; the lists come from
 ``spectral.display_profile_names()`` and ``spectral.DISPLAY_METHODS``. The diagram
 (colour-science's CIE 1931 plot) shows every display's gamut and a sample of the
-shown frame's pixels; the diagram background is drawn once and only the overlays
-change with each frame.
+shown frame's pixels, both computed by :mod:`app.chromaticity`; the diagram background
+is drawn once and only the overlays change with each frame.
 """
 
 from __future__ import annotations
-
-from functools import lru_cache
 
 import numpy as np
 from PySide6.QtWidgets import QCheckBox, QComboBox, QFormLayout, QVBoxLayout, QWidget
 
 import spectral
+from app.chromaticity import MONITOR_SPACES, gamut_xy, pixel_xy
 from app.qt.qt_plots import QtPlot
-
-PIXEL_SAMPLES = 500
-MONITOR_SPACES = {"srgb": "sRGB", "p3": "Display P3"}
-
-
-@lru_cache(maxsize=32)
-def gamut_xy(name: str) -> np.ndarray:
-    """(P, 2) chromaticities of a display's primaries, ordered around the white point."""
-    import colour
-
-    space = MONITOR_SPACES.get(str(name).lower())
-    if space is not None:
-        return np.asarray(colour.RGB_COLOURSPACES[space].primaries, float)
-    XYZ = spectral.DisplayProfile.load(name).primaries_XYZ()
-    xy = XYZ[:, :2] / XYZ.sum(axis=1, keepdims=True)
-    centre = xy.mean(axis=0)
-    order = np.argsort(np.arctan2(*(xy - centre).T[::-1]))
-    return xy[order]
-
-
-def pixel_xy(XYZ: np.ndarray, hit: np.ndarray, n: int = PIXEL_SAMPLES, seed: int = 0) -> np.ndarray:
-    """(≤ n, 2) chromaticities of a random sample of the part's pixels (Y > 0)."""
-    pts = XYZ[hit].reshape(-1, 3)
-    pts = pts[pts.sum(axis=1) > 1e-6]
-    if len(pts) > n:
-        pts = pts[np.random.default_rng(seed).choice(len(pts), n, replace=False)]
-    return pts[:, :2] / pts.sum(axis=1, keepdims=True)
 
 
 class QtDisplayPanel(QWidget):
@@ -58,6 +30,7 @@ class QtDisplayPanel(QWidget):
         self.gamut_warning = QCheckBox("Gamut warning overlay")
         self.diagram = QtPlot(self, size=(3.4, 3.4))
         self._overlays: list = []
+        self._gamuts: dict[str, np.ndarray] = {}  # profile name -> gamut polygon (read once)
         self._diagram_drawn = self._pending = False
         self._frame = self._background = None
         self.blits = 0
@@ -130,7 +103,7 @@ class QtDisplayPanel(QWidget):
             artist.remove()
         ax, self._overlays = self.diagram.axes, []
         for i, name in enumerate(spectral.display_profile_names()):
-            xy = gamut_xy(name)
+            xy = self._gamut(name)
             closed = np.vstack([xy, xy[:1]])
             chosen = name == self.model.profile
             (line,) = ax.plot(*closed.T, lw=2.0 if chosen else 0.8, color=f"C{i}", label=name,
@@ -144,6 +117,11 @@ class QtDisplayPanel(QWidget):
         legend.set_animated(True)
         self._overlays.append(legend)
         self._blit()
+
+    def _gamut(self, name: str) -> np.ndarray:
+        if name not in self._gamuts:
+            self._gamuts[name] = gamut_xy(name)
+        return self._gamuts[name]
 
     def showEvent(self, event):
         super().showEvent(event)

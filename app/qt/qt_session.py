@@ -21,6 +21,7 @@ from app.demo import scene_materials
 from app.pipeline import Pipeline
 from app.qt import exports
 from app.qt.qt_worker import QtRenderWorker
+from app.spectral_info import spectral_info
 from app.state import AppState
 
 CAD_SUFFIXES = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
@@ -196,7 +197,7 @@ class Session(QObject):
         if not self._scenes:
             return
         settings = self.state.to_settings()
-        self.worker.call_async(lambda pipe: spectral_info(pipe, settings), self.spectral_info.emit,
+        self.worker.call_async(lambda _pipe: spectral_info(settings), self.spectral_info.emit,
                                lambda exc: self.notifier.error("Spectral settings", exc))
 
     def export(self, kind: str, path) -> None:
@@ -213,19 +214,3 @@ class Session(QObject):
         self.viewport.camera_rested.disconnect(self._on_camera_rest)
         self.worker.close()
 
-
-def spectral_info(pipe, settings) -> dict:
-    """Worker job: what the spectral panel plots (SPD, G, H, training error)."""
-    import spectral
-    from app import stages
-
-    wl = stages.wavelength_grid(settings.wavelength_step)  # the grid the render uses
-    material = stages.material(settings.material)
-    G = stages.estimation_matrix(material, settings.estimator, settings.prior, settings.noise, wl)
-    H = stages.band_matrix(material, wl)
-    spd = spectral.illuminant(settings.illuminant, wl)
-    training = settings.prior if settings.prior in spectral.PRIORS and ":" not in settings.prior else "ohta"
-    error = spectral.training_error(G, H, training, spd, wl)
-    return {"wavelengths": wl, "spd": spd, "illuminant": settings.illuminant, "G": G,
-            "H": H, "centers_nm": material.band_centers_nm, "training_set": training,
-            "training_error": error, "prior": settings.prior, "estimator": settings.estimator}

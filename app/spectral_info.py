@@ -1,0 +1,52 @@
+"""What the spectral panel shows, computed without Qt: SPD, estimation and band matrices,
+training error, all on the render's wavelength grid.
+
+The GUI runs :func:`spectral_info` in its render worker and only plots the result.
+"""
+
+from __future__ import annotations
+
+import spectral
+from app import stages
+
+#: training set of the error figure when the prior is not one named reflectance set
+DEFAULT_TRAINING_SET = "ohta"
+
+
+def training_set(prior: str) -> str:
+    """The reflectance set the training error is computed on for ``prior``.
+
+    The prior itself when it is one of ``spectral.PRIORS`` (a single named set), else
+    :data:`DEFAULT_TRAINING_SET` (combined priors ``"a:b"`` and analytic ones).
+
+    >>> training_set("not-a-set")
+    'ohta'
+    """
+    if prior in spectral.PRIORS and ":" not in prior:
+        return prior
+    return DEFAULT_TRAINING_SET
+
+
+def spectral_info(settings) -> dict:
+    """The spectral panel's data for ``settings`` (an :class:`app.settings.RenderSettings`).
+
+    Returns
+    -------
+    dict
+        ``wavelengths`` (M,) nm, the grid the render uses (``settings.wavelength_step``);
+        ``spd`` (M,) the illuminant; ``G`` (M, N) the estimation matrix; ``H`` (N, M) the
+        band matrix of the material on that grid; ``centers_nm`` (N,) band centres;
+        ``training_set`` and ``training_error`` (``spectral.training_error``'s dict, ΔE00
+        of the reflectances of that set through H and G under the illuminant); and the
+        ``illuminant``, ``prior`` and ``estimator`` names.
+    """
+    wl = stages.wavelength_grid(settings.wavelength_step)
+    material = stages.material(settings.material)
+    G = stages.estimation_matrix(material, settings.estimator, settings.prior, settings.noise, wl)
+    H = stages.band_matrix(material, wl)
+    spd = spectral.illuminant(settings.illuminant, wl)
+    training = training_set(settings.prior)
+    error = spectral.training_error(G, H, training, spd, wl)
+    return {"wavelengths": wl, "spd": spd, "illuminant": settings.illuminant, "G": G,
+            "H": H, "centers_nm": material.band_centers_nm, "training_set": training,
+            "training_error": error, "prior": settings.prior, "estimator": settings.estimator}
