@@ -1,8 +1,8 @@
 """Rig benchmark: simulated duration of the seed protocol, naive order vs the planner.
 
-    .venv/bin/python bench/rig.py            # timing table (+ pilot run, scene plan)
-    .venv/bin/python bench/rig.py --rss      # also peak RSS of runs with full image storage
-    .venv/bin/python bench/rig.py --symmetric   # also: orthotropic vs full measured material
+    python -m bench.rig            # timing table (+ pilot run, scene plan)
+    python -m bench.rig --rss      # also peak RSS of runs with full image storage
+    python -m bench.rig --symmetric   # also: orthotropic vs full measured material
 
 Timing model: rig.timing.TimingModel defaults (printed), the same numbers the
 simulators run on. The HDR profile (frames per band, mean exposure per band) comes from a
@@ -44,14 +44,13 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from rig.journal import Journal
+from rig.ordering import CostModel, estimate_duration, naive_steps, order_plan
+from rig.plan import HDRPolicy, build_plan, make_grid, scene_cell_mask
+from rig.simulate import run_simulated
+from rig.timing import TimingModel
 
-from rig.journal import Journal  # noqa: E402
-from rig.ordering import CostModel, estimate_duration, naive_steps, order_plan  # noqa: E402
-from rig.plan import HDRPolicy, build_plan, make_grid, scene_cell_mask  # noqa: E402
-from rig.simulate import run_simulated  # noqa: E402
-from rig.timing import TimingModel  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 SEED_HOURS = 13.0
 PILOT_FRACTION = 0.04       # random cells of the 20° grid measured by the pilot run
@@ -87,7 +86,7 @@ def pilot(timing: TimingModel, target_snr: float) -> dict:
 def demo_scene_angles():
     """Local angles of the demo scene (320 x 240, its default light), or None."""
     try:
-        from app.commands.demo import demo_part
+        from app.demo import demo_part
         from app.pipeline import Pipeline
 
         g = Pipeline.from_file(demo_part(), size=(320, 240), material="red-satin").gbuffer()
@@ -190,7 +189,7 @@ def render_differences(materials, reference: str = "red-satin-5deg") -> dict:
     """Mean and 95th-percentile ΔE00 of demo-scene renders (320 x 240, D65) in each material
     against the same render in ``reference`` (a stand-in for the spectral ground truth)."""
     import spectral
-    from app.commands.demo import demo_part
+    from app.demo import demo_part
     from app.pipeline import Pipeline
     from spectral.colorimetry import delta_E00_XYZ, illuminant_white_XYZ
 
@@ -228,7 +227,7 @@ def symmetric_comparison(files: dict) -> dict:
     """Simulated hours and poses of each run, the symmetry check, and demo-render ΔE00 of
     the orthotropic material against the full one and of both against the ground truth."""
     import spectral
-    from app.commands.demo import demo_part
+    from app.demo import demo_part
     from app.pipeline import Pipeline
     from bench.accuracy import ground_truth as gt
     from spectral.colorimetry import delta_E00_XYZ

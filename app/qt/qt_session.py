@@ -17,9 +17,11 @@ import numpy as np
 from PySide6.QtCore import QObject, Signal
 
 import cad
+from app.demo import scene_materials
 from app.pipeline import Pipeline
 from app.qt import exports
 from app.qt.qt_worker import QtRenderWorker
+from app.spectral_info import spectral_info
 from app.state import AppState
 
 CAD_SUFFIXES = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
@@ -109,9 +111,6 @@ class Session(QObject):
         return True
 
     def _loaded(self, path: str, scene, mesh, notes) -> None:
-        from app.commands.demo import DEMO_MATERIALS, demo_part
-
-        demo = Path(path).resolve() == demo_part().resolve()
         self._loading = True  # the model changes below submit one render, at the end
         try:
             self._scenes = {path: scene}
@@ -119,7 +118,7 @@ class Session(QObject):
             sc.part = path
             sc.parts = scene.part_names
             sc.part_colors = {p.name: p.color for p in scene.parts if p.color}
-            sc.material_map = {k: v for k, v in DEMO_MATERIALS.items() if demo and k in scene.part_names}
+            sc.material_map = scene_materials(path, scene.part_names)
             sc.hidden_parts = ()
             self.viewport.set_mesh(mesh, [p.color for p in scene.parts], scene.bounds)
             w, h = self.viewport.pixel_size()
@@ -198,7 +197,8 @@ class Session(QObject):
         if not self._scenes:
             return
         settings = self.state.to_settings()
-        self.worker.call_async(lambda pipe: spectral_info(pipe, settings), self.spectral_info.emit,
+        self.worker.call_async(lambda pipe: spectral_info(settings, getattr(pipe, "memo", None)),
+                               self.spectral_info.emit,
                                lambda exc: self.notifier.error("Spectral settings", exc))
 
     def export(self, kind: str, path) -> None:
@@ -215,19 +215,3 @@ class Session(QObject):
         self.viewport.camera_rested.disconnect(self._on_camera_rest)
         self.worker.close()
 
-
-def spectral_info(pipe, settings) -> dict:
-    """Worker job: what the spectral panel plots (SPD, G, H, training error)."""
-    import spectral
-    from app import stages
-
-    wl = stages.wavelength_grid(settings.wavelength_step)  # the grid the render uses
-    material = stages.material(settings.material)
-    G = stages.estimation_matrix(material, settings.estimator, settings.prior, settings.noise, wl)
-    H = stages.band_matrix(material, wl)
-    spd = spectral.illuminant(settings.illuminant, wl)
-    training = settings.prior if settings.prior in spectral.PRIORS and ":" not in settings.prior else "ohta"
-    error = spectral.training_error(G, H, training, spd, wl)
-    return {"wavelengths": wl, "spd": spd, "illuminant": settings.illuminant, "G": G,
-            "H": H, "centers_nm": material.band_centers_nm, "training_set": training,
-            "training_error": error, "prior": settings.prior, "estimator": settings.estimator}
