@@ -35,10 +35,9 @@ COVERAGE_INTERVAL_S = 1.0
 
 def build_plan(model: PlanModel, config: RigConfig, n_bands: int) -> tuple[Plan, object]:
     """The ordered plan the editor's values describe and its estimated duration."""
-    from app.commands.measure import parse_bands
     from rig.ordering import estimate_duration, order_plan
     from rig.plan import build_plan as _build
-    from rig.plan import make_grid
+    from rig.plan import make_grid, parse_bands
 
     if not 0 < model.step_deg <= 90:
         raise RigError(f"angular step must be in (0, 90]°, got {model.step_deg}")

@@ -373,3 +373,23 @@ def scene_cell_mask(grid: AngleGrid, theta_i, phi_i, theta_o, phi_o, hit=None, *
     grown by ``margin`` nodes (bool array of ``grid.shape``)."""
     counts = angle_histogram(grid, theta_i, phi_i, theta_o, phi_o, hit)
     return dilate_cells(counts >= min_count, grid, margin)
+
+
+def parse_bands(text: str, n: int) -> tuple[int, ...]:
+    """0-based band indices from 'all', '1,5,9' or '1-8' (1-based filter numbers, as on the wheel).
+
+    The CLI's ``--bands`` and the measurement tab's band field both read through it.
+    """
+    if text == "all":
+        return tuple(range(n))
+    out = []
+    for part in text.split(","):
+        lo, _, hi = part.partition("-")
+        try:
+            a, b = int(lo), int(hi or lo)
+        except ValueError:
+            raise ValueError(f"--bands: {part!r} is not a filter number or range") from None
+        if not 1 <= a <= b <= n:
+            raise ValueError(f"--bands: {part!r} outside 1..{n}")
+        out += range(a - 1, b)
+    return tuple(sorted(set(out)))

@@ -69,23 +69,6 @@ def _raw():
     return argparse.RawDescriptionHelpFormatter
 
 
-def parse_bands(text: str, n: int) -> tuple[int, ...]:
-    """0-based band indices from 'all', '1,5,9' or '1-8' (1-based filter numbers)."""
-    if text == "all":
-        return tuple(range(n))
-    out = []
-    for part in text.split(","):
-        lo, _, hi = part.partition("-")
-        try:
-            a, b = int(lo), int(hi or lo)
-        except ValueError:
-            raise ValueError(f"--bands: {part!r} is not a filter number or range") from None
-        if not 1 <= a <= b <= n:
-            raise ValueError(f"--bands: {part!r} outside 1..{n}")
-        out += range(a - 1, b)
-    return tuple(sorted(set(out)))
-
-
 def _isotropic(args) -> bool:
     if args.symmetry != "auto":
         return args.symmetry == "isotropic"
@@ -106,7 +89,7 @@ def build_cli_plan(args, config):
     """The ordered plan the options describe (and the full plan, for a scene's saving)."""
     import spectral
     from rig.ordering import order_plan
-    from rig.plan import build_plan, make_grid, scene_cell_mask
+    from rig.plan import build_plan, make_grid, parse_bands, scene_cell_mask
     from rig.spectroradiometer import SPECTRUM_CHANNEL
 
     n = spectral.BandModel.default().n_bands

@@ -5,7 +5,7 @@ import pytest
 
 import spectral
 from app.cli import main
-from app.commands.measure import parse_bands
+from rig.plan import parse_bands
 
 
 def test_dry_run_prints_plan_size_and_duration(capsys):
