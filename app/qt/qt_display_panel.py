@@ -14,7 +14,7 @@ from PySide6.QtWidgets import QCheckBox, QComboBox, QFormLayout, QVBoxLayout, QW
 
 import spectral
 from app.chromaticity import MONITOR_SPACES, gamut_xy, pixel_xy
-from app.qt.qt_plots import QtPlot
+from app.qt.qt_plots import QtPlot, no_pyplot_figures
 
 
 class QtDisplayPanel(QWidget):
@@ -64,8 +64,9 @@ class QtDisplayPanel(QWidget):
         import colour.plotting
 
         ax = self.diagram.begin()
-        colour.plotting.plot_chromaticity_diagram_CIE1931(axes=ax, show=False, title=False,
-                                                          show_diagram_colours=True)
+        with no_pyplot_figures():
+            colour.plotting.plot_chromaticity_diagram_CIE1931(axes=ax, show=False, title=False,
+                                                              show_diagram_colours=True)
         ax.set_xlim(-0.05, 0.8)
         ax.set_ylim(-0.05, 0.9)
         self._diagram_drawn = True

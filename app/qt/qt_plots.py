@@ -7,8 +7,32 @@ draws when it is shown.
 
 from __future__ import annotations
 
+import contextlib
+
 from matplotlib.backends.backend_qtagg import FigureCanvasQTAgg
 from matplotlib.figure import Figure
+
+
+@contextlib.contextmanager
+def no_pyplot_figures():
+    """Close the pyplot figures made inside the block.
+
+    colour-science's plotting functions evaluate ``plt.gcf()`` even when given ``axes``:
+    each call makes a pyplot figure, a hidden top-level Qt window that lives for the rest
+    of the process (``plt.close`` only hides it: its own signal connections keep it).
+    Our canvases are plain :class:`Figure` objects and never use pyplot.
+    """
+    import matplotlib.pyplot as plt
+
+    before = set(plt.get_fignums())
+    try:
+        yield
+    finally:
+        for num in set(plt.get_fignums()) - before:
+            window = getattr(plt.figure(num).canvas.manager, "window", None)
+            plt.close(num)
+            if window is not None:
+                window.deleteLater()
 
 
 class QtPlot(FigureCanvasQTAgg):

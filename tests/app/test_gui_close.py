@@ -1,4 +1,8 @@
-"""Closing the main window leaves no widgets and no VTK objects alive."""
+"""Closing the main window leaves no widgets and no VTK objects alive.
+
+conftest's leak check fails the test on any top-level widget, plotter or render window
+left; here the window's own Python objects must also be collected.
+"""
 
 from __future__ import annotations
 
@@ -7,42 +11,36 @@ import gc
 import weakref
 
 import pytest
-from PySide6.QtCore import QCoreApplication, QEvent
 
-from tests.app.conftest import GUI_SIZE, _has_display, wait_full_frame
+from tests.app.conftest import GUI_SIZE, _leaked_since, _live_gui_objects, main_window, wait_full_frame
 
 pytestmark = pytest.mark.gui
 
 
-def _vtk_objects() -> int:
-    from vtkmodules.vtkCommonCore import vtkObjectBase
-
-    return sum(issubclass(type(o), vtkObjectBase) for o in gc.get_objects())  # type(): no proxy deref
-
-
-def test_close_leaves_no_widgets_or_vtk_objects(qapp, qtbot, tmp_path, demo_path):
-    if not _has_display():
-        pytest.skip("GUI tests need an X server (run under xvfb-run -a)")
-    from app.qt.application import make_main_window
-
-    gc.collect()
-    widgets_before = set(map(id, qapp.topLevelWidgets()))
-    vtk_before = _vtk_objects()
-    window = make_main_window(settings_path=tmp_path / "s.ini", dialogs=False, size=GUI_SIZE)
+def test_close_leaves_no_widgets_or_vtk_objects(qapp, qtbot, tmp_path_factory, demo_path):
+    windows = main_window(qapp, tmp_path_factory, dialogs=False, size=GUI_SIZE)
+    window = next(windows)
     wait_full_frame(qtbot, window, functools.partial(window.open_file, demo_path))
     refs = [weakref.ref(o) for o in (window, window.viewport, window.viewport.plotter,
                                       window.session, window.session.worker)]
-    window.close()
-    window.deleteLater()
     del window
-    qtbot.waitUntil(lambda: not [w for w in qapp.topLevelWidgets() if id(w) not in widgets_before
-                                 and w.isVisible()])
-    for _ in range(3):  # deleteLater needs the DeferredDelete events delivered
-        QCoreApplication.sendPostedEvents(None, QEvent.DeferredDelete)
-        qapp.processEvents()
-        gc.collect()
+    next(windows, None)  # closes and deletes the window
+    gc.collect()  # the generator's frame held the window until it ended
     alive = [r() for r in refs if r() is not None]
     assert not alive, f"still alive after close: {alive}"
-    assert _vtk_objects() <= vtk_before
-    leftover = [w for w in qapp.topLevelWidgets() if id(w) not in widgets_before]
-    assert not leftover, f"top-level widgets left: {leftover}"
+
+
+def test_leak_check_sees_a_window_and_a_plotter_left_alive(qapp):
+    import pyvista
+    from PySide6.QtWidgets import QWidget
+
+    before = _live_gui_objects()
+    widget, plotter = QWidget(), pyvista.Plotter(off_screen=True)
+    leaked = _leaked_since(before)
+    assert any(d.startswith("widget QWidget") for d in leaked), leaked
+    assert any(d.startswith("plotter Plotter") for d in leaked), leaked
+    assert any(d.startswith("render window") for d in leaked), leaked
+    plotter.close()
+    widget.deleteLater()
+    del widget, plotter
+    assert _leaked_since(before) == []
