@@ -82,7 +82,7 @@ def probe_mesh_cache():
     return cad.MeshCache(max_levels=len(KNOBS["pixel_fraction"]) + 1)
 
 
-def _probe(pipe, width: int, mesh_cache=None, **changes):
+def probe_pipeline(pipe, width: int, mesh_cache=None, **changes):
     """A ``width``-pixel probe of ``pipe``'s view (scene shared, ``pipe`` not changed).
 
     ``pixel_fraction`` (given, else the view's) is in the view's pixels and scaled here to
@@ -99,7 +99,8 @@ def _probe(pipe, width: int, mesh_cache=None, **changes):
     return probe
 
 
-def _white(pipe) -> np.ndarray:
+def white_XYZ(pipe) -> np.ndarray:
+    """XYZ of the perfect white under the view's illuminant, at its exposure (the ΔE00 white)."""
     wl = spectral.WAVELENGTHS
     S = spectral.illuminant(pipe.settings.illuminant, wl)
     return np.asarray(colorimetry.illuminant_white_XYZ(S, wl), float) * pipe.settings.exposure
@@ -113,7 +114,7 @@ def mean_de(XYZ, hit, ref_XYZ, ref_hit, white) -> float:
     return float(np.mean(colorimetry.delta_E00_XYZ(XYZ[mask], ref_XYZ[mask], white)))
 
 
-def _in_probe(name: str, value, scale: float):
+def knob_in_probe(name: str, value, scale: float):
     """A knob's value as a probe setting (chord errors are in pixels: scaled to the probe's)."""
     return value * scale if name == "pixel_fraction" else value
 
@@ -134,7 +135,7 @@ def _knob_errors(ref_probe, ref, white, scale: float, budget: float) -> tuple[di
         base = ref_probe
         for value in candidates[:-1]:
             t0 = time.perf_counter()
-            probe = base = base.derive(**{name: _in_probe(name, value, scale)})
+            probe = base = base.derive(**{name: knob_in_probe(name, value, scale)})
             frame = probe.render()
             de = mean_de(frame.XYZ, frame.hit, ref.XYZ, ref.hit, white)
             figures[name][value] = (de, (time.perf_counter() - t0) * 1e3)
@@ -151,7 +152,7 @@ def _chosen_render(ref_probe, picks: dict, probes: dict, scale: float):
     base = ref_probe
     for name in GEOMETRY_KNOBS:
         base = probes.get((name, picks[name]), base)
-    return base.derive(**{k: _in_probe(k, v, scale) for k, v in picks.items()}).render()
+    return base.derive(**{k: knob_in_probe(k, v, scale) for k, v in picks.items()}).render()
 
 
 def step_errors(probe, white) -> dict:
@@ -173,7 +174,7 @@ def _illuminant_label(pipe) -> str:
     return " + ".join(names) or s.illuminant
 
 
-def _step_reason(errors: dict, budget: float, illuminant: str) -> tuple[float, str]:
+def step_reason(errors: dict, budget: float, illuminant: str) -> tuple[float, str]:
     """The coarsest step within ``budget`` (1 nm if none) and a sentence with the figures."""
     steps = KNOBS["wavelength_step"]
     enough = [s for s in steps[:-1] if s in errors and errors[s] <= budget]
@@ -212,9 +213,9 @@ def choose(pipe, target_de: float = 1.0, probe_width: int | None = None,
     t0 = time.perf_counter()
     width = min(int(probe_width or PROBE_WIDTH), pipe.settings.width)
     scale = width / pipe.settings.width  # chord error in probe pixels = final pixels × scale
-    white, budget = _white(pipe), SHARE * target_de
+    white, budget = white_XYZ(pipe), SHARE * target_de
     cache = _PROBE_MESHES if mesh_cache is None else mesh_cache
-    ref_probe = _probe(pipe, width, cache, **{k: v[-1] for k, v in KNOBS.items()})
+    ref_probe = probe_pipeline(pipe, width, cache, **{k: v[-1] for k, v in KNOBS.items()})
     ref = ref_probe.render()
     figures, picks, probes = _knob_errors(ref_probe, ref, white, scale, budget)
     chosen = _chosen_render(ref_probe, picks, probes, scale)
@@ -229,7 +230,7 @@ def choose(pipe, target_de: float = 1.0, probe_width: int | None = None,
 def _knob_reason(name: str, pick, figures: dict, budget: float, pipe=None) -> str:
     if name == "wavelength_step":
         errors = {s: de for s, (de, _) in figures.items()}
-        return _step_reason(errors, budget, _illuminant_label(pipe))[1]
+        return step_reason(errors, budget, _illuminant_label(pipe))[1]
     tried = ", ".join(f"{v:g}: ΔE {de:.2f}" if isinstance(v, float) else f"{v}: ΔE {de:.2f}"
                       for v, (de, _) in figures.items())
     last = KNOBS[name][-1]

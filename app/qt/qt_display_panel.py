@@ -119,6 +119,11 @@ class QtDisplayPanel(QWidget):
         self._overlays.append(legend)
         self._blit()
 
+    @property
+    def overlays(self) -> tuple:
+        """The artists drawn over the diagram: gamut polygons, pixel sample, legend."""
+        return tuple(self._overlays)
+
     def _gamut(self, name: str) -> np.ndarray:
         if name not in self._gamuts:
             self._gamuts[name] = gamut_xy(name)

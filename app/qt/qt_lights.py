@@ -37,6 +37,10 @@ class QtLights(QWidget):
         model.events.lights.connect(self._sync)
         self._build()
 
+    def controls(self, i: int) -> tuple[QSlider, QSlider, QDoubleSpinBox]:
+        """The azimuth and elevation sliders and the intensity box of light ``i``."""
+        return self._rows[i]
+
     def _build(self):
         for i, light in enumerate(self.model.lights):
             group = QGroupBox(f"Light {i + 1} ({light.kind}, group {light.group})")

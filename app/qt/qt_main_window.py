@@ -91,6 +91,10 @@ class QtMainWindow(QMainWindow):
         self.restoreGeometry(self.qsettings.value("geometry", b""))
 
     # ------------------------------------------------------------------ composition
+    def dock(self, title: str) -> QDockWidget:
+        """The dock titled ``title`` ("Scene", "Lights", "Spectral", "Probe", "Display", "Quality")."""
+        return next(d for d in self._docks if d.objectName() == title)
+
     def _dock(self, title: str, widget, area) -> QDockWidget:
         dock = QDockWidget(title, self)
         dock.setObjectName(title)

@@ -28,6 +28,11 @@ class QtNotifier(QObject):
         self.messages: list[tuple[str, str, str]] = []
         self._box: QMessageBox | None = None
 
+    @property
+    def box(self) -> QMessageBox | None:
+        """The message box of the last dialog shown (one, reused), or None before the first."""
+        return self._box
+
     def notify(self, level: str, title: str, text: str) -> None:
         self.messages.append((level, title, text))
         getattr(log, "error" if level == "error" else "warning")("%s: %s", title, text)

@@ -95,6 +95,11 @@ class Viewport(QWidget):
         return False
 
     # ------------------------------------------------------------------ scene
+    @property
+    def mesh(self):
+        """The whole preview mesh (``pyvista.PolyData``, hidden parts included), or None."""
+        return self._poly
+
     def set_mesh(self, mesh, colors: list[tuple], bounds) -> None:
         """Replace the preview mesh; ``colors`` per part index (RGB 0–1)."""
         self._poly, self._part_names = None, ()

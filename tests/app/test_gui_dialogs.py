@@ -125,7 +125,7 @@ def test_broken_file_shows_an_error_dialog_and_the_app_keeps_working(window, qtb
     with qtbot.waitSignal(window.notifier.notified, timeout=FRAME_TIMEOUT_MS) as blocker:
         window.open_file(broken)
     level, title, text = blocker.args
-    box = window.notifier._box
+    box = window.notifier.box
     assert level == "error" and box is not None and box.isVisible() and not box.isModal()
     assert broken.name in box.windowTitle() + box.text()
     box.close()

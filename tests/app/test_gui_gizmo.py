@@ -105,7 +105,7 @@ def test_dragging_the_handle_moves_the_light_the_sliders_follow_and_a_render_run
     # the handle followed the pointer (then snapped radially onto the arrows' sphere)
     moved, drag = np.subtract(gizmo.display_position(0), start), np.asarray(DRAG_PX, float)
     assert moved @ drag / (drag @ drag) > MIN_FOLLOW
-    az, el, _ = w.lights_panel._rows[0]
+    az, el, _ = w.lights_panel.controls(0)
     assert (az.value(), el.value()) == tuple(int(round(a)) for a in light_angles(after))
     assert request.settings.lights[0].vector == after
     assert w.session.pipeline.counters["raycast"] == raycasts + 1  # shadows of the new light

@@ -83,11 +83,11 @@ def test_hiding_a_part_removes_it_from_render_and_preview(opened, qtbot):
     body = new_names.index("body") if "body" in new_names else -2
     assert not (new_ids == body).any() and (new_ids >= 0).sum() < (ids >= 0).sum()
     preview = w.viewport.plotter.actors["preview"].mapper.dataset
-    assert 0 < preview.n_cells < w.viewport._poly.n_cells
+    assert 0 < preview.n_cells < w.viewport.mesh.n_cells
     wait_full_frame(qtbot, w, lambda: item.setCheckState(0, Qt.Checked))
     assert w.session.request.settings.hidden_parts == ()
     assert w.viewport.plotter.actors["preview"].mapper.dataset.n_cells == \
-        w.viewport._poly.n_cells
+        w.viewport.mesh.n_cells
 
 
 def test_illuminant_change_relights_without_ray_casting(opened, qtbot):
@@ -138,8 +138,8 @@ def test_switch_display_profile(opened, qtbot):
     assert w.session.request.settings.display == "six-primary"
     assert after.signals.shape == before.srgb.shape[:2] + (6,)
     assert before.signals is None or before.signals.shape[-1] == 3  # a monitor: RGB at most
-    w._docks[4].raise_()  # the display dock draws its diagram when shown
-    qtbot.waitUntil(lambda: len(w.display_panel._overlays) > 3)  # gamuts, pixels, legend
+    w.dock("Display").raise_()  # the display dock draws its diagram when shown
+    qtbot.waitUntil(lambda: len(w.display_panel.overlays) > 3)  # gamuts, pixels, legend
 
 
 def test_export_each_format_and_read_back(opened, qtbot, tmp_path):
@@ -210,6 +210,7 @@ def test_gui_thread_never_stalls_during_a_full_render(opened, qtbot):
     counters = dict(w.session.pipeline.counters)
     # the light moves: ray casting (shadows), shading, relight and display all run again
     w.lights_panel.set_direction(0, 60.0, 35.0)
+    # RenderService private (reserved file): the pipeline rewrite gives it a public accessor
     n, serial = len(ticks), w.session.worker.service._latest
     qtbot.waitUntil(lambda: any(s == serial for s, _ in done), timeout=FRAME_TIMEOUT_MS)
     timer.stop()

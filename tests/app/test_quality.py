@@ -52,13 +52,13 @@ def test_a_tighter_target_never_picks_cheaper_settings(demo_pipe):
 
 
 def test_a_spiky_illuminant_needs_a_finer_grid(demo_pipe):
-    white = quality._white(demo_pipe)
+    white = quality.white_XYZ(demo_pipe)
     errors = {}
     for illum in ("D65", "FL11"):
-        probe = quality._probe(demo_pipe, PROBE, illuminant=illum)
+        probe = quality.probe_pipeline(demo_pipe, PROBE, illuminant=illum)
         errors[illum] = quality.step_errors(probe, white)
     assert errors["FL11"][20.0] > 3 * errors["D65"][20.0]
-    step, why = quality._step_reason(errors["FL11"], 0.3, "FL11")
+    step, why = quality.step_reason(errors["FL11"], 0.3, "FL11")
     assert step <= 5.0 and "FL11" in why
 
 
@@ -93,10 +93,10 @@ def test_apply_takes_every_key_of_changes(demo_pipe, d65_choice):
 
 
 def test_the_step_is_judged_by_relighting_only(demo_pipe, monkeypatch):
-    probe = quality._probe(demo_pipe, PROBE)
+    probe = quality.probe_pipeline(demo_pipe, PROBE)
     probe.render()
     before, calls = dict(probe.counters), _count_calls(monkeypatch)
-    errors = quality.step_errors(probe, quality._white(demo_pipe))
+    errors = quality.step_errors(probe, quality.white_XYZ(demo_pipe))
     assert set(errors) == set(quality.KNOBS["wavelength_step"][:-1])
     assert calls == {"tessellate": 0, "raycast": 0, "shade": 0}  # in the derived probes too
     assert probe.counters == before
@@ -133,20 +133,20 @@ def _unshared_choice(pipe, target: float, width: int) -> tuple[dict, dict, float
     """(ΔE per knob and candidate, picks, combined ΔE) with nothing shared between probes: each
     knob's candidates against the converged render with every other knob converged."""
     scale = width / pipe.settings.width
-    converged = {k: quality._in_probe(k, v[-1], scale) for k, v in quality.KNOBS.items()}
+    converged = {k: quality.knob_in_probe(k, v[-1], scale) for k, v in quality.KNOBS.items()}
     ref = _fresh_probe_render(pipe, width, **converged)
-    white, budget = quality._white(pipe), quality.SHARE * target
+    white, budget = quality.white_XYZ(pipe), quality.SHARE * target
     figures, picks = {}, {}
     for name, candidates in quality.KNOBS.items():
         figures[name], picks[name] = {}, candidates[-1]
         for value in candidates[:-1]:
-            knob = {name: quality._in_probe(name, value, scale)}
+            knob = {name: quality.knob_in_probe(name, value, scale)}
             frame = _fresh_probe_render(pipe, width, **{**converged, **knob})
             figures[name][value] = quality.mean_de(frame.XYZ, frame.hit, ref.XYZ, ref.hit, white)
             if figures[name][value] <= budget:
                 picks[name] = value
                 break
-    chosen = _fresh_probe_render(pipe, width, **{k: quality._in_probe(k, v, scale)
+    chosen = _fresh_probe_render(pipe, width, **{k: quality.knob_in_probe(k, v, scale)
                                                  for k, v in picks.items()})
     return _flat(figures), picks, quality.mean_de(chosen.XYZ, chosen.hit, ref.XYZ, ref.hit, white)
 
@@ -189,9 +189,9 @@ def test_each_knob_is_judged_with_the_others_converged(demo_pipe, d65_choice):
 
 def test_the_probe_scales_the_views_chord_error(demo_pipe):
     scale = PROBE / demo_pipe.settings.width
-    assert quality._probe(demo_pipe, PROBE).settings.pixel_fraction == pytest.approx(
+    assert quality.probe_pipeline(demo_pipe, PROBE).settings.pixel_fraction == pytest.approx(
         demo_pipe.settings.pixel_fraction * scale)
-    assert quality._probe(demo_pipe, PROBE, pixel_fraction=2.0).settings.pixel_fraction == (
+    assert quality.probe_pipeline(demo_pipe, PROBE, pixel_fraction=2.0).settings.pixel_fraction == (
         pytest.approx(2.0 * scale))
 
 

@@ -38,7 +38,7 @@ def _de_against(pipe, step: float, ref_step: float) -> float:
     ref = pipe.render().XYZ.copy()
     pipe.set_wavelength_step(step)
     frame = pipe.render()
-    return quality.mean_de(frame.XYZ, frame.hit, ref, frame.hit, quality._white(pipe))
+    return quality.mean_de(frame.XYZ, frame.hit, ref, frame.hit, quality.white_XYZ(pipe))
 
 
 # ---------------------------------------------------------------------- settings
@@ -47,6 +47,7 @@ def test_default_step_is_the_library_grid(pipe):
     assert pipe.wavelengths is spectral.WAVELENGTHS
     material = pipe.band_model()
     np.testing.assert_array_equal(pipe.band_matrix(), material.H)
+    # stages private (reserved file): the camera noise level the pipeline passes to the estimator
     G = spectral.estimation_matrix("wiener", material.H, prior="ohta",
                                    noise=stages._noise_value("camera"),
                                    wavelengths=spectral.WAVELENGTHS)

@@ -63,9 +63,10 @@ def test_child_death_is_cad_error_then_restarts(worker):
     scene = cad.load(resource_path("demo", "demo_part.step"))
     worker.start()
     starts = worker.stats["starts"]
-    worker._proc.kill()
+    worker._proc.kill()  # internal on purpose: the fault is a child killed behind the API's back
     worker._proc.join(5)
     with pytest.raises(cad.CADError, match="tessellation worker"):
+        # internal on purpose: the next request of any kind finds the child dead
         worker._request(("mesh", "no-such-scene", 0, 0, 0.1, 0.5), 10.0, "testing")
     assert not worker.alive
     part = worker.tessellate_part(scene, 0, 0, 0.1, 0.5)  # a fresh child, the scene resent
@@ -75,7 +76,7 @@ def test_child_death_is_cad_error_then_restarts(worker):
 def test_child_error_is_reported(worker):
     worker.start()
     with pytest.raises(cad.CADError, match="unknown request"):
-        worker._request(("nonsense",), 10.0, "testing")
+        worker._request(("nonsense",), 10.0, "testing")  # internal on purpose: a bad message
     assert worker.alive  # an error in a request does not cost the child
 
 
@@ -83,6 +84,7 @@ def test_overrun_is_cad_error(worker, monkeypatch):
     worker.start()
     monkeypatch.setattr(mesh_worker, "POLL_S", 0.01)
     with pytest.raises(cad.CADError, match="took over"):
+        # internal on purpose: a zero budget (no public call has one) overruns at once
         worker._wait(0.0, "testing")  # nothing asked, a zero budget: overruns at once
     assert not worker.alive
 
@@ -118,6 +120,7 @@ def test_auto_uses_child_only_off_main_thread(monkeypatch):
     asked = []
     monkeypatch.setattr(mesh_worker, "shared_worker", lambda: asked.append(1))  # returns None
     cache = MeshCache()
+    # internal on purpose: which worker the cache would use, without tessellating
     assert cache._child() is None and not asked
     t = threading.Thread(target=cache._child)
     t.start()
@@ -127,6 +130,7 @@ def test_auto_uses_child_only_off_main_thread(monkeypatch):
 
 
 def test_budget_grows_with_work():
+    # internal on purpose: the child's timeout policy, a private helper of cad.mesh_worker
     assert mesh_worker._budget_s(10, 100.0, 1.0) == mesh_worker.BASE_TIMEOUT_S + 10 * mesh_worker.PER_FACE_S
     assert mesh_worker._budget_s(10, 100.0, 0.01) > mesh_worker._budget_s(10, 100.0, 1.0)
     assert mesh_worker._budget_s(20, 100.0, 1.0) > mesh_worker._budget_s(10, 100.0, 1.0)
