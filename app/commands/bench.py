@@ -42,6 +42,6 @@ def run(args) -> int:
         from bench.accuracy import run as bench_run
 
         return bench_run.main(argv)
-    # an installed checkout: bench is not on the path, run it as a module from the root
-    cmd = [sys.executable, "-m", "bench.accuracy.run", *argv]
+    # an installed checkout: bench is not on the path; from the root it is (errors stay one line)
+    cmd = [sys.executable, "-m", "app.cli", *(["--debug"] if args.debug else []), "bench", *argv]
     return subprocess.run(cmd, cwd=_checkout_root(), check=False).returncode

@@ -29,5 +29,5 @@ def test_without_bench_on_the_path_it_runs_the_module_from_the_root(monkeypatch,
     assert args.func(args) == 0
     cmd, cwd = calls[0]
     assert cwd == ROOT
-    assert cmd == [sys.executable, "-m", "bench.accuracy.run", "--out", str(tmp_path / "charts"),
+    assert cmd == [sys.executable, "-m", "app.cli", "bench", "--out", str(tmp_path / "charts"),
                    "--quick", "--only", "mesh"]
