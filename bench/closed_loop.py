@@ -25,8 +25,8 @@ import json
 import sys
 from pathlib import Path
 
+from app.core.pipeline import Pipeline
 from app.demo import demo_part
-from app.pipeline import Pipeline
 from bench.accuracy import ground_truth as gt
 
 REPO = Path(__file__).resolve().parents[1]

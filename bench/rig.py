@@ -86,8 +86,8 @@ def pilot(timing: TimingModel, target_snr: float) -> dict:
 def demo_scene_angles():
     """Local angles of the demo scene (320 x 240, its default light), or None."""
     try:
+        from app.core.pipeline import Pipeline
         from app.demo import demo_part
-        from app.pipeline import Pipeline
 
         g = Pipeline.from_file(demo_part(), size=(320, 240), material="red-satin").gbuffer()
     except Exception as exc:                    # the bench reports what it could not do
@@ -189,8 +189,8 @@ def render_differences(materials, reference: str = "red-satin-5deg") -> dict:
     """Mean and 95th-percentile ΔE00 of demo-scene renders (320 x 240, D65) in each material
     against the same render in ``reference`` (a stand-in for the spectral ground truth)."""
     import spectral
+    from app.core.pipeline import Pipeline
     from app.demo import demo_part
-    from app.pipeline import Pipeline
     from spectral.colorimetry import delta_E00_XYZ, illuminant_white_XYZ
 
     p = Pipeline.from_file(demo_part(), size=(320, 240), material=reference)
@@ -227,8 +227,8 @@ def symmetric_comparison(files: dict) -> dict:
     """Simulated hours and poses of each run, the symmetry check, and demo-render ΔE00 of
     the orthotropic material against the full one and of both against the ground truth."""
     import spectral
+    from app.core.pipeline import Pipeline
     from app.demo import demo_part
-    from app.pipeline import Pipeline
     from bench.accuracy import ground_truth as gt
     from spectral.colorimetry import delta_E00_XYZ
 

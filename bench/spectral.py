@@ -32,8 +32,8 @@ from pathlib import Path
 import numpy as np
 
 import spectral
-from app import stages
-from app.pipeline import Pipeline
+from app.core import stages
+from app.core.pipeline import Pipeline
 from spectral import pixel_kernels
 
 REPO = Path(__file__).resolve().parents[1]

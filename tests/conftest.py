@@ -41,6 +41,6 @@ def demo_path():
 @pytest.fixture
 def pipeline(demo_path):
     """A fresh pipeline on the demo part: red satin under D65 at :data:`SMALL`."""
-    from app.pipeline import Pipeline
+    from app.core.pipeline import Pipeline
 
     return Pipeline.from_file(demo_path, size=SMALL, material="red-satin", illuminant="D65")

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from app import stages
+from app.core import stages
 
 
 def _parent(path) -> Path:

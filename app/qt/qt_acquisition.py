@@ -1,7 +1,7 @@
 """The acquisition side of the Measurement tab: start, continue, pause, resume, abort,
 progress and coverage from the runner thread, and the material written at the end.
 
-:class:`QtAcquisition` drives :meth:`app.rig_session.RigSession.start_run` from the
+:class:`QtAcquisition` drives :meth:`app.core.rig_session.RigSession.start_run` from the
 tab's device worker; the runner reports from its own thread through the queued
 ``progress`` signal, and every model change happens here, on the GUI thread.
 """
@@ -13,7 +13,7 @@ from pathlib import Path
 
 from PySide6.QtCore import QObject, Signal
 
-from app import rig_session
+from app.core import rig_session
 from app.qt.qt_run_panel import QtTargetPrompt
 from rig.runner import FINAL_STATES, STOPPED_STATES, RunState
 

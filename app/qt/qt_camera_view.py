@@ -1,8 +1,8 @@
 """Camera view: snap or live (a low, fixed rate), exposure control, saturation overlay.
 
-Binds to :class:`app.rig_state.CameraModel`; ``snap_requested`` asks the tab for a
+Binds to :class:`app.core.rig_state.CameraModel`; ``snap_requested`` asks the tab for a
 frame (live mode asks on a timer; the tab drops a request while one is in flight), and
-the picture redraws from the model's snapshot through :func:`app.rig_session.frame_to_rgb`.
+the picture redraws from the model's snapshot through :func:`app.core.rig_session.frame_to_rgb`.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from app.rig_session import frame_to_rgb
+from app.core.rig_session import frame_to_rgb
 
 #: live view period (ms): a preview, not a video (the serial rig is slow anyway)
 LIVE_PERIOD_MS = 500

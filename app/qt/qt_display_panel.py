@@ -1,9 +1,9 @@
 """Display dock: profile and conversion method, gamut warning, chromaticity diagram.
 
-Binds to :class:`app.state.DisplayModel`; the lists come from
+Binds to :class:`app.core.state.DisplayModel`; the lists come from
 ``spectral.display_profile_names()`` and ``spectral.DISPLAY_METHODS``. The diagram
 (colour-science's CIE 1931 plot) shows every display's gamut and a sample of the
-shown frame's pixels, both computed by :mod:`app.chromaticity`; the diagram background
+shown frame's pixels, both computed by :mod:`app.core.chromaticity`; the diagram background
 is drawn once and only the overlays change with each frame.
 """
 
@@ -13,7 +13,7 @@ import numpy as np
 from PySide6.QtWidgets import QCheckBox, QComboBox, QFormLayout, QVBoxLayout, QWidget
 
 import spectral
-from app.chromaticity import MONITOR_SPACES, gamut_xy, pixel_xy
+from app.core.chromaticity import MONITOR_SPACES, gamut_xy, pixel_xy
 from app.qt.qt_plots import QtPlot, no_pyplot_figures
 
 

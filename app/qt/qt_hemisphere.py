@@ -4,7 +4,7 @@ band signal (log scale), pending ones hollow. A matplotlib polar plot rather tha
 view: a second OpenGL view next to the main viewport is fragile under Xvfb (NOTES.md)
 and a polar chart reads the coverage just as well.
 
-Binds to :class:`app.rig_state.RunModel` (``coverage``).
+Binds to :class:`app.core.rig_state.RunModel` (``coverage``).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Lights dock: azimuth/elevation sliders and intensity for each directional light.
 
-Binds to :class:`app.state.LightModel`; a slider release sets the model's lights (one
+Binds to :class:`app.core.state.LightModel`; a slider release sets the model's lights (one
 value), the viewport draws them as arrows. Azimuth is measured in the xy plane from +x,
 elevation above it; the light travels *from* that direction towards the part.
 """

@@ -145,7 +145,7 @@ class QtMainWindow(QMainWindow):
             self._diagram_frame = frame
             self._diagram_timer.start()
             if self.output_window is not None and self.output_window.isVisible():
-                from app import stages
+                from app.core import stages
 
                 self.output_window.show_frame(frame, stages.display_profile(request.settings.display.profile))
 
@@ -204,7 +204,7 @@ class QtMainWindow(QMainWindow):
             self.output_window = QtOutputWindow(self)
         self.output_window.show()
         if self.session.frame is not None:
-            from app import stages
+            from app.core import stages
 
             self.output_window.show_frame(self.session.frame,
                                           stages.display_profile(self.session.request.settings.display.profile))

@@ -2,11 +2,11 @@
 plan editor with the estimated duration, acquisition with progress and coverage, and the
 measured material added to the session's material list.
 
-The tab composes the widgets and wires them to :class:`app.rig_session.RigSession`;
+The tab composes the widgets and wires them to :class:`app.core.rig_session.RigSession`;
 it computes nothing. Device calls run in one worker thread (:class:`QtRigWorker`), plan
 estimates in another (newest wins), the acquisition in the runner's own thread; all
 results come back through queued signals and are written to the models of
-:class:`app.rig_state.RigState` on the GUI thread. Errors reach :attr:`message` (and the
+:class:`app.core.rig_state.RigState` on the GUI thread. Errors reach :attr:`message` (and the
 window's notifier when there is one) and the tab keeps working.
 
 >>> tab = QtMeasurementTab(output_dir="measurements")        # doctest: +SKIP
@@ -30,7 +30,8 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from app import rig_session
+from app.core import rig_session
+from app.core.rig_state import Coverage, RigState
 from app.qt.qt_acquisition import QtAcquisition
 from app.qt.qt_camera_view import QtCameraView
 from app.qt.qt_hemisphere import QtHemisphere
@@ -39,7 +40,6 @@ from app.qt.qt_rig_connect import QtRigConnect
 from app.qt.qt_rig_status import QtRigStatus
 from app.qt.qt_rig_worker import QtLatest, QtRigWorker
 from app.qt.qt_run_panel import QtRunPanel
-from app.rig_state import Coverage, RigState
 from rig.runner import ACTIVE_STATES, RunState
 
 #: plan edits settle this long (ms) before the planner runs
@@ -64,7 +64,7 @@ class QtMeasurementTab(QWidget):
     ----------
     notifier : app.qt.qt_notifier.QtNotifier, optional; errors are also sent there
     output_dir : where automatically named material files go
-    connect_options : extra :class:`app.rig_state.ConnectSpec` fields (tests: faults,
+    connect_options : extra :class:`app.core.rig_state.ConnectSpec` fields (tests: faults,
         timeouts, sensor size)
     """
 

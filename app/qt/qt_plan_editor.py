@@ -1,7 +1,7 @@
 """Plan editor: angular step, θ range, bands, isotropy / reciprocity, HDR bracketing,
 white-reference interval, and the planner's estimated duration.
 
-Binds to :class:`app.rig_state.PlanModel`: each field sets one model value; the tab
+Binds to :class:`app.core.rig_state.PlanModel`: each field sets one model value; the tab
 recomputes the plan off the GUI thread when the model changes and writes the answer to
 ``model.estimate``, which this widget shows.
 """

@@ -1,7 +1,7 @@
 """Pixel probe dock: click a pixel of the viewport, see what the pipeline knows about it.
 
-Binds to :class:`app.state.ProbeModel` (the session fills it with
-:meth:`app.pipeline.Pipeline.probe`): part, material, local angles per light, band
+Binds to :class:`app.core.state.ProbeModel` (the session fills it with
+:meth:`app.core.pipeline.Pipeline.probe`): part, material, local angles per light, band
 signals c, the estimated spectral radiance v = W G c as a plot, XYZ and Lab.
 """
 

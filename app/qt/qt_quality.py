@@ -1,11 +1,11 @@
 """Quality dock: Manual, or Auto with a target ΔE00 (``--quality auto --target-de`` in the GUI).
 
-:class:`QtQuality` binds to :class:`app.state.QualityModel`: its slots set one model value
+:class:`QtQuality` binds to :class:`app.core.state.QualityModel`: its slots set one model value
 (mode, target) and it shows the model (busy bar, chosen settings, the chooser's reasons).
-:class:`QualityRunner` runs :func:`app.quality.choose` in the render worker whenever Auto
+:class:`QualityRunner` runs :func:`app.core.quality.choose` in the render worker whenever Auto
 needs a choice (switching to Auto, a new target, another part, material or illuminant) and
 sets ``changes`` and ``report`` back on the GUI thread; the changes are applied generically
-(:meth:`app.state.AppState.to_settings`), whatever knobs the chooser returns.
+(:meth:`app.core.state.AppState.to_settings`), whatever knobs the chooser returns.
 """
 
 from __future__ import annotations
@@ -28,13 +28,13 @@ RERUN_MS = 300
 
 
 def choose_job(pipe, settings, target_de: float):
-    """Worker job: :func:`app.quality.choose` for ``settings`` (the view without quality changes).
+    """Worker job: :func:`app.core.quality.choose` for ``settings`` (the view without quality changes).
 
     The worker's pipeline gives the loaded scene; the choice starts from ``settings`` so that
     an earlier choice never feeds into the next one.
     """
-    from app import quality
-    from app.pipeline import Pipeline
+    from app.core import quality
+    from app.core.pipeline import Pipeline
 
     if pipe is None or str(pipe.settings.part) != str(settings.part):
         raise RuntimeError("auto quality: the view has no rendered part yet; open a part first")
@@ -109,7 +109,7 @@ class QualityRunner(QObject):
 
     Parameters
     ----------
-    state : app.state.AppState; its ``quality`` model is set on the GUI thread only.
+    state : app.core.state.AppState; its ``quality`` model is set on the GUI thread only.
     worker : app.qt.qt_worker.QtRenderWorker (``call_async``).
     notifier : app.qt.qt_notifier.QtNotifier, shown when the choice fails.
     """

@@ -1,7 +1,7 @@
 """Connect form: the simulated rig (virtual sample, time acceleration) or one serial port
 per device (plus the camera backend and an optional ``rig.toml``).
 
-Binds to :class:`app.rig_state.ConnectionModel` and :class:`app.rig_state.DeviceModel`;
+Binds to :class:`app.core.rig_state.ConnectionModel` and :class:`app.core.rig_state.DeviceModel`;
 the Connect / Disconnect buttons only emit requests, the tab runs them in its worker.
 """
 
@@ -22,7 +22,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from app.rig_state import PORT_DEVICES, SIM_SAMPLES
+from app.core.rig_state import PORT_DEVICES, SIM_SAMPLES
 
 CAMERA_BACKENDS = ("dcam", "micromanager")
 

@@ -1,5 +1,5 @@
 """Device status (stage positions, filter, busy, limits) and manual control: home, jog,
-filter select. Binds to :class:`app.rig_state.DeviceModel`; buttons emit requests that
+filter select. Binds to :class:`app.core.rig_state.DeviceModel`; buttons emit requests that
 the tab runs in its device worker, and the labels redraw from the model's status."""
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Acquisition controls: start / pause / resume / abort, progress with ETA, the output file
 and the materials measured in this session.
 
-Binds to :class:`app.rig_state.RunModel` and :class:`app.rig_state.MaterialListModel`;
+Binds to :class:`app.core.rig_state.RunModel` and :class:`app.core.rig_state.MaterialListModel`;
 buttons emit requests, the tab drives the runner.
 """
 
@@ -22,7 +22,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from app.rig_session import format_duration
+from app.core.rig_session import format_duration
 from rig.runner import RunState
 
 #: run state -> buttons enabled (start, pause, resume, abort, continue)

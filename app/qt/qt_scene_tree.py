@@ -1,6 +1,6 @@
 """Scene tree dock: the parts, a visibility check box and a material combo per part.
 
-Binds to :class:`app.state.SceneModel`: a check box or combo sets one model value; the
+Binds to :class:`app.core.state.SceneModel`: a check box or combo sets one model value; the
 tree rebuilds from the model (inside a signal blocker) when parts or materials change.
 Materials are the bundled library (``spectral.material_names()``) plus material files
 the user loaded ("Load material file…").

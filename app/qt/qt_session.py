@@ -1,6 +1,6 @@
 """The session: state changes in, render requests out, frames back to the viewport.
 
-It owns the :class:`~app.state.AppState`, the render worker and the viewport binding.
+It owns the :class:`~app.core.state.AppState`, the render worker and the viewport binding.
 Any change of a render model submits ``state.to_settings()`` (a camera or size change
 progressively: quarter resolution first); a frame is shown only when it is still the
 newest request and the camera has not moved since (stale frames are dropped). Files
@@ -17,12 +17,12 @@ import numpy as np
 from PySide6.QtCore import QObject, Signal
 
 import cad
+from app.core.pipeline import Pipeline
+from app.core.spectral_info import spectral_info
+from app.core.state import AppState
 from app.demo import scene_materials
-from app.pipeline import Pipeline
 from app.qt import exports
 from app.qt.qt_worker import QtRenderWorker
-from app.spectral_info import spectral_info
-from app.state import AppState
 
 CAD_SUFFIXES = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
 SCRIPT_SUFFIXES = (".py",)

@@ -1,6 +1,6 @@
 """Spectral dock: illuminant (list, CCT slider, SPD file), estimation of G, and its plots.
 
-Binds to :class:`app.state.SpectralModel`. The lists come from the registries
+Binds to :class:`app.core.state.SpectralModel`. The lists come from the registries
 (``spectral.illuminant_names()``, ``spectral.prior_names()``, ``spectral.ESTIMATORS``).
 The plots (SPD, heat map of G, band sensitivities H) and the training error show the
 data the session computes in the worker (:func:`app.qt.qt_session.spectral_info`).

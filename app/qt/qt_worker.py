@@ -1,4 +1,4 @@
-"""Adapt :class:`app.render_service.RenderService` callbacks to queued Qt signals.
+"""Adapt :class:`app.core.render_service.RenderService` callbacks to queued Qt signals.
 
 The service calls back in its worker thread; emitting a signal of a QObject that lives
 on the GUI thread queues the slot there, so widgets are only touched on the GUI thread.
@@ -19,7 +19,7 @@ import threading
 
 from PySide6.QtCore import QObject, Signal
 
-from app.render_service import RenderService
+from app.core.render_service import RenderService
 
 log = logging.getLogger(__name__)
 #: niceness added to the render worker thread (Linux: per thread); the threads it starts

@@ -19,7 +19,7 @@ from PySide6.QtWidgets import QVBoxLayout, QWidget
 from pyvistaqt import QtInteractor
 from vtkmodules.vtkRenderingCore import vtkActor2D, vtkImageMapper
 
-from app.settings import CameraSpec
+from app.core.settings import CameraSpec
 from app.viewport.light_gizmo import LightGizmo
 
 REST_MS = 150

@@ -1,7 +1,7 @@
 """Verify ``--quality auto`` on scenes it was not tuned on (issue 7, §3).
 
-:data:`app.quality.SHARE` and the candidate lists were set looking at the demo scene only.
-Here each held-back scene (another part, material and illuminant) gets :func:`app.quality.choose`
+:data:`app.core.quality.SHARE` and the candidate lists were set looking at the demo scene only.
+Here each held-back scene (another part, material and illuminant) gets :func:`app.core.quality.choose`
 at the target, is rendered with the chosen settings and with the defaults, and both are
 measured against the ground truth (pixel-centre and box-filtered references, 1 nm).
 
@@ -42,7 +42,7 @@ SCENES = {
 
 
 def _pipeline(path, material, illuminant, size):
-    from app.pipeline import Pipeline
+    from app.core.pipeline import Pipeline
     from bench.accuracy.run import demo_pipeline
 
     if path is None:
@@ -75,7 +75,7 @@ def relight_ms(pipe) -> float:
 
 def _cold_renders(scene, variants: dict) -> dict:
     """label -> (last frame, median ms of a render in a fresh pipeline), labels alternating."""
-    from app.pipeline import Pipeline
+    from app.core.pipeline import Pipeline
 
     times = {label: [] for label in variants}
     frames = {}
@@ -89,7 +89,7 @@ def _cold_renders(scene, variants: dict) -> dict:
 
 
 def check_scene(name: str, size, target: float) -> dict:
-    from app import quality
+    from app.core import quality
 
     path, material, illuminant = SCENES[name]
     pipe = _pipeline(path, material, illuminant, size)

@@ -107,7 +107,7 @@ def reference_gbuffer(pipe, *, supersample: int = GT_SUPERSAMPLE,
 def reference(pipe, *, supersample: int = GT_SUPERSAMPLE, pixel_fraction: float = GT_PIXEL_FRACTION,
               step_nm: float = GT_STEP_NM, materials: dict | None = None, gbuffer=None,
               illuminant: str | None = None) -> Reference:
-    """Ground truth of a :class:`app.pipeline.Pipeline`'s current view, at its resolution.
+    """Ground truth of a :class:`app.core.pipeline.Pipeline`'s current view, at its resolution.
 
     Parameters
     ----------

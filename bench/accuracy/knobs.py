@@ -3,7 +3,7 @@
 Each knob function takes a :class:`Context` (the demo view, its product render, the
 reference images) and returns :class:`Point` s: the knob value, the time of the stages the
 knob touches (ms, measured here, in this run) and ΔE00 mean / p95 against the reference.
-Everything runs through the product's own functions (``app.stages``, ``spectral``); only
+Everything runs through the product's own functions (``app.core.stages``, ``spectral``); only
 the reference is independent (:mod:`bench.accuracy.ground_truth`).
 """
 
@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 import spectral
-from app import stages
+from app.core import stages
 from bench.accuracy import ground_truth as gt
 
 #: Knob registry: name -> (function, title, x-axis label); filled by :func:`knob`.

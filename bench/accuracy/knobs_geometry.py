@@ -1,6 +1,6 @@
 """Geometry-side knobs: tessellation chord error and image resolution / supersampling.
 
-Each setting runs a cold product render (fresh :class:`app.pipeline.Pipeline` on the same
+Each setting runs a cold product render (fresh :class:`app.core.pipeline.Pipeline` on the same
 scene: tessellation, BVH, ray casting, shading, relight, display) and is timed as a whole.
 """
 
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.pipeline import Pipeline
+from app.core.pipeline import Pipeline
 from bench.accuracy.knobs import Context, Point, knob, point, timed
 
 

@@ -192,7 +192,7 @@ def _ours_timed(pipe, repeats: int) -> tuple[list, object]:
 def _prepare(tmp: Path, size):
     """Mitsuba, our pipeline on the tabulated Mitsuba material (rendered once, cold) and
     Mitsuba's 1 spp scene (its JIT warmed up); the tabulation time in s."""
-    from app.pipeline import Pipeline
+    from app.core.pipeline import Pipeline
 
     mi = mitsuba()
     t0 = time.perf_counter()

@@ -27,8 +27,8 @@ FULL_SIZE = (640, 480)
 
 def demo_pipeline(size, material: str = "red-satin", illuminant: str = "D65"):
     """The demo view (``spectracad demo``'s part and per-part materials) at ``size``."""
+    from app.core.pipeline import Pipeline
     from app.demo import DEMO_MATERIALS, demo_part
-    from app.pipeline import Pipeline
 
     pipe = Pipeline.from_file(demo_part(), size=size, material=material, illuminant=illuminant)
     for part, mat in DEMO_MATERIALS.items():

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from app.cli import build_parser
-from app.commands import bench as bench_cmd
+from app.cli.commands import bench as bench_cmd
 
 ROOT = Path(__file__).resolve().parents[2]
 

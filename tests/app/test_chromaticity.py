@@ -1,4 +1,4 @@
-"""Chromaticities of the display panel (app/chromaticity.py), without Qt."""
+"""Chromaticities of the display panel (app/core/chromaticity.py), without Qt."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import spectral
-from app.chromaticity import (
+from app.core.chromaticity import (
     MONITOR_SPACES,
     PIXEL_SAMPLES,
     XYZ_to_xy,

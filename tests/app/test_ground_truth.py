@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.pipeline import Pipeline
+from app.core.pipeline import Pipeline
 
 gt = pytest.importorskip("bench.accuracy.ground_truth")
 

@@ -99,8 +99,7 @@ def test_first_camera_changes_during_full_renders_never_stall(window, qtbot, dem
     at = {}  # change -> index of the last tick before it
     during_full = []  # per change after the first: had the previous full pass ended?
     for name, change in changes.items():
-        # RenderService private (reserved file): the pipeline rewrite gives it a public accessor
-        serial = service._latest
+        serial = service.latest_serial
         if name != "front view":  # right after the previous quarter pass: its full pass runs
             during_full.append((name, (serial, 1.0) in handed))
         at[name] = len(ticks)
@@ -113,8 +112,7 @@ def test_first_camera_changes_during_full_renders_never_stall(window, qtbot, dem
                         timeout=FRAME_TIMEOUT_MS)
         assert w.viewport.camera_spec() != camera, f"{name} did not move the camera"
         camera = w.viewport.camera_spec()
-    # RenderService private (reserved file): the pipeline rewrite gives it a public accessor
-    last = service._latest
+    last = service.latest_serial
     qtbot.waitUntil(lambda: (last, 1.0) in shown, timeout=FRAME_TIMEOUT_MS)
     n = len(ticks)  # and the event loop's work after the last frame (status, diagram)
     qtbot.waitUntil(lambda: len(ticks) > n + IDLE_TICKS, timeout=FRAME_TIMEOUT_MS)

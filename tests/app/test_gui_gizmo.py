@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.settings import LightSpec
-from app.state import LightModel
+from app.core.settings import LightSpec
+from app.core.state import LightModel
 from tests.app.conftest import wait_full_frame
 
 #: direction agreement (unit vectors; float64 through VTK and back)

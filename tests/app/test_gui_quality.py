@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from PySide6.QtCore import QTimer
 
-from app.settings import FLAT, RenderSettings
-from app.state import AppState
+from app.core.settings import FLAT, RenderSettings
+from app.core.state import AppState
 from tests.app.conftest import FRAME_TIMEOUT_MS, wait_full_frame
 
 #: the chooser runs in the worker: the GUI's event loop keeps running. Its longest gap stays

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from app.settings import CameraSpec, LightSpec, RenderSettings
-from app.state import AppState, SceneModel
+from app.core.settings import CameraSpec, LightSpec, RenderSettings
+from app.core.state import AppState, SceneModel
 
 
 def test_setting_a_value_emits_once_and_only_on_change():
@@ -44,7 +44,7 @@ def test_models_mirror_the_schema_sections():
     """Every settings section has a model with exactly its fields (plus GUI-only extras)."""
     from dataclasses import fields
 
-    from app.settings import SECTIONS
+    from app.core.settings import SECTIONS
 
     state = AppState()
     for name, section in SECTIONS.items():

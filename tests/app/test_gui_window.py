@@ -109,8 +109,8 @@ def test_illuminant_change_relights_without_ray_casting(opened, qtbot):
 
 
 def test_probe_gives_the_pipeline_spectrum(opened, qtbot):
-    from app.pipeline import Pipeline
-    from app.settings import RenderSettings
+    from app.core.pipeline import Pipeline
+    from app.core.settings import RenderSettings
 
     w = opened
     frame, request = w.session.frame, w.session.request
@@ -143,8 +143,8 @@ def test_switch_display_profile(opened, qtbot):
 
 
 def test_export_each_format_and_read_back(opened, qtbot, tmp_path):
+    from app.core.settings import RenderSettings
     from app.qt.exports import EXPORTERS
-    from app.settings import RenderSettings
     from spectral import images
 
     w = opened
@@ -210,8 +210,7 @@ def test_gui_thread_never_stalls_during_a_full_render(opened, qtbot):
     counters = dict(w.session.pipeline.counters)
     # the light moves: ray casting (shadows), shading, relight and display all run again
     w.lights_panel.set_direction(0, 60.0, 35.0)
-    # RenderService private (reserved file): the pipeline rewrite gives it a public accessor
-    n, serial = len(ticks), w.session.worker.service._latest
+    n, serial = len(ticks), w.session.worker.service.latest_serial
     qtbot.waitUntil(lambda: any(s == serial for s, _ in done), timeout=FRAME_TIMEOUT_MS)
     timer.stop()
     end = next(t for s, t in done if s == serial)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from app.pipeline import Pipeline
-from app.settings import RenderSettings
+from app.core.pipeline import Pipeline
+from app.core.settings import RenderSettings
 from spectral import colorimetry
 
 PROBE_RTOL = 1e-4  # probe recomputes in float64, the frame is float32

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 import cad
-from app.pipeline import Pipeline
+from app.core.pipeline import Pipeline
 from cad import mesh_worker
 from resources import path as resource_path
 

@@ -1,4 +1,4 @@
-"""Automatic "just enough" settings (app.quality): small views, tiny probes."""
+"""Automatic "just enough" settings (app.core.quality): small views, tiny probes."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import pytest
 
 import cad
 import cad.lod
-from app import quality, stages
 from app.cli import main
-from app.pipeline import Pipeline
+from app.core import quality, stages
+from app.core.pipeline import Pipeline
 
 SIZE = (128, 96)
 PROBE = 64

@@ -4,9 +4,9 @@ import threading
 
 import pytest
 
-from app.pipeline import Pipeline
-from app.render_service import RenderService
-from app.settings import RenderSettings
+from app.core.pipeline import Pipeline
+from app.core.render_service import RenderService
+from app.core.settings import RenderSettings
 from tests.conftest import SMALL
 
 
@@ -79,8 +79,7 @@ def test_jobs_before_any_render_get_none_and_jobs_after_close_fail_clearly(setti
     errors = []
     waiter = threading.Thread(target=lambda: errors.append(_call_error(slow)))
     waiter.start()
-    # RenderService private (reserved file): the pipeline rewrite gives it a public accessor
-    while not slow._pending:  # the job is queued behind the held render
+    while not slow.queued_jobs:  # the job is queued behind the held render
         threading.Event().wait(0.01)
     slow.close(timeout=0.1)
     waiter.join(10)
@@ -107,8 +106,7 @@ def test_a_new_render_keeps_jobs_queued_before_it(settings):
         answers = []
         waiter = threading.Thread(target=lambda: answers.append(svc.call(lambda pipe: "ran")))
         waiter.start()
-        # RenderService private (reserved file): the pipeline rewrite gives it a public accessor
-        while not any(callable(item) for item in svc._pending):
+        while not svc.queued_jobs:
             threading.Event().wait(0.01)
         last = svc.submit(settings.with_(illuminant="A"))
         gate.set()

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app import rig_session
-from app.rig_state import MaterialListModel, PlanModel, Snapshot
+from app.core import rig_session
+from app.core.rig_state import MaterialListModel, PlanModel, Snapshot
 from rig.config import RigConfig
 from rig.errors import RigError
 from rig.journal import Journal, Sample
@@ -101,7 +101,7 @@ def test_material_list_adds_each_path_once():
 
 
 def test_new_run_refuses_a_directory_holding_a_run(tmp_path):
-    from app.rig_state import ConnectSpec
+    from app.core.rig_state import ConnectSpec
 
     session = rig_session.RigSession()
     session.connect(ConnectSpec(acceleration=0.0, sensor_shape=(8, 8), timeout_s=0.2))

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from app.settings import SECTIONS, VERSION, RenderSettings, SettingsError, Stage
+from app.core.settings import SECTIONS, VERSION, RenderSettings, SettingsError, Stage
 from spectral.specs import ILLUMINANT_FORMULAS, IlluminantSpec, NoiseSpec, PriorSpec
 
 #: a view exported by the flat schema of version 1 (before the consolidation)
@@ -103,7 +103,7 @@ def test_specs_parse_once_and_check_ranges():
 def test_docs_settings_table_is_current():
     from pathlib import Path
 
-    from app.settings_doc import document
+    from app.core.settings_doc import document
 
     doc = Path(__file__).resolve().parents[2] / "docs" / "settings.md"
-    assert doc.read_text() == document(), "regenerate: python -m app.settings_doc > docs/settings.md"
+    assert doc.read_text() == document(), "regenerate: python -m app.core.settings_doc > docs/settings.md"

@@ -1,15 +1,15 @@
-"""What the spectral panel plots (app/spectral_info.py, no Qt) follows the render's wavelength grid."""
+"""What the spectral panel plots (app/core/spectral_info.py, no Qt) follows the render's wavelength grid."""
 
 import numpy as np
 import pytest
 
-from app.settings import RenderSettings
+from app.core.settings import RenderSettings
 
 
 @pytest.mark.parametrize("step", [5.0, 10.0, 20.0])
 def test_spectral_info_is_on_the_render_grid(step):
-    from app import stages
-    from app.spectral_info import spectral_info
+    from app.core import stages
+    from app.core.spectral_info import spectral_info
 
     info = spectral_info(RenderSettings(material="red-satin", wavelength_step=step))
     wl = info["wavelengths"]
@@ -23,7 +23,7 @@ def test_spectral_info_is_on_the_render_grid(step):
 
 def test_training_set_is_the_prior_when_it_is_one_named_set():
     import spectral
-    from app.spectral_info import DEFAULT_TRAINING_SET, training_set
+    from app.core.spectral_info import DEFAULT_TRAINING_SET, training_set
 
     named = next(iter(spectral.PRIORS))
     assert training_set(named) == named

@@ -11,10 +11,10 @@ from hypothesis import strategies as st
 from scipy.special import erf
 
 import spectral
-from app import quality, stages
 from app.cli import main
-from app.pipeline import Pipeline
-from app.settings import WAVELENGTH_STEPS, RenderSettings
+from app.core import quality, stages
+from app.core.pipeline import Pipeline
+from app.core.settings import WAVELENGTH_STEPS, RenderSettings
 from spectral.wavelengths import make_grid, resample_weights
 
 SIZE = (64, 48)
@@ -47,7 +47,6 @@ def test_default_step_is_the_library_grid(pipe):
     assert pipe.wavelengths is spectral.WAVELENGTHS
     material = pipe.band_model()
     np.testing.assert_array_equal(pipe.band_matrix(), material.H)
-    # stages private (reserved file): the camera noise level the pipeline passes to the estimator
     G = spectral.estimation_matrix("wiener", material.H, prior="ohta",
                                    noise=stages.noise_argument("camera"),
                                    wavelengths=spectral.WAVELENGTHS)

@@ -66,8 +66,8 @@ def render_case(name: str, tmp: Path) -> dict[str, np.ndarray]:
 
 def _api_case(part: Path, flags: list) -> dict[str, np.ndarray]:
     """XYZ and probe values through the Python API with the same settings as the CLI run."""
-    from app.commands import render as render_cmd
-    from app.pipeline import Pipeline
+    from app.cli.commands import render as render_cmd
+    from app.core.pipeline import Pipeline
 
     parser = _render_parser(render_cmd)
     args = parser.parse_args([str(part), "--width", str(SIZE[0]), "--height", str(SIZE[1]), *map(str, flags)])

@@ -1,6 +1,6 @@
 """Qt-free evented models of the Measurement tab (connection, devices, camera, plan, run).
 
-Like :mod:`app.state`, each model is a psygnal evented dataclass changed only on the GUI
+Like :mod:`app.core.state`, each model is a psygnal evented dataclass changed only on the GUI
 thread: a widget sets one value from a slot and redraws itself from the model's events.
 Arrays travel inside small frozen records compared by identity (``eq=False``), so a new
 frame or coverage always emits and no array is ever compared element-wise.

@@ -1,5 +1,5 @@
 """The pipeline's memo of derived inputs: materials, H and G on the render grid, spectra,
-display profiles, cameras. Owned by one :class:`app.pipeline.Pipeline` (and shared with
+display profiles, cameras. Owned by one :class:`app.core.pipeline.Pipeline` (and shared with
 the pipelines it derives); nothing here is process-global."""
 
 from __future__ import annotations

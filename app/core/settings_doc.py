@@ -1,4 +1,4 @@
-"""The settings schema as a Markdown table: ``python -m app.settings_doc`` (docs/settings.md).
+"""The settings schema as a Markdown table: ``python -m app.core.settings_doc`` (docs/settings.md).
 
 One row per field: section, field, type, range, default, what a change re-runs, meaning.
 A test keeps docs/settings.md equal to this output.
@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import sys
 
-from app.settings import FORMAT, VERSION, RenderSettings, Stage
+from app.core.settings import FORMAT, VERSION, RenderSettings, Stage
 
 RERUNS = {
     Stage.LOAD: "load the part, then everything",
@@ -34,8 +34,8 @@ def document() -> str:
     return f"""# Settings schema
 
 `spectracad render --settings view.json`, File ▸ Export ▸ Settings, the GUI's models and
-`Pipeline.update()` share one schema, declared once in `app/settings.py` (this page is
-generated from it by `python -m app.settings_doc`; a test keeps it current).
+`Pipeline.update()` share one schema, declared once in `app/core/settings.py` (this page is
+generated from it by `python -m app.core.settings_doc`; a test keeps it current).
 
 A settings file is JSON: `{{"format": "{FORMAT}", "version": {VERSION}, "scene": {{…}}, "view": {{…}},
 "lights": {{…}}, "spectral": {{…}}, "display": {{…}}, "quality": {{…}}}}`. Sections or fields left out

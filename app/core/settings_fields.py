@@ -1,4 +1,4 @@
-"""Field types and parsers of the settings schema (:mod:`app.settings`).
+"""Field types and parsers of the settings schema (:mod:`app.core.settings`).
 
 Each parser takes a value as it comes from Python, JSON or a widget and returns the
 canonical typed value, or raises ``ValueError`` saying what was expected. The spectral

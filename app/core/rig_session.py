@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from app.rig_state import ConnectSpec, Coverage, DeviceStatus, PlanModel, Snapshot
+from app.core.rig_state import ConnectSpec, Coverage, DeviceStatus, PlanModel, Snapshot
 from rig.config import STAGE_AXES, RigConfig, StageConfig, load_config
 from rig.errors import RigError
 from rig.kinematics import AXES

@@ -1,7 +1,7 @@
 """Qt-free evented application state: the models the GUI's widgets bind to.
 
 The render models are mirrored generically from the sections of the settings schema
-(:mod:`app.settings`): one evented model per section with the section's fields and
+(:mod:`app.core.settings`): one evented model per section with the section's fields and
 defaults, plus a few fields the GUI alone needs (the open file's part list, the gamut
 warning overlay). Nothing maps a field by hand: :meth:`AppState.to_settings` builds each
 section from its model's fields, :meth:`AppState.apply_settings` sets each model from
@@ -21,7 +21,7 @@ from dataclasses import MISSING, dataclass, field, fields
 
 from psygnal import evented
 
-from app.settings import SECTIONS, RenderSettings, Section
+from app.core.settings import SECTIONS, RenderSettings, Section
 
 
 def _copy_default(f: dataclasses.Field):
@@ -81,7 +81,7 @@ RenderQualityModel = mirror(SECTIONS["quality"], "RenderQualityModel",
 @evented
 @dataclass
 class ProbeModel:
-    """The last probed pixel's data (:meth:`app.pipeline.Pipeline.probe`), or None."""
+    """The last probed pixel's data (:meth:`app.core.pipeline.Pipeline.probe`), or None."""
 
     result: dict | None = None
 
@@ -89,7 +89,7 @@ class ProbeModel:
 @evented
 @dataclass
 class QualityModel:
-    """Render quality: "manual", or "auto" (:func:`app.quality.choose` picks the settings).
+    """Render quality: "manual", or "auto" (:func:`app.core.quality.choose` picks the settings).
 
     ``changes`` are settings values laid over the other models' (whatever knobs the chooser
     returned, applied generically); ``report`` says why; ``busy`` while the chooser runs.

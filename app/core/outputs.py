@@ -63,7 +63,7 @@ def render_and_write(pipe, args) -> dict:
 def write_signals(pipe, frame, path) -> dict:
     """Six-primary signals as a 16-bit 6-sample TIFF, plus two 16-bit RGB PNGs
     (``<stem>_A.png``, ``<stem>_B.png``) when the display is wired as two RGB outputs."""
-    from app import stages
+    from app.core import stages
     from spectral.display import write_dual_rgb_pngs, write_signals_tiff
 
     profile = stages.display_profile(pipe.settings.display.profile)

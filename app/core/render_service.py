@@ -1,6 +1,6 @@
 """Renders off the calling thread: frozen requests in, frames out, stale work dropped.
 
-Qt-free. One worker thread owns the :class:`~app.pipeline.Pipeline` (its caches are
+Qt-free. One worker thread owns the :class:`~app.core.pipeline.Pipeline` (its caches are
 not thread-safe), takes the newest request, and hands each result to a callback
 together with the request. A request superseded before it starts is never run; a
 result superseded before it is delivered is dropped (``is_current`` says so), so a
@@ -15,7 +15,7 @@ import logging
 import threading
 from dataclasses import dataclass
 
-from app.settings import RenderSettings
+from app.core.settings import RenderSettings
 from cad import mesh_worker
 
 log = logging.getLogger(__name__)
@@ -88,6 +88,17 @@ class RenderService:
 
     def is_current(self, request: RenderRequest) -> bool:
         return request.serial == self._latest
+
+    @property
+    def latest_serial(self) -> int:
+        """Serial of the newest submitted render (the one a shown frame must match)."""
+        return self._latest
+
+    @property
+    def queued_jobs(self) -> int:
+        """Jobs (not renders) waiting for the worker: probes, exports, loads."""
+        with self._cv:
+            return sum(callable(item) for item in self._pending)
 
     def call(self, fn):
         """Run ``fn(pipeline)`` in the worker after queued renders (probe, exports, loading).

@@ -22,7 +22,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from app.pipeline import Pipeline
+    from app.core.pipeline import Pipeline
     from spectral import images
 
     out = Path(args.out_dir)

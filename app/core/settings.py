@@ -2,8 +2,8 @@
 
 A knob is declared once, here: its section, type, parser (which checks the range),
 default, documentation and the pipeline stage its change invalidates. The CLI flags,
-the GUI's evented models (:mod:`app.state`, mirrored generically from these sections),
-the pipeline (:meth:`app.pipeline.Pipeline.update`) and settings files all derive from it.
+the GUI's evented models (:mod:`app.core.state`, mirrored generically from these sections),
+the pipeline (:meth:`app.core.pipeline.Pipeline.update`) and settings files all derive from it.
 
 Sections (frozen dataclasses)::
 
@@ -30,7 +30,7 @@ from dataclasses import MISSING, dataclass, field, fields, replace
 from enum import StrEnum
 from pathlib import Path
 
-from app import settings_fields as P
+from app.core import settings_fields as P
 
 FORMAT = "spectracad-settings"
 VERSION = 2

@@ -7,8 +7,8 @@ The GUI runs :func:`spectral_info` in its render worker and only plots the resul
 from __future__ import annotations
 
 import spectral
-from app import stages
-from app.memo import Memo
+from app.core import stages
+from app.core.memo import Memo
 
 #: training set of the error figure when the prior is not one named reflectance set
 DEFAULT_TRAINING_SET = "ohta"
@@ -29,7 +29,7 @@ def training_set(prior: str) -> str:
 
 
 def spectral_info(settings, memo=None) -> dict:
-    """The spectral panel's data for ``settings`` (an :class:`app.settings.RenderSettings`).
+    """The spectral panel's data for ``settings`` (an :class:`app.core.settings.RenderSettings`).
 
     Returns
     -------
@@ -41,7 +41,7 @@ def spectral_info(settings, memo=None) -> dict:
         of the reflectances of that set through H and G under the illuminant); and the
         ``illuminant``, ``prior`` and ``estimator`` names.
 
-    ``memo``: an :class:`app.memo.Memo` to keep the material, G and H in (the render
+    ``memo``: an :class:`app.core.memo.Memo` to keep the material, G and H in (the render
     pipeline's, so the panel and the render share them), or None to compute afresh.
     """
     memo = memo or Memo()

@@ -28,7 +28,7 @@ def register(sub) -> None:
 
 def _checkout_root() -> Path:
     """The source checkout this module runs from: the directory holding ``bench/accuracy``."""
-    root = Path(__file__).resolve().parents[2]
+    root = Path(__file__).resolve().parents[3]
     if not (root / "bench" / "accuracy" / "run.py").is_file():
         raise FileNotFoundError(f"spectracad bench needs a source checkout: no {root / 'bench'}")
     return root

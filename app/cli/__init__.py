@@ -1,6 +1,6 @@
 """The ``spectracad`` command line.
 
-Each subcommand lives in its own module of :mod:`app.commands` and exposes
+Each subcommand lives in its own module of :mod:`app.cli.commands` and exposes
 ``register(subparsers)``; modules are discovered, so adding a command touches one file.
 Errors that users can act on (bad files, bad options) print one line and exit 2;
 they never show a traceback (``--debug`` does).
@@ -15,7 +15,7 @@ import pkgutil
 import sys
 import warnings
 
-import app.commands
+import app.cli.commands
 
 EXIT_USER_ERROR = 2
 
@@ -27,8 +27,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for info in sorted(pkgutil.iter_modules(app.commands.__path__), key=lambda m: m.name):
-        module = importlib.import_module(f"app.commands.{info.name}")
+    for info in sorted(pkgutil.iter_modules(app.cli.commands.__path__), key=lambda m: m.name):
+        module = importlib.import_module(f"app.cli.commands.{info.name}")
         if hasattr(module, "register"):
             module.register(sub)
     return parser

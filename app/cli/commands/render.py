@@ -6,7 +6,7 @@ import json
 import time
 from pathlib import Path
 
-from app.settings import CameraSpec, LightSpec, RenderSettings
+from app.core.settings import CameraSpec, LightSpec, RenderSettings
 
 
 def register(sub) -> None:
@@ -39,7 +39,7 @@ def register(sub) -> None:
     p.add_argument("--signals-out", help="display signals, 16-bit TIFF (six-primary: 6 samples)")
     p.add_argument("--json", help="run report: timings (ms), triangle and ray counts")
     p.add_argument("--quality", choices=["manual", "auto"], default="manual",
-                   help="auto: cheapest settings meeting --target-de (app.quality)")
+                   help="auto: cheapest settings meeting --target-de (app.core.quality)")
     p.add_argument("--target-de", type=float, default=1.0, help="ΔE00 budget of --quality auto")
     p.add_argument("--allow-scripts", action="store_true", help="allow cadquery .py scripts (runs code)")
     p.set_defaults(func=run)
@@ -90,8 +90,8 @@ def settings_from_args(args) -> RenderSettings:
 
 
 def run(args) -> int:
-    from app import outputs
-    from app.pipeline import Pipeline
+    from app.core import outputs
+    from app.core.pipeline import Pipeline
 
     settings = settings_from_args(args)
     t0 = time.perf_counter()
@@ -116,7 +116,7 @@ def run(args) -> int:
 
 
 def _auto_quality(pipe, args):
-    from app import quality
+    from app.core import quality
 
     choice = quality.choose(pipe, args.target_de)
     pipe.update(choice.apply(pipe.settings))

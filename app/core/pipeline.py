@@ -1,0 +1,355 @@
+"""Qt-free orchestration of the render pipeline (DESIGN.md, "Data flow").
+
+Every stage is a pure function of the packages ``cad`` and ``spectral``; the pipeline
+only keeps their inputs and caches their outputs, and re-runs a stage only when one of
+its inputs changed:
+
+    scene ─tessellate─▶ mesh ─raycast─▶ gbuffer ─shade─▶ bands ─relight─▶ XYZ ─display─▶ sRGB
+                         ▲ camera         ▲ lights    ▲ materials   ▲ G, illuminant  ▲ profile
+
+Changing the illuminant or G therefore costs one relight (a 3 × N matmul per pixel):
+no ray casting, no table lookup. ``counters`` counts each stage so tests can prove it.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+import cad
+import spectral
+from app.core import stages
+from app.core.frame import Frame
+from app.core.memo import Memo
+from app.core.settings import CameraSpec, LightSpec, RenderSettings
+from spectral import pixel_kernels
+
+
+class Pipeline:
+    """Render a CAD scene in measured materials; see :mod:`app.core.pipeline`.
+
+    Build with :meth:`from_file` or :meth:`from_settings`; change inputs with
+    :meth:`update` (the ``set_*`` methods are one-line wrappers over it);
+    :meth:`render` returns a :class:`~app.core.frame.Frame`.
+
+    ``mesh_worker``: tessellate in the child process of :mod:`cad.mesh_worker` (True), in
+    this one (False), or (None, default) only when rendering off the main thread, as the
+    GUI's render service does; a CLI render in the main thread skips the child's start-up.
+    """
+
+    def __init__(self, scene: cad.Scene, settings: RenderSettings | None = None, *,
+                 mesh_worker: bool | None = None, memo: Memo | None = None):
+        self.scene = scene
+        self.counters = {"tessellate": 0, "raycast": 0, "shade": 0, "relight": 0, "display": 0}
+        self.memo = memo or Memo()
+        self._mesh_cache = cad.MeshCache(worker=mesh_worker)
+        self._cache: dict[str, tuple] = {}
+        self._camera_override = None
+        self._last_mesh = None
+        self._tracer = None
+        self._settings = RenderSettings()
+        self.update(settings or RenderSettings())
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_file(cls, path, *, allow_scripts: bool = False, size=(640, 480), **settings) -> Pipeline:
+        """Load a CAD file and set up a view; keyword arguments are :class:`RenderSettings` fields."""
+        t0 = time.perf_counter()
+        scene = cad.load(path, allow_scripts=allow_scripts)
+        p = cls(scene, RenderSettings(part=str(path), width=size[0], height=size[1], **settings))
+        p.load_ms = (time.perf_counter() - t0) * 1e3
+        return p
+
+    @classmethod
+    def from_settings(cls, settings: RenderSettings, *, allow_scripts: bool = False) -> Pipeline:
+        if not settings.part:
+            raise ValueError("settings name no part file")
+        scene = cad.load(settings.part, allow_scripts=allow_scripts)
+        return cls(scene, settings)
+
+    def derive(self, *, mesh_cache=None, **changes) -> Pipeline:
+        """A pipeline with some settings changed that shares this one's caches.
+
+        The scene, mesh cache (or ``mesh_cache``, a ``cad.MeshCache``, if given), BVH
+        (``cad.Tracer``), memo and cached stage outputs are shared, so a stage re-runs only
+        where ``changes`` alter its inputs (the cache keys decide): probes of one view with
+        another interpolation or wavelength step re-shade or relight only. Each pipeline's
+        own cache entries are its own (a render of one never replaces the other's frames);
+        ``counters`` start at zero. For use on one thread.
+        """
+        p = Pipeline(self.scene, self.settings.with_(**changes), memo=self.memo)
+        p._mesh_cache = self._mesh_cache if mesh_cache is None else mesh_cache
+        p._tracer, p._last_mesh = self._tracer, self._last_mesh
+        p._camera_override = None if "camera" in changes else self._camera_override
+        p._cache = dict(self._cache)
+        return p
+
+    # ------------------------------------------------------------------ the one input
+    @property
+    def settings(self) -> RenderSettings:
+        """The current settings (read-only: change them with :meth:`update`)."""
+        return self._settings
+
+    def update(self, settings: RenderSettings | None = None, **changes) -> None:
+        """Take new settings (whole, or flat/section ``changes`` over the current ones).
+
+        What changed is resolved now (materials, illuminants, display profile), so a bad
+        name fails here and the pipeline keeps its previous settings; the stages whose
+        inputs changed re-run at the next :meth:`render`.
+        """
+        new = settings if settings is not None else self._settings
+        if not isinstance(new, RenderSettings):
+            raise TypeError(f"settings must be RenderSettings, got {type(new).__name__}")
+        if changes:
+            new = new.with_(**changes)
+        changed = new.changed_sections(self._settings) if new is not self._settings else set()
+        self._check(new, changed)
+        if "view" in changed and new.camera != self._settings.camera:
+            self._camera_override = None
+        self._settings = new
+
+    def _check(self, s: RenderSettings, changed: set[str]) -> None:
+        wl = stages.wavelength_grid(s.wavelength_step)
+        if "scene" in changed:
+            for name in {s.material, *s.material_map.values()}:
+                self._material(name)
+        if "spectral" in changed:
+            for spec in {s.illuminant, *s.group_illuminants.values()}:
+                self._illuminant(spec, wl)
+        if "display" in changed:
+            self._profile(s.display.profile, wl)
+
+    def set_illuminant(self, spec: str, group: str | None = None) -> None:
+        """Illuminant of every light group, or of one group. Relight only."""
+        self.update(**({"illuminant": spec, "group_illuminants": {}} if group is None else
+                       {"group_illuminants": {**self.settings.group_illuminants, group: spec}}))
+
+    def set_prior(self, prior: str, *, estimator: str | None = None, noise=None) -> None:
+        """Prior (and optionally estimator and noise) of the estimation matrix G. Relight only."""
+        optional = {"estimator": estimator, "noise": noise}
+        self.update(prior=prior, **{k: v for k, v in optional.items() if v is not None})
+
+    def set_material(self, material: str, part: str | None = None) -> None:
+        """Material of every part, or of one named part. Re-shades, no ray casting."""
+        if part is not None and part not in self.scene.part_names:
+            raise ValueError(f"no part named {part!r}; parts: {', '.join(self.scene.part_names)}")
+        self.update(**({"material": material, "material_map": {}} if part is None else
+                       {"material_map": {**self.settings.material_map, part: material}}))
+
+    def set_size(self, width: int, height: int) -> None:
+        self.update(width=int(width), height=int(height))
+
+    def set_camera(self, camera) -> None:
+        """Use an explicit ``cad.Camera`` (its size is taken from the settings at render)."""
+        self.update(camera=CameraSpec(view="custom", eye=tuple(map(float, camera.eye)),
+                                      target=tuple(map(float, camera.target)),
+                                      up=tuple(map(float, camera.up)), fov_deg=float(camera.fov_deg)))
+        self._camera_override = camera
+
+    def set_view(self, view: str) -> None:
+        self.update(camera=CameraSpec(view=view, fov_deg=self.settings.camera.fov_deg))
+        self._camera_override = None
+
+    def set_lights(self, lights) -> None:
+        """Lights as ``cad.DirectionalLight``/``cad.PointLight`` or :class:`LightSpec`."""
+        self.update(lights=tuple(stages.light_to_spec(light) for light in lights))
+
+    def set_display(self, profile: str, method: str = "spectral") -> None:
+        """Display profile (bundled name, "sRGB", "P3" or a JSON path) and conversion method."""
+        self.update(display=str(profile), display_method=method)
+
+    def set_wavelength_step(self, step: float) -> None:
+        """Render grid step (nm, one of ``settings.WAVELENGTH_STEPS``). Relight only."""
+        self.update(wavelength_step=step)
+
+    def set_exposure(self, exposure: float) -> None:
+        self.update(exposure=float(exposure))
+
+    def set_part_visible(self, part: str, visible: bool) -> None:
+        hidden = set(self.settings.hidden_parts)
+        hidden.discard(part) if visible else hidden.add(part)
+        self.update(hidden_parts=tuple(hidden))
+
+    # ------------------------------------------------------------------ memoised inputs
+    def _material(self, name: str):
+        if name in spectral.library.REGISTERED:  # registered objects may be replaced
+            return spectral.library.REGISTERED[name]
+        return self.memo.get("material", name, lambda: stages.material(name))
+
+    def _illuminant(self, spec, wl: np.ndarray) -> np.ndarray:
+        return self.memo.get("illuminant", (str(spec), float(wl[1] - wl[0])),
+                             lambda: spectral.illuminant(spec, wl))
+
+    def _profile(self, name: str, wl: np.ndarray):
+        return self.memo.get("profile", (str(name), float(wl[1] - wl[0])),
+                             lambda: stages.display_profile(name, wl))
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def wavelengths(self) -> np.ndarray:
+        """The render grid (M,) nm: 380–780 nm at ``settings.wavelength_step``."""
+        step = self.settings.wavelength_step
+        return self.memo.get("grid", step, lambda: stages.wavelength_grid(step))
+
+    def camera(self):
+        """The ``cad`` camera of the current settings."""
+        s = self.settings
+        if self._camera_override is not None:
+            return self._camera_override.resized(s.width, s.height)
+        bounds = tuple(tuple(map(float, np.ravel(b))) for b in self.scene.bounds)
+        key = (s.camera, bounds, s.width, s.height)
+        return self.memo.get("camera", key, lambda: stages.make_camera(s.camera, bounds, s.width, s.height))
+
+    def lights(self) -> list:
+        return [stages.spec_to_light(spec) for spec in self.settings.lights]
+
+    def materials(self) -> dict:
+        """Part name -> material object (``spectral.MeasuredBRDF`` or analytic)."""
+        s = self.settings
+        return {name: self._material(s.material_map.get(name, s.material)) for name in self.scene.part_names}
+
+    def band_model(self):
+        """The band model all materials share (H of the first material)."""
+        return stages.common_band_model(list(self.materials().values()))
+
+    def band_matrix(self) -> np.ndarray:
+        """H (N, M) of the shared band model on the render grid (each band's integral kept)."""
+        model, wl = self.band_model(), self.wavelengths
+        return self.memo.get("H", (id(model), float(wl[1] - wl[0])), lambda: stages.band_matrix(model, wl))
+
+    def G(self) -> np.ndarray:
+        """Estimation matrix (M, N) for the current prior, estimator and noise."""
+        s, model, wl = self.settings, self.band_model(), self.wavelengths
+        key = (id(model), s.estimator, str(s.prior), str(s.noise), float(wl[1] - wl[0]))
+        return self.memo.get("G", key, lambda: stages.estimation_matrix(model, s.estimator, s.prior,
+                                                                        s.noise, wl))
+
+    def illuminant_of(self, group: str) -> str:
+        return self.settings.group_illuminants.get(group, self.settings.illuminant)
+
+    def illuminant_spd(self, group: str) -> np.ndarray:
+        """(M,) SPD of a light group's illuminant on the render grid."""
+        return self._illuminant(self.illuminant_of(group), self.wavelengths)
+
+    def display_profile(self):
+        """The display profile (or monitor space name) of the current settings, on the render grid."""
+        return self._profile(self.settings.display.profile, self.wavelengths)
+
+    # ------------------------------------------------------------------ caching
+    def _cached(self, name: str, key: tuple, compute, timings: dict):
+        hit = self._cache.get(name)
+        if hit is not None and hit[0] == key:
+            return hit[1]
+        t0 = time.perf_counter()
+        value = compute()
+        timings[name] = (time.perf_counter() - t0) * 1e3
+        if name in self.counters:
+            self.counters[name] += 1
+        self._cache[name] = (key, value)
+        return value
+
+    # ------------------------------------------------------------------ stages
+    def mesh(self, timings: dict | None = None, camera=None):
+        timings = {} if timings is None else timings
+        camera = camera or self.camera()
+        visible = stages.visible_parts(self.scene, self.settings.hidden_parts)
+        deflection = cad.deflection_for(self.scene, camera, self.settings.pixel_fraction)
+        before = self._mesh_cache.stats.get("tessellations", 0)
+        t0 = time.perf_counter()
+        mesh = self._mesh_cache.get(self.scene, deflection, parts=visible)
+        self._last_mesh = mesh
+        if self._mesh_cache.stats.get("tessellations", 0) != before:
+            timings["tessellate"] = (time.perf_counter() - t0) * 1e3
+            self.counters["tessellate"] += 1
+        return mesh
+
+    def gbuffer(self, timings: dict | None = None):
+        timings = {} if timings is None else timings
+        camera = self.camera()
+        mesh = self.mesh(timings, camera)
+        lights = self.lights()
+        if self._tracer is None or self._tracer.mesh is not mesh:
+            self._tracer = cad.Tracer(mesh)  # the BVH survives camera and light changes
+        key = (id(mesh), camera, self.settings.lights)
+        gb = self._cached("raycast", key, lambda: cad.raycast(self._tracer, camera, lights), timings)
+        if "raycast" in timings:
+            for k, v in gb.stats.items():
+                if k.endswith("_ms"):
+                    timings[f"raycast.{k[:-3]}"] = v
+        return gb
+
+    def band_images(self, timings: dict | None = None) -> dict:
+        timings = {} if timings is None else timings
+        gb = self.gbuffer(timings)
+        mats = self.materials()
+        s = self.settings
+        key = (id(gb), tuple(sorted(s.material_map.items())), s.material, s.interpolation)
+        return self._cached("shade", key, lambda: stages.shade(gb, mats, s.interpolation), timings)
+
+    def relight_matrices(self) -> dict:
+        """Light group -> (3, N) matrix k Aᵀ W G."""
+        G, wl = self.G(), self.wavelengths
+        groups = {spec.group for spec in self.settings.lights}
+        return {g: spectral.relight_matrix(G, self.illuminant_spd(g), wl, exposure=self.settings.exposure)
+                for g in sorted(groups)}
+
+    def hit_index(self) -> np.ndarray:
+        """Flat indices of the pixels that show a part (kept per G-buffer)."""
+        gb = self.gbuffer()
+        return self._cached("hit_index", (id(gb),), lambda: pixel_kernels.hit_index(gb.hit), {})
+
+    def render(self) -> Frame:
+        """Run the stages whose inputs changed and return the frame."""
+        timings: dict = {}
+        t_all = time.perf_counter()
+        bands = self.band_images(timings)
+        s = self.settings
+        gb = self._cache["raycast"][1]
+        index = self.hit_index()
+        XYZ = self._cached("relight", (id(bands), s.spectral),
+                           lambda: stages.relight(bands, self.relight_matrices(), gb.hit, index), timings)
+        shown = self._cached("display", (id(XYZ), s.display), lambda: stages.display(
+            XYZ, gb.hit, index, self.display_profile(), s.display.method,
+            spectra=lambda: self.spectral_samples(gb.hit)), timings)
+        timings["total"] = (time.perf_counter() - t_all) * 1e3
+        mesh = self._last_mesh
+        stats = {"triangles": mesh.n_triangles if mesh is not None else 0,
+                 "width": s.width, "height": s.height,
+                 "rays": gb.stats.get("n_primary_rays", 0) + gb.stats.get("n_shadow_rays", 0)}
+        return Frame(srgb=shown.srgb, XYZ=XYZ, bands=bands, hit=gb.hit, signals=shown.signals,
+                     gamut_mask=shown.gamut_mask, timings=timings, stats=stats)
+
+    def spectral_samples(self, mask: np.ndarray) -> np.ndarray:
+        """v = W G c summed over light groups at the pixels of ``mask`` (H, W) -> (K, M) float32."""
+        G, wl, out = self.G(), self.wavelengths, None
+        for group, img in self.band_images().items():
+            v = spectral.spectral_radiance(img[mask], G, self.illuminant_spd(group), wl,
+                                           exposure=self.settings.exposure)
+            out = v if out is None else out + v
+        return np.asarray(out, dtype=np.float32)
+
+    def spectral_image(self) -> np.ndarray:
+        """v = W G c summed over light groups, (H, W, M) float32 (on demand: export)."""
+        hit = self.gbuffer().hit
+        out = np.zeros(hit.shape + (self.wavelengths.size,), np.float32)
+        out[hit] = self.spectral_samples(hit)
+        return out
+
+    # ------------------------------------------------------------------ probe
+    def probe(self, x: int, y: int) -> dict:
+        """Everything known about pixel (x, y) of the last render: part, angles, c, v, XYZ, Lab."""
+        s, bands = self.settings, self.band_images()
+        inputs = stages.ProbeInputs(
+            gbuffer=self.gbuffer(), bands=bands, G=self.G(), wavelengths=self.wavelengths,
+            illuminants={g: self.illuminant_spd(g) for g in bands},
+            white_illuminant=self._illuminant(s.illuminant, self.wavelengths), exposure=s.exposure,
+            material_of={n: s.material_map.get(n, s.material) for n in self.scene.part_names})
+        return stages.probe(inputs, x, y)
+
+    def save_settings(self, path: str | Path) -> None:
+        self.settings.to_json(path)
+
+
+__all__ = ["Pipeline", "Frame", "RenderSettings", "LightSpec", "CameraSpec"]
