@@ -20,17 +20,24 @@ class Memo:
         self._lock = threading.Lock()
         self.stats = {"hits": 0, "misses": 0}
 
-    def get(self, kind: str, key, compute):
-        """``compute()`` for (kind, key), computed once while it stays in the table."""
+    def get(self, kind: str, key, compute, *, owner=None):
+        """``compute()`` for (kind, key), computed once while it stays in the table.
+
+        ``owner``: an object the result derives from (a material, a G matrix). The key
+        gets its ``id`` and the entry keeps a reference to it, so the id cannot be reused
+        by another object while the entry lives.
+        """
+        if owner is not None:
+            key = (key, id(owner))
         with self._lock:
             table = self._tables.setdefault(kind, OrderedDict())
             if key in table:
                 table.move_to_end(key)
                 self.stats["hits"] += 1
-                return table[key]
+                return table[key][0]
         value = compute()  # outside the lock: a slow load must not block other kinds
         with self._lock:
-            table[key] = value
+            table[key] = (value, owner)
             self.stats["misses"] += 1
             while len(table) > self.size:
                 table.popitem(last=False)

@@ -217,14 +217,14 @@ class Pipeline:
     def band_matrix(self) -> np.ndarray:
         """H (N, M) of the shared band model on the render grid (each band's integral kept)."""
         model, wl = self.band_model(), self.wavelengths
-        return self.memo.get("H", (id(model), float(wl[1] - wl[0])), lambda: stages.band_matrix(model, wl))
+        return self.memo.get("H", float(wl[1] - wl[0]), lambda: stages.band_matrix(model, wl), owner=model)
 
     def G(self) -> np.ndarray:
         """Estimation matrix (M, N) for the current prior, estimator and noise."""
         s, model, wl = self.settings, self.band_model(), self.wavelengths
-        key = (id(model), s.estimator, str(s.prior), str(s.noise), float(wl[1] - wl[0]))
+        key = (s.estimator, str(s.prior), str(s.noise), float(wl[1] - wl[0]))
         return self.memo.get("G", key, lambda: stages.estimation_matrix(model, s.estimator, s.prior,
-                                                                        s.noise, wl))
+                                                                        s.noise, wl), owner=model)
 
     def illuminant_of(self, group: str) -> str:
         return self.settings.group_illuminants.get(group, self.settings.illuminant)
@@ -289,11 +289,13 @@ class Pipeline:
         return self._cached("shade", key, lambda: stages.shade(gb, mats, s.interpolation), timings)
 
     def relight_matrices(self) -> dict:
-        """Light group -> (3, N) matrix k Aᵀ W G."""
-        G, wl = self.G(), self.wavelengths
-        groups = {spec.group for spec in self.settings.lights}
-        return {g: spectral.relight_matrix(G, self.illuminant_spd(g), wl, exposure=self.settings.exposure)
-                for g in sorted(groups)}
+        """Light group -> (3, N) matrix k Aᵀ W G (memoised per G, illuminant and exposure)."""
+        G, wl, s = self.G(), self.wavelengths, self.settings
+        groups = sorted({spec.group for spec in s.lights})
+        return {g: self.memo.get("relight_matrix", (str(self.illuminant_of(g)), s.exposure),
+                                 lambda g=g: spectral.relight_matrix(G, self.illuminant_spd(g), wl,
+                                                                     exposure=s.exposure), owner=G)
+                for g in groups}
 
     def hit_index(self) -> np.ndarray:
         """Flat indices of the pixels that show a part (kept per G-buffer)."""

@@ -48,9 +48,10 @@ def spectral_info(settings, memo=None) -> dict:
     s, step = settings, float(settings.wavelength_step)
     wl = memo.get("grid", step, lambda: stages.wavelength_grid(step))
     material = memo.get("material", s.material, lambda: stages.material(s.material))
-    H = memo.get("H", (id(material), step), lambda: stages.band_matrix(material, wl))
-    G = memo.get("G", (id(material), s.estimator, str(s.prior), str(s.noise), step),
-                 lambda: stages.estimation_matrix(material, s.estimator, s.prior, s.noise, wl))
+    H = memo.get("H", step, lambda: stages.band_matrix(material, wl), owner=material)
+    G = memo.get("G", (s.estimator, str(s.prior), str(s.noise), step),
+                 lambda: stages.estimation_matrix(material, s.estimator, s.prior, s.noise, wl),
+                 owner=material)
     spd = spectral.illuminant(settings.illuminant, wl)
     training = training_set(settings.prior)
     error = spectral.training_error(G, H, training, spd, wl)

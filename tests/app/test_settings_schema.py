@@ -107,3 +107,23 @@ def test_docs_settings_table_is_current():
 
     doc = Path(__file__).resolve().parents[2] / "docs" / "settings.md"
     assert doc.read_text() == document(), "regenerate: python -m app.core.settings_doc > docs/settings.md"
+
+
+def test_memo_entries_keep_their_owner_alive():
+    """An id-keyed entry holds its owner, so another object cannot reuse the id and hit it."""
+    import gc
+
+    from app.core.memo import Memo
+
+    memo, calls = Memo(size=4), []
+
+    class Owner:
+        pass
+
+    first = Owner()
+    assert memo.get("k", 1, lambda: calls.append(1) or "a", owner=first) == "a"
+    del first
+    gc.collect()
+    for _ in range(50):  # new objects: none may share the live entry's id
+        assert memo.get("k", 1, lambda: calls.append(1) or "b", owner=Owner()) == "b"
+    assert len(calls) == 51
