@@ -37,7 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _user_errors() -> tuple[type[BaseException], ...]:
     from cad.errors import CADError
     from rig.errors import RigError
-    from spectral.errors import SpectralError
+    from spectral.core.errors import SpectralError
 
     return (CADError, SpectralError, RigError, FileNotFoundError, ValueError, OSError)
 

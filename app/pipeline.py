@@ -24,7 +24,7 @@ import spectral
 from app import stages
 from app.frame import Frame
 from app.settings import CameraSpec, LightSpec, RenderSettings
-from spectral import pixel_kernels
+from spectral.render import pixel_kernels
 
 
 class Pipeline:
@@ -281,7 +281,7 @@ class Pipeline:
         G, wl, out = self.G(), self.wavelengths, None
         for group, img in self.band_images().items():
             S = spectral.illuminant(self.illuminant_of(group), wl)
-            v = spectral.relight.spectral_radiance(img[mask], G, S, wl, exposure=self.settings.exposure)
+            v = spectral.spectral_radiance(img[mask], G, S, wl, exposure=self.settings.exposure)
             out = v if out is None else out + v
         return np.asarray(out, dtype=np.float32)
 

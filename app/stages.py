@@ -14,7 +14,8 @@ import numpy as np
 import cad
 import spectral
 from app.settings import CameraSpec, LightSpec
-from spectral import colorimetry, pixel_kernels
+from spectral import colorimetry
+from spectral.render import pixel_kernels
 
 RGB_DISPLAYS = {"srgb": "sRGB", "p3": "Display P3", "display p3": "Display P3"}
 
@@ -282,7 +283,7 @@ def probe(pipeline, x: int, y: int) -> dict:
     for group, img in bands.items():
         S = spectral.illuminant(pipeline.illuminant_of(group), wl)
         c = img[y, x].astype(float)
-        v += spectral.relight.spectral_radiance(c, G, S, wl, exposure=s.exposure)
+        v += spectral.spectral_radiance(c, G, S, wl, exposure=s.exposure)
         XYZ += spectral.relight_matrix(G, S, wl, exposure=s.exposure) @ c
     white = colorimetry.illuminant_white_XYZ(spectral.illuminant(s.illuminant, wl), wl)
     out.update(

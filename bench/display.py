@@ -35,7 +35,8 @@ import numpy as np  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from spectral.colorimetry import XYZ_to_sRGB8, delta_E00_XYZ, white_normalisation  # noqa: E402
+from spectral.core.colorimetry import XYZ_to_sRGB8, delta_E00_XYZ, white_normalisation  # noqa: E402
+from spectral.core.wavelengths import WAVELENGTHS  # noqa: E402
 from spectral.display.gamut import in_gamut  # noqa: E402
 from spectral.display.lut import cached_table  # noqa: E402
 from spectral.display.methods import DISPLAY_METHODS, XYZ_to_display_signals  # noqa: E402
@@ -47,7 +48,6 @@ from spectral.display.metrics import (  # noqa: E402
 )
 from spectral.display.profile import DisplayProfile  # noqa: E402
 from spectral.display.softproof import signals_to_XYZ  # noqa: E402
-from spectral.wavelengths import WAVELENGTHS  # noqa: E402
 
 TARGETS = {"lut_over_srgb": 3.0, "exact_max_dE": 0.01, "lut_mean_dE": 0.3}
 
@@ -74,7 +74,7 @@ def scene_XYZ(size: int):
     k = white_normalisation(S)
     R = colorchecker_reflectances(WAVELENGTHS)
     idx, shade, hl = synthetic_scene(size)
-    from spectral.colorimetry import spectra_to_XYZ
+    from spectral.core.colorimetry import spectra_to_XYZ
 
     patch_XYZ = spectra_to_XYZ(R * S, k=k)
     white = spectra_to_XYZ(S, k=k)

@@ -192,7 +192,7 @@ def render_differences(materials, reference: str = "red-satin-5deg") -> dict:
     import spectral
     from app.commands.demo import demo_part
     from app.pipeline import Pipeline
-    from spectral.colorimetry import delta_E00_XYZ, illuminant_white_XYZ
+    from spectral.core.colorimetry import delta_E00_XYZ, illuminant_white_XYZ
 
     p = Pipeline.from_file(demo_part(), size=(320, 240), material=reference)
     ref, hit = p.render().XYZ, p.gbuffer().hit
@@ -231,7 +231,7 @@ def symmetric_comparison(files: dict) -> dict:
     from app.commands.demo import demo_part
     from app.pipeline import Pipeline
     from bench.accuracy import ground_truth as gt
-    from spectral.colorimetry import delta_E00_XYZ
+    from spectral.core.colorimetry import delta_E00_XYZ
 
     pipe = Pipeline.from_file(demo_part(), size=(320, 240), material="red-satin",
                               illuminant="D65")

@@ -37,7 +37,7 @@ sys.path.insert(0, str(REPO))
 import spectral  # noqa: E402
 from app import stages  # noqa: E402
 from app.pipeline import Pipeline  # noqa: E402
-from spectral import pixel_kernels  # noqa: E402
+from spectral.render import pixel_kernels  # noqa: E402
 
 RESULTS = REPO / "bench" / "results" / "spectral.json"
 SIZE = (1024, 768)

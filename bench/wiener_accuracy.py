@@ -28,9 +28,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import spectral  # noqa: E402
-from spectral.errors import SpectralWarning  # noqa: E402
-from spectral.estimation import estimate_error, estimation_matrix, simulate_signals  # noqa: E402
-from spectral.priors import markov, reflectance_set, second_moment  # noqa: E402
+from spectral.core.errors import SpectralWarning  # noqa: E402
+from spectral.estimation.priors import markov, reflectance_set, second_moment  # noqa: E402
+from spectral.estimation.wiener import estimate_error, estimation_matrix, simulate_signals  # noqa: E402
 
 PRIORS = ["ohta", "babelcolor", "iso17321", "tcs", "vs", "ohta+tcs", "ohta+tcs+vs", "markov:0.99"]
 TESTS = ["ohta", "babelcolor", "iso17321", "pmc", "tcs", "tcs2024", "vs"]

@@ -132,7 +132,7 @@ def reduce_run(run_dir, bands=None, *, white_reflectance=None,
     white_reflectance : (M,) reflectance of the white reference on the band grid
         (default: the Spectralon panel data of :mod:`rig.sim.samples`)
     """
-    from spectral.brdf_grid import AngleGrid as SpectralGrid
+    from spectral.brdf.grid import AngleGrid as SpectralGrid
 
     run_dir = find_journal(run_dir)
     with Journal(run_dir) as journal:

@@ -127,7 +127,7 @@ def reduce_spectro_run(run_dir, bands=None, *, white_reflectance=None,
         one recorded in the journal, else ``BandModel.default()``)
     white_reflectance : (K,) ρ_w on the instrument's grid (default: the Spectralon data)
     """
-    from spectral.brdf_grid import AngleGrid as SpectralGrid
+    from spectral.brdf.grid import AngleGrid as SpectralGrid
 
     run_dir = find_journal(run_dir)
     with Journal(run_dir) as journal:

@@ -1,68 +1,59 @@
 """Spectral core: wavelengths, colorimetry, illuminants, band models, estimation,
 measured BRDFs, shading, relighting, display output. Pure numpy; no Qt, no CAD.
 
-Public names are imported lazily (``spectral.BandModel`` loads ``spectral.bands``
-on first use) so that importing one part stays cheap and modules can land one by one.
+This module is the package face: every public name, imported explicitly from the
+sub-package that owns it.
+
+- :mod:`spectral.core`: errors, the wavelength grid, colorimetry, illuminants
+- :mod:`spectral.estimation`: band models, priors, estimators (Wiener, ...), VMSC
+- :mod:`spectral.brdf`: measured BRDF tables, angle grids, interpolation, materials,
+  analytic models, the bundled library, importers of foreign files
+- :mod:`spectral.render`: shading of band images, relighting, compiled kernels
+- :mod:`spectral.display`: display profiles and conversion to drive signals
+- :mod:`spectral.io`: image writers and readers
+
+Heavy dependencies (colour-science, scipy, numba, h5py, image libraries) are imported
+inside the functions that use them, so ``import spectral`` stays cheap.
 """
 
 from __future__ import annotations
 
-import importlib
+from spectral.brdf import analytic, angles, importers
+from spectral.brdf.grid import AngleGrid
+from spectral.brdf.interpolation import INTERPOLATORS
+from spectral.brdf.library import load_material, material_names
+from spectral.brdf.materials import AnalyticMaterial, GreyMaterial, Material, PhongMaterial
+from spectral.brdf.tables import MeasuredBRDF
+from spectral.core import colorimetry, wavelengths
+from spectral.core.errors import SpectralError, SpectralWarning
+from spectral.core.illuminants import illuminant, illuminant_names
+from spectral.core.wavelengths import WAVELENGTHS, make_grid, resample
+from spectral.display.methods import DISPLAY_METHODS, XYZ_to_display_signals
+from spectral.display.profile import DisplayProfile, display_profile_names
+from spectral.display.softproof import signals_to_spectra, signals_to_XYZ, softproof_sRGB8
+from spectral.estimation import vmsc
+from spectral.estimation.bands import BandModel, CameraNoise
+from spectral.estimation.priors import PRIORS, prior_covariance, prior_names, reflectance_set
+from spectral.estimation.wiener import (
+    ESTIMATORS,
+    estimation_matrix,
+    training_error,
+    wiener_matrix,
+)
+from spectral.io import images
+from spectral.render.relight import exposure_constant, relight, relight_matrix, spectral_radiance
+from spectral.render.shading import shade
 
-from spectral.errors import SpectralError, SpectralWarning
-from spectral.wavelengths import WAVELENGTHS, make_grid, resample
-
-#: public name -> module that defines it
-_LAZY = {
-    "illuminant": "spectral.illuminants",
-    "illuminant_names": "spectral.illuminants",
-    "BandModel": "spectral.bands",
-    "CameraNoise": "spectral.bands",
-    "wiener_matrix": "spectral.estimation",
-    "estimation_matrix": "spectral.estimation",
-    "ESTIMATORS": "spectral.estimation",
-    "PRIORS": "spectral.priors",
-    "prior_covariance": "spectral.priors",
-    "prior_names": "spectral.priors",
-    "reflectance_set": "spectral.priors",
-    "training_error": "spectral.estimation",
-    "vmsc": "spectral.vmsc",
-    "MeasuredBRDF": "spectral.brdf",
-    "INTERPOLATORS": "spectral.interpolation",
-    "AngleGrid": "spectral.brdf_grid",
-    "angles": "spectral.angles",
-    "importers": "spectral.importers",
-    "shade": "spectral.shading",
-    "relight": "spectral.relight",
-    "relight_matrix": "spectral.relight",
-    "spectral_radiance": "spectral.relight",
-    "exposure_constant": "spectral.relight",
-    "Material": "spectral.materials",
-    "AnalyticMaterial": "spectral.materials",
-    "PhongMaterial": "spectral.materials",
-    "GreyMaterial": "spectral.materials",
-    "analytic": "spectral.analytic",
-    "images": "spectral.images",
-    "material_names": "spectral.library",
-    "load_material": "spectral.library",
-    "DisplayProfile": "spectral.display.profile",
-    "display_profile_names": "spectral.display.profile",
-    "DISPLAY_METHODS": "spectral.display.methods",
-    "XYZ_to_display_signals": "spectral.display.methods",
-    "signals_to_XYZ": "spectral.display.softproof",
-    "signals_to_spectra": "spectral.display.softproof",
-    "softproof_sRGB8": "spectral.display.softproof",
-    "colorimetry": "spectral.colorimetry",
-}
-
-__all__ = ["WAVELENGTHS", "SpectralError", "SpectralWarning", "make_grid", "resample", *_LAZY]
-
-
-def __getattr__(name: str):
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'spectral' has no attribute {name!r}")
-    mod = importlib.import_module(module)
-    value = mod if module.endswith("." + name) else getattr(mod, name)
-    globals()[name] = value
-    return value
+__all__ = [
+    "WAVELENGTHS", "SpectralError", "SpectralWarning", "make_grid", "resample", "wavelengths",
+    "illuminant", "illuminant_names", "colorimetry",
+    "BandModel", "CameraNoise", "wiener_matrix", "estimation_matrix", "ESTIMATORS",
+    "PRIORS", "prior_covariance", "prior_names", "reflectance_set", "training_error", "vmsc",
+    "MeasuredBRDF", "INTERPOLATORS", "AngleGrid", "angles", "importers",
+    "Material", "AnalyticMaterial", "PhongMaterial", "GreyMaterial", "analytic",
+    "material_names", "load_material",
+    "shade", "relight", "relight_matrix", "spectral_radiance", "exposure_constant",
+    "images",
+    "DisplayProfile", "display_profile_names", "DISPLAY_METHODS", "XYZ_to_display_signals",
+    "signals_to_XYZ", "signals_to_spectra", "softproof_sRGB8",
+]

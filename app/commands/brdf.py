@@ -94,13 +94,13 @@ def run_info(args) -> int:
 
 
 def run_import(args) -> int:
-    from spectral.importers import import_brdf
-    from spectral.importers.rgb_source import target_bands
+    from spectral.brdf.importers import import_brdf
+    from spectral.brdf.importers.rgb_source import target_bands
 
     bands = target_bands(args.bands)
     path = str(args.file)
     if path.lower().endswith(".bsdf"):
-        from spectral.importers import load_rgl_bsdf
+        from spectral.brdf.importers import load_rgl_bsdf
 
         brdf = load_rgl_bsdf(path, bands=bands, grid_step_deg=args.grid_step)
     else:

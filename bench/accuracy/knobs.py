@@ -217,7 +217,7 @@ def tabulated(material: str, step: float):
     model: the noise-free signal a simulated rig run would give (the rig simulator itself is
     too slow for a 5° full 4D plan inside ``--quick``)."""
     from resources.materials import make_materials as mm
-    from spectral.brdf_grid import AngleGrid
+    from spectral.brdf.grid import AngleGrid
 
     spec = mm.MATERIALS[material]
     grid = AngleGrid.isotropic3d(step) if spec.isotropic else AngleGrid.full4d(step)

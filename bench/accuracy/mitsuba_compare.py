@@ -48,7 +48,7 @@ def mitsuba(variant: str | None = None):
 
 def reflectance(wl) -> np.ndarray:
     """The plastic's diffuse reflectance: a saturated blue (as spectral.analytic.GlossyPlastic)."""
-    from spectral.analytic import sigmoid_spectrum
+    from spectral.brdf.analytic import sigmoid_spectrum
 
     return sigmoid_spectrum(np.asarray(wl, float), 0.55, 0.05, 505.0, 18.0)
 
@@ -94,7 +94,7 @@ class MitsubaSample:
 
 def measured_material(sample, step_deg: float = 5.0):
     """The sample tabulated through the default band model (c = H (f cos θi)) as a MeasuredBRDF."""
-    from spectral.brdf_grid import AngleGrid
+    from spectral.brdf.grid import AngleGrid
 
     bands = spectral.BandModel.default()
     grid = AngleGrid.isotropic3d(step_deg)

@@ -1,4 +1,4 @@
-"""Regenerate the bundled materials (resources/materials/*.h5) from analytic models.
+"""Regenerate the bundled materials (spectral/brdf/data/*.h5) from analytic models.
 
 Each material is an analytic spectral BRDF (:mod:`spectral.analytic`) sampled through
 the default band model (``spectral.BandModel.default()``: xenon × 16 band-pass filters
@@ -29,17 +29,18 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))  # run as a script from a source checkout
 
-from spectral.analytic import (  # noqa: E402
+from spectral.brdf.analytic import (  # noqa: E402
     AnisotropicSatin,
     GlossyPlastic,
     Lambertian,
     Metal,
     sigmoid_spectrum,
 )
-from spectral.bands import BandModel  # noqa: E402
-from spectral.brdf import MeasuredBRDF  # noqa: E402
-from spectral.brdf_grid import AngleGrid  # noqa: E402
-from spectral.materials import AnalyticMaterial  # noqa: E402
+from spectral.brdf.grid import AngleGrid  # noqa: E402
+from spectral.brdf.library import LIBRARY_DIR  # noqa: E402
+from spectral.brdf.materials import AnalyticMaterial  # noqa: E402
+from spectral.brdf.tables import MeasuredBRDF  # noqa: E402
+from spectral.estimation.bands import BandModel  # noqa: E402
 
 
 def _degrees(step: float, stop: float, inclusive: bool) -> np.ndarray:
@@ -101,7 +102,7 @@ IMPORTED = {
 
 def import_measured(name: str, bands: BandModel | None = None) -> MeasuredBRDF:
     """The imported material ``name`` of :data:`IMPORTED`, converted to ``bands`` by VMSC."""
-    from spectral.importers import load_rgl_bsdf
+    from spectral.brdf.importers import load_rgl_bsdf
 
     candidates, step = IMPORTED[name]
     repo = HERE.parents[1]
@@ -133,7 +134,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     known = [*MATERIALS, *IMPORTED]
     parser.add_argument("names", nargs="*", help=f"materials (default all): {', '.join(known)}")
-    parser.add_argument("--out", type=Path, default=HERE, help="output directory")
+    parser.add_argument("--out", type=Path, default=LIBRARY_DIR, help="output directory")
     args = parser.parse_args(argv)
     unknown = [n for n in args.names if n not in known]
     if unknown:

@@ -1,4 +1,5 @@
-"""Regenerate the bundled display profiles (run: ``python resources/profiles/make_profiles.py``).
+"""Regenerate the bundled display profiles, spectral/display/profiles/*.json
+(run: ``python resources/profiles/make_profiles.py``).
 
 * ``six-primary``: a DESIGN MODEL of a Natural-Vision-style six-primary projector (two
   RGB projectors with split filters), since no measured six-primary SPDs are public:
@@ -30,10 +31,10 @@ from scipy.optimize import least_squares
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))
 
-from spectral.colorimetry import spectra_to_XYZ  # noqa: E402
-from spectral.display.profile import DisplayProfile  # noqa: E402
+from spectral.core.colorimetry import spectra_to_XYZ  # noqa: E402
+from spectral.core.wavelengths import WAVELENGTHS  # noqa: E402
+from spectral.display.profile import PROFILES_DIR, DisplayProfile  # noqa: E402
 from spectral.display.tone import ToneResponse  # noqa: E402
-from spectral.wavelengths import WAVELENGTHS  # noqa: E402
 
 SIX_PRIMARIES = (  # name, centre nm, FWHM nm
     ("B1", 440.0, 30.0),
@@ -193,7 +194,7 @@ def main() -> None:
         "crt-brainard-1997": measured_rgb("Typical CRT Brainard 1997", "crt-brainard-1997"),
     }
     for name, p in profiles.items():
-        p.save(HERE / f"{name}.json")
+        p.save(PROFILES_DIR / f"{name}.json")
         print(f"{name}: white xy {np.round(_xy(p.black + p.primaries.sum(0)), 4)}")
 
 

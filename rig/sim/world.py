@@ -19,7 +19,7 @@ from rig.kinematics import AXES, angles_to_vectors, stage_to_sample_angles
 from rig.sim.faults import LampDrift
 from rig.sim.samples import LambertSample, VirtualSample
 from rig.sim.timing import SimClock, TimingModel
-from spectral.wavelengths import WAVELENGTHS
+from spectral.core.wavelengths import WAVELENGTHS
 
 Geometry = Callable[[Mapping[str, float]], tuple]
 

@@ -10,33 +10,23 @@ outputs (:func:`write_signals_tiff`, :func:`write_dual_rgb_pngs`) and the metric
 
 from __future__ import annotations
 
-import importlib
+from spectral.display.gamut import OUT_OF_GAMUT, in_gamut
+from spectral.display.methods import DISPLAY_METHODS, XYZ_to_display_signals
+from spectral.display.metrics import (
+    gamut_volume_ratio,
+    observer_metamerism,
+    pointer_coverage,
+    round_trip_delta_E,
+)
+from spectral.display.output import write_dual_rgb_pngs, write_signals_tiff
+from spectral.display.profile import DisplayProfile, display_profile_names
+from spectral.display.softproof import signals_to_spectra, signals_to_XYZ, softproof_sRGB8
+from spectral.display.tone import ToneResponse
 
-_NAMES = {
-    "DisplayProfile": "profile",
-    "display_profile_names": "profile",
-    "ToneResponse": "tone",
-    "DISPLAY_METHODS": "methods",
-    "XYZ_to_display_signals": "methods",
-    "OUT_OF_GAMUT": "gamut",
-    "in_gamut": "gamut",
-    "signals_to_XYZ": "softproof",
-    "signals_to_spectra": "softproof",
-    "softproof_sRGB8": "softproof",
-    "write_signals_tiff": "output",
-    "write_dual_rgb_pngs": "output",
-    "gamut_volume_ratio": "metrics",
-    "pointer_coverage": "metrics",
-    "round_trip_delta_E": "metrics",
-    "observer_metamerism": "metrics",
-}
-
-__all__ = list(_NAMES)
-
-
-def __getattr__(name: str):
-    if name not in _NAMES:
-        raise AttributeError(f"module 'spectral.display' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"spectral.display.{_NAMES[name]}"), name)
-    globals()[name] = value
-    return value
+__all__ = [
+    "DisplayProfile", "display_profile_names", "ToneResponse",
+    "DISPLAY_METHODS", "XYZ_to_display_signals", "OUT_OF_GAMUT", "in_gamut",
+    "signals_to_XYZ", "signals_to_spectra", "softproof_sRGB8",
+    "write_signals_tiff", "write_dual_rgb_pngs",
+    "gamut_volume_ratio", "pointer_coverage", "round_trip_delta_E", "observer_metamerism",
+]

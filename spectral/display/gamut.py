@@ -24,11 +24,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 
-import colour
 import numpy as np
 
-from spectral.colorimetry import XYZ_to_Lab
-from spectral.errors import SpectralError
+from spectral.core.colorimetry import XYZ_to_Lab
+from spectral.core.errors import SpectralError
 
 OUT_OF_GAMUT = ("lab-neutral", "clip")
 #: generators closer than this (sine of the angle) are treated as parallel
@@ -101,6 +100,8 @@ def in_gamut(XYZ: np.ndarray, profile) -> np.ndarray:
 
 def Lab_to_XYZ(Lab: np.ndarray, white_XYZ: np.ndarray) -> np.ndarray:
     """Inverse of :func:`spectral.colorimetry.XYZ_to_Lab` (same white, 0–100 scale)."""
+    import colour
+
     white = np.asarray(white_XYZ, float)
     xy = colour.XYZ_to_xy(white / 100.0)
     return np.asarray(colour.Lab_to_XYZ(np.asarray(Lab, float), xy), float) * white[1]

@@ -32,9 +32,8 @@ from collections import OrderedDict
 
 import numpy as np
 
-from spectral import kernels
+from spectral.core.errors import SpectralError
 from spectral.display.gamut import profile_zonotope
-from spectral.errors import SpectralError
 
 LUT_BASES = ("spectral", "matrix-switching")
 _S_MIN = 1e-6
@@ -99,10 +98,12 @@ def lookup(table: np.ndarray, t: np.ndarray, span: np.ndarray,
            use_kernel: bool = True) -> np.ndarray:
     """Table lookup: black-subtracted XYZ t (N, 3), span = W − B (3,) -> drives (N, P) float32.
 
-    ``use_kernel``: the compiled kernel :func:`spectral.kernels.lut_rows` (same arithmetic,
+    ``use_kernel``: the compiled kernel :func:`spectral.render.kernels.lut_rows` (same arithmetic,
     one pass per pixel, threads over pixel blocks) when numba is there; False forces the
     numpy reference below. Non-finite t gives NaN rows in the kernel (the caller masks them).
     """
+    from spectral.render import kernels
+
     if use_kernel and kernels.AVAILABLE:
         t = np.ascontiguousarray(t, dtype=float)
         out = np.empty((len(t), table.shape[-1]), np.float32)

@@ -25,9 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
-from spectral.colorimetry import spectra_to_XYZ
-from spectral.errors import SpectralError
-from spectral.wavelengths import WAVELENGTHS, resample
+from spectral.core.colorimetry import spectra_to_XYZ
+from spectral.core.errors import SpectralError
+from spectral.core.wavelengths import WAVELENGTHS, resample
+from spectral.display.tone import ToneResponse
 
 ADDITIVITY_TOL = 0.02
 
@@ -97,7 +98,7 @@ def _tone_lut(drives: list, levels: list) -> tuple[np.ndarray, np.ndarray]:
     return grid, np.array(curves)
 
 
-def fit_profile(
+def fit_profile_fields(
     source,
     *,
     name: str = "measured",
@@ -106,7 +107,8 @@ def fit_profile(
     units: str = "W sr-1 m-2 nm-1",
     wavelengths: np.ndarray = WAVELENGTHS,
 ):
-    """Build a :class:`DisplayProfile` from ramp measurements (module docstring).
+    """The fields of a :class:`DisplayProfile` fitted to ramp measurements (module docstring);
+    :func:`spectral.display.profile.fit_profile` builds the profile from them.
 
     Parameters
     ----------
@@ -114,9 +116,6 @@ def fit_profile(
         "black" or "white"), "drive" (R,) in [0, 1], "spectra" (R, K).
     wiring : default {"kind": "6-channel"} for 6 channels, {"kind": "rgb"} for 3.
     """
-    from spectral.display.profile import DisplayProfile
-    from spectral.display.tone import ToneResponse
-
     data = read_ramps_csv(source) if isinstance(source, str | Path) else source
     spectra = resample(
         data["wavelengths"],
@@ -144,7 +143,7 @@ def fit_profile(
     additive, note = _additivity(spectra[chan == "white"], black, primaries, wavelengths)
     P = len(indices)
     wiring = wiring or ({"kind": "6-channel"} if P == 6 else {"kind": "rgb"})
-    return DisplayProfile(
+    return dict(
         name=name,
         wavelengths=np.asarray(wavelengths, float),
         primaries=primaries,

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from spectral.core.errors import SpectralError
 from spectral.display import lut, matrix_switching, spectral_method
 from spectral.display.gamut import OUT_OF_GAMUT, in_gamut, map_lab_neutral
-from spectral.errors import SpectralError
 
 _SNAP = 1e-9
 

@@ -14,11 +14,9 @@
 
 from __future__ import annotations
 
-import colour
 import numpy as np
-from scipy.spatial import ConvexHull
 
-from spectral.colorimetry import XYZ_to_Lab, delta_E00_XYZ, spectra_to_XYZ, white_normalisation
+from spectral.core.colorimetry import XYZ_to_Lab, delta_E00_XYZ, spectra_to_XYZ, white_normalisation
 from spectral.display.gamut import Lab_to_XYZ, in_gamut, non_parallel_pairs
 from spectral.display.methods import DISPLAY_METHODS, XYZ_to_display_signals
 from spectral.display.softproof import signals_to_spectra, signals_to_XYZ
@@ -51,6 +49,8 @@ def gamut_boundary_XYZ(profile, n: int = _FACE_SAMPLES) -> np.ndarray:
 
 def gamut_volume(profile) -> float:
     """CIELAB volume (ΔE³ units) of the gamut, relative to the display's white."""
+    from scipy.spatial import ConvexHull
+
     p = _profile(profile)
     return float(ConvexHull(XYZ_to_Lab(gamut_boundary_XYZ(p), p.white)).volume)
 
@@ -62,6 +62,8 @@ def gamut_volume_ratio(profile, reference="sRGB") -> float:
 
 def _pointer_XYZ(L: np.ndarray, C: np.ndarray, h: np.ndarray, white_XYZ: np.ndarray) -> np.ndarray:
     """Pointer colours (L*, C*, h° under illuminant C) adapted (CAT02) to ``white_XYZ``."""
+    import colour
+
     rad = np.radians(h)
     wC = colour.xy_to_XYZ(colour.models.CCS_ILLUMINANT_POINTER_GAMUT) * 100.0
     XYZ = Lab_to_XYZ(np.stack([L, C * np.cos(rad), C * np.sin(rad)], axis=-1), wC)
@@ -74,6 +76,8 @@ def _pointer_XYZ(L: np.ndarray, C: np.ndarray, h: np.ndarray, white_XYZ: np.ndar
 
 def pointer_coverage(profile) -> float:
     """Share in [0, 1] of Pointer's real-surface-colour gamut inside the display gamut."""
+    import colour
+
     p = _profile(profile)
     L, Cmax, h = np.asarray(colour.models.DATA_POINTER_GAMUT_VOLUME, float).T
     lo, hi = np.zeros_like(Cmax), Cmax.copy()
@@ -98,6 +102,8 @@ def round_trip_delta_E(
 
 def colorchecker_reflectances(wavelengths: np.ndarray) -> np.ndarray:
     """(24, M) reflectances of the ColorChecker (Ohta's measurement, colour-science)."""
+    import colour
+
     sds = colour.characterisation.SDS_COLOURCHECKERS["ColorChecker N Ohta"]
     wl = np.asarray(wavelengths, float)
     shape = colour.SpectralShape(wl[0], wl[-1], wl[1] - wl[0])
@@ -125,6 +131,8 @@ def observer_metamerism(
     -------
     {method: {observer: ΔE00 (K_in,)}}, plus "in_gamut": (K,) bool mask of the samples used.
     """
+    import colour
+
     p = _profile(profile)
     wl = p.wavelengths
     R = colorchecker_reflectances(wl) if reflectances is None else np.asarray(reflectances, float)

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from spectral.errors import SpectralError
-from spectral.images import write_rgb16_png, write_signals_tiff
+from spectral.core.errors import SpectralError
+from spectral.io.images import write_rgb16_png, write_signals_tiff
 
 __all__ = ["write_signals_tiff", "write_dual_rgb_pngs", "split_dual_rgb"]
 

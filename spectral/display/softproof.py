@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from spectral.colorimetry import XYZ_to_sRGB8
-from spectral.errors import SpectralError
+from spectral.core.colorimetry import XYZ_to_sRGB8
+from spectral.core.errors import SpectralError
 
 
 def _linear(signals: np.ndarray, profile) -> np.ndarray:

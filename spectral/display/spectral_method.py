@@ -32,9 +32,9 @@ from functools import lru_cache
 
 import numpy as np
 
+from spectral.core.errors import SpectralError
 from spectral.display.gamut import profile_zonotope
 from spectral.display.matrix_switching import linear_drive as pyramid_drive
-from spectral.errors import SpectralError
 
 _EPS = 1e-9
 _MAX_ITER = 30

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from spectral.colorimetry import decode_sRGB, encode_sRGB
-from spectral.errors import SpectralError
+from spectral.core.colorimetry import decode_sRGB, encode_sRGB
+from spectral.core.errors import SpectralError
 
 TONE_KINDS = ("gamma", "sRGB", "lut")
 _LUT_TOL = 1e-6

@@ -5,7 +5,7 @@ import tifffile
 
 from app.cli import main
 from spectral.display import DisplayProfile, signals_to_XYZ
-from spectral.images import read_rgb16_png
+from spectral.io.images import read_rgb16_png
 
 SOFTPROOF_XYZ_TOL = 1e-3  # signals go through float32
 

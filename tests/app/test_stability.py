@@ -22,7 +22,7 @@ import pytest
 import cad
 import spectral
 from spectral import colorimetry
-from spectral.errors import SpectralError, SpectralWarning
+from spectral.core.errors import SpectralError, SpectralWarning
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "cad"))
 from raycast_meshes import grid_plane, scaled, top_camera, uv_sphere  # noqa: E402

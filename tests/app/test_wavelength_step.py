@@ -15,7 +15,7 @@ from app import quality, stages
 from app.cli import main
 from app.pipeline import Pipeline
 from app.settings import WAVELENGTH_STEPS, RenderSettings
-from spectral.wavelengths import make_grid, resample_weights
+from spectral.core.wavelengths import make_grid, resample_weights
 
 SIZE = (64, 48)
 #: 1 nm against 5 nm under a smooth illuminant (measured about 0.02 ΔE00 on the demo)

@@ -21,7 +21,7 @@ from rig.spectro_reduce import (
     white_at,
     write_spectral_samples,
 )
-from spectral.colorimetry import delta_E00_XYZ, reflectance_to_XYZ
+from spectral.core.colorimetry import delta_E00_XYZ, reflectance_to_XYZ
 
 EXACT = 1e-12
 #: colour agreement of the two instruments on the same virtual sample (sample signals,

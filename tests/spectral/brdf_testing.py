@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from spectral.angles import angles_to_direction
-from spectral.brdf import MeasuredBRDF
-from spectral.brdf_grid import AngleGrid
+from spectral.brdf.angles import angles_to_direction
+from spectral.brdf.grid import AngleGrid
+from spectral.brdf.tables import MeasuredBRDF
 
 WAVELENGTHS = np.arange(380.0, 781.0, 5.0)
 N_BANDS = 8

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from spectral.analytic import (
+from spectral.brdf.analytic import (
     AnisotropicSatin,
     GlossyPlastic,
     Lambertian,
@@ -16,7 +16,7 @@ from spectral.analytic import (
     dirs_to_angles,
     red_fabric_reflectance,
 )
-from spectral.errors import SpectralError
+from spectral.core.errors import SpectralError
 
 WL = np.array([420.0, 550.0, 650.0, 720.0])
 ALBEDO_TOL = 2e-3  # quadrature error of the albedo integral

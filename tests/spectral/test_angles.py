@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from spectral.angles import (
+from spectral.brdf.angles import (
     angles_to_direction,
     angles_to_half_diff,
     direction_to_angles,

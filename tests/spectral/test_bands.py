@@ -8,7 +8,7 @@ from scipy.optimize import least_squares
 
 import spectral
 from spectral import BandModel, CameraNoise, SpectralError
-from spectral.bands import WHITE_SIGNAL, bandpass_transmittance, kaf8300_qe
+from spectral.estimation.bands import WHITE_SIGNAL, bandpass_transmittance, kaf8300_qe
 
 WL = spectral.WAVELENGTHS
 SCAN_RMS_TOL = 0.005  # rms residual of the shape model fitted to a scan (transmission 0-1)

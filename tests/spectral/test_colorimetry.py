@@ -7,8 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from spectral import colorimetry as C
-from spectral.errors import SpectralError
-from spectral.wavelengths import WAVELENGTHS, make_grid
+from spectral.core.errors import SpectralError
+from spectral.core.wavelengths import WAVELENGTHS, make_grid
 
 XYZ_TOL = 1e-6
 

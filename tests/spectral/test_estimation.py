@@ -9,7 +9,8 @@ from hypothesis import strategies as st
 
 import spectral
 from spectral import BandModel, SpectralError, SpectralWarning
-from spectral.estimation import (
+from spectral.estimation.priors import leading_basis, reflectance_set
+from spectral.estimation.wiener import (
     ESTIMATORS,
     estimate_error,
     estimation_matrix,
@@ -17,7 +18,6 @@ from spectral.estimation import (
     training_error,
     wiener_matrix,
 )
-from spectral.priors import leading_basis, reflectance_set
 
 WL = spectral.WAVELENGTHS
 IN_SPAN_TOL = 1e-6

@@ -11,7 +11,7 @@ import pytest
 
 import spectral
 from spectral import SpectralError, SpectralWarning
-from spectral.illuminants import DAYLIGHT_CCT_FACTOR, illuminant, illuminant_names
+from spectral.core.illuminants import DAYLIGHT_CCT_FACTOR, illuminant, illuminant_names
 
 WL = spectral.WAVELENGTHS
 REL_TOL = 1e-6

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from spectral.errors import SpectralError
-from spectral.images import (
+from spectral.core.errors import SpectralError
+from spectral.io.images import (
     exr_channel_name,
     read_band_tiff,
     read_png,

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from spectral import BandModel, MeasuredBRDF, SpectralError
-from spectral.angles import angles_to_direction
-from spectral.importers import IMPORTERS, import_brdf, load_mbsdf, load_rgl_bsdf
-from spectral.importers.mbsdf import read_mbsdf
-from spectral.importers.rgb_source import rgb_to_bands_matrix, srgb_sensitivities
-from spectral.importers.rgl_warp import RGLBRDF
-from spectral.importers.tensor_file import read_tensor_file
+from spectral.brdf.angles import angles_to_direction
+from spectral.brdf.importers import IMPORTERS, import_brdf, load_mbsdf, load_rgl_bsdf
+from spectral.brdf.importers.mbsdf import read_mbsdf
+from spectral.brdf.importers.rgb_source import rgb_to_bands_matrix, srgb_sensitivities
+from spectral.brdf.importers.rgl_warp import RGLBRDF
+from spectral.brdf.importers.tensor_file import read_tensor_file
 
 #: our vectorised warp vs Mitsuba 3.9.1's float32 evaluation
 MITSUBA_RTOL, MITSUBA_ATOL = 1e-4, 1e-6

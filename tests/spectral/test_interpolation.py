@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from spectral import INTERPOLATORS, SpectralError
-from spectral.brdf_grid import AngleGrid
+from spectral.brdf.grid import AngleGrid
 
 NODE_RTOL = 1e-5          # float32 tables
 GRID_METHODS = ("nearest", "multilinear")

@@ -1,4 +1,4 @@
-"""The compiled grid-lookup kernel (spectral.kernels.grid_rows) against the numpy reference.
+"""The compiled grid-lookup kernel (spectral.render.kernels.grid_rows) against the numpy reference.
 
 The kernel repeats the reference's arithmetic in the same types, so results agree to far
 better than RTOL; they are compared through MeasuredBRDF.evaluate (grazing policy,
@@ -13,9 +13,9 @@ from brdf_testing import sampled
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from spectral import kernels
-from spectral.brdf_grid import AngleGrid
-from spectral.interpolation import make_interpolator
+from spectral.brdf.grid import AngleGrid
+from spectral.brdf.interpolation import make_interpolator
+from spectral.render import kernels
 
 pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba not installed")
 
@@ -164,7 +164,7 @@ _HYPOTHESIS_BRDF = sampled(AngleGrid.full4d(20.0, 80.0), width=(0.1, 0.25))
 
 
 def test_compiled_dphi_fold_matches_angles_fold_dphi():
-    from spectral.angles import fold_dphi
+    from spectral.brdf.angles import fold_dphi
 
     rng = np.random.default_rng(6)
     pi, po = rng.uniform(-20.0, 20.0, 2000), rng.uniform(-1.0, 7.0, 2000)

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 import resources
-from spectral.analytic import AnisotropicSatin
-from spectral.bands import BandModel
-from spectral.errors import SpectralError
-from spectral.library import load_material, material_names, material_path
-from spectral.materials import AnalyticMaterial, Material
-from spectral.shading import shade
+from spectral.brdf.analytic import AnisotropicSatin
+from spectral.brdf.library import load_material, material_names, material_path
+from spectral.brdf.materials import AnalyticMaterial, Material
+from spectral.core.errors import SpectralError
+from spectral.estimation.bands import BandModel
+from spectral.render.shading import shade
 
 EXPECTED = {"red-satin", "red-satin-5deg", "matte-paint", "glossy-plastic", "metal", "rgl-satin"}
 MAX_FILE_MB = 5.0
@@ -91,7 +91,7 @@ def test_measured_material_shades():
 
 
 def test_rgl_satin_is_the_imported_measurement(data_dir):
-    from spectral.importers.rgb_source import file_digest
+    from spectral.brdf.importers.rgb_source import file_digest
 
     brdf = load_material("rgl-satin")
     source = data_dir / "brdf" / "satin_rosaline_rgb.bsdf"

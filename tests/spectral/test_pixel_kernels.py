@@ -6,8 +6,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from spectral import colorimetry as C
-from spectral import pixel_kernels as K
-from spectral.relight import relight
+from spectral.render import pixel_kernels as K
+from spectral.render.relight import relight
 
 XYZ_RTOL = 1e-5  # float32 accumulation order differs
 

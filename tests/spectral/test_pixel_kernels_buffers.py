@@ -8,9 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from spectral import colorimetry as C
-from spectral import pixel_kernels as K
-from spectral.pixel_buffers import BufferPool
-from spectral.relight import relight
+from spectral.render import pixel_kernels as K
+from spectral.render.pixel_buffers import BufferPool
+from spectral.render.relight import relight
 
 XYZ_RTOL = 1e-5  # float32 accumulation order differs from the numpy reference
 SHAPE = (23, 31)

@@ -7,7 +7,7 @@ import pytest
 
 import spectral
 from spectral import SpectralError
-from spectral.priors import (
+from spectral.estimation.priors import (
     MARKOV_SCALE,
     markov,
     prior_covariance,

@@ -7,10 +7,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from spectral.colorimetry import spectra_to_XYZ
-from spectral.errors import SpectralError
-from spectral.relight import exposure_constant, relight, relight_matrix, spectral_radiance
-from spectral.wavelengths import WAVELENGTHS
+from spectral.core.colorimetry import spectra_to_XYZ
+from spectral.core.errors import SpectralError
+from spectral.core.wavelengths import WAVELENGTHS
+from spectral.render.relight import exposure_constant, relight, relight_matrix, spectral_radiance
 
 RTOL = 1e-6
 M = WAVELENGTHS.size
@@ -117,9 +117,10 @@ def test_white_through_default_bands_and_wiener(name):
     assert XYZ[1] == pytest.approx(100.0, rel=WIENER_WHITE_RTOL)
 
 
-def test_package_name_relight_is_callable():
+def test_package_name_relight_is_the_function():
     import spectral
 
     bands, M3 = np.ones((2, 2, 3), np.float32), np.eye(3)
     np.testing.assert_array_equal(spectral.relight({"g": bands}, {"g": M3}), bands)
-    assert spectral.relight.relight_matrix is relight_matrix
+    assert spectral.relight is relight and spectral.relight_matrix is relight_matrix
+    assert spectral.spectral_radiance is spectral_radiance

@@ -7,13 +7,13 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from spectral import shading
-from spectral.analytic import Lambertian
-from spectral.errors import SpectralError
-from spectral.materials import AnalyticMaterial, GreyMaterial, PhongMaterial
-from spectral.relight import relight, relight_matrix
-from spectral.shading import shade
-from spectral.wavelengths import WAVELENGTHS
+from spectral.brdf.analytic import Lambertian
+from spectral.brdf.materials import AnalyticMaterial, GreyMaterial, PhongMaterial
+from spectral.core.errors import SpectralError
+from spectral.core.wavelengths import WAVELENGTHS
+from spectral.render import kernels, shading
+from spectral.render.relight import relight, relight_matrix
+from spectral.render.shading import shade
 
 RTOL = 1e-5
 M = WAVELENGTHS.size
@@ -168,7 +168,7 @@ def test_white_plane_through_the_default_camera(theta):
     np.testing.assert_allclose(Y, 100 * np.cos(np.deg2rad(theta)), rtol=WIENER_WHITE_RTOL)
 
 
-@pytest.mark.skipif(not shading.kernels.AVAILABLE, reason="numba not installed")
+@pytest.mark.skipif(not kernels.AVAILABLE, reason="numba not installed")
 def test_compiled_scatter_matches_the_numpy_path_bit_for_bit(monkeypatch):
     # three lights in two groups, two parts (one float64 material), random shadows and scales
     rng = np.random.default_rng(7)
@@ -179,10 +179,10 @@ def test_compiled_scatter_matches_the_numpy_path_bit_for_bit(monkeypatch):
     mats = {0: PhongMaterial(np.linspace(0.2, 1.0, 5), np.full(5, 0.3), 8),
             1: AnalyticMaterial(Lambertian(0.7), SimpleNamespace(H=np.eye(M)[:5],
                                                                  wavelengths=WAVELENGTHS))}
-    monkeypatch.setattr(shading.kernels, "MIN_BLOCK", 8)  # scatter split over threads
-    monkeypatch.setattr(shading.kernels.os, "cpu_count", lambda: 4)
+    monkeypatch.setattr(kernels, "MIN_BLOCK", 8)  # scatter split over threads
+    monkeypatch.setattr(kernels.os, "cpu_count", lambda: 4)
     fast = shade(**g, materials=mats, light_groups=("A", "B", "A"))
-    monkeypatch.setattr(shading.kernels, "AVAILABLE", False)
+    monkeypatch.setattr(kernels, "AVAILABLE", False)
     ref = shade(**g, materials=mats, light_groups=("A", "B", "A"))
     for group in ("A", "B"):
         assert fast[group].dtype == ref[group].dtype == np.float32

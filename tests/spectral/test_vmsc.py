@@ -7,8 +7,8 @@ import pytest
 
 import spectral
 from spectral import BandModel, SpectralError
-from spectral.estimation import wiener_matrix
-from spectral.vmsc import spectra_to_bands, to_bands, vmsc_matrix
+from spectral.estimation.vmsc import spectra_to_bands, to_bands, vmsc_matrix
+from spectral.estimation.wiener import wiener_matrix
 
 WL = spectral.WAVELENGTHS
 ROUND_TRIP_TOL = 1e-8  # without noise regularisation H G is the identity up to rounding

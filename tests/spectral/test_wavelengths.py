@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from spectral.errors import SpectralError, SpectralWarning
-from spectral.wavelengths import (
+from spectral.core.errors import SpectralError, SpectralWarning
+from spectral.core.wavelengths import (
     WAVELENGTHS,
     check_grid,
     grid_step,

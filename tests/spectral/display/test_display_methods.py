@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from spectral import WAVELENGTHS, SpectralError
-from spectral.colorimetry import XYZ_to_Lab, delta_E00_XYZ
+from spectral.core.colorimetry import XYZ_to_Lab, delta_E00_XYZ
 from spectral.display.gamut import in_gamut
 from spectral.display.lut import cached_table
 from spectral.display.methods import DISPLAY_METHODS, XYZ_to_display_signals

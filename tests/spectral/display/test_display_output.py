@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from spectral import SpectralError
-from spectral.colorimetry import XYZ_to_sRGB8
+from spectral.core.colorimetry import XYZ_to_sRGB8
 from spectral.display.methods import XYZ_to_display_signals
 from spectral.display.output import split_dual_rgb, write_dual_rgb_pngs, write_signals_tiff
 from spectral.display.profile import DisplayProfile
 from spectral.display.softproof import signals_to_spectra, signals_to_XYZ, softproof_sRGB8
-from spectral.images import read_rgb16_png, read_signals_tiff
+from spectral.io.images import read_rgb16_png, read_signals_tiff
 
 SIX = DisplayProfile.load("six-primary")
 

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from spectral import WAVELENGTHS, SpectralError
-from spectral.colorimetry import spectra_to_XYZ
-from spectral.display.measurements import fit_profile, read_ramps_csv, write_ramps_csv
-from spectral.display.profile import DisplayProfile, display_profile_names, to_json
+from spectral.core.colorimetry import spectra_to_XYZ
+from spectral.display.measurements import read_ramps_csv, write_ramps_csv
+from spectral.display.profile import DisplayProfile, display_profile_names, fit_profile, to_json
 from spectral.display.tone import ToneResponse
 
 BUNDLED = ("six-primary", "sRGB", "P3", "apple-studio-display", "crt-brainard-1997")

@@ -1,4 +1,4 @@
-"""The compiled LUT kernel (spectral.kernels.lut_rows) against the numpy reference lookup."""
+"""The compiled LUT kernel (spectral.render.kernels.lut_rows) against the numpy reference lookup."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from spectral import kernels
 from spectral.display.lut import build_table, lookup
 from spectral.display.profile import DisplayProfile
+from spectral.render import kernels
 
 pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba not installed")
 

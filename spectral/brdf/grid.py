@@ -1,0 +1,133 @@
+"""Angle grids of measured BRDF tables.
+
+Two kinds, both regular products of 1-D node arrays (radians):
+
+- ``"full4d"``: axes ``theta_i, phi_i, theta_o, phi_o`` (anisotropic materials);
+- ``"isotropic3d"``: axes ``theta_i, theta_o, dphi`` with dphi = |φo − φi| folded to [0, π].
+
+θ nodes lie in [0, π/2) and increase; φ nodes lie in [0, 2π) and increase (periodic);
+dphi nodes lie in [0, π] and increase.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from spectral.brdf.angles import TWO_PI, fold_dphi
+from spectral.core.errors import SpectralError
+
+#: axis names of each grid kind, in table order
+AXES = {
+    "full4d": ("theta_i", "phi_i", "theta_o", "phi_o"),
+    "isotropic3d": ("theta_i", "theta_o", "dphi"),
+}
+
+#: domain of each axis type (closed ranges, radians; φ is half-open [0, 2π))
+_DOMAIN = {"theta": (0.0, np.pi / 2), "phi": (0.0, TWO_PI), "dphi": (0.0, np.pi)}
+
+
+def axis_type(name: str) -> str:
+    """'theta', 'phi' or 'dphi' for an axis name."""
+    return name.split("_")[0]
+
+
+@dataclass(frozen=True)
+class AngleGrid:
+    """A regular angle grid: ``kind`` and one increasing node array per axis (radians)."""
+
+    kind: str
+    axes: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.kind not in AXES:
+            raise SpectralError(
+                f"unknown angle grid kind {self.kind!r}; expected one of {list(AXES)}")
+        names = AXES[self.kind]
+        missing = [n for n in names if n not in self.axes]
+        if missing:
+            raise SpectralError(f"{self.kind} grid: missing axes {missing}")
+        clean = {n: np.asarray(self.axes[n], dtype=float).copy() for n in names}
+        for a in clean.values():
+            a.setflags(write=False)
+        object.__setattr__(self, "axes", clean)
+        for n in names:
+            _check_nodes(n, clean[n])
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return AXES[self.kind]
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(self.axes[n].size for n in self.names)
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape))
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.axes[name]
+
+    def __eq__(self, other) -> bool:
+        return (isinstance(other, AngleGrid) and self.kind == other.kind
+                and all(np.array_equal(self.axes[n], other.axes[n]) for n in self.names))
+
+    def coordinates(self, theta_i, phi_i, theta_o, phi_o) -> tuple[np.ndarray, ...]:
+        """Query angles mapped to this grid's axes (isotropic: φ pair -> folded dphi)."""
+        if self.kind == "full4d":
+            return theta_i, phi_i, theta_o, phi_o
+        return theta_i, theta_o, fold_dphi(phi_i, phi_o)
+
+    def nodes(self) -> tuple[np.ndarray, ...]:
+        """Node coordinates of every table cell, as (θi, φi, θo, φo) arrays of grid shape."""
+        mesh = np.meshgrid(*(self.axes[n] for n in self.names), indexing="ij")
+        if self.kind == "full4d":
+            return tuple(mesh)
+        ti, to, dphi = mesh
+        return ti, np.zeros_like(ti), to, dphi
+
+    def describe(self) -> str:
+        """One line: kind, shape and each axis range in degrees."""
+        parts = [f"{n} {np.degrees(a[0]):g}..{np.degrees(a[-1]):g}° ({a.size})"
+                 for n, a in self.axes.items()]
+        return f"{self.kind} {self.shape}: " + ", ".join(parts)
+
+    @classmethod
+    def full4d(cls, step_deg: float = 20.0, theta_max_deg: float = 80.0,
+               phi_step_deg: float | None = None) -> AngleGrid:
+        """Regular full grid: θ 0..theta_max, φ 0..360−step (the seed's protocol at 20°)."""
+        theta = _theta_nodes(step_deg, theta_max_deg)
+        phi = np.radians(np.arange(0.0, 360.0 - 1e-9, phi_step_deg or step_deg))
+        return cls("full4d", {"theta_i": theta, "phi_i": phi, "theta_o": theta, "phi_o": phi})
+
+    @classmethod
+    def isotropic3d(cls, step_deg: float = 20.0, theta_max_deg: float = 80.0,
+                    dphi_step_deg: float | None = None) -> AngleGrid:
+        """Regular isotropic grid: θi, θo 0..theta_max, dphi 0..180° inclusive."""
+        theta = _theta_nodes(step_deg, theta_max_deg)
+        dphi = np.radians(np.arange(0.0, 180.0 + 1e-9, dphi_step_deg or step_deg))
+        return cls("isotropic3d", {"theta_i": theta, "theta_o": theta, "dphi": dphi})
+
+
+def _theta_nodes(step_deg: float, theta_max_deg: float) -> np.ndarray:
+    if not 0 < step_deg <= 90 or not 0 < theta_max_deg < 90:
+        raise SpectralError(f"grid step {step_deg}° / θ max {theta_max_deg}° out of range")
+    return np.radians(np.arange(0.0, theta_max_deg + 1e-9, step_deg))
+
+
+def _check_nodes(name: str, a: np.ndarray) -> None:
+    lo, hi = _DOMAIN[axis_type(name)]
+    if a.ndim != 1 or a.size < 1:
+        raise SpectralError(f"grid axis {name}: need a non-empty 1-D array, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise SpectralError(f"grid axis {name}: nodes must be finite")
+    if a.size > 1 and np.any(np.diff(a) <= 0):
+        raise SpectralError(f"grid axis {name}: nodes must be strictly increasing")
+    upper_ok = a[-1] < hi if axis_type(name) != "dphi" else a[-1] <= hi + 1e-9
+    if a[0] < lo - 1e-12 or not upper_ok:
+        raise SpectralError(
+            f"grid axis {name}: nodes must lie in [{lo:g}, {hi:g}] rad, "
+            f"got {a[0]:g}..{a[-1]:g}"
+        )

@@ -1,0 +1,1 @@
+"""Foundations: errors, the wavelength grid, colorimetry (through colour-science), illuminants."""

@@ -1,0 +1,1 @@
+"""Rendering band images: shading (``shade``), relighting (``relight``), compiled kernels."""

@@ -1,0 +1,154 @@
+"""Compiled per-pixel kernels for the interactive path: relight and sRGB display of the
+pixels that show a part, in one pass each, in parallel threads.
+
+They compute exactly what :func:`spectral.relight.relight` and
+:func:`spectral.colorimetry.XYZ_to_sRGB8` compute (those stay the reference; tests
+compare the two), but only at the hit pixels ``index``, without numpy temporaries and
+into output images drawn from :data:`spectral.render.pixel_buffers.POOL` (zero background kept
+across relights of one view, never overwritten while someone holds them; returned
+read-only). Without numba the functions fall back to the reference path.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from spectral.core import colorimetry
+from spectral.render.pixel_buffers import POOL, read_only
+
+try:  # numba is a declared dependency; the fallback keeps the module importable without it
+    import numba
+except ImportError:  # pragma: no cover
+    numba = None
+
+
+def _relight_kernel(bands, M, index, out, accumulate):
+    """out[p] (+)= M @ bands[p] for p in index. bands (P, N) f32, M (3, N) f32, out (P, 3) f32."""
+    n = bands.shape[1]
+    for k in numba.prange(index.size):
+        p = index[k]
+        x = np.float32(0.0)
+        y = np.float32(0.0)
+        z = np.float32(0.0)
+        for j in range(n):
+            c = bands[p, j]
+            x += M[0, j] * c
+            y += M[1, j] * c
+            z += M[2, j] * c
+        if accumulate:  # later light groups add to the first one's XYZ
+            out[p, 0] += x
+            out[p, 1] += y
+            out[p, 2] += z
+        else:  # the first group overwrites: a reused buffer holds the last relight
+            out[p, 0] = x
+            out[p, 1] = y
+            out[p, 2] = z
+
+
+def _encode8(v, lut, top):
+    """Clip to [0, 1], sRGB curve through the 16-bit LUT, round to 8 bits."""
+    v = min(max(v, np.float32(0.0)), np.float32(1.0))
+    e = lut[np.uint16(v * np.float32(top) + np.float32(0.5))]
+    return np.uint8(e * np.float32(255.0) + np.float32(0.5))
+
+
+def _srgb8_kernel(XYZ, M, lut, index, out, oog):
+    """The gamut policy of :mod:`spectral.colorimetry` and the sRGB curve, per hit pixel.
+
+    Scalars only: a per-pixel temporary array is a heap allocation in every thread.
+    Every pixel of ``index`` is written (the output buffer may hold an older frame).
+    """
+    top = lut.size - 1
+    zero = np.float32(0.0)
+    for k in numba.prange(index.size):
+        p = index[k]
+        X, Y, Z = XYZ[p, 0], XYZ[p, 1], XYZ[p, 2]
+        if not (np.isfinite(X) and np.isfinite(Y) and np.isfinite(Z)):
+            oog[p] = True  # shown black, flagged: the policy of spectral.colorimetry
+            out[p, 0] = out[p, 1] = out[p, 2] = 0
+            continue
+        r = M[0, 0] * X + M[0, 1] * Y + M[0, 2] * Z
+        g = M[1, 0] * X + M[1, 1] * Y + M[1, 2] * Z
+        b = M[2, 0] * X + M[2, 1] * Y + M[2, 2] * Z
+        lo = min(r, min(g, b))
+        hi = max(r, max(g, b))
+        Yc = max(Y * np.float32(0.01), zero)
+        if lo < 0:  # desaturate towards (Y, Y, Y) until no channel is negative
+            t = Yc / (Yc - lo) if Yc - lo > 0 else zero
+            t = min(max(t, zero), np.float32(1.0))
+            r = Yc + t * (r - Yc)
+            g = Yc + t * (g - Yc)
+            b = Yc + t * (b - Yc)
+        oog[p] = lo < 0 or hi > np.float32(1.0 + 1e-6)
+        out[p, 0] = _encode8(r, lut, top)
+        out[p, 1] = _encode8(g, lut, top)
+        out[p, 2] = _encode8(b, lut, top)
+
+
+if numba is not None:
+    _relight_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_relight_kernel)
+    _encode8 = numba.njit(nogil=True, cache=True, inline="always")(_encode8)
+    _srgb8_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_srgb8_kernel)
+
+
+def hit_index(hit: np.ndarray) -> np.ndarray:
+    """Flat indices (K,) int64 of the True pixels of an (H, W) mask."""
+    return np.flatnonzero(np.asarray(hit).ravel())
+
+
+def coverage(image: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """(hit, index) an image of :func:`relight_pixels` was computed for, or None if unknown."""
+    return POOL.coverage(image)
+
+
+def relight_pixels(bands_by_group: dict, matrices_by_group: dict, hit: np.ndarray,
+                   index: np.ndarray | None = None) -> np.ndarray:
+    """XYZ (H, W, 3) float32 of the hit pixels (zero elsewhere), as :func:`spectral.relight`.
+
+    Parameters
+    ----------
+    bands_by_group : {group: (H, W, N) float32}
+    matrices_by_group : {group: (3, N)} relight matrices.
+    hit : (H, W) bool.
+    index : :func:`hit_index` of ``hit``, if the caller keeps it (it changes only with the view).
+
+    Returns
+    -------
+    (H, W, 3) float32, read-only (a pooled buffer; see :mod:`spectral.render.pixel_buffers`).
+    """
+    if numba is None:
+        from spectral.render.relight import relight
+
+        return np.ascontiguousarray(relight(bands_by_group, matrices_by_group)) * hit[..., None]
+    h, w = hit.shape
+    index = hit_index(hit) if index is None else index
+    out = POOL.take((h * w, 3), np.float32, index, hit)
+    for k, (group, bands) in enumerate(bands_by_group.items()):
+        flat = np.ascontiguousarray(bands, dtype=np.float32).reshape(h * w, -1)
+        M = np.ascontiguousarray(matrices_by_group[group], dtype=np.float32)
+        _relight_kernel(flat, M, index, out, k > 0)
+    return read_only(out, (h, w, 3))
+
+
+def XYZ_to_sRGB8_pixels(XYZ: np.ndarray, hit: np.ndarray, space: str = "sRGB",
+                        index: np.ndarray | None = None):
+    """8-bit encoded RGB and out-of-gamut mask of the hit pixels (black elsewhere).
+
+    Same result as :func:`spectral.colorimetry.XYZ_to_sRGB8` (no adaptation) at hit pixels.
+
+    Returns
+    -------
+    (rgb8 (H, W, 3) uint8, out_of_gamut (H, W) bool), both read-only (pooled buffers).
+    """
+    h, w = hit.shape
+    if numba is None:
+        linear, oog = colorimetry.XYZ_to_RGB_display(np.asarray(XYZ, np.float32), space)
+        rgb = (colorimetry.encode_sRGB(linear) * 255 + 0.5).astype(np.uint8) * hit[..., None]
+        return rgb, oog & hit
+    flat = np.ascontiguousarray(XYZ, dtype=np.float32).reshape(h * w, 3)
+    M = np.ascontiguousarray(colorimetry.XYZ_to_RGB_matrix(space) / 100.0, dtype=np.float32)
+    index = hit_index(hit) if index is None else index
+    out = POOL.take((h * w, 3), np.uint8, index)
+    oog = POOL.take((h * w,), np.bool_, index)
+    _srgb8_kernel(flat, M, colorimetry._encode_lut(), index, out, oog)
+    return read_only(out, (h, w, 3)), read_only(oog, (h, w))
