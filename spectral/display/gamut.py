@@ -22,7 +22,6 @@ alone; each method then clips its signals to [0, 1].
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
@@ -87,10 +86,9 @@ def zonotope(C: np.ndarray) -> Zonotope:
     return Zonotope(C, N, np.minimum(d, 0).sum(axis=0), np.maximum(d, 0).sum(axis=0))
 
 
-@lru_cache(maxsize=32)
 def profile_zonotope(profile) -> Zonotope:
-    """Cached gamut geometry of a profile (profiles hash by identity)."""
-    return zonotope(profile.primaries_XYZ())
+    """Gamut geometry of a profile: :attr:`DisplayProfile.zonotope`, computed once per profile."""
+    return profile.zonotope
 
 
 def in_gamut(XYZ: np.ndarray, profile) -> np.ndarray:

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
@@ -78,9 +77,9 @@ def build_pyramids(C: np.ndarray) -> Pyramids:
     return Pyramids(M, R, np.array(Es), (n / h[:, None]).T)
 
 
-@lru_cache(maxsize=32)
 def profile_pyramids(profile) -> Pyramids:
-    return build_pyramids(profile.primaries_XYZ())
+    """Pyramids of a profile: :attr:`DisplayProfile.pyramids`, computed once per profile."""
+    return profile.pyramids
 
 
 def _violation(coef: np.ndarray) -> np.ndarray:

@@ -171,6 +171,29 @@ class DisplayProfile:
             )
         return cache[observer]
 
+    # ------------------------------------------ derived geometry, computed once per profile
+    @cached_property
+    def zonotope(self):
+        """Gamut in black-subtracted XYZ (:class:`spectral.display.gamut.Zonotope`)."""
+        from spectral.display.gamut import zonotope
+
+        return zonotope(self.primaries_XYZ())
+
+    @cached_property
+    def pyramids(self):
+        """Matrix-switching pyramids (:func:`spectral.display.matrix_switching.build_pyramids`)."""
+        from spectral.display.matrix_switching import build_pyramids
+
+        return build_pyramids(self.primaries_XYZ())
+
+    @cached_property
+    def spectral_problem(self):
+        """The spectral method's scaled problem (:mod:`spectral.display.spectral_method`); it
+        also keeps the method's per-working-set solves."""
+        from spectral.display.spectral_method import _problem
+
+        return _problem(self)
+
     def peak_luminance(self) -> float | None:
         """White luminance in cd/m² when the SPDs are radiometric, else None."""
         if self.units == "relative":

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, field
-from functools import lru_cache
 
 import numpy as np
 
@@ -53,8 +52,8 @@ class _Problem:
     operators: dict = field(default_factory=dict)  # working set -> (F, U, KKT solve)
 
 
-@lru_cache(maxsize=32)
 def _problem(profile) -> _Problem:
+    """The scaled problem of a profile (kept on it: :attr:`DisplayProfile.spectral_problem`)."""
     Phi = profile.primaries.T
     s = float(np.sqrt(np.trace(Phi.T @ Phi) / Phi.shape[1]))
     Phi = Phi / s
@@ -199,7 +198,7 @@ def linear_drive(t: np.ndarray, profile, spectra=None) -> np.ndarray:
     ``spectra`` : (N, M) target spectra on ``profile.wavelengths`` or None.
     """
     t = np.asarray(t, float).reshape(-1, 3)
-    prob = _problem(profile)
+    prob = profile.spectral_problem
     if spectra is not None and np.shape(spectra)[-1] != prob.Phi.shape[0]:
         raise SpectralError(
             f"target spectra have {np.shape(spectra)[-1]} samples, the profile's "

@@ -31,8 +31,6 @@ the CMFs (:func:`spectral.colorimetry.spectra_to_XYZ` with k = 1) gives the same
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import numpy as np
 
 from spectral.core.colorimetry import DEFAULT_OBSERVER, cmfs, white_normalisation
@@ -85,32 +83,9 @@ def relight_matrix(
     (3, N) float64, M = k Δλ Aᵀ diag(S) G with k from :func:`exposure_constant`.
     """
     G, S, wl = _check_G(G, illuminant, wavelengths)
-    # cached: every relight asks again, and the CMF and grid checks cost ~0.4 ms
-    return _relight_matrix_cached(_Key(G), _Key(S), _Key(wl), observer, float(exposure)).copy()
-
-
-class _Key:
-    """An array as an lru_cache key: hashed and compared by shape and bytes."""
-
-    __slots__ = ("a", "_bytes", "_hash")
-
-    def __init__(self, a: np.ndarray):
-        self.a = a
-        self._bytes = a.tobytes()
-        self._hash = hash((a.shape, self._bytes))
-
-    def __hash__(self) -> int:
-        return self._hash
-
-    def __eq__(self, other) -> bool:
-        return isinstance(other, _Key) and self.a.shape == other.a.shape and self._bytes == other._bytes
-
-
-@lru_cache(maxsize=64)
-def _relight_matrix_cached(G: _Key, S: _Key, wl: _Key, observer: str, exposure: float) -> np.ndarray:
-    k = exposure_constant(S.a, wl.a, observer, exposure)
-    A = cmfs(wl.a, observer)
-    return (k * grid_step(wl.a)) * (A.T * S.a) @ G.a
+    k = exposure_constant(S, wl, observer, exposure)
+    A = cmfs(wl, observer)
+    return (k * grid_step(wl)) * (A.T * S) @ G
 
 
 def relight(bands_by_group: dict, matrices_by_group: dict) -> np.ndarray:
