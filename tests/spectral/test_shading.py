@@ -11,7 +11,7 @@ from spectral.brdf.analytic import Lambertian
 from spectral.brdf.materials import AnalyticMaterial, GreyMaterial, PhongMaterial
 from spectral.core.errors import SpectralError
 from spectral.core.wavelengths import WAVELENGTHS
-from spectral.render import kernels, shading
+from spectral.render import kernels
 from spectral.render.relight import relight, relight_matrix
 from spectral.render.shading import shade
 
