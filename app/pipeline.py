@@ -17,6 +17,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+import colour  # noqa: F401  (spectral imports colour-science lazily: load it with the app, not in a first render)
 import numpy as np
 
 import cad
