@@ -191,7 +191,7 @@ def render_differences(materials, reference: str = "red-satin-5deg") -> dict:
     import spectral
     from app.core.pipeline import Pipeline
     from app.demo import demo_part
-    from spectral.colorimetry import delta_E00_XYZ, illuminant_white_XYZ
+    from spectral.core.colorimetry import delta_E00_XYZ, illuminant_white_XYZ
 
     p = Pipeline.from_file(demo_part(), size=(320, 240), material=reference)
     ref, hit = p.render().XYZ, p.gbuffer().hit
@@ -230,7 +230,7 @@ def symmetric_comparison(files: dict) -> dict:
     from app.core.pipeline import Pipeline
     from app.demo import demo_part
     from bench.accuracy import ground_truth as gt
-    from spectral.colorimetry import delta_E00_XYZ
+    from spectral.core.colorimetry import delta_E00_XYZ
 
     pipe = Pipeline.from_file(demo_part(), size=(320, 240), material="red-satin",
                               illuminant="D65")

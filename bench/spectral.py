@@ -34,7 +34,7 @@ import numpy as np
 import spectral
 from app.core import stages
 from app.core.pipeline import Pipeline
-from spectral import pixel_kernels
+from spectral.render import pixel_kernels
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -26,9 +26,9 @@ from pathlib import Path
 import numpy as np
 
 import spectral
-from spectral.errors import SpectralWarning
-from spectral.estimation import estimate_error, estimation_matrix, simulate_signals
-from spectral.priors import markov, reflectance_set, second_moment
+from spectral.core.errors import SpectralWarning
+from spectral.estimation.priors import markov, reflectance_set, second_moment
+from spectral.estimation.wiener import estimate_error, estimation_matrix, simulate_signals
 
 PRIORS = ["ohta", "babelcolor", "iso17321", "tcs", "vs", "ohta+tcs", "ohta+tcs+vs", "markov:0.99"]
 TESTS = ["ohta", "babelcolor", "iso17321", "pmc", "tcs", "tcs2024", "vs"]

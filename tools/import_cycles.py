@@ -11,7 +11,7 @@ import sys
 
 import grimp
 
-PACKAGES = ("app", "cad", "spectral", "rig")
+PACKAGES = ("app", "cad", "spectral", "rig", "bench")
 
 
 def import_graph(packages=PACKAGES) -> dict[str, set[str]]:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import colour  # noqa: F401  (spectral imports colour-science lazily: load it with the app, not in a first render)
 import numpy as np
 
 import cad
@@ -24,7 +25,7 @@ from app.core import stages
 from app.core.frame import Frame
 from app.core.memo import Memo
 from app.core.settings import CameraSpec, LightSpec, RenderSettings
-from spectral import pixel_kernels
+from spectral.render import pixel_kernels
 
 
 class Pipeline:
@@ -174,8 +175,8 @@ class Pipeline:
 
     # ------------------------------------------------------------------ memoised inputs
     def _material(self, name: str):
-        if name in spectral.library.REGISTERED:  # registered objects may be replaced
-            return spectral.library.REGISTERED[name]
+        if name in spectral.brdf.library.REGISTERED:  # registered objects may be replaced
+            return spectral.brdf.library.REGISTERED[name]
         return self.memo.get("material", name, lambda: stages.material(name))
 
     def _illuminant(self, spec, wl: np.ndarray) -> np.ndarray:

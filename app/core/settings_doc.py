@@ -43,7 +43,7 @@ take their defaults. Version-1 files (flat keys, as written before the sections)
 on reading. Every problem is reported as one line naming the file, the field and what was
 expected; an unknown key names the nearest valid one.
 
-Illuminants, priors and noise are typed specs parsed by `spectral.specs` (`IlluminantSpec`,
+Illuminants, priors and noise are typed specs parsed by `spectral.core.specs` (`IlluminantSpec`,
 `PriorSpec`, `NoiseSpec`), which own the ranges: `blackbody:<K>` 100–100 000 K, `D:<CCT>`
 4000–25 000 K, `markov:<ρ>` with ρ in [0, 1). The GUI takes its slider and spin-box ranges
 from there.

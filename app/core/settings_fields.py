@@ -13,8 +13,8 @@ from dataclasses import asdict, dataclass, fields, is_dataclass
 from pathlib import Path
 
 import spectral
+from spectral.core.specs import IlluminantSpec, NoiseSpec, PriorSpec, choice
 from spectral.display.methods import DISPLAY_METHODS
-from spectral.specs import IlluminantSpec, NoiseSpec, PriorSpec, choice
 
 WAVELENGTH_STEPS = (1.0, 5.0, 10.0, 20.0)
 #: largest settings document read (bytes): a view is a few kB

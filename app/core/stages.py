@@ -14,9 +14,9 @@ import numpy as np
 import cad
 import spectral
 from app.core.settings import CameraSpec, LightSpec
-from spectral import colorimetry, pixel_kernels
-from spectral.library import register_material  # noqa: F401 (public name: app.core.stages.register_material)
-from spectral.specs import NoiseSpec
+from spectral import colorimetry, register_material  # noqa: F401 (public name: app.stages.register_material)
+from spectral.core.specs import NoiseSpec
+from spectral.render import pixel_kernels
 
 RGB_DISPLAYS = {"srgb": "sRGB", "p3": "Display P3", "display p3": "Display P3"}
 

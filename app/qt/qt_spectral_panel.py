@@ -24,13 +24,13 @@ from PySide6.QtWidgets import (
 
 import spectral
 from app.qt.qt_plots import QtPlot
-from spectral.specs import ILLUMINANT_FORMULAS, MARKOV_RHO, IlluminantSpec, NoiseSpec, PriorSpec
+from spectral.core.specs import ILLUMINANT_FORMULAS, MARKOV_RHO, IlluminantSpec, NoiseSpec, PriorSpec
 
 NOISE_CHOICES = ("camera", "1e-5", "1e-4", "1e-3", "1e-2")
 
 
 def formula_of(spec: str):
-    """The :class:`spectral.specs.Formula` a CCT slider drives for ``spec``, or None."""
+    """The :class:`spectral.core.specs.Formula` a CCT slider drives for ``spec``, or None."""
     try:
         return IlluminantSpec(spec).formula
     except ValueError:

@@ -43,7 +43,7 @@ SCENES = {
 
 def _pipeline(path, material, illuminant, size):
     from app.core.pipeline import Pipeline
-    from bench.accuracy.run import demo_pipeline
+    from bench.accuracy.scenes import demo_pipeline
 
     if path is None:
         return demo_pipeline(size, material, illuminant)

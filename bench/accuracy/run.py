@@ -20,21 +20,10 @@ from bench.accuracy import ground_truth as gt
 from bench.accuracy import knobs_geometry  # noqa: F401  (registers its knobs)
 from bench.accuracy.charts import pareto_front, plot_knob
 from bench.accuracy.knobs import KNOBS, Context, timed
+from bench.accuracy.scenes import demo_pipeline
 
 QUICK_SIZE = (320, 240)
 FULL_SIZE = (640, 480)
-
-
-def demo_pipeline(size, material: str = "red-satin", illuminant: str = "D65"):
-    """The demo view (``spectracad demo``'s part and per-part materials) at ``size``."""
-    from app.core.pipeline import Pipeline
-    from app.demo import DEMO_MATERIALS, demo_part
-
-    pipe = Pipeline.from_file(demo_part(), size=size, material=material, illuminant=illuminant)
-    for part, mat in DEMO_MATERIALS.items():
-        if part in pipe.scene.part_names:
-            pipe.set_material(mat, part)
-    return pipe
 
 
 def machine_info() -> dict:

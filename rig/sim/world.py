@@ -21,7 +21,7 @@ from rig.sim.faults import LampDrift
 from rig.sim.samples import LambertSample, VirtualSample
 from rig.sim.timing import SimClock
 from rig.timing import TimingModel
-from spectral.wavelengths import WAVELENGTHS
+from spectral.core.wavelengths import WAVELENGTHS
 
 Geometry = Callable[[Mapping[str, float]], tuple]
 

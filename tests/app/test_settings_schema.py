@@ -7,7 +7,7 @@ import json
 import pytest
 
 from app.core.settings import SECTIONS, VERSION, RenderSettings, SettingsError, Stage
-from spectral.specs import ILLUMINANT_FORMULAS, IlluminantSpec, NoiseSpec, PriorSpec
+from spectral.core.specs import ILLUMINANT_FORMULAS, IlluminantSpec, NoiseSpec, PriorSpec
 
 #: a view exported by the flat schema of version 1 (before the consolidation)
 V1_DOC = {
