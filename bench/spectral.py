@@ -75,10 +75,10 @@ def relight_ratio(pipe: Pipeline, repeat: int) -> dict:
     gb = pipe.gbuffer()
     index = pixel_kernels.hit_index(gb.hit)
 
-    def kernels():  # the product path: hit pixels only, into pooled buffers, then sRGB
+    def kernels():  # the product path: hit pixels only (compact rows), then the sRGB frame
         state["i"] ^= 1
-        XYZ = pixel_kernels.relight_pixels(bands, mats[state["i"]], gb.hit, index)
-        pixel_kernels.XYZ_to_sRGB8_pixels(XYZ, gb.hit, "sRGB", index)
+        XYZ = pixel_kernels.relight_hits(bands, mats[state["i"]], gb.hit, index)
+        pixel_kernels.XYZ_hits_to_sRGB8(XYZ, gb.hit, "sRGB", index)
 
     def render():  # what the user waits for: an illuminant change to a frame ready to show
         state["i"] ^= 1

@@ -67,7 +67,7 @@ class BufferPool:
     remembered (2: a caller may hold the latest one while asking for the next).
 
     The hit mask is never reused: later stages keep it to know which pixels an image
-    covers (spectral.pixel_buffers), so a recycled G-buffer gets a new one (cheap: one
+    covers (the pipeline keeps its hit index), so a recycled G-buffer gets a new one (cheap: one
     byte per pixel, written whole) and the old mask is only read, to clear its hits.
     """
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -15,7 +16,11 @@ class Frame:
     ----------
     srgb : (H, W, 3) uint8, what the user's monitor shows (the soft proof of the
         chosen display profile).
-    XYZ : (H, W, 3) float32, 0–100 scale (a white diffuser facing a unit light: Y = 100).
+    XYZ_hits : (K, 3) float32, XYZ of the pixels that show a part, in ``index`` order,
+        0–100 scale (a white diffuser facing a unit light: Y = 100).
+    index : (K,) int64, their flat (row-major) pixel indices.
+    XYZ : (H, W, 3) float32, the same scattered into the image (zero background; made
+        on first use).
     bands : dict group -> (H, W, N) float32 camera-signal images, one per light group.
     hit : (H, W) bool, pixels that show a part.
     signals : (H, W, P) float32 display drive signals in [0, 1] (P = 3 or 6), or None.
@@ -23,19 +28,25 @@ class Frame:
     timings : dict stage -> ms for this render (stages not re-run are absent).
     stats : triangle count, resolution, cache use.
 
-    The relit images (``XYZ``, and ``srgb``/``gamut_mask`` of a monitor display) are
-    read-only views of buffers the kernels reuse once no frame refers to them any more
-    (:mod:`spectral.pixel_buffers`): keep the frame, or ``.copy()`` an array to edit it.
+    The frame owns its arrays: nothing is reused behind it by later renders.
     """
 
     srgb: np.ndarray
-    XYZ: np.ndarray
+    XYZ_hits: np.ndarray
+    index: np.ndarray
     bands: dict
     hit: np.ndarray
     signals: np.ndarray | None = None
     gamut_mask: np.ndarray | None = None
     timings: dict = field(default_factory=dict)
     stats: dict = field(default_factory=dict)
+
+    @cached_property
+    def XYZ(self) -> np.ndarray:
+        """(H, W, 3) float32 XYZ image, zero where no part is seen."""
+        out = np.zeros((self.hit.size, 3), np.float32)
+        out[self.index] = self.XYZ_hits
+        return out.reshape(self.hit.shape + (3,))
 
     @property
     def size(self) -> tuple[int, int]:

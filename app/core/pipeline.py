@@ -321,7 +321,8 @@ class Pipeline:
         stats = {"triangles": mesh.n_triangles if mesh is not None else 0,
                  "width": s.width, "height": s.height,
                  "rays": gb.stats.get("n_primary_rays", 0) + gb.stats.get("n_shadow_rays", 0)}
-        return Frame(srgb=shown.srgb, XYZ=XYZ, bands=bands, hit=gb.hit, signals=shown.signals,
+        return Frame(srgb=shown.srgb, XYZ_hits=XYZ, index=index, bands=bands, hit=gb.hit,
+                     signals=shown.signals,
                      gamut_mask=shown.gamut_mask, timings=timings, stats=stats)
 
     def spectral_samples(self, mask: np.ndarray) -> np.ndarray:

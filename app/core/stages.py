@@ -157,8 +157,8 @@ def shade(gb, materials_by_part: dict, interpolation: str, on_evaluate=None) -> 
 
 
 def relight(bands: dict, matrices: dict, hit: np.ndarray, index: np.ndarray) -> np.ndarray:
-    """XYZ (H, W, 3) float32 of the hit pixels (``index``: their flat indices)."""
-    return pixel_kernels.relight_pixels(bands, matrices, hit, index)
+    """XYZ (K, 3) float32 of the hit pixels, one row per flat index in ``index``."""
+    return pixel_kernels.relight_hits(bands, matrices, hit, index)
 
 
 # ---------------------------------------------------------------------- display
@@ -188,7 +188,8 @@ def display(XYZ: np.ndarray, hit: np.ndarray, index: np.ndarray, profile, method
 
     Parameters
     ----------
-    XYZ : (H, W, 3) relit image; hit (H, W) bool and index (K,) its pixels that show a part.
+    XYZ : (K, 3) rows of the hit pixels (:func:`relight`); hit (H, W) bool and index (K,)
+        the pixels that show a part, in the rows' order.
     profile : "sRGB"/"Display P3" or a ``spectral.DisplayProfile`` (:func:`display_profile`).
     method : conversion method (``spectral.DISPLAY_METHODS``).
     spectra : callable returning the hit pixels' spectra v = W G c (K, M), for the spectral
@@ -197,12 +198,12 @@ def display(XYZ: np.ndarray, hit: np.ndarray, index: np.ndarray, profile, method
     Only pixels that show a part are converted; the background is black (zero drive).
     """
     if isinstance(profile, str):  # a monitor: its encoded RGB is the signal
-        srgb, oog = pixel_kernels.XYZ_to_sRGB8_pixels(XYZ, hit, profile, index)
+        srgb, oog = pixel_kernels.XYZ_hits_to_sRGB8(XYZ, hit, profile, index)
         return Shown(srgb, None, oog)
     from spectral.display import XYZ_to_display_signals, softproof_sRGB8
 
     kwargs = {"spectra": spectra()} if method == "spectral" else {}
-    sig_hit, mask_hit = XYZ_to_display_signals(np.asarray(XYZ)[hit], profile, method,
+    sig_hit, mask_hit = XYZ_to_display_signals(np.asarray(XYZ), profile, method,
                                                return_mask=True, **kwargs)
     signals = np.zeros(hit.shape + (profile.n_primaries,), np.float32)
     signals[hit] = sig_hit

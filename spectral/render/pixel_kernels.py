@@ -1,12 +1,16 @@
 """Compiled per-pixel kernels for the interactive path: relight and sRGB display of the
 pixels that show a part, in one pass each, in parallel threads.
 
-They compute exactly what :func:`spectral.relight.relight` and
+They compute exactly what :func:`spectral.relight` and
 :func:`spectral.colorimetry.XYZ_to_sRGB8` compute (those stay the reference; tests
-compare the two), but only at the hit pixels ``index``, without numpy temporaries and
-into output images drawn from :data:`spectral.render.pixel_buffers.POOL` (zero background kept
-across relights of one view, never overwritten while someone holds them; returned
-read-only). Without numba the functions fall back to the reference path.
+compare the two), but only at the hit pixels ``index``, without numpy temporaries.
+
+The relit colour is kept compact, one row per hit pixel (K, 3): a full 1024×768 XYZ
+image would cost a 9.4 MB zeroed allocation per relight, as much as the kernel itself,
+whereas (K, 3) rows are all written and need no clearing. The 8-bit image the monitor
+shows is the one full-frame output; it is a new array on every call (the caller owns
+what it gets: nothing is pooled or reused behind its back). Without numba the functions
+fall back to the reference path.
 """
 
 from __future__ import annotations
@@ -14,7 +18,6 @@ from __future__ import annotations
 import numpy as np
 
 from spectral.core import colorimetry
-from spectral.render.pixel_buffers import POOL, read_only
 
 try:  # numba is a declared dependency; the fallback keeps the module importable without it
     import numba
@@ -23,7 +26,7 @@ except ImportError:  # pragma: no cover
 
 
 def _relight_kernel(bands, M, index, out, accumulate):
-    """out[p] (+)= M @ bands[p] for p in index. bands (P, N) f32, M (3, N) f32, out (P, 3) f32."""
+    """out[k] (+)= M @ bands[index[k]]. bands (P, N) f32, M (3, N) f32, out (K, 3) f32."""
     n = bands.shape[1]
     for k in numba.prange(index.size):
         p = index[k]
@@ -36,13 +39,13 @@ def _relight_kernel(bands, M, index, out, accumulate):
             y += M[1, j] * c
             z += M[2, j] * c
         if accumulate:  # later light groups add to the first one's XYZ
-            out[p, 0] += x
-            out[p, 1] += y
-            out[p, 2] += z
-        else:  # the first group overwrites: a reused buffer holds the last relight
-            out[p, 0] = x
-            out[p, 1] = y
-            out[p, 2] = z
+            out[k, 0] += x
+            out[k, 1] += y
+            out[k, 2] += z
+        else:  # the first group writes every row (the output is uninitialised)
+            out[k, 0] = x
+            out[k, 1] = y
+            out[k, 2] = z
 
 
 def _encode8(v, lut, top):
@@ -55,14 +58,15 @@ def _encode8(v, lut, top):
 def _srgb8_kernel(XYZ, M, lut, index, out, oog):
     """The gamut policy of :mod:`spectral.colorimetry` and the sRGB curve, per hit pixel.
 
-    Scalars only: a per-pixel temporary array is a heap allocation in every thread.
-    Every pixel of ``index`` is written (the output buffer may hold an older frame).
+    XYZ (K, 3) rows of the hit pixels; out (P, 3) uint8 and oog (P,) bool full frames,
+    written at ``index`` only. Scalars only: a per-pixel temporary array is a heap
+    allocation in every thread.
     """
     top = lut.size - 1
     zero = np.float32(0.0)
     for k in numba.prange(index.size):
         p = index[k]
-        X, Y, Z = XYZ[p, 0], XYZ[p, 1], XYZ[p, 2]
+        X, Y, Z = XYZ[k, 0], XYZ[k, 1], XYZ[k, 2]
         if not (np.isfinite(X) and np.isfinite(Y) and np.isfinite(Z)):
             oog[p] = True  # shown black, flagged: the policy of spectral.colorimetry
             out[p, 0] = out[p, 1] = out[p, 2] = 0
@@ -96,14 +100,9 @@ def hit_index(hit: np.ndarray) -> np.ndarray:
     return np.flatnonzero(np.asarray(hit).ravel())
 
 
-def coverage(image: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """(hit, index) an image of :func:`relight_pixels` was computed for, or None if unknown."""
-    return POOL.coverage(image)
-
-
-def relight_pixels(bands_by_group: dict, matrices_by_group: dict, hit: np.ndarray,
-                   index: np.ndarray | None = None) -> np.ndarray:
-    """XYZ (H, W, 3) float32 of the hit pixels (zero elsewhere), as :func:`spectral.relight`.
+def relight_hits(bands_by_group: dict, matrices_by_group: dict, hit: np.ndarray,
+                 index: np.ndarray | None = None) -> np.ndarray:
+    """XYZ (K, 3) float32 of the hit pixels, in ``index`` order, as :func:`spectral.relight`.
 
     Parameters
     ----------
@@ -114,41 +113,76 @@ def relight_pixels(bands_by_group: dict, matrices_by_group: dict, hit: np.ndarra
 
     Returns
     -------
-    (H, W, 3) float32, read-only (a pooled buffer; see :mod:`spectral.render.pixel_buffers`).
+    (K, 3) float32, a new array: row k is the pixel ``index[k]`` (flat, row-major).
     """
+    h, w = hit.shape
+    index = hit_index(hit) if index is None else index
     if numba is None:
         from spectral.render.relight import relight
 
-        return np.ascontiguousarray(relight(bands_by_group, matrices_by_group)) * hit[..., None]
-    h, w = hit.shape
-    index = hit_index(hit) if index is None else index
-    out = POOL.take((h * w, 3), np.float32, index, hit)
+        XYZ = np.ascontiguousarray(relight(bands_by_group, matrices_by_group), np.float32)
+        return XYZ.reshape(-1, 3)[index]
+    out = np.empty((index.size, 3), np.float32)
     for k, (group, bands) in enumerate(bands_by_group.items()):
         flat = np.ascontiguousarray(bands, dtype=np.float32).reshape(h * w, -1)
         M = np.ascontiguousarray(matrices_by_group[group], dtype=np.float32)
         _relight_kernel(flat, M, index, out, k > 0)
-    return read_only(out, (h, w, 3))
+    return out
+
+
+def scatter(rows: np.ndarray, hit: np.ndarray, index: np.ndarray | None = None) -> np.ndarray:
+    """Rows (K, C) of the hit pixels as an (H, W, C) image, zero elsewhere."""
+    index = hit_index(hit) if index is None else index
+    out = np.zeros((hit.size, rows.shape[-1]), rows.dtype)
+    out[index] = rows
+    return out.reshape(hit.shape + (rows.shape[-1],))
+
+
+def relight_pixels(bands_by_group: dict, matrices_by_group: dict, hit: np.ndarray,
+                   index: np.ndarray | None = None) -> np.ndarray:
+    """XYZ (H, W, 3) float32 of the hit pixels (zero elsewhere): :func:`relight_hits` scattered."""
+    index = hit_index(hit) if index is None else index
+    return scatter(relight_hits(bands_by_group, matrices_by_group, hit, index), hit, index)
+
+
+def XYZ_hits_to_sRGB8(XYZ: np.ndarray, hit: np.ndarray, space: str = "sRGB",
+                      index: np.ndarray | None = None):
+    """8-bit encoded RGB and out-of-gamut mask from the hit pixels' XYZ rows (black elsewhere).
+
+    Same result as :func:`spectral.colorimetry.XYZ_to_sRGB8` (no adaptation) at hit pixels.
+
+    Parameters
+    ----------
+    XYZ : (K, 3) rows of the hit pixels in ``index`` order (:func:`relight_hits`).
+
+    Returns
+    -------
+    (rgb8 (H, W, 3) uint8, out_of_gamut (H, W) bool), new arrays.
+    """
+    h, w = hit.shape
+    index = hit_index(hit) if index is None else index
+    if numba is None:
+        return XYZ_to_sRGB8_pixels(scatter(np.asarray(XYZ, np.float32), hit, index), hit, space)
+    rows = np.ascontiguousarray(XYZ, dtype=np.float32)
+    M = np.ascontiguousarray(colorimetry.XYZ_to_RGB_matrix(space) / 100.0, dtype=np.float32)
+    out = np.zeros((h * w, 3), np.uint8)
+    oog = np.zeros(h * w, np.bool_)
+    _srgb8_kernel(rows, M, colorimetry._encode_lut(), index, out, oog)
+    return out.reshape(h, w, 3), oog.reshape(h, w)
 
 
 def XYZ_to_sRGB8_pixels(XYZ: np.ndarray, hit: np.ndarray, space: str = "sRGB",
                         index: np.ndarray | None = None):
-    """8-bit encoded RGB and out-of-gamut mask of the hit pixels (black elsewhere).
-
-    Same result as :func:`spectral.colorimetry.XYZ_to_sRGB8` (no adaptation) at hit pixels.
+    """8-bit encoded RGB and out-of-gamut mask of an (H, W, 3) XYZ image's hit pixels.
 
     Returns
     -------
-    (rgb8 (H, W, 3) uint8, out_of_gamut (H, W) bool), both read-only (pooled buffers).
+    (rgb8 (H, W, 3) uint8, out_of_gamut (H, W) bool), new arrays, black/False elsewhere.
     """
-    h, w = hit.shape
     if numba is None:
         linear, oog = colorimetry.XYZ_to_RGB_display(np.asarray(XYZ, np.float32), space)
         rgb = (colorimetry.encode_sRGB(linear) * 255 + 0.5).astype(np.uint8) * hit[..., None]
         return rgb, oog & hit
-    flat = np.ascontiguousarray(XYZ, dtype=np.float32).reshape(h * w, 3)
-    M = np.ascontiguousarray(colorimetry.XYZ_to_RGB_matrix(space) / 100.0, dtype=np.float32)
     index = hit_index(hit) if index is None else index
-    out = POOL.take((h * w, 3), np.uint8, index)
-    oog = POOL.take((h * w,), np.bool_, index)
-    _srgb8_kernel(flat, M, colorimetry._encode_lut(), index, out, oog)
-    return read_only(out, (h, w, 3)), read_only(oog, (h, w))
+    rows = np.ascontiguousarray(XYZ, dtype=np.float32).reshape(-1, 3)[index]
+    return XYZ_hits_to_sRGB8(rows, hit, space, index)

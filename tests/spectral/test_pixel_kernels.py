@@ -62,3 +62,42 @@ def test_srgb8_pixels_leave_background_black(scene, space):
     out, oog = K.XYZ_to_sRGB8_pixels(XYZ, hit, space)
     assert not out[~hit].any() and not oog[~hit].any()
     assert np.all(out[hit] > 0)
+
+
+def test_relight_hits_are_the_image_rows_of_the_hit_pixels(scene):
+    hit, bands, mats = scene
+    index = K.hit_index(hit)
+    rows = K.relight_hits(bands, mats, hit, index)
+    assert rows.shape == (hit.sum(), 3)
+    np.testing.assert_array_equal(rows, K.relight_pixels(bands, mats, hit, index)[hit])
+    rgb_rows, oog_rows = K.XYZ_hits_to_sRGB8(rows, hit, "sRGB", index)
+    rgb, oog = K.XYZ_to_sRGB8_pixels(K.scatter(rows, hit, index), hit)
+    np.testing.assert_array_equal(rgb_rows, rgb)
+    np.testing.assert_array_equal(oog_rows, oog)
+
+
+def test_a_second_light_group_adds_to_the_first(scene):
+    hit, bands, mats = scene
+    both = K.relight_hits(bands, mats, hit)
+    key = K.relight_hits({"key": bands["key"]}, {"key": mats["key"]}, hit)
+    fill = K.relight_hits({"fill": bands["fill"]}, {"fill": mats["fill"]}, hit)
+    np.testing.assert_allclose(both, key + fill, rtol=XYZ_RTOL, atol=1e-4)
+
+
+@given(st.lists(st.integers(0, 3), min_size=2, max_size=8))
+@settings(max_examples=25, deadline=None)
+def test_results_stay_as_returned_whatever_is_computed_later(seeds):
+    """No output is reused: every result held equals a fresh computation of its inputs."""
+    rng = np.random.default_rng(0)
+    hit = rng.random((9, 11)) < 0.5
+    bands = {"key": rng.random((9, 11, 4), dtype=np.float32)}
+    held = []
+    for s in seeds:
+        M = {"key": np.random.default_rng(s).normal(size=(3, 4))}
+        rows = K.relight_hits(bands, M, hit)
+        held.append((M, rows, *K.XYZ_hits_to_sRGB8(rows, hit)))
+    for M, rows, rgb, oog in held:
+        np.testing.assert_array_equal(rows, K.relight_hits(bands, M, hit))
+        fresh_rgb, fresh_oog = K.XYZ_hits_to_sRGB8(rows, hit)
+        np.testing.assert_array_equal(rgb, fresh_rgb)
+        np.testing.assert_array_equal(oog, fresh_oog)
