@@ -27,9 +27,6 @@ Built tables are cached per (profile content, size, base method).
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
-
 import numpy as np
 
 from spectral.core.errors import SpectralError
@@ -39,9 +36,6 @@ LUT_BASES = ("spectral", "matrix-switching")
 _S_MIN = 1e-6
 #: smallest normal float32: below it a colour is black for the lookup (q · S ≈ 0)
 _S_NORMAL = np.finfo(np.float32).tiny
-_CACHE: OrderedDict = OrderedDict()
-_CACHE_SIZE = 8
-_LOCK = threading.Lock()
 _CHUNK = 1 << 14
 
 
@@ -75,18 +69,16 @@ def build_table(profile, size: int = 33, base: str = "spectral") -> np.ndarray:
 
 
 def cached_table(profile, size: int = 33, base: str = "spectral") -> np.ndarray:
-    """:func:`build_table`, cached per (profile fingerprint, size, base); thread-safe."""
-    key = (profile.fingerprint, int(size), base)
-    with _LOCK:
-        if key in _CACHE:
-            _CACHE.move_to_end(key)
-            return _CACHE[key]
-    table = build_table(profile, size, base)  # outside the lock: a build takes ~1 s
-    with _LOCK:
-        _CACHE[key] = table
-        while len(_CACHE) > _CACHE_SIZE:
-            _CACHE.popitem(last=False)
-    return table
+    """:func:`build_table`, kept on the profile object (``profile.lut_tables``) per (size, base).
+
+    The profile is immutable, so the table is one of its derived data, like its gamut
+    zonotope; whoever keeps the profile (the pipeline's memo) keeps its tables.
+    """
+    key = (int(size), base)
+    tables = profile.lut_tables
+    if key not in tables:
+        tables[key] = build_table(profile, size, base)  # ~1 s; a race builds it twice, harmlessly
+    return tables[key]
 
 
 def _warp(n: int) -> tuple[list, list]:

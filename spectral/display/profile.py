@@ -187,6 +187,11 @@ class DisplayProfile:
         return build_pyramids(self.primaries_XYZ())
 
     @cached_property
+    def lut_tables(self) -> dict:
+        """(size, base method) -> LUT of :func:`spectral.display.lut.cached_table`, built on demand."""
+        return {}
+
+    @cached_property
     def spectral_problem(self):
         """The spectral method's scaled problem (:mod:`spectral.display.spectral_method`); it
         also keeps the method's per-working-set solves."""
