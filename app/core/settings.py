@@ -1,9 +1,10 @@
 """Render settings: the one schema of everything that defines a view (issue 11).
 
 A knob is declared once, here: its section, type, parser (which checks the range),
-default, documentation and the pipeline stage its change invalidates. The CLI flags,
-the GUI's evented models (:mod:`app.core.state`, mirrored generically from these sections),
-the pipeline (:meth:`app.core.pipeline.Pipeline.update`) and settings files all derive from it.
+default, documentation and the pipeline stage its change invalidates. The GUI's evented
+models (:mod:`app.core.state`, mirrored generically from these sections), the pipeline
+(:meth:`app.core.pipeline.Pipeline.update`), settings files and the docs table
+(:mod:`app.core.settings_doc`) derive from it; CLI flag values pass through it.
 
 Sections (frozen dataclasses)::
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 from spectral.core.errors import SpectralError
@@ -55,7 +56,18 @@ def _formulas() -> dict[str, Formula]:
 ILLUMINANT_FORMULAS: dict[str, Formula] = _formulas()
 
 
+@lru_cache(maxsize=1)
+def _registry_names() -> frozenset:
+    """Exact names of colour-science's illuminants and light sources (reference data)."""
+    import colour
+
+    return frozenset(colour.SDS_ILLUMINANTS) | frozenset(colour.SDS_LIGHT_SOURCES)
+
+
 def _named_illuminant(text: str) -> bool:
+    """A registry name: exact (fast), else as colour's canonical mappings match (spelling variants)."""
+    if text in _registry_names():
+        return True
     import colour
 
     return text in colour.SDS_ILLUMINANTS or text in colour.SDS_LIGHT_SOURCES
@@ -95,7 +107,7 @@ class IlluminantSpec(str):
 def _classify_illuminant(text: str) -> tuple[str, Formula | None, float | None]:
     from spectral.core.illuminants import FILE_SUFFIXES
 
-    if _named_illuminant(text):
+    if text in _registry_names():
         return "named", None, None
     prefix, _, arg = text.partition(":")
     formula = ILLUMINANT_FORMULAS.get(prefix.lower())
@@ -105,6 +117,8 @@ def _classify_illuminant(text: str) -> tuple[str, Formula | None, float | None]:
         except ValueError as exc:
             raise SpectralError(f"illuminant {text!r}: temperature {arg!r} is not a number") from exc
         return "formula", formula, formula.check(kelvin, text)
+    if _named_illuminant(text):  # a spelling colour's canonical mapping accepts ("d65")
+        return "named", None, None
     if Path(text).suffix.lower() in FILE_SUFFIXES or Path(text).exists():
         return "file", None, None
     raise SpectralError(
