@@ -209,6 +209,7 @@ def test_spectral_active_set_is_the_exact_optimum(a, centre, width):
     p = PROFILES["six-primary"]
     t = a @ p.primaries_XYZ()
     target = np.broadcast_to(_gauss(centre, width) + 0.05, (len(t), WAVELENGTHS.size))
+    # internals on purpose: the solver's scaled problem and targets are what brute force checks
     prob = sm._problem(p)
     q = sm._targets(t, p, prob, target)
     got = sm.linear_drive(t, p, target)
