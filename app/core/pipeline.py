@@ -253,6 +253,7 @@ class Pipeline:
 
     # ------------------------------------------------------------------ stages
     def mesh(self, timings: dict | None = None, camera=None):
+        """The scene's mesh at the view's footprint (plus the floor when the settings ask)."""
         timings = {} if timings is None else timings
         camera = camera or self.camera()
         visible = stages.visible_parts(self.scene, self.settings.hidden_parts)
@@ -260,68 +261,118 @@ class Pipeline:
         before = self._mesh_cache.stats.get("tessellations", 0)
         t0 = time.perf_counter()
         mesh = self._mesh_cache.get(self.scene, deflection, parts=visible)
-        self._last_mesh = mesh
         if self._mesh_cache.stats.get("tessellations", 0) != before:
             timings["tessellate"] = (time.perf_counter() - t0) * 1e3
             self.counters["tessellate"] += 1
+        if self.settings.scene.floor:
+            part = mesh
+            mesh = self.memo.get("floor_mesh", stages.FLOOR, lambda: stages.with_floor(part), owner=part)
+        self._last_mesh = mesh
         return mesh
 
+    def _tracer_for(self, mesh):
+        if self._tracer is None or self._tracer.mesh is not mesh:
+            self._tracer = cad.Tracer(mesh)  # the BVH survives camera and light changes
+        return self._tracer
+
     def gbuffer(self, timings: dict | None = None):
+        """The G-buffer of the first pass (pixel centres, the first sample of each area light)."""
         timings = {} if timings is None else timings
         camera = self.camera()
         mesh = self.mesh(timings, camera)
-        lights = self.lights()
-        if self._tracer is None or self._tracer.mesh is not mesh:
-            self._tracer = cad.Tracer(mesh)  # the BVH survives camera and light changes
-        key = (id(mesh), camera, self.settings.lights)
-        gb = self._cached("raycast", key, lambda: cad.raycast(self._tracer, camera, lights), timings)
+        lights = stages.pass_lights(self.lights(), 0)
+        tracer = self._tracer_for(mesh)
+        key = (id(mesh), camera, self.settings.lights.sources)
+        gb = self._cached("raycast", key, lambda: cad.raycast(tracer, camera, lights), timings)
         if "raycast" in timings:
             for k, v in gb.stats.items():
                 if k.endswith("_ms"):
                     timings[f"raycast.{k[:-3]}"] = v
         return gb
 
-    def band_images(self, timings: dict | None = None) -> dict:
+    def _shading_materials(self, gb) -> dict:
+        mats = self.materials()
+        if stages.FLOOR in gb.part_names:
+            albedo = self.settings.scene.floor_albedo
+            model = self.band_model()
+            mats[stages.FLOOR] = self.memo.get("floor_material", albedo,
+                                               lambda: stages.floor_material(model, albedo), owner=model)
+        return mats
+
+    def _passes(self) -> int:
+        """Passes the settings ask for: ``spp``, or 1 for one pixel sample of point-like lights."""
+        return self.settings.quality.spp
+
+    def shaded(self, timings: dict | None = None) -> tuple[dict, np.ndarray]:
+        """(band images per light group, hit mask): the mean over the passes, and their union."""
         timings = {} if timings is None else timings
         gb = self.gbuffer(timings)
-        mats = self.materials()
         s = self.settings
-        key = (id(gb), tuple(sorted(s.material_map.items())), s.material, s.interpolation)
-        return self._cached("shade", key, lambda: stages.shade(gb, mats, s.interpolation), timings)
+        key = (id(gb), tuple(sorted(s.material_map.items())), s.material, s.interpolation, s.spp,
+               s.scene.floor_albedo)
+        return self._cached("shade", key, lambda: self._shade_passes(gb, timings), timings)
+
+    def _shade_passes(self, gb, timings: dict) -> tuple[dict, np.ndarray]:
+        s, mats = self.settings, self._shading_materials(gb)
+        bands = stages.shade(gb, mats, s.interpolation)
+        n = self._passes()
+        if n == 1:
+            return bands, gb.hit
+        camera, lights, tracer = self.camera(), self.lights(), self._tracer
+        t0 = time.perf_counter()
+        acc = stages.Accumulator(bands, gb.hit)
+        for p in range(1, n):
+            gb_p = cad.raycast(tracer, camera.jittered(*cad.pixel_jitter(p)), stages.pass_lights(lights, p))
+            acc.add(stages.shade(gb_p, self._shading_materials(gb_p), s.interpolation), gb_p.hit)
+        self.counters["raycast"] += n - 1
+        timings["passes"] = (time.perf_counter() - t0) * 1e3
+        return acc.mean()
+
+    def band_images(self, timings: dict | None = None) -> dict:
+        """Band images (H, W, N) per light group: the accumulated camera signals c_k."""
+        return self.shaded(timings)[0]
+
+    def coverage(self) -> np.ndarray:
+        """(H, W) bool: pixels that show a part in any pass."""
+        return self.shaded()[1]
+
+    def group_factor(self, group: str) -> float:
+        """The group's intensity factor (0: switched off): a relight, never a re-render."""
+        return self.settings.lights.scale_of(group)
 
     def relight_matrices(self) -> dict:
-        """Light group -> (3, N) matrix k Aᵀ W G (memoised per G, illuminant and exposure)."""
+        """Light group -> (3, N) matrix k Aᵀ W G times the group's factor (memoised)."""
         G, wl, s = self.G(), self.wavelengths, self.settings
         groups = sorted({spec.group for spec in s.lights})
         return {g: self.memo.get("relight_matrix", (str(self.illuminant_of(g)), s.exposure),
                                  lambda g=g: spectral.relight_matrix(G, self.illuminant_spd(g), wl,
                                                                      exposure=s.exposure), owner=G)
-                for g in groups}
+                * self.group_factor(g) for g in groups}
 
     def hit_index(self) -> np.ndarray:
-        """Flat indices of the pixels that show a part (kept per G-buffer)."""
-        gb = self.gbuffer()
-        return self._cached("hit_index", (id(gb),), lambda: pixel_kernels.hit_index(gb.hit), {})
+        """Flat indices of the pixels that show a part (kept per coverage mask)."""
+        hit = self.coverage()
+        return self._cached("hit_index", (id(hit),), lambda: pixel_kernels.hit_index(hit), {})
 
     def render(self) -> Frame:
         """Run the stages whose inputs changed and return the frame."""
         timings: dict = {}
         t_all = time.perf_counter()
-        bands = self.band_images(timings)
+        bands, hit = self.shaded(timings)
         s = self.settings
         gb = self._cache["raycast"][1]
         index = self.hit_index()
-        XYZ = self._cached("relight", (id(bands), s.spectral),
-                           lambda: stages.relight(bands, self.relight_matrices(), gb.hit, index), timings)
+        XYZ = self._cached("relight", (id(bands), s.spectral, s.lights.group_scale),
+                           lambda: stages.relight(bands, self.relight_matrices(), hit, index), timings)
         shown = self._cached("display", (id(XYZ), s.display), lambda: stages.display(
-            XYZ, gb.hit, index, self.display_profile(), s.display.method,
-            spectra=lambda: self.spectral_samples(gb.hit)), timings)
+            XYZ, hit, index, self.display_profile(), s.display.method,
+            spectra=lambda: self.spectral_samples(hit)), timings)
         timings["total"] = (time.perf_counter() - t_all) * 1e3
         mesh = self._last_mesh
         stats = {"triangles": mesh.n_triangles if mesh is not None else 0,
-                 "width": s.width, "height": s.height,
+                 "width": s.width, "height": s.height, "passes": self._passes(),
                  "rays": gb.stats.get("n_primary_rays", 0) + gb.stats.get("n_shadow_rays", 0)}
-        return Frame(srgb=shown.srgb, XYZ_hits=XYZ, index=index, bands=bands, hit=gb.hit,
+        return Frame(srgb=shown.srgb, XYZ_hits=XYZ, index=index, bands=bands, hit=hit,
                      signals=shown.signals,
                      gamut_mask=shown.gamut_mask, timings=timings, stats=stats)
 
@@ -330,13 +381,13 @@ class Pipeline:
         G, wl, out = self.G(), self.wavelengths, None
         for group, img in self.band_images().items():
             v = spectral.spectral_radiance(img[mask], G, self.illuminant_spd(group), wl,
-                                           exposure=self.settings.exposure)
+                                           exposure=self.settings.exposure) * self.group_factor(group)
             out = v if out is None else out + v
         return np.asarray(out, dtype=np.float32)
 
     def spectral_image(self) -> np.ndarray:
         """v = W G c summed over light groups, (H, W, M) float32 (on demand: export)."""
-        hit = self.gbuffer().hit
+        hit = self.coverage()
         out = np.zeros(hit.shape + (self.wavelengths.size,), np.float32)
         out[hit] = self.spectral_samples(hit)
         return out
@@ -348,6 +399,7 @@ class Pipeline:
         inputs = stages.ProbeInputs(
             gbuffer=self.gbuffer(), bands=bands, G=self.G(), wavelengths=self.wavelengths,
             illuminants={g: self.illuminant_spd(g) for g in bands},
+            factors={g: self.group_factor(g) for g in bands},
             white_illuminant=self._illuminant(s.illuminant, self.wavelengths), exposure=s.exposure,
             material_of={n: s.material_map.get(n, s.material) for n in self.scene.part_names})
         return stages.probe(inputs, x, y)

@@ -34,7 +34,7 @@ from pathlib import Path
 from app.core import settings_fields as P
 
 FORMAT = "spectracad-settings"
-VERSION = 2
+VERSION = 3
 #: wavelength grid steps the pipeline renders on (nm); 5 nm is ``spectral.WAVELENGTHS``
 WAVELENGTH_STEPS = P.WAVELENGTH_STEPS
 DEFAULT_WAVELENGTH_STEP = 5.0
@@ -91,6 +91,10 @@ class SceneSection(Section):
     material_map: dict = knob({}, P.name_map, Stage.SHADE, "part name -> material", type_="{part: material}")
     hidden_parts: tuple = knob((), P.sorted_names, Stage.TESSELLATE, "parts not rendered (sorted)",
                                type_="[part, ...]")
+    floor: bool = knob(False, P.flag, Stage.RAYCAST, "a floor under the part (booth floor, contact shadow)",
+                       type_="bool")
+    floor_albedo: float = knob(0.5, P.fraction, Stage.SHADE, "the floor's grey reflectance", type_="float",
+                               range_="[0, 1]")
 
 
 @dataclass(frozen=True)
@@ -104,8 +108,15 @@ class ViewSection(Section):
 
 @dataclass(frozen=True)
 class LightsSection(Section):
-    sources: tuple = knob((LightSpec(),), P.lights, Stage.RAYCAST, "directional and point lights",
-                          type_="[LightSpec, ...]", range_="kind directional or point; intensity ≥ 0")
+    sources: tuple = knob((LightSpec(),), P.lights, Stage.RAYCAST, "directional, point and area lights",
+                          type_="[LightSpec, ...]",
+                          range_="kind directional, point, rect (u, v) or sphere (radius); intensity ≥ 0")
+    group_scale: dict = knob({}, P.group_scales, Stage.RELIGHT,
+                             "light group -> intensity factor (0 switches a group off)",
+                             type_="{group: float}", range_="≥ 0")
+
+    def scale_of(self, group: str) -> float:
+        return self.group_scale.get(group, 1.0)
 
     def __iter__(self):  # the flat settings of version 1 held the tuple itself
         return iter(self.sources)
@@ -151,6 +162,9 @@ class QualitySection(Section):
     pixel_fraction: float = knob(0.5, P.positive, Stage.TESSELLATE,
                                  "tessellation chord error in pixels (footprint)", type_="float px",
                                  range_="> 0, finite")
+    spp: int = knob(1, P.samples, Stage.RAYCAST,
+                    "samples per pixel: passes, each with a pixel jitter (box filter) and one sample "
+                    "of every area light", type_="int", range_="1..4096")
 
 
 SECTIONS = {"scene": SceneSection, "view": ViewSection, "lights": LightsSection, "spectral": SpectralSection,
@@ -306,8 +320,8 @@ def migrate(data, source: str = "settings") -> dict:
     version = data.get("version", 1)
     if isinstance(version, bool) or not isinstance(version, int) or not 1 <= version <= VERSION:
         raise SettingsError(f"{source}: version: expected an integer 1..{VERSION}, got {version!r}")
-    if version == 2:
-        return data
+    if version >= 2:  # version 3 only added fields with defaults (floor, group_scale, spp)
+        return {**data, "version": VERSION}
     flat = {k: v for k, v in data.items() if k not in ("format", "version")}
     try:
         routed = _route(flat)

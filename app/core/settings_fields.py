@@ -12,6 +12,8 @@ import os
 from dataclasses import asdict, dataclass, fields, is_dataclass
 from pathlib import Path
 
+import numpy as np
+
 import spectral
 from spectral.core.specs import IlluminantSpec, NoiseSpec, PriorSpec, choice
 from spectral.display.methods import DISPLAY_METHODS
@@ -19,6 +21,8 @@ from spectral.display.methods import DISPLAY_METHODS
 WAVELENGTH_STEPS = (1.0, 5.0, 10.0, 20.0)
 #: largest settings document read (bytes): a view is a few kB
 MAX_DOCUMENT_BYTES = 1 << 20
+#: largest samples per pixel a render takes (each is one pass: ray cast and shade)
+MAX_SPP = 4096
 VIEW_NAMES = ("iso", "front", "back", "left", "right", "top", "bottom", "custom")
 
 
@@ -26,14 +30,27 @@ class SettingsError(ValueError):
     """Settings that do not fit the schema; one line per problem (file, field, expectation)."""
 
 
+LIGHT_KINDS = ("directional", "point", "rect", "sphere")
+
+
 @dataclass(frozen=True)
 class LightSpec:
-    """A light as plain data: ``kind`` "directional" (direction it travels) or "point"."""
+    """A light as plain data.
+
+    ``kind`` "directional" (``vector``: the direction light travels), "point" (``vector``:
+    position, mm), "rect" (``vector``: centre, ``u``/``v``: edge vectors, mm; emits on the
+    side of u × v) or "sphere" (``vector``: centre, ``radius`` mm). ``intensity`` is the
+    intensity at 1 m of a point or directional light, the radiance of an area light
+    (relative units); ``group`` the light group whose spectrum it takes.
+    """
 
     kind: str = "directional"
     vector: tuple[float, float, float] = (-0.4, 0.5, -0.77)
     intensity: float = 1.0
     group: str = "key"
+    u: tuple[float, float, float] | None = None
+    v: tuple[float, float, float] | None = None
+    radius: float | None = None
 
 
 @dataclass(frozen=True)
@@ -143,13 +160,63 @@ def camera(value) -> CameraSpec:
 def light(value) -> LightSpec:
     d = _from_mapping(LightSpec, value, "light")
     kind = d.get("kind", "directional")
-    if kind not in ("directional", "point"):
-        raise ValueError(f"light.kind: expected directional or point, got {kind!r}")
+    if kind not in LIGHT_KINDS:
+        raise ValueError(f"light.kind: expected one of {', '.join(LIGHT_KINDS)}, got {kind!r}")
     intensity = _number(d.get("intensity", 1.0), "light.intensity: a number")
     if intensity < 0:
         raise ValueError(f"light.intensity: expected >= 0, got {intensity:g}")
+    shape = _light_shape(kind, d)
     return LightSpec(kind=kind, vector=_vector(d.get("vector", LightSpec.vector), "light.vector"),
-                     intensity=intensity, group=name(d.get("group", "key")))
+                     intensity=intensity, group=name(d.get("group", "key")), **shape)
+
+
+def _light_shape(kind: str, d: dict) -> dict:
+    """The shape fields an area light needs (and no others)."""
+    given = {k for k in ("u", "v", "radius") if d.get(k) is not None}
+    need = {"rect": {"u", "v"}, "sphere": {"radius"}}.get(kind, set())
+    if given != need:
+        want = " and ".join(sorted(need)) or "no u, v or radius"
+        raise ValueError(f"light.{kind}: expected {want}, got {', '.join(sorted(given)) or 'none'}")
+    if kind == "rect":
+        u, v = _vector(d["u"], "light.u"), _vector(d["v"], "light.v")
+        if float(np.linalg.norm(np.cross(u, v))) <= 0:
+            raise ValueError("light.rect: u and v must span a rectangle (not parallel, not zero)")
+        return {"u": u, "v": v}
+    if kind == "sphere":
+        return {"radius": positive(d["radius"])}
+    return {}
+
+
+def group_scales(value) -> dict:
+    if not isinstance(value, dict):
+        raise ValueError(f"expected an object of group -> scale, got {type(value).__name__}")
+    out = {}
+    for k, v in value.items():
+        scale = _number(v, f"scale of group {k!r}: a number")
+        if scale < 0:
+            raise ValueError(f"scale of group {k!r}: expected >= 0, got {scale:g}")
+        out[name(k)] = scale
+    return out
+
+
+def flag(value) -> bool:
+    if not isinstance(value, bool):
+        raise ValueError(f"expected true or false, got {value!r}")
+    return value
+
+
+def fraction(value) -> float:
+    value = _number(value, "a number in [0, 1]")
+    if not 0.0 <= value <= 1.0:
+        raise ValueError(f"expected a number in [0, 1], got {value:g}")
+    return value
+
+
+def samples(value) -> int:
+    n = pixels(value) if not isinstance(value, bool) else None
+    if n is None or n > MAX_SPP:
+        raise ValueError(f"expected a whole number of samples in 1..{MAX_SPP}, got {value!r}")
+    return n
 
 
 def lights(value) -> tuple:

@@ -37,12 +37,63 @@ def spec_to_light(spec: LightSpec):
         return cad.DirectionalLight(direction=spec.vector, intensity=spec.intensity, group=spec.group)
     if spec.kind == "point":
         return cad.PointLight(position=spec.vector, intensity=spec.intensity, group=spec.group)
-    raise ValueError(f"unknown light kind {spec.kind!r} (directional or point)")
+    if spec.kind == "rect":
+        return cad.RectLight(center=spec.vector, u=spec.u, v=spec.v, radiance=spec.intensity, group=spec.group)
+    if spec.kind == "sphere":
+        return cad.SphereLight(center=spec.vector, radius=spec.radius, radiance=spec.intensity,
+                               group=spec.group)
+    raise ValueError(f"unknown light kind {spec.kind!r} (directional, point, rect or sphere)")
+
+
+def pass_lights(lights: list, p: int) -> list:
+    """The point-like lights of pass ``p``: area lights give their sample number ``p``."""
+    return [light.samples(1, start=p)[0] if isinstance(light, cad.AREA_LIGHTS) else light
+            for light in lights]
+
+
+#: name of the floor part (``scene.floor``)
+FLOOR = "floor"
+
+
+def with_floor(mesh):
+    """The mesh with a floor part under it (:func:`cad.with_floor`)."""
+    return cad.with_floor(mesh, mesh.part_names, name=FLOOR)[0]
+
+
+def floor_material(band_model, albedo: float):
+    """A Lambertian grey of ``albedo`` seen through the shared band model (its native grid)."""
+    grey = spectral.GreyMaterial.from_H(band_model.H, albedo)
+    grey.H = band_model.H
+    return grey
+
+
+class Accumulator:
+    """Running sum of per-pass band images; the mean over passes is the box-filtered image."""
+
+    def __init__(self, bands: dict, hit: np.ndarray):
+        self.sum = {g: np.asarray(b, np.float64).copy() for g, b in bands.items()}
+        self.hit = hit.copy()
+        self.n = 1
+
+    def add(self, bands: dict, hit: np.ndarray) -> None:
+        for g, b in bands.items():
+            self.sum[g] += b
+        self.hit |= hit
+        self.n += 1
+
+    def mean(self) -> tuple[dict, np.ndarray]:
+        return {g: (b / self.n).astype(np.float32) for g, b in self.sum.items()}, self.hit
 
 
 def light_to_spec(light) -> LightSpec:
     if isinstance(light, LightSpec):
         return light
+    if isinstance(light, cad.RectLight):
+        return LightSpec("rect", tuple(map(float, light.center)), float(light.radiance), light.group,
+                         u=tuple(map(float, light.u)), v=tuple(map(float, light.v)))
+    if isinstance(light, cad.SphereLight):
+        return LightSpec("sphere", tuple(map(float, light.center)), float(light.radiance), light.group,
+                         radius=float(light.radius))
     if isinstance(light, cad.DirectionalLight):
         return LightSpec("directional", tuple(map(float, light.direction)), float(light.intensity),
                          light.group)
@@ -224,6 +275,7 @@ class ProbeInputs:
     G: np.ndarray
     wavelengths: np.ndarray
     illuminants: dict  # group -> (M,) SPD
+    factors: dict  # group -> intensity factor (0: switched off)
     white_illuminant: np.ndarray  # (M,) SPD of the Lab white
     exposure: float
     material_of: dict  # part name -> material name
@@ -243,10 +295,10 @@ def probe(inputs: ProbeInputs, x: int, y: int) -> dict:
     v = np.zeros(wl.size)
     XYZ = np.zeros(3)
     for group, img in inputs.bands.items():
-        S = inputs.illuminants[group]
+        S, f = inputs.illuminants[group], inputs.factors[group]
         c = img[y, x].astype(float)
-        v += spectral.spectral_radiance(c, G, S, wl, exposure=exposure)
-        XYZ += spectral.relight_matrix(G, S, wl, exposure=exposure) @ c
+        v += f * spectral.spectral_radiance(c, G, S, wl, exposure=exposure)
+        XYZ += f * (spectral.relight_matrix(G, S, wl, exposure=exposure) @ c)
     white = colorimetry.illuminant_white_XYZ(inputs.white_illuminant, wl)
     out.update(
         part=name, material=inputs.material_of[name],

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import time
 from pathlib import Path
@@ -38,6 +39,13 @@ def register(sub) -> None:
     p.add_argument("--spectral-out", help="spectral radiance, OpenEXR (Fichet et al. 2021 layout)")
     p.add_argument("--signals-out", help="display signals, 16-bit TIFF (six-primary: 6 samples)")
     p.add_argument("--json", help="run report: timings (ms), triangle and ray counts")
+    p.add_argument("--booth", help="light the part in a viewing booth: " + ", ".join(_booth_names()))
+    p.add_argument("--group", action="append", default=[], metavar="NAME=on|off|FACTOR",
+                   help="switch light groups (booth tubes) on or off, or scale them; comma lists "
+                        "or repeated (a relight: no ray casting)")
+    p.add_argument("--spp", type=int, help="samples per pixel (passes: anti-aliasing, soft shadows)")
+    p.add_argument("--floor", action=argparse.BooleanOptionalAction, default=None,
+                   help="a grey floor under the part (booths have one)")
     p.add_argument("--quality", choices=["manual", "auto"], default="manual",
                    help="auto: cheapest settings meeting --target-de (app.core.quality)")
     p.add_argument("--target-de", type=float, default=1.0, help="ΔE00 budget of --quality auto")
@@ -65,8 +73,9 @@ def parse_light(text: str) -> LightSpec:
 def settings_from_args(args) -> RenderSettings:
     s = RenderSettings.from_json(args.settings) if args.settings else RenderSettings()
     changes = {k: getattr(args, k) for k in ("width", "height", "material", "illuminant", "prior",
-                                             "estimator", "exposure", "display", "wavelength_step")
-               if getattr(args, k) is not None}
+                                             "estimator", "exposure", "display", "wavelength_step", "spp",
+                                             "floor")
+               if getattr(args, k, None) is not None}
     if args.part:
         changes["part"] = args.part
     if args.display_method:
@@ -97,6 +106,7 @@ def run(args) -> int:
     t0 = time.perf_counter()
     pipe = Pipeline.from_settings(settings, allow_scripts=args.allow_scripts)
     load_ms = (time.perf_counter() - t0) * 1e3
+    _light_booth(pipe, args)
     choice = _auto_quality(pipe, args) if args.quality == "auto" else None
     if args.shading == "lambert":
         report = outputs.render_lambert(pipe, args.out)
@@ -113,6 +123,40 @@ def run(args) -> int:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(report, indent=2, default=float) + "\n")
     return 0
+
+
+def _booth_names() -> list[str]:
+    from app.core.booths import booth_names
+
+    return booth_names()
+
+
+def parse_groups(texts: list[str]) -> dict:
+    """``["TL84=on,D65=off", "A=0.5"]`` -> {"TL84": "on", "D65": "off", "A": "0.5"}."""
+    out = {}
+    for item in (part for text in texts for part in text.split(",") if part):
+        name, sep, state = item.partition("=")
+        if not sep or not name:
+            raise ValueError(f"--group: expected NAME=on|off|FACTOR, got {item!r}")
+        out[name.strip()] = state.strip()
+    return out
+
+
+def _light_booth(pipe, args) -> None:
+    """--booth (needs the part's bounds, so after loading) then --group switches; flags win."""
+    from app.core import booths
+
+    s = pipe.settings
+    if getattr(args, "booth", None):
+        s = booths.apply_booth(s, args.booth, pipe.scene.bounds)
+        if args.floor is not None:
+            s = s.with_(floor=args.floor)
+        if args.exposure is not None:
+            s = s.with_(exposure=args.exposure)
+    if getattr(args, "group", None):
+        s = booths.switch_groups(s, parse_groups(args.group))
+    if s is not pipe.settings:
+        pipe.update(s)
 
 
 def _auto_quality(pipe, args):
