@@ -274,6 +274,8 @@ class BlockCaster:
         f["theta_i"][k, idx], f["phi_i"][k, idx] = theta, phi
         f["light_scale"][k, idx] = scale
         lit = cos_i > 0
+        if getattr(light, "normal", None) is not None:  # behind a patch: no shadow ray
+            lit &= scale > 0
         f["visibility"][k, idx] = lit
         sel = np.flatnonzero(lit) if self.shadows else np.zeros(0, np.int64)
         d = dirs if len(dirs) == 1 else dirs[sel]

@@ -21,8 +21,11 @@ try:
 except ImportError:  # pragma: no cover - numba ships with cadquery
     numba = None
 
-#: Light kinds in the kernel's light table (see :func:`light_table`).
-DIRECTIONAL, POINT = 0, 1
+#: Light kinds in the kernel's light table (see :func:`light_table`): PATCH is a point
+#: light with a normal (one-sided cosine emitter).
+DIRECTIONAL, POINT, PATCH = 0, 1, 2
+#: Columns of a light-table row.
+LIGHT_COLUMNS = ("kind", "x", "y", "z", "intensity", "nx", "ny", "nz")
 _TWO_PI = 2.0 * math.pi
 _TWO_PI_F32 = 6.2831854820251465  # float32(2π), slightly above 2π: see cad.frames.TWO_PI_F32
 _DEGENERATE = 1e-6
@@ -87,17 +90,19 @@ def _light(k, p, ng, n, t, b, i, lights, shadows, offset, margin, scale, out, sh
     th_i, ph_i, lscale, vis = out
     sh_org, sh_dir, sh_tfar, sh_sel, sh_count = sh
     w = (lights[k, 1], lights[k, 2], lights[k, 3])
-    tfar, s = _NO_TFAR, lights[k, 4]
-    if lights[k, 0] == POINT:
+    kind, tfar, s = lights[k, 0], _NO_TFAR, lights[k, 4]
+    if kind == POINT or kind == PATCH:
         d = (w[0] - p[0], w[1] - p[1], w[2] - p[2])
         r = math.sqrt(_dot(d, d))
         w = _scaled(d, 1.0 / r) if r > 0.0 else (0.0, 0.0, 0.0)
         r_m = max(r * scale, _MIN_DISTANCE_MM) / _MM_PER_M
         s = s / (r_m * r_m)
         tfar = r * margin
+    if kind == PATCH:  # one-sided: cos θe = n·(p - light) / r = -n·w
+        s = s * max(0.0, -(w[0] * lights[k, 5] + w[1] * lights[k, 6] + w[2] * lights[k, 7]))
     theta, phi, cos = _angles(w, n, t, b)
     th_i[k, i], ph_i[k, i], lscale[k, i] = theta, phi, s
-    lit = cos > 0.0
+    lit = cos > 0.0 and (kind != PATCH or s > 0.0)  # behind a patch: no shadow ray
     vis[k, i] = 1.0 if lit else 0.0
     if lit and shadows:
         side = offset if _dot(ng, w) >= 0.0 else -offset  # lift towards the light's side
@@ -117,7 +122,7 @@ def _fill_block(pix, prim, bary_u, bary_v, tfar, part_ids, face_ids, corners, tr
     hits: they come zeroed, and untouched zero pages cost nothing.
     ``out`` = (hit, depth, part_id, face_id, pos, ng, n, t, b, uv, theta_o, phi_o, theta_i,
     phi_i, light_scale, visibility), flat (n_pixels, ...) / (L, n_pixels); ``lights``
-    (L, 5) rows of (kind, x, y, z, intensity) in the unit frame; ``sh`` = per-light
+    (L, 8) rows of :data:`LIGHT_COLUMNS` in the unit frame (:func:`light_table`); ``sh`` = per-light
     shadow-ray buffers (origins (L, m, 3), dirs (L, m, 3), tfar (L, m), pixel (L, m),
     count (L,)).
     """
@@ -278,16 +283,19 @@ else:  # pragma: no cover
 
 
 def light_table(lights, origin, scale) -> np.ndarray:
-    """(L, 5) float64 rows (kind, x, y, z, intensity) for :func:`fill_block`.
+    """(L, 8) float64 rows :data:`LIGHT_COLUMNS` for :func:`fill_block`.
 
     Directional lights store the unit direction towards the light; point lights their
-    position in the tracer's unit frame ``(x - origin) / scale``.
+    position in the tracer's unit frame ``(x - origin) / scale``; point lights with a
+    normal are kind PATCH with the unit normal in the last 3 columns (0 otherwise).
     """
-    table = np.zeros((len(lights), 5))
+    table = np.zeros((len(lights), len(LIGHT_COLUMNS)))
     for k, light in enumerate(lights):
         if isinstance(light, PointLight):
-            table[k, 0] = POINT
+            table[k, 0] = POINT if light.normal is None else PATCH
             table[k, 1:4] = (np.asarray(light.position) - origin) / scale
+            if light.normal is not None:
+                table[k, 5:8] = light.normal
         else:
             table[k, 0] = DIRECTIONAL
             table[k, 1:4] = -np.asarray(light.direction)

@@ -67,7 +67,7 @@ class DirectionalLight:
 
 @dataclass(frozen=True)
 class PointLight:
-    """An isotropic point source.
+    """A point source: isotropic, or a one-sided Lambertian emitter patch.
 
     Parameters
     ----------
@@ -76,15 +76,26 @@ class PointLight:
         Intensity at 1 m; falls off as 1/r² with r in metres.
     group : str
         Spectral group: lights sharing an SPD share a group.
+    normal : (3,) or None
+        None: isotropic. Otherwise the patch emits on this side only with a cosine lobe,
+        ``light_scale(x) = intensity · max(0, n·(x − p)/|x − p|) / r²`` (the samples of
+        :class:`cad.RectLight` and :class:`cad.SphereLight`). Stored normalised.
     """
 
     position: tuple = (0.0, 0.0, 1000.0)
     intensity: float = 1.0
     group: str = "key"
+    normal: tuple | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "position", _vector3(self.position, "position"))
         _check_common(self.intensity, self.group)
+        if self.normal is not None:
+            n = np.asarray(_vector3(self.normal, "normal"))
+            length = np.linalg.norm(n)
+            if length == 0:
+                raise ValueError("normal must be a non-zero vector (or None: isotropic)")
+            object.__setattr__(self, "normal", tuple(float(x) for x in n / length))
 
     def towards(self, points, origin=(0.0, 0.0, 0.0), scale=1.0):
         """Unit directions from ``points`` to the light, distances (mm) and intensities.
@@ -100,7 +111,8 @@ class PointLight:
         -------
         dirs : (N, 3) float32 (float64 if ``points`` are), unit.
         distance : (N,) mm.
-        scale : (N,) ``intensity / r²`` with r in metres.
+        scale : (N,) ``intensity / r²`` with r in metres, times the emission cosine
+            ``max(0, n·(x − p)/|x − p|)`` for a light with a ``normal``.
         """
         points = np.asarray(points)
         dtype = np.result_type(points.dtype, np.float32)
@@ -110,6 +122,8 @@ class PointLight:
         r = np.maximum(r_frame * dtype.type(scale), MIN_DISTANCE_MM)
         dirs = delta / np.maximum(r_frame, np.finfo(dtype).tiny)[:, None]
         light_scale = self.intensity / (r.astype(float) / MM_PER_M) ** 2
+        if self.normal is not None:  # dirs point to the light: cos θe = -n·dirs
+            light_scale = light_scale * np.maximum(-(dirs.astype(float) @ self.normal), 0.0)
         return dirs, r, light_scale
 
 
