@@ -4,6 +4,7 @@ No Qt, no PyVista, no spectral code: geometry only.
 """
 
 from cad.camera import Camera, OrthographicCamera
+from cad.emitters import AREA_LIGHTS, RectLight, SphereLight
 from cad.errors import CADError, CADLoadError, CADWarning
 from cad.gbuffer import GBuffer
 from cad.lights import DirectionalLight, PointLight
@@ -16,6 +17,7 @@ from cad.tessellate import tessellate
 from cad.views import VIEW_NAMES, standard_view
 
 __all__ = [
+    "AREA_LIGHTS", "RectLight", "SphereLight",
     "CADError", "CADLoadError", "CADWarning", "Camera", "DirectionalLight", "GBuffer", "MeshCache",
     "Mesh", "OrthographicCamera", "Part", "PointLight", "Scene", "Tracer", "VIEW_NAMES",
     "deflection_for", "load", "raycast", "standard_view", "tessellate",
