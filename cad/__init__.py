@@ -3,7 +3,7 @@
 No Qt, no PyVista, no spectral code: geometry only.
 """
 
-from cad.camera import Camera, OrthographicCamera
+from cad.camera import Camera, OrthographicCamera, pixel_jitter
 from cad.emitters import AREA_LIGHTS, RectLight, SphereLight
 from cad.errors import CADError, CADLoadError, CADWarning
 from cad.gbuffer import GBuffer
@@ -20,5 +20,5 @@ __all__ = [
     "AREA_LIGHTS", "RectLight", "SphereLight",
     "CADError", "CADLoadError", "CADWarning", "Camera", "DirectionalLight", "GBuffer", "MeshCache",
     "Mesh", "OrthographicCamera", "Part", "PointLight", "Scene", "Tracer", "VIEW_NAMES",
-    "deflection_for", "load", "raycast", "standard_view", "tessellate",
+    "deflection_for", "load", "pixel_jitter", "raycast", "standard_view", "tessellate",
 ]

@@ -3,7 +3,8 @@
 Most pixels of a CAD view show background, yet Embree walks its BVH for each of their
 rays: for the soap box at 1024 × 768 (17 % of the pixels hit) the misses cost as much
 as the hits. A ray through a pixel centre can only hit a triangle whose projection
-contains that centre, so the projected bounding box of every triangle, padded by
+contains that centre (or the camera's jittered sample point: the boxes are moved by
+the jitter), so the projected bounding box of every triangle, padded by
 :data:`PAD_PX`, bounds the pixels whose rays can hit it. Casting only the rays of
 pixels inside some box gives the same G-buffer as casting every ray (the tests compare
 both); the pad covers float32 ray directions and Embree's robust edge tests by orders
@@ -48,8 +49,8 @@ def triangle_boxes(tracer, camera) -> np.ndarray | None:
         half_h = float(np.tan(np.radians(camera.fov_deg) / 2.0))
     boxes = np.empty((len(tracer.corners), 4), np.int64)
     n = kernels.screen_boxes(tracer.corners, tracer.to_frame(camera.eye), *camera.basis(),
-                             bool(camera.orthographic), half_h * W / H, half_h, W, H, PAD_PX,
-                             DEPTH_EPS, boxes)
+                             bool(camera.orthographic), half_h * W / H, half_h, W, H,
+                             *camera.jitter, PAD_PX, DEPTH_EPS, boxes)
     return None if n < 0 else boxes[:n]
 
 

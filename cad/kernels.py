@@ -203,14 +203,15 @@ def _block_pixels(boxes, ids, r0, r1, w, pix):
     return n
 
 
-def _screen_boxes(corners, eye, right, up, forward, ortho, half_w, half_h, w, h, pad, eps,
-                  out):
+def _screen_boxes(corners, eye, right, up, forward, ortho, half_w, half_h, w, h, jx, jy, pad,
+                  eps, out):
     """Padded pixel boxes of the triangles a primary ray can hit (:mod:`cad.coverage`).
 
     ``corners`` (T, 3, >=3) unit-frame corner positions; writes (col0, col1, row0, row1)
     rows, clipped to the image, of the triangles whose box meets it into ``out`` (T, 4)
     and returns how many, or -1 when a triangle crosses a pinhole's eye plane. Ortho:
     offsets on the image plane are a, b themselves; a pinhole divides them by depth.
+    ``jx, jy``: the camera's jitter (pixel (c, r) samples c + 0.5 + jx, r + 0.5 + jy).
     """
     n = 0
     for tri in range(corners.shape[0]):
@@ -227,8 +228,8 @@ def _screen_boxes(corners, eye, right, up, forward, ortho, half_w, half_h, w, h,
                 continue
             else:
                 a, b = a / depth, b / depth
-            col = (a / half_w + 1.0) * (w / 2.0) - 0.5  # inverse of Camera._screen_offsets
-            row = (1.0 - b / half_h) * (h / 2.0) - 0.5
+            col = (a / half_w + 1.0) * (w / 2.0) - 0.5 - jx  # inverse of Camera._screen_offsets
+            row = (1.0 - b / half_h) * (h / 2.0) - 0.5 - jy
             c_lo, c_hi = min(c_lo, col), max(c_hi, col)
             r_lo, r_hi = min(r_lo, row), max(r_hi, row)
         if n_behind == 3:
