@@ -6,19 +6,20 @@ No Qt, no PyVista, no spectral code: geometry only.
 from cad.camera import Camera, OrthographicCamera, pixel_jitter
 from cad.emitters import AREA_LIGHTS, RectLight, SphereLight
 from cad.errors import CADError, CADLoadError, CADWarning
+from cad.floor import with_floor
 from cad.gbuffer import GBuffer
 from cad.lights import DirectionalLight, PointLight
 from cad.load import load
 from cad.lod import MeshCache, deflection_for
-from cad.mesh import Mesh
+from cad.mesh import Mesh, concat_meshes
 from cad.raycast import Tracer, raycast
 from cad.scene import Part, Scene
 from cad.tessellate import tessellate
 from cad.views import VIEW_NAMES, standard_view
 
 __all__ = [
-    "AREA_LIGHTS", "RectLight", "SphereLight",
-    "CADError", "CADLoadError", "CADWarning", "Camera", "DirectionalLight", "GBuffer", "MeshCache",
-    "Mesh", "OrthographicCamera", "Part", "PointLight", "Scene", "Tracer", "VIEW_NAMES",
-    "deflection_for", "load", "pixel_jitter", "raycast", "standard_view", "tessellate",
+    "AREA_LIGHTS", "CADError", "CADLoadError", "CADWarning", "Camera", "DirectionalLight",
+    "GBuffer", "MeshCache", "Mesh", "OrthographicCamera", "Part", "PointLight", "RectLight",
+    "Scene", "SphereLight", "Tracer", "VIEW_NAMES", "concat_meshes", "deflection_for", "load",
+    "pixel_jitter", "raycast", "standard_view", "tessellate", "with_floor",
 ]
