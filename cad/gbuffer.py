@@ -29,7 +29,9 @@ class GBuffer:
     theta_i, phi_i : (L, H, W) float32, direction towards each light in the local frame.
     visibility : (L, H, W) float32, 1 lit, 0 shadowed (or below the horizon).
     light_scale : (L, H, W) float32, the light's scalar intensity at the pixel
-        (``intensity``, times 1/r² for point lights with r in metres).
+        (``intensity``, times 1/r² for point lights with r in metres, times the emission
+        cosine max(0, cos θe) for point lights with a ``normal``; 0 behind such a patch,
+        where ``visibility`` is 0 too and no shadow ray is cast).
     light_groups : tuple of str, length L: the spectral group (SPD name) of each light.
     part_names : tuple of str, indexed by ``part_id``.
     stats : dict, ray counts and per-stage timings (ms).

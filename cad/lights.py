@@ -1,7 +1,8 @@
 """Light sources for ray casting: where they are and how strong they arrive.
 
 Scene units are millimetres; point-light falloff is 1/r² with r in metres, so a
-``PointLight(intensity=1)`` delivers 1 at 1 m (1000 mm) and 4 at 0.5 m.
+``PointLight(intensity=1)`` delivers 1 at 1 m (1000 mm) and 4 at 0.5 m. A point light
+with a ``normal`` is a one-sided Lambertian patch (the samples of :mod:`cad.emitters`).
 """
 
 from __future__ import annotations

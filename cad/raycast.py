@@ -163,7 +163,10 @@ def raycast(mesh, camera, lights=(), *, threads: int | None = None,
     mesh : cad.Mesh or Tracer
         A :class:`Tracer` reuses its BVH (``stats["bvh_build_ms"]`` is then 0).
     camera : cad.Camera or cad.OrthographicCamera
+        Its ``jitter`` moves every primary ray off the pixel centre (:func:`cad.pixel_jitter`).
     lights : sequence of cad.DirectionalLight / cad.PointLight
+        Area lights (:data:`cad.AREA_LIGHTS`) enter as their point samples
+        (``light.samples(count, start)``), one set per progressive pass.
     threads : int, optional
         Worker threads (default ``os.cpu_count()``).
     shadows : bool
