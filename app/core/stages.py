@@ -38,7 +38,8 @@ def spec_to_light(spec: LightSpec):
     if spec.kind == "point":
         return cad.PointLight(position=spec.vector, intensity=spec.intensity, group=spec.group)
     if spec.kind == "rect":
-        return cad.RectLight(center=spec.vector, u=spec.u, v=spec.v, radiance=spec.intensity, group=spec.group)
+        return cad.RectLight(center=spec.vector, u=spec.u, v=spec.v, radiance=spec.intensity,
+                             group=spec.group)
     if spec.kind == "sphere":
         return cad.SphereLight(center=spec.vector, radius=spec.radius, radiance=spec.intensity,
                                group=spec.group)
