@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -9,8 +12,13 @@ from hypothesis import strategies as st
 
 import cad
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the helper module, any import mode
+from raycast_meshes import grid_plane, top_camera  # noqa: E402
+
 #: Relative error of the QMC irradiance estimate with 4096 samples (Halton: ~log²N/N).
 QMC_RTOL = 5e-4
+#: Relative error of a raycast irradiance image from 1024 samples (per pixel, worst case).
+IMAGE_RTOL = 5e-3
 #: Floating-point slack of sums and projections.
 FP_TOL = 1e-9
 
@@ -150,3 +158,17 @@ def test_sphere_sample_powers_sum_to_radiance_times_area(count, start, radius):
     bulb = cad.SphereLight((0, 0, 0), radius, radiance=1.5)
     total = sum(s.intensity for s in bulb.samples(count, start))
     np.testing.assert_allclose(total, 1.5 * 4 * np.pi * (radius / 1000) ** 2, rtol=1e-9)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_raycast_passes_accumulate_the_panel_irradiance(compiled):
+    # What the pipeline does: one sample per pass, light_scale · cos θi · visibility summed.
+    cam = top_camera(300.0, fov=30.0, w=16, h=12)
+    n_passes = 1024
+    lights = [PANEL.samples(1, start=i)[0] for i in range(n_passes)]
+    gb = cad.raycast(grid_plane(400.0), cam, lights, compiled=compiled)
+    assert gb.hit.all()
+    estimate = np.sum(gb.light_scale * np.cos(gb.theta_i) * gb.visibility, axis=0) / n_passes
+    x, y = gb.position[..., 0].astype(float), gb.position[..., 1].astype(float)
+    exact = PANEL.radiance * rect_irradiance(-50 - x, 50 - x, -40 - y, 40 - y, 60.0)
+    np.testing.assert_allclose(estimate, exact, rtol=IMAGE_RTOL)
