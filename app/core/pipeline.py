@@ -270,6 +270,11 @@ class Pipeline:
         self._last_mesh = mesh
         return mesh
 
+    def _pass_lights(self, p: int) -> list:
+        """The point-like lights of pass ``p`` (area lights' sample ``p``), memoised."""
+        lights = tuple(self.lights())
+        return self.memo.get("pass_lights", (lights, p), lambda: stages.pass_lights(list(lights), p))
+
     def _tracer_for(self, mesh):
         if self._tracer is None or self._tracer.mesh is not mesh:
             self._tracer = cad.Tracer(mesh)  # the BVH survives camera and light changes
@@ -280,7 +285,7 @@ class Pipeline:
         timings = {} if timings is None else timings
         camera = self.camera()
         mesh = self.mesh(timings, camera)
-        lights = stages.pass_lights(self.lights(), 0)
+        lights = self._pass_lights(0)
         tracer = self._tracer_for(mesh)
         key = (id(mesh), camera, self.settings.lights.sources)
         gb = self._cached("raycast", key, lambda: cad.raycast(tracer, camera, lights), timings)
@@ -318,11 +323,11 @@ class Pipeline:
         n = self._passes()
         if n == 1:
             return bands, gb.hit
-        camera, lights, tracer = self.camera(), self.lights(), self._tracer
+        camera, tracer = self.camera(), self._tracer
         t0 = time.perf_counter()
         acc = stages.Accumulator(bands, gb.hit)
         for p in range(1, n):
-            gb_p = cad.raycast(tracer, camera.jittered(*cad.pixel_jitter(p)), stages.pass_lights(lights, p))
+            gb_p = cad.raycast(tracer, camera.jittered(*cad.pixel_jitter(p)), self._pass_lights(p))
             acc.add(stages.shade(gb_p, self._shading_materials(gb_p), s.interpolation), gb_p.hit)
         self.counters["raycast"] += n - 1
         timings["passes"] = (time.perf_counter() - t0) * 1e3
@@ -349,6 +354,34 @@ class Pipeline:
                                                                      exposure=s.exposure), owner=G)
                 * self.group_factor(g) for g in groups}
 
+    def _relight_groups(self, bands: dict, hit: np.ndarray, index: np.ndarray) -> np.ndarray:
+        """XYZ rows (K, 3): Σ_g f_g X_g, each group's X_g = M_g c_g kept while its inputs hold.
+
+        One group's relit rows are recomputed only when its spectrum, G or the exposure
+        change; switching a group on or off or scaling it (f_g) only recombines the rows,
+        so it never re-reads the other groups' band images.
+        """
+        if len(bands) == 1:  # one group: the kernel applies its factor in the matrix
+            return stages.relight(bands, self.relight_matrices(), hit, index)
+        G, s, out = self.G(), self.settings, None
+        for group, img in bands.items():
+            key = (str(self.illuminant_of(group)), s.exposure)
+            M = self.memo.get("relight_matrix", key, lambda g=group: spectral.relight_matrix(
+                G, self.illuminant_spd(g), self.wavelengths, exposure=s.exposure), owner=G)
+            rows = self._group_rows(group, img, M, hit, index)
+            f = np.float32(self.group_factor(group))
+            out = rows * f if out is None else out + rows * f
+        return out
+
+    def _group_rows(self, group: str, img, M: np.ndarray, hit, index) -> np.ndarray:
+        name, key = f"relight_rows:{group}", (id(img), id(index), id(M))
+        entry = self._cache.get(name)
+        if entry is not None and entry[0] == key:
+            return entry[1][0]
+        rows = stages.relight({group: img}, {group: M}, hit, index)
+        self._cache[name] = (key, (rows, img, index, M))  # the entry keeps what its ids name
+        return rows
+
     def hit_index(self) -> np.ndarray:
         """Flat indices of the pixels that show a part (kept per coverage mask)."""
         hit = self.coverage()
@@ -363,7 +396,7 @@ class Pipeline:
         gb = self._cache["raycast"][1]
         index = self.hit_index()
         XYZ = self._cached("relight", (id(bands), s.spectral, s.lights.group_scale),
-                           lambda: stages.relight(bands, self.relight_matrices(), hit, index), timings)
+                           lambda: self._relight_groups(bands, hit, index), timings)
         shown = self._cached("display", (id(XYZ), s.display), lambda: stages.display(
             XYZ, hit, index, self.display_profile(), s.display.method,
             spectra=lambda: self.spectral_samples(hit)), timings)

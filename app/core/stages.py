@@ -72,7 +72,9 @@ class Accumulator:
     """Running sum of per-pass band images; the mean over passes is the box-filtered image."""
 
     def __init__(self, bands: dict, hit: np.ndarray):
-        self.sum = {g: np.asarray(b, np.float64).copy() for g, b in bands.items()}
+        # float32 sums: K groups of (H, W, N) at 1024×768 are 200 MB at K = 4 (400 MB in float64);
+        # the relative rounding of a sum of n passes stays below n · 6e-8
+        self.sum = {g: np.array(b, np.float32) for g, b in bands.items()}
         self.hit = hit.copy()
         self.n = 1
 
@@ -83,7 +85,9 @@ class Accumulator:
         self.n += 1
 
     def mean(self) -> tuple[dict, np.ndarray]:
-        return {g: (b / self.n).astype(np.float32) for g, b in self.sum.items()}, self.hit
+        for b in self.sum.values():
+            b /= np.float32(self.n)  # in place: no second set of images
+        return self.sum, self.hit
 
 
 def light_to_spec(light) -> LightSpec:
