@@ -103,8 +103,21 @@ def main() -> int:
         n.after(lambda name=name: setattr(s.state.spectral, "illuminant", name), infos=1)
         print(f"  {name}: {s.last_latency_ms:.0f} ms shown; stages "
               f"{ {k: round(v, 1) for k, v in s.frame.timings.items()} }")
+    booth_shots(w, s, n)
     w.close()
     return 0
+
+
+def booth_shots(w, s, n) -> None:
+    """The demo in the textile booth under D65, then the TL84 tubes (a relight), 16 passes."""
+    n.after(lambda: w.booth_panel.choose("textile"))
+    n.after(lambda: setattr(s.state.render_quality, "spp", 16))
+    settle()
+    w.grab().save(str(OUT / "booth_textile_D65.png"))
+    scale = {**s.state.lights.group_scale, "TL84": 1.0, "D65": 0.0}
+    n.after(lambda: setattr(s.state.lights, "group_scale", scale))
+    settle()
+    w.grab().save(str(OUT / "booth_textile_TL84.png"))
 
 
 if __name__ == "__main__":

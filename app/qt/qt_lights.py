@@ -34,30 +34,61 @@ class QtLights(QWidget):
         self.model = model
         self._box = QVBoxLayout(self)
         self._rows: list[tuple[QSlider, QSlider, QDoubleSpinBox]] = []
-        model.events.sources.connect(self._sync)
+        self._groups: list[QGroupBox] = []
+        self._built_for: tuple = ()
+        model.events.sources.connect(self._on_sources)
         self._build()
+
+    def light_count(self) -> int:
+        """How many lights the dock shows controls for."""
+        return len(self._rows)
 
     def controls(self, i: int) -> tuple[QSlider, QSlider, QDoubleSpinBox]:
         """The azimuth and elevation sliders and the intensity box of light ``i``."""
         return self._rows[i]
 
+    def _on_sources(self, *_):
+        """Rebuild the rows when lights come or go (a booth), else only update them."""
+        if self._shape() != self._built_for:
+            self._clear()
+            self._build()
+        else:
+            self._sync()
+
+    def _shape(self) -> tuple:
+        return tuple((light.kind, light.group) for light in self.model.sources)
+
+    def _clear(self):
+        while self._box.count():
+            item = self._box.takeAt(0)
+            if item.widget() is not None:
+                item.widget().deleteLater()
+        self._rows, self._groups = [], []
+
     def _build(self):
+        self._built_for = self._shape()
         for i, light in enumerate(self.model.sources):
             group = QGroupBox(f"Light {i + 1} ({light.kind}, group {light.group})")
             form = QFormLayout(group)
-            az, el = QSlider(Qt.Horizontal), QSlider(Qt.Horizontal)
+            az, el = QSlider(Qt.Horizontal, group), QSlider(Qt.Horizontal, group)  # owned by the box
             az.setRange(-180, 180)
             el.setRange(-89, 89)
-            intensity = QDoubleSpinBox(minimum=0.0, maximum=10.0, singleStep=0.1, decimals=2)
-            form.addRow("Azimuth", az)
-            form.addRow("Elevation", el)
-            form.addRow("Intensity", intensity)
+            # area lights: radiance; directional and point lights: intensity at 1 m
+            intensity = QDoubleSpinBox(minimum=0.0, maximum=1e4, singleStep=0.1, decimals=3)
+            if light.kind == "directional":
+                form.addRow("Azimuth", az)
+                form.addRow("Elevation", el)
+            else:
+                az.hide()
+                el.hide()
+            form.addRow("Radiance" if light.kind in ("rect", "sphere") else "Intensity", intensity)
             for slider in (az, el):
                 slider.sliderReleased.connect(lambda i=i: self._commit(i))
                 slider.valueChanged.connect(lambda _v, i=i, s=slider: None if s.isSliderDown()
                                             else self._commit(i))
             intensity.valueChanged.connect(lambda _v, i=i: self._commit(i))
             self._rows.append((az, el, intensity))
+            self._groups.append(group)
             self._box.addWidget(group)
         self._box.addStretch(1)
         self._sync()
@@ -92,4 +123,4 @@ class QtLights(QWidget):
                 w.blockSignals(False)
 
     def disconnect_model(self):
-        self.model.events.sources.disconnect(self._sync)
+        self.model.events.sources.disconnect(self._on_sources)

@@ -11,10 +11,19 @@ from pathlib import Path
 
 from PySide6.QtCore import QSettings, Qt, QTimer
 from PySide6.QtGui import QAction, QKeySequence
-from PySide6.QtWidgets import QDockWidget, QFileDialog, QMainWindow, QMessageBox, QScrollArea
+from PySide6.QtWidgets import (
+    QDockWidget,
+    QFileDialog,
+    QMainWindow,
+    QMessageBox,
+    QScrollArea,
+    QVBoxLayout,
+    QWidget,
+)
 
 import cad
 from app.qt import exports
+from app.qt.qt_booth import QtBooth
 from app.qt.qt_display_panel import QtDisplayPanel
 from app.qt.qt_lights import QtLights
 from app.qt.qt_measurement_dock import install_measurement_tab
@@ -63,6 +72,7 @@ class QtMainWindow(QMainWindow):
         state = self.session.state
         self.scene_tree = QtSceneTree(state.scene)
         self.lights_panel = QtLights(state.lights)
+        self.booth_panel = QtBooth(state.lights, state.render_quality, self.session.apply_booth)
         self.spectral_panel = QtSpectralPanel(state.spectral)
         self.probe_panel = QtProbe(state.probe)
         self.display_panel = QtDisplayPanel(state.display)
@@ -75,7 +85,8 @@ class QtMainWindow(QMainWindow):
         self._diagram_timer = QTimer(self, singleShot=True, interval=0)
         self._diagram_timer.timeout.connect(self._update_diagram)
         self._docks = [self._dock("Scene", self.scene_tree, Qt.LeftDockWidgetArea),
-                       self._dock("Lights", self.lights_panel, Qt.LeftDockWidgetArea),
+                       self._dock("Lights", _stacked(self.booth_panel, self.lights_panel),
+                                  Qt.LeftDockWidgetArea),
                        self._dock("Spectral", self.spectral_panel, Qt.RightDockWidgetArea),
                        self._dock("Probe", self.probe_panel, Qt.RightDockWidgetArea),
                        self._dock("Display", self.display_panel, Qt.RightDockWidgetArea),
@@ -247,11 +258,21 @@ class QtMainWindow(QMainWindow):
         self.quality_runner.close()
         self.session.state.quality.events.changes.disconnect(self.session.submit)
         self.session.close()
-        for panel in (self.scene_tree, self.lights_panel, self.spectral_panel, self.probe_panel,
-                      self.display_panel, self.quality_panel):
+        for panel in (self.scene_tree, self.lights_panel, self.booth_panel, self.spectral_panel,
+                      self.probe_panel, self.display_panel, self.quality_panel):
             panel.disconnect_model()
         if self.output_window is not None:
             self.output_window.close()
         self.notifier.close()
         self.viewport.close_viewport()
         super().closeEvent(event)
+
+
+def _stacked(*widgets) -> QWidget:
+    """One dock body holding ``widgets`` top to bottom."""
+    body = QWidget()
+    box = QVBoxLayout(body)
+    box.setContentsMargins(0, 0, 0, 0)
+    for w in widgets:
+        box.addWidget(w)
+    return body

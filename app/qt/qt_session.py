@@ -135,6 +135,33 @@ class Session(QObject):
         self.scene_loaded.emit(path)
         self.refresh_spectral_info()
 
+    def apply_booth(self, name: str | None) -> None:
+        """Light the open part with booth ``name`` (None: back to one directional light).
+
+        Every model takes the booth's settings at once and one render follows; later tube
+        switches (``lights.group_scale``) are relights.
+        """
+        scene = next(iter(self._scenes.values()), None)
+        if scene is None:
+            return
+        from app.core import booths
+        from app.core.settings import LightSpec
+
+        current = self.state.to_settings()
+        try:
+            s = (booths.apply_booth(current, name, scene.bounds) if name else
+                 current.with_(lights=(LightSpec(),), group_scale={}, group_illuminants={}, floor=False,
+                               exposure=1.0))
+        except ValueError as exc:
+            self.notifier.error("Booth", exc)
+            return
+        self._loading = True  # one render for all the models' changes
+        try:
+            self.state.apply_settings(s)
+        finally:
+            self._loading = False
+        self.submit()
+
     def _show_lights(self, *_) -> None:
         scene = next(iter(self._scenes.values()), None)
         if scene is not None:

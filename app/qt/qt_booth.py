@@ -1,0 +1,89 @@
+"""Booth controls: a viewing-booth preset, its tubes (light groups) on or off, samples per pixel.
+
+Choosing a booth asks the session to light the part with it (:func:`app.core.booths.apply_booth`);
+a tube's check box sets one value of :class:`app.core.state.LightModel` (``group_scale``):
+a relight, no ray casting. The samples-per-pixel box sets ``RenderQualityModel.spp``.
+"""
+
+from __future__ import annotations
+
+from PySide6.QtWidgets import QCheckBox, QComboBox, QFormLayout, QGridLayout, QSpinBox, QWidget
+
+from app.core.booths import BOOTHS, booth_names
+from app.core.settings_fields import MAX_SPP
+
+NO_BOOTH = "(none)"
+#: the spin box's largest value: every pass ray-casts, so the GUI stops well below MAX_SPP
+GUI_MAX_SPP = min(256, MAX_SPP)
+
+
+class QtBooth(QWidget):
+    """Booth preset combo, one check box per light group, and the spp box."""
+
+    def __init__(self, lights_model, quality_model, on_booth, parent=None):
+        super().__init__(parent)
+        self.lights, self.quality, self.on_booth = lights_model, quality_model, on_booth
+        self.booth = QComboBox()
+        self.booth.addItems([NO_BOOTH, *booth_names()])
+        for i, name in enumerate(booth_names(), start=1):
+            self.booth.setItemData(i, BOOTHS[name].description, 3)  # Qt.ToolTipRole
+        self.booth.setToolTip("Light the part in a viewing booth (overhead diffuser, floor)")
+        self.spp = QSpinBox(minimum=1, maximum=GUI_MAX_SPP)
+        self.spp.setToolTip("Samples per pixel: passes with pixel jitter and area-light samples")
+        self.tubes = QGridLayout()  # two tubes per row: the dock stays narrow
+        self.checks: dict[str, QCheckBox] = {}
+        form = QFormLayout(self)
+        form.addRow("Booth", self.booth)
+        form.addRow("Tubes", self.tubes)
+        form.addRow("Samples/px", self.spp)
+        self.booth.activated.connect(lambda _i: self.on_booth(self._chosen()))
+        self.booth.setSizeAdjustPolicy(QComboBox.AdjustToMinimumContentsLengthWithIcon)
+        self.spp.valueChanged.connect(lambda v: setattr(self.quality, "spp", int(v)))
+        lights_model.events.sources.connect(self._rebuild)
+        lights_model.events.group_scale.connect(self._sync)
+        quality_model.events.spp.connect(self._sync)
+        self._rebuild()
+
+    def choose(self, name: str | None) -> None:
+        """What picking a booth in the combo does (None: no booth)."""
+        self.booth.setCurrentText(name or NO_BOOTH)
+        self.on_booth(self._chosen())
+
+    def _chosen(self) -> str | None:
+        text = self.booth.currentText()
+        return None if text == NO_BOOTH else text
+
+    def groups(self) -> list[str]:
+        return list(dict.fromkeys(spec.group for spec in self.lights.sources))
+
+    def _rebuild(self, *_) -> None:
+        for check in self.checks.values():
+            self.tubes.removeWidget(check)
+            check.deleteLater()
+        self.checks = {}
+        groups = self.groups()
+        for k, group in enumerate(groups if len(groups) > 1 else []):
+            check = QCheckBox(group)
+            check.setToolTip(f"Switch the {group} tubes on or off (a relight)")
+            check.toggled.connect(lambda on, g=group: self.set_group(g, on))
+            self.tubes.addWidget(check, k // 2, k % 2)
+            self.checks[group] = check
+        self._sync()
+
+    def set_group(self, group: str, on: bool) -> None:
+        """What ticking a tube's box does: one model value."""
+        self.lights.group_scale = {**self.lights.group_scale, group: 1.0 if on else 0.0}
+
+    def _sync(self, *_) -> None:
+        for group, check in self.checks.items():
+            check.blockSignals(True)
+            check.setChecked(self.lights.group_scale.get(group, 1.0) > 0)
+            check.blockSignals(False)
+        self.spp.blockSignals(True)
+        self.spp.setValue(min(int(self.quality.spp), GUI_MAX_SPP))
+        self.spp.blockSignals(False)
+
+    def disconnect_model(self) -> None:
+        self.lights.events.sources.disconnect(self._rebuild)
+        self.lights.events.group_scale.disconnect(self._sync)
+        self.quality.events.spp.disconnect(self._sync)

@@ -1,0 +1,60 @@
+"""The Lights dock's booth controls: a preset lights the part, a tube switch is a relight."""
+
+from __future__ import annotations
+
+import pytest
+
+from app.core.booths import BOOTHS
+from tests.app.conftest import wait_full_frame
+
+pytestmark = pytest.mark.gui
+
+
+@pytest.fixture(scope="module")
+def opened(gui_window, demo_path, request):
+    from pytestqt.qtbot import QtBot
+
+    qtbot = QtBot(request)
+    wait_full_frame(qtbot, gui_window, lambda: gui_window.open_file(demo_path))
+    return gui_window
+
+
+def _choose_booth(w, name: str) -> None:
+    combo = w.booth_panel.booth  # as a user's pick: the combo's own signal
+    combo.setCurrentText(name)
+    combo.activated.emit(combo.currentIndex())
+    assert w.booth_panel.booth.currentText() == name
+
+
+def test_choosing_the_textile_booth_lights_the_part_with_its_tubes(opened, qtbot):
+    w = opened
+    request, frame = wait_full_frame(qtbot, w, lambda: _choose_booth(w, "textile"))
+    s = request.settings
+    assert {spec.kind for spec in s.lights} == {"rect"} and s.scene.floor
+    assert set(w.booth_panel.checks) == set(BOOTHS["textile"].groups)
+    assert w.booth_panel.checks["D65"].isChecked() and not w.booth_panel.checks["TL84"].isChecked()
+    assert frame.XYZ.max() > 0
+    assert w.lights_panel.light_count() == len(BOOTHS["textile"].groups)  # one box per tube
+
+
+def test_switching_a_tube_is_a_relight(opened, qtbot):
+    w = opened
+    if w.session.request.settings.lights.sources[0].kind != "rect":
+        wait_full_frame(qtbot, w, lambda: _choose_booth(w, "textile"))
+    before = dict(w.session.pipeline.counters)
+
+    def switch():
+        w.booth_panel.checks["TL84"].setChecked(True)
+
+    request, frame = wait_full_frame(qtbot, w, switch)
+    assert request.settings.lights.scale_of("TL84") == 1.0
+    assert w.session.pipeline.counters["raycast"] == before["raycast"]
+    assert w.session.pipeline.counters["shade"] == before["shade"]
+    assert w.session.pipeline.counters["relight"] > before["relight"]
+
+
+def test_no_booth_returns_to_one_directional_light(opened, qtbot):
+    w = opened
+    request, _ = wait_full_frame(qtbot, w, lambda: _choose_booth(w, "(none)"))
+    assert [spec.kind for spec in request.settings.lights] == ["directional"]
+    assert not request.settings.scene.floor and not w.booth_panel.checks
