@@ -43,7 +43,7 @@ class Counts:
         session.state.probe.events.result.connect(self._probe)
 
     def _frame(self, request, frame):
-        self.frames += request.scale == 1.0
+        self.frames += request.final
 
     def _info(self, _info):
         self.infos += 1

@@ -27,6 +27,9 @@ from app.core.memo import Memo
 from app.core.settings import CameraSpec, LightSpec, RenderSettings
 from spectral.render import pixel_kernels
 
+#: views whose unfinished passes are kept (the full view and its quarter-resolution preview)
+PROGRESS_KEPT = 2
+
 
 class Pipeline:
     """Render a CAD scene in measured materials; see :mod:`app.core.pipeline`.
@@ -47,6 +50,7 @@ class Pipeline:
         self.memo = memo or Memo()
         self._mesh_cache = cad.MeshCache(worker=mesh_worker)
         self._cache: dict[str, tuple] = {}
+        self._progress: dict = {}  # shade key -> stages.Accumulator of a view's passes so far
         self._camera_override = None
         self._last_mesh = None
         self._tracer = None
@@ -304,34 +308,63 @@ class Pipeline:
                                                lambda: stages.floor_material(model, albedo), owner=model)
         return mats
 
-    def _passes(self) -> int:
-        """Passes the settings ask for: ``spp``, or 1 for one pixel sample of point-like lights."""
-        return self.settings.quality.spp
+    def shaded(self, timings: dict | None = None, passes: int | None = None) -> tuple[dict, np.ndarray]:
+        """(band images per light group, hit mask): the mean over the passes, and their union.
 
-    def shaded(self, timings: dict | None = None) -> tuple[dict, np.ndarray]:
-        """(band images per light group, hit mask): the mean over the passes, and their union."""
+        ``passes``: stop after this many of the ``spp`` passes (progressive display); the
+        passes done are kept, so a later call (a relight at any pass, or the next step)
+        continues from there instead of starting again.
+        """
         timings = {} if timings is None else timings
         gb = self.gbuffer(timings)
-        s = self.settings
-        key = (id(gb), tuple(sorted(s.material_map.items())), s.material, s.interpolation, s.spp,
-               s.scene.floor_albedo)
-        return self._cached("shade", key, lambda: self._shade_passes(gb, timings), timings)
+        s, key = self.settings, self._shade_key(gb)
+        done = self._cache.get("shade")
+        if done is not None and done[0] == key:
+            return done[1]
+        target = s.spp if passes is None else max(1, min(int(passes), s.spp))
+        acc = self._continue_passes(key, gb, target, timings)
+        if acc.n < s.spp:
+            return acc.mean_copy()
+        self._progress.pop(key, None)
+        result = acc.mean()
+        self._cache["shade"] = (key, result)
+        return result
 
-    def _shade_passes(self, gb, timings: dict) -> tuple[dict, np.ndarray]:
-        s, mats = self.settings, self._shading_materials(gb)
-        bands = stages.shade(gb, mats, s.interpolation)
-        n = self._passes()
-        if n == 1:
-            return bands, gb.hit
-        camera, tracer = self.camera(), self._tracer
+    def _continue_passes(self, key, gb, target: int, timings: dict):
+        """The accumulation of ``key`` brought to ``target`` passes (pass 0 from ``gb``)."""
+        s = self.settings
+        acc = self._progress.get(key)
         t0 = time.perf_counter()
-        acc = stages.Accumulator(bands, gb.hit)
-        for p in range(1, n):
+        if acc is None:
+            bands = stages.shade(gb, self._shading_materials(gb), s.interpolation)
+            self.counters["shade"] += 1
+            acc = stages.Accumulator(bands, gb.hit, copy=s.spp > 1)
+            while len(self._progress) >= PROGRESS_KEPT:  # the oldest view's passes are dropped
+                self._progress.pop(next(iter(self._progress)))
+            self._progress[key] = acc
+        camera, tracer = self.camera(), self._tracer
+        for p in range(acc.n, target):
             gb_p = cad.raycast(tracer, camera.jittered(*cad.pixel_jitter(p)), self._pass_lights(p))
             acc.add(stages.shade(gb_p, self._shading_materials(gb_p), s.interpolation), gb_p.hit)
-        self.counters["raycast"] += n - 1
-        timings["passes"] = (time.perf_counter() - t0) * 1e3
-        return acc.mean()
+            self.counters["raycast"] += 1
+        timings["shade"] = timings.get("shade", 0.0) + (time.perf_counter() - t0) * 1e3
+        timings["passes_done"] = acc.n
+        return acc
+
+    def _shade_key(self, gb) -> tuple:
+        s = self.settings
+        return (id(gb), tuple(sorted(s.material_map.items())), s.material, s.interpolation, s.spp,
+                s.scene.floor_albedo)
+
+    def passes_done(self) -> int:
+        """How many of the ``spp`` passes the current settings' band images hold (ray casts
+        the first pass's G-buffer if the view changed: a render needs it anyway)."""
+        key = self._shade_key(self.gbuffer())
+        done = self._cache.get("shade")
+        if done is not None and done[0] == key:
+            return self.settings.spp
+        acc = self._progress.get(key)
+        return 0 if acc is None else acc.n
 
     def band_images(self, timings: dict | None = None) -> dict:
         """Band images (H, W, N) per light group: the accumulated camera signals c_k."""
@@ -382,37 +415,44 @@ class Pipeline:
         self._cache[name] = (key, (rows, img, index, M))  # the entry keeps what its ids name
         return rows
 
-    def hit_index(self) -> np.ndarray:
-        """Flat indices of the pixels that show a part (kept per coverage mask)."""
-        hit = self.coverage()
+    def hit_index(self, hit: np.ndarray | None = None) -> np.ndarray:
+        """Flat indices of the pixels that show a part (of ``hit``, default the finished
+        coverage; kept per mask)."""
+        hit = self.coverage() if hit is None else hit
         return self._cached("hit_index", (id(hit),), lambda: pixel_kernels.hit_index(hit), {})
 
-    def render(self) -> Frame:
-        """Run the stages whose inputs changed and return the frame."""
+    def render(self, passes: int | None = None) -> Frame:
+        """Run the stages whose inputs changed and return the frame.
+
+        ``passes``: render only the first passes of ``spp`` (the frame is the mean so far;
+        ``frame.stats["passes"]`` says how many); None renders all of them.
+        """
         timings: dict = {}
         t_all = time.perf_counter()
-        bands, hit = self.shaded(timings)
+        bands, hit = self.shaded(timings, passes)
         s = self.settings
         gb = self._cache["raycast"][1]
-        index = self.hit_index()
+        index = self.hit_index(hit)
         XYZ = self._cached("relight", (id(bands), s.spectral, s.lights.group_scale),
                            lambda: self._relight_groups(bands, hit, index), timings)
         shown = self._cached("display", (id(XYZ), s.display), lambda: stages.display(
             XYZ, hit, index, self.display_profile(), s.display.method,
-            spectra=lambda: self.spectral_samples(hit)), timings)
+            spectra=lambda: self.spectral_samples(hit, bands)), timings)
         timings["total"] = (time.perf_counter() - t_all) * 1e3
         mesh = self._last_mesh
         stats = {"triangles": mesh.n_triangles if mesh is not None else 0,
-                 "width": s.width, "height": s.height, "passes": self._passes(),
+                 "width": s.width, "height": s.height,
+                 "passes": timings.get("passes_done", s.spp), "spp": s.spp,
                  "rays": gb.stats.get("n_primary_rays", 0) + gb.stats.get("n_shadow_rays", 0)}
         return Frame(srgb=shown.srgb, XYZ_hits=XYZ, index=index, bands=bands, hit=hit,
                      signals=shown.signals,
                      gamut_mask=shown.gamut_mask, timings=timings, stats=stats)
 
-    def spectral_samples(self, mask: np.ndarray) -> np.ndarray:
-        """v = W G c summed over light groups at the pixels of ``mask`` (H, W) -> (K, M) float32."""
+    def spectral_samples(self, mask: np.ndarray, bands: dict | None = None) -> np.ndarray:
+        """v = W G c summed over light groups at the pixels of ``mask`` (H, W) -> (K, M) float32
+        (of ``bands``, default the finished band images)."""
         G, wl, out = self.G(), self.wavelengths, None
-        for group, img in self.band_images().items():
+        for group, img in (self.band_images() if bands is None else bands).items():
             v = spectral.spectral_radiance(img[mask], G, self.illuminant_spd(group), wl,
                                            exposure=self.settings.exposure) * self.group_factor(group)
             out = v if out is None else out + v

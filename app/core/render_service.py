@@ -30,12 +30,29 @@ class RenderRequest:
     scale: float = 1.0
     serial: int = 0
     probe: tuple[int, int] | None = None
+    passes: int | None = None  # progressive steps: stop after this many of spp passes
+
+    @property
+    def final(self) -> bool:
+        """The full-resolution frame with every pass (what a caller waits for)."""
+        return self.scale == 1.0 and (self.passes is None or self.passes >= self.settings.spp)
 
     def scaled_settings(self) -> RenderSettings:
         s = self.settings
         if self.scale == 1.0:
             return s
-        return s.with_(width=max(8, int(s.width * self.scale)), height=max(8, int(s.height * self.scale)))
+        # a preview: one pass at reduced resolution
+        return s.with_(width=max(8, int(s.width * self.scale)), height=max(8, int(s.height * self.scale)),
+                       spp=1)
+
+
+def pass_steps(spp: int) -> list[int]:
+    """Progressive steps for ``spp`` passes: 1, 2, 4, … and spp itself (each step shown)."""
+    steps, n = [], 1
+    while n < spp:
+        steps.append(n)
+        n *= 2
+    return steps + [spp]
 
 
 class RenderService:
@@ -72,10 +89,16 @@ class RenderService:
 
     # ---------------------------------------------------------------- API (any thread)
     def submit(self, settings: RenderSettings, *, progressive: bool = False, probe=None) -> int:
-        """Queue a render (a quarter-resolution pass first when ``progressive``); returns its id."""
+        """Queue a render (a quarter-resolution pass first when ``progressive``); returns its id.
+
+        With ``spp`` > 1 the full-resolution render arrives in steps (1, 2, 4, … passes: each
+        a frame, the image refining); a newer submit drops the steps not yet started, and
+        the pipeline keeps the passes done, so a relight continues from them.
+        """
         serial = next(self._serial)
-        scales = (0.25, 1.0) if progressive else (1.0,)
-        reqs = [RenderRequest(settings, s, serial, probe) for s in scales]
+        reqs = [RenderRequest(settings, 0.25, serial, probe)] if progressive else []
+        steps = pass_steps(settings.spp) if settings.spp > 1 else [None]
+        reqs += [RenderRequest(settings, 1.0, serial, probe, passes=n) for n in steps]
         with self._cv:
             self._latest = serial
             # older renders are stale: drop them unstarted; queued jobs (probe, export, loading)
@@ -172,7 +195,9 @@ class RenderService:
             return
         try:
             pipe = self._pipeline_for(item.scaled_settings())
-            frame = pipe.render()
+            if not item.final and item.passes is not None and pipe.passes_done() >= item.passes:
+                return  # an earlier step (or render) already holds these passes: no repeat frame
+            frame = pipe.render(item.passes)
         except Exception as exc:  # reported to the GUI's notifier, the worker keeps running
             log.exception("render failed")
             self._on_error(item, exc)

@@ -71,11 +71,12 @@ def floor_material(band_model, albedo: float):
 class Accumulator:
     """Running sum of per-pass band images; the mean over passes is the box-filtered image."""
 
-    def __init__(self, bands: dict, hit: np.ndarray):
+    def __init__(self, bands: dict, hit: np.ndarray, copy: bool = True):
         # float32 sums: K groups of (H, W, N) at 1024×768 are 200 MB at K = 4 (400 MB in float64);
-        # the relative rounding of a sum of n passes stays below n · 6e-8
-        self.sum = {g: np.array(b, np.float32) for g, b in bands.items()}
-        self.hit = hit.copy()
+        # the relative rounding of a sum of n passes stays below n · 6e-8. ``copy=False``
+        # takes over the first pass's arrays (a one-pass render returns them untouched).
+        self.sum = {g: np.array(b, np.float32, copy=copy) for g, b in bands.items()}
+        self.hit = hit.copy() if copy else hit
         self.n = 1
 
     def add(self, bands: dict, hit: np.ndarray) -> None:
@@ -85,9 +86,15 @@ class Accumulator:
         self.n += 1
 
     def mean(self) -> tuple[dict, np.ndarray]:
-        for b in self.sum.values():
-            b /= np.float32(self.n)  # in place: no second set of images
+        """The mean, computed in place (the accumulator is done: no second set of images)."""
+        if self.n > 1:
+            for b in self.sum.values():
+                b /= np.float32(self.n)
         return self.sum, self.hit
+
+    def mean_copy(self) -> tuple[dict, np.ndarray]:
+        """The mean so far, leaving the sums to accumulate further (progressive display)."""
+        return {g: b / np.float32(self.n) for g, b in self.sum.items()}, self.hit.copy()
 
 
 def light_to_spec(light) -> LightSpec:

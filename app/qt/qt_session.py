@@ -202,9 +202,9 @@ class Session(QObject):
             shown = with_gamut_warning(shown, frame.gamut_mask)
         if not self.viewport.show_image(shown, s.camera, (s.width, s.height)):
             return
-        if request.scale == 1.0:
+        if request.scale == 1.0:  # full resolution, possibly not yet every pass (refining)
             self.frame, self.request = frame, request
-            if self._changed_at is not None:
+            if self._changed_at is not None and request.final:
                 self.last_latency_ms = (time.perf_counter() - self._changed_at) * 1e3
         self.frame_shown.emit(request, frame)
 

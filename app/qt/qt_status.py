@@ -31,7 +31,8 @@ class QtStatus(QStatusBar):
             text += f"  (shown {latency_ms:.0f} ms after the change)"
         self.timings.setText(text)
         w, h = frame.size
-        self.size_label.setText(f"{w}×{h}")
+        done, spp = frame.stats.get("passes", 1), frame.stats.get("spp", 1)
+        self.size_label.setText(f"{w}×{h}" + (f" · pass {done}/{spp}" if spp > 1 else ""))
         self.triangles.setText(f"{frame.stats.get('triangles', 0):,} triangles")
 
     def show_busy(self, text: str) -> None:

@@ -49,7 +49,8 @@ def gui_window(qapp, tmp_path_factory):
 
 
 def full_frame(request, frame) -> bool:
-    return request.scale == 1.0
+    """The full-resolution frame with every pass of the request's spp."""
+    return request.final
 
 
 def wait_full_frame(qtbot, window, action, timeout=FRAME_TIMEOUT_MS):

@@ -122,3 +122,39 @@ def test_unknown_booth_and_group_are_refused():
         booths.switch_groups(s, {"UV": "on"})
     with pytest.raises(ValueError, match="on, off or a factor"):
         booths.switch_groups(s, {"A": "bright"})
+
+
+def test_progressive_passes_continue_and_end_where_one_render_ends():
+    direct = Pipeline.from_file(DEMO, size=SIZE, spp=8).render()
+    p = Pipeline.from_file(DEMO, size=SIZE, spp=8)
+    first = p.render(passes=2)
+    assert first.stats["passes"] == 2 and p.counters["raycast"] == 2
+    p.set_illuminant("A")  # a relight at any pass: the passes done are kept
+    relit = p.render(passes=2)
+    assert p.counters["raycast"] == 2 and relit.stats["passes"] == 2
+    assert not np.array_equal(relit.XYZ, first.XYZ)
+    p.set_illuminant("D65")
+    final = p.render()
+    assert final.stats["passes"] == 8 and p.counters["raycast"] == 8  # continued, not restarted
+    np.testing.assert_array_equal(final.XYZ, direct.XYZ)
+    np.testing.assert_array_equal(final.srgb, direct.srgb)
+
+
+def test_render_service_shows_the_image_refining_step_by_step():
+    from app.core.render_service import RenderService, pass_steps
+
+    assert pass_steps(1) == [1] and pass_steps(8) == [1, 2, 4, 8] and pass_steps(6) == [1, 2, 4, 6]
+    results, errors = [], []
+    svc = RenderService(Pipeline.from_settings, lambda r, f: results.append((r, f)),
+                        lambda r, e: errors.append(e), synchronous=True)
+    try:
+        settings = RenderSettings(part=str(DEMO), width=SIZE[0], height=SIZE[1], spp=4)
+        svc.submit(settings, progressive=True)
+        assert not errors
+        assert [(r.scale, f.stats["passes"], r.final) for r, f in results] == [
+            (0.25, 1, False), (1.0, 1, False), (1.0, 2, False), (1.0, 4, True)]
+        results.clear()
+        svc.submit(settings.with_(illuminant="A"))  # a relight of a finished view: one frame
+        assert [(f.stats["passes"], r.final) for r, f in results] == [(4, True)]
+    finally:
+        svc.close()
