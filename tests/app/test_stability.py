@@ -225,6 +225,69 @@ def _grazing_light():
     return float(1.0 - gb.visibility[0][gb.hit].mean()), gb.theta_i
 
 
+# ---------------------------------------------------------------------- booth lights (issue 12)
+AREA_PASSES = 256  # one area-light sample per pass, as the pipeline's passes take them
+
+
+def _plane_irradiance(light, passes: int = AREA_PASSES) -> tuple[float, np.ndarray]:
+    """Mean over passes of a plane's irradiance (visibility · light_scale · cos θi) at its centre pixels."""
+    mesh = grid_plane(10.0, n=8)
+    cam = top_camera(distance=30.0, fov=2.0, w=8, h=8)
+    total, outs = 0.0, []
+    for p in range(passes):
+        gb = cad.raycast(mesh, cam, list(light.samples(1, start=p)))
+        e = gb.visibility[0] * gb.light_scale[0] * np.cos(gb.theta_i[0])
+        total += float(e[gb.hit].mean())
+        outs.append(e[gb.hit])
+    return total / passes, np.concatenate(outs)
+
+
+def _tiny_light():
+    """A 1 µm² rectangle of radiance L·1e6 /µm²: the point light of intensity L·A it tends to."""
+    side = 1e-3  # mm
+    area_m2 = (side * 1e-3) ** 2
+    rect = cad.RectLight(center=(0.0, 0.0, 1000.0), u=(0.0, side, 0.0), v=(side, 0.0, 0.0),
+                         radiance=1.0 / area_m2)
+    e, out = _plane_irradiance(rect, passes=4)
+    point = 1.0 / 1.0**2  # intensity 1 at 1 m, normal incidence, emitter facing the plane
+    return abs(e / point - 1.0), out
+
+
+def _large_light(side: float, height: float):
+    """A ``side`` mm square ``height`` mm above the plane against its exact irradiance."""
+    from app.core.booths import rect_irradiance_factor
+
+    rect = cad.RectLight(center=(0.0, 0.0, height), u=(0.0, side, 0.0), v=(side, 0.0, 0.0), radiance=1.0)
+    e, out = _plane_irradiance(rect)
+    return abs(e / rect_irradiance_factor(side, side, height) - 1.0), out
+
+
+def _contact():
+    """A sphere resting on the floor under an overhead light: no light under it, no acne beside it."""
+    r = 5.0
+    mesh = cad.with_floor(uv_sphere(r, centre=(0.0, 0.0, r)), ("ball",), size_factor=3.0)[0]
+    cam = top_camera(distance=200.0, fov=8.0, w=96, h=96)
+    gb = cad.raycast(mesh, cam, [cad.DirectionalLight(direction=(0.0, 0.0, -1.0))])
+    floor = gb.part_id == gb.part_names.index("floor")
+    xy = gb.position[..., :2]
+    d = np.hypot(xy[..., 0], xy[..., 1])
+    vis = gb.visibility[0]
+    leak = float(vis[floor & (d < 0.9 * r)].sum())  # floor pixels seen under the ball: none should be lit
+    acne = float((vis[floor & (d > 1.1 * r)] < 1).mean())  # shadowed floor beyond the shadow disk
+    return leak + acne, vis[floor]
+
+
+def _light_rows():
+    yield "tiny bright light (near a delta)", "RectLight 1 µm", _tiny_light, 1e-3, \
+        "irradiance vs the point light it tends to (relative)"
+    yield "very large soft light", f"RectLight 2 m at 0.5 m, {AREA_PASSES} passes", \
+        lambda: _large_light(2000.0, 500.0), 0.02, "irradiance vs the exact rectangle (relative)"
+    yield "light filling the hemisphere", f"RectLight 1 km at 50 mm, {AREA_PASSES} passes", \
+        lambda: _large_light(1e6, 50.0), 0.02, "irradiance vs the exact rectangle (relative)"
+    yield "part touching the floor", "raycast", _contact, 0.0, \
+        "lit floor pixels under the ball + shadowed fraction beyond its shadow"
+
+
 # ---------------------------------------------------------------------- the table
 def _interp_rows():
     for method in spectral.INTERPOLATORS:
@@ -268,7 +331,7 @@ def _other_rows():
 
 
 def cases() -> list[tuple]:
-    return [*_interp_rows(), *_estimator_rows(), *_other_rows()]
+    return [*_interp_rows(), *_estimator_rows(), *_other_rows(), *_light_rows()]
 
 
 def table() -> list[Row]:
@@ -287,6 +350,9 @@ def table_markdown(rows: list[Row]) -> str:
 
 #: Rows that fail their tolerance today (the table shows FAIL; strict: fixing one fails here).
 KNOWN_FAILURES = {
+    ("light filling the hemisphere", f"RectLight 1 km at 50 mm, {AREA_PASSES} passes"):
+        "area lights are sampled uniformly over their area: almost every sample of a huge, close "
+        "light is far away and at grazing angles (needs solid-angle sampling, Ureña et al. 2013)",
 }
 
 
