@@ -69,12 +69,16 @@ def floor_material(band_model, albedo: float):
 
 
 class Accumulator:
-    """Running sum of per-pass band images; the mean over passes is the box-filtered image."""
+    """Running sum of per-pass band images; the mean over passes is the box-filtered image.
+
+    The first pass's float32 images become the sum (added to in place, not copied): the
+    caller hands them over.
+    """
 
     def __init__(self, bands: dict, hit: np.ndarray):
         # float32 sums: K groups of (H, W, N) at 1024×768 are 200 MB at K = 4 (400 MB in float64);
         # the relative rounding of a sum of n passes stays below n · 6e-8
-        self.sum = {g: np.array(b, np.float32) for g, b in bands.items()}
+        self.sum = {g: np.asarray(b, np.float32) for g, b in bands.items()}
         self.hit = hit.copy()
         self.n = 1
 

@@ -4,8 +4,11 @@ c_pix = Σ_l s_l V_l c_part(θi_l, φi_l, θo, φo), summed over the lights l of
 (lights sharing one SPD). The signal stays in camera space; relighting
 (:mod:`spectral.relight`) turns it into colour later without coming back here.
 
-Each material is evaluated once per call, only on the pixels of its own part that
-at least one light reaches (gather, evaluate, scatter); background pixels stay 0.
+Each material is evaluated only on the pixels of its own part that at least one light
+reaches (gather, evaluate, scatter), one block of the part's pixels at a time so that
+the samples and their (S, N) float64 results stay bounded (the floor covers most of the
+image); background pixels stay 0. Every pixel's arithmetic is that of one whole-part
+call: its lights are evaluated sample by sample and added in light order.
 """
 
 from __future__ import annotations
@@ -19,6 +22,9 @@ from spectral.core.errors import SpectralError
 
 #: Albedo of the grey used for parts without a material.
 DEFAULT_GREY_ALBEDO = 0.5
+#: (light, pixel) samples per material evaluation at most: a part's pixels are shaded in
+#: blocks of ``CHUNK_SAMPLES // L`` (2^18 samples: 32 MB of float64 results at N = 16).
+CHUNK_SAMPLES = 1 << 18
 
 
 def _material_for(materials, part: int, default):
@@ -76,6 +82,7 @@ def shade(
     *,
     default=None,
     on_evaluate: Callable | None = None,
+    chunk: int = CHUNK_SAMPLES,
 ) -> dict[str, np.ndarray]:
     """Band images per light group from G-buffer arrays.
 
@@ -93,6 +100,8 @@ def shade(
     default : material for parts without one; None builds a 50 % grey from the
         band model of the first material that exposes one.
     on_evaluate : optional callback ``(part, material, n_samples)`` after each evaluation.
+    chunk : samples per evaluation at most (pixel blocks of ``max(1, chunk // L)``); the
+        images do not depend on it.
 
     Returns
     -------
@@ -112,28 +121,43 @@ def shade(
     out: dict[str, np.ndarray] = {}
     n_bands = None
     parts = _part_ids(pid[hit_flat]) if L else []
+    block = max(1, int(chunk) // max(L, 1))
     for part in parts:
-        lit_l, p, ti, pi, to_p, po_p, w = _lit_samples(int(part), pid, hit_flat, flat, to, po)
-        if lit_l.size == 0:
-            continue
-        material = _material_for(materials, int(part), default)
-        if material is None:
-            default = material = _default_grey(materials)
-        c = np.asarray(material.evaluate(ti, pi, to_p, po_p))
-        if on_evaluate is not None:
-            on_evaluate(int(part), material, p.size)
-        n_bands = _check_bands(c, p.size, n_bands, part)
-        if not out:
-            out = {g: np.zeros((pid.size, n_bands), np.float32) for g in groups}
-        _scatter(out, c, w, p, lit_l, light_groups)
+        pix, material = _part_pixels(int(part), pid, hit_flat), None
+        for start in range(0, pix.size, block):
+            lit_l, p, ti, pi, to_p, po_p, w = _lit_samples(pix[start:start + block], flat, to, po)
+            if lit_l.size == 0:
+                continue
+            if material is None:
+                material = _material_for(materials, int(part), default)
+            if material is None:
+                default = material = _default_grey(materials)
+            c = np.asarray(material.evaluate(ti, pi, to_p, po_p))
+            if on_evaluate is not None:
+                on_evaluate(int(part), material, p.size)
+            n_bands = _check_bands(c, p.size, n_bands, part)
+            if not out:
+                out = {g: np.zeros((pid.size, n_bands), np.float32) for g in groups}
+            _scatter(out, c, w, p, lit_l, light_groups)
+            del c, lit_l, p, ti, pi, to_p, po_p, w  # before the next block's gather
     if not out:
         n = _guess_bands(materials, default)
         out = {g: np.zeros((pid.size, n), np.float32) for g in groups}
     return {g: a.reshape(shape + (a.shape[1],)) for g, a in out.items()}
 
 
-def _lit_samples(part: int, pid, hit, flat: dict, to, po) -> tuple:
-    """The (light, pixel) samples of ``part`` that the light reaches (visibility > 0),
+def _part_pixels(part: int, pid, hit) -> np.ndarray:
+    """Flat indices (int64, ascending) of the hit pixels of ``part``."""
+    from spectral.render import kernels
+
+    if not kernels.AVAILABLE:
+        return np.flatnonzero(hit & (pid == part))
+    pix = np.empty(pid.size, np.int64)
+    return pix[:kernels.part_pixels(pid, hit, part, pix)].copy()  # not the whole image's buffer
+
+
+def _lit_samples(pix, flat: dict, to, po) -> tuple:
+    """The (light, pixel) samples of pixels ``pix`` that the light reaches (visibility > 0),
     light-major then pixel order, and their angles and weights s·V (float32).
 
     Returns lit_l, p (int64), θi, φi, θo, φo (the G-buffer's dtypes) and w, each (S,).
@@ -142,13 +166,10 @@ def _lit_samples(part: int, pid, hit, flat: dict, to, po) -> tuple:
     from spectral.render import kernels
 
     if not kernels.AVAILABLE:
-        pix = np.flatnonzero(hit & (pid == part))
         lit_l, lit_k = np.nonzero(flat["vis"][:, pix] > 0)
         p = pix[lit_k]
         w = (flat["s"][lit_l, p] * flat["vis"][lit_l, p]).astype(np.float32)
         return lit_l, p, flat["ti"][lit_l, p], flat["pi"][lit_l, p], to[p], po[p], w
-    pix = np.empty(pid.size, np.int64)
-    pix = pix[:kernels.part_pixels(pid, hit, part, pix)]
     n = kernels.count_lit(pix, flat["vis"])
     lit_l, p = np.empty(n, np.int64), np.empty(n, np.int64)
     angles = tuple(np.empty(n, a.dtype) for a in (flat["ti"], flat["pi"], to, po))

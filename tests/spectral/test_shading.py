@@ -187,3 +187,32 @@ def test_compiled_scatter_matches_the_numpy_path_bit_for_bit(monkeypatch):
     for group in ("A", "B"):
         assert fast[group].dtype == ref[group].dtype == np.float32
         np.testing.assert_array_equal(fast[group], ref[group])
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_shading_in_pixel_blocks_matches_one_block_bit_for_bit(monkeypatch, compiled):
+    # a measured table (grazing rows in some blocks only), three lights in two groups,
+    # random shadows: every block size gives the images of one whole-part evaluation
+    import spectral
+
+    if compiled and not kernels.AVAILABLE:
+        pytest.skip("numba not installed")
+    monkeypatch.setattr(kernels, "AVAILABLE", compiled and kernels.AVAILABLE)
+    rng = np.random.default_rng(11)
+    g = gbuffer([10.0, 40.0, 70.0], H=9, W=11, L=3)
+    g["part_id"][:, 6:] = 1
+    g["theta_i"][:] = rng.uniform(0.0, np.deg2rad(89.0), g["theta_i"].shape)
+    g["phi_i"][:] = rng.uniform(-np.pi, np.pi, g["phi_i"].shape)
+    g["theta_o"][:] = rng.uniform(0.0, np.deg2rad(80.0), g["theta_o"].shape)
+    g["visibility"][:] = rng.random(g["visibility"].shape) > 0.3
+    g["light_scale"][:] = rng.uniform(0.1, 3.0, g["light_scale"].shape)
+    satin = spectral.load_material("red-satin")
+    mats = {0: satin, 1: GreyMaterial.from_H(satin.H)}
+    whole = shade(**g, materials=mats, light_groups=("A", "B", "A"), chunk=1 << 30)
+    for chunk in (1, 3, 7, 64):
+        seen: list[int] = []
+        out = shade(**g, materials=mats, light_groups=("A", "B", "A"), chunk=chunk,
+                    on_evaluate=lambda part, m, n, seen=seen: seen.append(n))
+        assert max(seen) <= max(chunk, 3) and sum(seen) == int((g["visibility"] > 0).sum())
+        for group in ("A", "B"):
+            assert out[group].tobytes() == whole[group].tobytes()
