@@ -69,13 +69,18 @@ def floor_material(band_model, albedo: float):
 
 
 class Accumulator:
-    """Running sum of per-pass band images; the mean over passes is the box-filtered image."""
+    """Running sum of per-pass band images; the mean over passes is the box-filtered image.
+
+    The first pass's float32 images become the sum (added to in place, not copied): the
+    caller hands them over.
+    """
 
     def __init__(self, bands: dict, hit: np.ndarray, copy: bool = True):
         # float32 sums: K groups of (H, W, N) at 1024×768 are 200 MB at K = 4 (400 MB in float64);
-        # the relative rounding of a sum of n passes stays below n · 6e-8. ``copy=False``
-        # takes over the first pass's arrays (a one-pass render returns them untouched).
-        self.sum = {g: np.array(b, np.float32, copy=copy) for g, b in bands.items()}
+        # the relative rounding of a sum of n passes stays below n · 6e-8. The first pass's
+        # images are taken over (added into, not copied: 200 MB at K = 4); its hit mask is
+        # the cached G-buffer's, so it is copied before the passes widen it.
+        self.sum = {g: np.asarray(b, np.float32) for g, b in bands.items()}
         self.hit = hit.copy() if copy else hit
         self.n = 1
 
