@@ -158,3 +158,19 @@ def test_render_service_shows_the_image_refining_step_by_step():
         assert [(f.stats["passes"], r.final) for r, f in results] == [(4, True)]
     finally:
         svc.close()
+
+
+def test_cli_booth_and_group_switches(tmp_path, capsys):
+    import json
+
+    from app.cli import main
+
+    out, report = tmp_path / "x.png", tmp_path / "run.json"
+    argv = ["render", str(DEMO), "--width", "64", "--height", "48", "--booth", "textile",
+            "--group", "TL84=on,D65=off", "--spp", "2", "--out", str(out), "--json", str(report)]
+    assert main(argv) == 0 and out.exists()
+    s = json.loads(report.read_text())["settings"]
+    assert s["lights"]["group_scale"]["TL84"] == 1.0 and s["lights"]["group_scale"]["D65"] == 0.0
+    assert s["scene"]["floor"] and s["quality"]["spp"] == 2
+    assert main([*argv[:-4], "--group", "UV=on", "--out", str(out)]) == 2
+    assert "no light group 'UV'" in capsys.readouterr().err
