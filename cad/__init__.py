@@ -5,6 +5,7 @@ No Qt, no PyVista, no spectral code: geometry only.
 
 from cad.camera import Camera, OrthographicCamera, pixel_jitter
 from cad.emitters import AREA_LIGHTS, RectLight, SphereLight
+from cad.environment import EnvironmentLight
 from cad.errors import CADError, CADLoadError, CADWarning
 from cad.floor import with_floor
 from cad.gbuffer import GBuffer
@@ -17,9 +18,12 @@ from cad.scene import Part, Scene
 from cad.tessellate import tessellate
 from cad.views import VIEW_NAMES, standard_view
 
+#: Lights integrated over passes: each pass ray casts ``light.samples(1, start=p)``.
+SAMPLED_LIGHTS = (*AREA_LIGHTS, EnvironmentLight)
+
 __all__ = [
     "AREA_LIGHTS", "CADError", "CADLoadError", "CADWarning", "Camera", "DirectionalLight",
-    "GBuffer", "MeshCache", "Mesh", "OrthographicCamera", "Part", "PointLight", "RectLight",
-    "Scene", "SphereLight", "Tracer", "VIEW_NAMES", "concat_meshes", "deflection_for", "load",
-    "pixel_jitter", "raycast", "standard_view", "tessellate", "with_floor",
+    "EnvironmentLight", "GBuffer", "MeshCache", "Mesh", "OrthographicCamera", "Part", "PointLight",
+    "RectLight", "SAMPLED_LIGHTS", "Scene", "SphereLight", "Tracer", "VIEW_NAMES", "concat_meshes",
+    "deflection_for", "load", "pixel_jitter", "raycast", "standard_view", "tessellate", "with_floor",
 ]

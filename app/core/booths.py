@@ -105,7 +105,7 @@ def apply_booth(settings: RenderSettings, name: str, bounds) -> RenderSettings:
 def switch_groups(settings: RenderSettings, switches: dict) -> RenderSettings:
     """Group factors from ``{"TL84": "on", "D65": "off", "A": "0.5"}``: a relight only."""
     scale = dict(settings.lights.group_scale)
-    groups = {spec.group for spec in settings.lights}
+    groups = {g for spec in settings.lights for g in spec.groups}
     for group, state in switches.items():
         if group not in groups:
             raise SettingsError(f"no light group {group!r}; groups: {', '.join(sorted(groups))}")

@@ -204,7 +204,22 @@ class Pipeline:
         return self.memo.get("camera", key, lambda: stages.make_camera(s.camera, bounds, s.width, s.height))
 
     def lights(self) -> list:
-        return [stages.spec_to_light(spec) for spec in self.settings.lights]
+        """The ``cad`` lights of the settings (an environment's map read once per file version)."""
+        return [self._environment(spec) if spec.kind == "environment" else stages.spec_to_light(spec)
+                for spec in self.settings.lights]
+
+    def _environment(self, spec: LightSpec):
+        stamp = Path(spec.file).stat().st_mtime_ns if Path(spec.file).is_file() else None
+        return self.memo.get("environment", (spec, stamp), lambda: stages.spec_to_light(spec))
+
+    def _environment_groups(self) -> dict:
+        """Environment component group -> (default illuminant, luminance share)."""
+        s, wl = self.settings, self.wavelengths
+        envs = tuple(spec for spec in s.lights if spec.kind == "environment")
+        if not envs:
+            return {}
+        return self.memo.get("environment_groups", (envs, float(wl[1] - wl[0])),
+                             lambda: stages.environment_groups(envs, wl))
 
     def materials(self) -> dict:
         """Part name -> material object (``spectral.MeasuredBRDF`` or analytic)."""
@@ -228,7 +243,12 @@ class Pipeline:
                                                                         s.noise, wl), owner=model)
 
     def illuminant_of(self, group: str) -> str:
-        return self.settings.group_illuminants.get(group, self.settings.illuminant)
+        """A group's illuminant: as set, else an environment component's basis, else the default."""
+        s = self.settings
+        if group in s.group_illuminants:
+            return s.group_illuminants[group]
+        env = self._environment_groups().get(group)
+        return env[0] if env is not None else s.illuminant
 
     def illuminant_spd(self, group: str) -> np.ndarray:
         """(M,) SPD of a light group's illuminant on the render grid."""
@@ -342,13 +362,18 @@ class Pipeline:
         return self.shaded()[1]
 
     def group_factor(self, group: str) -> float:
-        """The group's intensity factor (0: switched off): a relight, never a re-render."""
-        return self.settings.lights.scale_of(group)
+        """The group's intensity factor (0: switched off): a relight, never a re-render.
+
+        An environment component's factor also carries its luminance share
+        (:func:`app.core.stages.environment_groups`).
+        """
+        env = self._environment_groups().get(group)
+        return self.settings.lights.scale_of(group) * (1.0 if env is None else env[1])
 
     def relight_matrices(self) -> dict:
         """Light group -> (3, N) matrix k Aᵀ W G times the group's factor (memoised)."""
         G, wl, s = self.G(), self.wavelengths, self.settings
-        groups = sorted({spec.group for spec in s.lights})
+        groups = sorted({g for spec in s.lights for g in spec.groups})
         return {g: self.memo.get("relight_matrix", (str(self.illuminant_of(g)), s.exposure),
                                  lambda g=g: spectral.relight_matrix(G, self.illuminant_spd(g), wl,
                                                                      exposure=s.exposure), owner=G)

@@ -170,7 +170,7 @@ def step_errors(probe, white) -> dict:
 
 def _illuminant_label(pipe) -> str:
     s = pipe.settings
-    names = dict.fromkeys(pipe.illuminant_of(spec.group) for spec in s.lights)
+    names = dict.fromkeys(pipe.illuminant_of(g) for spec in s.lights for g in spec.groups)
     return " + ".join(names) or s.illuminant
 
 

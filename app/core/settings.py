@@ -108,9 +108,11 @@ class ViewSection(Section):
 
 @dataclass(frozen=True)
 class LightsSection(Section):
-    sources: tuple = knob((LightSpec(),), P.lights, Stage.RAYCAST, "directional, point and area lights",
+    sources: tuple = knob((LightSpec(),), P.lights, Stage.RAYCAST,
+                          "directional, point, area and environment lights",
                           type_="[LightSpec, ...]",
-                          range_="kind directional, point, rect (u, v) or sphere (radius); intensity ≥ 0")
+                          range_="kind directional, point, rect (u, v), sphere (radius) or environment "
+                                 "(file .exr/.hdr, rotation_deg); intensity ≥ 0")
     group_scale: dict = knob({}, P.group_scales, Stage.RELIGHT,
                              "light group -> intensity factor (0 switches a group off)",
                              type_="{group: float}", range_="≥ 0")

@@ -30,7 +30,10 @@ class SettingsError(ValueError):
     """Settings that do not fit the schema; one line per problem (file, field, expectation)."""
 
 
-LIGHT_KINDS = ("directional", "point", "rect", "sphere")
+LIGHT_KINDS = ("directional", "point", "rect", "sphere", "environment")
+#: light group prefix of an environment without one: groups "env:R", "env:G", "env:B"
+ENVIRONMENT_GROUP = "env"
+ENVIRONMENT_COMPONENTS = ("R", "G", "B")
 
 
 @dataclass(frozen=True)
@@ -39,9 +42,11 @@ class LightSpec:
 
     ``kind`` "directional" (``vector``: the direction light travels), "point" (``vector``:
     position, mm), "rect" (``vector``: centre, ``u``/``v``: edge vectors, mm; emits on the
-    side of u × v) or "sphere" (``vector``: centre, ``radius`` mm). ``intensity`` is the
-    intensity at 1 m of a point or directional light, the radiance of an area light
-    (relative units); ``group`` the light group whose spectrum it takes.
+    side of u × v), "sphere" (``vector``: centre, ``radius`` mm) or "environment" (``file``:
+    a lat-long ``.exr``/``.hdr``, ``rotation_deg`` about +z; ``vector`` unused). ``intensity``
+    is the intensity at 1 m of a point or directional light, the radiance of an area light
+    (relative units), the factor on an environment's radiance; ``group`` the light group
+    whose spectrum it takes (an environment: the prefix of its groups ``<group>:R|G|B``).
     """
 
     kind: str = "directional"
@@ -51,6 +56,15 @@ class LightSpec:
     u: tuple[float, float, float] | None = None
     v: tuple[float, float, float] | None = None
     radius: float | None = None
+    file: str | None = None
+    rotation_deg: float | None = None
+
+    @property
+    def groups(self) -> tuple[str, ...]:
+        """The light groups this light feeds: its group, or an environment's ``<group>:R|G|B``."""
+        if self.kind == "environment":
+            return tuple(f"{self.group}:{c}" for c in ENVIRONMENT_COMPONENTS)
+        return (self.group,)
 
 
 @dataclass(frozen=True)
@@ -165,13 +179,34 @@ def light(value) -> LightSpec:
     intensity = _number(d.get("intensity", 1.0), "light.intensity: a number")
     if intensity < 0:
         raise ValueError(f"light.intensity: expected >= 0, got {intensity:g}")
-    shape = _light_shape(kind, d)
+    shape = _environment(d) if kind == "environment" else _light_shape(kind, d)
+    default_group = ENVIRONMENT_GROUP if kind == "environment" else "key"
+    group = name(d.get("group", default_group))
+    if ":" in group and kind == "environment":
+        raise ValueError(f"light.environment: group is a prefix without ':', got {group!r}")
     return LightSpec(kind=kind, vector=_vector(d.get("vector", LightSpec.vector), "light.vector"),
-                     intensity=intensity, group=name(d.get("group", "key")), **shape)
+                     intensity=intensity, group=group, **shape)
+
+
+def _environment(d: dict) -> dict:
+    """``file`` (an .exr/.hdr path; read at render) and ``rotation_deg`` of an environment."""
+    from spectral.io.environment_maps import SUFFIXES
+
+    extra = sorted(k for k in ("u", "v", "radius") if d.get(k) is not None)
+    if extra:
+        raise ValueError(f"light.environment: expected no {', '.join(extra)}")
+    path = name(d["file"]) if d.get("file") is not None else None
+    if path is None or Path(path).suffix.lower() not in SUFFIXES:
+        raise ValueError(f"light.environment: expected a file {', '.join(SUFFIXES)}, got {path!r}")
+    rotation = _number(d.get("rotation_deg") or 0.0, "light.rotation_deg: a number")
+    return {"file": path, "rotation_deg": rotation}
 
 
 def _light_shape(kind: str, d: dict) -> dict:
     """The shape fields an area light needs (and no others)."""
+    stray = sorted(k for k in ("file", "rotation_deg") if d.get(k) is not None)
+    if stray:
+        raise ValueError(f"light.{kind}: {', '.join(stray)} belong to an environment light")
     given = {k for k in ("u", "v", "radius") if d.get(k) is not None}
     need = {"rect": {"u", "v"}, "sphere": {"radius"}}.get(kind, set())
     if given != need:

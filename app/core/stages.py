@@ -43,13 +43,37 @@ def spec_to_light(spec: LightSpec):
     if spec.kind == "sphere":
         return cad.SphereLight(center=spec.vector, radius=spec.radius, radiance=spec.intensity,
                                group=spec.group)
-    raise ValueError(f"unknown light kind {spec.kind!r} (directional, point, rect or sphere)")
+    if spec.kind == "environment":
+        return environment_light(spec)
+    raise ValueError(f"unknown light kind {spec.kind!r} (directional, point, rect, sphere or environment)")
+
+
+def environment_light(spec: LightSpec):
+    """The ``cad.EnvironmentLight`` of an environment spec: its RGB map read and checked."""
+    from spectral.io.environment_maps import read_environment
+
+    return cad.EnvironmentLight(read_environment(spec.file), rotation_deg=spec.rotation_deg or 0.0,
+                                scale=spec.intensity, prefix=spec.group)
+
+
+def environment_groups(specs, wavelengths) -> dict:
+    """Light group -> (illuminant, luminance share) of every environment component.
+
+    A component ``<prefix>:R|G|B`` takes the basis illuminant ``mallett2019:R|G|B`` and
+    the factor ``spectral.rgb_basis_shares()[k]``: the relight normalises each group's
+    illuminant to its own luminance, the share puts the three back in proportion.
+    """
+    shares = spectral.rgb_basis_shares(wavelengths)
+    return {group: (f"mallett2019:{group.rpartition(':')[2]}", float(share))
+            for spec in specs if spec.kind == "environment"
+            for group, share in zip(spec.groups, shares, strict=True)}
 
 
 def pass_lights(lights: list, p: int) -> list:
-    """The point-like lights of pass ``p``: area lights give their sample number ``p``."""
-    return [light.samples(1, start=p)[0] if isinstance(light, cad.AREA_LIGHTS) else light
-            for light in lights]
+    """The point-like lights of pass ``p``: area lights give their sample number ``p``, an
+    environment one directional sample ``p`` per component."""
+    return [sample for light in lights
+            for sample in (light.samples(1, start=p) if isinstance(light, cad.SAMPLED_LIGHTS) else (light,))]
 
 
 #: name of the floor part (``scene.floor``)
@@ -93,6 +117,9 @@ class Accumulator:
 def light_to_spec(light) -> LightSpec:
     if isinstance(light, LightSpec):
         return light
+    if isinstance(light, cad.EnvironmentLight):
+        raise TypeError("an environment light has no file to save: give it as "
+                        "LightSpec(kind='environment', file=...)")
     if isinstance(light, cad.RectLight):
         return LightSpec("rect", tuple(map(float, light.center)), float(light.radiance), light.group,
                          u=tuple(map(float, light.u)), v=tuple(map(float, light.v)))

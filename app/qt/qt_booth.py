@@ -54,7 +54,7 @@ class QtBooth(QWidget):
         return None if text == NO_BOOTH else text
 
     def groups(self) -> list[str]:
-        return list(dict.fromkeys(spec.group for spec in self.lights.sources))
+        return list(dict.fromkeys(g for spec in self.lights.sources for g in spec.groups))
 
     def _rebuild(self, *_) -> None:
         for check in self.checks.values():

@@ -9,6 +9,8 @@
 * ``"D:<CCT>"``: CIE daylight (D series) at any correlated colour temperature,
   4000–25 000 K. Like the CIE, the nominal CCT is corrected by 1.4388/1.4380, so
   ``"D:6500"`` is D65 (whose true CCT is 6504 K) and ``"D:6504"`` is 4 K warmer;
+* ``"mallett2019:R"``, ``":G"``, ``":B"``: the emission spectra of an RGB environment's
+  components (:func:`rgb_basis`): Mallett & Yuksel's (2019) sRGB basis times D65;
 * a file: ``.csv`` / ``.txt`` (wavelength, value; header and ``#`` comments optional;
   comma, semicolon, tab or space separated), ``.json`` (``{"wavelengths": [...],
   "values": [...]}``, or a list of ``[wavelength, value]`` pairs, bare or under
@@ -44,6 +46,9 @@ DAYLIGHT_RANGE_K = (4000.0, 25_000.0)
 #: CIE correction of the nominal CCT of the D series (c2 revised 1.4380 -> 1.4388 e-2 m K)
 DAYLIGHT_CCT_FACTOR = 1.4388 / 1.4380
 FILE_SUFFIXES = (".csv", ".txt", ".json", ".spdx")
+#: prefix of the RGB basis illuminants and their components (``"mallett2019:R"``)
+RGB_BASIS_PREFIX = "mallett2019"
+RGB_BASIS_COMPONENTS = ("R", "G", "B")
 
 Spec = str | os.PathLike
 
@@ -116,6 +121,8 @@ def _load(key: str, wl: np.ndarray) -> np.ndarray:
             sd = registry[key]
             return resample(sd.wavelengths, sd.values, wl, what=f"illuminant {key!r}")
     prefix, _, arg = key.partition(":")
+    if prefix.lower() == RGB_BASIS_PREFIX:
+        return rgb_basis(wl)[_basis_index(arg, key)]
     if prefix.lower() in _FORMULAS and arg:
         return _FORMULAS[prefix.lower()](_kelvin(arg, key), wl)
     if Path(key).suffix.lower() in FILE_SUFFIXES or Path(key).exists():
@@ -125,6 +132,53 @@ def _load(key: str, wl: np.ndarray) -> np.ndarray:
         f"unknown illuminant {key!r}: not a colour-science illuminant or light source, "
         "not 'blackbody:<K>' or 'D:<CCT>', and not a .csv/.json/.spdx file"
     )
+
+
+def rgb_basis(wavelengths: np.ndarray = WAVELENGTHS) -> np.ndarray:
+    """(3, M) emission spectra of the R, G, B components of an RGB radiance: b_k(λ) · D65(λ).
+
+    The stated upsampling of an RGB environment map: a pixel of linear sRGB (r, g, b)
+    emits ``L(λ) = D65(λ) · (r b_R(λ) + g b_G(λ) + b b_B(λ))``, with b_k the three
+    basis spectra of Mallett & Yuksel (2019), which sum to 1 at every wavelength. A
+    reflectance ρ = Σ c_k b_k shows the sRGB colour c under D65, so this light seen on
+    a white (or directly) shows c, and a grey map (r = g = b) is D65, the sRGB white.
+    Unnormalised (D65 at its colour-science scale, 100 at 560 nm).
+
+    References
+    ----------
+    Mallett, I., Yuksel, C. (2019). Spectral primary decomposition for rendering with
+    sRGB reflectance. Eurographics Symposium on Rendering. doi:10.2312/sr.20191216
+    """
+    import colour
+    from colour.recovery import MSDS_BASIS_FUNCTIONS_sRGB_MALLETT2019 as basis
+
+    wl = np.asarray(wavelengths, dtype=float)
+    d65 = colour.SDS_ILLUMINANTS["D65"]
+    S = resample(d65.wavelengths, d65.values, wl, what="D65")
+    return np.stack([resample(basis.wavelengths, basis.values[:, k], wl, what="Mallett 2019 basis") * S
+                     for k in range(3)])
+
+
+def rgb_basis_shares(wavelengths: np.ndarray = WAVELENGTHS, observer: str | None = None) -> np.ndarray:
+    """(3,) luminance share Y(s_k) / Y(Σ_j s_j) of each :func:`rgb_basis` spectrum.
+
+    The relight normalises every light group's illuminant to its own luminance (a white
+    under it at unit irradiance gives Y = 100 · exposure), so a component group's factor
+    must carry this share for the three to recombine to the map's colour: a grey map of
+    irradiance E then gives Σ_k share_k · E = E, exactly D65 at E.
+    """
+    from spectral.core.colorimetry import DEFAULT_OBSERVER, cmfs
+
+    wl = np.asarray(wavelengths, dtype=float)
+    Y = rgb_basis(wl) @ cmfs(wl, observer or DEFAULT_OBSERVER)[:, 1]
+    return Y / Y.sum()
+
+
+def _basis_index(arg: str, key: str) -> int:
+    if arg.upper() not in RGB_BASIS_COMPONENTS:
+        raise SpectralError(f"illuminant {key!r}: component must be one of "
+                            f"{', '.join(RGB_BASIS_COMPONENTS)}, got {arg!r}")
+    return RGB_BASIS_COMPONENTS.index(arg.upper())
 
 
 def normalise(spd: np.ndarray, wavelengths: np.ndarray) -> np.ndarray:

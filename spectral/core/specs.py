@@ -78,7 +78,7 @@ class IlluminantSpec(str):
 
     Attributes
     ----------
-    kind : "named", "formula" or "file"
+    kind : "named", "formula", "basis" (``mallett2019:R|G|B``) or "file"
     formula : the :class:`Formula` of a formula spec, else None
     kelvin : its temperature (K), else None
     """
@@ -105,11 +105,16 @@ class IlluminantSpec(str):
 
 
 def _classify_illuminant(text: str) -> tuple[str, Formula | None, float | None]:
-    from spectral.core.illuminants import FILE_SUFFIXES
+    from spectral.core.illuminants import FILE_SUFFIXES, RGB_BASIS_COMPONENTS, RGB_BASIS_PREFIX
 
     if text in _registry_names():
         return "named", None, None
     prefix, _, arg = text.partition(":")
+    if prefix.lower() == RGB_BASIS_PREFIX:
+        if arg.upper() not in RGB_BASIS_COMPONENTS:
+            raise SpectralError(f"illuminant {text!r}: component must be one of "
+                                f"{', '.join(RGB_BASIS_COMPONENTS)}, got {arg!r}")
+        return "basis", None, None
     formula = ILLUMINANT_FORMULAS.get(prefix.lower())
     if formula is not None and arg:
         try:
@@ -123,7 +128,7 @@ def _classify_illuminant(text: str) -> tuple[str, Formula | None, float | None]:
         return "file", None, None
     raise SpectralError(
         f"unknown illuminant {text!r}: not a colour-science illuminant or light source, "
-        "not 'blackbody:<K>' or 'D:<CCT>', and not a .csv/.json/.spdx file"
+        "not 'blackbody:<K>', 'D:<CCT>' or 'mallett2019:R|G|B', and not a .csv/.json/.spdx file"
     )
 
 

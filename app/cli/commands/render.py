@@ -22,6 +22,13 @@ def register(sub) -> None:
     p.add_argument("--light", action="append", metavar="DIRECTION",
                    help="x,y,z direction the light travels; 'point:x,y,z' for a point light; "
                         "append '@intensity'; repeatable")
+    p.add_argument("--environment", metavar="FILE",
+                   help="lat-long HDR environment (.exr, .hdr) as light, groups env:R, env:G, env:B; "
+                        "added to --light's or the settings' lights (alone without them)")
+    p.add_argument("--environment-rotation", type=float, default=0.0, metavar="DEG",
+                   help="rotation of the environment about +z (default: %(default)s)")
+    p.add_argument("--environment-intensity", type=float, default=1.0, metavar="FACTOR",
+                   help="factor on the environment's radiance (default: %(default)s)")
     p.add_argument("--material", help="bundled material name or .h5 file (spectracad materials)")
     p.add_argument("--material-map", action="append", default=[], metavar="PART=MATERIAL")
     p.add_argument("--illuminant", help="e.g. D65, A, FL11, blackbody:3200, D:5000, file.csv")
@@ -92,6 +99,11 @@ def settings_from_args(args) -> RenderSettings:
         changes["camera"] = CameraSpec(view="custom", eye=v[0:3], target=v[3:6], up=v[6:9], fov_deg=v[9])
     if args.light:
         changes["lights"] = tuple(parse_light(t) for t in args.light)
+    if getattr(args, "environment", None):
+        base = changes.get("lights", s.lights.sources if args.settings else ())
+        changes["lights"] = (*base, LightSpec(kind="environment", file=args.environment,
+                                              rotation_deg=args.environment_rotation,
+                                              intensity=args.environment_intensity, group="env"))
     s = s.with_(**changes)
     if not s.part:
         raise ValueError("no part given (PART argument or 'part' in --settings)")
