@@ -3,10 +3,11 @@
     python -m resources.environments.make_studio
 
 Lat-long, z up, 1024 × 512, linear sRGB radiance (the conventions of
-:mod:`cad.environment`): dim neutral walls and a darker floor, a large bright softbox
-above and in front of the demo's iso camera (azimuth −45°, the camera's side), a warm
-fill low on the camera's right (azimuth +60°) and a faint cool strip light behind.
-An upward white diffuser under it has an irradiance of about 0.8 (Y ≈ 80 at exposure 1).
+:mod:`cad.environment`): dim neutral walls and a darker floor; a large bright softbox
+overhead, leaning to the side away from the demo's iso camera (azimuth 135°, elevation
+30–70°: the mirror direction of a top face seen from the camera), so that glossy tops
+show it; a warm fill low on the camera's right (azimuth +60°), a neutral bounce card on
+its left (−80°) and a faint cool strip light behind.
 Deterministic: the same bytes' pixels every run (no noise).
 """
 
@@ -24,9 +25,10 @@ OUT = Path(__file__).resolve().parent / "studio.exr"
 WALL, FLOOR = (0.035, 0.035, 0.034), (0.018, 0.018, 0.017)
 #: (azimuth °, elevation °, half-width °, half-height °, linear RGB radiance)
 PANELS = (
-    (-45.0, 52.0, 26.0, 16.0, (3.2, 3.2, 3.1)),      # softbox, above-front
+    (135.0, 50.0, 30.0, 20.0, (2.2, 2.2, 2.15)),     # softbox, overhead, leaning to the far side
     (60.0, 14.0, 14.0, 10.0, (1.30, 0.82, 0.45)),    # warm fill, camera right
-    (150.0, 30.0, 6.0, 22.0, (0.25, 0.32, 0.45)),    # cool strip, behind
+    (-80.0, 20.0, 12.0, 12.0, (0.60, 0.60, 0.60)),   # neutral bounce card, camera left
+    (-150.0, 30.0, 5.0, 22.0, (0.25, 0.32, 0.45)),   # cool strip, behind left
 )
 #: width of the soft edge of a panel (degrees)
 EDGE_DEG = 2.5

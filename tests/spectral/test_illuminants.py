@@ -170,3 +170,35 @@ def test_csv_separators_and_comments(tmp_path, sep):
     path = tmp_path / "d65.txt"
     path.write_text("\n".join(lines))
     np.testing.assert_allclose(illuminant(path), ref, rtol=REL_TOL)
+
+
+# --- RGB basis (environment components) ----------------------------------------
+
+
+def test_rgb_basis_sums_to_D65_and_loads_by_name():
+    wl = spectral.WAVELENGTHS
+    basis = spectral.rgb_basis(wl)
+    d65 = colour.SDS_ILLUMINANTS["D65"]
+    np.testing.assert_allclose(basis.sum(axis=0), np.interp(wl, d65.wavelengths, d65.values), rtol=1e-4)
+    for k, c in enumerate("RGB"):
+        spec = spectral.IlluminantSpec(f"mallett2019:{c}")
+        assert spec.kind == "basis"
+        got = illuminant(spec, wl)
+        np.testing.assert_allclose(got / got.max(), basis[k] / basis[k].max(), rtol=1e-12)
+    np.testing.assert_array_equal(illuminant("mallett2019:g", wl), illuminant("mallett2019:G", wl))
+
+
+def test_rgb_basis_shares_are_the_luminance_of_each_component():
+    shares = spectral.rgb_basis_shares()
+    assert shares.sum() == pytest.approx(1.0)
+    assert shares[1] > shares[0] > shares[2] > 0  # green carries most of the luminance
+    # a white of linear sRGB (1, 1, 1) upsampled is D65: its RGB components have the sRGB Y weights
+    np.testing.assert_allclose(shares, [0.2126, 0.7152, 0.0722], atol=0.01)
+
+
+@pytest.mark.parametrize("bad", ["mallett2019:X", "mallett2019:"])
+def test_bad_basis_components_raise(bad):
+    with pytest.raises(SpectralError, match="component"):
+        spectral.IlluminantSpec(bad)
+    with pytest.raises(SpectralError, match="component"):
+        illuminant(bad)
