@@ -82,7 +82,7 @@ def read_exr_rgb(path) -> np.ndarray:
 
 
 def write_exr_rgb(path, rgb: np.ndarray) -> Path:
-    """Write (H, W, 3) linear RGB as a half-free FLOAT, ZIP-compressed OpenEXR."""
+    """Write (H, W, 3) linear RGB as a 32-bit FLOAT, ZIP-compressed OpenEXR (R, G, B channels)."""
     import OpenEXR
 
     arr = np.ascontiguousarray(rgb, dtype=np.float32)
