@@ -53,7 +53,7 @@ def reflectance(wl) -> np.ndarray:
     return sigmoid_spectrum(np.asarray(wl, float), 0.55, 0.05, 505.0, 18.0)
 
 
-def _spectrum(values) -> dict:
+def spectrum_dict(values) -> dict:
     """A Mitsuba spectrum plugin dict from values on :data:`WL`."""
     return {"type": "spectrum",
             "value": [(float(w), float(v)) for w, v in zip(WL, values, strict=True)]}
@@ -61,7 +61,7 @@ def _spectrum(values) -> dict:
 
 def bsdf_dict() -> dict:
     return {"type": "roughplastic", "distribution": "ggx", "alpha": ALPHA, "int_ior": 1.5,
-            "diffuse_reflectance": _spectrum(reflectance(WL))}
+            "diffuse_reflectance": spectrum_dict(reflectance(WL))}
 
 
 class MitsubaSample:
@@ -136,31 +136,34 @@ def scene_dict(mi, ply: Path, camera, light, spp: int) -> dict:
                    "sampler": {"type": "independent", "sample_count": spp}},
         "shape": {"type": "ply", "filename": str(ply), "bsdf": bsdf_dict()},
         "light": {"type": "directional", "direction": list(map(float, light.direction)),
-                  "irradiance": _spectrum(S)},
+                  "irradiance": spectrum_dict(S)},
     }
 
 
-def _render(mi, scene, spp: int | None = None) -> tuple[np.ndarray, float]:
+def render_timed(mi, scene, spp: int | None = None) -> tuple[np.ndarray, float]:
     t0 = time.perf_counter()
     img = np.array(mi.render(scene, spp=spp) if spp else mi.render(scene))
     return img, (time.perf_counter() - t0) * 1e3
 
 
-def _mitsuba_scale() -> float:
+def mitsuba_scale(illuminant: str = "D65") -> float:
+    """Factor from Mitsuba's spectral XYZ film (lit by ``illuminant`` at its registry scale,
+    unit irradiance) to our XYZ (a white diffuser facing a unit light at Y = 100):
+    100 π ∫ȳ / ∫ȳ S on a 1 nm grid (Mitsuba's film divides by ∫ȳ = 106.857)."""
     wl = spectral.make_grid(380.0, 780.0, 1.0)
     A = colorimetry.cmfs(wl)
-    S = spectral.illuminant("D65", wl)
+    S = spectral.illuminant(illuminant, wl)
     return float(100.0 * np.pi * A[:, 1].sum() / (A[:, 1] @ S))
 
 
-def _orient(ours_hit: np.ndarray, alpha: np.ndarray) -> tuple[bool, float]:
+def orient(ours_hit: np.ndarray, alpha: np.ndarray) -> tuple[bool, float]:
     """Whether Mitsuba's image is mirrored left-right relative to ours (overlap decides)."""
     m = alpha > 0.5
     same, flip = (ours_hit & m).sum(), (ours_hit & m[:, ::-1]).sum()
     return bool(flip > same), float(max(same, flip) / max(ours_hit.sum(), 1))
 
 
-def _erode(mask: np.ndarray) -> np.ndarray:
+def erode(mask: np.ndarray) -> np.ndarray:
     out = mask.copy()
     out[1:] &= mask[:-1]
     out[:-1] &= mask[1:]
@@ -171,7 +174,7 @@ def _erode(mask: np.ndarray) -> np.ndarray:
 
 def _delta(frame, img, mask, flip) -> tuple[np.ndarray, float]:
     img = img[:, ::-1] if flip else img
-    XYZ_mi = img[..., :3] * _mitsuba_scale()
+    XYZ_mi = img[..., :3] * mitsuba_scale()
     white = colorimetry.illuminant_white_XYZ(spectral.illuminant("D65", WL), WL)
     d = colorimetry.delta_E00_XYZ(frame.XYZ[mask].astype(float), XYZ_mi[mask], white)
     ratio_Y = float(np.median(frame.XYZ[mask][:, 1] / np.maximum(XYZ_mi[mask][:, 1], 1e-9)))
@@ -204,7 +207,7 @@ def _prepare(tmp: Path, size):
     ply = tmp / "mesh.ply"
     write_ply(pipe._last_mesh, ply)
     scene = mi.load_dict(scene_dict(mi, ply, pipe.camera(), pipe.lights()[0], 1))
-    _render(mi, scene)  # JIT warm-up
+    render_timed(mi, scene)  # JIT warm-up
     return mi, pipe, scene, tab_s
 
 
@@ -221,7 +224,7 @@ def timing(size=(1024, 768), repeats: int = 5) -> dict:
             ms, frame = _ours_timed(pipe, 1)
             ours_ms += ms
             frames.append(frame.timings)
-            mi_ms.append(_render(mi, scene)[1])
+            mi_ms.append(render_timed(mi, scene)[1])
             del frame
     ours, theirs = float(np.median(ours_ms)), float(np.median(mi_ms))
     stages = {k: float(np.median([t.get(k, np.nan) for t in frames])) for k in frames[-1]}
@@ -243,11 +246,11 @@ def compare(size=(1024, 768), spp_quality: int = 256, repeats: int = 3) -> dict:
             t0 = time.perf_counter()
             frame = pipe.render()
             relight_ms.append((time.perf_counter() - t0) * 1e3)
-        mi_ms = [_render(mi, scene)[1] for _ in range(repeats)]
-        low, _ = _render(mi, scene, spp=max(1, spp_quality // 4))
-        img, mi_q_ms = _render(mi, scene, spp=spp_quality)
-    flip, overlap = _orient(frame.hit, img[..., 3])
-    mask = _erode(frame.hit & (img[..., 3] > 0.999))
+        mi_ms = [render_timed(mi, scene)[1] for _ in range(repeats)]
+        low, _ = render_timed(mi, scene, spp=max(1, spp_quality // 4))
+        img, mi_q_ms = render_timed(mi, scene, spp=spp_quality)
+    flip, overlap = orient(frame.hit, img[..., 3])
+    mask = erode(frame.hit & (img[..., 3] > 0.999))
     d, ratio_Y = _delta(frame, img, mask, flip)
     d_low, _ = _delta(frame, low, mask, flip)
     # Mitsuba's colour noise falls as 1/√spp: ΔE(n) ≈ a + b/√n, a = the systematic difference
