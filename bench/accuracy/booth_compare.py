@@ -50,8 +50,16 @@ import numpy as np
 
 import spectral
 from bench.accuracy.mitsuba_compare import (
-    SOAP_BOX, MitsubaSample, bsdf_dict, erode, measured_material, mitsuba, mitsuba_scale,
-    orient, spectrum_dict, write_ply,
+    SOAP_BOX,
+    MitsubaSample,
+    bsdf_dict,
+    erode,
+    measured_material,
+    mitsuba,
+    mitsuba_scale,
+    orient,
+    spectrum_dict,
+    write_ply,
 )
 from spectral import colorimetry
 
