@@ -1,5 +1,11 @@
 """Ours versus Mitsuba 3 on the same scene (issue 7, §1 and §6). Benchmark-only dependency.
 
+Install: ``pip install mitsuba`` (the ``bench`` extra) and, for ``llvm_ad_spectral``, Debian's
+``apt-get install -y libllvm19``; :func:`mitsuba` sets ``DRJIT_LIBLLVM_PATH`` to
+``/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1`` when that file exists (otherwise it falls back
+to ``scalar_spectral``). The booth scene (two area lights, a floor) is
+:mod:`bench.accuracy.booth_compare`, which reuses the helpers here.
+
 Both systems see the same mesh (our tessellation exported as PLY with its vertex normals),
 camera (vertical field of view), directional light, illuminant SPD (D65 at 5 nm) and
 material: a Mitsuba ``roughplastic`` with a spectral diffuse reflectance. Ours gets that
