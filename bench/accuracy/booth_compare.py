@@ -346,15 +346,18 @@ def chart(results: dict, path: Path) -> None:
 
 
 def compare(size=(320, 240), spp_ours: int = 256, spp_ref: int = 1024, max_mi: int = 1024,
-            scenes=tuple(SCENES)) -> dict:
+            scenes=tuple(SCENES), ladder: bool = True) -> dict:
     """Both scenes (see the module docstring): ours up to ``spp_ours`` (powers of 2, the last
     is the converged render), Mitsuba's reference two seeds × ``spp_ref``, its ladder up to
-    ``max_mi`` on a third seed."""
+    ``max_mi`` on a third seed. ``ladder=False``: ours at ``spp_ours`` only, no Mitsuba ladder
+    (an accuracy-only run against a larger reference)."""
     import os
 
     mi = mitsuba()
     ladder_ours = [2 ** k for k in range(int(np.log2(spp_ours)) + 1)]
     ladder_mi = [2 ** k for k in range(int(np.log2(max_mi)) + 1)]
+    if not ladder:
+        ladder_ours, ladder_mi = [spp_ours], []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         t0 = time.perf_counter()
@@ -380,16 +383,20 @@ def main(argv=None) -> int:
     ap.add_argument("--spp-ref", type=int, default=1024, help="per seed (two seeds)")
     ap.add_argument("--max-mitsuba", type=int, default=1024, help="top of Mitsuba's ladder")
     ap.add_argument("--scenes", nargs="+", choices=list(SCENES), default=list(SCENES))
+    ap.add_argument("--accuracy-only", action="store_true",
+                    help="ours at --spp-ours only, no ladders; writes booth_compare_accuracy.json")
     ap.add_argument("--no-write", action="store_true", help="print only (no JSON, no chart)")
     args = ap.parse_args(argv)
     if args.quick:
         res = compare((160, 120), 64, 256, 256, tuple(args.scenes))
     else:
         res = compare(tuple(args.size), args.spp_ours, args.spp_ref, args.max_mitsuba,
-                      tuple(args.scenes))
+                      tuple(args.scenes), ladder=not args.accuracy_only)
     text = json.dumps(res, indent=1, default=float)
     print(text)
-    if not args.no_write:
+    if args.accuracy_only and not args.no_write:
+        RESULTS.with_name("booth_compare_accuracy.json").write_text(text + "\n")
+    elif not args.no_write:
         RESULTS.write_text(text + "\n")
         chart(res, CHART)
     return 0
