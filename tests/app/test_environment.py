@@ -79,6 +79,7 @@ def test_glossy_metal_ring_shows_the_softbox(studio, tmp_path):
     assert ring.sum() > 20
     assert Y.std() / Y.mean() > 0.3 and Y.max() > 2 * np.median(Y)
     rgb = make_studio.studio(64)
+    # the generator's own panel mask on purpose: the softbox is painted out exactly where it is
     lit = make_studio._panel(*_az_el(64), *make_studio.PANELS[0][:4])
     no_softbox = write_exr_rgb(tmp_path / "dark.exr",
                                (rgb * (1 - lit[..., None]) + lit[..., None] * make_studio.WALL)
