@@ -103,6 +103,27 @@ class RectLight:
         normals = np.broadcast_to(self.normal, points.shape)
         return _patches(points, normals, self.radiance * self.area_m2 / max(count, 1), self.group)
 
+    def intersect(self, origins, directions) -> tuple[np.ndarray, np.ndarray]:
+        """(t mm, cos θe) of rays (n, 3) meeting the emitting side; t = inf where they miss it."""
+        o, d = np.asarray(origins, float), np.asarray(directions, float)
+        c, n = np.asarray(self.center), np.asarray(self.normal)
+        u, v = np.asarray(self.u), np.asarray(self.v)
+        dn = d @ n
+        cos_e = -dn  # > 0: the ray meets the emitting side
+        front = cos_e > 0
+        t = np.divide((c @ n) - o @ n, dn, out=np.full(dn.shape, -1.0), where=front)
+        # the meeting point's coordinates along u and v, from projections (no (n, 3) temporaries)
+        s = (o @ u + t * (d @ u) - c @ u) / (u @ u)
+        r = (o @ v + t * (d @ v) - c @ v) / (v @ v)
+        inside = front & (t > 0) & (np.abs(s) <= 0.5) & (np.abs(r) <= 0.5)
+        return np.where(inside, t, np.inf), np.where(inside, cos_e, 0.0)
+
+    def pdf(self, distance_mm, cos_e) -> np.ndarray:
+        """Solid-angle density (sr⁻¹) of :meth:`samples` (uniform in area) at a point seen at
+        ``distance_mm`` under emission cosine ``cos_e``: r² / (A cos θe); 0 where cos θe ≤ 0."""
+        area_mm2 = self.area_m2 * MM_PER_M**2
+        return _solid_angle_pdf(distance_mm, cos_e, area_mm2)
+
 
 @dataclass(frozen=True)
 class SphereLight:
@@ -146,6 +167,32 @@ class SphereLight:
         normals = np.stack([rho * np.cos(phi), rho * np.sin(phi), z], axis=1)
         points = np.asarray(self.center) + self.radius * normals
         return _patches(points, normals, self.radiance * self.area_m2 / max(count, 1), self.group)
+
+    def intersect(self, origins, directions) -> tuple[np.ndarray, np.ndarray]:
+        """(t mm, cos θe) of rays (n, 3) at their first meeting with the outside of the sphere;
+        t = inf where they miss it or start inside it."""
+        o = np.asarray(origins, float) - np.asarray(self.center)
+        d = np.asarray(directions, float)
+        b = np.einsum("ij,ij->i", o, d)
+        c = np.einsum("ij,ij->i", o, o) - self.radius**2
+        disc = b * b - c
+        t = -b - np.sqrt(np.maximum(disc, 0.0))
+        ok = (disc > 0) & (c > 0) & (t > 0)
+        hit = o + np.where(ok, t, 0.0)[:, None] * d
+        cos_e = -np.einsum("ij,ij->i", hit, d) / self.radius
+        ok &= cos_e > 0
+        return np.where(ok, t, np.inf), np.where(ok, cos_e, 0.0)
+
+    def pdf(self, distance_mm, cos_e) -> np.ndarray:
+        """Solid-angle density (sr⁻¹) of :meth:`samples` (uniform in area, both sides) at a
+        front point: r² / (A cos θe); far-side samples reach no point (their patch faces away)."""
+        return _solid_angle_pdf(distance_mm, cos_e, self.area_m2 * MM_PER_M**2)
+
+
+def _solid_angle_pdf(distance_mm, cos_e, area_mm2: float) -> np.ndarray:
+    r, c = np.asarray(distance_mm, float), np.asarray(cos_e, float)
+    ok = (c > 0) & np.isfinite(r)
+    return np.where(ok, np.where(ok, r, 0.0) ** 2 / (area_mm2 * np.where(ok, c, 1.0)), 0.0)
 
 
 #: The area-light types (each has ``kind``, ``area_m2`` and ``samples(count, start)``).

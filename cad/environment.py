@@ -221,6 +221,30 @@ class EnvironmentLight:
         share = np.divide(e, total, out=np.zeros_like(e), where=total > 0)
         return omega, share * dist.total * self.scale
 
+    def _pixels(self, omega) -> tuple[np.ndarray, np.ndarray]:
+        """(row, column) of the map pixel each unit direction (n, 3) looks at."""
+        h, w, _ = self.radiance.shape
+        d = np.asarray(omega, float)
+        theta = np.arccos(np.clip(d[:, 2], -1.0, 1.0))
+        phi = np.arctan2(d[:, 1], d[:, 0])
+        col = np.mod((np.pi - phi + np.radians(self.rotation_deg)) * w / (2.0 * np.pi), w)
+        return (np.clip((theta / np.pi * h).astype(np.int64), 0, h - 1),
+                np.clip(col.astype(np.int64), 0, w - 1))
+
+    def radiance_at(self, omega) -> np.ndarray:
+        """(n, K) radiance of each component towards unit directions ω (n, 3), ``scale`` applied."""
+        i, j = self._pixels(omega)
+        return self.radiance[i, j].astype(np.float64) * self.scale
+
+    def pdf(self, omega) -> np.ndarray:
+        """(n,) solid-angle density (sr⁻¹) with which :meth:`directions` draws ω (n, 3):
+        e(ω) / ∫ e dω of the summed map (piecewise constant; 0 where the map is black)."""
+        dist = self._distribution
+        if not dist.total > 0:
+            return np.zeros(len(np.asarray(omega)))
+        i, j = self._pixels(omega)
+        return self.radiance[i, j].sum(axis=1, dtype=np.float64) / dist.total
+
     def samples(self, count: int, start: int = 0) -> tuple[DirectionalLight, ...]:
         """``count`` directions (indices ``start`` ..), each giving one directional light
         per component (sample-major: K lights of sample ``start``, then ``start + 1``).

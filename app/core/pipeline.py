@@ -21,11 +21,12 @@ import numpy as np
 
 import cad
 import spectral
-from app.core import stages
+from app.core import mis, stages
 from app.core.frame import Frame
 from app.core.memo import Memo
 from app.core.settings import CameraSpec, LightSpec, RenderSettings
 from spectral.render import pixel_kernels
+from spectral.render.brdf_sampling import BRDFSampler
 
 #: views whose unfinished passes are kept (the full view and its quarter-resolution preview)
 PROGRESS_KEPT = 2
@@ -356,7 +357,7 @@ class Pipeline:
         acc = self._progress.get(key)
         t0 = time.perf_counter()
         if acc is None:
-            bands = stages.shade(gb, self._shading_materials(gb), s.interpolation)
+            bands = self._shade_pass(gb, 0)
             self.counters["shade"] += 1
             acc = stages.Accumulator(bands, gb.hit, copy=s.spp > 1)
             while len(self._progress) >= PROGRESS_KEPT:  # the oldest view's passes are dropped
@@ -365,16 +366,43 @@ class Pipeline:
         camera, tracer = self.camera(), self._tracer
         for p in range(acc.n, target):
             gb_p = cad.raycast(tracer, camera.jittered(*cad.pixel_jitter(p)), self._pass_lights(p))
-            acc.add(stages.shade(gb_p, self._shading_materials(gb_p), s.interpolation), gb_p.hit)
+            acc.add(self._shade_pass(gb_p, p), gb_p.hit)
             self.counters["raycast"] += 1
         timings["shade"] = timings.get("shade", 0.0) + (time.perf_counter() - t0) * 1e3
         timings["passes_done"] = acc.n
         return acc
 
+    def _shade_pass(self, gb, p: int) -> dict:
+        """Band images of pass ``p`` from its G-buffer: light samples, plus BRDF samples
+        combined by MIS (:mod:`app.core.mis`) when the settings ask and a light is sampled."""
+        s, mats = self.settings, self._shading_materials(gb)
+        lights = self.lights()
+        shade = lambda g: stages.shade(g, mats, s.interpolation)  # noqa: E731
+        if not self.uses_mis():
+            return shade(gb)
+        samplers = [self._sampler(mats.get(name)) for name in gb.part_names]
+        rotation = self.memo.get("pixel_rotation", gb.shape, lambda: mis.pixel_rotation(gb.shape))
+        return mis.shade_pass(gb, lights, self._pass_lights(p), samplers, shade, self._tracer,
+                              mis.pass_uniforms(gb.shape, p, rotation))
+
+    def uses_mis(self) -> bool:
+        """Whether the passes combine light and BRDF samples (``quality.sampling``, its "auto" rule)."""
+        lights, how = self.lights(), self.settings.quality.sampling
+        if how == "light" or not mis.has_sampled(lights):
+            return False
+        return how == "mis" or mis.wants_mis(lights, self.scene.bounds)
+
+    def _sampler(self, material):
+        """The BRDF sampling tables of a material (memoised per material object)."""
+        if material is None:
+            material = stages.floor_material(self.band_model(), spectral.render.shading.DEFAULT_GREY_ALBEDO)
+        return self.memo.get("brdf_sampler", type(material).__name__,
+                             lambda: BRDFSampler.of(material), owner=material)
+
     def _shade_key(self, gb) -> tuple:
         s = self.settings
         return (id(gb), tuple(sorted(s.material_map.items())), s.material, s.interpolation, s.spp,
-                s.scene.floor_albedo)
+                s.scene.floor_albedo, s.quality.sampling)
 
     def passes_done(self) -> int:
         """How many of the ``spp`` passes the current settings' band images hold (ray casts
@@ -468,6 +496,7 @@ class Pipeline:
         stats = {"triangles": mesh.n_triangles if mesh is not None else 0,
                  "width": s.width, "height": s.height,
                  "passes": timings.get("passes_done", s.spp), "spp": s.spp,
+                 "sampling": "mis" if self.uses_mis() else "light",
                  "rays": gb.stats.get("n_primary_rays", 0) + gb.stats.get("n_shadow_rays", 0)}
         return Frame(srgb=shown.srgb, XYZ_hits=XYZ, index=index, bands=bands, hit=hit,
                      signals=shown.signals,

@@ -234,6 +234,16 @@ def group_scales(value) -> dict:
     return out
 
 
+#: how sampled lights are integrated (:mod:`app.core.mis`)
+LIGHT_SAMPLING = ("auto", "mis", "light")
+
+
+def light_sampling(value) -> str:
+    if value not in LIGHT_SAMPLING:
+        raise ValueError(f"expected one of {', '.join(LIGHT_SAMPLING)}, got {value!r}")
+    return value
+
+
 def flag(value) -> bool:
     if not isinstance(value, bool):
         raise ValueError(f"expected true or false, got {value!r}")

@@ -262,6 +262,33 @@ def _large_light(side: float, height: float):
     return abs(e / rect_irradiance_factor(side, side, height) - 1.0), out
 
 
+def _large_light_mis(side: float, height: float):
+    """The same light through the pipeline with MIS (light + BRDF samples), on a white plate."""
+    import tempfile
+
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox
+    from OCP.BRepTools import BRepTools
+
+    from app.core.booths import rect_irradiance_factor
+    from app.core.pipeline import Pipeline
+    from app.core.settings import CameraSpec, LightSpec
+    from app.core.stages import floor_material
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "plate.brep"
+        BRepTools.Write_s(BRepPrimAPI_MakeBox(100.0, 100.0, 2.0).Shape(), str(path))
+        grey = floor_material(Pipeline.from_file(path, size=(4, 4)).band_model(), 1.0)
+        spectral.register_material("stability-white", grey)
+        p = Pipeline.from_file(path, size=(9, 9), material="stability-white", spp=AREA_PASSES,
+                               sampling="mis")
+        p.update(lights=(LightSpec("rect", (50.0, 50.0, 2.0 + height), 1.0, "key", u=(0.0, side, 0.0),
+                                   v=(side, 0.0, 0.0)),), camera=CameraSpec(view="top"))
+        frame = p.render()
+    Y = frame.XYZ[..., 1][frame.hit]
+    E = np.mean([p.probe(x, y)["XYZ"][1] for x in range(2, 7) for y in range(2, 7)]) / 100.0
+    return abs(E / rect_irradiance_factor(side, side, height) - 1.0), Y
+
+
 def _contact():
     """A sphere resting on the floor under an overhead light: no light under it, no acne beside it."""
     r = 5.0
@@ -284,6 +311,8 @@ def _light_rows():
         lambda: _large_light(2000.0, 500.0), 0.02, "irradiance vs the exact rectangle (relative)"
     yield "light filling the hemisphere", f"RectLight 1 km at 50 mm, {AREA_PASSES} passes", \
         lambda: _large_light(1e6, 50.0), 0.02, "irradiance vs the exact rectangle (relative)"
+    yield "light filling the hemisphere", f"RectLight 1 km at 50 mm, MIS, {AREA_PASSES} passes", \
+        lambda: _large_light_mis(1e6, 50.0), 0.02, "irradiance vs the exact rectangle (relative)"
     yield "part touching the floor", "raycast", _contact, 0.0, \
         "lit floor pixels under the ball + shadowed fraction beyond its shadow"
 
@@ -351,8 +380,9 @@ def table_markdown(rows: list[Row]) -> str:
 #: Rows that fail their tolerance today (the table shows FAIL; strict: fixing one fails here).
 KNOWN_FAILURES = {
     ("light filling the hemisphere", f"RectLight 1 km at 50 mm, {AREA_PASSES} passes"):
-        "area lights are sampled uniformly over their area: almost every sample of a huge, close "
-        "light is far away and at grazing angles (needs solid-angle sampling, Ureña et al. 2013)",
+        "light samples alone: an area light is sampled uniformly over its area, so almost every "
+        "sample of a huge, close light is far away and at grazing angles; MIS (the next row, and "
+        "the default for such a light) handles it",
 }
 
 

@@ -51,6 +51,9 @@ def register(sub) -> None:
                    help="switch light groups (booth tubes) on or off, or scale them; comma lists "
                         "or repeated (a relight: no ray casting)")
     p.add_argument("--spp", type=int, help="samples per pixel (passes: anti-aliasing, soft shadows)")
+    p.add_argument("--sampling", choices=["auto", "mis", "light"],
+                   help="area and environment lights: mis (light + BRDF samples), light samples "
+                        "only, or auto (mis for an environment or a wide light; the default)")
     p.add_argument("--floor", action=argparse.BooleanOptionalAction, default=None,
                    help="a grey floor under the part (booths have one)")
     p.add_argument("--quality", choices=["manual", "auto"], default="manual",
@@ -81,7 +84,7 @@ def settings_from_args(args) -> RenderSettings:
     s = RenderSettings.from_json(args.settings) if args.settings else RenderSettings()
     changes = {k: getattr(args, k) for k in ("width", "height", "material", "illuminant", "prior",
                                              "estimator", "exposure", "display", "wavelength_step", "spp",
-                                             "floor")
+                                             "floor", "sampling")
                if getattr(args, k, None) is not None}
     if args.part:
         changes["part"] = args.part
