@@ -6,7 +6,8 @@
 * Spectral radiance: OpenEXR in the layout of Fichet et al. 2021, "An OpenEXR Layout
   for Spectral Images", JCGT 10(3): one FLOAT channel per wavelength named
   ``S0.<nm with a decimal comma, 6 digits>nm`` (Stokes component 0 = emissive),
-  header ``spectralLayoutVersion = "1.0"`` and ``emissiveUnits``.
+  header ``spectralLayoutVersion = "1.0"`` and ``emissiveUnits``; optionally the band
+  images of every light group and the data that relights them (:mod:`spectral.io.exr_groups`).
 * 16-bit outputs for the six-primary display: a 6-sample uint16 TIFF, and RGB PNGs
   written by a small zlib PNG encoder (Pillow cannot write 16-bit RGB PNGs).
 """
@@ -21,6 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from spectral.core.errors import SpectralError
+from spectral.io import exr_groups
+from spectral.render.light_groups import SpectralGroups
 
 SPECTRAL_LAYOUT_VERSION = "1.0"
 _EXR_CHANNEL = re.compile(r"^S0\.(\d+),(\d+)nm$")
@@ -94,8 +97,14 @@ def exr_channel_name(wavelength_nm: float) -> str:
     return "S0." + f"{float(wavelength_nm):.6f}".replace(".", ",") + "nm"
 
 
-def write_spectral_exr(path, v: np.ndarray, wavelengths, units: str = "W.m^-2.sr^-1.nm^-1") -> Path:
-    """Write spectral radiance v (H, W, M) as a spectral OpenEXR (FLOAT channels, ZIP)."""
+def write_spectral_exr(path, v: np.ndarray, wavelengths, units: str = "W.m^-2.sr^-1.nm^-1",
+                       groups: SpectralGroups | None = None) -> Path:
+    """Write spectral radiance v (H, W, M) as a spectral OpenEXR (FLOAT channels, ZIP).
+
+    ``groups``: also write each light group's band images and the relight data
+    (:mod:`spectral.io.exr_groups`; read back with :func:`read_spectral_exr_groups`). They
+    must be on the same grid and of the same size as ``v``.
+    """
     import OpenEXR
 
     arr = _image(v, None, "spectral image", np.float32)
@@ -112,26 +121,52 @@ def write_spectral_exr(path, v: np.ndarray, wavelengths, units: str = "W.m^-2.sr
         "spectralLayoutVersion": SPECTRAL_LAYOUT_VERSION,
         "emissiveUnits": units,
     }
+    if groups is not None:
+        more_channels, more_header = exr_groups.groups_layout(groups, arr.shape[:2], wl)
+        channels.update(more_channels)
+        header.update(more_header)
     with OpenEXR.File(header, channels) as f:
         f.write(str(path))
     return Path(path)
 
 
-def read_spectral_exr(path) -> tuple[np.ndarray, np.ndarray]:
-    """Read the emissive spectral channels of an EXR -> (v (H, W, M) float32, wavelengths (M,) nm).
-
-    Channels are sorted by wavelength; other channels (RGB previews, polarised S1–S3) are ignored.
-    """
+def _read_exr(path) -> tuple[dict, dict]:
+    """(header, channel name -> pixels) of an EXR that has the spectral layout's attribute."""
     import OpenEXR
 
     try:
         with OpenEXR.File(str(path)) as f:
             header = dict(f.header())  # the binding clears its dicts on close
             channels = {k: np.asarray(c.pixels) for k, c in f.channels().items()}
-    except Exception as exc:  # the binding raises a bare RuntimeError/OSError
+    except Exception as exc:  # the binding raises a bare RuntimeError/OSError/ValueError
         raise SpectralError(f"{path}: cannot read as OpenEXR: {exc}") from exc
     if "spectralLayoutVersion" not in header:
         raise SpectralError(f"{path}: no 'spectralLayoutVersion' attribute: not a spectral EXR")
+    return header, channels
+
+
+def read_spectral_exr(path) -> tuple[np.ndarray, np.ndarray]:
+    """Read the emissive spectral channels of an EXR -> (v (H, W, M) float32, wavelengths (M,) nm).
+
+    Channels are sorted by wavelength; other channels (RGB previews, polarised S1–S3, light
+    group bands) are ignored.
+    """
+    return _spectral_channels(path, _read_exr(path)[1])
+
+
+def read_spectral_exr_groups(path) -> SpectralGroups:
+    """The light groups of an EXR written with ``groups=``: band images and relight data.
+
+    ``.spectral_radiance()`` of the result reproduces :func:`read_spectral_exr`'s image
+    (float32 rounding). Raises :class:`SpectralError` (a ``ValueError``), one line naming the
+    file, the attribute, field or channel and what was expected.
+    """
+    header, channels = _read_exr(path)
+    _, wl = _spectral_channels(path, channels)
+    return exr_groups.groups_from_exr(path, header, channels, wl)
+
+
+def _spectral_channels(path, channels: dict) -> tuple[np.ndarray, np.ndarray]:
     found = []
     for name, pix in channels.items():
         m = _EXR_CHANNEL.match(name)
@@ -139,7 +174,7 @@ def read_spectral_exr(path) -> tuple[np.ndarray, np.ndarray]:
             found.append((float(f"{m.group(1)}.{m.group(2)}"), pix))
     if not found:
         raise SpectralError(
-            f"{path}: no emissive spectral channels 'S0.<λ>nm' among {sorted(channels)}"
+            f"{path}: no emissive spectral channels 'S0.<λ>nm' among {sorted(channels)[:8]}"
         )
     found.sort(key=lambda t: t[0])
     wl = np.array([w for w, _ in found])
