@@ -42,6 +42,9 @@ def render_and_write(pipe, args) -> dict:
     """Render and write --out and the optional band/spectral/signal files."""
     from spectral import images
 
+    with_groups = getattr(args, "spectral_groups", False)
+    if with_groups and not getattr(args, "spectral_out", None):
+        raise ValueError("--spectral-groups adds to the spectral EXR: give --spectral-out FILE.exr")
     frame = pipe.render()
     images.write_png(_mkparent(args.out), frame.srgb)
     written = {"png": str(args.out)}
@@ -51,8 +54,12 @@ def render_and_write(pipe, args) -> dict:
         images.write_band_tiff(_mkparent(args.bands_out), total, pipe.band_model().band_centers_nm)
         written["bands"] = args.bands_out
     if getattr(args, "spectral_out", None):
-        images.write_spectral_exr(_mkparent(args.spectral_out), pipe.spectral_image(), pipe.wavelengths)
+        groups = pipe.spectral_groups() if with_groups else None
+        images.write_spectral_exr(_mkparent(args.spectral_out), pipe.spectral_image(), pipe.wavelengths,
+                                  groups=groups)
         written["spectral"] = args.spectral_out
+        if groups is not None:
+            written["spectral_groups"] = [g.name for g in groups.groups]
     if getattr(args, "signals_out", None):
         written.update(write_signals(pipe, frame, args.signals_out))
     report = run_report(pipe, frame)

@@ -490,6 +490,17 @@ class Pipeline:
         out[hit] = self.spectral_samples(hit)
         return out
 
+    def spectral_groups(self):
+        """Every light group's band images (finished passes) with the data that relights them,
+        a ``spectral.render.light_groups.SpectralGroups``: ``.spectral_radiance()`` equals
+        :meth:`spectral_image` (float32 rounding). For ``write_spectral_exr(..., groups=)``."""
+        from spectral.render.light_groups import LightGroupBands, SpectralGroups
+
+        groups = tuple(LightGroupBands(g, img, str(self.illuminant_of(g)), self.illuminant_spd(g),
+                                       self.group_factor(g)) for g, img in self.band_images().items())
+        return SpectralGroups(groups, self.G(), self.wavelengths, self.band_model().band_centers_nm,
+                              self.settings.exposure)
+
     # ------------------------------------------------------------------ probe
     def probe(self, x: int, y: int) -> dict:
         """Everything known about pixel (x, y) of the last render: part, angles, c, v, XYZ, Lab."""

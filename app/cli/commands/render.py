@@ -44,6 +44,9 @@ def register(sub) -> None:
     p.add_argument("--gbuffer-out", help="write the G-buffer arrays (.npz)")
     p.add_argument("--bands-out", help="band images, 32-bit float TIFF")
     p.add_argument("--spectral-out", help="spectral radiance, OpenEXR (Fichet et al. 2021 layout)")
+    p.add_argument("--spectral-groups", action="store_true",
+                   help="with --spectral-out: also every light group's band images, G, SPDs, factors "
+                        "and exposure, to relight outside (docs/formats.md)")
     p.add_argument("--signals-out", help="display signals, 16-bit TIFF (six-primary: 6 samples)")
     p.add_argument("--json", help="run report: timings (ms), triangle and ray counts")
     p.add_argument("--booth", help="light the part in a viewing booth: " + ", ".join(_booth_names()))
