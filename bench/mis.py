@@ -13,7 +13,9 @@ floor) against the reference, and the time so far, are recorded:
   fills most of the hemisphere), floor.
 
 The reference of each scene is its MIS render at ``--reference`` passes (both methods
-converge to the same image: tests/app/test_mis.py). Both methods run in one process, one
+converge to the same image: tests/app/test_mis.py), drawn with other sample sequences
+(:func:`independent_samples`: other seeds, the pixel jitter 10⁶ points further on), so
+its noise is independent of the runs it judges. Both methods run in one process, one
 after the other, on the same machine. Writes bench/results/mis.json and docs/bench/mis.png.
 """
 
@@ -22,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +42,27 @@ MATERIALS = {"grip": "matte-paint", "button": "glossy-plastic", "lens_ring": "me
 RESULTS = ROOT / "bench" / "results" / "mis.json"
 CHART = ROOT / "docs" / "bench" / "mis.png"
 METHODS = ("light", "mis")
+
+
+@contextmanager
+def independent_samples():
+    """Other seeds for every sample sequence of a render, restored afterwards."""
+    import cad
+    import cad.emitters
+    import cad.environment
+    from app.core import mis
+
+    saved = (cad.pixel_jitter, cad.emitters.SAMPLE_SEED, cad.environment.ENV_SAMPLE_SEED,
+             mis.PASS_SEED, mis.PIXEL_SEED)
+    jitter = saved[0]
+    cad.pixel_jitter = lambda p: jitter(p + 10**6) if p else (0.0, 0.0)
+    cad.emitters.SAMPLE_SEED, cad.environment.ENV_SAMPLE_SEED = 31337, 27182
+    mis.PASS_SEED, mis.PIXEL_SEED = 14142, 17320
+    try:
+        yield
+    finally:
+        (cad.pixel_jitter, cad.emitters.SAMPLE_SEED, cad.environment.ENV_SAMPLE_SEED,
+         mis.PASS_SEED, mis.PIXEL_SEED) = saved
 
 
 def _close_panel(settings, bounds):
@@ -114,8 +138,9 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     results = {}
     for name in args.scenes:
-        ref_pipe = scene(name, args.size, args.reference, "mis")
-        ref, white = ref_pipe.render(), white_XYZ(ref_pipe)
+        with independent_samples():
+            ref_pipe = scene(name, args.size, args.reference, "mis")
+            ref, white = ref_pipe.render(), white_XYZ(ref_pipe)
         results[name] = {m: convergence(name, args.size, args.passes, m, ref, white) for m in METHODS}
         for m in METHODS:
             last = results[name][m][-1]

@@ -73,7 +73,7 @@ class QtMainWindow(QMainWindow):
         self.scene_tree = QtSceneTree(state.scene)
         self.lights_panel = QtLights(state.lights)
         self.booth_panel = QtBooth(state.lights, state.render_quality, self.session.apply_booth)
-        self.spectral_panel = QtSpectralPanel(state.spectral)
+        self.spectral_panel = QtSpectralPanel(state.spectral, lights=state.lights)
         self.probe_panel = QtProbe(state.probe)
         self.display_panel = QtDisplayPanel(state.display)
         self.quality_panel = QtQuality(state.quality)

@@ -1,6 +1,9 @@
 """Spectral dock: illuminant (list, CCT slider, SPD file), estimation of G, and its plots.
 
-Binds to :class:`app.core.state.SpectralModel`. The lists come from the registries
+Binds to :class:`app.core.state.SpectralModel`. "Applies to" picks the light group the
+illuminant is for: every group (``illuminant``, clearing per-group choices) or one group
+(``group_illuminants[group]``: a booth tube, an environment component); the groups are
+those of the lights model. The lists come from the registries
 (``spectral.illuminant_names()``, ``spectral.prior_names()``, ``spectral.ESTIMATORS``).
 The plots (SPD, heat map of G, band sensitivities H) and the training error show the
 data the session computes in the worker (:func:`app.qt.qt_session.spectral_info`).
@@ -47,10 +50,13 @@ def markov_rho(spec: str) -> float | None:
 class QtSpectralPanel(QWidget):
     """Illuminant and G controls over :class:`SpectralModel`, plus the plots."""
 
-    def __init__(self, model, parent=None, *, pick_file=None):
+    def __init__(self, model, parent=None, *, pick_file=None, lights=None):
         super().__init__(parent)
-        self.model = model
+        self.model, self.lights = model, lights
         self.pick_file = pick_file or self._dialog
+        self.group = QComboBox()
+        self.group.setToolTip("The light group the illuminant is for (every group, or one booth "
+                              "tube / environment component): a relight either way")
         self.illuminant = QComboBox()
         self.illuminant.addItems(spectral.illuminant_names())
         self.illuminant.setEditable(True)
@@ -75,6 +81,7 @@ class QtSpectralPanel(QWidget):
 
     def _layout(self):
         form = QFormLayout()
+        form.addRow("Applies to", self.group)
         form.addRow("Illuminant", self.illuminant)
         cct = QHBoxLayout()
         cct.addWidget(self.cct, 1)
@@ -95,9 +102,10 @@ class QtSpectralPanel(QWidget):
 
     def _connect(self):
         m = self.model
-        self.illuminant.activated.connect(lambda _i: self._set("illuminant", self.illuminant.currentText()))
+        self.illuminant.activated.connect(lambda _i: self._set_illuminant(self.illuminant.currentText()))
         self.illuminant.lineEdit().editingFinished.connect(
-            lambda: self._set("illuminant", self.illuminant.currentText()))
+            lambda: self._set_illuminant(self.illuminant.currentText()))
+        self.group.activated.connect(lambda _i: self._sync())
         self.cct.sliderReleased.connect(self._cct_set)
         self.cct.valueChanged.connect(self._cct_moved)
         self.import_button.clicked.connect(self._import)
@@ -105,8 +113,39 @@ class QtSpectralPanel(QWidget):
         self.rho.valueChanged.connect(self._rho_changed)
         self.estimator.activated.connect(lambda _i: self._set("estimator", self.estimator.currentText()))
         self.noise.activated.connect(lambda _i: self._set_noise(self.noise.currentText()))
-        for name in ("illuminant", "prior", "estimator", "noise"):
+        for name in ("illuminant", "group_illuminants", "prior", "estimator", "noise"):
             getattr(m.events, name).connect(self._sync)
+        if self.lights is not None:
+            self.lights.events.sources.connect(self._sync)
+
+    # ------------------------------------------------------------------ groups
+    def group_names(self) -> list[str]:
+        """The light groups of the lights model, in order (an environment's components each)."""
+        if self.lights is None:
+            return []
+        return list(dict.fromkeys(g for spec in self.lights.sources for g in spec.groups))
+
+    def selected_group(self) -> str | None:
+        """The group the illuminant applies to (None: every group)."""
+        return self.group.currentData()
+
+    def select_group(self, group: str | None) -> None:
+        """What choosing in "Applies to" does (tests, the Lights panel)."""
+        i = self.group.findData(group)
+        self.group.setCurrentIndex(max(i, 0))
+        self._sync()
+
+    def _shown_illuminant(self) -> str:
+        group, m = self.selected_group(), self.model
+        return m.group_illuminants.get(group, m.illuminant) if group else m.illuminant
+
+    def _set_illuminant(self, spec: str) -> None:
+        group = self.selected_group()
+        if group is None:
+            self.model.group_illuminants = {}
+            self._set("illuminant", spec)
+        else:
+            self.model.group_illuminants = {**self.model.group_illuminants, group: spec}
 
     # ------------------------------------------------------------------ widget -> model
     def _set(self, name: str, value) -> None:
@@ -136,13 +175,13 @@ class QtSpectralPanel(QWidget):
             self._cct_set()
 
     def _cct_set(self):
-        formula = formula_of(self.model.illuminant) or ILLUMINANT_FORMULAS["blackbody"]
-        self._set("illuminant", f"{formula.prefix}{self.cct.value()}")
+        formula = formula_of(self._shown_illuminant()) or ILLUMINANT_FORMULAS["blackbody"]
+        self._set_illuminant(f"{formula.prefix}{self.cct.value()}")
 
     def _import(self):
         path = self.pick_file()
         if path:
-            self._set("illuminant", str(path))
+            self._set_illuminant(str(path))
 
     def _dialog(self) -> str | None:
         path, _ = QFileDialog.getOpenFileName(self, "Import illuminant SPD", "",
@@ -152,11 +191,13 @@ class QtSpectralPanel(QWidget):
     # ------------------------------------------------------------------ model -> widget
     def _sync(self, *_):
         m = self.model
-        widgets = (self.illuminant, self.cct, self.prior, self.rho, self.estimator, self.noise)
+        widgets = (self.group, self.illuminant, self.cct, self.prior, self.rho, self.estimator, self.noise)
         for w in widgets:
             w.blockSignals(True)
-        self.illuminant.setCurrentText(m.illuminant)
-        illuminant = IlluminantSpec(m.illuminant) if formula_of(m.illuminant) else None
+        self._sync_groups()
+        shown = self._shown_illuminant()
+        self.illuminant.setCurrentText(shown)
+        illuminant = IlluminantSpec(shown) if formula_of(shown) else None
         formula = illuminant.formula if illuminant else None
         self.cct.setEnabled(formula is not None)
         lo, hi = (formula or ILLUMINANT_FORMULAS["blackbody"]).slider_k
@@ -173,6 +214,18 @@ class QtSpectralPanel(QWidget):
         self.noise.setCurrentText(str(m.noise))
         for w in widgets:
             w.blockSignals(False)
+
+    def _sync_groups(self) -> None:
+        """Refill "Applies to" when the groups change, keeping the selection if it still exists."""
+        names = self.group_names()
+        if [self.group.itemData(i) for i in range(1, self.group.count())] == names and self.group.count():
+            return
+        keep = self.selected_group() if self.group.count() else None
+        self.group.clear()
+        self.group.addItem("All light groups", None)
+        for name in names:
+            self.group.addItem(name, name)
+        self.group.setCurrentIndex(max(self.group.findData(keep), 0) if keep in names else 0)
 
     def show_info(self, info: dict) -> None:
         """Plot the SPD, G and H the worker computed; show the training error."""
@@ -203,6 +256,8 @@ class QtSpectralPanel(QWidget):
         self.H_plot.end()
 
     def disconnect_model(self):
-        for name in ("illuminant", "prior", "estimator", "noise"):
+        for name in ("illuminant", "group_illuminants", "prior", "estimator", "noise"):
             getattr(self.model.events, name).disconnect(self._sync)
+        if self.lights is not None:
+            self.lights.events.sources.disconnect(self._sync)
 

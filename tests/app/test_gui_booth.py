@@ -58,3 +58,25 @@ def test_no_booth_returns_to_one_directional_light(opened, qtbot):
     request, _ = wait_full_frame(qtbot, w, lambda: _choose_booth(w, "(none)"))
     assert [spec.kind for spec in request.settings.lights] == ["directional"]
     assert not request.settings.scene.floor and not w.booth_panel.checks
+
+
+def test_the_spectral_panel_sets_one_tubes_illuminant_as_a_relight(opened, qtbot):
+    """"Applies to" a booth group: the illuminant goes to that group only, with no ray cast."""
+    w = opened
+    wait_full_frame(qtbot, w, lambda: _choose_booth(w, "textile"))
+    panel = w.spectral_panel
+    assert panel.group_names() == list(BOOTHS["textile"].groups)
+    panel.select_group("TL84")
+    assert panel.illuminant.currentText() == "FL11"  # the tube's own spectrum is shown
+    before = dict(w.session.pipeline.counters)
+
+    def choose():
+        panel.illuminant.setCurrentText("FL2")
+        panel.illuminant.activated.emit(panel.illuminant.currentIndex())
+
+    request, _ = wait_full_frame(qtbot, w, choose)
+    s = request.settings
+    assert s.group_illuminants["TL84"] == "FL2" and s.group_illuminants["D65"] == "D65"
+    assert w.session.pipeline.counters["raycast"] == before["raycast"]
+    panel.select_group(None)
+    assert panel.illuminant.currentText() == s.illuminant
