@@ -162,11 +162,17 @@ class Session(QObject):
             self._loading = False
         self.submit()
 
+    def scene_bounds(self):
+        """The open part's bounds ``(lo, hi)`` in mm, or None (where new lights go)."""
+        scene = next(iter(self._scenes.values()), None)
+        return None if scene is None else scene.bounds
+
     def _show_lights(self, *_) -> None:
         scene = next(iter(self._scenes.values()), None)
         if scene is not None:
-            dirs = [l.vector for l in self.state.lights.sources if l.kind == "directional"]
-            self.viewport.set_lights(dirs, scene.bounds)
+            sources = self.state.lights.sources
+            dirs = [l.vector for l in sources if l.kind == "directional"]
+            self.viewport.set_lights(dirs, scene.bounds, sources)
 
     # ------------------------------------------------------------------ renders
     def _mark_progressive(self, *_):

@@ -20,6 +20,7 @@ from pyvistaqt import QtInteractor
 from vtkmodules.vtkRenderingCore import vtkActor2D, vtkImageMapper
 
 from app.core.settings import CameraSpec
+from app.viewport.emitter_outlines import EmitterOutlines
 from app.viewport.light_gizmo import LightGizmo
 
 REST_MS = 150
@@ -77,6 +78,7 @@ class Viewport(QWidget):
         self._shown_camera = self._known_camera = None
         self._poly, self._part_names = None, ()
         self.light_gizmo = LightGizmo(self.plotter, self.light_moved.emit)
+        self.emitters = EmitterOutlines(self.light_gizmo.overlay)
         self._observer = self.plotter.camera.AddObserver("ModifiedEvent", self._camera_moved)
         self.image_shown = False
         self._press = None
@@ -125,9 +127,11 @@ class Viewport(QWidget):
                 actor.SetVisibility(not self.image_shown)
         self.refresh()
 
-    def set_lights(self, directions: list, bounds) -> None:
-        """Arrows showing where each directional light comes from, with draggable handles."""
+    def set_lights(self, directions: list, bounds, sources=()) -> None:
+        """Arrows showing where each directional light comes from, with draggable handles,
+        and outlines of the rect, sphere and point lights among ``sources`` (LightSpecs)."""
         self.light_gizmo.set_lights(directions, bounds)
+        self.emitters.set_lights(sources, bounds)
         self.refresh()
 
     # ------------------------------------------------------------------ camera
@@ -218,6 +222,7 @@ class Viewport(QWidget):
         self._image_mapper.SetInputData(None)
         self.plotter.renderer.RemoveViewProp(self._image_actor)
         self._image_actor = self._image_mapper = None
+        self.emitters.close()
         self.light_gizmo.close()
         self.plotter.close()
 
