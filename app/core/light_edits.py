@@ -108,8 +108,9 @@ def new_light(kind: str, bounds, group: str = "key") -> LightSpec:
     """A new light of ``kind`` placed around a part with ``bounds`` (None: :data:`DEFAULT_BOUNDS`).
 
     A rect :data:`RECT_HEIGHT` part sizes above the top, facing down, side :data:`RECT_SIDE`
-    sizes; a sphere of radius :data:`SPHERE_RADIUS` sizes and a point light, both
-    :data:`SPHERE_OFFSET` sizes up from the top and to the side (+x); a directional fill.
+    sizes; a sphere of radius :data:`SPHERE_RADIUS` sizes :data:`SPHERE_OFFSET` sizes up
+    from the top and to the side (+x); a point light as far up, on the other side (−x);
+    a directional fill.
     Intensities give an irradiance of about 1 at the part's top centre.
     """
     if kind not in ADDABLE_KINDS:
@@ -121,9 +122,11 @@ def new_light(kind: str, bounds, group: str = "key") -> LightSpec:
         side, height = RECT_SIDE * size, RECT_HEIGHT * size
         u, v = rect_edges(side, side, 180.0, 90.0)
         radiance = 1.0 / rect_irradiance_factor(side, side, height)
-        return LightSpec("rect", (float(centre[0]), float(centre[1]), top + height), radiance, group, u=u, v=v)
+        position = (float(centre[0]), float(centre[1]), top + height)
+        return LightSpec("rect", position, radiance, group, u=u, v=v)
     offset = (SPHERE_OFFSET if kind == "sphere" else POINT_OFFSET) * size
-    position = (float(centre[0]) + offset, float(centre[1]), top + offset)
+    side = offset if kind == "sphere" else -offset  # apart, when both are added
+    position = (float(centre[0]) + side, float(centre[1]), top + offset)
     distance_m = math.hypot(offset, offset) / MM_PER_M  # to the top centre
     if kind == "point":
         return LightSpec("point", position, distance_m**2, group)

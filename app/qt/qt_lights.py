@@ -1,126 +1,130 @@
-"""Lights dock: azimuth/elevation sliders and intensity for each directional light.
+"""Lights dock: add and remove lights, and one box per light to edit it.
 
-Binds to :class:`app.core.state.LightModel`; a slider release sets the model's lights (one
-value), the viewport draws them as arrows. Azimuth is measured in the xy plane from +x,
-elevation above it; the light travels *from* that direction towards the part.
+Binds to :class:`app.core.state.LightModel`. Every user action sets ``sources`` once
+(the whole new tuple, checked by the settings schema), so one render follows: "Add
+light" appends a light placed around the part (:func:`app.core.light_edits.new_light`,
+from the scene's bounds the dock is given), "Remove" drops one (never the only one: a
+render needs a light), and each :class:`~app.qt.qt_light_editor.QtLightEditor` reports
+its edits. The boxes are rebuilt when lights come, go or change kind, and otherwise
+updated from the model inside signal blockers, so a model change never commits back.
+
+Angles are a directional light's: azimuth in the xy plane from +x, elevation above it;
+the light travels *from* that direction towards the part (:func:`light_angles`).
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
+from PySide6.QtWidgets import QLabel, QMenu, QToolButton, QVBoxLayout, QWidget
 
-import numpy as np
-from PySide6.QtCore import Qt
-from PySide6.QtWidgets import QDoubleSpinBox, QFormLayout, QGroupBox, QSlider, QVBoxLayout, QWidget
+from app.core import light_edits as E
+from app.core.light_edits import light_angles, light_vector  # noqa: F401 (public names, as before)
+from app.qt.qt_light_editor import QtLightEditor
 
-
-def light_angles(vector) -> tuple[float, float]:
-    """(azimuth, elevation) in degrees of where a light travelling along ``vector`` comes from."""
-    d = -np.asarray(vector, float) / np.linalg.norm(vector)
-    return float(np.degrees(np.arctan2(d[1], d[0]))), float(np.degrees(np.arcsin(np.clip(d[2], -1, 1))))
-
-
-def light_vector(azimuth_deg: float, elevation_deg: float) -> tuple[float, float, float]:
-    """The travel direction of a light coming from (azimuth, elevation)."""
-    a, e = np.radians(azimuth_deg), np.radians(elevation_deg)
-    return tuple(float(-x) for x in (np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)))
+#: the "Add light" menu: (kind, label)
+ADD_ACTIONS = (("directional", "Directional light"), ("point", "Point light"),
+               ("rect", "Rect area light"), ("sphere", "Sphere area light"))
 
 
 class QtLights(QWidget):
-    """One group box per light: azimuth, elevation, intensity."""
+    """"Add light", a message line and one editor box per light of the model.
 
-    def __init__(self, model, parent=None):
+    ``bounds``: a callable giving the open part's bounds ``(lo, hi)`` in mm, or None.
+    """
+
+    def __init__(self, model, parent=None, *, bounds=lambda: None):
         super().__init__(parent)
-        self.model = model
-        self._box = QVBoxLayout(self)
-        self._rows: list[tuple[QSlider, QSlider, QDoubleSpinBox]] = []
-        self._groups: list[QGroupBox] = []
-        self._built_for: tuple = ()
+        self.model, self.bounds = model, bounds
+        self.add_button = QToolButton(text="Add light", popupMode=QToolButton.InstantPopup)
+        self.add_button.setToolTip("Add a light, placed around the part")
+        menu = QMenu(self.add_button)
+        for kind, label in ADD_ACTIONS:
+            menu.addAction(label, lambda k=kind: self.add_light(k))
+        self.add_button.setMenu(menu)
+        self.message = QLabel(wordWrap=True)
+        self.message.hide()
+        box = QVBoxLayout(self)
+        box.setContentsMargins(0, 0, 0, 0)
+        box.addWidget(self.add_button)
+        box.addWidget(self.message)
+        self._editors_box = QVBoxLayout()
+        box.addLayout(self._editors_box)
+        box.addStretch(1)
+        self._editors: list[QtLightEditor] = []
         model.events.sources.connect(self._on_sources)
-        self._build()
+        self._on_sources()
 
+    # ------------------------------------------------------------------ queries (tests, scripting)
     def light_count(self) -> int:
-        """How many lights the dock shows controls for."""
-        return len(self._rows)
+        """How many lights the dock shows boxes for."""
+        return len(self._editors)
 
-    def controls(self, i: int) -> tuple[QSlider, QSlider, QDoubleSpinBox]:
+    def editor(self, i: int) -> QtLightEditor:
+        return self._editors[i]
+
+    def controls(self, i: int) -> tuple:
         """The azimuth and elevation sliders and the intensity box of light ``i``."""
-        return self._rows[i]
+        e = self._editors[i]
+        return e.azimuth, e.elevation, e.intensity
 
-    def _on_sources(self, *_):
-        """Rebuild the rows when lights come or go (a booth), else only update them."""
-        if self._shape() != self._built_for:
-            self._clear()
-            self._build()
-        else:
-            self._sync()
+    # ------------------------------------------------------------------ user actions
+    def add_light(self, kind: str) -> None:
+        """What the "Add light" menu's ``kind`` entry does."""
+        self._commit(lambda sources: E.added(sources, kind, self.bounds()))
 
-    def _shape(self) -> tuple:
-        return tuple((light.kind, light.group) for light in self.model.sources)
-
-    def _clear(self):
-        while self._box.count():
-            item = self._box.takeAt(0)
-            if item.widget() is not None:
-                item.widget().deleteLater()
-        self._rows, self._groups = [], []
-
-    def _build(self):
-        self._built_for = self._shape()
-        for i, light in enumerate(self.model.sources):
-            group = QGroupBox(f"Light {i + 1} ({light.kind}, group {light.group})")
-            form = QFormLayout(group)
-            az, el = QSlider(Qt.Horizontal, group), QSlider(Qt.Horizontal, group)  # owned by the box
-            az.setRange(-180, 180)
-            el.setRange(-89, 89)
-            # area lights: radiance; directional and point lights: intensity at 1 m
-            intensity = QDoubleSpinBox(minimum=0.0, maximum=1e4, singleStep=0.1, decimals=3)
-            if light.kind == "directional":
-                form.addRow("Azimuth", az)
-                form.addRow("Elevation", el)
-            else:
-                az.hide()
-                el.hide()
-            form.addRow("Radiance" if light.kind in ("rect", "sphere") else "Intensity", intensity)
-            for slider in (az, el):
-                slider.sliderReleased.connect(lambda i=i: self._commit(i))
-                slider.valueChanged.connect(lambda _v, i=i, s=slider: None if s.isSliderDown()
-                                            else self._commit(i))
-            intensity.valueChanged.connect(lambda _v, i=i: self._commit(i))
-            self._rows.append((az, el, intensity))
-            self._groups.append(group)
-            self._box.addWidget(group)
-        self._box.addStretch(1)
-        self._sync()
-
-    def _commit(self, i: int) -> None:
-        az, el, intensity = self._rows[i]
-        lights = list(self.model.sources)
-        new = replace(lights[i], intensity=float(intensity.value()))
-        if new.kind == "directional":
-            new = replace(new, vector=light_vector(az.value(), el.value()))
-        lights[i] = new
-        self.model.sources = tuple(lights)
+    def remove_light(self, i: int) -> None:
+        """What light ``i``'s "Remove" does."""
+        self._commit(lambda sources: E.removed(sources, i))
 
     def set_direction(self, i: int, azimuth: float, elevation: float) -> None:
         """What moving light i's sliders does (tests, scripting)."""
-        az, el, _ = self._rows[i]
-        az.blockSignals(True)
-        az.setValue(int(round(azimuth)))
-        az.blockSignals(False)
-        el.setValue(int(round(elevation)))
+        e = self._editors[i]
+        e.azimuth.blockSignals(True)
+        e.azimuth.setValue(int(round(azimuth)))
+        e.azimuth.blockSignals(False)
+        e.elevation.setValue(int(round(elevation)))
 
-    def _sync(self, *_):
-        for (az, el, intensity), light in zip(self._rows, self.model.sources, strict=False):
-            for w in (az, el, intensity):
-                w.blockSignals(True)
-            if light.kind == "directional":
-                a, e = light_angles(light.vector)
-                az.setValue(int(round(a)))
-                el.setValue(int(round(e)))
-            intensity.setValue(light.intensity)
-            for w in (az, el, intensity):
-                w.blockSignals(False)
+    def _edited(self, i: int, spec) -> None:
+        self._commit(lambda sources: E.replaced(sources, i, spec))
+
+    def _commit(self, change) -> None:
+        """Set ``change(sources)`` as the model's one new value; a refusal is shown, not set."""
+        try:
+            sources = change(self.model.sources)
+        except ValueError as exc:
+            self._show_message(str(exc))
+            self._sync()  # back to what the model holds
+            return
+        self._show_message("")
+        self.model.sources = sources
+
+    def _show_message(self, text: str) -> None:
+        self.message.setText(text)
+        self.message.setVisible(bool(text))
+
+    # ------------------------------------------------------------------ model -> widgets
+    def _on_sources(self, *_) -> None:
+        kinds = tuple(light.kind for light in self.model.sources)
+        if kinds != tuple(e.kind for e in self._editors):
+            self._rebuild(kinds)
+        self._sync()
+
+    def _rebuild(self, kinds) -> None:
+        for e in self._editors:
+            self._editors_box.removeWidget(e)
+            e.deleteLater()  # possibly from inside its own Remove button's signal
+        self._editors = []
+        for i, kind in enumerate(kinds):
+            e = QtLightEditor(i, kind, self)
+            e.edited.connect(lambda spec, i=i: self._edited(i, spec))
+            e.remove_clicked.connect(lambda i=i: self.remove_light(i))
+            self._editors_box.addWidget(e)
+            self._editors.append(e)
+
+    def _sync(self, *_) -> None:
+        sources = self.model.sources
+        groups, removable = E.light_groups(sources), E.can_remove(sources)
+        for e, light in zip(self._editors, sources, strict=True):
+            e.show_spec(light, groups, removable)
 
     def disconnect_model(self):
         self.model.events.sources.disconnect(self._on_sources)

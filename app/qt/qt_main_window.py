@@ -71,7 +71,7 @@ class QtMainWindow(QMainWindow):
                                confirm_script=confirm_script or self._confirm_script, parent=self)
         state = self.session.state
         self.scene_tree = QtSceneTree(state.scene)
-        self.lights_panel = QtLights(state.lights)
+        self.lights_panel = QtLights(state.lights, bounds=self.session.scene_bounds)
         self.booth_panel = QtBooth(state.lights, state.render_quality, self.session.apply_booth)
         self.spectral_panel = QtSpectralPanel(state.spectral)
         self.probe_panel = QtProbe(state.probe)
@@ -95,6 +95,8 @@ class QtMainWindow(QMainWindow):
         self.tabifyDockWidget(self._docks[3], self._docks[4])
         self._docks[2].raise_()
         self.resizeDocks(self._docks[:1] + self._docks[2:3], [220, 330], Qt.Horizontal)
+        # the left column: the Lights dock holds a box per light, it gets the most height
+        self.resizeDocks([self._docks[0], self._docks[1], self._docks[5]], [170, 430, 150], Qt.Vertical)
         self.actions_by_name: dict = {}
         self._build_menus()
         self._connect()

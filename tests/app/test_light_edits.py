@@ -55,6 +55,7 @@ def test_new_lights_sit_around_the_part_and_deliver_about_unit_irradiance():
     d_m, r_m = np.hypot(offset, offset) / MM_PER_M, sphere.radius / MM_PER_M
     assert sphere.intensity * np.pi * r_m**2 / d_m**2 == pytest.approx(1.0)
     point = E.new_light("point", BOUNDS)
+    assert point.vector == (1.0 - E.POINT_OFFSET * SIZE, 0.0, TOP + E.POINT_OFFSET * SIZE)
     distance_m = np.linalg.norm(np.subtract(point.vector, (1.0, 0.0, TOP))) / MM_PER_M
     assert point.intensity / distance_m**2 == pytest.approx(1.0)  # at the top centre
     assert E.new_light("directional", None).kind == "directional"
