@@ -1,7 +1,8 @@
 """Write docs/screenshots/*.png: what a new user sees first (``make screenshots``, under Xvfb).
 
 The main window on the demo scene under D65 and under illuminant A, the spectral
-panel, the pixel probe and the display gamut view, at the default window size.
+panel, the pixel probe and the display gamut view, at the default window size; the
+Lights dock with a rect and a sphere light at 1280×800 (``--lights``: that shot only).
 """
 
 from __future__ import annotations
@@ -80,6 +81,10 @@ def main() -> int:
     n = Counts(s)
     n.after(lambda: w.open_file(demo_part()), infos=1)
     settle()
+    if "--lights" in sys.argv[1:]:
+        lights_shots(w, n)
+        w.close()
+        return 0
     w.grab().save(str(OUT / "main_D65.png"))
     w._docks[2].widget().grab().save(str(OUT / "spectral_panel.png"))
     n.after(lambda: setattr(s.state.spectral, "illuminant", "A"), infos=1)
@@ -103,9 +108,26 @@ def main() -> int:
         n.after(lambda name=name: setattr(s.state.spectral, "illuminant", name), infos=1)
         print(f"  {name}: {s.last_latency_ms:.0f} ms shown; stages "
               f"{ {k: round(v, 1) for k, v in s.frame.timings.items()} }")
+    lights_shots(w, n)
     booth_shots(w, s, n)
     w.close()
     return 0
+
+
+def lights_shots(w, n) -> None:
+    """The Lights dock at 1280×800 with a rect and a sphere light added; then as before."""
+    size = w.size()
+    w.resize(1280, 800)
+    before = w.session.state.lights.sources
+    n.after(lambda: w.lights_panel.add_light("rect"))
+    n.after(lambda: w.lights_panel.add_light("sphere"))
+    settle()
+    w.grab().save(str(OUT / "lights_main.png"))
+    w.dock("Lights").widget().ensureWidgetVisible(w.lights_panel.editor(2))  # the new ones
+    settle()
+    w.dock("Lights").grab().save(str(OUT / "lights_dock.png"))
+    n.after(lambda: setattr(w.session.state.lights, "sources", before))
+    w.resize(size)
 
 
 def booth_shots(w, s, n) -> None:
