@@ -87,16 +87,30 @@ def probe_pipeline(pipe, width: int, mesh_cache=None, **changes):
 
     ``pixel_fraction`` (given, else the view's) is in the view's pixels and scaled here to
     the probe's, so the probe gets the mesh (deflection level) the full view would get.
+    The lights are the view's :func:`lit_sources` (unless ``lights`` is given).
     ``mesh_cache``: shared by the probes of one choice (default: a new
     :func:`probe_mesh_cache`).
     """
     s = pipe.settings
     height = max(2, round(width * s.height / s.width))
     changes["pixel_fraction"] = changes.get("pixel_fraction", s.pixel_fraction) * (width / s.width)
+    changes.setdefault("lights", lit_sources(s))
     cache = probe_mesh_cache() if mesh_cache is None else mesh_cache
     probe = pipe.derive(mesh_cache=cache, width=width, height=height, **changes)
     probe.set_camera(pipe.camera())
     return probe
+
+
+def lit_sources(settings) -> tuple:
+    """The view's lights that feed a switched-on group (all of them if none does).
+
+    A group of factor 0 adds nothing to the XYZ, so a probe without its lights renders the
+    same image with fewer shadow rays and band images: a textile booth with one tube of four
+    on ray-casts and shades one light per pass instead of four.
+    """
+    scale = settings.lights.scale_of
+    on = tuple(spec for spec in settings.lights if any(scale(g) > 0 for g in spec.groups))
+    return on or settings.lights.sources
 
 
 def white_XYZ(pipe) -> np.ndarray:
@@ -220,7 +234,7 @@ def choose(pipe, target_de: float = 1.0, probe_width: int | None = None,
     figures, picks, probes = _knob_errors(ref_probe, ref, white, scale, budget)
     chosen = _chosen_render(ref_probe, picks, probes, scale)
     combined = mean_de(chosen.XYZ, chosen.hit, ref.XYZ, ref.hit, white)
-    reasons = [_knob_reason(k, picks[k], figures[k], budget, pipe) for k in KNOBS]
+    reasons = [_knob_reason(k, picks[k], figures[k], budget, ref_probe) for k in KNOBS]
     reasons.append(f"combined: ΔE {combined:.2f} over the converged probe render "
                    f"(target {target_de:g}, {width}×{ref.hit.shape[0]} probe)")
     return QualityChoice(dict(picks), reasons, figures, picks["wavelength_step"], combined,

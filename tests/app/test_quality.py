@@ -242,3 +242,19 @@ def test_render_quality_auto_reports_its_choice(tmp_path, demo_path, capsys, mon
     assert "quality auto:" in out
     assert all(reason in out for reason in report["quality"]["reasons"])  # CLI and JSON agree
     assert set(report["quality"]["figures"]) == set(quality.KNOBS)
+
+
+def test_probes_leave_out_switched_off_groups_and_render_the_same(demo_pipe):
+    from app.core import booths
+
+    s = booths.apply_booth(demo_pipe.settings, "textile", demo_pipe.scene.bounds).with_(spp=4)
+    view = Pipeline(demo_pipe.scene, s)
+    lean = quality.probe_pipeline(view, PROBE)
+    full = quality.probe_pipeline(view, PROBE, lights=s.lights.sources)
+    assert [spec.group for spec in lean.settings.lights] == ["D65"]  # the one tube on
+    assert len(full.settings.lights) == len(booths.BOOTHS["textile"].groups)
+    a, b = lean.render(), full.render()
+    assert (a.hit == b.hit).all()
+    assert a.XYZ == pytest.approx(b.XYZ, abs=1e-4)  # off groups add nothing
+    dark = s.with_(group_scale={g: 0.0 for g in booths.BOOTHS["textile"].groups})
+    assert quality.lit_sources(dark) == dark.lights.sources  # all off: all kept
