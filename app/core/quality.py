@@ -4,16 +4,28 @@ For the view at hand (its scene, materials, lights and illuminants) :func:`choos
 small probe of the same view with each candidate setting of each knob, cheapest first, and
 keeps the cheapest one whose ΔE00 against the probe's *converged* render (every knob at its
 finest setting) stays within that knob's share of the target. Knobs and candidates are the
-registry :data:`KNOBS`. Each candidate's probe is derived from the converged one with that
-knob alone changed (the other knobs converged), sharing its scene, meshes, BVH and stage
-outputs (:meth:`app.core.pipeline.Pipeline.derive`), so only the stages the knob feeds re-run
+registry :data:`KNOBS`.
+
+The samples per pixel (``spp``) come from one accumulation: the converged probe renders its
+passes once, progressively, and the mean after k passes is the k-pass render exactly (pass p
+has the same pixel jitter and light samples whatever the count), so each candidate k costs a
+relight, not a ray cast (:func:`spp_errors`). The converged count depends on the lights
+(:func:`converged_spp`).
+
+The other knobs are judged at one pass: each candidate's probe is derived from the converged
+one's first pass with that knob alone changed (the other knobs converged), against that
+converged first pass: both see the same pixel centres and light samples, so what differs is
+the knob. The probes share the scene, meshes, BVH and stage outputs
+(:meth:`app.core.pipeline.Pipeline.derive`), so only the stages the knob feeds re-run
 (:data:`STAGE`): a chord-error candidate is tessellated and ray cast once, the interpolation
 is judged by re-shading the converged probe's G-buffer, and the wavelength step (20/10/5 nm
-against 1 nm) by relighting its band images. The result says what it chose and why, e.g.
-"10 nm is enough for D65" or "FL11 needs 5 nm", with the figures measured.
+against 1 nm) by relighting its band images. The combined figure renders every pick together
+(the chosen passes included) against the converged probe with all its passes. The result
+says what it chose and why, e.g. "10 nm is enough for D65" or "FL11 needs 5 nm", with the
+figures measured.
 
 What the target bounds: the error the chosen settings add over the converged product. The
-product's own floor (band model, estimation, 1 sample per pixel) is not seen here; the bench
+product's own floor (band model, estimation) is not seen here; the bench
 (``spectracad bench``) measures the total against an independent ground truth, and verifies
 these choices on scenes that were not used to set :data:`SHARE` or the candidates.
 """
@@ -35,17 +47,27 @@ KNOBS = {
     "pixel_fraction": (8.0, 4.0, 2.0, 1.0, 0.5, 0.25, 0.1),
     "interpolation": ("nearest", "multilinear"),
     "wavelength_step": (20.0, 10.0, 5.0, 1.0),
+    "spp": (1, 2, 4, 8, 16, 32, 64, 128, 256),  # converged: :func:`converged_spp` (64 or 256)
 }
 #: knob -> the first stage it changes; a probe with it changed re-runs that stage and the
 #: later ones only (geometry: tessellation and ray cast; shade: the BRDF lookup on the
-#: converged probe's G-buffer; relight: the converged probe's band images relit)
-STAGE = {"pixel_fraction": "geometry", "interpolation": "shade", "wavelength_step": "relight"}
+#: converged probe's G-buffer; relight: the converged probe's band images relit; passes:
+#: the mean of the converged probe's first k passes, from its one accumulation)
+STAGE = {"pixel_fraction": "geometry", "interpolation": "shade", "wavelength_step": "relight",
+         "spp": "passes"}
 GEOMETRY_KNOBS = tuple(k for k, v in STAGE.items() if v == "geometry")
 #: knobs judged by relighting the converged probe (no ray cast, no shading)
 RELIGHT_KNOBS = tuple(k for k, v in STAGE.items() if v == "relight")
+#: the probe's converged passes: with a sampled light (area light, environment) in the view,
+#: and with directional and point lights only (see :func:`converged_spp`)
+CONVERGED_SPP = {"sampled": 256, "sharp": 64}
+#: light kinds sampled once per pass (``LightSpec.kind``)
+SAMPLED_KINDS = frozenset(cls.kind for cls in cad.SAMPLED_LIGHTS)
 #: the render grid step without --quality auto (nm)
 DEFAULT_STEP_NM = DEFAULT_WAVELENGTH_STEP
-#: fraction of the target each knob may use (the knobs' errors add up: 3 knobs, some margin)
+#: fraction of the target each knob may use (the knobs' errors add up; set with 3 knobs, kept
+#: with the fourth: the combined figure, which every choice reports, stays within the target
+#: on the test and bench scenes)
 SHARE = 0.3
 PROBE_WIDTH = 160
 
@@ -133,36 +155,118 @@ def knob_in_probe(name: str, value, scale: float):
     return value * scale if name == "pixel_fraction" else value
 
 
-def _knob_errors(ref_probe, ref, white, scale: float, budget: float) -> tuple[dict, dict, dict]:
-    """Per knob: {candidate: (ΔE, ms)} until the first one within budget; the picks; the probes.
+def converged_spp(settings) -> int:
+    """The probe's converged pass count for the view's lit lights (:func:`lit_sources`).
 
-    Each candidate is a probe derived from the converged one (or from the knob's previous
-    candidate, itself derived so) with that knob alone changed, so the other knobs stay
-    converged; the shared caches re-run only the stages the knob feeds (see :data:`STAGE`),
-    and nothing when two chord errors fall on one mesh level. The ms are each probe's own
-    render (what it re-ran).
+    :data:`CONVERGED_SPP` ``["sampled"]`` (256) when an area light or an environment is lit,
+    else ``["sharp"]`` (64). Each is the count whose render is within about 0.07 mean ΔE00 of
+    1024 passes on the demo part (160-pixel probe): 0.067 at 256 passes in the ISO 3664 P1
+    booth (0.145 at 128, 0.22 at 64) and 0.064 at 64 passes under a directional light (0.018
+    at 256): a quarter of the budget at target 1 (:data:`SHARE`), so the reference's own
+    error barely moves the figures of the candidates just below it. Directional and point
+    lights need no light samples (the passes only anti-alias), so the same residual comes 4×
+    cheaper. The cost is the probe's passes: about 20 ms each in the booth and 10 ms under a
+    directional light (160 × 120, 2 cores).
     """
+    sampled = any(spec.kind in SAMPLED_KINDS for spec in lit_sources(settings))
+    return CONVERGED_SPP["sampled" if sampled else "sharp"]
+
+
+def converged(settings) -> dict:
+    """Every knob at its finest setting for a view: the last candidate, the passes by the lights."""
+    return {**{k: v[-1] for k, v in KNOBS.items()}, "spp": converged_spp(settings)}
+
+
+def spp_errors(probe, white) -> tuple[dict, object]:
+    """({k: (ΔE, ms)} for each spp candidate below the probe's ``spp``, the converged frame).
+
+    One accumulation: the probe renders its ``settings.spp`` passes once, progressively
+    (:meth:`~app.core.pipeline.Pipeline.render` with ``passes=k``, which keeps the passes
+    done), and the mean after k passes is judged against the mean of all of them. Pass p has
+    the same pixel jitter and light samples whatever the pass count, so that mean is the
+    k-pass render exactly: no candidate is ray cast apart (``probe.counters["raycast"]``
+    grows by ``spp``, the first pass's G-buffer included). ms: from the first pass to the
+    k-th (what a k-pass probe costs).
+
+    The probe is smaller than the view, and that biases the figure up (conservative: it
+    never picks fewer passes than the view needs). The error of k passes has two parts.
+    The light samples (a pass sees one point of each area light: soft shadows, highlights)
+    err by the same amount at any resolution, since every pixel sees the same samples; the
+    probe measures that part as the view would (demo part in the P1 booth, 64 passes
+    against 256: ΔE 0.185 at 160 pixels wide, 0.172 at 640). Edge aliasing errs only in the
+    pixels an edge crosses, each by about the same amount at any resolution, but those
+    pixels are a share of the image that falls as 1/width, so the probe over-states that
+    part by view width / probe width (demo under a directional light, 1 pass against 64:
+    ΔE 0.64 at 160 wide, 0.34 at 320, 0.21 at 640). Under area lights the first part
+    dominates and the bias is small; under directional lights only, the choice on edges is
+    up to view/probe times stricter than the view needs.
+    """
+    counts = [k for k in KNOBS["spp"] if k < probe.settings.spp]
+    return _pass_errors(probe, white, counts)
+
+
+def _pass_errors(probe, white, counts) -> tuple[dict, object]:
+    t0, means = time.perf_counter(), {}
+    for k in counts:
+        frame = probe.render(passes=k)
+        means[k] = (frame.XYZ, frame.hit, (time.perf_counter() - t0) * 1e3)
+    ref = probe.render()
+    return {k: (mean_de(XYZ, hit, ref.XYZ, ref.hit, white), ms)
+            for k, (XYZ, hit, ms) in means.items()}, ref
+
+
+def _tried(name: str, one, ref1, passes: dict, white, scale: float):
+    """(candidate, ΔE, ms, probe), cheapest first and lazily (the caller stops at the first
+    within budget): the pass counts from ``passes``, the others rendered from ``one``."""
+    if STAGE[name] == "passes":
+        yield from ((k, de, ms, None) for k, (de, ms) in passes.items())
+        return
+    base = one
+    for value in KNOBS[name][:-1]:
+        t0 = time.perf_counter()
+        probe = base = base.derive(**{name: knob_in_probe(name, value, scale)})
+        frame = probe.render()
+        de = mean_de(frame.XYZ, frame.hit, ref1.XYZ, ref1.hit, white)
+        yield value, de, (time.perf_counter() - t0) * 1e3, probe
+
+
+def _knob_errors(ref_probe, white, scale: float, budget: float, finest: dict,
+                 keep=()) -> tuple[dict, dict, dict, object]:
+    """Per knob: {candidate: (ΔE, ms)} until the first one within budget; the picks; the
+    probes; the converged render.
+
+    The spp candidates come from the converged probe's one accumulation (:func:`spp_errors`).
+    The other knobs are judged at one pass: each candidate is a one-pass probe derived from
+    the converged probe (or from the knob's previous candidate, itself derived so) with that
+    knob alone changed, against the converged probe's first pass, so the other knobs stay
+    converged and both renders see the same samples; the shared caches re-run only the
+    stages the knob feeds (see :data:`STAGE`), and nothing when two chord errors fall on one
+    mesh level. The ms are each probe's own render (what it re-ran). ``keep``: knobs not
+    judged, picked at ``finest``'s value (the caller puts the view's there).
+    """
+    counts = () if "spp" in keep else [k for k in KNOBS["spp"] if k < ref_probe.settings.spp]
+    passes, ref = _pass_errors(ref_probe, white, counts)
+    one = ref_probe.derive(spp=1)  # the converged first pass (its G-buffer shared)
+    ref1 = one.render()
     figures, picks, probes = {}, {}, {}
-    for name, candidates in KNOBS.items():
-        figures[name] = {}
-        picks[name] = candidates[-1]
-        base = ref_probe
-        for value in candidates[:-1]:
-            t0 = time.perf_counter()
-            probe = base = base.derive(**{name: knob_in_probe(name, value, scale)})
-            frame = probe.render()
-            de = mean_de(frame.XYZ, frame.hit, ref.XYZ, ref.hit, white)
-            figures[name][value] = (de, (time.perf_counter() - t0) * 1e3)
-            probes[name, value] = probe
+    for name in KNOBS:
+        figures[name], picks[name] = {}, finest[name]
+        if name in keep:
+            continue
+        for value, de, ms, probe in _tried(name, one, ref1, passes, white, scale):
+            figures[name][value] = (de, ms)
+            if probe is not None:
+                probes[name, value] = probe
             if de <= budget:
                 picks[name] = value
                 break
-    return figures, picks, probes
+    return figures, picks, probes, ref
 
 
 def _chosen_render(ref_probe, picks: dict, probes: dict, scale: float):
-    """The probe render at every pick, derived from the probe of the geometry pick (if one was
-    tried) so that its mesh, BVH and G-buffer are reused; the cache keys keep it exact."""
+    """The probe render at every pick (the chosen passes included), derived from the probe of
+    the geometry pick (if one was tried) so that its mesh, BVH and first-pass G-buffer are
+    reused; the cache keys keep it exact."""
     base = ref_probe
     for name in GEOMETRY_KNOBS:
         base = probes.get((name, picks[name]), base)
@@ -209,7 +313,7 @@ _PROBE_MESHES = probe_mesh_cache()
 
 
 def choose(pipe, target_de: float = 1.0, probe_width: int | None = None,
-           mesh_cache=None) -> QualityChoice:
+           mesh_cache=None, keep=()) -> QualityChoice:
     """Cheapest settings whose added error stays within ``target_de`` (ΔE00, mean) for ``pipe``.
 
     Parameters
@@ -221,33 +325,44 @@ def choose(pipe, target_de: float = 1.0, probe_width: int | None = None,
     mesh_cache : cad.MeshCache the probes share (default: one kept across choices, so a
         choice on a scene already probed tessellates nothing; pass a new
         :func:`probe_mesh_cache` for a cold choice).
+    keep : knobs of :data:`KNOBS` not to choose (a user's explicit ``--spp``): the view's
+        values are kept, left out of ``changes`` and used in the combined figure.
     """
     if not np.isfinite(target_de) or target_de <= 0:
         raise ValueError(f"--target-de must be a positive number, got {target_de}")
+    unknown = sorted(set(keep) - set(KNOBS))
+    if unknown:
+        raise ValueError(f"keep: unknown knobs {unknown}; knobs: {', '.join(KNOBS)}")
     t0 = time.perf_counter()
     width = min(int(probe_width or PROBE_WIDTH), pipe.settings.width)
     scale = width / pipe.settings.width  # chord error in probe pixels = final pixels × scale
     white, budget = white_XYZ(pipe), SHARE * target_de
     cache = _PROBE_MESHES if mesh_cache is None else mesh_cache
-    ref_probe = probe_pipeline(pipe, width, cache, **{k: v[-1] for k, v in KNOBS.items()})
-    ref = ref_probe.render()
-    figures, picks, probes = _knob_errors(ref_probe, ref, white, scale, budget)
+    finest = converged(pipe.settings)
+    ref_probe = probe_pipeline(pipe, width, cache, **finest)
+    picks_of_kept = {k: getattr(pipe.settings, k) for k in keep}
+    figures, picks, probes, ref = _knob_errors(ref_probe, white, scale, budget,
+                                               {**finest, **picks_of_kept}, keep)
     chosen = _chosen_render(ref_probe, picks, probes, scale)
     combined = mean_de(chosen.XYZ, chosen.hit, ref.XYZ, ref.hit, white)
-    reasons = [_knob_reason(k, picks[k], figures[k], budget, ref_probe) for k in KNOBS]
+    reasons = [f"{k} = {picks[k]}: kept as set (not chosen)" if k in keep else
+               _knob_reason(k, picks[k], figures[k], budget, ref_probe, finest[k]) for k in KNOBS]
     reasons.append(f"combined: ΔE {combined:.2f} over the converged probe render "
-                   f"(target {target_de:g}, {width}×{ref.hit.shape[0]} probe)")
-    return QualityChoice(dict(picks), reasons, figures, picks["wavelength_step"], combined,
+                   f"(target {target_de:g}, {width}×{ref.hit.shape[0]} probe, "
+                   f"{ref_probe.settings.spp} passes)")
+    changes = {k: v for k, v in picks.items() if k not in keep}
+    return QualityChoice(changes, reasons, figures, picks["wavelength_step"], combined,
                          time.perf_counter() - t0)
 
 
-def _knob_reason(name: str, pick, figures: dict, budget: float, pipe=None) -> str:
+def _knob_reason(name: str, pick, figures: dict, budget: float, pipe=None, finest=None) -> str:
     if name == "wavelength_step":
         errors = {s: de for s, (de, _) in figures.items()}
         return step_reason(errors, budget, _illuminant_label(pipe))[1]
     tried = ", ".join(f"{v:g}: ΔE {de:.2f}" if isinstance(v, float) else f"{v}: ΔE {de:.2f}"
                       for v, (de, _) in figures.items())
-    last = KNOBS[name][-1]
+    last = KNOBS[name][-1] if finest is None else finest
+    against = f" against {last} passes" if STAGE[name] == "passes" else ""
     if pick == last:
-        return f"{name} = {pick}: every cheaper setting exceeds ΔE {budget:.2f} ({tried})"
-    return f"{name} = {pick}: the cheapest within ΔE {budget:.2f} ({tried})"
+        return f"{name} = {pick}: every cheaper setting exceeds ΔE {budget:.2f}{against} ({tried})"
+    return f"{name} = {pick}: the cheapest within ΔE {budget:.2f}{against} ({tried})"

@@ -49,6 +49,9 @@ def test_a_tighter_target_never_picks_cheaper_settings(demo_pipe):
         assert _rank(knob, tight.changes[knob]) >= _rank(knob, loose.changes[knob])
     # the loosest target takes the cheapest candidate of every knob
     assert all(_rank(k, v) == 0 for k, v in loose.changes.items())
+    # a directional light only: the passes anti-alias, and a tiny target needs them all
+    assert loose.changes["spp"] == 1
+    assert tight.changes["spp"] == quality.CONVERGED_SPP["sharp"] > loose.changes["spp"]
 
 
 def test_a_spiky_illuminant_needs_a_finer_grid(demo_pipe):
@@ -131,23 +134,29 @@ def _fresh_probe_render(pipe, width: int, **knobs):
 
 def _unshared_choice(pipe, target: float, width: int) -> tuple[dict, dict, float]:
     """(ΔE per knob and candidate, picks, combined ΔE) with nothing shared between probes: each
-    knob's candidates against the converged render with every other knob converged."""
+    pass count rendered apart against the converged render; each other knob's candidates at
+    one pass against the converged render's first pass, every other knob converged."""
     scale = width / pipe.settings.width
-    converged = {k: quality.knob_in_probe(k, v[-1], scale) for k, v in quality.KNOBS.items()}
-    ref = _fresh_probe_render(pipe, width, **converged)
+    finest = quality.converged(pipe.settings)
+    converged = {k: quality.knob_in_probe(k, v, scale) for k, v in finest.items()}
+    refs = {"passes": _fresh_probe_render(pipe, width, **converged)}
+    refs["one pass"] = _fresh_probe_render(pipe, width, **{**converged, "spp": 1})
     white, budget = quality.white_XYZ(pipe), quality.SHARE * target
     figures, picks = {}, {}
     for name, candidates in quality.KNOBS.items():
-        figures[name], picks[name] = {}, candidates[-1]
-        for value in candidates[:-1]:
+        figures[name], picks[name] = {}, finest[name]
+        passes = quality.STAGE[name] == "passes"
+        ref, one = (refs["passes"], {}) if passes else (refs["one pass"], {"spp": 1})
+        for value in candidates[:candidates.index(finest[name])]:
             knob = {name: quality.knob_in_probe(name, value, scale)}
-            frame = _fresh_probe_render(pipe, width, **{**converged, **knob})
+            frame = _fresh_probe_render(pipe, width, **{**converged, **one, **knob})
             figures[name][value] = quality.mean_de(frame.XYZ, frame.hit, ref.XYZ, ref.hit, white)
             if figures[name][value] <= budget:
                 picks[name] = value
                 break
     chosen = _fresh_probe_render(pipe, width, **{k: quality.knob_in_probe(k, v, scale)
                                                  for k, v in picks.items()})
+    ref = refs["passes"]
     return _flat(figures), picks, quality.mean_de(chosen.XYZ, chosen.hit, ref.XYZ, ref.hit, white)
 
 
@@ -180,7 +189,7 @@ def test_shared_probes_measure_what_unshared_ones_do(request, scene, target):
 def test_each_knob_is_judged_with_the_others_converged(demo_pipe, d65_choice):
     # the view's own knob values must not matter: every probe sets all knobs but the judged one
     coarse = Pipeline(demo_pipe.scene, demo_pipe.settings.with_(
-        pixel_fraction=8.0, interpolation="nearest", wavelength_step=20.0))
+        pixel_fraction=8.0, interpolation="nearest", wavelength_step=20.0, spp=4))
     choice = quality.choose(coarse, 1.0, probe_width=PROBE)
     assert choice.changes == d65_choice.changes
     assert _dE(choice) == pytest.approx(_dE(d65_choice), abs=SAME_DE)
@@ -210,13 +219,83 @@ def test_probes_share_meshes_and_cast_only_new_geometry(demo_pipe, monkeypatch):
     assert len(meshed) == len(set(meshed)) == cache.stats["tessellations"]  # each level once
     assert len(set(meshed)) <= n_geometry * len(demo_pipe.scene.part_names)
     assert len(tracers) == len(set(tracers)) <= n_geometry  # one BVH per mesh
-    # one ray cast per mesh: interpolation and step probes and the chosen render reuse them
-    assert calls["raycast"] == len(tracers)
-    # shading: each geometry probe, each interpolation candidate, and the chosen render at most
-    assert calls["shade"] <= n_geometry + len(choice.figures["interpolation"]) + 1
+    # ray casts: the converged probe's passes (the spp candidates are their means), one per
+    # other mesh (interpolation and step probes reuse the first pass), and the chosen
+    # render's passes after its first (its G-buffer is the chosen mesh's) unless it is the
+    # converged render itself
+    finest = quality.converged(demo_pipe.settings)
+    converged = finest["spp"]
+    new_passes = any(choice.changes[k] != finest[k] for k in ("pixel_fraction", "interpolation", "spp"))
+    chosen_casts = choice.changes["spp"] - 1 if new_passes else 0
+    assert calls["raycast"] == converged + len(tracers) - 1 + chosen_casts
+    # shading: each pass, the one-pass reference, each geometry and interpolation candidate
+    assert calls["shade"] <= (converged + 1 + n_geometry + len(choice.figures["interpolation"])
+                              + choice.changes["spp"])
     again = quality.choose(demo_pipe, 0.01, probe_width=PROBE, mesh_cache=cache)
     assert cache.stats["tessellations"] == len(meshed)  # the second choice meshes nothing
     assert again.changes == choice.changes and _dE(again) == _dE(choice)
+
+
+def test_spp_is_judged_from_one_accumulation(demo_pipe):
+    passes = quality.converged_spp(demo_pipe.settings)
+    probe = quality.probe_pipeline(demo_pipe, PROBE, spp=passes)
+    white = quality.white_XYZ(demo_pipe)
+    errors, ref = quality.spp_errors(probe, white)
+    assert list(errors) == [k for k in quality.KNOBS["spp"] if k < passes]
+    # every candidate is the mean of the first k passes: the ray casts are the converged
+    # passes, once (rendering each candidate apart would cast sum(errors) more)
+    assert probe.counters["raycast"] == passes
+    assert ref.stats["passes"] == passes
+    for k in (1, 4, max(errors)):  # what a render with k passes gives, exactly
+        frame = _fresh_probe_render(demo_pipe, PROBE, spp=k, pixel_fraction=probe.settings.pixel_fraction)
+        de = quality.mean_de(frame.XYZ, frame.hit, ref.XYZ, ref.hit, white)
+        assert errors[k][0] == pytest.approx(de, abs=SAME_DE)
+    # the ms are cumulative: what each count costs from the first pass
+    assert [ms for _, ms in errors.values()] == sorted(ms for _, ms in errors.values())
+
+
+def test_the_converged_passes_follow_the_lights(demo_pipe):
+    from app.core import booths
+
+    assert quality.converged_spp(demo_pipe.settings) == quality.CONVERGED_SPP["sharp"]
+    booth = booths.apply_booth(demo_pipe.settings, "iso3664-p1", demo_pipe.scene.bounds)
+    assert quality.converged_spp(booth) == quality.CONVERGED_SPP["sampled"]
+    assert quality.converged(booth)["spp"] == quality.KNOBS["spp"][-1]
+    off = booth.with_(lights=(*booth.lights.sources, *demo_pipe.settings.lights.sources),
+                      group_scale={"D50": 0.0})  # the panel switched off: a directional light
+    assert quality.converged_spp(off) == quality.CONVERGED_SPP["sharp"]
+
+
+@pytest.fixture(scope="module")
+def booth_pipe(demo_path):
+    from app.core import booths
+
+    p = Pipeline.from_file(demo_path, size=SIZE, material="red-satin")
+    p.update(booths.apply_booth(p.settings, "iso3664-p1", p.scene.bounds))
+    return p
+
+
+def test_an_area_light_needs_more_passes_than_a_directional_one(booth_pipe, d65_choice):
+    booth = quality.choose(booth_pipe, 1.0, probe_width=PROBE)
+    assert booth.changes["spp"] > d65_choice.changes["spp"]
+    assert booth.combined_de <= 1.0
+    why = next(r for r in booth.reasons if r.startswith("spp = "))
+    assert f"against {quality.CONVERGED_SPP['sampled']} passes" in why
+    assert f"spp = {booth.changes['spp']}: the cheapest within ΔE 0.30" in why
+    # the figures behind it: every cheaper count was over budget, the pick within it
+    tried = booth.figures["spp"]
+    assert list(tried)[-1] == booth.changes["spp"] and tried[booth.changes["spp"]][0] <= 0.3
+    assert all(de > 0.3 for k, (de, _) in tried.items() if k < booth.changes["spp"])
+
+
+def test_kept_knobs_are_not_chosen(demo_pipe):
+    view = Pipeline(demo_pipe.scene, demo_pipe.settings.with_(spp=3))
+    choice = quality.choose(view, 1.0, probe_width=PROBE, keep=("spp",))
+    assert "spp" not in choice.changes and choice.figures["spp"] == {}
+    assert "spp = 3: kept as set (not chosen)" in choice.reasons
+    assert choice.apply(view.settings).spp == 3
+    with pytest.raises(ValueError, match="unknown knobs"):
+        quality.choose(view, 1.0, probe_width=PROBE, keep=("samples",))
 
 
 def _no_reload(*args, **kwargs):
@@ -242,6 +321,21 @@ def test_render_quality_auto_reports_its_choice(tmp_path, demo_path, capsys, mon
     assert "quality auto:" in out
     assert all(reason in out for reason in report["quality"]["reasons"])  # CLI and JSON agree
     assert set(report["quality"]["figures"]) == set(quality.KNOBS)
+    assert report["settings"]["quality"]["spp"] == report["quality"]["changes"]["spp"]  # applied
+    assert "spp = " in out
+
+
+def test_an_explicit_spp_wins_over_auto(tmp_path, demo_path, capsys, monkeypatch):
+    monkeypatch.setattr(quality, "PROBE_WIDTH", PROBE)
+    js = tmp_path / "r.json"
+    code = main(["render", str(demo_path), "--out", str(tmp_path / "a.png"), "--width", "96",
+                 "--height", "72", "--quality", "auto", "--target-de", "1.0", "--spp", "3",
+                 "--json", str(js)])
+    assert code == 0
+    report = json.loads(js.read_text())
+    assert report["settings"]["quality"]["spp"] == 3  # no candidate of auto's
+    assert "spp" not in report["quality"]["changes"]
+    assert "spp = 3: kept as set (not chosen)" in capsys.readouterr().out
 
 
 def test_probes_leave_out_switched_off_groups_and_render_the_same(demo_pipe):

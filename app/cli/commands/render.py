@@ -171,10 +171,16 @@ def _light_booth(pipe, args) -> None:
         pipe.update(s)
 
 
+#: auto-quality knobs with a flag of their own: given on the command line, the flag wins
+EXPLICIT_KNOBS = ("spp",)
+
+
 def _auto_quality(pipe, args):
+    """--quality auto: choose, print why and apply; a knob whose flag was given keeps its value."""
     from app.core import quality
 
-    choice = quality.choose(pipe, args.target_de)
+    keep = tuple(k for k in EXPLICIT_KNOBS if getattr(args, k, None) is not None)
+    choice = quality.choose(pipe, args.target_de, keep=keep)
     pipe.update(choice.apply(pipe.settings))
     print("quality auto: " + "\n  ".join(choice.reasons))
     return choice
