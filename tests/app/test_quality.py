@@ -325,17 +325,23 @@ def test_render_quality_auto_reports_its_choice(tmp_path, demo_path, capsys, mon
     assert "spp = " in out
 
 
-def test_an_explicit_spp_wins_over_auto(tmp_path, demo_path, capsys, monkeypatch):
+@pytest.mark.parametrize("flag, knob, value, section", [("--spp", "spp", 3, "quality"),
+                                                         ("--wavelength-step", "wavelength_step", 1.0,
+                                                          "spectral")])
+def test_an_explicit_flag_wins_over_auto(tmp_path, demo_path, capsys, monkeypatch, flag, knob,
+                                         value, section):
     monkeypatch.setattr(quality, "PROBE_WIDTH", PROBE)
     js = tmp_path / "r.json"
     code = main(["render", str(demo_path), "--out", str(tmp_path / "a.png"), "--width", "96",
-                 "--height", "72", "--quality", "auto", "--target-de", "1.0", "--spp", "3",
+                 "--height", "72", "--quality", "auto", "--target-de", "1.0", flag, f"{value:g}",
                  "--json", str(js)])
     assert code == 0
     report = json.loads(js.read_text())
-    assert report["settings"]["quality"]["spp"] == 3  # no candidate of auto's
-    assert "spp" not in report["quality"]["changes"]
-    assert "spp = 3: kept as set (not chosen)" in capsys.readouterr().out
+    assert report["settings"][section][knob] == value  # 3 passes: no candidate of auto's
+    assert knob not in report["quality"]["changes"]
+    assert f"{knob} = {value}: kept as set (not chosen)" in capsys.readouterr().out
+    others = set(quality.KNOBS) - {knob}
+    assert set(report["quality"]["changes"]) == others  # the other knobs are still chosen
 
 
 def test_probes_leave_out_switched_off_groups_and_render_the_same(demo_pipe):

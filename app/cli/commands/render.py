@@ -54,7 +54,8 @@ def register(sub) -> None:
     p.add_argument("--floor", action=argparse.BooleanOptionalAction, default=None,
                    help="a grey floor under the part (booths have one)")
     p.add_argument("--quality", choices=["manual", "auto"], default="manual",
-                   help="auto: cheapest settings meeting --target-de (app.core.quality)")
+                   help="auto: cheapest settings meeting --target-de (app.core.quality); "
+                        "--spp and --wavelength-step given here are kept, not chosen")
     p.add_argument("--target-de", type=float, default=1.0, help="ΔE00 budget of --quality auto")
     p.add_argument("--allow-scripts", action="store_true", help="allow cadquery .py scripts (runs code)")
     p.set_defaults(func=run)
@@ -172,7 +173,7 @@ def _light_booth(pipe, args) -> None:
 
 
 #: auto-quality knobs with a flag of their own: given on the command line, the flag wins
-EXPLICIT_KNOBS = ("spp",)
+EXPLICIT_KNOBS = ("spp", "wavelength_step")
 
 
 def _auto_quality(pipe, args):
