@@ -2,7 +2,9 @@
 
 Choosing a booth asks the session to light the part with it (:func:`app.core.booths.apply_booth`);
 a tube's check box sets one value of :class:`app.core.state.LightModel` (``group_scale``):
-a relight, no ray casting. The samples-per-pixel box sets ``RenderQualityModel.spp``.
+a relight, no ray casting. The samples-per-pixel box sets ``RenderQualityModel.spp``; while
+auto quality has chosen the passes (``QualityModel.changes["spp"]``) it shows that count,
+disabled (the Quality dock says why; Manual gives the box back).
 """
 
 from __future__ import annotations
@@ -15,21 +17,28 @@ from app.core.settings_fields import MAX_SPP
 NO_BOOTH = "(none)"
 #: the spin box's largest value: every pass ray-casts, so the GUI stops well below MAX_SPP
 GUI_MAX_SPP = min(256, MAX_SPP)
+SPP_TIP = "Samples per pixel: passes with pixel jitter and area-light samples"
+AUTO_SPP_TIP = "Samples per pixel chosen by auto quality (Quality dock); Manual sets them here"
 
 
 class QtBooth(QWidget):
-    """Booth preset combo, one check box per light group, and the spp box."""
+    """Booth preset combo, one check box per light group, and the spp box.
 
-    def __init__(self, lights_model, quality_model, on_booth, parent=None):
+    ``auto_model``: the :class:`app.core.state.QualityModel` whose chosen ``spp`` the box
+    shows instead of ``quality_model``'s while there is one.
+    """
+
+    def __init__(self, lights_model, quality_model, on_booth, auto_model=None, parent=None):
         super().__init__(parent)
         self.lights, self.quality, self.on_booth = lights_model, quality_model, on_booth
+        self.auto = auto_model
         self.booth = QComboBox()
         self.booth.addItems([NO_BOOTH, *booth_names()])
         for i, name in enumerate(booth_names(), start=1):
             self.booth.setItemData(i, BOOTHS[name].description, 3)  # Qt.ToolTipRole
         self.booth.setToolTip("Light the part in a viewing booth (overhead diffuser, floor)")
         self.spp = QSpinBox(minimum=1, maximum=GUI_MAX_SPP)
-        self.spp.setToolTip("Samples per pixel: passes with pixel jitter and area-light samples")
+        self.spp.setToolTip(SPP_TIP)
         self.tubes = QGridLayout()  # two tubes per row: the dock stays narrow
         self.checks: dict[str, QCheckBox] = {}
         form = QFormLayout(self)
@@ -42,6 +51,8 @@ class QtBooth(QWidget):
         lights_model.events.sources.connect(self._rebuild)
         lights_model.events.group_scale.connect(self._sync)
         quality_model.events.spp.connect(self._sync)
+        if auto_model is not None:
+            auto_model.events.changes.connect(self._sync)
         self._rebuild()
 
     def choose(self, name: str | None) -> None:
@@ -79,11 +90,20 @@ class QtBooth(QWidget):
             check.blockSignals(True)
             check.setChecked(self.lights.group_scale.get(group, 1.0) > 0)
             check.blockSignals(False)
+        chosen = self.chosen_spp()
         self.spp.blockSignals(True)
-        self.spp.setValue(min(int(self.quality.spp), GUI_MAX_SPP))
+        self.spp.setValue(min(int(chosen or self.quality.spp), GUI_MAX_SPP))
         self.spp.blockSignals(False)
+        self.spp.setEnabled(chosen is None)
+        self.spp.setToolTip(SPP_TIP if chosen is None else AUTO_SPP_TIP)
+
+    def chosen_spp(self) -> int | None:
+        """The passes auto quality chose (None: the box's own value renders)."""
+        return None if self.auto is None else self.auto.changes.get("spp")
 
     def disconnect_model(self) -> None:
         self.lights.events.sources.disconnect(self._rebuild)
         self.lights.events.group_scale.disconnect(self._sync)
         self.quality.events.spp.disconnect(self._sync)
+        if self.auto is not None:
+            self.auto.events.changes.disconnect(self._sync)

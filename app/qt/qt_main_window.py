@@ -72,7 +72,8 @@ class QtMainWindow(QMainWindow):
         state = self.session.state
         self.scene_tree = QtSceneTree(state.scene)
         self.lights_panel = QtLights(state.lights)
-        self.booth_panel = QtBooth(state.lights, state.render_quality, self.session.apply_booth)
+        self.booth_panel = QtBooth(state.lights, state.render_quality, self.session.apply_booth,
+                                   auto_model=state.quality)
         self.spectral_panel = QtSpectralPanel(state.spectral)
         self.probe_panel = QtProbe(state.probe)
         self.display_panel = QtDisplayPanel(state.display)

@@ -3,9 +3,11 @@
 :class:`QtQuality` binds to :class:`app.core.state.QualityModel`: its slots set one model value
 (mode, target) and it shows the model (busy bar, chosen settings, the chooser's reasons).
 :class:`QualityRunner` runs :func:`app.core.quality.choose` in the render worker whenever Auto
-needs a choice (switching to Auto, a new target, another part, material or illuminant) and
-sets ``changes`` and ``report`` back on the GUI thread; the changes are applied generically
-(:meth:`app.core.state.AppState.to_settings`), whatever knobs the chooser returns.
+needs a choice (switching to Auto, a new target, another part, material, illuminant or
+light: a booth needs more passes than a directional light) and sets ``changes`` and
+``report`` back on the GUI thread; the changes are applied generically
+(:meth:`app.core.state.AppState.to_settings`), whatever knobs the chooser returns (the
+passes too: the booth panel's spp box shows them).
 """
 
 from __future__ import annotations
@@ -126,7 +128,8 @@ class QualityRunner(QObject):
                          (state.scene.events.part, self._schedule),
                          (state.scene.events.material, self._schedule),
                          (state.scene.events.material_map, self._schedule),
-                         (state.spectral.events, self._schedule))
+                         (state.spectral.events, self._schedule),
+                         (state.lights.events, self._schedule))
         for signal, slot in self._sources:
             signal.connect(slot)
 

@@ -139,7 +139,8 @@ class Session(QObject):
         """Light the open part with booth ``name`` (None: back to one directional light).
 
         Every model takes the booth's settings at once and one render follows; later tube
-        switches (``lights.group_scale``) are relights.
+        switches (``lights.group_scale``) are relights. The booth lights the settings set by
+        hand (auto quality's changes are not copied into the models; Auto chooses again).
         """
         scene = next(iter(self._scenes.values()), None)
         if scene is None:
@@ -147,7 +148,7 @@ class Session(QObject):
         from app.core import booths
         from app.core.settings import LightSpec
 
-        current = self.state.to_settings()
+        current = self.state.base_settings()
         try:
             s = (booths.apply_booth(current, name, scene.bounds) if name else
                  current.with_(lights=(LightSpec(),), group_scale={}, group_illuminants={}, floor=False,

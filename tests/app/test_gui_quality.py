@@ -18,8 +18,12 @@ from tests.app.conftest import FRAME_TIMEOUT_MS, wait_full_frame
 MAX_GAP_MS = 1000  # regression guard (5x+ the 26-37 ms measured; load must not break it)
 #: typical event-loop gaps while the worker chooses (10 ms timer; a loaded 2-core box)
 MEDIAN_GAP_MS = 300  # the loop kept turning (a functional check; 10 ms ticks)
-#: a choice renders ~10 probes of the view: generous on a loaded 2-core box
+#: a choice renders ~10 probes of the view and up to 256 passes of one: generous on a
+#: loaded 2-core box
 CHOICE_TIMEOUT_MS = 240_000
+#: the booth test's target: the booth takes 2 passes, a directional light 1 (the full-size
+#: renders stay short)
+LOOSE_TARGET = 10.0
 
 
 # ---------------------------------------------------------------- Qt-free state
@@ -133,6 +137,11 @@ def test_auto_chooses_shows_the_report_and_the_next_render_uses_it(opened, qtbot
     assert panel.report.toPlainText() == q.report
     for key in q.changes:
         assert f"{key} = " in panel.settings_label.text()
+    # the passes are a knob like the others: chosen, shown, rendered
+    assert "spp" in q.changes and "spp = " in q.report
+    assert w.session.request.settings.spp == q.changes["spp"]
+    box = w.booth_panel.spp
+    assert box.value() == q.changes["spp"] and not box.isEnabled()  # auto's count, not the manual one
 
 
 @pytest.mark.gui
@@ -164,4 +173,35 @@ def test_another_illuminant_chooses_again_and_manual_restores_defaults(opened, q
     default = RenderSettings()
     assert request.settings.pixel_fraction == default.pixel_fraction
     assert request.settings.interpolation == default.interpolation
+    assert request.settings.spp == default.spp and w.booth_panel.spp.isEnabled()
     wait_full_frame(qtbot, w, lambda: setattr(w.session.state.spectral, "illuminant", "D65"))
+
+
+def _choose_booth(w, name: str) -> None:
+    combo = w.booth_panel.booth  # as a user's pick: the combo's own signal
+    combo.setCurrentText(name)
+    combo.activated.emit(combo.currentIndex())
+
+
+@pytest.mark.gui
+def test_a_booth_chooses_again_with_more_passes(opened, qtbot):
+    w = opened
+    q, panel = _in_auto(qtbot, w)
+    if q.target_de != LOOSE_TARGET:  # loose: few passes in the full-size renders
+        panel.target.setValue(LOOSE_TARGET)
+        qtbot.waitUntil(lambda: q.busy, timeout=CHOICE_TIMEOUT_MS)
+        _idle(qtbot, w)
+    directional = q.changes["spp"]
+    _choose_booth(w, "iso3664-p1")  # the lights changed: Auto chooses again
+    qtbot.waitUntil(lambda: q.busy, timeout=CHOICE_TIMEOUT_MS)
+    _idle(qtbot, w)
+    assert q.changes["spp"] > directional  # the area light's samples need passes
+    assert "against 256 passes" in q.report
+    assert w.booth_panel.spp.value() == q.changes["spp"] and not w.booth_panel.spp.isEnabled()
+    assert w.session.state.render_quality.spp == RenderSettings().spp  # not copied into the models
+    qtbot.waitUntil(lambda: _uses(w.session.request.settings, q.changes), timeout=FRAME_TIMEOUT_MS)
+    assert w.session.request.settings.lights.sources[0].kind == "rect"
+    _choose_booth(w, "(none)")
+    _idle(qtbot, w)
+    wait_full_frame(qtbot, w, lambda: panel.set_mode("manual"))
+    assert w.booth_panel.spp.isEnabled() and w.booth_panel.spp.value() == RenderSettings().spp
