@@ -43,6 +43,8 @@ class Memo:
                 table.popitem(last=False)
         return value
 
-    def clear(self) -> None:
+    def clear(self, *, keep=()) -> None:
+        """Drop every table but those of the kinds in ``keep``."""
         with self._lock:
-            self._tables.clear()
+            for kind in [k for k in self._tables if k not in keep]:
+                del self._tables[kind]
