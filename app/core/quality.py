@@ -42,12 +42,13 @@ import spectral
 from app.core.settings import DEFAULT_WAVELENGTH_STEP
 from spectral import colorimetry
 
-#: knob (RenderSettings field) -> candidates, cheapest first; the last one is the converged one.
+#: knob (RenderSettings field) -> candidates, cheapest first; the last one is the finest, the
+#: converged one (the converged spp follows the lights: :func:`converged`).
 KNOBS = {
     "pixel_fraction": (8.0, 4.0, 2.0, 1.0, 0.5, 0.25, 0.1),
     "interpolation": ("nearest", "multilinear"),
     "wavelength_step": (20.0, 10.0, 5.0, 1.0),
-    "spp": (1, 2, 4, 8, 16, 32, 64, 128, 256),  # converged: :func:`converged_spp` (64 or 256)
+    "spp": (1, 2, 4, 8, 16, 32, 64, 128, 256),  # converged: 64 or 256 (:func:`converged_spp`)
 }
 #: knob -> the first stage it changes; a probe with it changed re-runs that stage and the
 #: later ones only (geometry: tessellation and ray cast; shade: the BRDF lookup on the
@@ -185,8 +186,8 @@ def spp_errors(probe, white) -> tuple[dict, object]:
     done), and the mean after k passes is judged against the mean of all of them. Pass p has
     the same pixel jitter and light samples whatever the pass count, so that mean is the
     k-pass render exactly: no candidate is ray cast apart (``probe.counters["raycast"]``
-    grows by ``spp``, the first pass's G-buffer included). ms: from the first pass to the
-    k-th (what a k-pass probe costs).
+    grows by ``spp``, the first pass's G-buffer included). ms: the ray casts and shading of the
+    first k passes (what a k-pass probe costs once its mesh and BVH are built).
 
     The probe is smaller than the view, and that biases the figure up (conservative: it
     never picks fewer passes than the view needs). The error of k passes has two parts.
@@ -206,10 +207,11 @@ def spp_errors(probe, white) -> tuple[dict, object]:
 
 
 def _pass_errors(probe, white, counts) -> tuple[dict, object]:
-    t0, means = time.perf_counter(), {}
+    ms, means = 0.0, {}
     for k in counts:
         frame = probe.render(passes=k)
-        means[k] = (frame.XYZ, frame.hit, (time.perf_counter() - t0) * 1e3)
+        ms += frame.timings.get("raycast", 0.0) + frame.timings.get("shade", 0.0)  # this call's passes
+        means[k] = (frame.XYZ, frame.hit, ms)
     ref = probe.render()
     return {k: (mean_de(XYZ, hit, ref.XYZ, ref.hit, white), ms)
             for k, (XYZ, hit, ms) in means.items()}, ref
@@ -244,8 +246,7 @@ def _knob_errors(ref_probe, white, scale: float, budget: float, finest: dict,
     mesh level. The ms are each probe's own render (what it re-ran). ``keep``: knobs not
     judged, picked at ``finest``'s value (the caller puts the view's there).
     """
-    counts = () if "spp" in keep else [k for k in KNOBS["spp"] if k < ref_probe.settings.spp]
-    passes, ref = _pass_errors(ref_probe, white, counts)
+    passes, ref = _pass_errors(ref_probe, white, ()) if "spp" in keep else spp_errors(ref_probe, white)
     one = ref_probe.derive(spp=1)  # the converged first pass (its G-buffer shared)
     ref1 = one.render()
     figures, picks, probes = {}, {}, {}
