@@ -60,7 +60,8 @@ def register(sub) -> None:
     p.add_argument("--floor", action=argparse.BooleanOptionalAction, default=None,
                    help="a grey floor under the part (booths have one)")
     p.add_argument("--quality", choices=["manual", "auto"], default="manual",
-                   help="auto: cheapest settings meeting --target-de (app.core.quality)")
+                   help="auto: cheapest settings meeting --target-de (app.core.quality); "
+                        "--spp and --wavelength-step given here are kept, not chosen")
     p.add_argument("--target-de", type=float, default=1.0, help="ΔE00 budget of --quality auto")
     p.add_argument("--allow-scripts", action="store_true", help="allow cadquery .py scripts (runs code)")
     p.set_defaults(func=run)
@@ -177,10 +178,16 @@ def _light_booth(pipe, args) -> None:
         pipe.update(s)
 
 
+#: auto-quality knobs with a flag of their own: given on the command line, the flag wins
+EXPLICIT_KNOBS = ("spp", "wavelength_step")
+
+
 def _auto_quality(pipe, args):
+    """--quality auto: choose, print why and apply; a knob whose flag was given keeps its value."""
     from app.core import quality
 
-    choice = quality.choose(pipe, args.target_de)
+    keep = tuple(k for k in EXPLICIT_KNOBS if getattr(args, k, None) is not None)
+    choice = quality.choose(pipe, args.target_de, keep=keep)
     pipe.update(choice.apply(pipe.settings))
     print("quality auto: " + "\n  ".join(choice.reasons))
     return choice
