@@ -4,8 +4,9 @@
 
 Three scenes of the demo part (its per-part materials: matte grip, glossy button and lens,
 metal ring), each rendered progressively with ``quality.sampling`` = "light" and "mis";
-after 1, 2, 4, … passes the frame's mean ΔE00 (over the pixels that show the part or the
-floor) against the reference, and the time so far, are recorded:
+after 1, 2, 4, … passes the frame's mean ΔE00 against the reference, over the pixels that
+show the part or the floor and over the glossy parts alone (button, lens, ring: where the
+BRDF's lobe is narrow), and the time so far, are recorded:
 
 * booth: the textile booth's D65 tube (a 3 × part-size diffuser above the part), floor;
 * environment: the bundled studio environment (resources/environments/studio.exr), floor;
@@ -85,23 +86,36 @@ def scene(name: str, size, spp: int, sampling: str) -> Pipeline:
     return p
 
 
+GLOSSY = ("button", "lens", "lens_ring")
+
+
+def glossy_mask(pipe):
+    """(H, W) bool: the pixels of the glossy parts (the first pass's part ids)."""
+    gb = pipe.gbuffer()
+    ids = [gb.part_names.index(n) for n in GLOSSY if n in gb.part_names]
+    return gb.hit & np.isin(gb.part_id, ids)
+
+
 def convergence(name: str, size, passes: int, sampling: str, ref, white) -> list[dict]:
-    """(passes, seconds so far, mean ΔE00) after 1, 2, 4, … passes of one method."""
+    """(passes, seconds so far, mean ΔE00 over the image and over the glossy parts) after
+    1, 2, 4, … passes of one method."""
     p = scene(name, size, passes, sampling)
     p.gbuffer()  # tessellation and the first ray cast are the same for both methods
+    glossy = glossy_mask(p)
     rows, k, elapsed = [], 1, 0.0
     while k <= passes:
         t0 = time.perf_counter()
         frame = p.render(passes=k)
         elapsed += time.perf_counter() - t0
-        rows.append({"passes": k, "s": round(elapsed, 3),
-                     "mean_dE00": round(mean_de(frame.XYZ, frame.hit, ref.XYZ, ref.hit, white), 4)})
+        de = {mask_name: round(mean_de(frame.XYZ, frame.hit & mask, ref.XYZ, ref.hit, white), 4)
+              for mask_name, mask in (("mean_dE00", frame.hit), ("glossy_dE00", glossy))}
+        rows.append({"passes": k, "s": round(elapsed, 3), **de})
         k *= 2
     return rows
 
 
-def time_to(rows: list[dict], target: float) -> float | None:
-    return next((r["s"] for r in rows if r["mean_dE00"] <= target), None)
+def time_to(rows: list[dict], target: float, key: str = "mean_dE00") -> float | None:
+    return next((r["s"] for r in rows if r[key] <= target), None)
 
 
 def chart(results: dict, path: Path) -> None:
@@ -114,8 +128,11 @@ def chart(results: dict, path: Path) -> None:
     for ax, (name, data) in zip(axes[0], results.items(), strict=True):
         for method, colour in zip(METHODS, ("tab:orange", "tab:blue"), strict=True):
             rows = data[method]
+            label = "light samples" if method == "light" else "MIS (light + BRDF)"
             ax.loglog([r["s"] for r in rows], [r["mean_dE00"] for r in rows], "o-", c=colour,
-                      label="light samples" if method == "light" else "MIS (light + BRDF)")
+                      label=f"{label}: image")
+            ax.loglog([r["s"] for r in rows], [r["glossy_dE00"] for r in rows], "s--", c=colour,
+                      ms=3, alpha=0.7, label=f"{label}: glossy parts")
             for r in rows[::2]:
                 ax.annotate(str(r["passes"]), (r["s"], r["mean_dE00"]), fontsize=6,
                             textcoords="offset points", xytext=(3, 3))
@@ -144,8 +161,9 @@ def main(argv=None) -> int:
         results[name] = {m: convergence(name, args.size, args.passes, m, ref, white) for m in METHODS}
         for m in METHODS:
             last = results[name][m][-1]
-            print(f"{name:12s} {m:5s}: ΔE00 {last['mean_dE00']:.3f} after {last['passes']} passes, "
-                  f"{last['s']:.1f} s; to ΔE00 <= 1: {time_to(results[name][m], 1.0)} s", flush=True)
+            print(f"{name:12s} {m:5s}: ΔE00 {last['mean_dE00']:.3f} (glossy parts {last['glossy_dE00']:.3f}) "
+                  f"after {last['passes']} passes, {last['s']:.1f} s; to ΔE00 <= 1: "
+                  f"{time_to(results[name][m], 1.0)} s", flush=True)
     out = {"size": list(args.size), "reference_passes": args.reference, "scenes": results}
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps(out, indent=1))

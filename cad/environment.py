@@ -231,6 +231,14 @@ class EnvironmentLight:
         return (np.clip((theta / np.pi * h).astype(np.int64), 0, h - 1),
                 np.clip(col.astype(np.int64), 0, w - 1))
 
+    def lookup(self, omega) -> tuple[np.ndarray, np.ndarray]:
+        """(:meth:`radiance_at`, :meth:`pdf`) of unit directions ω (n, 3), one pixel lookup."""
+        i, j = self._pixels(omega)
+        e = self.radiance[i, j].astype(np.float64)
+        total = self._distribution.total
+        pdf = e.sum(axis=1) / total if total > 0 else np.zeros(len(e))
+        return e * self.scale, pdf
+
     def radiance_at(self, omega) -> np.ndarray:
         """(n, K) radiance of each component towards unit directions ω (n, 3), ``scale`` applied."""
         i, j = self._pixels(omega)

@@ -198,8 +198,7 @@ def brdf_weights(sampled, origins, omega, t_scene, p_b) -> dict:
     met_by: dict = {}  # a booth's tubes share one diffuser: intersect each shape once
     for light in sampled:
         if isinstance(light, cad.EnvironmentLight):
-            p_l = light.pdf(omega)
-            e = light.radiance_at(omega)
+            e, p_l = light.lookup(omega)
             denom = p_b + p_l
             for k, group in enumerate(light.groups):
                 w = np.divide(e[:, k], denom, out=np.zeros_like(denom), where=escaped & (denom > 0))

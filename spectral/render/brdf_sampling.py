@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from spectral.core.errors import SpectralError
+from spectral.render.kernels import numba
 
 #: Default table resolution: view elevations, incident elevations, azimuth differences.
 N_THETA_O, N_THETA, N_PHI = 16, 45, 90
@@ -139,8 +140,20 @@ class BRDFSampler:
         """Directions for views (n,) from uniforms u (n, 2) in [0, 1): (θi, φi, pdf), each (n,).
 
         u[:, 0] picks the θi row (its remainder: cos θ in the row), u[:, 1] the Δφ column
-        (its remainder: φ in the cell).
+        (its remainder: φ in the cell). The compiled kernel (:func:`_sample_kernel`) does
+        the same arithmetic per sample as :meth:`sample_numpy`, which tests compare it with.
         """
+        if numba is None:
+            return self.sample_numpy(theta_o, phi_o, u)
+        theta_o, phi_o = (np.ascontiguousarray(a, float).reshape(-1) for a in (theta_o, phi_o))
+        u = np.ascontiguousarray(u, float).reshape(-1, 2)
+        out = tuple(np.empty(theta_o.size) for _ in range(3))
+        _sample_kernel(self.row_cdf.reshape(self.shape[0], -1), self.col_cdf.reshape(-1, self.shape[2] + 1),
+                       self.density, theta_o, phi_o, u, *out)
+        return out
+
+    def sample_numpy(self, theta_o, phi_o, u) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The numpy reference of :meth:`sample`."""
         theta_o, phi_o, u = (np.asarray(a, float) for a in (theta_o, phi_o, u))
         _, nt, nph = self.shape
         b = self._view_bin(theta_o)
@@ -150,3 +163,40 @@ class BRDFSampler:
         theta_i = np.arccos(np.clip(c0 + f_t * (c1 - c0), 1e-7, 1.0))
         phi_i = np.mod(phi_o + (ip + f_p) * TWO_PI / nph, TWO_PI)
         return theta_i, phi_i, self.pdf(theta_o, phi_o, theta_i, phi_i)
+
+
+def _search(row, u: float) -> tuple[int, float]:
+    """Bin of ``u`` in one row of a normalised cdf (offset removed) and the fraction through it."""
+    lo, hi = 0, row.size - 1  # invariant: row[lo] - row[0] <= u < row[hi] - row[0]
+    base = row[0]
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if row[mid] - base <= u:
+            lo = mid
+        else:
+            hi = mid
+    width = row[lo + 1] - row[lo]
+    frac = (u - (row[lo] - base)) / width if width > 0 else 0.5
+    return lo, min(max(frac, 0.0), 1.0 - 1e-12)
+
+
+def _sample_kernel_py(row_cdf, col_cdf, density, theta_o, phi_o, u, theta_i, phi_i, pdf):
+    b_n, nt, nph = density.shape
+    for k in range(theta_o.size):
+        b = min(max(int(theta_o[k] / HALF_PI * b_n), 0), b_n - 1)
+        it, f_t = _search(row_cdf[b], u[k, 0])
+        ip, f_p = _search(col_cdf[b * nt + it], u[k, 1])
+        c0, c1 = np.cos(it * HALF_PI / nt), np.cos((it + 1) * HALF_PI / nt)
+        ti = np.arccos(min(max(c0 + f_t * (c1 - c0), 1e-7), 1.0))
+        pi = (phi_o[k] + (ip + f_p) * TWO_PI / nph) % TWO_PI
+        theta_i[k], phi_i[k] = ti, pi
+        row_t = min(int(ti / HALF_PI * nt), nt - 1)  # as pdf(): the cell of the point drawn
+        col_p = min(int(((pi - phi_o[k]) % TWO_PI) / TWO_PI * nph), nph - 1)
+        pdf[k] = density[b, row_t, col_p]
+
+
+if numba is not None:
+    _search = numba.njit(cache=True, nogil=True)(_search)
+    _sample_kernel = numba.njit(cache=True, nogil=True)(_sample_kernel_py)
+else:  # pragma: no cover - numba ships with cadquery
+    _sample_kernel = _sample_kernel_py

@@ -52,6 +52,21 @@ def test_sampler_draws_its_own_density(satin):
     np.testing.assert_array_equal(pdf, satin.pdf(to, po, ti, pi))
 
 
+def test_compiled_sampler_matches_the_numpy_reference(satin):
+    rng = np.random.default_rng(9)
+    to, po, u = rng.random(5000) * 1.5, rng.random(5000) * 6.2, rng.random((5000, 2))
+    for got, ref in zip(satin.sample(to, po, u), satin.sample_numpy(to, po, u), strict=True):
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-9)
+
+
+def test_environment_lookup_is_radiance_and_density_in_one():
+    env = cad.EnvironmentLight(np.random.default_rng(8).random((8, 16, 3)).astype(np.float32), scale=2.0)
+    omega, _ = env.directions(40)
+    e, pdf = env.lookup(omega)
+    np.testing.assert_array_equal(e, env.radiance_at(omega))
+    np.testing.assert_array_equal(pdf, env.pdf(omega))
+
+
 def test_sampler_follows_the_highlight():
     """A glossy material's samples gather about the mirror direction (Δφ = π, θi = θo)."""
     s = BRDFSampler.of(spectral.load_material("glossy-plastic"))
