@@ -26,7 +26,13 @@ from spectral.brdf.materials import AnalyticMaterial, GreyMaterial, Material, Ph
 from spectral.brdf.tables import MeasuredBRDF
 from spectral.core import colorimetry, wavelengths
 from spectral.core.errors import SpectralError, SpectralWarning
-from spectral.core.illuminants import illuminant, illuminant_names, rgb_basis, rgb_basis_shares
+from spectral.core.illuminants import (
+    SampledIlluminant,
+    illuminant,
+    illuminant_names,
+    rgb_basis,
+    rgb_basis_shares,
+)
 from spectral.core.specs import IlluminantSpec, NoiseSpec, PriorSpec
 from spectral.core.wavelengths import WAVELENGTHS, make_grid, resample
 from spectral.display.methods import DISPLAY_METHODS, XYZ_to_display_signals
@@ -47,7 +53,8 @@ from spectral.render.shading import shade
 
 __all__ = [
     "WAVELENGTHS", "SpectralError", "SpectralWarning", "make_grid", "resample", "wavelengths",
-    "illuminant", "illuminant_names", "rgb_basis", "rgb_basis_shares", "colorimetry", "IlluminantSpec",
+    "illuminant", "illuminant_names", "rgb_basis", "rgb_basis_shares", "SampledIlluminant", "colorimetry",
+    "IlluminantSpec",
     "PriorSpec", "NoiseSpec",
     "BandModel", "CameraNoise", "wiener_matrix", "estimation_matrix", "ESTIMATORS",
     "PRIORS", "prior_covariance", "prior_names", "reflectance_set", "training_error", "vmsc",

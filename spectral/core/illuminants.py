@@ -11,6 +11,8 @@
   ``"D:6500"`` is D65 (whose true CCT is 6504 K) and ``"D:6504"`` is 4 K warmer;
 * ``"mallett2019:R"``, ``":G"``, ``":B"``: the emission spectra of an RGB environment's
   components (:func:`rgb_basis`): Mallett & Yuksel's (2019) sRGB basis times D65;
+* a :class:`SampledIlluminant`: an SPD given as samples, not by name (a spectral
+  environment's component, :mod:`spectral.io.spectral_environment`); resampled linearly;
 * a file: ``.csv`` / ``.txt`` (wavelength, value; header and ``#`` comments optional;
   comma, semicolon, tab or space separated), ``.json`` (``{"wavelengths": [...],
   "values": [...]}``, or a list of ``[wavelength, value]`` pairs, bare or under
@@ -22,14 +24,17 @@ power at 560 nm (below 1e-3 of its peak: narrow LEDs, lasers) is scaled to a
 peak of 1 instead. The result is relative: absolute irradiance is the light's
 intensity ``s_l`` (DESIGN.md).
 
-Results are cached by (spec, grid) (and file modification time).
+Results are cached by (spec, grid) (and file modification time); a
+:class:`SampledIlluminant` is not (it is data: its owner keeps what it derives).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
@@ -50,7 +55,42 @@ FILE_SUFFIXES = (".csv", ".txt", ".json", ".spdx")
 RGB_BASIS_PREFIX = "mallett2019"
 RGB_BASIS_COMPONENTS = ("R", "G", "B")
 
-Spec = str | os.PathLike
+
+
+@dataclass(frozen=True)
+class SampledIlluminant:
+    """An illuminant given as samples: a spec that carries its SPD.
+
+    Parameters
+    ----------
+    name : label, e.g. ``"envspec:sky.exr#S0"``.
+    wavelengths : (K,) nm, strictly increasing, K ≥ 2.
+    values : (K,) ≥ 0, finite.
+
+    Stored as read-only float64 copies. Equality and hashing use :attr:`digest` (SHA-256
+    of the samples) and the name; ``str()`` is ``"<name>@<digest[:16]>"``, so keys built
+    from it (the pipeline's memo) differ whenever the samples do.
+    """
+
+    name: str
+    wavelengths: np.ndarray = field(compare=False, repr=False)
+    values: np.ndarray = field(compare=False, repr=False)
+    digest: str = field(init=False, default="")
+
+    def __post_init__(self):
+        wl, v = validate_spectrum(self.wavelengths, self.values, what=f"illuminant {self.name!r}")
+        if v.ndim != 1:
+            raise SpectralError(f"illuminant {self.name!r}: values must be (K,), got shape {v.shape}")
+        for attr, arr in (("wavelengths", wl.copy()), ("values", v.copy())):
+            arr.setflags(write=False)
+            object.__setattr__(self, attr, arr)
+        object.__setattr__(self, "digest", hashlib.sha256(wl.tobytes() + v.tobytes()).hexdigest())
+
+    def __str__(self) -> str:
+        return f"{self.name}@{self.digest[:16]}"
+
+
+Spec = str | os.PathLike | SampledIlluminant
 
 
 def illuminant(spec: Spec, wavelengths: np.ndarray = WAVELENGTHS) -> np.ndarray:
@@ -58,8 +98,8 @@ def illuminant(spec: Spec, wavelengths: np.ndarray = WAVELENGTHS) -> np.ndarray:
 
     Parameters
     ----------
-    spec : name, ``"blackbody:<K>"``, ``"D:<CCT>"`` or path of a CSV/JSON/.spdx file
-        (see the module docstring).
+    spec : name, ``"blackbody:<K>"``, ``"D:<CCT>"``, path of a CSV/JSON/.spdx file
+        (see the module docstring) or a :class:`SampledIlluminant`.
     wavelengths : (M,) nm.
 
     Returns
@@ -73,6 +113,8 @@ def illuminant(spec: Spec, wavelengths: np.ndarray = WAVELENGTHS) -> np.ndarray:
         wavelengths, NaN, negative values, too little overlap with the grid).
     """
     wl = np.asarray(wavelengths, dtype=float)
+    if isinstance(spec, SampledIlluminant):
+        return normalise(resample(spec.wavelengths, spec.values, wl, what=f"illuminant {spec.name}"), wl)
     key = os.fspath(spec) if isinstance(spec, os.PathLike) else spec
     if not isinstance(key, str):
         raise SpectralError(f"illuminant spec must be a name or a path, got {type(spec).__name__}")

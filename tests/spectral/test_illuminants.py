@@ -202,3 +202,28 @@ def test_bad_basis_components_raise(bad):
         spectral.IlluminantSpec(bad)
     with pytest.raises(SpectralError, match="component"):
         illuminant(bad)
+
+
+def test_sampled_illuminant_is_the_same_spd_as_its_file(tmp_path):
+    wl = np.arange(370.0, 800.0, 7.0)
+    values = np.exp(-0.5 * ((wl - 520.0) / 60.0) ** 2) + 0.1
+    spec = spectral.SampledIlluminant("envspec:sky.exr#S0", wl, values)
+    path = _write_csv(tmp_path / "s.csv", wl, values)
+    for grid in (WL, WL[::2]):  # resampled and normalised as a file is
+        np.testing.assert_allclose(illuminant(spec, grid), illuminant(path, grid), rtol=1e-12)
+    assert str(spec).startswith("envspec:sky.exr#S0@") and len(str(spec)) == len(spec.name) + 17
+    other = spectral.SampledIlluminant("envspec:sky.exr#S0", wl, values * 1.001)
+    assert str(other) != str(spec) and other != spec
+    assert spec == spectral.SampledIlluminant(spec.name, wl.tolist(), values.tolist())
+    assert not spec.values.flags.writeable
+
+
+@pytest.mark.parametrize("wl, values, message", [
+    ([500.0], [1.0], "at least 2"),
+    ([500.0, 400.0], [1.0, 1.0], "increasing"),
+    ([400.0, 500.0], [1.0, -1.0], "non-negative"),
+    ([400.0, 500.0], [np.nan, 1.0], "finite"),
+])
+def test_bad_sampled_illuminants_raise(wl, values, message):
+    with pytest.raises(SpectralError, match=message):
+        spectral.SampledIlluminant("bad", wl, values)
