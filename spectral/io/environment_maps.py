@@ -2,8 +2,9 @@
 
 ``read_environment(path)`` returns linear RGB radiance (H, W, 3) float32, checked: a
 lat-long map (W = 2 H), at most :data:`MAX_PIXELS`, finite and non-negative. Spectral
-EXRs (Fichet et al. 2021 layout) are refused with a message: an environment's light
-groups are its RGB components (:func:`spectral.rgb_basis`).
+EXRs (Fichet et al. 2021 layout) are refused here with a message: they are read and
+split into components by :func:`spectral.io.spectral_environment.load_environment`,
+which reads RGB maps through this module too.
 
 The RGBE reader is our own (no maintained reader is installed: imageio and OpenCV are
 not dependencies): the format of Ward's ``Real Pixels`` (Graphics Gems II, 1991) as
@@ -42,7 +43,7 @@ def check_environment(rgb: np.ndarray, what: str = "environment map") -> np.ndar
     if rgb.ndim != 3 or rgb.shape[2] != 3:
         raise SpectralError(f"{what}: expected (H, W, 3) RGB, got shape {rgb.shape}")
     h, w = rgb.shape[:2]
-    _check_size(h, w, what)
+    check_size(h, w, what)
     rgb = np.ascontiguousarray(rgb, dtype=np.float32)
     if not np.all(np.isfinite(rgb)):
         raise SpectralError(f"{what}: non-finite values (NaN or inf)")
@@ -51,7 +52,8 @@ def check_environment(rgb: np.ndarray, what: str = "environment map") -> np.ndar
     return rgb
 
 
-def _check_size(h: int, w: int, what: str) -> None:
+def check_size(h: int, w: int, what: str) -> None:
+    """Raise unless h × w is a lat-long map (w = 2 h) of at most :data:`MAX_PIXELS` pixels."""
     if h < 1 or w != 2 * h:
         raise SpectralError(f"{what}: a lat-long map has width = 2 × height, got {w} × {h}")
     if h * w > MAX_PIXELS:
@@ -61,16 +63,12 @@ def _check_size(h: int, w: int, what: str) -> None:
 # ---------------------------------------------------------------------- OpenEXR
 def read_exr_rgb(path) -> np.ndarray:
     """(H, W, 3) float32 of the R, G, B channels of an EXR (interleaved ``RGB`` or separate)."""
-    import OpenEXR
+    from spectral.io.images import read_exr
 
-    try:
-        with OpenEXR.File(str(path)) as f:
-            header = dict(f.header())
-            channels = {k: np.asarray(c.pixels) for k, c in f.channels().items()}
-    except Exception as exc:  # the binding raises a bare RuntimeError/OSError
-        raise SpectralError(f"{path}: cannot read as OpenEXR: {exc}") from exc
+    header, channels = read_exr(path)
     if "spectralLayoutVersion" in header:
-        raise SpectralError(f"{path}: a spectral EXR; environment maps must be RGB (R, G, B channels)")
+        raise SpectralError(f"{path}: a spectral EXR, not RGB (R, G, B channels): read it with "
+                            "spectral.io.spectral_environment.load_environment")
     if "RGB" in channels:
         return channels["RGB"].astype(np.float32)
     if "RGBA" in channels:
@@ -122,7 +120,7 @@ def _rgbe_header(data: bytes, path) -> tuple[bytes, int, int]:
     if match is None:
         raise SpectralError(f"{path}: RGBE resolution line must be '-Y <H> +X <W>'")
     h, w = int(match.group(1)), int(match.group(2))
-    _check_size(h, w, str(path))
+    check_size(h, w, str(path))
     return data[nl + 1:], h, w
 
 

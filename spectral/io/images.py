@@ -130,19 +130,42 @@ def write_spectral_exr(path, v: np.ndarray, wavelengths, units: str = "W.m^-2.sr
     return Path(path)
 
 
-def _read_exr(path) -> tuple[dict, dict]:
-    """(header, channel name -> pixels) of an EXR that has the spectral layout's attribute."""
+def exr_channel_wavelength(name: str) -> float | None:
+    """Wavelength (nm) of an emissive channel name of Fichet et al. 2021, else None.
+
+    >>> exr_channel_wavelength("S0.550,000000nm"), exr_channel_wavelength("R")
+    (550.0, None)
+    """
+    m = _EXR_CHANNEL.match(name)
+    return float(f"{m.group(1)}.{m.group(2)}") if m else None
+
+
+def read_exr(path, header_only: bool = False) -> tuple[dict, dict]:
+    """(header, {channel name: pixels}) of an OpenEXR file; ``header_only``: no pixels read.
+
+    Library failures (not an EXR, truncated, corrupt) become a one-line :class:`SpectralError`.
+    """
     import OpenEXR
 
     try:
-        with OpenEXR.File(str(path)) as f:
+        with OpenEXR.File(str(path), header_only=header_only) as f:
             header = dict(f.header())  # the binding clears its dicts on close
-            channels = {k: np.asarray(c.pixels) for k, c in f.channels().items()}
+            channels = {} if header_only else {k: np.asarray(c.pixels) for k, c in f.channels().items()}
     except Exception as exc:  # the binding raises a bare RuntimeError/OSError/ValueError
-        raise SpectralError(f"{path}: cannot read as OpenEXR: {exc}") from exc
+        raise SpectralError(f"{path}: cannot read as OpenEXR (truncated or not an EXR?): {exc}") from exc
+    return header, channels
+
+
+def spectral_exr_channels(header: dict, names, path) -> list[tuple[float, str]]:
+    """(wavelength nm, channel name) of the emissive channels, sorted by wavelength (checked:
+    the ``spectralLayoutVersion`` attribute and at least one ``S0.<λ>nm`` channel)."""
+    names = sorted(names)
     if "spectralLayoutVersion" not in header:
         raise SpectralError(f"{path}: no 'spectralLayoutVersion' attribute: not a spectral EXR")
-    return header, channels
+    found = sorted((w, n) for n in names if (w := exr_channel_wavelength(n)) is not None)
+    if not found:
+        raise SpectralError(f"{path}: no emissive spectral channels 'S0.<λ>nm' among {names[:8]}")
+    return found
 
 
 def read_spectral_exr(path) -> tuple[np.ndarray, np.ndarray]:
@@ -151,7 +174,7 @@ def read_spectral_exr(path) -> tuple[np.ndarray, np.ndarray]:
     Channels are sorted by wavelength; other channels (RGB previews, polarised S1–S3, light
     group bands) are ignored.
     """
-    return _spectral_channels(path, _read_exr(path)[1])
+    return _spectral_channels(path, *read_exr(path))
 
 
 def read_spectral_exr_groups(path) -> SpectralGroups:
@@ -161,24 +184,15 @@ def read_spectral_exr_groups(path) -> SpectralGroups:
     (float32 rounding). Raises :class:`SpectralError` (a ``ValueError``), one line naming the
     file, the attribute, field or channel and what was expected.
     """
-    header, channels = _read_exr(path)
-    _, wl = _spectral_channels(path, channels)
+    header, channels = read_exr(path)
+    _, wl = _spectral_channels(path, header, channels)
     return exr_groups.groups_from_exr(path, header, channels, wl)
 
 
-def _spectral_channels(path, channels: dict) -> tuple[np.ndarray, np.ndarray]:
-    found = []
-    for name, pix in channels.items():
-        m = _EXR_CHANNEL.match(name)
-        if m:
-            found.append((float(f"{m.group(1)}.{m.group(2)}"), pix))
-    if not found:
-        raise SpectralError(
-            f"{path}: no emissive spectral channels 'S0.<λ>nm' among {sorted(channels)[:8]}"
-        )
-    found.sort(key=lambda t: t[0])
-    wl = np.array([w for w, _ in found])
-    return np.stack([p for _, p in found], axis=-1).astype(np.float32, copy=False), wl
+def _spectral_channels(path, header: dict, channels: dict) -> tuple[np.ndarray, np.ndarray]:
+    found = spectral_exr_channels(header, channels, path)
+    v = np.stack([channels[n] for _, n in found], axis=-1).astype(np.float32, copy=False)
+    return v, np.array([w for w, _ in found])
 
 
 def _to_uint16(a: np.ndarray, channels: int, what: str) -> np.ndarray:
