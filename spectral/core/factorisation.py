@@ -11,9 +11,15 @@ coordinate-descent solver that scikit-learn's ``NMF(solver="cd")`` also uses; ea
 column of E (then each row of S) is solved exactly with the others fixed and clipped
 at 0. scikit-learn is not a dependency of this project, and SciPy has no NMF: its
 ``nnls`` solves one pixel at a time (10⁵–10⁶ Python calls per map), and multiplicative
-updates converge far more slowly than HALS. Initialisation is NNDSVDa (Boutsidis &
-Gallopoulos 2008, zeros filled with the mean as scikit-learn does): deterministic, no
-random numbers, so the same input gives the same factors (on the same BLAS).
+updates converge far more slowly than HALS. Initialisation: S from the rows the
+successive projection algorithm picks (:func:`spa_rows`, Gillis & Vavasis 2014), E by
+NNLS; for separable data (each component has a pure pixel, as the sources of a lit
+scene do) that is already the answer, and elsewhere it starts HALS much nearer than
+random or SVD-based starts. No random numbers: the same input gives the same factors.
+
+Speed: the products with one short side (K ≤ 8) run through ``np.einsum``'s own loop,
+not BLAS; OpenBLAS runs them multi-threaded and, on a loaded 2-core machine, 10–100×
+slower (:mod:`spectral.render.relight` says the same of the relight).
 
 Weights: ``row_weights`` r and ``col_weights`` c make the objective
 Σ_ij r_i c_j (X − E S)²_ij; they are separable, so the weighted problem is the plain one
@@ -24,9 +30,11 @@ References
 Cichocki, A., Phan, A.-H. (2009). Fast local algorithms for large scale nonnegative matrix
 and tensor factorizations. IEICE Trans. Fundamentals E92-A(3), 708–721.
 doi:10.1587/transfun.E92.A.708
-Boutsidis, C., Gallopoulos, E. (2008). SVD based initialization: a head start for
-nonnegative matrix factorization. Pattern Recognition 41(4), 1350–1362.
-doi:10.1016/j.patcog.2007.09.010
+Gillis, N., Glineur, F. (2012). Accelerated multiplicative updates and hierarchical ALS
+algorithms for nonnegative matrix factorization. Neural Computation 24(4), 1085–1105.
+doi:10.1162/NECO_a_00256
+Gillis, N., Vavasis, S. A. (2014). Fast and robust recursive algorithms for separable
+nonnegative matrix factorization. IEEE TPAMI 36(4), 698–714. doi:10.1109/TPAMI.2013.226
 """
 
 from __future__ import annotations
@@ -37,8 +45,8 @@ import numpy as np
 
 from spectral.core.errors import SpectralError
 
-#: HALS sweeps at most, and the relative decrease of the objective per sweep that stops it
-MAX_SWEEPS, TOL = 500, 1e-4
+#: HALS iterations at most, and the relative decrease of the objective per iteration that stops them
+MAX_ITER, TOL = 500, 1e-4
 #: the same for :func:`nnls_rows` (convex, and a sweep is cheap: run it to the minimum)
 NNLS_TOL = 1e-10
 #: inner sweeps per outer iteration at most, and the step ratio that ends them
@@ -54,22 +62,22 @@ CHUNK_ROWS = 1 << 16
 @dataclass(frozen=True)
 class Factorisation:
     """X ≈ E S: ``E`` (P, K) ≥ 0, ``S`` (K, M) ≥ 0, ``error`` the weighted relative RMS
-    error (:func:`relative_rms_error`), ``sweeps`` the HALS sweeps run."""
+    error (:func:`relative_rms_error`), ``iterations`` the HALS iterations run."""
 
     E: np.ndarray
     S: np.ndarray
     error: float
-    sweeps: int
+    iterations: int
 
 
 def nmf(X, rank: int, row_weights=None, col_weights=None, *, target: float = 0.0,
-        max_sweeps: int = MAX_SWEEPS, tol: float = TOL) -> Factorisation:
+        max_iter: int = MAX_ITER, tol: float = TOL) -> Factorisation:
     """Non-negative factorisation of X (P, M) ≥ 0 into E (P, rank) and S (rank, M).
 
     Minimises Σ_ij r_i c_j (X − E S)²_ij (weights default 1, must be > 0) from the
     successive projection algorithm's pick of rows (exact for separable data: rows of X
     that are pure components), by HALS iterations until one lowers the objective by less
-    than ``tol`` of itself, ``max_sweeps`` have run, or the relative error is ≤ ``target``
+    than ``tol`` of itself, ``max_iter`` have run, or the relative error is ≤ ``target``
     (or :data:`EXACT`). ``rank`` ≥ the smaller side of X is answered exactly by the
     identity (E = X, S = I, or E = I, S = X).
 
@@ -88,13 +96,13 @@ def nmf(X, rank: int, row_weights=None, col_weights=None, *, target: float = 0.0
         return Factorisation(E, S, 0.0, 0)
     sr, sc = np.sqrt(r)[:, None], np.sqrt(c)[None, :]
     Xw = X * sr * sc
-    E, S, sweeps = _hals(Xw, *_spa(Xw, k), max_sweeps, tol, max(target, EXACT))
+    E, S, iterations = _hals(Xw, *_spa(Xw, k), max_iter, tol, max(target, EXACT))
     E /= sr
     S /= sc
-    return Factorisation(E, S, relative_rms_error(X, E, S, r, c), sweeps)
+    return Factorisation(E, S, relative_rms_error(X, E, S, r, c), iterations)
 
 
-def nnls_rows(X, S, col_weights=None, *, max_sweeps: int = MAX_SWEEPS, tol: float = NNLS_TOL) -> np.ndarray:
+def nnls_rows(X, S, col_weights=None, *, max_sweeps: int = MAX_ITER, tol: float = NNLS_TOL) -> np.ndarray:
     """E (P, K) ≥ 0 minimising Σ_j c_j (X − E S)²_ij for every row i, S (K, M) fixed.
 
     A row's weight does not change its minimiser, so none is taken. Starts from the
@@ -242,18 +250,19 @@ def _spa(X: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     return nnls_rows(X, S, max_sweeps=50), S
 
 
-def _hals(X: np.ndarray, E: np.ndarray, S: np.ndarray, max_sweeps: int, tol: float,
+def _hals(X: np.ndarray, E: np.ndarray, S: np.ndarray, max_iter: int, tol: float,
           target: float) -> tuple[np.ndarray, np.ndarray, int]:
     """HALS from (E, S) until the objective stalls: (E, S, outer iterations run).
 
     Each outer iteration forms X Sᵀ and Xᵀ E once (O(P M K), the cost) and then sweeps
     E, and S, several times over them (O(P K²) each): the accelerated HALS of Gillis &
-    Glineur (2012), inner sweeps stopped once a sweep changes W by < 1 % of the first.
+    Glineur (2012): at most :data:`INNER` sweeps, fewer once one changes W by less than
+    :data:`INNER_STOP` of the first's change.
     """
     xx = float(np.sum(X * X))
     E, S = np.asfortranarray(E, dtype=float), np.array(S, dtype=float)  # E's columns contiguous
     previous = np.inf
-    for it in range(1, max_sweeps + 1):
+    for it in range(1, max_iter + 1):
         _sweeps(E, _dot("ij,kj->ik", X, S), S @ S.T)
         C, D = _dot("ik,ij->jk", E, X), _dot("ik,il->kl", E, E)
         St = np.asfortranarray(S.T)
@@ -264,7 +273,7 @@ def _hals(X: np.ndarray, E: np.ndarray, S: np.ndarray, max_sweeps: int, tol: flo
         if f <= target ** 2 * xx or (it > 1 and previous - f <= tol * previous):
             return E, S, it
         previous = f
-    return E, S, max_sweeps
+    return E, S, max_iter
 
 
 def _sweeps(W: np.ndarray, A: np.ndarray, B: np.ndarray) -> None:
