@@ -102,10 +102,15 @@ def apply_booth(settings: RenderSettings, name: str, bounds) -> RenderSettings:
         exposure=REFERENCE_LUX / brightest)
 
 
-def switch_groups(settings: RenderSettings, switches: dict) -> RenderSettings:
-    """Group factors from ``{"TL84": "on", "D65": "off", "A": "0.5"}``: a relight only."""
+def switch_groups(settings: RenderSettings, switches: dict, groups=None) -> RenderSettings:
+    """Group factors from ``{"TL84": "on", "D65": "off", "A": "0.5"}``: a relight only.
+
+    ``groups``: the groups that may be switched (default: the ``LightSpec.groups`` of the
+    settings' lights; a spectral environment's are known from its file only:
+    ``Pipeline.light_groups()``).
+    """
     scale = dict(settings.lights.group_scale)
-    groups = {g for spec in settings.lights for g in spec.groups}
+    groups = set(groups) if groups is not None else {g for spec in settings.lights for g in spec.groups}
     for group, state in switches.items():
         if group not in groups:
             raise SettingsError(f"no light group {group!r}; groups: {', '.join(sorted(groups))}")

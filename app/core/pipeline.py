@@ -213,18 +213,35 @@ class Pipeline:
         return [self._environment(spec) if spec.kind == "environment" else stages.spec_to_light(spec)
                 for spec in self.settings.lights]
 
+    def _environment_components(self, spec: LightSpec):
+        """An environment file's components, read (and split) once per file version."""
+        path = Path(spec.file)
+        stamp = path.stat().st_mtime_ns if path.is_file() else None
+        return self.memo.get("environment_components", (spec.file, stamp),
+                             lambda: stages.read_environment(spec.file))
+
     def _environment(self, spec: LightSpec):
-        stamp = Path(spec.file).stat().st_mtime_ns if Path(spec.file).is_file() else None
-        return self.memo.get("environment", (spec, stamp), lambda: stages.spec_to_light(spec))
+        components = self._environment_components(spec)
+        return self.memo.get("environment", spec, lambda: stages.environment_light(spec, components),
+                             owner=components)
 
     def _environment_groups(self) -> dict:
-        """Environment component group -> (default illuminant, luminance share)."""
-        s, wl = self.settings, self.wavelengths
-        envs = tuple(spec for spec in s.lights if spec.kind == "environment")
-        if not envs:
-            return {}
-        return self.memo.get("environment_groups", (envs, float(wl[1] - wl[0])),
-                             lambda: stages.environment_groups(envs, wl))
+        """Environment component group -> (illuminant, luminance factor)."""
+        wl, out = self.wavelengths, {}
+        for spec in self.settings.lights:
+            if spec.kind == "environment":
+                comps = self._environment_components(spec)
+                out.update(self.memo.get("environment_groups", (spec.group, float(wl[1] - wl[0])),
+                                         lambda c=comps, g=spec.group: stages.environment_groups(g, c, wl),
+                                         owner=comps))
+        return out
+
+    def light_groups(self) -> list[str]:
+        """Every light group of the settings' lights, in their order (an environment's: one per
+        component of its file, which is read for it; ``LightSpec.groups`` names RGB ones only)."""
+        return list(dict.fromkeys(
+            g for spec in self.settings.lights
+            for g in (self._environment(spec).groups if spec.kind == "environment" else spec.groups)))
 
     def materials(self) -> dict:
         """Part name -> material object (``spectral.MeasuredBRDF`` or analytic)."""
@@ -247,8 +264,9 @@ class Pipeline:
         return self.memo.get("G", key, lambda: stages.estimation_matrix(model, s.estimator, s.prior,
                                                                         s.noise, wl), owner=model)
 
-    def illuminant_of(self, group: str) -> str:
-        """A group's illuminant: as set, else an environment component's basis, else the default."""
+    def illuminant_of(self, group: str):
+        """A group's illuminant spec: as set, else an environment component's emission (a basis
+        name, or a ``spectral.SampledIlluminant`` of a spectral map), else the default."""
         s = self.settings
         if group in s.group_illuminants:
             return s.group_illuminants[group]
@@ -434,7 +452,7 @@ class Pipeline:
     def relight_matrices(self) -> dict:
         """Light group -> (3, N) matrix k Aᵀ W G times the group's factor (memoised)."""
         G, wl, s = self.G(), self.wavelengths, self.settings
-        groups = sorted({g for spec in s.lights for g in spec.groups})
+        groups = sorted(self.light_groups())
         return {g: self.memo.get("relight_matrix", (str(self.illuminant_of(g)), s.exposure),
                                  lambda g=g: spectral.relight_matrix(G, self.illuminant_spd(g), wl,
                                                                      exposure=s.exposure), owner=G)

@@ -170,7 +170,8 @@ def step_errors(probe, white) -> dict:
 
 def _illuminant_label(pipe) -> str:
     s = pipe.settings
-    names = dict.fromkeys(pipe.illuminant_of(g) for spec in s.lights for g in spec.groups)
+    specs = (pipe.illuminant_of(g) for g in pipe.light_groups())
+    names = dict.fromkeys(getattr(spec, "name", str(spec)) for spec in specs)  # sampled SPDs: their name
     return " + ".join(names) or s.illuminant
 
 

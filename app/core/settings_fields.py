@@ -31,7 +31,7 @@ class SettingsError(ValueError):
 
 
 LIGHT_KINDS = ("directional", "point", "rect", "sphere", "environment")
-#: light group prefix of an environment without one: groups "env:R", "env:G", "env:B"
+#: light group prefix of an environment without one: groups "env:R", "env:G", "env:B" (RGB map)
 ENVIRONMENT_GROUP = "env"
 ENVIRONMENT_COMPONENTS = ("R", "G", "B")
 
@@ -43,10 +43,12 @@ class LightSpec:
     ``kind`` "directional" (``vector``: the direction light travels), "point" (``vector``:
     position, mm), "rect" (``vector``: centre, ``u``/``v``: edge vectors, mm; emits on the
     side of u × v), "sphere" (``vector``: centre, ``radius`` mm) or "environment" (``file``:
-    a lat-long ``.exr``/``.hdr``, ``rotation_deg`` about +z; ``vector`` unused). ``intensity``
-    is the intensity at 1 m of a point or directional light, the radiance of an area light
-    (relative units), the factor on an environment's radiance; ``group`` the light group
-    whose spectrum it takes (an environment: the prefix of its groups ``<group>:R|G|B``).
+    a lat-long ``.exr``/``.hdr``, RGB or spectral (Fichet et al. 2021 layout), ``rotation_deg``
+    about +z; ``vector`` unused). ``intensity`` is the intensity at 1 m of a point or
+    directional light, the radiance of an area light (relative units), the factor on an
+    environment's radiance; ``group`` the light group whose spectrum it takes (an
+    environment: the prefix of its groups ``<group>:R|G|B``, or ``<group>:S0`` .. for the K
+    components a spectral EXR is split into, see ``spectral.io.spectral_environment``).
     """
 
     kind: str = "directional"
@@ -61,7 +63,11 @@ class LightSpec:
 
     @property
     def groups(self) -> tuple[str, ...]:
-        """The light groups this light feeds: its group, or an environment's ``<group>:R|G|B``."""
+        """The light groups this light feeds: its group, or an environment's ``<group>:R|G|B``.
+
+        Known from the spec alone, so an environment's are those of an RGB map; a spectral
+        EXR's (``<group>:S0`` ..) depend on its split: ``Pipeline.light_groups()`` reads it.
+        """
         if self.kind == "environment":
             return tuple(f"{self.group}:{c}" for c in ENVIRONMENT_COMPONENTS)
         return (self.group,)

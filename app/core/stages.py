@@ -48,25 +48,34 @@ def spec_to_light(spec: LightSpec):
     raise ValueError(f"unknown light kind {spec.kind!r} (directional, point, rect, sphere or environment)")
 
 
-def environment_light(spec: LightSpec):
-    """The ``cad.EnvironmentLight`` of an environment spec: its RGB map read and checked."""
-    from spectral.io.environment_maps import read_environment
+def read_environment(path):
+    """The components of an environment file (``spectral.io.spectral_environment.load_environment``):
+    an RGB map's three channels, or a spectral EXR split into K ≤ 8 non-negative components."""
+    from spectral.io.spectral_environment import load_environment
 
-    return cad.EnvironmentLight(read_environment(spec.file), rotation_deg=spec.rotation_deg or 0.0,
-                                scale=spec.intensity, prefix=spec.group)
+    return load_environment(path)
 
 
-def environment_groups(specs, wavelengths) -> dict:
-    """Light group -> (illuminant, luminance share) of every environment component.
+def environment_light(spec: LightSpec, components=None):
+    """The ``cad.EnvironmentLight`` of an environment spec: one light group per component
+    (``components``: the file's :func:`read_environment`, read here if not given)."""
+    components = read_environment(spec.file) if components is None else components
+    return cad.EnvironmentLight(components.maps, rotation_deg=spec.rotation_deg or 0.0,
+                                scale=spec.intensity, prefix=spec.group, components=components.names)
 
-    A component ``<prefix>:R|G|B`` takes the basis illuminant ``mallett2019:R|G|B`` and
-    the factor ``spectral.rgb_basis_shares()[k]``: the relight normalises each group's
-    illuminant to its own luminance, the share puts the three back in proportion.
+
+def environment_groups(prefix: str, components, wavelengths) -> dict:
+    """Light group -> (illuminant, luminance factor) of every component of one environment.
+
+    A component's group ``<prefix>:<name>`` takes the component's emission as illuminant
+    (RGB: the basis ``mallett2019:R|G|B``; spectral: its spectrum s_k as a
+    ``spectral.SampledIlluminant``) and the factor ``components.factors()[k]``: the relight
+    normalises each group's illuminant to its own luminance, the factor puts the components
+    back in proportion (RGB: the basis' luminance shares).
     """
-    shares = spectral.rgb_basis_shares(wavelengths)
-    return {group: (f"mallett2019:{group.rpartition(':')[2]}", float(share))
-            for spec in specs if spec.kind == "environment"
-            for group, share in zip(spec.groups, shares, strict=True)}
+    factors = components.factors(wavelengths)
+    return {f"{prefix}:{name}": (emission, float(factor))
+            for name, emission, factor in zip(components.names, components.emission, factors, strict=True)}
 
 
 def pass_lights(lights: list, p: int) -> list:

@@ -23,7 +23,9 @@ def register(sub) -> None:
                    help="x,y,z direction the light travels; 'point:x,y,z' for a point light; "
                         "append '@intensity'; repeatable")
     p.add_argument("--environment", metavar="FILE",
-                   help="lat-long HDR environment (.exr, .hdr) as light, groups env:R, env:G, env:B; "
+                   help="lat-long HDR environment (.exr, .hdr: RGB, groups env:R, env:G, env:B; or a "
+                        "spectral .exr, Fichet et al. 2021 layout, split into K <= 8 components "
+                        "env:S0 ..); "
                         "added to --light's or the settings' lights (alone without them)")
     p.add_argument("--environment-rotation", type=float, default=0.0, metavar="DEG",
                    help="rotation of the environment about +z (default: %(default)s)")
@@ -172,7 +174,8 @@ def _light_booth(pipe, args) -> None:
         if args.exposure is not None:
             s = s.with_(exposure=args.exposure)
     if getattr(args, "group", None):
-        s = booths.switch_groups(s, parse_groups(args.group))
+        groups = None if s.lights.sources != pipe.settings.lights.sources else pipe.light_groups()
+        s = booths.switch_groups(s, parse_groups(args.group), groups)
     if s is not pipe.settings:
         pipe.update(s)
 
