@@ -180,3 +180,15 @@ def test_random_maps_round_trip_and_split_within_the_bound(tmp_path_factory, h, 
     K = env.maps.shape[2]
     assert 1 <= K <= 8 and env.error <= MAX_ERROR and env.maps.min() >= 0 and env.spectra.min() >= 0
     assert env.error == pytest.approx(_error(L, env), rel=1e-5, abs=1e-9)
+
+
+def test_bundled_spectral_studio_is_current_and_splits_within_the_bound():
+    from resources import path
+    from resources.environments import make_spectral_studio
+
+    file = path("environments", "studio_spectral.exr")
+    radiance, wl = read_spectral_environment(file)
+    np.testing.assert_array_equal(radiance, make_spectral_studio.studio())
+    np.testing.assert_array_equal(wl, make_spectral_studio.WAVELENGTHS)
+    env = load_environment(file)
+    assert 2 <= env.maps.shape[2] <= 8 and env.error <= MAX_ERROR
