@@ -148,6 +148,10 @@ def read_spectral_environment(path) -> tuple[np.ndarray, np.ndarray]:
     if h * w * len(found) > MAX_VALUES:
         raise SpectralError(f"{path}: {w} × {h} × {len(found)} values is more than {MAX_VALUES}")
     _, channels = read_exr(path)
+    odd = [n for _, n in found if channels[n].shape != (h, w)]
+    if odd:
+        raise SpectralError(f"{path}: channel {odd[0]} is {channels[odd[0]].shape}, expected the full "
+                            f"{h} × {w} (subsampled channels are not read)")
     radiance = np.stack([channels[n] for _, n in found], axis=-1).astype(np.float32, copy=False)
     if not np.all(np.isfinite(radiance)):
         raise SpectralError(f"{path}: non-finite radiance (NaN or inf); expected finite values ≥ 0")
