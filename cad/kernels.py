@@ -25,7 +25,7 @@ except ImportError:  # pragma: no cover - numba ships with cadquery
 #: light with a normal (one-sided cosine emitter).
 DIRECTIONAL, POINT, PATCH = 0, 1, 2
 #: Columns of a light-table row.
-LIGHT_COLUMNS = ("kind", "x", "y", "z", "intensity", "nx", "ny", "nz")
+LIGHT_COLUMNS = ("kind", "x", "y", "z", "intensity", "nx", "ny", "nz", "min_distance_mm")
 _TWO_PI = 2.0 * math.pi
 _TWO_PI_F32 = 6.2831854820251465  # float32(2π), slightly above 2π: see cad.frames.TWO_PI_F32
 _DEGENERATE = 1e-6
@@ -95,7 +95,7 @@ def _light(k, p, ng, n, t, b, i, lights, shadows, offset, margin, scale, out, sh
         d = (w[0] - p[0], w[1] - p[1], w[2] - p[2])
         r = math.sqrt(_dot(d, d))
         w = _scaled(d, 1.0 / r) if r > 0.0 else (0.0, 0.0, 0.0)
-        r_m = max(r * scale, _MIN_DISTANCE_MM) / _MM_PER_M
+        r_m = max(r * scale, lights[k, 8], _MIN_DISTANCE_MM) / _MM_PER_M
         s = s / (r_m * r_m)
         tfar = r * margin
     if kind == PATCH:  # one-sided: cos θe = n·(p - light) / r = -n·w
@@ -122,7 +122,7 @@ def _fill_block(pix, prim, bary_u, bary_v, tfar, part_ids, face_ids, corners, tr
     hits: they come zeroed, and untouched zero pages cost nothing.
     ``out`` = (hit, depth, part_id, face_id, pos, ng, n, t, b, uv, theta_o, phi_o, theta_i,
     phi_i, light_scale, visibility), flat (n_pixels, ...) / (L, n_pixels); ``lights``
-    (L, 8) rows of :data:`LIGHT_COLUMNS` in the unit frame (:func:`light_table`); ``sh`` = per-light
+    (L, 9) rows of :data:`LIGHT_COLUMNS` in the unit frame (:func:`light_table`); ``sh`` = per-light
     shadow-ray buffers (origins (L, m, 3), dirs (L, m, 3), tfar (L, m), pixel (L, m),
     count (L,)).
     """
@@ -284,11 +284,12 @@ else:  # pragma: no cover
 
 
 def light_table(lights, origin, scale) -> np.ndarray:
-    """(L, 8) float64 rows :data:`LIGHT_COLUMNS` for :func:`fill_block`.
+    """(L, 9) float64 rows :data:`LIGHT_COLUMNS` for :func:`fill_block`.
 
     Directional lights store the unit direction towards the light; point lights their
     position in the tracer's unit frame ``(x - origin) / scale``; point lights with a
-    normal are kind PATCH with the unit normal in the last 3 columns (0 otherwise).
+    normal are kind PATCH with the unit normal in columns 5–7 (0 otherwise); column 8 is a
+    point light's ``min_distance_mm`` (0 otherwise).
     """
     table = np.zeros((len(lights), len(LIGHT_COLUMNS)))
     for k, light in enumerate(lights):
@@ -297,6 +298,7 @@ def light_table(lights, origin, scale) -> np.ndarray:
             table[k, 1:4] = (np.asarray(light.position) - origin) / scale
             if light.normal is not None:
                 table[k, 5:8] = light.normal
+            table[k, 8] = light.min_distance_mm
         else:
             table[k, 0] = DIRECTIONAL
             table[k, 1:4] = -np.asarray(light.direction)

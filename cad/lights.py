@@ -81,16 +81,24 @@ class PointLight:
         None: isotropic. Otherwise the patch emits on this side only with a cosine lobe,
         ``light_scale(x) = intensity · max(0, n·(x − p)/|x − p|) / r²`` (the samples of
         :class:`cad.RectLight` and :class:`cad.SphereLight`). Stored normalised.
+    min_distance_mm : float, >= 0
+        The falloff uses ``max(r, min_distance_mm)``: a bounded contribution near the light
+        (the clamp of the bounce lights of :mod:`cad.bounce`); 0 (default) is the plain 1/r².
+        Shadow rays still end at the light itself.
     """
 
     position: tuple = (0.0, 0.0, 1000.0)
     intensity: float = 1.0
     group: str = "key"
     normal: tuple | None = None
+    min_distance_mm: float = 0.0
 
     def __post_init__(self):
         object.__setattr__(self, "position", _vector3(self.position, "position"))
         _check_common(self.intensity, self.group)
+        if not (np.isfinite(self.min_distance_mm) and self.min_distance_mm >= 0):
+            raise ValueError(f"min_distance_mm must be finite and >= 0, got {self.min_distance_mm!r}")
+        object.__setattr__(self, "min_distance_mm", float(self.min_distance_mm))
         if self.normal is not None:
             n = np.asarray(_vector3(self.normal, "normal"))
             length = np.linalg.norm(n)
@@ -112,8 +120,8 @@ class PointLight:
         -------
         dirs : (N, 3) float32 (float64 if ``points`` are), unit.
         distance : (N,) mm.
-        scale : (N,) ``intensity / r²`` with r in metres, times the emission cosine
-            ``max(0, n·(x − p)/|x − p|)`` for a light with a ``normal``.
+        scale : (N,) ``intensity / max(r, min_distance_mm)²`` with r in metres, times the
+            emission cosine ``max(0, n·(x − p)/|x − p|)`` for a light with a ``normal``.
         """
         points = np.asarray(points)
         dtype = np.result_type(points.dtype, np.float32)
@@ -122,7 +130,8 @@ class PointLight:
         r_frame = np.sqrt(np.einsum("ij,ij->i", delta, delta))
         r = np.maximum(r_frame * dtype.type(scale), MIN_DISTANCE_MM)
         dirs = delta / np.maximum(r_frame, np.finfo(dtype).tiny)[:, None]
-        light_scale = self.intensity / (r.astype(float) / MM_PER_M) ** 2
+        falloff = np.maximum(r.astype(float), self.min_distance_mm) / MM_PER_M
+        light_scale = self.intensity / falloff ** 2
         if self.normal is not None:  # dirs point to the light: cos θe = -n·dirs
             light_scale = light_scale * np.maximum(-(dirs.astype(float) @ self.normal), 0.0)
         return dirs, r, light_scale
