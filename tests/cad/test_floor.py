@@ -121,3 +121,63 @@ def test_floor_in_the_gbuffer_takes_the_parts_shadow(part, compiled):
     assert far.sum() > 100 and np.all(vis[far] == 1)
     near = (truth == 0) & ~np.any((xy < lo[:2] - 1) | (xy > hi[:2] + 8), axis=1)
     assert near.sum() > 50 and np.mean(vis[near] == 0) > 1 - SHADOW_MISMATCH
+
+
+# -- booth walls ------------------------------------------------------------------------------
+
+def test_booth_walls_stand_on_the_floor_edges_facing_in(part):
+    floored, names = cad.with_floor(part, part.part_names, size_factor=3.0)
+    mesh, names = cad.with_booth_walls(floored, names, height_factor=0.5)
+    assert names == (*part.part_names, "floor", "wall") == mesh.part_names
+    walls = mesh.part_ids == len(names) - 1
+    assert walls.sum() == 6 and set(mesh.face_ids[walls]) == {floored.face_ids.max() + k for k in (1, 2, 3)}
+    lo, hi = (np.asarray(b) for b in floored.bounds)
+    v = mesh.vertices[np.unique(mesh.triangles[walls])]
+    side = hi[0] - lo[0]
+    np.testing.assert_allclose([v[:, 2].min(), v[:, 2].max()], [lo[2], lo[2] + 0.5 * side])
+    np.testing.assert_allclose(v[:, :2].min(0), lo[:2])
+    np.testing.assert_allclose(v[:, :2].max(0), hi[:2])
+    centre = (lo + hi) / 2
+    tri = mesh.vertices[mesh.triangles[walls]]
+    winding = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    inward = centre - tri.mean(axis=1)
+    assert np.all(np.einsum("ij,ij->i", winding, inward) > 0)  # every wall faces the cabin
+    assert not np.any(np.all(tri[:, :, 1] < centre[1] - 1e-9, axis=1))  # open towards -y
+    idx = np.unique(mesh.triangles[walls])
+    n = mesh.normals[idx]
+    assert np.allclose(np.linalg.norm(n, axis=1), 1) and np.allclose(n[:, 2], 0)
+    assert np.allclose(mesh.tangents[idx][:, 2], 0)  # tangents horizontal
+    np.testing.assert_array_equal(mesh.vertices[: floored.n_vertices], floored.vertices)
+
+
+def test_bad_walls_are_refused(part):
+    with pytest.raises(ValueError, match="stand on the floor"):
+        cad.with_booth_walls(part, part.part_names)
+    floored, names = cad.with_floor(part, part.part_names)
+    with pytest.raises(ValueError, match="already a part name"):
+        cad.with_booth_walls(floored, names, name="red_cube")
+    with pytest.raises(ValueError, match="height_factor"):
+        cad.with_booth_walls(floored, names, height_factor=0.0)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_walls_in_the_gbuffer_take_and_cast_shadows(part, compiled):
+    floored, names = cad.with_floor(part, part.part_names)
+    mesh, names = cad.with_booth_walls(floored, names)
+    lo, hi = mesh.bounds
+    centre = (lo + hi) / 2
+    cam = cad.Camera(eye=(centre[0], lo[1] - 10.0, hi[2] * 0.8), target=tuple(centre), fov_deg=60,
+                     width=160, height=120)
+    low_sun = cad.DirectionalLight((1.0, 0.6, -0.6))  # over the left wall onto the floor
+    gb = cad.raycast(mesh, cam, [low_sun], compiled=compiled)
+    floor_id, wall_id = names.index("floor"), names.index("wall")
+    on_wall = gb.hit & (gb.part_id == wall_id)
+    on_floor = gb.hit & (gb.part_id == floor_id)
+    assert on_wall.sum() > 0.2 * gb.hit.size and on_floor.sum() > 0.1 * gb.hit.size
+    x = gb.position[..., 0]
+    near_left = on_floor & (x < lo[0] + 0.2 * (hi[0] - lo[0]))
+    vis = gb.visibility[0]
+    assert near_left.sum() > 50 and np.mean(vis[near_left] == 0) > 0.95  # the left wall's shadow
+    back = on_wall & (gb.position[..., 1] > hi[1] - 1e-3)
+    assert back.any() and (vis[back] == 1).any()  # the sun reaches the back wall's inside
+    assert np.all(np.isfinite(gb.light_scale)) and np.all(np.isfinite(gb.theta_i))
