@@ -3,11 +3,12 @@
 No Qt, no PyVista, no spectral code: geometry only.
 """
 
+from cad.bounce import Reflectors, bounce_lights, irradiance_at, reflectors
 from cad.camera import Camera, OrthographicCamera, pixel_jitter
 from cad.emitters import AREA_LIGHTS, RectLight, SphereLight
 from cad.environment import EnvironmentLight
 from cad.errors import CADError, CADLoadError, CADWarning
-from cad.floor import with_floor
+from cad.floor import with_booth_walls, with_floor
 from cad.gbuffer import GBuffer
 from cad.lights import DirectionalLight, PointLight
 from cad.load import load
@@ -24,6 +25,7 @@ SAMPLED_LIGHTS = (*AREA_LIGHTS, EnvironmentLight)
 __all__ = [
     "AREA_LIGHTS", "CADError", "CADLoadError", "CADWarning", "Camera", "DirectionalLight",
     "EnvironmentLight", "GBuffer", "MeshCache", "Mesh", "OrthographicCamera", "Part", "PointLight",
-    "RectLight", "SAMPLED_LIGHTS", "Scene", "SphereLight", "Tracer", "VIEW_NAMES", "concat_meshes",
-    "deflection_for", "load", "pixel_jitter", "raycast", "standard_view", "tessellate", "with_floor",
+    "RectLight", "Reflectors", "SAMPLED_LIGHTS", "Scene", "SphereLight", "Tracer", "VIEW_NAMES",
+    "bounce_lights", "concat_meshes", "deflection_for", "irradiance_at", "load", "pixel_jitter",
+    "raycast", "reflectors", "standard_view", "tessellate", "with_booth_walls", "with_floor",
 ]
