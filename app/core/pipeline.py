@@ -29,6 +29,8 @@ from spectral.render import pixel_kernels
 
 #: views whose unfinished passes are kept (the full view and its quarter-resolution preview)
 PROGRESS_KEPT = 2
+#: passes whose bounce lights are kept for the next view (a few kB each)
+BOUNCE_PASSES_KEPT = 256
 
 
 class Pipeline:
@@ -291,13 +293,48 @@ class Pipeline:
         if self.settings.scene.floor:
             part = mesh
             mesh = self.memo.get("floor_mesh", stages.FLOOR, lambda: stages.with_floor(part), owner=part)
+            if self.settings.scene.walls:
+                floor = mesh
+                mesh = self.memo.get("walls_mesh", stages.WALL, lambda: stages.with_walls(floor),
+                                     owner=floor)
         self._last_mesh = mesh
         return mesh
 
     def _pass_lights(self, p: int) -> list:
-        """The point-like lights of pass ``p`` (area lights' sample ``p``), memoised."""
+        """The point-like lights of pass ``p`` (area lights' sample ``p``), memoised; with
+        ``scene.bounce``, followed by the pass's bounce lights off the floor and walls."""
         lights = tuple(self.lights())
-        return self.memo.get("pass_lights", (lights, p), lambda: stages.pass_lights(list(lights), p))
+        direct = self.memo.get("pass_lights", (lights, p), lambda: stages.pass_lights(list(lights), p))
+        if not self._bounce_key():
+            self._cache.pop("bounce", None)  # let go of its tracer
+            return direct
+        return direct + self._bounce_lights(lights, direct, p)
+
+    def _bounce_key(self) -> tuple:
+        """What the bounce lights depend on besides the lights and the mesh; () when off."""
+        sc = self.settings.scene
+        return (sc.floor_albedo, sc.bounce_samples) if sc.bounce and sc.floor else ()
+
+    def _bounce_lights(self, lights: tuple, direct: list, p: int) -> list:
+        """Pass ``p``'s bounce lights for the current tracer (set by :meth:`gbuffer`).
+
+        One cache entry per tracer, lights and bounce settings holds the reflectors and the
+        first :data:`BOUNCE_PASSES_KEPT` passes' lights (a new view re-runs the passes with
+        the same ones), and the tracer itself, so the id in its key names no other.
+        """
+        tracer, (albedo, count) = self._tracer, self._bounce_key()
+        key = (id(tracer), lights, albedo, count)
+        entry = self._cache.get("bounce")
+        if entry is None or entry[0] != key:
+            entry = (key, (tracer, stages.bounce_reflectors(tracer.mesh, albedo), {}))
+            self._cache["bounce"] = entry
+        _, refl, kept = entry[1]
+        if p in kept:
+            return kept[p]
+        out = stages.bounce_lights(tracer, refl, list(direct), p, count)
+        if len(kept) < BOUNCE_PASSES_KEPT:
+            kept[p] = out
+        return out
 
     def _tracer_for(self, mesh):
         if self._tracer is None or self._tracer.mesh is not mesh:
@@ -309,9 +346,9 @@ class Pipeline:
         timings = {} if timings is None else timings
         camera = self.camera()
         mesh = self.mesh(timings, camera)
-        lights = self._pass_lights(0)
         tracer = self._tracer_for(mesh)
-        key = (id(mesh), camera, self.settings.lights.sources)
+        lights = self._pass_lights(0)
+        key = (id(mesh), camera, self.settings.lights.sources, self._bounce_key())
         gb = self._cached("raycast", key, lambda: cad.raycast(tracer, camera, lights), timings)
         if "raycast" in timings:
             for k, v in gb.stats.items():
@@ -326,6 +363,8 @@ class Pipeline:
             model = self.band_model()
             mats[stages.FLOOR] = self.memo.get("floor_material", albedo,
                                                lambda: stages.floor_material(model, albedo), owner=model)
+            if stages.WALL in gb.part_names:  # the booth's walls: the floor's grey
+                mats[stages.WALL] = mats[stages.FLOOR]
         return mats
 
     def shaded(self, timings: dict | None = None, passes: int | None = None) -> tuple[dict, np.ndarray]:
@@ -374,7 +413,7 @@ class Pipeline:
     def _shade_key(self, gb) -> tuple:
         s = self.settings
         return (id(gb), tuple(sorted(s.material_map.items())), s.material, s.interpolation, s.spp,
-                s.scene.floor_albedo)
+                s.scene.floor_albedo, s.scene.walls, self._bounce_key())
 
     def passes_done(self) -> int:
         """How many of the ``spp`` passes the current settings' band images hold (ray casts

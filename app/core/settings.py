@@ -9,7 +9,8 @@ models (:mod:`app.core.state`, mirrored generically from these sections), the pi
 Sections (frozen dataclasses)::
 
     RenderSettings
-      scene     part, material, material_map, hidden_parts
+      scene     part, material, material_map, hidden_parts, floor, floor_albedo, walls, bounce,
+                bounce_samples
       view      width, height, camera
       lights    sources (LightSpec, ...)
       spectral  illuminant, group_illuminants, prior, estimator, noise, exposure, wavelength_step
@@ -93,8 +94,18 @@ class SceneSection(Section):
                                type_="[part, ...]")
     floor: bool = knob(False, P.flag, Stage.RAYCAST, "a floor under the part (booth floor, contact shadow)",
                        type_="bool")
-    floor_albedo: float = knob(0.5, P.fraction, Stage.SHADE, "the floor's grey reflectance", type_="float",
-                               range_="[0, 1]")
+    floor_albedo: float = knob(0.5, P.fraction, Stage.SHADE,
+                               "the floor's (and walls') grey reflectance; with bounce a change also "
+                               "ray casts (the bounce lights carry it)", type_="float", range_="[0, 1]")
+    walls: bool = knob(False, P.flag, Stage.RAYCAST,
+                       "back and side walls on the floor's edges, open towards −y (a booth's cabin; "
+                       "with floor only)", type_="bool")
+    bounce: bool = knob(False, P.flag, Stage.RAYCAST,
+                        "one bounce of light off the floor and walls onto the part and each other "
+                        "(virtual point lights, per group: still a relight)", type_="bool")
+    bounce_samples: int = knob(1, P.bounce_samples, Stage.RAYCAST,
+                               "floor/wall points per pass of the bounce, each a light per group",
+                               type_="int", range_=f"1..{P.MAX_BOUNCE_SAMPLES}")
 
 
 @dataclass(frozen=True)
@@ -322,7 +333,8 @@ def migrate(data, source: str = "settings") -> dict:
     version = data.get("version", 1)
     if isinstance(version, bool) or not isinstance(version, int) or not 1 <= version <= VERSION:
         raise SettingsError(f"{source}: version: expected an integer 1..{VERSION}, got {version!r}")
-    if version >= 2:  # version 3 only added fields with defaults (floor, group_scale, spp)
+    if version >= 2:  # version 3 only added fields with defaults (floor, group_scale, spp; later
+        # walls, bounce, bounce_samples: off by default, so an older file renders as before)
         return {**data, "version": VERSION}
     flat = {k: v for k, v in data.items() if k not in ("format", "version")}
     try:

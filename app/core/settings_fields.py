@@ -23,6 +23,8 @@ WAVELENGTH_STEPS = (1.0, 5.0, 10.0, 20.0)
 MAX_DOCUMENT_BYTES = 1 << 20
 #: largest samples per pixel a render takes (each is one pass: ray cast and shade)
 MAX_SPP = 4096
+#: bounce points per pass (``scene.bounce_samples``): each is one light per light group
+MAX_BOUNCE_SAMPLES = 64
 VIEW_NAMES = ("iso", "front", "back", "left", "right", "top", "bottom", "custom")
 
 
@@ -251,6 +253,13 @@ def samples(value) -> int:
     n = pixels(value) if not isinstance(value, bool) else None
     if n is None or n > MAX_SPP:
         raise ValueError(f"expected a whole number of samples in 1..{MAX_SPP}, got {value!r}")
+    return n
+
+
+def bounce_samples(value) -> int:
+    n = pixels(value) if not isinstance(value, bool) else None
+    if n is None or n > MAX_BOUNCE_SAMPLES:
+        raise ValueError(f"expected a whole number of points in 1..{MAX_BOUNCE_SAMPLES}, got {value!r}")
     return n
 
 

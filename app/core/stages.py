@@ -85,6 +85,38 @@ def with_floor(mesh):
     return cad.with_floor(mesh, mesh.part_names, name=FLOOR)[0]
 
 
+#: name of the booth walls' part (``scene.walls``)
+WALL = "wall"
+#: the bounce lights' falloff clamp r_min as a fraction of the floor's edge (cad.bounce:
+#: bounded blotches where the part touches the floor, bias only closer than r_min)
+BOUNCE_MIN_DISTANCE = 0.02
+
+
+def with_walls(mesh):
+    """The mesh (with its floor) inside booth walls (:func:`cad.with_booth_walls`)."""
+    return cad.with_booth_walls(mesh, mesh.part_names, floor=FLOOR, name=WALL)[0]
+
+
+def bounce_reflectors(mesh, albedo: float):
+    """The floor and walls of ``mesh`` as the reflectors of the bounce (``cad.reflectors``)."""
+    return cad.reflectors(mesh, {name: albedo for name in (FLOOR, WALL) if name in mesh.part_names})
+
+
+def bounce_min_distance(refl) -> float:
+    """r_min (mm) of the bounce lights: :data:`BOUNCE_MIN_DISTANCE` of the floor's edge."""
+    horizontal = refl.normals[:, 2] > 0.5
+    corners = refl.corners[horizontal] if horizontal.any() else refl.corners
+    xy = corners.reshape(-1, 3)[:, :2]
+    return BOUNCE_MIN_DISTANCE * float(np.max(xy.max(axis=0) - xy.min(axis=0)))
+
+
+def bounce_lights(tracer, refl, lights: list, p: int, count: int) -> list:
+    """The bounce lights of pass ``p`` (``count`` points, :func:`cad.bounce_lights`) lit by
+    that pass's point-like ``lights``."""
+    return list(cad.bounce_lights(tracer, refl, lights, count, start=p * count,
+                                  min_distance_mm=bounce_min_distance(refl)))
+
+
 def floor_material(band_model, albedo: float):
     """A Lambertian grey of ``albedo`` seen through the shared band model (its native grid)."""
     grey = spectral.GreyMaterial.from_H(band_model.H, albedo)
