@@ -119,3 +119,18 @@ def test_bounce_settings_round_trip_and_check_their_ranges():
         with pytest.raises(SettingsError, match="scene"):
             RenderSettings(**bad)
 
+
+def test_cli_flags_reach_the_settings(tmp_path):
+    import json
+
+    from app.cli import main
+
+    out, report = tmp_path / "x.png", tmp_path / "run.json"
+    common = ["render", str(DEMO), "--width", "32", "--height", "24", "--spp", "1", "--out", str(out),
+              "--json", str(report)]
+    assert main([*common, "--booth", "textile", "--walls", "--bounce", "--bounce-samples", "2"]) == 0
+    scene = json.loads(report.read_text())["settings"]["scene"]
+    assert scene["floor"] and scene["walls"] and scene["bounce"] and scene["bounce_samples"] == 2
+    assert main([*common, "--floor", "--bounce"]) == 0  # without a booth: the default light
+    scene = json.loads(report.read_text())["settings"]["scene"]
+    assert scene["floor"] and scene["bounce"] and not scene["walls"]

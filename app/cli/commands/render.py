@@ -53,6 +53,12 @@ def register(sub) -> None:
     p.add_argument("--spp", type=int, help="samples per pixel (passes: anti-aliasing, soft shadows)")
     p.add_argument("--floor", action=argparse.BooleanOptionalAction, default=None,
                    help="a grey floor under the part (booths have one)")
+    p.add_argument("--walls", action=argparse.BooleanOptionalAction, default=None,
+                   help="back and side walls on the floor's edges, open towards -y (with --floor)")
+    p.add_argument("--bounce", action=argparse.BooleanOptionalAction, default=None,
+                   help="one bounce of light off the floor and walls (with --floor; costs rays)")
+    p.add_argument("--bounce-samples", type=int, metavar="N",
+                   help="floor/wall points per pass of the bounce (default 1)")
     p.add_argument("--quality", choices=["manual", "auto"], default="manual",
                    help="auto: cheapest settings meeting --target-de (app.core.quality)")
     p.add_argument("--target-de", type=float, default=1.0, help="ΔE00 budget of --quality auto")
@@ -81,7 +87,7 @@ def settings_from_args(args) -> RenderSettings:
     s = RenderSettings.from_json(args.settings) if args.settings else RenderSettings()
     changes = {k: getattr(args, k) for k in ("width", "height", "material", "illuminant", "prior",
                                              "estimator", "exposure", "display", "wavelength_step", "spp",
-                                             "floor")
+                                             "floor", "walls", "bounce", "bounce_samples")
                if getattr(args, k, None) is not None}
     if args.part:
         changes["part"] = args.part
@@ -161,8 +167,8 @@ def _light_booth(pipe, args) -> None:
     s = pipe.settings
     if getattr(args, "booth", None):
         s = booths.apply_booth(s, args.booth, pipe.scene.bounds)
-        if args.floor is not None:
-            s = s.with_(floor=args.floor)
+        scene_flags = {k: getattr(args, k, None) for k in ("floor", "walls", "bounce", "bounce_samples")}
+        s = s.with_(**{k: v for k, v in scene_flags.items() if v is not None})
         if args.exposure is not None:
             s = s.with_(exposure=args.exposure)
     if getattr(args, "group", None):
