@@ -17,6 +17,9 @@ DEMO = Path(__file__).resolve().parents[2] / "resources" / "demo" / "demo_part.s
 SIZE = (96, 72)
 #: the area lights' QMC estimate at the plate after this many passes (1 sample each)
 LUX_PASSES, LUX_RTOL = 64, 0.02
+#: the walls' bounce at the plate's centre, relative to the diffuser's light (7 % at 256
+#: passes × 4 points, 9 % at the test's 64 × 1)
+WALL_LUX_GAIN = (0.03, 0.12)
 
 
 @pytest.fixture(scope="module")
@@ -59,20 +62,40 @@ def _white_plate(tmp_path) -> Path:
     return path
 
 
-@pytest.mark.parametrize("name", ["iso3664-p1", "iso3664-p2"])
-def test_booth_illuminance_at_the_sample_is_as_stated(name, tmp_path):
-    """A white Lambertian plate under the booth: its Y gives the stated lux at its centre."""
-    plate = _white_plate(tmp_path)
-    base = Pipeline.from_file(plate, size=(33, 33))
-    spectral.register_material("test-white", floor_material(base.band_model(), 1.0))
+def _lux_at_plate_centre(plate, name: str, **scene) -> float:
     p = Pipeline.from_file(plate, size=(33, 33), material="test-white", spp=LUX_PASSES)
-    p.update(booths.apply_booth(p.settings, name, p.scene.bounds).with_(floor=False,
-                                                                          camera=CameraSpec(view="top")))
+    p.update(booths.apply_booth(p.settings, name, p.scene.bounds).with_(camera=CameraSpec(view="top"),
+                                                                          **scene))
     p.render()
     Y = p.probe(16, 16)["XYZ"][1]
-    lux = Y / (100 * p.settings.exposure) * booths.REFERENCE_LUX
+    return Y / (100 * p.settings.exposure) * booths.REFERENCE_LUX
+
+
+@pytest.fixture(scope="module")
+def white_plate(tmp_path_factory):
+    plate = _white_plate(tmp_path_factory.mktemp("plate"))
+    base = Pipeline.from_file(plate, size=(33, 33))
+    spectral.register_material("test-white", floor_material(base.band_model(), 1.0))
+    return plate
+
+
+@pytest.mark.parametrize("name", ["iso3664-p1", "iso3664-p2"])
+def test_booth_illuminance_at_the_sample_is_as_stated(name, white_plate):
+    """A white Lambertian plate under the booth: its Y gives the stated lux at its centre."""
+    lux = _lux_at_plate_centre(white_plate, name, floor=False)
     _, stated = booths.BOOTHS[name].groups["D50"]
     assert lux == pytest.approx(stated, rel=LUX_RTOL)
+
+
+def test_stated_lux_is_the_diffusers_the_walls_add_to_it(white_plate):
+    """The preset's lux is the diffuser's direct light: the floor's bounce cannot reach an
+    upward sample lying in its plane (exactly nothing), the walls' bounce adds a few per cent."""
+    _, stated = booths.BOOTHS["iso3664-p1"].groups["D50"]
+    direct = _lux_at_plate_centre(white_plate, "iso3664-p1", floor=True)
+    assert _lux_at_plate_centre(white_plate, "iso3664-p1", floor=True, bounce=True) == direct
+    assert direct == pytest.approx(stated, rel=LUX_RTOL)
+    walls = _lux_at_plate_centre(white_plate, "iso3664-p1", floor=True, walls=True, bounce=True)
+    assert WALL_LUX_GAIN[0] < walls / direct - 1 < WALL_LUX_GAIN[1]
 
 
 def test_rect_irradiance_factor_limits():
