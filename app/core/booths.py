@@ -12,6 +12,15 @@ at Y = 100 · exposure. A preset sets the exposure so that its nominal illuminan
 a white at Y = 100 (as a camera's exposure would); the lux at the sample is then
 ``Y / (100 · exposure) · REFERENCE_LUX`` (checked by a test on a white plate).
 
+The stated lux is the diffuser's direct light at the sample. The floor's bounce
+(``scene.bounce``) cannot reach an upward-facing sample standing on the floor (its bounce
+lights lie below the sample's horizon: the lux is unchanged, exactly); booth walls
+(``scene.walls``) bounce about 7 % more onto it (measured on the white plate), which the
+preset does not subtract. Presets leave walls and bounce off: the bounce costs 40–80 % more time per pass
+and a G-buffer layer set per group (K = 4: over the booth's 1.5 GB memory target at
+1024×768), and walls show their unlit backs to a camera outside the cabin; turn them on
+per view (``--walls --bounce``).
+
 Presets:
 
 * ``iso3664-p1``: ISO 3664:2009 viewing condition P1 (critical comparison), D50 at 2000 lx.

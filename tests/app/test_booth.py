@@ -88,8 +88,8 @@ def test_booth_illuminance_at_the_sample_is_as_stated(name, white_plate):
 
 
 def test_stated_lux_is_the_diffusers_the_walls_add_to_it(white_plate):
-    """The preset's lux is the diffuser's direct light: the floor's bounce cannot reach an
-    upward sample lying in its plane (exactly nothing), the walls' bounce adds a few per cent."""
+    """The preset's lux is the diffuser's direct light: the floor's bounce lights lie below an
+    upward sample's horizon (exactly nothing), the walls' bounce adds a few per cent."""
     _, stated = booths.BOOTHS["iso3664-p1"].groups["D50"]
     direct = _lux_at_plate_centre(white_plate, "iso3664-p1", floor=True)
     assert _lux_at_plate_centre(white_plate, "iso3664-p1", floor=True, bounce=True) == direct
