@@ -79,9 +79,15 @@ def pass_cost(size, passes: int, rounds: int) -> dict:
     return out
 
 
-def bounce_only(pipe: Pipeline, refl, r_min: float, passes: int, seed: int) -> np.ndarray:
+def booth_materials(pipe: Pipeline) -> dict:
+    """Part name -> material, the floor and walls the pipeline's grey."""
+    grey = stages.floor_material(pipe.band_model(), pipe.settings.floor_albedo)
+    return {**pipe.materials(), stages.FLOOR: grey, stages.WALL: grey}
+
+
+def bounce_only(pipe: Pipeline, tracer, refl, r_min: float, passes: int, seed: int) -> np.ndarray:
     """(H, W) Y of the bounce alone: mean over passes of the bounce lights' shading."""
-    camera, tracer, mats = pipe.camera(), pipe._tracer, pipe._shading_materials(pipe.gbuffer())
+    camera, mats = pipe.camera(), booth_materials(pipe)
     lights, M = pipe.lights(), pipe.relight_matrices()
     total = None
     for p in range(passes):
@@ -100,9 +106,10 @@ def clamp_study(size, passes: int, seeds: int) -> dict:
     pipe.update(lights=d65, group_scale={"D65": 1.0})
     gb = pipe.gbuffer()
     part = gb.hit & ~np.isin(gb.part_id, [gb.part_names.index(n) for n in (stages.FLOOR, stages.WALL)])
-    refl = stages.bounce_reflectors(pipe._tracer.mesh, pipe.settings.floor_albedo)
+    tracer = cad.Tracer(pipe.mesh())
+    refl = stages.bounce_reflectors(tracer.mesh, pipe.settings.floor_albedo)
     edge = stages.bounce_min_distance(refl) / stages.BOUNCE_MIN_DISTANCE
-    images = {c: np.stack([bounce_only(pipe, refl, c * edge, passes, cad.bounce.BOUNCE_SEED + s)
+    images = {c: np.stack([bounce_only(pipe, tracer, refl, c * edge, passes, cad.bounce.BOUNCE_SEED + s)
                            for s in range(seeds)]) for c in CLAMPS}
     ref = images[0.0].mean(axis=0)
     regions = {"part": part, "booth": gb.hit & ~part}  # floor and walls
