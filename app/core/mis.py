@@ -87,23 +87,24 @@ WIDE_RATIO = 2.0
 
 
 def wants_mis(lights, bounds) -> bool:
-    """The "auto" rule: MIS for an environment or a *wide* area light, light samples otherwise.
+    """The "auto" rule: MIS for a *wide* area light, light samples otherwise.
 
     Sampling an area light uniformly over its area is good while the light is small or far
     (the density r² / (A cos θe) varies little across it) and fails for a light that fills
     the part's sky: nearly all samples fall far away at grazing angles. A light counts as
     wide when its largest extent (a rectangle's longer edge, a sphere's diameter) exceeds
     :data:`WIDE_RATIO` times the distance from its centre to the centre of ``bounds``.
-    The bench (``python -m bench.mis``) measured both sides of this rule: a booth's diffuser
-    (ratio 1.2) converges about 2× sooner with light samples, a panel of ratio 25 does not
-    converge without MIS, an environment is a tie in mean ΔE00 and MIS keeps the highlights
-    of glossy parts from single bright samples.
+    The rule follows the bench (``python -m bench.mis``, demo part, 200 × 150, one run):
+    to mean ΔE00 ≤ 1 a booth's diffuser (ratio 1.2) takes 3.8 s with light samples and
+    4.6 s with MIS, the studio environment 6.2 s and 10.0 s (MIS is 1.7–1.9× the time per
+    pass, and the environment's importance sampling already follows the map), a panel of
+    ratio 25 never gets there with light samples (ΔE00 9.3 after 256 passes) and takes 5.2 s
+    with MIS. ``quality.sampling = "mis"`` forces it (glossy parts under an environment end
+    slightly lower with it at equal passes: ΔE00 2.44 against 2.55 after 256).
     """
     lo, hi = (np.asarray(b, float).ravel() for b in bounds)
     centre = (lo + hi) / 2.0
     for light in lights:
-        if isinstance(light, cad.EnvironmentLight):
-            return True
         if isinstance(light, cad.RectLight):
             extent = max(np.linalg.norm(light.u), np.linalg.norm(light.v))
         elif isinstance(light, cad.SphereLight):

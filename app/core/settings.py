@@ -181,7 +181,7 @@ class QualitySection(Section):
     sampling: str = knob("auto", P.light_sampling, Stage.SHADE,
                          "area and environment lights: light samples combined with one BRDF sample "
                          "per pixel by multiple importance sampling (mis), light samples only "
-                         "(light), or auto: mis for an environment or a light wider than twice "
+                         "(light), or auto: mis for an area light wider than twice "
                          "its distance to the part", type_="str", range_="auto, mis, light")
 
 

@@ -191,13 +191,13 @@ def test_sampling_is_a_shade_setting_not_a_ray_cast(plate):
     assert not np.array_equal(a, b)
 
 
-def test_auto_uses_mis_for_a_wide_light_or_an_environment_only(plate, tmp_path):
+def test_auto_uses_mis_for_a_wide_light_only(plate, tmp_path):
     p = Pipeline.from_file(plate, size=(9, 9), material="test-mis-white")
     wide = LightSpec("rect", (50.0, 50.0, 30.0), 1.0, "key", u=(0.0, 400.0, 0.0), v=(400.0, 0.0, 0.0))
     booth_like = LightSpec("rect", (50.0, 50.0, 250.0), 1.0, "key", u=(0.0, 300.0, 0.0), v=(300.0, 0.0, 0.0))
     env = LightSpec(kind="environment",
                     file=str(write_exr_rgb(tmp_path / "e.exr", np.ones((4, 8, 3), np.float32))))
-    expected = {(wide,): True, (booth_like,): False, (env,): True, (LightSpec(),): False}
+    expected = {(wide,): True, (booth_like,): False, (env,): False, (LightSpec(),): False}
     for lights, want in expected.items():
         p.update(lights=lights)
         assert p.uses_mis() is want

@@ -58,7 +58,8 @@ def register(sub) -> None:
     p.add_argument("--spp", type=int, help="samples per pixel (passes: anti-aliasing, soft shadows)")
     p.add_argument("--sampling", choices=["auto", "mis", "light"],
                    help="area and environment lights: mis (light + BRDF samples), light samples "
-                        "only, or auto (mis for an environment or a wide light; the default)")
+                        "only, or auto (the default: mis for an area light wider than twice its "
+                        "distance to the part)")
     p.add_argument("--floor", action=argparse.BooleanOptionalAction, default=None,
                    help="a grey floor under the part (booths have one)")
     p.add_argument("--walls", action=argparse.BooleanOptionalAction, default=None,
