@@ -98,3 +98,20 @@ class MeasurementError(RigError):
     def __init__(self, message: str, *, code: int, sent=None, received=None):
         self.code = code
         super().__init__(message, sent=sent, received=received)
+
+
+class ResumeMismatch(RigError):
+    """A run continued on a rig that differs from the one its journal recorded (another
+    sample, plan or instrument): refused, so a material never mixes two samples.
+
+    Attributes
+    ----------
+    field : str
+        "sample", "plan" or "instrument".
+    recorded, current : object
+        What the journal recorded and what the rig now holds.
+    """
+
+    def __init__(self, message: str, *, field: str, recorded=None, current=None):
+        self.field, self.recorded, self.current = field, recorded, current
+        super().__init__(message)

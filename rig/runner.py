@@ -43,6 +43,7 @@ from rig.journal import Journal
 from rig.kinematics import AXES
 from rig.ordering import white_stage
 from rig.plan import Plan, Step
+from rig.resume import check_resume
 from rig.spectroradiometer import SpectroradiometerInstrument
 from rig.store import ImageStore
 
@@ -149,6 +150,7 @@ class Runner:
         self.instrument = instrument or make_instrument(
             self.journal.meta("instrument", "camera"), devices, config=config, seed=seed,
             store_images=store_images)
+        self._check_resume((meta or {}).get("sample"))
         self._check_instrument()
         self._init_meta(meta or {})
         self.state, self.fault, self.error = RunState.IDLE, "", None
@@ -157,6 +159,17 @@ class Runner:
         self._thread: threading.Thread | None = None
         self._white = white_stage(plan)
         self.estimate_s = self.instrument.estimate(plan)
+
+    def _check_resume(self, sample: str | None) -> None:
+        """A journal that holds a run continues only with its sample, plan and instrument."""
+        if self.journal.meta("plan") is None:
+            return
+        try:
+            check_resume(self.journal, plan=self.plan, sample=sample,
+                         instrument=self.instrument.name)
+        except RigError:
+            self.journal.close()
+            raise
 
     def _check_instrument(self) -> None:
         """The journal names the instrument of its run (a resume measures with the same);

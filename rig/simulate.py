@@ -98,8 +98,12 @@ def run_simulated_spectro(plan: Plan, run_dir, **kwargs) -> Runner:
     return run_simulated(plan, run_dir, **kwargs)
 
 
-def resume_simulated(run_dir, **kwargs) -> Runner:
-    """Continue the simulated run of ``run_dir`` with the settings its journal recorded."""
+def resume_simulated(run_dir, *, sample: str | None = None, **kwargs) -> Runner:
+    """Continue the simulated run of ``run_dir`` with the settings its journal recorded.
+
+    ``sample`` is the virtual sample now on the rig (default: the recorded one); another
+    than the journal's raises :class:`rig.errors.ResumeMismatch` (:mod:`rig.resume`).
+    """
     run_dir = find_journal(run_dir)
     with Journal(run_dir) as j:
         spec, plan_d, cfg = j.meta("simulation"), j.meta("plan"), j.meta("config")
@@ -109,7 +113,7 @@ def resume_simulated(run_dir, **kwargs) -> Runner:
     from rig.config import config_from_dict
 
     acc = spec["acceleration"]
-    return run_simulated(Plan.from_dict(plan_d), run_dir, sample=spec["sample"],
+    return run_simulated(Plan.from_dict(plan_d), run_dir, sample=sample or spec["sample"],
                          seed=spec["seed"], sensor_shape=tuple(spec["sensor_shape"]),
                          lamp_drift=LampDrift(**spec["lamp_drift"]),
                          acceleration=math.inf if acc == "inf" else float(acc),

@@ -57,3 +57,25 @@ def test_rig_manual_control_on_the_simulator(capsys):
     assert "frame (64, 64) uint16" in capsys.readouterr().out
     assert main(["rig", "ports"]) == 0
     assert main(["rig", "jog", "elbow", "1", "--simulate"]) == 2
+
+
+def test_resume_with_another_sample_is_refused(tmp_path, capsys):
+    from rig.journal import Journal
+    from rig.ordering import order_plan
+    from rig.plan import build_plan, make_grid
+    from rig.simulate import run_simulated
+
+    plan = order_plan(build_plan(make_grid(45.0, isotropic=True), (0, 8), white_every=2))
+    run_dir = tmp_path / "p.h5.run"
+
+    def abort_at_once(runner):
+        runner.abort()
+
+    assert run_simulated(plan, run_dir, sample="plastic",
+                         runner_hook=abort_at_once).state == "aborted"
+    assert main(["measure", "--resume", str(run_dir), "--sample", "lambert:0.5"]) == 2
+    err = capsys.readouterr().err
+    assert "This run measured sample 'plastic'; the rig now holds 'lambert:0.5'" in err
+    with Journal(run_dir) as j:
+        assert j.meta("sample") == "plastic"
+    assert main(["measure", "--resume", str(run_dir), "--sample", "plastic"]) == 0

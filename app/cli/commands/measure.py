@@ -22,6 +22,8 @@ import numpy as np
 
 #: samples whose BRDF does not depend on azimuth (measured on the isotropic 3-D grid)
 ISOTROPIC_SAMPLES = ("lambert", "plastic", "gold", "copper", "spectralon")
+#: virtual sample of a simulated run unless --sample names another
+DEFAULT_SAMPLE = "red-satin"
 #: --symmetry values that keep the 4-D grid and measure one mirror image (rig.symmetry)
 MIRRORS = ("mirror_u", "mirror_v", "orthotropic")
 
@@ -33,8 +35,9 @@ def register(sub) -> None:
     src.add_argument("--simulate", action="store_true", help="use the simulated rig")
     src.add_argument("--config", help="rig.toml of the real rig")
     src.add_argument("--resume", metavar="JOURNAL", help="continue the run in this directory")
-    p.add_argument("--sample", default="red-satin",
-                   help="virtual sample: red-satin, plastic, gold, copper, lambert:<r> (simulate)")
+    p.add_argument("--sample", default=None,
+                   help="virtual sample: red-satin (default), plastic, gold, copper, "
+                        "lambert:<r> (simulate); with --resume, checked against the journal")
     p.add_argument("--step", type=float, default=20.0, help="angular step (degrees)")
     p.add_argument("--theta-max", type=float, default=80.0, help="largest θ node (degrees)")
     p.add_argument("--symmetry", choices=("auto", "isotropic", "anisotropic", *MIRRORS),
@@ -154,6 +157,7 @@ def run(args) -> int:
 
     if args.resume:
         return _resume(args)
+    args.sample = args.sample or DEFAULT_SAMPLE
     config = load_config(args.config) if args.config else RigConfig()
     plan, full = build_cli_plan(args, config)
     print(_describe(plan, full, config, args.instrument))
@@ -221,7 +225,8 @@ def _resume(args) -> int:
     if not simulated:
         raise ValueError("resuming a hardware run: run the same --config command with "
                          f"--run-dir {run_dir}")
-    runner = resume_simulated(run_dir, on_progress=_progress, stop_on_fault=True)
+    runner = resume_simulated(run_dir, sample=args.sample, on_progress=_progress,
+                              stop_on_fault=True)
     return _finish(runner, run_dir, out or str(run_dir).removesuffix(".run"))
 
 
