@@ -29,6 +29,8 @@ from rig.runner import FINAL_STATES, RunState
 #: axis -> (controller, controller axis number)
 AXIS_CONTROLLER = {axis: (ctrl, i + 1) for ctrl, axes in STAGE_AXES.items()
                    for i, axis in enumerate(axes)}
+#: seconds a pause on close waits for the step in progress to be committed before aborting it
+PAUSE_WAIT_S = 300.0
 #: seconds between two coverage reads of the journal during a long run
 COVERAGE_INTERVAL_S = 1.0
 
@@ -264,6 +266,18 @@ class RigSession:
         def select(name: str) -> None:
             world.sample = white if name == "white" else sample
         return select
+
+    def pause_run(self, timeout_s: float = PAUSE_WAIT_S) -> RunState | None:
+        """Pause the acquisition and wait (at most ``timeout_s``) until the step in progress
+        is committed: the journal then continues with nothing lost. Returns the state."""
+        runner = self.runner
+        if runner is None:
+            return None
+        runner.pause()
+        deadline = time.monotonic() + timeout_s
+        while runner.state == RunState.RUNNING and time.monotonic() < deadline:
+            runner.join(0.02)                  # returns early once the runner has finished
+        return runner.state
 
     def finish_run(self, out) -> str:
         """Wait for the runner, close its journal and write the material file ``out``."""

@@ -17,6 +17,8 @@ from app.core import rig_session
 from app.qt.qt_run_panel import QtTargetPrompt
 from rig.runner import FINAL_STATES, STOPPED_STATES, RunState
 
+#: answers of the abort confirmation (the last one is the escape)
+ABORT_CHOICES = ("Abort the run", "Keep measuring")
 #: run states after which runner reports are stale
 _FINAL = FINAL_STATES | {RunState.REDUCING}
 
@@ -141,6 +143,13 @@ class QtAcquisition(QObject):
             self.tab.session.runner.resume()
 
     def abort(self) -> None:
-        if self.tab.session.runner is not None:
+        """Abort after the operator confirms; what was measured stays in the journal."""
+        if self.tab.session.runner is None:
+            return
+        answer = self.tab.ask("Abort the measurement?",
+                              "The step in progress is discarded; the steps measured so far "
+                              "stay in the journal and Continue resumes from them.",
+                              ABORT_CHOICES)
+        if answer == ABORT_CHOICES[0] and self.tab.session.runner is not None:
             self.tab.session.runner.abort()
             self.target_prompt.release()

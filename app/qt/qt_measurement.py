@@ -24,6 +24,7 @@ from PySide6.QtCore import Qt, QTimer, Signal
 from PySide6.QtWidgets import (
     QGroupBox,
     QLabel,
+    QMessageBox,
     QScrollArea,
     QSplitter,
     QVBoxLayout,
@@ -46,6 +47,8 @@ from rig.runner import ACTIVE_STATES, RunState
 ESTIMATE_DELAY_MS = 150
 #: device operations during which the camera cannot be used
 _EXCLUSIVE = ("acquisition", "connecting", "disconnecting")
+#: answers of the close question while a run is under way (the last one is the escape)
+CLOSE_CHOICES = ("Pause and keep the journal", "Abort the run", "Cancel")
 DEFAULT_OUTPUT_DIR = Path.home() / "SpectraCAD" / "measurements"
 
 
@@ -66,6 +69,9 @@ class QtMeasurementTab(QWidget):
     output_dir : where automatically named material files go
     connect_options : extra :class:`app.core.rig_state.ConnectSpec` fields (tests: faults,
         timeouts, sensor size)
+    ask : callable(title, text, choices) -> the chosen one of ``choices`` (button texts;
+        the last is the safe answer, also given on Escape); default a modal
+        :class:`QMessageBox`; tests pass their own
     """
 
     material_added = Signal(str)                   # path of the new material file
@@ -75,13 +81,15 @@ class QtMeasurementTab(QWidget):
     snapshot_shown = Signal()
     plan_ready = Signal()
 
-    def __init__(self, parent=None, *, notifier=None, output_dir=None, connect_options=None):
+    def __init__(self, parent=None, *, notifier=None, output_dir=None, connect_options=None,
+                 ask=None):
         super().__init__(parent)
         self.state = RigState()
         self.session = rig_session.RigSession()
         self.notifier = notifier
         self.output_dir = Path(output_dir) if output_dir else DEFAULT_OUTPUT_DIR
         self.connect_options = dict(connect_options or {})
+        self.ask = ask or self._ask
         self.worker = QtRigWorker(name="rig-devices", parent=self)
         self._plan_worker = QtRigWorker(name="rig-planner", parent=self)
         self.planner = QtLatest(self._plan_worker, self)
@@ -292,7 +300,37 @@ class QtMeasurementTab(QWidget):
         self._set_plan_info(estimate=f"invalid plan: {exc}", n_poses=0)
         self._update_enabled()
 
+    def _ask(self, title: str, text: str, choices) -> str:
+        """A modal question with one button per choice; the last one is the escape."""
+        box = QMessageBox(QMessageBox.Warning, title, text, parent=self)
+        buttons = [box.addButton(c, QMessageBox.AcceptRole) for c in choices[:-1]]
+        buttons.append(box.addButton(choices[-1], QMessageBox.RejectRole))
+        box.setDefaultButton(buttons[-1])
+        box.setEscapeButton(buttons[-1])
+        box.exec()
+        clicked = box.clickedButton()
+        return choices[buttons.index(clicked)] if clicked in buttons else choices[-1]
+
     # ------------------------------------------------------------------ close
+    def confirm_close(self) -> bool:
+        """Ask what becomes of a run under way before the tab closes; False keeps it open.
+
+        "Pause and keep the journal" waits for the step in progress to be committed, so the
+        run continues later from its journal; "Abort the run" stops at once (what was
+        measured stays in the journal); "Cancel" keeps the window open, the run going.
+        """
+        if self._closed or not self.session.running:
+            return True
+        answer = self.ask("A measurement is running",
+                          "Closing stops the acquisition. Pause it and keep the journal to "
+                          "continue later, or abort the run?", CLOSE_CHOICES)
+        if answer == CLOSE_CHOICES[0]:
+            self.acquisition.target_prompt.release()
+            self.session.pause_run()
+        elif answer != CLOSE_CHOICES[1]:
+            return False
+        return True
+
     def close_tab(self) -> None:
         """Stop live view and any run (its journal keeps what was measured), close ports."""
         if self._closed:
@@ -316,6 +354,9 @@ class QtMeasurementTab(QWidget):
             self._estimate_soon()
 
     def closeEvent(self, event):
+        if not self.confirm_close():
+            event.ignore()
+            return
         self.close_tab()
         super().closeEvent(event)
 

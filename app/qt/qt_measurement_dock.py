@@ -23,6 +23,9 @@ class _CloseWatcher(QObject):
 
     def eventFilter(self, obj, event):
         if event.type() == QEvent.Close and self.tab is not None:
+            if not self.tab.confirm_close():       # a run is under way and the operator stays
+                event.ignore()
+                return True
             self.tab.close_tab()
             self.tab = None
         return False

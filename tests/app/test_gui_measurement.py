@@ -25,12 +25,29 @@ RUN_ACCELERATION = 50.0
 SPARED = ("Q:", "!:", "A:", "G:", "H:", "R:", "L:", "D:", "?:")
 
 
-def _tab(qtbot, tmp_path, acceleration=0.0, **options):
+class Answers:
+    """The tab's ``ask``: records each question's choices and answers from ``answers``
+    (then the first choice)."""
+
+    def __init__(self, *answers):
+        self.answers, self.asked = list(answers), []
+
+    def __call__(self, title, text, choices):
+        self.asked.append((title, text, tuple(choices)))
+        return self.answers.pop(0) if self.answers else choices[0]
+
+
+def _tab(qtbot, tmp_path, acceleration=0.0, ask=None, **options):
     from app.qt.qt_measurement import QtMeasurementTab
 
-    tab = QtMeasurementTab(output_dir=tmp_path, connect_options={
+    tab = QtMeasurementTab(output_dir=tmp_path, ask=ask or Answers(), connect_options={
         "sensor_shape": (24, 32), "timeout_s": 0.2, **options})
     qtbot.addWidget(tab)
+    _configure(tab, acceleration)
+    return tab
+
+
+def _configure(tab, acceleration):
     tab.state.connection.sample = "lambert:0.5"
     tab.state.connection.acceleration = acceleration  # 0: virtual clock, moves cost no time
     p = tab.state.plan
@@ -191,6 +208,7 @@ def test_abort_keeps_measured_steps_in_journal(slow, qtbot):
     with qtbot.waitSignal(tab.run_finished, timeout=RUN_MS) as blocker:
         tab.run_panel.abort_button.click()
     assert blocker.args == ["aborted"]
+    assert tab.acquisition.tab.ask.asked[-1][0] == "Abort the measurement?"
     run = tab.state.run
     assert run.state == "aborted" and run.result == ""
     with Journal(run.run_dir) as j:
@@ -294,3 +312,93 @@ def test_plan_editor_mirror_symmetry_reaches_the_plan(connected, qtbot):
                     timeout=OP_MS)
     assert tab.plan.n_poses < full_poses
     assert "orthotropic" in editor.estimate_label.text()
+
+
+def _docked(qtbot, tmp_path, ask):
+    """A Measurement tab docked in a bare main window at 10x real time (a run of a few s)."""
+    from PySide6.QtWidgets import QMainWindow
+
+    from app.qt.qt_measurement_dock import install_measurement_tab
+
+    window = QMainWindow()
+    qtbot.addWidget(window)
+    tab = install_measurement_tab(window, output_dir=tmp_path, ask=ask, connect_options={
+        "sensor_shape": (24, 32), "timeout_s": 0.2})
+    _configure(tab, 10.0)
+    window.show()
+    _connect(qtbot, tab)
+    return window, tab
+
+
+def _resume_in_a_new_session(run_dir, out):
+    """Continue ``run_dir`` on a freshly connected simulated rig (a restart); the path."""
+    from app.core.rig_session import RigSession, journal_plan
+    from app.core.rig_state import ConnectSpec
+
+    session = RigSession()
+    session.connect(ConnectSpec(sample="lambert:0.5", acceleration=0.0, sensor_shape=(24, 32)))
+    try:
+        session.start_run(journal_plan(run_dir), run_dir, on_progress=lambda p, c: None,
+                          resume=True)
+        return session.finish_run(out)
+    finally:
+        session.disconnect()
+
+
+def test_close_during_a_run_asks_cancel_keeps_it_pause_keeps_the_journal(qtbot, tmp_path):
+    from app.qt.qt_measurement import CLOSE_CHOICES
+    from rig.journal import Journal
+
+    ask = Answers("Cancel", "Pause and keep the journal")
+    window, tab = _docked(qtbot, tmp_path, ask)
+    _start(qtbot, tab)
+    window.close()
+    assert ask.asked[0][2] == CLOSE_CHOICES
+    assert window.isVisible() and tab.session.running, "Cancel keeps the window and the run"
+    run_dir, plan = tab.state.run.run_dir, tab.plan
+    window.close()
+    assert len(ask.asked) == 2 and not window.isVisible()
+    assert not tab.session.running and tab.session.devices is None
+    with Journal(run_dir) as j:
+        kept, samples = j.done_steps(), j.samples()
+    assert 0 < len(kept) < len(plan.steps)
+    assert len(samples) == sum(len(plan.steps[i].bands) for i in kept)
+    out = _resume_in_a_new_session(run_dir, tmp_path / "resumed.h5")
+    with Journal(run_dir) as j:
+        assert j.done_steps() == set(range(len(plan.steps)))
+    assert (tmp_path / "resumed.h5").exists() and out.endswith("resumed.h5")
+
+
+def test_close_during_a_run_can_abort_it(qtbot, tmp_path):
+    from rig.journal import Journal
+
+    window, tab = _docked(qtbot, tmp_path, Answers("Abort the run"))
+    _start(qtbot, tab)
+    window.close()
+    assert not window.isVisible() and not tab.session.running
+    with Journal(tab.state.run.run_dir) as j:
+        assert len(j.done_steps()) < len(tab.plan.steps)
+
+
+def test_close_without_a_run_does_not_ask(qtbot, tmp_path):
+    ask = Answers()
+    window, _tab_ = _docked(qtbot, tmp_path, ask)
+    window.close()
+    assert not window.isVisible() and ask.asked == []
+
+
+def test_abort_asks_and_keep_measuring_keeps_the_run(qtbot, tmp_path):
+    from app.qt.qt_acquisition import ABORT_CHOICES
+
+    ask = Answers("Keep measuring")
+    tab = _tab(qtbot, tmp_path, acceleration=RUN_ACCELERATION, ask=ask)
+    try:
+        _connect(qtbot, tab)
+        _start(qtbot, tab)
+        with qtbot.waitSignal(tab.run_finished, timeout=RUN_MS) as blocker:
+            tab.run_panel.abort_button.click()
+            assert ask.asked[-1][2] == ABORT_CHOICES
+            assert tab.session.runner is not None and not tab.session.runner._abort.is_set()
+        assert blocker.args == ["done"], "the run was not aborted"
+    finally:
+        tab.close_tab()
