@@ -224,7 +224,12 @@ class RigSession:
                   select_target: Callable[[str], None] | None = None, meta: dict | None = None,
                   resume: bool = False):
         """Start ``plan`` in a runner thread; ``resume`` continues the journal of ``run_dir``
-        (a new run refuses a directory that already holds one)."""
+        (a new run refuses a directory that already holds one).
+
+        ``on_progress(progress, coverage, status)`` is called from the runner thread after
+        every step: :class:`rig.runner.Progress`, a :class:`Coverage` (or None between two
+        reads) and the :class:`DeviceStatus` of the last committed step (None before it).
+        """
         from rig.journal import JOURNAL_NAME
         from rig.runner import Runner
 
@@ -250,7 +255,8 @@ class RigSession:
                     p.steps_done == p.steps_total:
                 last[0] = now
                 cov = coverage(self.runner.journal, plan) if self.runner is not None else None
-            on_progress(p, cov)
+            status = run_status(self.runner.journal) if self.runner is not None else None
+            on_progress(p, cov, status)
 
         self.runner = Runner(plan, dev, run_dir, config=self.config, seed=self.spec.seed
                              if world is not None else None,
@@ -311,6 +317,16 @@ def journal_plan(run_dir) -> Plan:
 
     with Journal(find_journal(run_dir)) as j:
         return Plan.from_dict(j.meta("plan"))
+
+
+def run_status(journal) -> DeviceStatus | None:
+    """Stage positions and filter slot at the end of the journal's last committed step."""
+    state = journal.last_state()
+    if state is None or "stage" not in state:
+        return None
+    stage = state["stage"]
+    return DeviceStatus({a: float(stage[a]) for a in AXES if a in stage},
+                        int(state.get("filter", 0)))
 
 
 def coverage(journal, plan: Plan) -> Coverage:

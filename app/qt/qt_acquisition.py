@@ -17,6 +17,8 @@ from app.core import rig_session
 from app.qt.qt_run_panel import QtTargetPrompt
 from rig.runner import FINAL_STATES, STOPPED_STATES, RunState
 
+#: the devices' operation while a run owns them (the run's state follows in brackets)
+ACQUISITION = "acquisition"
 #: answers of the abort confirmation (the last one is the escape)
 ABORT_CHOICES = ("Abort the run", "Keep measuring")
 #: run states after which runner reports are stale
@@ -28,7 +30,7 @@ class QtAcquisition(QObject):
 
     material_added = Signal(str)                   # path of the new material file
     run_finished = Signal(str)                     # final state: done, aborted, failed
-    progress = Signal(object, object)              # Progress, Coverage | None (queued)
+    progress = Signal(object, object, object)      # Progress, Coverage, DeviceStatus | None
 
     def __init__(self, tab):
         super().__init__(tab)
@@ -76,7 +78,7 @@ class QtAcquisition(QObject):
         r.state, r.progress, r.result, r.run_dir = RunState.STARTING, None, "", str(run_dir)
         r.message = f"run directory {run_dir}"
         self.tab.state.camera.live = False
-        self.tab.state.devices.operation = "acquisition"
+        self.tab.state.devices.operation = ACQUISITION
         self.tab.clear_message()
         self.tab.worker.submit(
             lambda: self.tab.session.start_run(plan, run_dir, on_progress=self.progress.emit,
@@ -88,13 +90,16 @@ class QtAcquisition(QObject):
         self.tab.state.run.state = RunState.FAILED
         self.tab.report_error("Start")(exc)
 
-    def _on_progress(self, progress, coverage) -> None:
-        r = self.tab.state.run
+    def _on_progress(self, progress, coverage, status=None) -> None:
+        r, d = self.tab.state.run, self.tab.state.devices
         if r.state in _FINAL:
             return  # a report overtaken by the end of the run
         r.progress, r.message = progress, progress.message
         if coverage is not None:
             r.coverage = coverage
+        if status is not None:
+            d.status = status            # the stages as the run leaves them after each step
+        d.operation = f"{ACQUISITION} ({progress.state})"
         if progress.state == RunState.DONE:
             r.state = RunState.REDUCING
             out = self._out

@@ -169,7 +169,8 @@ class QtMeasurementTab(QWidget):
         d, r = self.state.devices, self.state.run
         idle = d.connected and not d.operation
         # the camera queues behind manual moves; only a run or a (dis)connection owns it
-        self.camera_view.set_enabled(d.connected and d.operation not in _EXCLUSIVE)
+        owner = d.operation.partition(" ")[0]       # "acquisition (paused)" -> acquisition
+        self.camera_view.set_enabled(d.connected and owner not in _EXCLUSIVE)
         self.plan_editor.set_editable(r.state not in ACTIVE_STATES | {RunState.REDUCING})
         self.run_panel.set_ready(plan_ok=self.plan is not None, idle=idle)
 

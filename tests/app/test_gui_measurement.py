@@ -338,7 +338,7 @@ def _resume_in_a_new_session(run_dir, out):
     session = RigSession()
     session.connect(ConnectSpec(sample="lambert:0.5", acceleration=0.0, sensor_shape=(24, 32)))
     try:
-        session.start_run(journal_plan(run_dir), run_dir, on_progress=lambda p, c: None,
+        session.start_run(journal_plan(run_dir), run_dir, on_progress=lambda *report: None,
                           resume=True)
         return session.finish_run(out)
     finally:
@@ -402,3 +402,26 @@ def test_abort_asks_and_keep_measuring_keeps_the_run(qtbot, tmp_path):
         assert blocker.args == ["done"], "the run was not aborted"
     finally:
         tab.close_tab()
+
+
+def test_device_panel_follows_the_run_state_and_the_stages(slow, qtbot):
+    from rig.journal import Journal
+
+    tab = slow
+    readouts = []
+    tab.state.devices.events.status.connect(
+        lambda *_: readouts.append({a: lab.text() for a, lab in
+                                    tab.status_panel.position_labels.items()}))
+    _start(qtbot, tab)
+    qtbot.waitUntil(lambda: "running" in tab.status_panel.busy_label.text(), timeout=RUN_MS)
+    tab.run_panel.pause_button.click()
+    qtbot.waitUntil(lambda: tab.state.run.state == "paused", timeout=RUN_MS)
+    assert tab.status_panel.busy_label.text() == "acquisition (paused)"
+    with Journal(tab.state.run.run_dir) as j:
+        stage = j.last_state()["stage"]
+    for axis, label in tab.status_panel.position_labels.items():
+        assert label.text() == f"{stage[axis]:+.3f}°"
+    with qtbot.waitSignal(tab.material_added, timeout=RUN_MS):
+        tab.run_panel.resume_button.click()
+    assert len({tuple(r.values()) for r in readouts}) > 2, "the readouts move with the stages"
+    assert any(t != "+0.000°" for r in readouts for t in r.values())

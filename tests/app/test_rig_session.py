@@ -109,7 +109,7 @@ def test_new_run_refuses_a_directory_holding_a_run(tmp_path):
         plan, _ = rig_session.build_plan(PlanModel(bands="1"), session.config, N_BANDS)
         Journal(tmp_path).close()
         with pytest.raises(RigError, match="already holds a run"):
-            session.start_run(plan, tmp_path, on_progress=lambda p, c: None)
+            session.start_run(plan, tmp_path, on_progress=lambda *report: None)
         assert session.runner is None
     finally:
         session.disconnect()
