@@ -100,7 +100,13 @@ class MeasurementError(RigError):
         super().__init__(message, sent=sent, received=received)
 
 
-class ResumeMismatch(RigError):
+class OperatorError(RigError):
+    """A request refused for a reason the operator can fix (a missing port, an output file
+    that cannot be written, another sample on the rig); the message is written for them,
+    naming what they see on screen and what to do, and is shown without the class name."""
+
+
+class ResumeMismatch(OperatorError):
     """A run continued on a rig that differs from the one its journal recorded (another
     sample, plan or instrument): refused, so a material never mixes two samples.
 

@@ -19,9 +19,16 @@ from pathlib import Path
 
 import numpy as np
 
-from app.core.rig_state import ConnectSpec, Coverage, DeviceStatus, PlanModel, Snapshot
+from app.core.rig_state import (
+    PORT_DEVICES,
+    ConnectSpec,
+    Coverage,
+    DeviceStatus,
+    PlanModel,
+    Snapshot,
+)
 from rig.config import STAGE_AXES, RigConfig, StageConfig, load_config
-from rig.errors import RigError
+from rig.errors import OperatorError, RigError
 from rig.kinematics import AXES
 from rig.plan import HDRPolicy, Plan
 from rig.runner import FINAL_STATES, RunState
@@ -155,6 +162,11 @@ class RigSession:
         self.config = dataclasses.replace(
             config, stages=stages, filter_port=ports.get("filters", config.filter_port),
             camera_backend=spec.camera_backend or config.camera_backend)
+        chosen = {**{k: s.port for k, s in stages.items()}, "filters": self.config.filter_port}
+        missing = [label for key, label in PORT_DEVICES.items() if not chosen.get(key)]
+        if missing:
+            raise OperatorError(f"No serial port chosen for {', '.join(missing)}. Choose the port "
+                                "of each under Serial ports, or a rig.toml in Config.")
         self.devices = open_devices(self.config)
         return f"{self.config.name}: " + ", ".join(f"{k} {v}" for k, v in ports.items())
 
@@ -234,6 +246,7 @@ class RigSession:
         from rig.runner import Runner
 
         dev = self._require()
+        writable_dir(run_dir)
         if not resume and (Path(run_dir) / JOURNAL_NAME).exists():
             raise RigError(f"{run_dir} already holds a run: continue it, or choose another "
                            "output file")
@@ -309,6 +322,22 @@ class RigSession:
         runner.join()
         runner.journal.close()
         return str(runner.journal.run_dir), runner.error
+
+
+def writable_dir(run_dir) -> None:
+    """Create the run directory ``run_dir`` (``<material file>.run``) or raise an
+    :class:`rig.errors.OperatorError` that names the material file and what to do."""
+    out = str(run_dir).removesuffix(".run")
+    try:
+        Path(run_dir).mkdir(parents=True, exist_ok=True)
+        probe = Path(run_dir) / ".write-test"
+        probe.touch()
+        probe.unlink()
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        raise OperatorError(f"The material file '{out}' cannot be written here ({reason.lower()} "
+                            f"for '{exc.filename or run_dir}'). Choose another material file, "
+                            "or leave the field empty for an automatic name.") from exc
 
 
 def journal_plan(run_dir) -> Plan:

@@ -41,6 +41,7 @@ from app.qt.qt_rig_connect import QtRigConnect
 from app.qt.qt_rig_status import QtRigStatus
 from app.qt.qt_rig_worker import QtLatest, QtRigWorker
 from app.qt.qt_run_panel import QtRunPanel
+from rig.errors import OperatorError
 from rig.runner import ACTIVE_STATES, RunState
 
 #: plan edits settle this long (ms) before the planner runs
@@ -178,10 +179,11 @@ class QtMeasurementTab(QWidget):
     def report_error(self, title: str):
         def show(exc: BaseException) -> None:
             self.state.devices.operation = ""
-            self.message = f"{title}: {type(exc).__name__}: {exc}"
+            kind = "" if isinstance(exc, OperatorError) else f"{type(exc).__name__}: "
+            self.message = f"{title}: {kind}{exc}"
             self.message_label.setText(self.message)
             if self.notifier is not None:
-                self.notifier.error(title, exc)
+                self.notifier.error(title, str(exc) if isinstance(exc, OperatorError) else exc)
             self.error_shown.emit(self.message)
         return show
 

@@ -425,3 +425,58 @@ def test_device_panel_follows_the_run_state_and_the_stages(slow, qtbot):
         tab.run_panel.resume_button.click()
     assert len({tuple(r.values()) for r in readouts}) > 2, "the readouts move with the stages"
     assert any(t != "+0.000°" for r in readouts for t in r.values())
+
+
+def test_an_output_file_that_cannot_be_written_is_explained(connected, qtbot, tmp_path):
+    blocker_file = tmp_path / "not-a-folder"
+    blocker_file.write_text("")
+    tab = connected
+    tab.run_panel.output.setText(str(blocker_file / "satin.h5"))
+    with qtbot.waitSignal(tab.error_shown, timeout=OP_MS) as blocker:
+        tab.run_panel.start_button.click()
+    message = blocker.args[0]
+    assert "Error" not in message, message
+    assert f"The material file '{blocker_file / 'satin.h5'}' cannot be written" in message
+    assert "Choose another material file" in message
+
+
+def test_serial_ports_missing_are_named_by_their_labels(qtbot, tmp_path):
+    from app.core.rig_state import PORT_DEVICES
+
+    tab = _tab(qtbot, tmp_path)
+    try:
+        tab.state.connection.mode = "ports"
+        tab.state.connection.ports = {"light": "", "sample": str(tmp_path / "tty"),
+                                      "filters": ""}
+        with qtbot.waitSignal(tab.error_shown, timeout=OP_MS) as blocker:
+            tab.connect_panel.connect_button.click()
+        message = blocker.args[0]
+        assert (f"No serial port chosen for {PORT_DEVICES['light']}, {PORT_DEVICES['filters']}"
+                in message), message
+        assert "'light'" not in message and "'filters'" not in message and "Error" not in message
+    finally:
+        tab.close_tab()
+
+
+def test_continue_with_another_sample_is_refused(slow, qtbot):
+    from rig.journal import Journal
+
+    tab = slow
+    _start(qtbot, tab)
+    with qtbot.waitSignal(tab.run_finished, timeout=RUN_MS):
+        tab.run_panel.abort_button.click()
+    qtbot.waitUntil(tab.connect_panel.disconnect_button.isEnabled, timeout=OP_MS)
+    tab.disconnect_rig()
+    qtbot.waitUntil(lambda: not tab.state.devices.connected, timeout=OP_MS)
+    tab.state.connection.sample = "plastic"
+    _connect(qtbot, tab)
+    with Journal(tab.state.run.run_dir) as j:
+        before = j.done_steps()
+    qtbot.waitUntil(tab.run_panel.continue_button.isEnabled, timeout=OP_MS)
+    with qtbot.waitSignal(tab.error_shown, timeout=RUN_MS) as blocker:
+        tab.run_panel.continue_button.click()
+    assert ("This run measured sample 'lambert:0.5'; the rig now holds 'plastic'. Load the "
+            "original sample or start a new run.") in blocker.args[0]
+    assert tab.state.library.materials == ()
+    with Journal(tab.state.run.run_dir) as j:
+        assert j.done_steps() == before
