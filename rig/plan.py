@@ -200,6 +200,17 @@ class Plan:
         taken = sum(len(s.bands) for s in self.steps if not s.is_white)
         return taken or self.n_poses * len(self.bands)
 
+    @property
+    def n_white_samples(self) -> int:
+        """Band measurements of the white reference (its steps; 0 until ordered)."""
+        return sum(len(s.bands) for s in self.steps if s.is_white)
+
+    @property
+    def n_measurements(self) -> int:
+        """Every band measurement the run takes: :attr:`n_samples` plus the white reference.
+        The runner's ``samples_total`` and the plan editor's estimate both count these."""
+        return self.n_samples + self.n_white_samples
+
     def to_dict(self) -> dict:
         """JSON-ready description; :meth:`from_dict` inverts it exactly."""
         return {"grid": self.grid.to_dict(), "angles": self.angles.tolist(),

@@ -348,7 +348,7 @@ class Runner:
 
     def progress(self) -> Progress:
         total = len(self.plan.steps)
-        samples_total = sum(len(s.bands) for s in self.plan.steps)
+        samples_total = self.plan.n_measurements
         remaining = samples_total - self._samples_done
         elapsed = self.hooks.elapsed_clock() - self._t0_wall
         if self._session_samples:

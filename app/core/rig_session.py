@@ -71,12 +71,14 @@ def build_plan(model: PlanModel, config: RigConfig, n_bands: int) -> tuple[Plan,
 
 
 def describe(plan: Plan, duration) -> str:
-    """One line for the plan editor: size and estimated duration."""
+    """One line for the plan editor: size (the samples the run counts, white reference
+    included) and estimated duration."""
     checks = len(getattr(plan, "checks", ()))
     mirrored = (f" ({plan.symmetry}: {checks} of the poses verify the mirror symmetry)"
                 if getattr(plan, "symmetry", "none") != "none" else "")
-    return (f"{plan.n_poses} poses × {len(plan.bands)} bands = {plan.n_samples} samples, "
-            f"{len(plan.steps)} steps; estimated {format_duration(duration.total_s)}{mirrored}")
+    return (f"{plan.n_poses} poses × {len(plan.bands)} bands + {plan.n_white_samples} "
+            f"white reference = {plan.n_measurements} samples, {len(plan.steps)} steps; "
+            f"estimated {format_duration(duration.total_s)}{mirrored}")
 
 
 def format_duration(seconds: float) -> str:

@@ -1,5 +1,7 @@
 """`spectracad measure` and `spectracad rig` on the simulated rig."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -12,7 +14,9 @@ def test_dry_run_prints_plan_size_and_duration(capsys):
     assert main(["measure", "--simulate", "--sample", "lambert:0.5", "--step", "45",
                  "--bands", "1,8,16", "--dry-run"]) == 0
     out = capsys.readouterr().out
-    assert "5 poses x 3 bands = 15 samples" in out and "estimated duration" in out
+    assert re.search(r"5 poses x 3 bands \+ (\d+) white reference = (\d+) samples", out)
+    white, total = map(int, re.search(r"\+ (\d+) white reference = (\d+) samples", out).groups())
+    assert total == 15 + white and white > 0 and "estimated duration" in out
 
 
 def test_simulated_measure_writes_a_material_and_resume_is_idempotent(tmp_path, capsys):

@@ -121,7 +121,8 @@ def _describe(plan, full, config, instrument: str = "camera") -> str:
     est = estimate_duration(plan, config.timing)
     naive = estimate_duration(plan, config.timing, naive_steps(plan))
     lines = [f"plan: {plan.grid.kind} grid {plan.grid.shape}, {plan.n_poses} poses x "
-             f"{len(plan.bands)} bands = {plan.n_samples} samples, {len(plan.steps)} steps "
+             f"{len(plan.bands)} bands + {plan.n_white_samples} white reference = "
+             f"{plan.n_measurements} samples, {len(plan.steps)} steps "
              f"({plan.order})",
              f"estimated duration: {est}",
              f"the same poses in grid order, filters 1..N each: {naive.total_s / 3600:.2f} h"]
