@@ -480,3 +480,29 @@ def test_continue_with_another_sample_is_refused(slow, qtbot):
     assert tab.state.library.materials == ()
     with Journal(tab.state.run.run_dir) as j:
         assert j.done_steps() == before
+
+
+def test_the_default_question_is_a_message_box_with_the_choices(qtbot, tmp_path):
+    from PySide6.QtCore import QTimer
+    from PySide6.QtWidgets import QApplication, QMessageBox
+
+    from app.qt.qt_measurement import CLOSE_CHOICES, QtMeasurementTab
+
+    tab = QtMeasurementTab(output_dir=tmp_path)
+    qtbot.addWidget(tab)
+    seen = []
+
+    def answer():
+        box = QApplication.activeModalWidget()
+        if not isinstance(box, QMessageBox):
+            QTimer.singleShot(10, answer)
+            return
+        seen.extend(b.text() for b in box.buttons())
+        next(b for b in box.buttons() if b.text() == CLOSE_CHOICES[1]).click()
+
+    QTimer.singleShot(0, answer)
+    try:
+        assert tab.ask("A measurement is running", "…", CLOSE_CHOICES) == CLOSE_CHOICES[1]
+        assert sorted(seen) == sorted(CLOSE_CHOICES)
+    finally:
+        tab.close_tab()
