@@ -19,9 +19,16 @@ from pathlib import Path
 
 import numpy as np
 
-from app.core.rig_state import ConnectSpec, Coverage, DeviceStatus, PlanModel, Snapshot
+from app.core.rig_state import (
+    PORT_DEVICES,
+    ConnectSpec,
+    Coverage,
+    DeviceStatus,
+    PlanModel,
+    Snapshot,
+)
 from rig.config import STAGE_AXES, RigConfig, StageConfig, load_config
-from rig.errors import RigError
+from rig.errors import OperatorError, RigError
 from rig.kinematics import AXES
 from rig.plan import HDRPolicy, Plan
 from rig.runner import FINAL_STATES, RunState
@@ -29,6 +36,8 @@ from rig.runner import FINAL_STATES, RunState
 #: axis -> (controller, controller axis number)
 AXIS_CONTROLLER = {axis: (ctrl, i + 1) for ctrl, axes in STAGE_AXES.items()
                    for i, axis in enumerate(axes)}
+#: seconds a pause on close waits for the step in progress to be committed before aborting it
+PAUSE_WAIT_S = 300.0
 #: seconds between two coverage reads of the journal during a long run
 COVERAGE_INTERVAL_S = 1.0
 
@@ -62,12 +71,14 @@ def build_plan(model: PlanModel, config: RigConfig, n_bands: int) -> tuple[Plan,
 
 
 def describe(plan: Plan, duration) -> str:
-    """One line for the plan editor: size and estimated duration."""
+    """One line for the plan editor: size (the samples the run counts, white reference
+    included) and estimated duration."""
     checks = len(getattr(plan, "checks", ()))
     mirrored = (f" ({plan.symmetry}: {checks} of the poses verify the mirror symmetry)"
                 if getattr(plan, "symmetry", "none") != "none" else "")
-    return (f"{plan.n_poses} poses × {len(plan.bands)} bands = {plan.n_samples} samples, "
-            f"{len(plan.steps)} steps; estimated {format_duration(duration.total_s)}{mirrored}")
+    return (f"{plan.n_poses} poses × {len(plan.bands)} bands + {plan.n_white_samples} "
+            f"white reference = {plan.n_measurements} samples, {len(plan.steps)} steps; "
+            f"estimated {format_duration(duration.total_s)}{mirrored}")
 
 
 def format_duration(seconds: float) -> str:
@@ -153,6 +164,11 @@ class RigSession:
         self.config = dataclasses.replace(
             config, stages=stages, filter_port=ports.get("filters", config.filter_port),
             camera_backend=spec.camera_backend or config.camera_backend)
+        chosen = {**{k: s.port for k, s in stages.items()}, "filters": self.config.filter_port}
+        missing = [label for key, label in PORT_DEVICES.items() if not chosen.get(key)]
+        if missing:
+            raise OperatorError(f"No serial port chosen for {', '.join(missing)}. Choose the port "
+                                "of each under Serial ports, or a rig.toml in Config.")
         self.devices = open_devices(self.config)
         return f"{self.config.name}: " + ", ".join(f"{k} {v}" for k, v in ports.items())
 
@@ -222,11 +238,17 @@ class RigSession:
                   select_target: Callable[[str], None] | None = None, meta: dict | None = None,
                   resume: bool = False):
         """Start ``plan`` in a runner thread; ``resume`` continues the journal of ``run_dir``
-        (a new run refuses a directory that already holds one)."""
+        (a new run refuses a directory that already holds one).
+
+        ``on_progress(progress, coverage, status)`` is called from the runner thread after
+        every step: :class:`rig.runner.Progress`, a :class:`Coverage` (or None between two
+        reads) and the :class:`DeviceStatus` of the last committed step (None before it).
+        """
         from rig.journal import JOURNAL_NAME
         from rig.runner import Runner
 
         dev = self._require()
+        writable_dir(run_dir)
         if not resume and (Path(run_dir) / JOURNAL_NAME).exists():
             raise RigError(f"{run_dir} already holds a run: continue it, or choose another "
                            "output file")
@@ -248,7 +270,8 @@ class RigSession:
                     p.steps_done == p.steps_total:
                 last[0] = now
                 cov = coverage(self.runner.journal, plan) if self.runner is not None else None
-            on_progress(p, cov)
+            status = run_status(self.runner.journal) if self.runner is not None else None
+            on_progress(p, cov, status)
 
         self.runner = Runner(plan, dev, run_dir, config=self.config, seed=self.spec.seed
                              if world is not None else None,
@@ -264,6 +287,18 @@ class RigSession:
         def select(name: str) -> None:
             world.sample = white if name == "white" else sample
         return select
+
+    def pause_run(self, timeout_s: float = PAUSE_WAIT_S) -> RunState | None:
+        """Pause the acquisition and wait (at most ``timeout_s``) until the step in progress
+        is committed: the journal then continues with nothing lost. Returns the state."""
+        runner = self.runner
+        if runner is None:
+            return None
+        runner.pause()
+        deadline = time.monotonic() + timeout_s
+        while runner.state == RunState.RUNNING and time.monotonic() < deadline:
+            runner.join(0.02)                  # returns early once the runner has finished
+        return runner.state
 
     def finish_run(self, out) -> str:
         """Wait for the runner, close its journal and write the material file ``out``."""
@@ -291,12 +326,38 @@ class RigSession:
         return str(runner.journal.run_dir), runner.error
 
 
+def writable_dir(run_dir) -> None:
+    """Create the run directory ``run_dir`` (``<material file>.run``) or raise an
+    :class:`rig.errors.OperatorError` that names the material file and what to do."""
+    out = str(run_dir).removesuffix(".run")
+    try:
+        Path(run_dir).mkdir(parents=True, exist_ok=True)
+        probe = Path(run_dir) / ".write-test"
+        probe.touch()
+        probe.unlink()
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        raise OperatorError(f"The material file '{out}' cannot be written here ({reason.lower()} "
+                            f"for '{exc.filename or run_dir}'). Choose another material file, "
+                            "or leave the field empty for an automatic name.") from exc
+
+
 def journal_plan(run_dir) -> Plan:
     """The plan a run directory's journal was started with."""
     from rig.journal import Journal, find_journal
 
     with Journal(find_journal(run_dir)) as j:
         return Plan.from_dict(j.meta("plan"))
+
+
+def run_status(journal) -> DeviceStatus | None:
+    """Stage positions and filter slot at the end of the journal's last committed step."""
+    state = journal.last_state()
+    if state is None or "stage" not in state:
+        return None
+    stage = state["stage"]
+    return DeviceStatus({a: float(stage[a]) for a in AXES if a in stage},
+                        int(state.get("filter", 0)))
 
 
 def coverage(journal, plan: Plan) -> Coverage:

@@ -1,5 +1,7 @@
 """`spectracad measure` and `spectracad rig` on the simulated rig."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -12,7 +14,9 @@ def test_dry_run_prints_plan_size_and_duration(capsys):
     assert main(["measure", "--simulate", "--sample", "lambert:0.5", "--step", "45",
                  "--bands", "1,8,16", "--dry-run"]) == 0
     out = capsys.readouterr().out
-    assert "5 poses x 3 bands = 15 samples" in out and "estimated duration" in out
+    assert re.search(r"5 poses x 3 bands \+ (\d+) white reference = (\d+) samples", out)
+    white, total = map(int, re.search(r"\+ (\d+) white reference = (\d+) samples", out).groups())
+    assert total == 15 + white and white > 0 and "estimated duration" in out
 
 
 def test_simulated_measure_writes_a_material_and_resume_is_idempotent(tmp_path, capsys):
@@ -57,3 +61,25 @@ def test_rig_manual_control_on_the_simulator(capsys):
     assert "frame (64, 64) uint16" in capsys.readouterr().out
     assert main(["rig", "ports"]) == 0
     assert main(["rig", "jog", "elbow", "1", "--simulate"]) == 2
+
+
+def test_resume_with_another_sample_is_refused(tmp_path, capsys):
+    from rig.journal import Journal
+    from rig.ordering import order_plan
+    from rig.plan import build_plan, make_grid
+    from rig.simulate import run_simulated
+
+    plan = order_plan(build_plan(make_grid(45.0, isotropic=True), (0, 8), white_every=2))
+    run_dir = tmp_path / "p.h5.run"
+
+    def abort_at_once(runner):
+        runner.abort()
+
+    assert run_simulated(plan, run_dir, sample="plastic",
+                         runner_hook=abort_at_once).state == "aborted"
+    assert main(["measure", "--resume", str(run_dir), "--sample", "lambert:0.5"]) == 2
+    err = capsys.readouterr().err
+    assert "This run measured sample 'plastic'; the rig now holds 'lambert:0.5'" in err
+    with Journal(run_dir) as j:
+        assert j.meta("sample") == "plastic"
+    assert main(["measure", "--resume", str(run_dir), "--sample", "plastic"]) == 0
