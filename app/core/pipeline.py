@@ -212,7 +212,7 @@ class Pipeline:
 
     def lights(self) -> list:
         """The ``cad`` lights of the settings (an environment's map read once per file version)."""
-        return [self._environment(spec) if spec.kind == "environment" else stages.spec_to_light(spec)
+        return [self.environment_light(spec) if spec.kind == "environment" else stages.spec_to_light(spec)
                 for spec in self.settings.lights]
 
     def _environment_components(self, spec: LightSpec):
@@ -222,7 +222,9 @@ class Pipeline:
         return self.memo.get("environment_components", (spec.file, stamp),
                              lambda: stages.read_environment(spec.file))
 
-    def _environment(self, spec: LightSpec):
+    def environment_light(self, spec: LightSpec):
+        """The ``cad.EnvironmentLight`` of an environment spec, its file read (and split) once
+        per file version (memoised); raises ``spectral.SpectralError`` for a bad file."""
         components = self._environment_components(spec)
         return self.memo.get("environment", spec, lambda: stages.environment_light(spec, components),
                              owner=components)
@@ -243,7 +245,7 @@ class Pipeline:
         component of its file, which is read for it; ``LightSpec.groups`` names RGB ones only)."""
         return list(dict.fromkeys(
             g for spec in self.settings.lights
-            for g in (self._environment(spec).groups if spec.kind == "environment" else spec.groups)))
+            for g in (self.environment_light(spec).groups if spec.kind == "environment" else spec.groups)))
 
     def materials(self) -> dict:
         """Part name -> material object (``spectral.MeasuredBRDF`` or analytic)."""

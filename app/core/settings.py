@@ -179,10 +179,9 @@ class QualitySection(Section):
                     "samples per pixel: passes, each with a pixel jitter (box filter) and one sample "
                     "of every area light", type_="int", range_="1..4096")
     sampling: str = knob("auto", P.light_sampling, Stage.SHADE,
-                         "area and environment lights: light samples combined with one BRDF sample "
-                         "per pixel by multiple importance sampling (mis), light samples only "
-                         "(light), or auto: mis for an environment or a light wider than twice "
-                         "its distance to the part", type_="str", range_="auto, mis, light")
+                         "area and environment lights: "
+                         + "; ".join(f"{k}: {v}" for k, v in P.LIGHT_SAMPLING.items()),
+                         type_="str", range_=", ".join(P.LIGHT_SAMPLING))
 
 
 SECTIONS = {"scene": SceneSection, "view": ViewSection, "lights": LightsSection, "spectral": SpectralSection,

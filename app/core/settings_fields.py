@@ -242,8 +242,13 @@ def group_scales(value) -> dict:
     return out
 
 
-#: how sampled lights are integrated (:mod:`app.core.mis`)
-LIGHT_SAMPLING = ("auto", "mis", "light")
+#: how sampled lights (area, environment) are integrated (:mod:`app.core.mis`): name -> what it does
+LIGHT_SAMPLING = {
+    "auto": "mis for an environment or a light wider than twice its distance to the part, "
+            "light samples otherwise",
+    "mis": "light samples combined with one BRDF sample per pixel by multiple importance sampling",
+    "light": "light samples only",
+}
 
 
 def light_sampling(value) -> str:

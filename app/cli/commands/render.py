@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from app.core.settings import CameraSpec, LightSpec, RenderSettings
+from app.core.settings_fields import LIGHT_SAMPLING
 
 
 def register(sub) -> None:
@@ -56,7 +57,7 @@ def register(sub) -> None:
                    help="switch light groups (booth tubes) on or off, or scale them; comma lists "
                         "or repeated (a relight: no ray casting)")
     p.add_argument("--spp", type=int, help="samples per pixel (passes: anti-aliasing, soft shadows)")
-    p.add_argument("--sampling", choices=["auto", "mis", "light"],
+    p.add_argument("--sampling", choices=list(LIGHT_SAMPLING),
                    help="area and environment lights: mis (light + BRDF samples), light samples "
                         "only, or auto (mis for an environment or a wide light; the default)")
     p.add_argument("--floor", action=argparse.BooleanOptionalAction, default=None,
