@@ -325,6 +325,11 @@ class RenderSettings:
         return rows
 
 
+def knob_doc(section: str, name: str) -> str:
+    """The documentation of field ``name`` of ``section`` (tooltips, help texts)."""
+    return next(f.metadata["doc"] for f in fields(SECTIONS[section]) if f.name == name)
+
+
 def migrate(data, source: str = "settings") -> dict:
     """A settings document of any known version as the current version's dict.
 
