@@ -2,11 +2,17 @@
 
 Binds to :class:`app.core.state.LightModel`. Every user action sets ``sources`` once
 (the whole new tuple, checked by the settings schema), so one render follows: "Add
-light" appends a light placed around the part (:func:`app.core.light_edits.new_light`,
+light" adds a light placed around the part (:func:`app.core.light_edits.new_light`,
 from the scene's bounds the dock is given), "Remove" drops one (never the only one: a
-render needs a light), and each :class:`~app.qt.qt_light_editor.QtLightEditor` reports
-its edits. The boxes are rebuilt when lights come, go or change kind, and otherwise
-updated from the model inside signal blockers, so a model change never commits back.
+render needs a light; an environment counts), and each
+:class:`~app.qt.qt_light_editor.QtLightEditor` reports its edits. The boxes are rebuilt
+when lights come, go or change kind, and otherwise updated from the model inside signal
+blockers, so a model change never commits back.
+
+An environment has no box here: the Environment box above the lights owns it (map,
+rotation, intensity; :mod:`app.qt.qt_environment`). Lights keep their place in
+``sources`` as their number ("Light 2" is ``sources[1]``; ``editor(i)``, ``controls(i)``,
+``remove_light(i)`` take that index).
 
 Angles are a directional light's: azimuth in the xy plane from +x, elevation above it;
 the light travels *from* that direction towards the part (:func:`light_angles`).
@@ -19,6 +25,7 @@ from PySide6.QtWidgets import QLabel, QMenu, QToolButton, QVBoxLayout, QWidget
 from app.core import light_edits as E
 from app.core.light_edits import light_angles, light_vector  # noqa: F401 (public names, as before)
 from app.qt.qt_light_editor import QtLightEditor
+from app.qt.signals import signals_blocked
 
 #: the "Add light" menu: (kind, label)
 ADD_ACTIONS = (("directional", "Directional light"), ("point", "Point light"),
@@ -26,7 +33,7 @@ ADD_ACTIONS = (("directional", "Directional light"), ("point", "Point light"),
 
 
 class QtLights(QWidget):
-    """"Add light", a message line and one editor box per light of the model.
+    """"Add light", a message line and one editor box per light of the model but environments.
 
     ``bounds``: a callable giving the open part's bounds ``(lo, hi)`` in mm, or None.
     """
@@ -49,16 +56,17 @@ class QtLights(QWidget):
         self._editors_box = QVBoxLayout()
         box.addLayout(self._editors_box)
         box.addStretch(1)
-        self._editors: list[QtLightEditor] = []
+        self._editors: dict[int, QtLightEditor] = {}  # index in model.sources -> its box, in order
         model.events.sources.connect(self._on_sources)
         self._on_sources()
 
     # ------------------------------------------------------------------ queries (tests, scripting)
     def light_count(self) -> int:
-        """How many lights the dock shows boxes for."""
+        """How many lights the dock shows boxes for (every light but environments)."""
         return len(self._editors)
 
     def editor(self, i: int) -> QtLightEditor:
+        """The box of light ``i`` of ``model.sources`` (KeyError for an environment: no box)."""
         return self._editors[i]
 
     def controls(self, i: int) -> tuple:
@@ -78,9 +86,8 @@ class QtLights(QWidget):
     def set_direction(self, i: int, azimuth: float, elevation: float) -> None:
         """What moving light i's sliders does (tests, scripting)."""
         e = self._editors[i]
-        e.azimuth.blockSignals(True)
-        e.azimuth.setValue(int(round(azimuth)))
-        e.azimuth.blockSignals(False)
+        with signals_blocked(e.azimuth):
+            e.azimuth.setValue(int(round(azimuth)))
         e.elevation.setValue(int(round(elevation)))
 
     def _edited(self, i: int, spec) -> None:
@@ -103,28 +110,29 @@ class QtLights(QWidget):
 
     # ------------------------------------------------------------------ model -> widgets
     def _on_sources(self, *_) -> None:
-        kinds = tuple(light.kind for light in self.model.sources)
-        if kinds != tuple(e.kind for e in self._editors):
-            self._rebuild(kinds)
+        shown = tuple((i, light.kind) for i, light in enumerate(self.model.sources)
+                      if light.kind != "environment")
+        if shown != tuple((i, e.kind) for i, e in self._editors.items()):
+            self._rebuild(shown)
         self._sync()
 
-    def _rebuild(self, kinds) -> None:
-        for e in self._editors:
+    def _rebuild(self, shown) -> None:
+        for e in self._editors.values():
             self._editors_box.removeWidget(e)
             e.deleteLater()  # possibly from inside its own Remove button's signal
-        self._editors = []
-        for i, kind in enumerate(kinds):
+        self._editors = {}
+        for i, kind in shown:
             e = QtLightEditor(i, kind, self)
             e.edited.connect(lambda spec, i=i: self._edited(i, spec))
             e.remove_clicked.connect(lambda i=i: self.remove_light(i))
             self._editors_box.addWidget(e)
-            self._editors.append(e)
+            self._editors[i] = e
 
     def _sync(self, *_) -> None:
         sources = self.model.sources
-        groups, removable = E.light_groups(sources), E.can_remove(sources)
-        for e, light in zip(self._editors, sources, strict=True):
-            e.show_spec(light, groups, removable)
+        groups, removable = E.light_groups(sources), E.can_remove(sources)  # an environment counts
+        for i, e in self._editors.items():
+            e.show_spec(sources[i], groups, removable)
 
     def disconnect_model(self):
         self.model.events.sources.disconnect(self._on_sources)
