@@ -25,6 +25,8 @@ import cad
 from app.qt import exports
 from app.qt.qt_booth import QtBooth
 from app.qt.qt_display_panel import QtDisplayPanel
+from app.qt.qt_environment import ENV_FILTER, QtEnvironment
+from app.qt.qt_floor import QtFloor
 from app.qt.qt_lights import QtLights
 from app.qt.qt_measurement_dock import install_measurement_tab
 from app.qt.qt_notifier import QtNotifier
@@ -74,6 +76,10 @@ class QtMainWindow(QMainWindow):
         self.lights_panel = QtLights(state.lights, bounds=self.session.scene_bounds)
         self.booth_panel = QtBooth(state.lights, state.render_quality, self.session.apply_booth,
                                    auto_model=state.quality)
+        self.floor_panel = QtFloor(state.scene)
+        self.environment_panel = QtEnvironment(
+            state.lights, self.session.choose_environment,
+            lambda: self._choose_file("open", "Environment map", "", ENV_FILTER))
         self.spectral_panel = QtSpectralPanel(state.spectral, lights=state.lights)
         self.probe_panel = QtProbe(state.probe)
         self.display_panel = QtDisplayPanel(state.display)
@@ -86,7 +92,8 @@ class QtMainWindow(QMainWindow):
         self._diagram_timer = QTimer(self, singleShot=True, interval=0)
         self._diagram_timer.timeout.connect(self._update_diagram)
         self._docks = [self._dock("Scene", self.scene_tree, Qt.LeftDockWidgetArea),
-                       self._dock("Lights", _stacked(self.booth_panel, self.lights_panel),
+                       self._dock("Lights", _stacked(self.booth_panel, self.floor_panel,
+                                                          self.environment_panel, self.lights_panel),
                                   Qt.LeftDockWidgetArea),
                        self._dock("Spectral", self.spectral_panel, Qt.RightDockWidgetArea),
                        self._dock("Probe", self.probe_panel, Qt.RightDockWidgetArea),
@@ -261,8 +268,9 @@ class QtMainWindow(QMainWindow):
         self.quality_runner.close()
         self.session.state.quality.events.changes.disconnect(self.session.submit)
         self.session.close()
-        for panel in (self.scene_tree, self.lights_panel, self.booth_panel, self.spectral_panel,
-                      self.probe_panel, self.display_panel, self.quality_panel):
+        for panel in (self.scene_tree, self.lights_panel, self.booth_panel, self.floor_panel,
+                      self.environment_panel, self.spectral_panel, self.probe_panel, self.display_panel,
+                      self.quality_panel):
             panel.disconnect_model()
         if self.output_window is not None:
             self.output_window.close()

@@ -73,6 +73,7 @@ class Session(QObject):
         self.last_latency_ms = None
         self._progressive_next = False
         self._loading = False
+        self._env_choice = 0  # the newest environment choice (a slow read never undoes a later one)
         for model in self.state.render_models:
             model.events.connect(self._on_model_change)
         self.state.view.events.connect(self._mark_progressive)
@@ -167,6 +168,33 @@ class Session(QObject):
         """The open part's bounds ``(lo, hi)`` in mm, or None (where new lights go)."""
         scene = next(iter(self._scenes.values()), None)
         return None if scene is None else scene.bounds
+
+    def choose_environment(self, path) -> None:
+        """Light the part with the lat-long map ``path`` too (None: remove the environment).
+
+        The map is read in the worker first (the pipeline keeps it for the render); only a
+        readable lat-long map replaces the environment light (the other lights stay, and
+        its rotation), else the notifier says why and the lights are left as they were.
+        """
+        from app.core import environments as env
+
+        lights, self._env_choice = self.state.lights, self._env_choice + 1
+        if path is None:
+            lights.sources = env.with_environment(lights.sources, None)
+            return
+        current, choice = env.environment_of(lights.sources), self._env_choice
+        try:
+            spec = env.environment_spec(path, (current.rotation_deg or 0.0) if current else 0.0)
+        except ValueError as exc:
+            self.notifier.error("Environment", exc)
+            return
+
+        def chosen(_light) -> None:
+            if choice == self._env_choice:  # else a later choice wins
+                lights.sources = env.with_environment(lights.sources, spec)
+
+        self.worker.call_async(lambda pipe: env.load_job(pipe, spec), chosen,
+                               lambda exc: self.notifier.error("Environment", exc))
 
     def _show_lights(self, *_) -> None:
         scene = next(iter(self._scenes.values()), None)
