@@ -25,6 +25,8 @@ from PySide6.QtWidgets import (
     QHBoxLayout,
     QSlider,
     QSpinBox,
+    QVBoxLayout,
+    QWidget,
 )
 
 from app.core.environments import (
@@ -51,15 +53,15 @@ def _same_file(a, b) -> bool:
     return a is not None and b is not None and Path(a).resolve() == Path(b).resolve()
 
 
-class QtEnvironment(QGroupBox):
-    """Map combo, rotation slider with its degree box, intensity box.
+class QtEnvironment(QWidget):
+    """The "Environment" group box: map combo, rotation slider with its degree box, intensity box.
 
     ``on_file(path | None)``: what choosing a map does; ``choose_file()``: the file chooser of
     "Other file…" ("" when cancelled; tests replace it).
     """
 
     def __init__(self, model, on_file, choose_file, parent=None):
-        super().__init__("Environment", parent)
+        super().__init__(parent)
         self.model, self.on_file, self.choose_file = model, on_file, choose_file
         self.map = QComboBox()
         self.map.addItem(NONE, None)
@@ -90,7 +92,9 @@ class QtEnvironment(QGroupBox):
         self._sync()
 
     def _layout(self) -> None:
-        form = QFormLayout(self)
+        self.box = QGroupBox("Environment")
+        QVBoxLayout(self).addWidget(self.box)  # margins as the light boxes below it
+        form = QFormLayout(self.box)
         form.addRow("Map", self.map)
         row = QHBoxLayout()
         row.addWidget(self.rotation, 1)

@@ -6,7 +6,7 @@ floor is a part), the spin box ``floor_albedo`` (a re-shade). Booths switch the 
 
 from __future__ import annotations
 
-from PySide6.QtWidgets import QCheckBox, QDoubleSpinBox, QHBoxLayout, QLabel, QWidget
+from PySide6.QtWidgets import QCheckBox, QDoubleSpinBox, QFormLayout, QHBoxLayout, QLabel, QWidget
 
 from app.core.settings import knob_doc
 from app.qt.signals import signals_blocked
@@ -23,12 +23,12 @@ class QtFloor(QWidget):
         self.albedo = QDoubleSpinBox(minimum=0.0, maximum=1.0, singleStep=0.05, decimals=2,
                                      keyboardTracking=False)
         self.albedo.setToolTip(knob_doc("scene", "floor_albedo").capitalize() + " (0..1)")
-        row = QHBoxLayout(self)
-        row.setContentsMargins(0, 0, 0, 0)
-        row.addWidget(self.floor)
-        row.addStretch(1)
-        row.addWidget(QLabel("Albedo"))
-        row.addWidget(self.albedo)
+        albedo = QHBoxLayout()
+        albedo.addWidget(QLabel("Albedo"))
+        albedo.addWidget(self.albedo, 1)
+        form = QFormLayout(self)  # as the booth's rows above it: the check box in the label column
+        form.setContentsMargins(form.contentsMargins().left(), 0, form.contentsMargins().right(), 0)
+        form.addRow(self.floor, albedo)
         self.floor.toggled.connect(lambda on: setattr(self.model, "floor", bool(on)))
         self.albedo.valueChanged.connect(lambda v: setattr(self.model, "floor_albedo", float(v)))
         model.events.floor.connect(self._sync)

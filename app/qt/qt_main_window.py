@@ -93,18 +93,20 @@ class QtMainWindow(QMainWindow):
         self._diagram_timer.timeout.connect(self._update_diagram)
         self._docks = [self._dock("Scene", self.scene_tree, Qt.LeftDockWidgetArea),
                        self._dock("Lights", _stacked(self.booth_panel, self.floor_panel,
-                                                          self.environment_panel, self.lights_panel),
+                                                 self.environment_panel, self.lights_panel),
                                   Qt.LeftDockWidgetArea),
                        self._dock("Spectral", self.spectral_panel, Qt.RightDockWidgetArea),
                        self._dock("Probe", self.probe_panel, Qt.RightDockWidgetArea),
                        self._dock("Display", self.display_panel, Qt.RightDockWidgetArea),
                        self._dock("Quality", self.quality_panel, Qt.LeftDockWidgetArea)]
+        self.tabifyDockWidget(self._docks[1], self._docks[5])  # Lights over Quality: room for both
+        self._docks[1].raise_()
         self.tabifyDockWidget(self._docks[2], self._docks[3])
         self.tabifyDockWidget(self._docks[3], self._docks[4])
         self._docks[2].raise_()
         self.resizeDocks(self._docks[:1] + self._docks[2:3], [220, 330], Qt.Horizontal)
-        # the left column: the Lights dock holds a box per light, it gets the most height
-        self.resizeDocks([self._docks[0], self._docks[1], self._docks[5]], [170, 430, 150], Qt.Vertical)
+        # the left column: the Lights dock (Quality behind it) holds a box per light, it gets the most height
+        self.resizeDocks(self._docks[:2], [170, 580], Qt.Vertical)
         self.actions_by_name: dict = {}
         self._build_menus()
         self._connect()
