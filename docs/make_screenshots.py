@@ -1,8 +1,10 @@
 """Write docs/screenshots/*.png: what a new user sees first (``make screenshots``, under Xvfb).
 
 The main window on the demo scene under D65 and under illuminant A, the spectral
-panel, the pixel probe and the display gamut view, at the default window size; the
-Lights dock with a rect and a sphere light at 1280×800 (``--lights``: that shot only).
+panel, the pixel probe and the display gamut view, the Lights dock with a rect and a sphere
+light, the booth and the studio environment, at the default window size (1280 × 800).
+``python docs/make_screenshots.py NAME ...`` makes only the shots named (:data:`SHOTS`:
+``lights``, ``environment``; ``--lights`` is ``lights``).
 """
 
 from __future__ import annotations
@@ -17,6 +19,10 @@ from PySide6.QtWidgets import QApplication
 OUT = Path(__file__).resolve().parent / "screenshots"
 TIMEOUT_MS = 300_000
 RELIGHT_CYCLE = ("A", "FL2", "D50", "LED-B3")
+#: the shots that can be made alone (``make_screenshots.py NAME ...``)
+SHOTS = ("lights", "environment")
+#: passes of the environment shot: the studio's softbox in the metal ring without sample noise
+ENVIRONMENT_SPP = 32
 
 
 def until(predicate, timeout=TIMEOUT_MS) -> None:
@@ -66,7 +72,11 @@ def settle(ms: int = 400) -> None:
     loop.exec()
 
 
-def main() -> int:
+def main(argv=None) -> int:
+    only = {name.removeprefix("--") for name in (sys.argv[1:] if argv is None else argv)}
+    if only - set(SHOTS):
+        print(f"unknown shots {sorted(only - set(SHOTS))}; expected some of {', '.join(SHOTS)}")
+        return 2
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     from app.demo import demo_part
     from app.qt.application import make_main_window
@@ -81,10 +91,20 @@ def main() -> int:
     n = Counts(s)
     n.after(lambda: w.open_file(demo_part()), infos=1)
     settle()
-    if "--lights" in sys.argv[1:]:
+    if not only:
+        first_shots(w, s, n)
+    if not only or "lights" in only:
         lights_shots(w, n)
-        w.close()
-        return 0
+    if not only:
+        booth_shots(w, s, n)
+    if not only or "environment" in only:
+        environment_shot(w, s, n)
+    w.close()
+    return 0
+
+
+def first_shots(w, s, n) -> None:
+    """The demo under D65 and A, the spectral panel, the probe, six primaries, relight latency."""
     w.grab().save(str(OUT / "main_D65.png"))
     w._docks[2].widget().grab().save(str(OUT / "spectral_panel.png"))
     n.after(lambda: setattr(s.state.spectral, "illuminant", "A"), infos=1)
@@ -108,10 +128,6 @@ def main() -> int:
         n.after(lambda name=name: setattr(s.state.spectral, "illuminant", name), infos=1)
         print(f"  {name}: {s.last_latency_ms:.0f} ms shown; stages "
               f"{ {k: round(v, 1) for k, v in s.frame.timings.items()} }")
-    lights_shots(w, n)
-    booth_shots(w, s, n)
-    w.close()
-    return 0
 
 
 def lights_shots(w, n) -> None:
@@ -140,6 +156,20 @@ def booth_shots(w, s, n) -> None:
     n.after(lambda: setattr(s.state.lights, "group_scale", scale))
     settle()
     w.grab().save(str(OUT / "booth_textile_TL84.png"))
+
+
+def environment_shot(w, s, n) -> None:
+    """The demo lit by the studio map beside the key light (Lights ▸ Environment), on a floor."""
+    from app.core.settings import LightSpec
+
+    if s.state.lights.sources != (LightSpec(),):
+        n.after(lambda: w.booth_panel.choose(None))
+    n.after(lambda: w.environment_panel.choose("studio"))
+    n.after(lambda: w.floor_panel.floor.setChecked(True))
+    n.after(lambda: setattr(s.state.render_quality, "spp", ENVIRONMENT_SPP))
+    w.dock("Lights").raise_()
+    settle()
+    w.grab().save(str(OUT / "gui_environment.png"))
 
 
 if __name__ == "__main__":
