@@ -74,7 +74,7 @@ class QtEnvironment(QWidget):
                             "(light groups env:R, env:G, env:B)")
         self.map.setSizeAdjustPolicy(QComboBox.AdjustToMinimumContentsLengthWithIcon)
         self.rotation = QSlider(Qt.Horizontal)
-        self.rotation_box = QSpinBox(minimum=-180, maximum=180, suffix="°", keyboardTracking=False)
+        self.rotation_box = QSpinBox(suffix="°", keyboardTracking=False)
         for w in (self.rotation, self.rotation_box):
             w.setRange(-180, 180)
             w.setToolTip("Rotation of the map about +z (moves the light: a ray cast)")
