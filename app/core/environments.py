@@ -7,11 +7,14 @@ and the session (:meth:`app.qt.qt_session.Session.choose_environment`):
 * :func:`environment_spec`, :func:`environment_of`, :func:`with_environment`: an environment
   spec (checked by the settings schema), the environment of a light tuple, and the tuple with
   it added, replaced or removed (every other light kept, in its place);
-* :func:`environment_intensity`, :func:`scaled_groups`: the environment's brightness as the
-  factor of its light groups (``lights.group_scale``). The spec's own ``intensity`` (the
-  ``scale`` of :class:`cad.EnvironmentLight`) is part of the ray-cast key, so changing it
-  would ray cast again; the light groups' factor is a relight (the environment's light and
-  BRDF samples, and their MIS weights, do not depend on its scale: the relight is exact).
+* :func:`environment_intensity`, :func:`scaled_groups`, :func:`moved_groups`: the
+  environment's brightness as the factor of its light groups (``lights.group_scale``).
+  The spec's own ``intensity`` (the ``scale`` of :class:`cad.EnvironmentLight`) is part of
+  the ray-cast key, so changing it would ray cast again; the light groups' factor is a
+  relight (the environment's light and BRDF samples, and their MIS weights, do not depend
+  on its scale: the relight is exact). The groups are one per component of the file: an
+  RGB map's ``<group>:R|G|B`` (``LightSpec.groups``) or a spectral EXR's ``<group>:S0`` ..,
+  known once the file is read (the session asks the worker).
 
 The environment the GUI edits is the first of kind ``"environment"`` in the lights.
 """
@@ -63,21 +66,41 @@ def with_environment(sources, spec: LightSpec | None) -> tuple:
     return tuple(out)
 
 
-def environment_intensity(spec: LightSpec, group_scale: dict) -> float:
+def environment_intensity(spec: LightSpec, group_scale: dict, groups=None) -> float:
     """The factor on the environment's radiance: its spec's intensity × its light groups'
-    factor (that of its first group; :func:`scaled_groups` keeps the three equal)."""
-    return spec.intensity * float(group_scale.get(spec.groups[0], 1.0))
+    factor (that of its first group; :func:`scaled_groups` keeps them equal).
+
+    ``groups``: the environment's light groups, one per component of its file (a spectral
+    EXR's ``<group>:S0`` .. are known once it is read, see ``Pipeline.light_groups``);
+    default ``spec.groups``, an RGB map's ``<group>:R|G|B``.
+    """
+    groups = spec.groups if groups is None else groups
+    return spec.intensity * float(group_scale.get(groups[0], 1.0))
 
 
-def scaled_groups(spec: LightSpec, group_scale: dict, intensity: float) -> dict:
-    """``group_scale`` with the environment's groups set so that its intensity is ``intensity``.
+def scaled_groups(spec: LightSpec, group_scale: dict, intensity: float, groups=None) -> dict:
+    """``group_scale`` with the environment's ``groups`` (default ``spec.groups``) set so that
+    its intensity is ``intensity``.
 
     The spec's intensity must be > 0: a 0 stays dark whatever the factor.
     """
     if not spec.intensity > 0:
         raise ValueError(f"the environment's own intensity is {spec.intensity:g}: no factor brightens it")
     factor = float(intensity) / spec.intensity
-    return {**group_scale, **{group: factor for group in spec.groups}}
+    return {**group_scale, **{group: factor for group in (spec.groups if groups is None else groups)}}
+
+
+def moved_groups(group_scale: dict, old_groups, new_groups) -> dict:
+    """``group_scale`` after an environment's groups changed from ``old_groups`` to
+    ``new_groups`` (another map: an RGB map's three, a spectral EXR's K): the old entries
+    dropped, the new groups given the old first group's factor (the intensity carries over)."""
+    old_groups, new_groups = tuple(old_groups), tuple(new_groups)
+    if old_groups == new_groups:
+        return dict(group_scale)
+    out = {g: v for g, v in group_scale.items() if g not in old_groups}
+    if old_groups and old_groups[0] in group_scale:
+        out.update({g: group_scale[old_groups[0]] for g in new_groups})
+    return out
 
 
 def load_job(pipe, spec: LightSpec):

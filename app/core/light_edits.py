@@ -141,14 +141,19 @@ def light_groups(sources) -> list[str]:
 
 
 def added(sources, kind: str, bounds) -> tuple:
-    """``sources`` plus a new light of ``kind``, in the first existing group (or "key")."""
+    """``sources`` plus a new light of ``kind``, in the first existing group (or "key"), after
+    the last light that is not an environment (environments stay behind the lights, so the
+    Lights dock's boxes, which environments have none of, are numbered 1..n)."""
     groups = light_groups(sources)
-    return checked((*sources, new_light(kind, bounds, groups[0] if groups else "key")))
+    at = 1 + max((i for i, s in enumerate(sources) if s.kind != "environment"), default=-1)
+    new = new_light(kind, bounds, groups[0] if groups else "key")
+    return checked((*sources[:at], new, *sources[at:]))
 
 
 # ---------------------------------------------------------------------- edits
 def can_remove(sources) -> bool:
-    """A light may go only while another remains: a render without lights is an error."""
+    """A light may go only while another remains: a render without lights is an error
+    (an environment counts as a light, both ways)."""
     return len(sources) > 1
 
 

@@ -4,11 +4,16 @@ Binds to :class:`app.core.state.LightModel`. The map combo offers None, the maps
 ``resources/environments`` and "Other file…" (a file chooser); a map is handed to
 ``on_file`` (:meth:`app.qt.qt_session.Session.choose_environment` reads it in the worker and,
 if it is a readable lat-long map, adds or replaces the environment light, keeping the other
-lights; a bad file goes to the notifier and the lights stay). None removes the environment.
+lights; a bad file goes to the notifier and the lights stay). None removes the environment,
+unless it is the only light (the rule of the lights' Remove buttons: None is then disabled).
+The Lights dock's light boxes below (:mod:`app.qt.qt_lights`) show every light but the
+environment: this box owns it.
 
 The rotation (−180..180° about +z, applied on the slider's release) moves the light: a ray
 cast. The intensity sets the factor of the environment's light groups (``group_scale``): a
-relight, no ray casting (:mod:`app.core.environments` says why that is exact).
+relight, no ray casting (:mod:`app.core.environments` says why that is exact). The groups
+are the file's components (``groups_of(spec)``: an RGB map's ``env:R|G|B``, a spectral EXR's
+``env:S0`` .. once the session has read it; :meth:`refresh` shows them when it has).
 """
 
 from __future__ import annotations
@@ -36,9 +41,12 @@ from app.core.environments import (
     scaled_groups,
     with_environment,
 )
+from app.core.light_edits import can_remove
 from app.qt.signals import signals_blocked
 
 NONE, OTHER = "None", "Other file…"
+INTENSITY_TIP = "Factor on the map's radiance (its light groups' scale: a relight)"
+NONE_TIP = "The only light cannot be removed: add another light first"
 ENV_FILTER = "Environment maps (*.exr *.hdr);;All files (*)"
 #: the intensity box's largest factor
 MAX_INTENSITY = 1000.0
@@ -57,12 +65,14 @@ class QtEnvironment(QWidget):
     """The "Environment" group box: map combo, rotation slider with its degree box, intensity box.
 
     ``on_file(path | None)``: what choosing a map does; ``choose_file()``: the file chooser of
-    "Other file…" ("" when cancelled; tests replace it).
+    "Other file…" ("" when cancelled; tests replace it); ``groups_of(spec)``: the light groups
+    of an environment spec (default ``spec.groups``).
     """
 
-    def __init__(self, model, on_file, choose_file, parent=None):
+    def __init__(self, model, on_file, choose_file, parent=None, *, groups_of=None):
         super().__init__(parent)
         self.model, self.on_file, self.choose_file = model, on_file, choose_file
+        self.groups_of = groups_of or (lambda spec: spec.groups)
         self.map = QComboBox()
         self.map.addItem(NONE, None)
         for name, path in bundled_environments().items():
@@ -70,8 +80,8 @@ class QtEnvironment(QWidget):
             self.map.setItemData(self.map.count() - 1, str(path), Qt.ToolTipRole)
         self.map.addItem(OTHER, OTHER)
         self._has_custom = False
-        self.map.setToolTip("A lat-long HDR map lighting the part from every direction "
-                            "(light groups env:R, env:G, env:B)")
+        self.map.setToolTip("A lat-long HDR map lighting the part from every direction (light "
+                            "groups env:R, env:G, env:B; a spectral EXR's env:S0 ..)")
         self.map.setSizeAdjustPolicy(QComboBox.AdjustToMinimumContentsLengthWithIcon)
         self.rotation = QSlider(Qt.Horizontal)
         self.rotation_box = QSpinBox(suffix="°", keyboardTracking=False)
@@ -80,7 +90,6 @@ class QtEnvironment(QWidget):
             w.setToolTip("Rotation of the map about +z (moves the light: a ray cast)")
         self.intensity = QDoubleSpinBox(minimum=0.0, maximum=MAX_INTENSITY, singleStep=0.1, decimals=2,
                                         keyboardTracking=False)
-        self.intensity.setToolTip("Factor on the map's radiance (its light groups' scale: a relight)")
         self._layout()
         self.map.activated.connect(self._on_map_activated)
         self.rotation.valueChanged.connect(self._on_rotation_slider)
@@ -93,7 +102,10 @@ class QtEnvironment(QWidget):
 
     def _layout(self) -> None:
         self.box = QGroupBox("Environment")
-        QVBoxLayout(self).addWidget(self.box)  # margins as the light boxes below it
+        outer = QVBoxLayout(self)
+        outer.addWidget(self.box)
+        margins = outer.contentsMargins()  # flush left and right, as the light boxes below it
+        outer.setContentsMargins(0, margins.top(), 0, margins.bottom())
         form = QFormLayout(self.box)
         form.addRow("Map", self.map)
         row = QHBoxLayout()
@@ -152,7 +164,7 @@ class QtEnvironment(QWidget):
         if not spec.intensity > 0:  # a saved view's environment at 0: no factor brightens it
             spec = replace(spec, intensity=1.0)
             m.sources = with_environment(m.sources, spec)
-        m.group_scale = scaled_groups(spec, m.group_scale, float(value))
+        m.group_scale = scaled_groups(spec, m.group_scale, float(value), self.groups_of(spec))
 
     # ------------------------------------------------------------------ from the model
     def _map_index(self, spec) -> int:
@@ -172,16 +184,26 @@ class QtEnvironment(QWidget):
         self.map.setItemData(custom, spec.file, Qt.ToolTipRole)
         return custom
 
+    def refresh(self) -> None:
+        """Show the model again (the session has read an environment's light groups)."""
+        self._sync()
+
     def _sync(self, *_) -> None:
-        spec = environment_of(self.model.sources)
+        sources = self.model.sources
+        spec = environment_of(sources)
+        groups = self.groups_of(spec) if spec is not None else ()
         with signals_blocked(self.map, self.rotation, self.rotation_box, self.intensity):
             self.map.setCurrentIndex(self._map_index(spec))
             if spec is not None:
                 self.rotation.setValue(wrapped_degrees(spec.rotation_deg or 0.0))
                 self.rotation_box.setValue(self.rotation.value())
-                self.intensity.setValue(environment_intensity(spec, self.model.group_scale))
+                self.intensity.setValue(environment_intensity(spec, self.model.group_scale, groups))
         for w in (self.rotation, self.rotation_box, self.intensity):
             w.setEnabled(spec is not None)
+        self.intensity.setToolTip(INTENSITY_TIP + (f": {', '.join(groups)}" if groups else ""))
+        removable = spec is None or can_remove(sources)  # None removes it: never the only light
+        self.map.model().item(0).setEnabled(removable)
+        self.map.setItemData(0, None if removable else NONE_TIP, Qt.ToolTipRole)
 
     def disconnect_model(self) -> None:
         self.model.events.sources.disconnect(self._sync)

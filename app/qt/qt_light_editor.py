@@ -5,16 +5,15 @@ signal blockers) and reports a user's edit as the whole new spec, once per actio
 (``edited``): spin boxes on Enter, focus-out or a step (no keyboard tracking), sliders
 on release, the group on a pick or Enter. Only the edited field changes; the others keep
 the model's full precision, whatever the boxes round them to. The dock
-(:class:`app.qt.qt_lights.QtLights`) sets the model.
+(:class:`app.qt.qt_lights.QtLights`) sets the model. Environments have no box of this
+kind: the Environment box (:mod:`app.qt.qt_environment`) edits them.
 """
 
 from __future__ import annotations
 
-from contextlib import ExitStack, contextmanager
 from dataclasses import replace
-from pathlib import Path
 
-from PySide6.QtCore import QSignalBlocker, Qt, Signal
+from PySide6.QtCore import Qt, Signal
 from PySide6.QtWidgets import (
     QAbstractSpinBox,
     QComboBox,
@@ -28,18 +27,18 @@ from PySide6.QtWidgets import (
 )
 
 from app.core import light_edits as E
+from app.qt.signals import signals_blocked
 
 KIND_TITLES = {"directional": "directional light", "point": "point light", "rect": "rect area light",
-               "sphere": "sphere area light", "environment": "environment"}
+               "sphere": "sphere area light"}
 #: the intensity's meaning and unit, per kind (LightSpec.intensity)
 INTENSITY_LABELS = {"directional": "Irradiance (W/m², relative)", "point": "Intensity at 1 m",
-                    "rect": "Radiance", "sphere": "Radiance", "environment": "Factor on the map"}
+                    "rect": "Radiance", "sphere": "Radiance"}
 INTENSITY_TIPS = {
     "directional": "Irradiance at normal incidence; 1 renders a white at Y = 100 × exposure",
     "point": "Intensity: the irradiance it gives at 1 m (falls off as 1/r², r in metres)",
     "rect": "Radiance of the panel (relative units: a patch of A m² is intensity L·A)",
-    "sphere": "Radiance of the sphere's surface (relative units: a patch of A m² is intensity L·A)",
-    "environment": "Factor on the environment map's radiance"}
+    "sphere": "Radiance of the sphere's surface (relative units: a patch of A m² is intensity L·A)"}
 POSITIONED = ("point", "rect", "sphere")
 MAX_MM, MAX_INTENSITY = 1e5, 1e6
 #: smallest widths of a spin box alone in its row and of one of two or three in a row (px)
@@ -63,14 +62,6 @@ def spin(low: float, high: float, decimals: int, suffix: str = "", tip: str = ""
         box.setButtonSymbols(QAbstractSpinBox.NoButtons)
     box.setMinimumWidth(COMPACT_PX if compact else SPIN_PX)
     return box
-
-
-@contextmanager
-def signals_blocked(*widgets):
-    with ExitStack() as stack:
-        for w in widgets:
-            stack.enter_context(QSignalBlocker(w))
-        yield
 
 
 def _row(*widgets) -> QHBoxLayout:
@@ -110,16 +101,15 @@ class QtLightEditor(QGroupBox):
         self.facing[0].setWrapping(True)
         self.radius = spin(0.01, MAX_MM, 2, " mm", "Radius of the sphere")
         self.intensity = spin(0.0, MAX_INTENSITY, 4, tip=INTENSITY_TIPS.get(kind, ""))
-        self.file_label = QLabel(wordWrap=True)
         self._layout()
         self._connect()
 
     def _layout(self) -> None:
         f, kind = self.form, self.kind
-        head = QHBoxLayout()  # an environment's group is its own box's (a prefix of three groups)
-        head.addWidget(self.file_label if kind == "environment" else self.group, 1)
+        head = QHBoxLayout()
+        head.addWidget(self.group, 1)
         head.addWidget(self.remove_button)
-        f.addRow("Map" if kind == "environment" else "Group", head)
+        f.addRow("Group", head)
         if kind == "directional":
             self.azimuth.setRange(-180, 180)
             self.elevation.setRange(-89, 89)
@@ -134,7 +124,7 @@ class QtLightEditor(QGroupBox):
         if kind == "sphere":
             f.addRow("Radius", self.radius)
         self._above(INTENSITY_LABELS.get(kind, "Intensity"), _row(self.intensity))
-        for w in (*self.widgets(), self.file_label, self.remove_button):
+        for w in (*self.widgets(), self.remove_button):
             if w.parent() is None:
                 w.setParent(self)  # unused ones too: they go with the box
                 w.hide()
@@ -207,8 +197,6 @@ class QtLightEditor(QGroupBox):
             if spec.kind == "sphere":
                 self.radius.setValue(spec.radius)
             self.intensity.setValue(spec.intensity)
-        self.file_label.setText(Path(spec.file).name if spec.file else "")
-        self.file_label.setToolTip(spec.file or "")
         self.remove_button.setEnabled(removable)
         self.remove_button.setToolTip("Remove this light" if removable else
                                       "The only light cannot be removed: add another first")

@@ -12,7 +12,8 @@ blockers, so a model change never commits back.
 An environment has no box here: the Environment box above the lights owns it (map,
 rotation, intensity; :mod:`app.qt.qt_environment`). Lights keep their place in
 ``sources`` as their number ("Light 2" is ``sources[1]``; ``editor(i)``, ``controls(i)``,
-``remove_light(i)`` take that index).
+``remove_light(i)`` take that index); new lights go before the environments
+(:func:`app.core.light_edits.added`), so the boxes are numbered 1..n.
 
 Angles are a directional light's: azimuth in the xy plane from +x, elevation above it;
 the light travels *from* that direction towards the part (:func:`light_angles`).

@@ -79,7 +79,9 @@ class QtMainWindow(QMainWindow):
         self.floor_panel = QtFloor(state.scene)
         self.environment_panel = QtEnvironment(
             state.lights, self.session.choose_environment,
-            lambda: self._choose_file("open", "Environment map", "", ENV_FILTER))
+            lambda: self._choose_file("open", "Environment map", "", ENV_FILTER),
+            groups_of=self.session.environment_groups)
+        self.session.environment_groups_known.connect(self.environment_panel.refresh)
         self.spectral_panel = QtSpectralPanel(state.spectral, lights=state.lights)
         self.probe_panel = QtProbe(state.probe)
         self.display_panel = QtDisplayPanel(state.display)
@@ -269,6 +271,7 @@ class QtMainWindow(QMainWindow):
         self._diagram_frame = None
         self.quality_runner.close()
         self.session.state.quality.events.changes.disconnect(self.session.submit)
+        self.session.environment_groups_known.disconnect(self.environment_panel.refresh)
         self.session.close()
         for panel in (self.scene_tree, self.lights_panel, self.booth_panel, self.floor_panel,
                       self.environment_panel, self.spectral_panel, self.probe_panel, self.display_panel,

@@ -57,6 +57,7 @@ class Session(QObject):
     frame_shown = Signal(object, object)  # request, frame
     spectral_info = Signal(object)
     exported = Signal(str, object)  # kind, paths
+    environment_groups_known = Signal()  # the worker read an environment file's light groups
 
     def __init__(self, viewport, notifier, *, synchronous: bool = False, confirm_script=None,
                  parent=None):
@@ -74,11 +75,14 @@ class Session(QObject):
         self._progressive_next = False
         self._loading = False
         self._env_choice = 0  # the newest environment choice (a slow read never undoes a later one)
+        self._env_groups: dict[tuple, tuple] = {}  # (file, group prefix) -> its light groups, as read
+        self._env_reading: set[tuple] = set()
         for model in self.state.render_models:
             model.events.connect(self._on_model_change)
         self.state.view.events.connect(self._mark_progressive)
         self.state.spectral.events.connect(self.refresh_spectral_info)
         self.state.lights.events.sources.connect(self._show_lights)
+        self.state.lights.events.sources.connect(self._read_environment_groups)
         self.state.scene.events.hidden_parts.connect(viewport.set_hidden_parts)
         viewport.camera_rested.connect(self._on_camera_rest)
 
@@ -174,27 +178,69 @@ class Session(QObject):
 
         The map is read in the worker first (the pipeline keeps it for the render); only a
         readable lat-long map replaces the environment light (the other lights stay, and
-        its rotation), else the notifier says why and the lights are left as they were.
+        its rotation and intensity: the groups' factor moves to the new map's groups), else
+        the notifier says why and the lights are left as they were. The environment is
+        removed only while another light remains (:func:`app.core.light_edits.can_remove`).
         """
         from app.core import environments as env
+        from app.core import light_edits
 
         lights, self._env_choice = self.state.lights, self._env_choice + 1
-        if path is None:
-            lights.sources = env.with_environment(lights.sources, None)
-            return
         current, choice = env.environment_of(lights.sources), self._env_choice
+        if path is None:
+            if current is not None:
+                try:
+                    lights.sources = light_edits.removed(lights.sources, lights.sources.index(current))
+                except ValueError as exc:
+                    self.notifier.error("Environment", exc)
+            return
         try:
             spec = env.environment_spec(path, (current.rotation_deg or 0.0) if current else 0.0)
         except ValueError as exc:
             self.notifier.error("Environment", exc)
             return
 
-        def chosen(_light) -> None:
-            if choice == self._env_choice:  # else a later choice wins
+        def chosen(light) -> None:
+            if choice != self._env_choice:  # a later choice wins
+                return
+            now = env.environment_of(lights.sources)
+            old = self.environment_groups(now) if now is not None else ()
+            self._learn_environment_groups(spec, light.groups)
+            self._loading = True  # one render for the lights and the groups' factors
+            try:
                 lights.sources = env.with_environment(lights.sources, spec)
+                lights.group_scale = env.moved_groups(lights.group_scale, old, light.groups)
+            finally:
+                self._loading = False
+            self.submit()
 
         self.worker.call_async(lambda pipe: env.load_job(pipe, spec), chosen,
                                lambda exc: self.notifier.error("Environment", exc))
+
+    def environment_groups(self, spec) -> tuple:
+        """The light groups of environment ``spec``: one per component of its file as the worker
+        read it (a spectral EXR: ``<group>:S0`` ..), else ``spec.groups`` (an RGB map's) until then."""
+        return self._env_groups.get((spec.file, spec.group), spec.groups)
+
+    def _learn_environment_groups(self, spec, groups) -> None:
+        key, groups = (spec.file, spec.group), tuple(groups)
+        self._env_reading.discard(key)
+        if self._env_groups.get(key) != groups:
+            self._env_groups[key] = groups
+            self.environment_groups_known.emit()
+
+    def _read_environment_groups(self, *_) -> None:
+        """Ask the worker for the groups of environments set elsewhere (a saved view, a script);
+        a bad file is left to the render to report."""
+        from app.core import environments as env
+
+        for spec in self.state.lights.sources:
+            key = (spec.file, spec.group)
+            if spec.kind == "environment" and key not in self._env_groups and key not in self._env_reading:
+                self._env_reading.add(key)
+                self.worker.call_async(lambda pipe, spec=spec: env.load_job(pipe, spec).groups,
+                                       lambda groups, spec=spec: self._learn_environment_groups(spec, groups),
+                                       lambda _exc, key=key: self._env_reading.discard(key))
 
     def _show_lights(self, *_) -> None:
         scene = next(iter(self._scenes.values()), None)

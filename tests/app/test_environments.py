@@ -51,6 +51,19 @@ def test_intensity_is_the_spec_intensity_times_the_groups_factor():
         env.scaled_groups(dark, {}, 1.0)
 
 
+def test_a_spectral_maps_groups_take_the_factor_and_another_map_keeps_the_intensity():
+    spec = env.environment_spec("s.exr")
+    spectral_groups = ("env:S0", "env:S1")
+    scale = env.scaled_groups(spec, {"key": 0.5}, 2.0, spectral_groups)
+    assert scale == {"key": 0.5, "env:S0": 2.0, "env:S1": 2.0}
+    assert env.environment_intensity(spec, scale, spectral_groups) == 2.0
+    assert env.environment_intensity(spec, scale) == 1.0  # the RGB names: not this map's groups
+    rgb = env.moved_groups(scale, spectral_groups, spec.groups)
+    assert rgb == {"key": 0.5, "env:R": 2.0, "env:G": 2.0, "env:B": 2.0}
+    assert env.moved_groups({"key": 0.5}, spec.groups, spectral_groups) == {"key": 0.5}  # no factor set
+    assert env.moved_groups(scale, (), spec.groups) == scale  # no environment before
+
+
 def test_a_bad_map_fails_the_load_job_with_its_reason(tmp_path):
     square = tmp_path / "square.exr"
     from spectral.io.environment_maps import write_exr_rgb

@@ -174,6 +174,74 @@ def test_the_sampling_combo_comes_from_the_registry_and_sets_the_setting(opened,
     assert frame.stats["sampling"] == "mis"  # auto: MIS for an environment
 
 
+def test_the_light_boxes_leave_the_environment_to_its_box_and_count_it(opened, qtbot):
+    w = opened
+    _studio(w, qtbot)
+    model, panel = w.session.state.lights, w.lights_panel
+    assert [s.kind for s in model.sources] == ["directional", "environment"]
+    assert panel.light_count() == 1 and panel.editor(0).remove_button.isEnabled()  # it counts
+    request, frame = wait_full_frame(qtbot, w, lambda: panel.add_light("rect"))
+    assert [s.kind for s in request.settings.lights] == ["directional", "rect", "environment"]
+    assert panel.light_count() == 2 and panel.editor(1).title().startswith("Light 2:")
+    with pytest.raises(KeyError):
+        panel.editor(2)  # the environment: no box in the list
+    assert w.environment_panel.map.currentText() == "studio" and set(ENV_GROUPS) <= set(frame.bands)
+    request, _ = wait_full_frame(qtbot, w, lambda: panel.editor(1).remove_button.click())
+    assert [s.kind for s in request.settings.lights] == ["directional", "environment"]
+
+
+def test_the_environment_alone_is_the_last_light(opened, qtbot):
+    w = opened
+    _studio(w, qtbot)
+    model, panel, none = w.session.state.lights, w.lights_panel, w.environment_panel.map.model().item(0)
+    assert none.isEnabled()
+    request, _ = wait_full_frame(qtbot, w, lambda: panel.remove_light(0))
+    assert [s.kind for s in request.settings.lights] == ["environment"] and panel.light_count() == 0
+    assert not none.isEnabled()  # as a last light's Remove
+    with qtbot.waitSignal(w.notifier.notified, timeout=10_000) as blocker:
+        w.environment_panel.choose("None")
+    level, title, text = blocker.args
+    assert (level, title) == ("error", "Environment") and "last light" in text
+    assert [s.kind for s in model.sources] == ["environment"]
+    request, _ = wait_full_frame(qtbot, w, lambda: panel.add_light("directional"))
+    assert [s.kind for s in request.settings.lights] == ["directional", "environment"]
+    assert none.isEnabled() and panel.light_count() == 1
+
+
+def test_a_spectral_map_has_its_components_as_groups_and_the_intensity_scales_them(opened, qtbot):
+    w = opened
+    panel = w.environment_panel
+    _studio(w, qtbot)
+    wait_full_frame(qtbot, w, lambda: panel.intensity.setValue(2.0))
+    request, frame = wait_full_frame(qtbot, w, lambda: panel.choose("studio_spectral"))
+    groups = w.session.environment_groups(environment_of(request.settings.lights.sources))
+    assert groups[0] == "env:S0" and set(groups) <= set(frame.bands)
+    assert not set(ENV_GROUPS) & (set(frame.bands) | set(request.settings.lights.group_scale))
+    assert all(request.settings.lights.scale_of(g) == 2.0 for g in groups)  # the intensity carried over
+    assert panel.intensity.value() == 2.0 and "env:S0" in panel.intensity.toolTip()
+    before = dict(w.session.pipeline.counters)
+    request, _ = wait_full_frame(qtbot, w, lambda: panel.intensity.setValue(1.0))
+    assert all(request.settings.lights.scale_of(g) == 1.0 for g in groups)
+    assert w.session.pipeline.counters["raycast"] == before["raycast"]  # a relight
+    request, _ = wait_full_frame(qtbot, w, lambda: panel.choose("studio"))
+    assert all(request.settings.lights.scale_of(g) == 1.0 for g in ENV_GROUPS)
+    assert not set(groups) & set(request.settings.lights.group_scale)
+
+
+def test_a_saved_views_spectral_map_has_its_groups_read_for_the_intensity(opened, qtbot, tmp_path):
+    w = opened
+    copy = tmp_path / "copy_spectral.exr"  # a file the session has not read
+    copy.write_bytes(bundled_environments()["studio_spectral"].read_bytes())
+    spec = environment_spec(copy)
+    saved = w.session.state.to_settings().with_(lights=(w.session.state.lights.sources[0], spec),
+                                                group_scale={"env:S0": 1.5, "env:S1": 1.5, "env:S2": 1.5})
+    wait_full_frame(qtbot, w, lambda: w.session.state.apply_settings(saved))
+    qtbot.waitUntil(lambda: w.session.environment_groups(spec)[0] == "env:S0", timeout=180_000)
+    assert w.environment_panel.map.currentText() == copy.name
+    assert w.environment_panel.intensity.value() == pytest.approx(1.5)
+    wait_full_frame(qtbot, w, lambda: w.environment_panel.choose("studio"))
+
+
 def test_the_controls_follow_settings_changed_elsewhere(opened, qtbot):
     w = opened
     wait_full_frame(qtbot, w, lambda: w.booth_panel.choose("textile"))  # lights, floor replaced

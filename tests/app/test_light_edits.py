@@ -68,7 +68,15 @@ def test_added_lights_join_the_first_group_and_pass_the_schema():
     sources = E.added((env, LightSpec(group="fill")), "sphere", BOUNDS)
     assert [s.kind for s in sources] == ["environment", "directional", "sphere"]
     assert sources[2].group == "fill"
-    assert E.added((env,), "point", None)[1].group == "key"
+    assert E.added((env,), "point", None)[0].group == "key"
+
+
+def test_added_lights_go_before_the_environments():
+    env = LightSpec("environment", file="sky.exr", rotation_deg=0.0)
+    sources = E.added((LightSpec(), env), "rect", BOUNDS)
+    assert [s.kind for s in sources] == ["directional", "rect", "environment"]
+    assert [s.kind for s in E.added((env,), "point", None)] == ["point", "environment"]
+    assert E.can_remove((LightSpec(), env)) and not E.can_remove((env,))  # it counts
 
 
 def test_the_only_light_cannot_be_removed():
