@@ -60,6 +60,7 @@ class QtQuality(QWidget):
         self.mode = QComboBox()
         for key, label in MODES.items():
             self.mode.addItem(label, key)
+        self.mode.setSizeAdjustPolicy(QComboBox.AdjustToMinimumContentsLengthWithIcon)  # a narrow dock
         self.target = QDoubleSpinBox(minimum=0.1, maximum=10.0, singleStep=0.1, decimals=2)
         self.target.setKeyboardTracking(False)  # one choice per entered value, not per keystroke
         self.busy = QProgressBar()
