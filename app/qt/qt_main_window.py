@@ -25,6 +25,8 @@ import cad
 from app.qt import exports
 from app.qt.qt_booth import QtBooth
 from app.qt.qt_display_panel import QtDisplayPanel
+from app.qt.qt_environment import ENV_FILTER, QtEnvironment
+from app.qt.qt_floor import QtFloor
 from app.qt.qt_lights import QtLights
 from app.qt.qt_measurement_dock import install_measurement_tab
 from app.qt.qt_notifier import QtNotifier
@@ -74,6 +76,12 @@ class QtMainWindow(QMainWindow):
         self.lights_panel = QtLights(state.lights, bounds=self.session.scene_bounds)
         self.booth_panel = QtBooth(state.lights, state.render_quality, self.session.apply_booth,
                                    auto_model=state.quality)
+        self.floor_panel = QtFloor(state.scene)
+        self.environment_panel = QtEnvironment(
+            state.lights, self.session.choose_environment,
+            lambda: self._choose_file("open", "Environment map", "", ENV_FILTER),
+            groups_of=self.session.environment_groups)
+        self.session.environment_groups_known.connect(self.environment_panel.refresh)
         self.spectral_panel = QtSpectralPanel(state.spectral, lights=state.lights)
         self.probe_panel = QtProbe(state.probe)
         self.display_panel = QtDisplayPanel(state.display)
@@ -86,18 +94,21 @@ class QtMainWindow(QMainWindow):
         self._diagram_timer = QTimer(self, singleShot=True, interval=0)
         self._diagram_timer.timeout.connect(self._update_diagram)
         self._docks = [self._dock("Scene", self.scene_tree, Qt.LeftDockWidgetArea),
-                       self._dock("Lights", _stacked(self.booth_panel, self.lights_panel),
+                       self._dock("Lights", _stacked(self.booth_panel, self.floor_panel,
+                                                 self.environment_panel, self.lights_panel),
                                   Qt.LeftDockWidgetArea),
                        self._dock("Spectral", self.spectral_panel, Qt.RightDockWidgetArea),
                        self._dock("Probe", self.probe_panel, Qt.RightDockWidgetArea),
                        self._dock("Display", self.display_panel, Qt.RightDockWidgetArea),
                        self._dock("Quality", self.quality_panel, Qt.LeftDockWidgetArea)]
+        self.tabifyDockWidget(self._docks[1], self._docks[5])  # Lights over Quality: room for both
+        self._docks[1].raise_()
         self.tabifyDockWidget(self._docks[2], self._docks[3])
         self.tabifyDockWidget(self._docks[3], self._docks[4])
         self._docks[2].raise_()
         self.resizeDocks(self._docks[:1] + self._docks[2:3], [220, 330], Qt.Horizontal)
-        # the left column: the Lights dock holds a box per light, it gets the most height
-        self.resizeDocks([self._docks[0], self._docks[1], self._docks[5]], [170, 430, 150], Qt.Vertical)
+        # the left column: the Lights dock (Quality behind it) holds a box per light, it gets the most height
+        self.resizeDocks(self._docks[:2], [170, 580], Qt.Vertical)
         self.actions_by_name: dict = {}
         self._build_menus()
         self._connect()
@@ -260,9 +271,11 @@ class QtMainWindow(QMainWindow):
         self._diagram_frame = None
         self.quality_runner.close()
         self.session.state.quality.events.changes.disconnect(self.session.submit)
+        self.session.environment_groups_known.disconnect(self.environment_panel.refresh)
         self.session.close()
-        for panel in (self.scene_tree, self.lights_panel, self.booth_panel, self.spectral_panel,
-                      self.probe_panel, self.display_panel, self.quality_panel):
+        for panel in (self.scene_tree, self.lights_panel, self.booth_panel, self.floor_panel,
+                      self.environment_panel, self.spectral_panel, self.probe_panel, self.display_panel,
+                      self.quality_panel):
             panel.disconnect_model()
         if self.output_window is not None:
             self.output_window.close()
