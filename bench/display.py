@@ -1,6 +1,7 @@
-"""Benchmark of the display conversion (issue 4 §6).
+"""Benchmark of the display conversion (issue 4 §6; the relight through the pipeline, issue 13).
 
     python -m bench.display [XYZ.npy] [--profile six-primary] [--size 1000]
+    python -m bench.display --relight-only [--repeat 5]
 
 Input: an (H, W, 3) XYZ image (0–100 scale) from a real render, or by default a synthetic
 1 MP image: the 24 ColorChecker patches (Ohta) under D65 with smooth shading gradients
@@ -15,6 +16,16 @@ XYZ -> sRGB conversion (spectral.colorimetry.XYZ_to_sRGB8) of the same pixels (t
 observer metamerism per method. The spectral
 method with per-pixel target spectra is timed on a 0.25 MP crop (the (H, W, 81) spectra of
 1 MP alone are 650 MB).
+
+Relight side by side (:func:`relight_side_by_side`, also alone with ``--relight-only``,
+written to bench/results/display_relight.json): a real ``Pipeline`` at 1024×768 on the
+soap box (red satin), illuminant changes D65 <-> A, best of ``--repeat`` interleaved
+rounds of the display stage and the whole relight (``frame.timings``) for sRGB, the
+six-primary spectral method (compiled solver, projected targets: the default) and the
+same relight with the display stage as it was (``app.core.stages.display_reference``:
+reference solver on (K, 81) spectra, float64 soft proof; its whole relight is the
+relight stage plus that display). Targets: new display ≤ 50 ms, new relight ≤ 3× sRGB's;
+the new and old drives and previews are compared on the same frame.
 """
 
 from __future__ import annotations
@@ -49,6 +60,8 @@ from spectral.display.profile import DisplayProfile  # noqa: E402
 from spectral.display.softproof import signals_to_XYZ  # noqa: E402
 
 TARGETS = {"lut_over_srgb": 3.0, "exact_max_dE": 0.01, "lut_mean_dE": 0.3}
+RELIGHT_TARGETS = {"six_display_ms": 50.0, "six_relight_over_srgb": 3.0}
+RELIGHT_SIZE = (1024, 768)
 
 
 def _d65() -> np.ndarray:
@@ -117,7 +130,13 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--lut-size", type=int, default=33)
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "display.json"))
+    ap.add_argument("--relight-only", action="store_true",
+                    help="only the pipeline relight side by side (bench/results/display_relight.json)")
     args = ap.parse_args(argv)
+    relight = relight_side_by_side(args.repeat)
+    write_relight(relight)
+    if args.relight_only:
+        return 0
 
     p = DisplayProfile.load(args.profile)
     if args.xyz:
@@ -178,6 +197,82 @@ def main(argv=None) -> int:
     Path(args.out).write_text(json.dumps(res, indent=1) + "\n")
     print(f"\nwritten {args.out}")
     return 0
+
+
+def relight_side_by_side(repeat: int) -> dict:
+    """Display stage and whole relight, sRGB / six-primary old / new (module docstring)."""
+    from app.core import stages
+    from app.core.pipeline import Pipeline
+    from bench.spectral import default_part
+
+    part = default_part()
+    pipes = {name: Pipeline.from_file(part, size=RELIGHT_SIZE, material="red-satin")
+             for name in ("srgb", "six")}
+    pipes["six"].set_display("six-primary", "spectral")
+    for p in pipes.values():
+        p.render()
+    state = {"ill": "D65"}
+    best = {k: np.inf for k in ("srgb_display", "srgb_relight", "six_display", "six_relight",
+                                "old_display", "old_relight")}
+    frames = {}
+    for _ in range(repeat):
+        for ill in ("A", "D65"):
+            state["ill"] = ill
+            for name, p in pipes.items():
+                p.set_illuminant(ill)
+                f = p.render()
+                best[f"{name}_display"] = min(best[f"{name}_display"], f.timings["display"])
+                best[f"{name}_relight"] = min(best[f"{name}_relight"], f.timings["total"])
+                frames[name] = f
+            p = pipes["six"]
+            bands, hit = p.shaded()
+            t0 = time.perf_counter()
+            old = stages.display_reference(frames["six"].XYZ_hits, hit, p.display_profile(), "spectral",
+                                           spectra=lambda p=p, b=bands, h=hit: p.spectral_samples(h, b))
+            old_ms = (time.perf_counter() - t0) * 1e3
+            best["old_display"] = min(best["old_display"], old_ms)
+            relight_ms = frames["six"].timings["total"] - frames["six"].timings["display"]
+            best["old_relight"] = min(best["old_relight"], relight_ms + old_ms)
+    new, prof = frames["six"], pipes["six"].display_profile()
+    ok = new.hit & ~new.gamut_mask
+    back = signals_to_XYZ(new.signals[ok].astype(float), prof)
+    back_old = signals_to_XYZ(old.signals[ok].astype(float), prof)
+    res = {"part": part.name, "size": list(RELIGHT_SIZE), "hit_pixels": int(new.hit.sum()),
+           "illuminant": state["ill"], "repeat": repeat, "load_average": list(os.getloadavg()),
+           "targets": RELIGHT_TARGETS, "ms": best,
+           "six_relight_over_srgb": best["six_relight"] / best["srgb_relight"],
+           "old_relight_over_srgb": best["old_relight"] / best["srgb_relight"],
+           "display_speedup": best["old_display"] / best["six_display"],
+           "signals_max_abs_diff_new_old": float(np.abs(new.signals - old.signals).max()),
+           "srgb_pixels_differing": int((new.srgb != old.srgb).any(-1).sum()),
+           "srgb_max_level_diff": int(np.abs(new.srgb.astype(int) - old.srgb).max()),
+           "round_trip_dE00_max_new": float(delta_E00_XYZ(back, new.XYZ[ok], prof.white).max()),
+           "round_trip_dE00_max_old": float(delta_E00_XYZ(back_old, new.XYZ[ok], prof.white).max()),
+           "gamut_mask_equal": bool(np.array_equal(new.gamut_mask, old.gamut_mask))}
+    report_relight(res)
+    return res
+
+
+def report_relight(res: dict) -> None:
+    ms = res["ms"]
+    print(f"relight side by side: {res['part']} {res['size'][0]}×{res['size'][1]}, "
+          f"{res['hit_pixels']} hit pixels, best of {res['repeat']} (load {res['load_average'][0]:.1f})")
+    print(f"{'':24s} {'display ms':>11s} {'relight ms':>11s}")
+    for label, key in (("sRGB", "srgb"), ("six-primary old", "old"), ("six-primary new", "six")):
+        print(f"{label:24s} {ms[key + '_display']:11.1f} {ms[key + '_relight']:11.1f}")
+    print(f"six-primary relight / sRGB: new {res['six_relight_over_srgb']:.2f}, old "
+          f"{res['old_relight_over_srgb']:.2f} (target ≤ {RELIGHT_TARGETS['six_relight_over_srgb']:g}); "
+          f"display speed-up {res['display_speedup']:.0f}×")
+    print(f"new vs old: signals max |Δ| {res['signals_max_abs_diff_new_old']:.1e}, preview "
+          f"{res['srgb_pixels_differing']} pixels differ (max {res['srgb_max_level_diff']} level); round "
+          f"trip ΔE00 max new {res['round_trip_dE00_max_new']:.1e}, old {res['round_trip_dE00_max_old']:.1e}")
+
+
+def write_relight(res: dict) -> None:
+    out = ROOT / "bench" / "results" / "display_relight.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(res, indent=1, default=float) + "\n")
+    print(f"written {out}")
 
 
 def report(res: dict) -> None:

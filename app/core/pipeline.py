@@ -508,7 +508,7 @@ class Pipeline:
                            lambda: self._relight_groups(bands, hit, index), timings)
         shown = self._cached("display", (id(XYZ), s.display), lambda: stages.display(
             XYZ, hit, index, self.display_profile(), s.display.method,
-            spectra=lambda: self.spectral_samples(hit, bands)), timings)
+            projected=lambda: self.projected_spectra(hit, index, bands)), timings)
         timings["total"] = (time.perf_counter() - t_all) * 1e3
         mesh = self._last_mesh
         stats = {"triangles": mesh.n_triangles if mesh is not None else 0,
@@ -529,6 +529,22 @@ class Pipeline:
                                            exposure=self.settings.exposure) * self.group_factor(group)
             out = v if out is None else out + v
         return np.asarray(out, dtype=np.float32)
+
+    def projected_spectra(self, hit: np.ndarray, index: np.ndarray, bands: dict) -> np.ndarray:
+        """The hit pixels' spectra v = W G c projected for the spectral display method, (K, P + 3)
+        (``v @ spectral_fast.target_projection(profile)``): one (N, P + 3) matrix per light
+        group, memoised per illuminant, G, exposure and profile; no (K, M) spectra."""
+        from spectral.display.spectral_fast import target_projection
+
+        G, wl, s, profile = self.G(), self.wavelengths, self.settings, self.display_profile()
+        matrices = {}
+        for group in bands:
+            key = (str(self.illuminant_of(group)), s.exposure, profile.fingerprint)
+            B = self.memo.get("projection_matrix", key, lambda g=group: spectral.spectral_radiance(
+                np.eye(G.shape[1]), G, self.illuminant_spd(g), wl, exposure=s.exposure)
+                @ target_projection(profile), owner=G)
+            matrices[group] = B * self.group_factor(group)
+        return pixel_kernels.project_hits(bands, matrices, hit, index)
 
     def spectral_image(self) -> np.ndarray:
         """v = W G c summed over light groups, (H, W, M) float32 (on demand: export)."""

@@ -287,7 +287,7 @@ def display_profile(name: str, wavelengths: np.ndarray | None = None):
 
 
 def display(XYZ: np.ndarray, hit: np.ndarray, index: np.ndarray, profile, method: str,
-            spectra=None) -> Shown:
+            spectra=None, projected=None) -> Shown:
     """XYZ -> what the monitor shows, plus display signals (six-primary: P = 6).
 
     Parameters
@@ -297,18 +297,47 @@ def display(XYZ: np.ndarray, hit: np.ndarray, index: np.ndarray, profile, method
     profile : "sRGB"/"Display P3" or a ``spectral.DisplayProfile`` (:func:`display_profile`).
     method : conversion method (``spectral.DISPLAY_METHODS``).
     spectra : callable returning the hit pixels' spectra v = W G c (K, M), for the spectral
-        method (called only when needed).
+        method (called only when needed), or
+    projected : callable returning them projected, (K, P + 3) ``v @
+        spectral.display.spectral_fast.target_projection(profile)`` (preferred: no (K, M)).
 
-    Only pixels that show a part are converted; the background is black (zero drive).
+    Only pixels that show a part are converted; the background is black (zero drive). The
+    soft proof is the drives' XYZ through the sRGB kernel (float32, the encode table of
+    ``spectral.colorimetry``: within one 8-bit level of ``softproof_sRGB8``).
     """
     if isinstance(profile, str):  # a monitor: its encoded RGB is the signal
         srgb, oog = pixel_kernels.XYZ_hits_to_sRGB8(XYZ, hit, profile, index)
         return Shown(srgb, None, oog)
-    from spectral.display import XYZ_to_display_signals, softproof_sRGB8
+    from spectral.display.methods import XYZ_to_linear_drives
 
-    kwargs = {"spectra": spectra()} if method == "spectral" else {}
-    sig_hit, mask_hit = XYZ_to_display_signals(np.asarray(XYZ), profile, method,
-                                               return_mask=True, **kwargs)
+    kwargs = {}
+    if method == "spectral" and projected is not None:
+        kwargs["projected_spectra"] = projected()
+    elif method == "spectral" and spectra is not None:
+        kwargs["spectra"] = spectra()
+    drives, mask_hit = XYZ_to_linear_drives(np.asarray(XYZ), profile, method, **kwargs)
+    drives = drives.astype(np.float32)
+    signals = np.zeros((hit.size, profile.n_primaries), np.float32)
+    signals[index] = profile.tone.to_signals(drives)
+    mask = np.zeros(hit.size, bool)
+    mask[index] = mask_hit
+    shown = profile.black_XYZ().astype(np.float32) + drives @ profile.primaries_XYZ().astype(np.float32)
+    srgb, _ = pixel_kernels.XYZ_hits_to_sRGB8(shown, hit, "sRGB", index)
+    return Shown(srgb, signals.reshape(hit.shape + (-1,)), mask.reshape(hit.shape))
+
+
+def display_reference(XYZ: np.ndarray, hit: np.ndarray, profile, method: str, spectra=None) -> Shown:
+    """:func:`display` as it was before the compiled spectral solver (benchmarks, tests):
+    the reference solver on full (K, M) spectra, the float64 soft proof."""
+    from spectral.display import methods, softproof_sRGB8, spectral_method
+
+    solve = spectral_method.linear_drive if method == "spectral" else methods.DISPLAY_METHODS[method]
+    X, mask_hit = methods.map_lab_neutral(np.asarray(XYZ, float), profile)
+    v = spectra() if method == "spectral" and spectra is not None else None
+    a = np.clip(solve(X - profile.black_XYZ(), profile, v), 0.0, 1.0)
+    a[a < methods._SNAP] = 0.0
+    a[a > 1.0 - methods._SNAP] = 1.0
+    sig_hit = profile.tone.to_signals(a)
     signals = np.zeros(hit.shape + (profile.n_primaries,), np.float32)
     signals[hit] = sig_hit
     mask = np.zeros(hit.shape, bool)

@@ -105,6 +105,15 @@ def Lab_to_XYZ(Lab: np.ndarray, white_XYZ: np.ndarray) -> np.ndarray:
     return np.asarray(colour.Lab_to_XYZ(np.asarray(Lab, float), xy), float) * white[1]
 
 
+def _Lab_to_XYZ_fast(Lab: np.ndarray, white_XYZ: np.ndarray) -> np.ndarray:
+    """:func:`Lab_to_XYZ` by the CIE 15:2004 inverse (§8.2.1) without colour-science's
+    per-call overhead: the bisection below calls it 30 times (tested against the reference)."""
+    fy = (Lab[:, 0] + 16.0) / 116.0
+    f = np.stack([fy + Lab[:, 1] / 500.0, fy, fy - Lab[:, 2] / 200.0], axis=1)
+    lin = np.where(f > 6.0 / 29.0, f**3, 3.0 * (6.0 / 29.0) ** 2 * (f - 4.0 / 29.0))
+    return lin * np.asarray(white_XYZ, float)
+
+
 def map_lab_neutral(XYZ: np.ndarray, profile) -> tuple[np.ndarray, np.ndarray]:
     """Apply the ``"lab-neutral"`` policy (module docstring) to XYZ (..., 3).
 
@@ -143,9 +152,9 @@ def _map_points(X: np.ndarray, profile) -> np.ndarray:
     lo, hi = np.zeros(len(X)), np.ones(len(X))
     for _ in range(_BISECTIONS):
         mid = 0.5 * (lo + hi)
-        ok = _strictly_inside(Lab_to_XYZ(anchor + mid[:, None] * delta, W), profile)
+        ok = _strictly_inside(_Lab_to_XYZ_fast(anchor + mid[:, None] * delta, W), profile)
         lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
-    out = Lab_to_XYZ(anchor + lo[:, None] * delta, W)
+    out = _Lab_to_XYZ_fast(anchor + lo[:, None] * delta, W)
     # The anchor can miss the gamut by rounding when black is not neutral: use the grey drive.
     bad = ~in_gamut(out, profile)
     out[bad] = _neutral_XYZ(Y[bad], profile)

@@ -192,18 +192,26 @@ def _enumerate(prob: _Problem, q: np.ndarray, tc: np.ndarray) -> np.ndarray:
     return a_best
 
 
+def _check_grid(spectra, prob: _Problem) -> None:
+    if np.shape(spectra)[-1] != prob.Phi.shape[0]:
+        raise SpectralError(
+            f"target spectra have {np.shape(spectra)[-1]} samples, the profile's "
+            f"grid has {prob.Phi.shape[0]}"
+        )
+
+
 def linear_drive(t: np.ndarray, profile, spectra=None) -> np.ndarray:
     """Linear drives (N, P) of black-subtracted XYZ t (N, 3) (module docstring); not clipped.
+
+    The reference solver: the registry's ``"spectral"`` method is the compiled
+    :func:`spectral.display.spectral_fast.linear_drive`, which tests compare with this.
 
     ``spectra`` : (N, M) target spectra on ``profile.wavelengths`` or None.
     """
     t = np.asarray(t, float).reshape(-1, 3)
     prob = profile.spectral_problem
-    if spectra is not None and np.shape(spectra)[-1] != prob.Phi.shape[0]:
-        raise SpectralError(
-            f"target spectra have {np.shape(spectra)[-1]} samples, the profile's "
-            f"grid has {prob.Phi.shape[0]}"
-        )
+    if spectra is not None:
+        _check_grid(spectra, prob)
     q = _targets(t, profile, prob, spectra)
     tc = t / prob.c_scale
     a, _ = _solve_pattern(prob, np.zeros(profile.n_primaries, int), q, tc)

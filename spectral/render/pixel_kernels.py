@@ -48,6 +48,18 @@ def _relight_kernel(bands, M, index, out, accumulate):
             out[k, 2] = z
 
 
+def _project_kernel(bands, B, index, out, accumulate):
+    """out[k] (+)= bands[index[k]] @ B. bands (P, N) f32, B (N, C) f64, out (K, C) f64."""
+    n, c = B.shape
+    for k in numba.prange(index.size):
+        p = index[k]
+        for j in range(c):  # one accumulator in a register per output
+            s = 0.0
+            for i in range(n):
+                s += np.float64(bands[p, i]) * B[i, j]
+            out[k, j] = out[k, j] + s if accumulate else s
+
+
 def _encode8(v, lut, top):
     """Clip to [0, 1], sRGB curve through the 16-bit LUT, round to 8 bits."""
     v = min(max(v, np.float32(0.0)), np.float32(1.0))
@@ -91,6 +103,7 @@ def _srgb8_kernel(XYZ, M, lut, index, out, oog):
 
 if numba is not None:
     _relight_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_relight_kernel)
+    _project_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_project_kernel)
     _encode8 = numba.njit(nogil=True, cache=True, inline="always")(_encode8)
     _srgb8_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_srgb8_kernel)
 
@@ -127,6 +140,29 @@ def relight_hits(bands_by_group: dict, matrices_by_group: dict, hit: np.ndarray,
         flat = np.ascontiguousarray(bands, dtype=np.float32).reshape(h * w, -1)
         M = np.ascontiguousarray(matrices_by_group[group], dtype=np.float32)
         _relight_kernel(flat, M, index, out, k > 0)
+    return out
+
+
+def project_hits(bands_by_group: dict, matrices_by_group: dict, hit: np.ndarray,
+                 index: np.ndarray | None = None) -> np.ndarray:
+    """Σ_groups c @ B (K, C) float64 of the hit pixels' band signals, in ``index`` order.
+
+    ``matrices_by_group`` : {group: (N, C)}, any C (the spectral display method's
+    projections: C = P + 3). The numpy reference is ``bands.reshape(-1, N)[index] @ B``.
+    """
+    h, w = hit.shape
+    index = hit_index(hit) if index is None else index
+    out = None
+    for k, (group, bands) in enumerate(bands_by_group.items()):
+        flat = np.ascontiguousarray(bands, dtype=np.float32).reshape(h * w, -1)
+        B = np.ascontiguousarray(matrices_by_group[group], dtype=np.float64)
+        if numba is None:
+            rows = flat[index].astype(np.float64) @ B
+            out = rows if out is None else out + rows
+            continue
+        if out is None:
+            out = np.empty((index.size, B.shape[1]))
+        _project_kernel(flat, B, index, out, k > 0)
     return out
 
 

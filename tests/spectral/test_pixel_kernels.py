@@ -101,3 +101,12 @@ def test_results_stay_as_returned_whatever_is_computed_later(seeds):
         fresh_rgb, fresh_oog = K.XYZ_hits_to_sRGB8(rows, hit)
         np.testing.assert_array_equal(rgb, fresh_rgb)
         np.testing.assert_array_equal(oog, fresh_oog)
+
+
+def test_project_hits_equals_numpy_reference(scene):
+    hit, bands, _ = scene
+    rng = np.random.default_rng(4)
+    B = {g: rng.normal(size=(16, 9)) for g in bands}
+    index = K.hit_index(hit)
+    ref = sum(b.reshape(-1, 16)[index].astype(float) @ B[g] for g, b in bands.items())
+    np.testing.assert_allclose(K.project_hits(bands, B, hit, index), ref, rtol=1e-12, atol=1e-12)

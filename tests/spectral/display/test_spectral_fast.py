@@ -1,0 +1,64 @@
+"""The compiled spectral solver (the registry's "spectral") equals the reference solve."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from spectral import WAVELENGTHS
+from spectral.display import spectral_fast, spectral_method
+from spectral.display.methods import XYZ_to_display_signals
+from spectral.display.profile import DisplayProfile
+
+#: fast versus reference linear drives (both solve one strictly convex QP to its optimum)
+DRIVE_TOL = 1e-9
+SIX = DisplayProfile.load("six-primary")
+
+
+def _targets(rng, n):
+    centre, width = rng.uniform(420, 680, n), rng.uniform(20, 200, n)
+    return np.exp(-0.5 * ((WAVELENGTHS - centre[:, None]) / (width[:, None] / 2.3548)) ** 2) + 0.05
+
+
+@settings(max_examples=25, deadline=None)
+@given(a=arrays(np.float64, (12, 6), elements=st.floats(-0.3, 1.3)), seed=st.integers(0, 2**16),
+       with_target=st.booleans())
+def test_fast_equals_reference_in_and_out_of_gamut(a, seed, with_target):
+    t = a @ SIX.primaries_XYZ()  # drives outside [0, 1]: many colours out of gamut
+    spectra = _targets(np.random.default_rng(seed), len(t)) if with_target else None
+    fast = spectral_fast.linear_drive(t, SIX, spectra)
+    ref = spectral_method.linear_drive(t, SIX, spectra)
+    np.testing.assert_allclose(fast, ref, atol=DRIVE_TOL, rtol=0)
+
+
+def test_fast_equals_reference_on_many_bounded_pixels():
+    rng = np.random.default_rng(7)
+    t = rng.random((4000, 6)) @ SIX.primaries_XYZ()
+    spectra = _targets(rng, len(t))
+    fast = spectral_fast.linear_drive(t, SIX, spectra)
+    ref = spectral_method.linear_drive(t, SIX, spectra)
+    assert np.mean(((ref < 1e-9) | (ref > 1 - 1e-9)).any(axis=1)) > 0.2  # many bounded pixels
+    np.testing.assert_allclose(fast, ref, atol=DRIVE_TOL, rtol=0)
+
+
+def test_projected_spectra_equal_spectra():
+    rng = np.random.default_rng(8)
+    XYZ = SIX.black_XYZ() + rng.random((300, 6)) @ SIX.primaries_XYZ()
+    spectra = _targets(rng, len(XYZ)).reshape(3, 100, -1)
+    XYZ = XYZ.reshape(3, 100, 3)
+    proj = spectra @ spectral_fast.target_projection(SIX)
+    by_spectra = XYZ_to_display_signals(XYZ, SIX, "spectral", spectra=spectra)
+    by_projection = XYZ_to_display_signals(XYZ, SIX, "spectral", projected_spectra=proj)
+    assert by_projection.shape == (3, 100, 6)
+    np.testing.assert_allclose(by_projection, by_spectra, atol=1e-9, rtol=0)
+
+
+def test_fast_Lab_inverse_equals_colour():
+    from spectral.display.gamut import Lab_to_XYZ, _Lab_to_XYZ_fast
+
+    rng = np.random.default_rng(9)
+    Lab = np.column_stack([rng.uniform(0, 100, 2000), rng.uniform(-150, 150, (2000, 2))])
+    np.testing.assert_allclose(_Lab_to_XYZ_fast(Lab, SIX.white), Lab_to_XYZ(Lab, SIX.white),
+                               atol=1e-10, rtol=0)
