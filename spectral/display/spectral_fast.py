@@ -12,9 +12,10 @@ Why it is fast
   :func:`target_projection` holds both, so a renderer whose spectra are linear in its
   band signals (v = W G c) folds it into one (N, P + 3) matrix per light group and
   never forms the (K, M) spectra (``projected`` argument).
-* **Every working set's solve precomputed.** The reduced KKT inverse of each of the 3^P
-  working sets (drive free, at 0 or at 1) is built once per profile from the
-  reference's own :func:`spectral_method._operator` (729 small matrices for P = 6).
+* **Every working set's solve precomputed.** The reduced KKT solve of each of the 3^P
+  working sets (drive free, at 0 or at 1) is an affine map of (q, t), built once per
+  profile from the reference's own :func:`spectral_method._operator` (729 small
+  matrices for P = 6): one (P + 3)-square matvec per round, no gathers.
 * **A primal-dual active-set round per pixel** (Hintermüller, Ito & Kunisch, "The
   primal-dual active set strategy as a semismooth Newton method", SIAM J. Optim. 13(3),
   2002, doi:10.1137/S1052623401383558): start with every drive free (the closed-form
@@ -61,22 +62,32 @@ def target_projection(profile) -> np.ndarray:
     return np.hstack([profile.primaries.T, profile.spectra_to_XYZ(np.eye(M))])
 
 
-def _tables(prob) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(KKT inverses (3^P, P+3, P+3), free drives (3^P, P), free counts (3^P,)), cached."""
+def _tables(prob) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per working set (code Σ_k state_k 3^k), cached on the problem: the affine map
+    sol = A [q; tc] + d of the reference's ``_solve_pattern`` (free drives, then the
+    multipliers) as A (3^P, P+3, P+3) and d (3^P, P+3); free drives (3^P, P), their count
+    (3^P,), and ``exact`` (3^P,): solved, not least squares (C a = t then holds)."""
     if "tables" not in prob.operators:
         P = prob.Phi.shape[1]
         n = 3**P
-        ops, free, nfree = np.zeros((n, P + 3, P + 3)), np.zeros((n, P), np.int64), np.zeros(n, np.int64)
+        A, d, free = np.zeros((n, P + 3, P + 3)), np.zeros((n, P + 3)), np.zeros((n, P), np.int64)
+        nfree, exact = np.zeros(n, np.int64), np.zeros(n, np.bool_)
         for code in range(n):
             state = tuple(int(code // 3**k % 3) for k in range(P))
-            F, _, X = ref._operator(prob, state)
-            ops[code, : X.shape[0], : X.shape[1]] = X
-            free[code, : len(F)], nfree[code] = F, len(F)
-        prob.operators["tables"] = (ops, free, nfree)
+            F, U, X = ref._operator(prob, state)
+            nf = len(F)
+            A[code, : nf + 3, F] = X[:, :nf].T
+            A[code, : nf + 3, P:] = X[:, nf:]
+            d[code, : nf + 3] = -X @ np.concatenate([prob.Q[np.ix_(F, U)].sum(axis=1),
+                                                     prob.C[:, U].sum(axis=1)])
+            free[code, :nf], nfree[code] = F, nf
+            K = np.block([[prob.Q[np.ix_(F, F)], prob.C[:, F].T], [prob.C[:, F], np.zeros((3, 3))]])
+            exact[code] = nf >= 3 and np.linalg.cond(K) < 1e10  # the reference's rule
+        prob.operators["tables"] = (A, d, free, nfree, exact)
     return prob.operators["tables"]
 
 
-def _solve_pixel(i, q, tc, ops, free, nfree, Q, C, a, st, rhs, sol) -> bool:
+def _solve_pixel(i, q, tc, A, d, free, nfree, exact, Q, C, a, st, sol) -> bool:
     """Primal-dual active-set rounds for pixel i (module docstring); True once KKT holds."""
     P = q.shape[1]
     for k in range(P):
@@ -87,35 +98,26 @@ def _solve_pixel(i, q, tc, ops, free, nfree, Q, C, a, st, rhs, sol) -> bool:
             code += st[k] * w
             w *= 3
         nf = nfree[code]
-        for j in range(nf):
-            f = free[code, j]
-            s = q[i, f]
-            for u in range(P):
-                if st[u] == 2:
-                    s -= Q[f, u]
-            rhs[j] = s
-        for m in range(3):
-            s = tc[i, m]
-            for u in range(P):
-                if st[u] == 2:
-                    s -= C[m, u]
-            rhs[nf + m] = s
-        for r in range(nf + 3):
-            s = 0.0
-            for j in range(nf + 3):
-                s += ops[code, r, j] * rhs[j]
+        rows = nf if nf == P else nf + 3  # all free: no multiplier is looked at
+        for r in range(rows):
+            s = d[code, r]
+            for j in range(P):
+                s += A[code, r, j] * q[i, j]
+            for m in range(3):
+                s += A[code, r, P + m] * tc[i, m]
             sol[r] = s
         for k in range(P):
             a[i, k] = 1.0 if st[k] == 2 else 0.0
         for j in range(nf):
             a[i, free[code, j]] = sol[j]
         feasible = True
-        for m in range(3):
-            s = -tc[i, m]
-            for k in range(P):
-                s += C[m, k] * a[i, k]
-            if abs(s) > _EQ_TOL:
-                feasible = False
+        if not exact[code]:  # a least-squares operator: check C a = t
+            for m in range(3):
+                s = -tc[i, m]
+                for k in range(P):
+                    s += C[m, k] * a[i, k]
+                if abs(s) > _EQ_TOL:
+                    feasible = False
         changed = False
         for k in range(P):
             if st[k] == 0:
@@ -136,7 +138,8 @@ def _solve_pixel(i, q, tc, ops, free, nfree, Q, C, a, st, rhs, sol) -> bool:
     return False
 
 
-def _drive_kernel(t, proj, has_proj, consts, zN, zoff, ops, free, nfree, Q, C, q, tc, a, ok, inside):
+def _drive_kernel(t, proj, has_proj, consts, zN, zoff, A, d, free, nfree, exact, Q, C, q, tc, a, ok,
+                  inside):
     """Per pixel: targets q (as :func:`_targets`), scaled XYZ tc, the gamut test (as
     ``Zonotope.contains``) and, inside, the solve. Outputs q, tc, a (K, P), ok, inside (K,).
 
@@ -148,7 +151,6 @@ def _drive_kernel(t, proj, has_proj, consts, zN, zoff, ops, free, nfree, Q, C, q
     n_blocks = (K + _BLOCK - 1) // _BLOCK
     for b in numba.prange(n_blocks):
         st = np.zeros(P, np.int64)  # one scratch set per block, not per pixel
-        rhs = np.zeros(P + 3)
         sol = np.zeros(P + 3)
         for i in range(b * _BLOCK, min(K, (b + 1) * _BLOCK)):
             y = t[i, 1] / white_Y
@@ -169,10 +171,10 @@ def _drive_kernel(t, proj, has_proj, consts, zN, zoff, ops, free, nfree, Q, C, q
                 tc[i, m] = t[i, m] / cs
             inside[i] = True
             for f in range(zN.shape[0]):
-                d = zN[f, 0] * t[i, 0] + zN[f, 1] * t[i, 1] + zN[f, 2] * t[i, 2] - zoff[f]
-                if abs(d) > 1.0:
+                h = zN[f, 0] * t[i, 0] + zN[f, 1] * t[i, 1] + zN[f, 2] * t[i, 2] - zoff[f]
+                if abs(h) > 1.0:
                     inside[i] = False
-            ok[i] = inside[i] and _solve_pixel(i, q, tc, ops, free, nfree, Q, C, a, st, rhs, sol)
+            ok[i] = inside[i] and _solve_pixel(i, q, tc, A, d, free, nfree, exact, Q, C, a, st, sol)
 
 
 if numba is not None:

@@ -103,7 +103,8 @@ def _srgb8_kernel(XYZ, M, lut, index, out, oog):
 
 if numba is not None:
     _relight_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_relight_kernel)
-    _project_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_project_kernel)
+    # fastmath: the 16-term sums may be reassociated (vectorised); 1e-16 relative
+    _project_kernel = numba.njit(parallel=True, nogil=True, cache=True, fastmath=True)(_project_kernel)
     _encode8 = numba.njit(nogil=True, cache=True, inline="always")(_encode8)
     _srgb8_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_srgb8_kernel)
 
