@@ -28,6 +28,11 @@ import numpy as np
 from spectral.core.colorimetry import XYZ_to_Lab
 from spectral.core.errors import SpectralError
 
+try:  # numba is a declared dependency; without it the bisection runs in numpy
+    import numba
+except ImportError:  # pragma: no cover
+    numba = None
+
 OUT_OF_GAMUT = ("lab-neutral", "clip")
 #: generators closer than this (sine of the angle) are treated as parallel
 PARALLEL_SIN = 1e-4
@@ -55,12 +60,30 @@ class Zonotope:
         flat = t.reshape(-1, 3)
         N, off = self.normals / half[:, None], (mid / half)[:, None]
         out = np.empty(len(flat), bool)
+        if numba is not None and len(flat) >= _CHUNK:  # compiled: the same slab tests, no temporaries
+            _contains_kernel(np.ascontiguousarray(flat, float), N, off[:, 0], out)
+            return out.reshape(t.shape[:-1])
         for i in range(0, len(flat), _CHUNK):  # chunks keep the (F, n) temporaries in cache
             d = N @ flat[i:i + _CHUNK].T
             d -= off
             np.abs(d, out=d)
             out[i:i + _CHUNK] = d.max(axis=0) <= 1.0
         return out.reshape(t.shape[:-1])
+
+
+def _contains_kernel(flat, N, off, out):
+    """out[n] = max_f |N_f · t_n − off_f| ≤ 1 (:meth:`Zonotope.contains`'s numpy loop)."""
+    for n in numba.prange(flat.shape[0]):
+        inside = True
+        for f in range(N.shape[0]):
+            # not (≤ 1), as numpy's test: NaN is outside
+            if not abs(N[f, 0] * flat[n, 0] + N[f, 1] * flat[n, 1] + N[f, 2] * flat[n, 2] - off[f]) <= 1.0:
+                inside = False
+        out[n] = inside
+
+
+if numba is not None:
+    _contains_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_contains_kernel)
 
 
 def non_parallel_pairs(C: np.ndarray) -> list[tuple[int, int, np.ndarray]]:
@@ -114,6 +137,55 @@ def _Lab_to_XYZ_fast(Lab: np.ndarray, white_XYZ: np.ndarray) -> np.ndarray:
     return lin * np.asarray(white_XYZ, float)
 
 
+def _bisect(anchor: np.ndarray, delta: np.ndarray, profile) -> np.ndarray:
+    """Largest chroma fraction (n,) in [0, 1] whose colour is strictly inside, by bisection."""
+    W = np.asarray(profile.white, float)
+    if numba is not None:
+        z = profile_zonotope(profile)
+        half = 0.5 * (z.h_max - z.h_min) - INSIDE_TOL
+        lo = np.empty(len(anchor))
+        _bisect_kernel(np.ascontiguousarray(anchor), np.ascontiguousarray(delta), W,
+                       profile.black_XYZ(), z.normals / half[:, None],
+                       0.5 * (z.h_max + z.h_min) / half, lo)
+        return lo
+    lo, hi = np.zeros(len(anchor)), np.ones(len(anchor))
+    for _ in range(_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        ok = _strictly_inside(_Lab_to_XYZ_fast(anchor + mid[:, None] * delta, W), profile)
+        lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+    return lo
+
+
+def _bisect_kernel(anchor, delta, white, black, zN, zoff, lo_out):
+    """:func:`_bisect`'s numpy loop per colour: the inverse of :func:`_Lab_to_XYZ_fast`'s
+    formula and :func:`_strictly_inside`'s slab tests, in scalars."""
+    e, k3 = 6.0 / 29.0, 3.0 * (6.0 / 29.0) ** 2
+    for n in numba.prange(anchor.shape[0]):
+        lo, hi = 0.0, 1.0
+        for _ in range(_BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            L = anchor[n, 0] + mid * delta[n, 0]
+            fy = (L + 16.0) / 116.0
+            fx = fy + (anchor[n, 1] + mid * delta[n, 1]) / 500.0
+            fz = fy - (anchor[n, 2] + mid * delta[n, 2]) / 200.0
+            x = (fx**3 if fx > e else k3 * (fx - 4.0 / 29.0)) * white[0] - black[0]
+            y = (fy**3 if fy > e else k3 * (fy - 4.0 / 29.0)) * white[1] - black[1]
+            z = (fz**3 if fz > e else k3 * (fz - 4.0 / 29.0)) * white[2] - black[2]
+            ok = True
+            for f in range(zN.shape[0]):
+                if not abs(zN[f, 0] * x + zN[f, 1] * y + zN[f, 2] * z - zoff[f]) <= 1.0:
+                    ok = False
+            if ok:
+                lo = mid
+            else:
+                hi = mid
+        lo_out[n] = lo
+
+
+if numba is not None:
+    _bisect_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_bisect_kernel)
+
+
 def map_lab_neutral(XYZ: np.ndarray, profile) -> tuple[np.ndarray, np.ndarray]:
     """Apply the ``"lab-neutral"`` policy (module docstring) to XYZ (..., 3).
 
@@ -149,11 +221,7 @@ def _map_points(X: np.ndarray, profile) -> np.ndarray:
     anchor = XYZ_to_Lab(_neutral_XYZ(Y, profile), W)
     anchor[:, 0] = Lab[:, 0]
     delta = np.nan_to_num(Lab - anchor)
-    lo, hi = np.zeros(len(X)), np.ones(len(X))
-    for _ in range(_BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        ok = _strictly_inside(_Lab_to_XYZ_fast(anchor + mid[:, None] * delta, W), profile)
-        lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+    lo = _bisect(anchor, delta, profile)
     out = _Lab_to_XYZ_fast(anchor + lo[:, None] * delta, W)
     # The anchor can miss the gamut by rounding when black is not neutral: use the grey drive.
     bad = ~in_gamut(out, profile)

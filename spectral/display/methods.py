@@ -112,8 +112,8 @@ def XYZ_to_linear_drives(
                                 lut_base=lut_base)
     # Round-off below SNAP would be amplified by an inverse gamma (1e-11 -> 1e-5): drop it.
     np.clip(a, 0.0, 1.0, out=a)
-    a[a < _SNAP] = 0.0
-    a[a > 1.0 - _SNAP] = 1.0
+    np.copyto(a, 0.0, where=a < _SNAP)  # copyto: no index arrays, unlike a[a < SNAP] = 0
+    np.copyto(a, 1.0, where=a > 1.0 - _SNAP)
     return a, mask | bad
 
 

@@ -172,7 +172,7 @@ def _drive_kernel(t, proj, has_proj, consts, zN, zoff, A, d, free, nfree, exact,
             inside[i] = True
             for f in range(zN.shape[0]):
                 h = zN[f, 0] * t[i, 0] + zN[f, 1] * t[i, 1] + zN[f, 2] * t[i, 2] - zoff[f]
-                if abs(h) > 1.0:
+                if not abs(h) <= 1.0:  # NaN is outside, as Zonotope.contains
                     inside[i] = False
             ok[i] = inside[i] and _solve_pixel(i, q, tc, A, d, free, nfree, exact, Q, C, a, st, sol)
 

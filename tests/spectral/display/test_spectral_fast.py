@@ -62,3 +62,24 @@ def test_fast_Lab_inverse_equals_colour():
     Lab = np.column_stack([rng.uniform(0, 100, 2000), rng.uniform(-150, 150, (2000, 2))])
     np.testing.assert_allclose(_Lab_to_XYZ_fast(Lab, SIX.white), Lab_to_XYZ(Lab, SIX.white),
                                atol=1e-10, rtol=0)
+
+
+def test_compiled_gamut_bisection_equals_numpy(monkeypatch):
+    from spectral.display import gamut
+
+    X = np.random.default_rng(10).uniform(0, 150, (3000, 3))
+    X = X[~gamut.in_gamut(X, SIX)]
+    fast = gamut._map_points(X, SIX)
+    monkeypatch.setattr(gamut, "numba", None)  # the numpy reference loop
+    np.testing.assert_allclose(fast, gamut._map_points(X, SIX), atol=1e-9, rtol=0)
+
+
+def test_compiled_gamut_test_equals_numpy(monkeypatch):
+    from spectral.display import gamut
+
+    t = np.random.default_rng(11).uniform(-20, 120, (1 << 15, 3))
+    t[:5] = np.nan
+    fast = SIX.zonotope.contains(t)
+    monkeypatch.setattr(gamut, "numba", None)
+    np.testing.assert_array_equal(fast, SIX.zonotope.contains(t))
+    assert 0.05 < fast.mean() < 0.95 and not fast[:5].any()
