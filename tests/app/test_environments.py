@@ -76,7 +76,8 @@ def test_a_bad_map_fails_the_load_job_with_its_reason(tmp_path):
 def test_the_groups_factor_renders_as_the_spec_intensity_without_ray_casting():
     """Light samples, BRDF samples and their MIS weights do not depend on the scale: exact."""
     studio = env.bundled_environments()["studio"]
-    p = Pipeline.from_file(DEMO.part, size=(48, 36), spp=2, material_map=dict(DEMO.part_materials))
+    p = Pipeline.from_file(DEMO.part, size=(48, 36), spp=2, material_map=dict(DEMO.part_materials),
+                           sampling="mis")
     p.update(lights=(KEY, env.environment_spec(studio)))
     spec = env.environment_of(p.settings.lights.sources)
     assert p.uses_mis()

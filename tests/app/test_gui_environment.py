@@ -168,10 +168,10 @@ def test_the_sampling_combo_comes_from_the_registry_and_sets_the_setting(opened,
     combo = w.booth_panel.sampling
     assert [combo.itemText(i) for i in range(combo.count())] == list(LIGHT_SAMPLING)
     assert combo.itemData(1, 3) == f"mis: {LIGHT_SAMPLING['mis']}" and "auto" in combo.toolTip()
-    request, frame = wait_full_frame(qtbot, w, lambda: w.booth_panel.set_sampling("light"))
-    assert request.settings.quality.sampling == "light" and frame.stats["sampling"] == "light"
+    request, frame = wait_full_frame(qtbot, w, lambda: w.booth_panel.set_sampling("mis"))
+    assert request.settings.quality.sampling == "mis" and frame.stats["sampling"] == "mis"
     request, frame = wait_full_frame(qtbot, w, lambda: w.booth_panel.set_sampling("auto"))
-    assert frame.stats["sampling"] == "mis"  # auto: MIS for an environment
+    assert frame.stats["sampling"] == "light"  # auto: light samples for an environment (bench.mis)
 
 
 def test_the_light_boxes_leave_the_environment_to_its_box_and_count_it(opened, qtbot):
