@@ -1,6 +1,6 @@
 """The booth comparison's Mitsuba scene as plain data: geometry, orientation, radiance scale.
 
-No Mitsuba needed: :mod:`bench.accuracy.booth_compare` builds its scene dict without it.
+No Mitsuba needed: :mod:`bench.accuracy.booth_scene` builds its scene dict without it.
 """
 
 from __future__ import annotations
@@ -12,7 +12,8 @@ import pytest
 
 import spectral
 from app.core import booths
-from bench.accuracy import booth_compare as bc
+from bench.accuracy import booth_compare
+from bench.accuracy import booth_scene as bc
 from cad.floor import floor_square, with_floor
 from spectral import colorimetry
 
@@ -66,10 +67,18 @@ def test_scene_dict_floor_part_and_lights():
     assert bc.part_only(mesh, k).n_triangles == part.n_triangles
     camera = SimpleNamespace(fov_deg=30.0, eye=(1, 2, 3), target=(0, 0, 0), up=(0, 0, 1),
                              width=32, height=24)
-    d = bc.scene_dict("part.ply", (centre, side), camera, bc.booth_lights(BOUNDS),
-                      {"D65": "D65", "A": "A"}, 4)
+    emitters = bc.BoothLighting().emitters(None, bc.booth_lights(BOUNDS))
+    d = bc.scene_dict("part.ply", (centre, side), camera, emitters, 4)
     F = d["floor"]["to_world"]
     np.testing.assert_allclose(_apply(F, (1.0, 1.0, 0.0)), [4.0, 4.0, 5.0])
     assert d["floor"]["bsdf"]["reflectance"]["value"] == bc.FLOOR_ALBEDO
     assert {"light_D65", "light_A"} <= set(d)
     assert d["sensor"]["fov_axis"] == "y" and d["sensor"]["film"]["rfilter"]["type"] == "box"
+
+
+def test_results_files_per_lighting():
+    assert booth_compare.results_path("booth", False).name == "booth_compare.json"
+    assert booth_compare.results_path("booth", True).name == "booth_compare_accuracy.json"
+    assert booth_compare.results_path("environment", False).name == "booth_compare_environment.json"
+    with pytest.raises(ValueError, match="unknown lighting"):
+        bc.make_lighting("sun", None)
