@@ -25,6 +25,8 @@ from spectral import colorimetry
 from spectral.core.errors import SpectralError, SpectralWarning
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "cad"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import stability_environment  # noqa: E402
 from raycast_meshes import grid_plane, scaled, top_camera, uv_sphere  # noqa: E402
 
 DEG = np.pi / 180.0
@@ -360,7 +362,8 @@ def _other_rows():
 
 
 def cases() -> list[tuple]:
-    return [*_interp_rows(), *_estimator_rows(), *_other_rows(), *_light_rows()]
+    return [*_interp_rows(), *_estimator_rows(), *_other_rows(), *_light_rows(),
+            *stability_environment.rows()]
 
 
 def table() -> list[Row]:
@@ -386,9 +389,14 @@ KNOWN_FAILURES = {
 }
 
 
+#: cases that render through the pipeline (hundreds of passes)
+SLOW_CASES = {case for case, *_ in stability_environment.rows()}
+
+
 def _param(case, method, fn, tol, what):
     reason = KNOWN_FAILURES.get((case, method))
     marks = [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
+    marks += [pytest.mark.slow] if case in SLOW_CASES else []
     return pytest.param(case, method, fn, tol, what, marks=marks, id=f"{case}-{method}")
 
 
