@@ -255,7 +255,8 @@ def main(argv=None) -> int:
     ap.add_argument("--max-mitsuba", type=int, default=1024, help="top of Mitsuba's ladder")
     ap.add_argument("--scenes", nargs="+", choices=list(SCENES), default=list(SCENES))
     ap.add_argument("--accuracy-only", action="store_true",
-                    help="ours at --spp-ours only, no ladders; writes booth_compare_accuracy.json")
+                    help="ours at --spp-ours only, no ladders; writes "
+                         "booth_compare[_environment]_accuracy.json")
     ap.add_argument("--no-write", action="store_true", help="print only (no JSON, no chart)")
     args = ap.parse_args(argv)
     if args.quick:
