@@ -16,7 +16,8 @@ the rows of one scene share them.
 What handles the sun: the sampler (:mod:`cad.environment`) draws directions in proportion
 to the summed map times each pixel's solid angle, so every sample carries the same
 irradiance ∫ e dω, sun or sky; the sun gets its power share of the samples (the
-scrambled Halton points stratify that share) and no sample is a firefly. No clamp.
+scrambled Halton points stratify that share) and no sample is a firefly. Measured by the
+sun rows against the same sky without the sun (docs/bench/stability.md): no clamp needed.
 """
 
 from __future__ import annotations
