@@ -11,7 +11,8 @@ exists; without it :func:`bench.accuracy.mitsuba_compare.mitsuba` falls back to
 ``docs/bench/booth_compare.png`` with a row per lighting, :mod:`bench.accuracy.booth_chart`).
 
 The scene, the same in both renderers, is :mod:`bench.accuracy.booth_scene` (part, floor,
-camera, lighting, radiance scale); the environment's maps, orientation and spectra are
+camera, lighting, radiance scale), one timed render of it in each
+:mod:`bench.accuracy.booth_render`; the environment's maps, orientation and spectra are
 :mod:`bench.accuracy.booth_environment`. Mitsuba integrates direct light only (``direct``,
 one emitter and one BSDF sample per pixel sample, MIS), as we do (no bounce yet); emitters
 are hidden from the camera.
@@ -34,63 +35,29 @@ from pathlib import Path
 import numpy as np
 
 import spectral
-from bench.accuracy.booth_scene import (
-    FLOOR_ALBEDO,
-    LIGHTINGS,
-    SCENES,
-    floor_rect,
-    load_scene,
-    make_lighting,
-    part_only,
-    scene_dict,
-)
-from bench.accuracy.mitsuba_compare import (
-    MitsubaSample,
-    erode,
-    measured_material,
-    mitsuba,
-    orient,
-    write_ply,
-)
+from bench.accuracy.booth_render import mitsuba_at, ours_at, scene_pair
+from bench.accuracy.booth_scene import FLOOR_ALBEDO, SCENES, BoothLighting
+from bench.accuracy.mitsuba_compare import MitsubaSample, erode, measured_material, mitsuba, orient
 from spectral import colorimetry
 
 ROOT = Path(__file__).resolve().parents[2]
-EXPOSURE = 1.0
 RESULTS = ROOT / "bench" / "results" / "booth_compare.json"
 CHART = ROOT / "docs" / "bench" / "booth_compare.png"
+LIGHTINGS = ("booth", "environment")
+
+
+def make_lighting(name: str, tmp: Path):
+    """The lighting ``name`` (:data:`LIGHTINGS`); the environment writes its maps into ``tmp``."""
+    if name == "environment":
+        from bench.accuracy.booth_environment import EnvironmentLighting
+
+        return EnvironmentLighting.write(tmp)
+    if name == "booth":
+        return BoothLighting()
+    raise ValueError(f"unknown lighting {name!r}; known: {', '.join(LIGHTINGS)}")
 
 
 # ---------------------------------------------------------------------- renders
-def our_pipeline(path: Path, material: Path, size, lighting):
-    """Our pipeline on the booth scene (floor, ``lighting``), rendered once (cold)."""
-    from app.core.pipeline import Pipeline
-
-    pipe = Pipeline.from_file(path, size=size, material=str(material), illuminant="D65")
-    bounds = tuple(tuple(map(float, np.ravel(b))) for b in pipe.scene.bounds)
-    pipe.update(**lighting.ours(bounds), floor=True, floor_albedo=FLOOR_ALBEDO,
-                exposure=EXPOSURE, spp=1)
-    pipe.render()
-    return pipe
-
-
-def ours_at(pipe, spp: int):
-    """(frame, wall ms) of a new render at ``spp`` passes (mesh and BVH kept)."""
-    pipe.update(spp=int(spp))
-    pipe._cache.clear()
-    t0 = time.perf_counter()
-    frame = pipe.render()
-    return frame, (time.perf_counter() - t0) * 1e3
-
-
-def mitsuba_at(mi, scene, spp: int, seed: int = 0):
-    """(XYZA image (H, W, 4) on our XYZ scale, wall ms)."""
-    t0 = time.perf_counter()
-    img = np.array(mi.render(scene, spp=int(spp), seed=int(seed)))
-    ms = (time.perf_counter() - t0) * 1e3
-    img[..., :3] *= 100.0 * np.pi * EXPOSURE
-    return img, ms
-
-
 def _white() -> np.ndarray:
     return colorimetry.illuminant_white_XYZ(spectral.illuminant("D65", spectral.WAVELENGTHS),
                                             spectral.WAVELENGTHS)
@@ -137,19 +104,6 @@ def pass_profile(pipe, passes: int = 8) -> dict:
 def _first_below(curve: list, limit: float = 1.0):
     hit = next((c for c in curve if c["dE00_mean"] <= limit), None)
     return None if hit is None else {"spp": hit["spp"], "ms": hit["ms"]}
-
-
-def scene_pair(mi, name: str, material: Path, tmp: Path, size, lighting) -> tuple:
-    """(our pipeline rendered once, Mitsuba's scene with its JIT warmed up, floor's part index)."""
-    pipe = our_pipeline(SCENES[name], material, size, lighting)
-    mesh = pipe._last_mesh
-    floor_index = mesh.part_names.index("floor")
-    ply = tmp / f"{name}.ply"
-    write_ply(part_only(mesh, floor_index), ply)
-    scene = load_scene(mi, scene_dict(ply, floor_rect(mesh, floor_index), pipe.camera(),
-                                      lighting.emitters(mi, pipe.settings.lights.sources), 1))
-    mitsuba_at(mi, scene, 1)  # JIT warm-up
-    return pipe, scene, floor_index
 
 
 def compare_scene(mi, name: str, material: Path, tmp: Path, size, spp_ours: int, spp_ref: int,

@@ -143,7 +143,8 @@ def spectra_check(mi) -> dict:
 
 @dataclass(frozen=True)
 class EnvironmentLighting:
-    """The environment as lighting of both renderers (``booth_compare``'s lighting protocol)."""
+    """The environment as lighting of both renderers (the lighting protocol of
+    :mod:`bench.accuracy.booth_scene`)."""
 
     ours_map: Path
     mitsuba_map: Path
@@ -214,7 +215,7 @@ def orientation_check(mi, material: Path, tmp: Path, size=(96, 72), spp_ours: in
     """One bright pixel (the same file in both renderers) at each of :data:`CHECK_AZIMUTHS`:
     in both, the soap box's lit pixels face it and its shadow falls away from it, and each
     of our images is most like Mitsuba's of the same map (Y correlation)."""
-    from bench.accuracy import booth_compare as bc
+    from bench.accuracy import booth_render as bc
     from bench.accuracy.mitsuba_compare import erode, orient
 
     ours, theirs, rows = [], [], []

@@ -43,7 +43,6 @@ SCENES = {"soapbox": SOAP_BOX, "demo": ROOT / "resources" / "demo" / "demo_part.
 #: centre if it were the whole diffuser; each half gives about half of that)
 GROUPS = {"D65": ("D65", 1.0), "A": ("A", 0.7)}
 FLOOR_ALBEDO = 0.5
-LIGHTINGS = ("booth", "environment")
 
 
 def booth_lights(bounds) -> tuple:
@@ -123,17 +122,6 @@ class BoothLighting:
 
     def checks(self, mi, material: Path, tmp: Path) -> dict:
         return {}
-
-
-def make_lighting(name: str, tmp: Path):
-    """The lighting ``name`` (:data:`LIGHTINGS`); the environment writes its maps into ``tmp``."""
-    if name == "environment":
-        from bench.accuracy.booth_environment import EnvironmentLighting
-
-        return EnvironmentLighting.write(tmp)
-    if name == "booth":
-        return BoothLighting()
-    raise ValueError(f"unknown lighting {name!r}; known: {', '.join(LIGHTINGS)}")
 
 
 def scene_dict(ply: Path, floor, camera, emitters: dict, spp: int) -> dict:

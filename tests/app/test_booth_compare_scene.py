@@ -81,4 +81,4 @@ def test_results_files_per_lighting():
     assert booth_compare.results_path("booth", True).name == "booth_compare_accuracy.json"
     assert booth_compare.results_path("environment", False).name == "booth_compare_environment.json"
     with pytest.raises(ValueError, match="unknown lighting"):
-        bc.make_lighting("sun", None)
+        booth_compare.make_lighting("sun", None)
