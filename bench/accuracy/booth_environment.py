@@ -99,14 +99,23 @@ def write_maps(tmp: Path, radiance=sky_window, height: int = HEIGHT) -> tuple[Pa
     return ours, theirs
 
 
-def mitsuba_d65(mi, wl: np.ndarray) -> np.ndarray:
-    """Mitsuba's own D65 (the envmap's whitepoint) at wavelengths ``wl`` (nm)."""
+def _interactions(mi, wl: np.ndarray):
+    """Surface interactions carrying ``wl`` (nm) four at a time (Mitsuba's spectral bundles)."""
     import drjit as dr
 
     pad = np.concatenate([wl, np.full((-wl.size) % 4, wl[-1])]).reshape(-1, 4)
     si = dr.zeros(mi.SurfaceInteraction3f, pad.shape[0])
     si.wavelengths = mi.Spectrum(*(pad[:, k].copy() for k in range(4)))
-    return np.array(mi.load_dict({"type": "d65"}).eval(si)).reshape(4, -1).T.ravel()[:wl.size]
+    return si
+
+
+def _unbundle(values, n: int) -> np.ndarray:
+    return np.array(values).reshape(4, -1).T.ravel()[:n]
+
+
+def mitsuba_d65(mi, wl: np.ndarray) -> np.ndarray:
+    """Mitsuba's own D65 (the envmap's whitepoint) at wavelengths ``wl`` (nm)."""
+    return _unbundle(mi.load_dict({"type": "d65"}).eval(_interactions(mi, wl)), wl.size)
 
 
 def envmap_scale(mi) -> float:
@@ -122,17 +131,14 @@ def envmap_dict(path: Path, scale: float) -> dict:
 
 def spectra_check(mi) -> dict:
     """The spectra a grey map emits in both renderers, checked (module docstring)."""
-    import drjit as dr
     from colour.recovery import MSDS_BASIS_FUNCTIONS_sRGB_MALLETT2019 as basis
 
     wl = spectral.make_grid(380.0, 780.0, 5.0)
     ours = spectral.rgb_basis(wl).sum(axis=0) / spectral.illuminant("D65", wl)
     env = mi.load_dict({"type": "envmap", "bitmap": mi.Bitmap(np.full((8, 16, 3), 0.3, np.float32))})
-    pad = np.concatenate([wl, np.full((-wl.size) % 4, wl[-1])]).reshape(-1, 4)
-    si = dr.zeros(mi.SurfaceInteraction3f, pad.shape[0])
-    si.wavelengths = mi.Spectrum(*(pad[:, k].copy() for k in range(4)))
+    si = _interactions(mi, wl)
     si.wi = mi.Vector3f(0.3, -0.5, 0.2)
-    theirs = np.array(env.eval(si)).reshape(4, -1).T.ravel()[:wl.size] / (0.3 * mitsuba_d65(mi, wl))
+    theirs = _unbundle(env.eval(si), wl.size) / (0.3 * mitsuba_d65(mi, wl))
     s = basis.values.sum(axis=1)
     return {"mallett2019_basis_sum_min_max": [float(s.min()), float(s.max())],
             "ours_grey_over_D65_over_its_max_min_max": [float(ours.min() / ours.max()), 1.0],
