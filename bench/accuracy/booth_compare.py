@@ -107,8 +107,8 @@ def _first_below(curve: list, limit: float = 1.0):
 
 
 def compare_scene(mi, name: str, material: Path, tmp: Path, size, spp_ours: int, spp_ref: int,
-                  ladder_ours, ladder_mi, lighting) -> dict:
-    pipe, scene, floor_index = scene_pair(mi, name, material, tmp, size, lighting)
+                  ladder_ours, ladder_mi, lighting, sampling: str = "auto") -> dict:
+    pipe, scene, floor_index = scene_pair(mi, name, material, tmp, size, lighting, sampling)
     mesh = pipe._last_mesh
     seed0, ref_ms = mitsuba_at(mi, scene, spp_ref, seed=0)
     seed1, _ = mitsuba_at(mi, scene, spp_ref, seed=1)
@@ -160,11 +160,13 @@ def _ladder(mi, scene, pipe, ref, mask, flip, ladder_ours, ladder_mi) -> tuple[d
 
 
 def compare(size=(320, 240), spp_ours: int = 256, spp_ref: int = 1024, max_mi: int = 1024,
-            scenes=tuple(SCENES), ladder: bool = True, lighting: str = "booth") -> dict:
+            scenes=tuple(SCENES), ladder: bool = True, lighting: str = "booth",
+            sampling: str = "auto") -> dict:
     """Both scenes (see the module docstring) under ``lighting`` (:data:`LIGHTINGS`): ours up
     to ``spp_ours`` (powers of 2, the last is the converged render), Mitsuba's reference two
     seeds × ``spp_ref``, its ladder up to ``max_mi`` on a third seed. ``ladder=False``: ours at
-    ``spp_ours`` only, no Mitsuba ladder (an accuracy-only run against a larger reference)."""
+    ``spp_ours`` only, no Mitsuba ladder (an accuracy-only run against a larger reference).
+    ``sampling``: our ``quality.sampling`` (auto, light or mis)."""
     import os
 
     mi = mitsuba()
@@ -181,26 +183,31 @@ def compare(size=(320, 240), spp_ours: int = 256, spp_ref: int = 1024, max_mi: i
         light = make_lighting(lighting, tmp)
         extra = light.checks(mi, mat, tmp)
         out = {name: compare_scene(mi, name, mat, tmp, size, spp_ours, spp_ref, ladder_ours, ladder_mi,
-                                   light) for name in scenes}
+                                   light, sampling) for name in scenes}
     return {"variant": mi.variant(), "mitsuba": mi.__version__, "cpus": os.cpu_count(),
             "load_average": os.getloadavg(), "tabulate_s": tab_s, **light.describe(),
-            "floor_albedo": FLOOR_ALBEDO, **extra, "scenes": out}
+            "floor_albedo": FLOOR_ALBEDO, "sampling": sampling, **extra, "scenes": out}
 
 
-def results_path(lighting: str, accuracy_only: bool) -> Path:
-    """bench/results/booth_compare[_environment][_accuracy].json"""
-    tail = ("" if lighting == "booth" else f"_{lighting}") + ("_accuracy" if accuracy_only else "")
+def results_path(lighting: str, accuracy_only: bool, sampling: str = "auto") -> Path:
+    """bench/results/booth_compare[_environment][_<sampling>][_accuracy].json"""
+    tail = (("" if lighting == "booth" else f"_{lighting}") + ("" if sampling == "auto" else f"_{sampling}")
+            + ("_accuracy" if accuracy_only else ""))
     return RESULTS.with_name(f"booth_compare{tail}.json")
 
 
 def main(argv=None) -> int:
     import argparse
 
+    from app.core.settings_fields import LIGHT_SAMPLING
+
     ap = argparse.ArgumentParser(description="Ours versus Mitsuba 3 in a booth (soap box and "
                                              "demo part, grey floor): two area lights or an "
                                              "environment.")
     ap.add_argument("--lighting", choices=LIGHTINGS, default="booth",
                     help="booth: two area lights D65 + A; environment: a grey sky with a window")
+    ap.add_argument("--sampling", choices=list(LIGHT_SAMPLING), default="auto",
+                    help="our quality.sampling (default: %(default)s; not auto: own results file)")
     ap.add_argument("--quick", action="store_true",
                     help="160×120, ours 64 spp, Mitsuba 2 × 256 spp reference")
     ap.add_argument("--size", type=int, nargs=2, default=(320, 240), metavar=("W", "H"))
@@ -214,15 +221,17 @@ def main(argv=None) -> int:
     ap.add_argument("--no-write", action="store_true", help="print only (no JSON, no chart)")
     args = ap.parse_args(argv)
     if args.quick:
-        res = compare((160, 120), 64, 256, 256, tuple(args.scenes), lighting=args.lighting)
+        res = compare((160, 120), 64, 256, 256, tuple(args.scenes), lighting=args.lighting,
+                      sampling=args.sampling)
     else:
         res = compare(tuple(args.size), args.spp_ours, args.spp_ref, args.max_mitsuba,
-                      tuple(args.scenes), ladder=not args.accuracy_only, lighting=args.lighting)
+                      tuple(args.scenes), ladder=not args.accuracy_only, lighting=args.lighting,
+                      sampling=args.sampling)
     text = json.dumps(res, indent=1, default=_json)
     print(text)
     if not args.no_write:
-        results_path(args.lighting, args.accuracy_only).write_text(text + "\n")
-    if not (args.no_write or args.accuracy_only):
+        results_path(args.lighting, args.accuracy_only, args.sampling).write_text(text + "\n")
+    if not (args.no_write or args.accuracy_only or args.sampling != "auto"):
         from bench.accuracy import booth_chart
 
         booth_chart.chart(booth_chart.load_results(), CHART)

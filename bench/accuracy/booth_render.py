@@ -17,14 +17,15 @@ from bench.accuracy.mitsuba_compare import write_ply
 EXPOSURE = 1.0
 
 
-def our_pipeline(path: Path, material: Path, size, lighting):
-    """Our pipeline on the booth scene (floor, ``lighting``), rendered once (cold)."""
+def our_pipeline(path: Path, material: Path, size, lighting, sampling: str = "auto"):
+    """Our pipeline on the booth scene (floor, ``lighting``, ``quality.sampling``), rendered
+    once (cold)."""
     from app.core.pipeline import Pipeline
 
     pipe = Pipeline.from_file(path, size=size, material=str(material), illuminant="D65")
     bounds = tuple(tuple(map(float, np.ravel(b))) for b in pipe.scene.bounds)
     pipe.update(**lighting.ours(bounds), floor=True, floor_albedo=FLOOR_ALBEDO,
-                exposure=EXPOSURE, spp=1)
+                exposure=EXPOSURE, spp=1, sampling=sampling)
     pipe.render()
     return pipe
 
@@ -47,9 +48,9 @@ def mitsuba_at(mi, scene, spp: int, seed: int = 0):
     return img, ms
 
 
-def scene_pair(mi, name: str, material: Path, tmp: Path, size, lighting) -> tuple:
+def scene_pair(mi, name: str, material: Path, tmp: Path, size, lighting, sampling: str = "auto") -> tuple:
     """(our pipeline rendered once, Mitsuba's scene with its JIT warmed up, floor's part index)."""
-    pipe = our_pipeline(SCENES[name], material, size, lighting)
+    pipe = our_pipeline(SCENES[name], material, size, lighting, sampling)
     mesh = pipe._last_mesh
     floor_index = mesh.part_names.index("floor")
     ply = tmp / f"{name}.ply"

@@ -80,5 +80,7 @@ def test_results_files_per_lighting():
     assert booth_compare.results_path("booth", False).name == "booth_compare.json"
     assert booth_compare.results_path("booth", True).name == "booth_compare_accuracy.json"
     assert booth_compare.results_path("environment", False).name == "booth_compare_environment.json"
+    assert booth_compare.results_path("environment", True, "mis").name == \
+        "booth_compare_environment_mis_accuracy.json"
     with pytest.raises(ValueError, match="unknown lighting"):
         booth_compare.make_lighting("sun", None)
