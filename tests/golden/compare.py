@@ -16,6 +16,10 @@ from pathlib import Path
 import numpy as np
 
 REL_TOL = 1e-6
+#: integer outputs allowed to move by this many levels, and why: the six-primary outputs come
+#: from the compiled active-set solve (issue 13), which equals the reference solve to float
+#: rounding (drives within 6e-8), so a quantised level can flip where a value sits on a boundary
+INTEGER_LEVELS = {"six_signals": 1, "six_srgb": 1}
 DE00_TOL = 1e-3
 
 
@@ -51,7 +55,11 @@ def compare_arrays(case: str, key: str, ref: np.ndarray, new: np.ndarray) -> Out
     if np.array_equal(ref, new, equal_nan=True):
         return Outcome(case, key, True, 0.0, None, True)
     if ref.dtype.kind != "f":
-        return Outcome(case, key, False, np.inf, None, False, "integer output changed")
+        levels = int(np.max(np.abs(ref.astype(np.int64) - new.astype(np.int64)), initial=0))
+        allowed = INTEGER_LEVELS.get(key, 0)
+        if levels <= allowed:
+            return Outcome(case, key, False, 0.0, None, True, f"within {allowed} level (six-primary solve)")
+        return Outcome(case, key, False, np.inf, None, False, f"integer output changed by {levels} levels")
     scale = float(np.max(np.abs(ref), initial=0.0)) or 1.0
     max_rel = float(np.max(np.abs(ref.astype(float) - new.astype(float)))) / scale
     de = _de00_max(ref, new) if key.endswith("XYZ") and ref.shape[-1] == 3 else None
