@@ -1,7 +1,8 @@
-"""The booth comparison's chart: mean ΔE00 against Mitsuba versus wall time, both lightings.
+"""The booth comparison's chart: mean ΔE00 against Mitsuba versus wall time, every lighting.
 
-One row of panels per lighting (the booth's two area lights, the environment), one panel
-per scene, each drawn from its stored results file (``bench/results/booth_compare*.json``):
+One row of panels per results file (the booth's two area lights, the environment, the
+environment with our ``--sampling mis``), one panel per scene, each drawn from its stored
+results file (``bench/results/booth_compare*.json``):
 every panel's two curves come from one run, so ours and Mitsuba's times are comparable
 within a panel. Redraw without rendering: ``python -m bench.accuracy.booth_chart``.
 """
@@ -13,15 +14,17 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "bench" / "results"
-#: lighting -> results file with ladders (booth_compare's default runs)
+#: row name -> results file with ladders (booth_compare's runs)
 FILES = {"booth": RESULTS / "booth_compare.json",
-         "environment": RESULTS / "booth_compare_environment.json"}
+         "environment": RESULTS / "booth_compare_environment.json",
+         "environment_mis": RESULTS / "booth_compare_environment_mis.json"}
 CHART = ROOT / "docs" / "bench" / "booth_compare.png"
-TITLES = {"booth": "booth (D65 + A area lights)", "environment": "environment (sky + window)"}
+TITLES = {"booth": "booth (D65 + A area lights)", "environment": "environment (sky + window)",
+          "environment_mis": "environment, ours with MIS"}
 
 
 def load_results(files: dict = FILES) -> dict:
-    """Lighting -> results of the files that exist and hold ladders."""
+    """Row name -> results of the files that exist and hold ladders."""
     out = {}
     for lighting, path in files.items():
         if Path(path).is_file():
@@ -54,7 +57,7 @@ def _panel(ax, name: str, res: dict, lighting: str) -> None:
 
 
 def chart(results: dict, path: Path = CHART) -> None:
-    """``results``: lighting -> booth_compare results (with ladders); log-log panels."""
+    """``results``: row name -> booth_compare results (with ladders); log-log panels."""
     import matplotlib
 
     matplotlib.use("Agg")

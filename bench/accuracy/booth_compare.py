@@ -207,7 +207,7 @@ def main(argv=None) -> int:
     ap.add_argument("--lighting", choices=LIGHTINGS, default="booth",
                     help="booth: two area lights D65 + A; environment: a grey sky with a window")
     ap.add_argument("--sampling", choices=list(LIGHT_SAMPLING), default="auto",
-                    help="our quality.sampling (default: %(default)s; not auto: own results file)")
+                    help="our quality.sampling (default: %(default)s; not auto: its own results file)")
     ap.add_argument("--quick", action="store_true",
                     help="160×120, ours 64 spp, Mitsuba 2 × 256 spp reference")
     ap.add_argument("--size", type=int, nargs=2, default=(320, 240), metavar=("W", "H"))
@@ -231,7 +231,7 @@ def main(argv=None) -> int:
     print(text)
     if not args.no_write:
         results_path(args.lighting, args.accuracy_only, args.sampling).write_text(text + "\n")
-    if not (args.no_write or args.accuracy_only or args.sampling != "auto"):
+    if not (args.no_write or args.accuracy_only):
         from bench.accuracy import booth_chart
 
         booth_chart.chart(booth_chart.load_results(), CHART)
