@@ -88,14 +88,16 @@ class RenderService:
                              daemon=True).start()
 
     # ---------------------------------------------------------------- API (any thread)
-    def submit(self, settings: RenderSettings, *, progressive: bool = False, probe=None) -> int:
+    def submit(self, settings: RenderSettings, *, progressive: bool = False, probe=None,
+               serial: int | None = None) -> int:
         """Queue a render (a quarter-resolution pass first when ``progressive``); returns its id.
 
         With ``spp`` > 1 the full-resolution render arrives in steps (1, 2, 4, … passes: each
         a frame, the image refining); a newer submit drops the steps not yet started, and
-        the pipeline keeps the passes done, so a relight continues from them.
+        the pipeline keeps the passes done, so a relight continues from them. ``serial``
+        numbers the render from outside (a render process takes its parent's numbers).
         """
-        serial = next(self._serial)
+        serial = next(self._serial) if serial is None else serial
         reqs = [RenderRequest(settings, 0.25, serial, probe)] if progressive else []
         steps = pass_steps(settings.spp) if settings.spp > 1 else [None]
         reqs += [RenderRequest(settings, 1.0, serial, probe, passes=n) for n in steps]
@@ -123,32 +125,46 @@ class RenderService:
         with self._cv:
             return sum(callable(item) for item in self._pending)
 
-    def call(self, fn):
-        """Run ``fn(pipeline)`` in the worker after queued renders (probe, exports, loading).
+    def post(self, fn, on_done, *args) -> None:
+        """Queue ``fn(pipeline, *args)`` after queued renders; ``on_done(value, error)`` follows.
 
-        ``pipeline`` is None until the first render (or a job that sets ``self.pipeline``).
+        ``on_done`` runs in the worker (``error`` is None on success), or in :meth:`close`
+        with an error when the service closes before the job ran. Never blocks.
         """
-        done, box = threading.Event(), {}
-
         def job(pipe):
+            if pipe is _CLOSED:
+                on_done(None, RuntimeError("the render service was closed before this job ran"))
+                return
             try:
-                if pipe is _CLOSED:
-                    raise RuntimeError("the render service was closed before this job ran")
-                box["value"] = fn(pipe)
+                value = fn(pipe, *args)
             except Exception as exc:  # handed back to the caller, never lost
-                box["error"] = exc
-            finally:
-                done.set()
+                on_done(None, exc)
+                return
+            on_done(value, None)
 
         with self._cv:
             self._pending.append(job)
             self._cv.notify()
         if self.synchronous:
             self._drain()
+
+    def call(self, fn, *args):
+        """Run ``fn(pipeline, *args)`` in the worker after queued renders (probe, exports,
+        loading) and return its value (or raise its exception).
+
+        ``pipeline`` is None until the first render (or a job that sets ``self.pipeline``).
+        """
+        done, box = threading.Event(), {}
+
+        def finished(value, error):
+            box["value"], box["error"] = value, error
+            done.set()
+
+        self.post(fn, finished, *args)
         done.wait()
-        if "error" in box:
+        if box["error"] is not None:
             raise box["error"]
-        return box.get("value")
+        return box["value"]
 
     def close(self, timeout: float = 10.0) -> None:
         with self._cv:

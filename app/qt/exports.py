@@ -78,3 +78,8 @@ def export(kind: str, pipe, frame, path) -> list[Path]:
     if pipe is None or frame is None:
         raise ValueError("nothing rendered yet: open a part first")
     return EXPORTERS[kind][3](pipe, frame, path)
+
+
+def export_job(pipe, kind: str, frame, path) -> list[Path]:
+    """Worker job (``fn(pipeline, *args)``, module-level: it runs in the render process too)."""
+    return export(kind, pipe, frame, path)

@@ -24,23 +24,12 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+# the job lives in app.core: a render process imports it by name, and must not import Qt
+from app.core.render_jobs import choose_quality as choose_job
+
 MODES = {"manual": "Manual", "auto": "Auto (target ΔE00)"}
 #: a burst of model changes (a material per part, an illuminant typed in) runs one choice
 RERUN_MS = 300
-
-
-def choose_job(pipe, settings, target_de: float):
-    """Worker job: :func:`app.core.quality.choose` for ``settings`` (the view without quality changes).
-
-    The worker's pipeline gives the loaded scene; the choice starts from ``settings`` so that
-    an earlier choice never feeds into the next one.
-    """
-    from app.core import quality
-    from app.core.pipeline import Pipeline
-
-    if pipe is None or str(pipe.settings.part) != str(settings.part):
-        raise RuntimeError("auto quality: the view has no rendered part yet; open a part first")
-    return quality.choose(Pipeline(pipe.scene, settings), target_de)
 
 
 def settings_text(changes: dict) -> str:
@@ -152,8 +141,8 @@ class QualityRunner(QObject):
             return
         settings, target = self.state.base_settings(), self.model.target_de
         self.model.busy = True
-        self.worker.call_async(lambda pipe: choose_job(pipe, settings, target), self._chosen,
-                               self._failed)
+        self.worker.call_async(choose_job, self._chosen,
+                               self._failed, args=(settings, target))
 
     def _chosen(self, choice) -> None:
         if self._closed:

@@ -17,8 +17,8 @@ import numpy as np
 from PySide6.QtCore import QObject, Signal
 
 import cad
+from app.core import render_jobs
 from app.core.pipeline import Pipeline
-from app.core.spectral_info import spectral_info
 from app.core.state import AppState
 from app.demo import scene_materials
 from app.qt import exports
@@ -41,13 +41,8 @@ def with_gamut_warning(srgb: np.ndarray, mask) -> np.ndarray:
 
 
 def load_job(path: str, allow_scripts: bool):
-    """Worker job: the scene, a coarse preview mesh and the load warnings."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", cad.CADWarning)
-        scene = cad.load(path, allow_scripts=allow_scripts)
-    mesh = cad.tessellate(scene, deflection=max(scene.size * 2e-3, 1e-3))
-    notes = [str(w.message) for w in caught if issubclass(w.category, cad.CADWarning)]
-    return scene, mesh, notes
+    """The scene, a coarse preview mesh and the load warnings (:func:`app.core.render_jobs.load_scene`)."""
+    return render_jobs.load_scene(None, path, allow_scripts)
 
 
 class Session(QObject):
@@ -110,8 +105,7 @@ class Session(QObject):
         if allow and not self.confirm_script(path):
             return False
         self.viewport.hide_image()
-        self.worker.call_async(lambda _pipe: load_job(path, allow),
-                               lambda res: self._loaded(path, *res),
+        self.worker.load_async(path, allow, lambda res: self._loaded(path, *res),
                                lambda exc: self.notifier.error(f"Open {Path(path).name}", exc))
         return True
 
@@ -200,22 +194,22 @@ class Session(QObject):
             self.notifier.error("Environment", exc)
             return
 
-        def chosen(light) -> None:
+        def chosen(groups) -> None:
             if choice != self._env_choice:  # a later choice wins
                 return
             now = env.environment_of(lights.sources)
             old = self.environment_groups(now) if now is not None else ()
-            self._learn_environment_groups(spec, light.groups)
+            self._learn_environment_groups(spec, groups)
             self._loading = True  # one render for the lights and the groups' factors
             try:
                 lights.sources = env.with_environment(lights.sources, spec)
-                lights.group_scale = env.moved_groups(lights.group_scale, old, light.groups)
+                lights.group_scale = env.moved_groups(lights.group_scale, old, groups)
             finally:
                 self._loading = False
             self.submit()
 
-        self.worker.call_async(lambda pipe: env.load_job(pipe, spec), chosen,
-                               lambda exc: self.notifier.error("Environment", exc))
+        self.worker.call_async(render_jobs.environment_groups, chosen,
+                               lambda exc: self.notifier.error("Environment", exc), args=(spec,))
 
     def environment_groups(self, spec) -> tuple:
         """The light groups of environment ``spec``: one per component of its file as the worker
@@ -238,9 +232,9 @@ class Session(QObject):
             key = (spec.file, spec.group)
             if spec.kind == "environment" and key not in self._env_groups and key not in self._env_reading:
                 self._env_reading.add(key)
-                self.worker.call_async(lambda pipe, spec=spec: env.load_job(pipe, spec).groups,
+                self.worker.call_async(render_jobs.environment_groups,
                                        lambda groups, spec=spec: self._learn_environment_groups(spec, groups),
-                                       lambda _exc, key=key: self._env_reading.discard(key))
+                                       lambda _exc, key=key: self._env_reading.discard(key), args=(spec,))
 
     def _show_lights(self, *_) -> None:
         scene = next(iter(self._scenes.values()), None)
@@ -297,23 +291,21 @@ class Session(QObject):
         """Probe viewport pixel (x, y) of the shown full-resolution frame."""
         if self.frame is None:
             return
-        self.worker.call_async(lambda pipe: pipe.probe(int(x), int(y)),
-                               lambda res: setattr(self.state.probe, "result", res),
-                               lambda exc: self.notifier.error("Probe", exc))
+        self.worker.call_async(render_jobs.probe, lambda res: setattr(self.state.probe, "result", res),
+                               lambda exc: self.notifier.error("Probe", exc), args=(int(x), int(y)))
 
     def refresh_spectral_info(self, *_) -> None:
         if not self._scenes:
             return
         settings = self.state.to_settings()
-        self.worker.call_async(lambda pipe: spectral_info(settings, getattr(pipe, "memo", None)),
-                               self.spectral_info.emit,
-                               lambda exc: self.notifier.error("Spectral settings", exc))
+        self.worker.call_async(render_jobs.spectral_info, self.spectral_info.emit,
+                               lambda exc: self.notifier.error("Spectral settings", exc), args=(settings,))
 
     def export(self, kind: str, path) -> None:
         frame = self.frame
-        self.worker.call_async(lambda pipe: exports.export(kind, pipe, frame, path),
-                               lambda paths: self.exported.emit(kind, paths),
-                               lambda exc: self.notifier.error(f"Export {kind}", exc))
+        self.worker.call_async(exports.export_job, lambda paths: self.exported.emit(kind, paths),
+                               lambda exc: self.notifier.error(f"Export {kind}", exc),
+                               args=(kind, frame, path))
 
     def close(self) -> None:
         for model in self.state.render_models:

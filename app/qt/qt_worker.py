@@ -9,6 +9,13 @@ The worker thread runs niced (``WORKER_NICE``, Linux per-thread): on 2 cores the
 ray-casting and kernel threads otherwise take the CPU from Mesa's software-GL threads and
 the X server that every preview draw of the GUI thread waits for (camera changes during a
 full pass: max event-loop gap ~120 -> ~100 ms, tests/app/test_gui_camera_stall.py).
+
+By default (``process=None`` and ``SPECTRACAD_RENDER_PROCESS`` unset or "1") the service is a
+:class:`~app.core.render_process.RenderProcess`: the renderer runs in a niced child process and
+the GUI thread no longer shares a GIL with it (bench/gui_latency.py). Jobs must then be
+module-level functions with picklable arguments (``call_async(fn, ..., args=(...))``), the
+pipeline is not reachable from this process (``pipeline`` is None) and frames carry no band
+images (exports resolve the frame in the child). ``synchronous=True`` always runs in the caller.
 """
 
 from __future__ import annotations
@@ -19,6 +26,8 @@ import threading
 
 from PySide6.QtCore import QObject, Signal
 
+from app.core import render_jobs
+from app.core.render_process import RenderProcess, use_render_process
 from app.core.render_service import RenderService
 
 log = logging.getLogger(__name__)
@@ -47,14 +56,25 @@ class QtRenderWorker(QObject):
     failed = Signal(object, object)
     call_done = Signal(object, object, object)  # callback, result, exception
 
-    def __init__(self, pipeline_factory, *, synchronous: bool = False, parent=None):
+    def __init__(self, pipeline_factory, *, synchronous: bool = False, process: bool | None = None,
+                 parent=None):
         super().__init__(parent)
-        self.service = RenderService(pipeline_factory, self.frame_ready.emit, self.failed.emit,
-                                     synchronous=synchronous)
+        self.process = not synchronous and (use_render_process() if process is None else process)
+        if self.process:
+            self.service = RenderProcess(self.frame_ready.emit, self.failed.emit, nice=WORKER_NICE)
+        else:
+            self.service = RenderService(pipeline_factory, self.frame_ready.emit, self.failed.emit,
+                                         synchronous=synchronous)
         self.call_done.connect(self._deliver)
         self._threads: list[threading.Thread] = []
         self.busy = 0
-        self.niced = not synchronous and self.service.call(lambda _pipe: lower_thread_priority())
+        self._niced = not synchronous and not self.process and self.service.call(
+            lambda _pipe: lower_thread_priority())
+
+    @property
+    def niced(self) -> bool:
+        """The renderer runs at a lower priority (the render process: once it has started)."""
+        return self.service.niced if self.process else self._niced
 
     @property
     def pipeline(self):
@@ -66,21 +86,35 @@ class QtRenderWorker(QObject):
     def is_current(self, request) -> bool:
         return self.service.is_current(request)
 
-    def call_async(self, fn, on_done, on_error=None) -> None:
-        """Run ``fn(pipeline)`` after the queued renders; ``on_done(result)`` on the GUI thread."""
+    def call_async(self, fn, on_done, on_error=None, *, args: tuple = ()) -> None:
+        """Run ``fn(pipeline, *args)`` after the queued renders; ``on_done(result)`` on the GUI
+        thread (``on_error(exc)``, else the ``failed`` signal, when it raises)."""
+        self._start_call(lambda: self.service.call(fn, *args), (on_done, on_error))
+
+    def load_async(self, path: str, allow_scripts: bool, on_done, on_error=None) -> None:
+        """Load a CAD file in the worker; ``on_done((scene, preview mesh, notes))``.
+
+        In the render process the scene stays there and ``scene`` is its outline
+        (:func:`app.core.render_jobs.scene_outline`: no kernel shapes).
+        """
+        if self.process:
+            self._start_call(lambda: self.service.load(path, allow_scripts), (on_done, on_error))
+        else:
+            self.call_async(render_jobs.load_scene, on_done, on_error, args=(path, allow_scripts))
+
+    def _start_call(self, call, callback) -> None:
         self.busy += 1
-        callback = (on_done, on_error)
         if self.service.synchronous:
-            self._run_call(fn, callback)
+            self._run_call(call, callback)
             return
-        # RenderService.call blocks its caller: a short-lived waiter thread keeps the GUI free
-        t = threading.Thread(target=self._run_call, args=(fn, callback), daemon=True)
+        # the service's call blocks its caller: a short-lived waiter thread keeps the GUI free
+        t = threading.Thread(target=self._run_call, args=(call, callback), daemon=True)
         self._threads = [x for x in self._threads if x.is_alive()] + [t]
         t.start()
 
-    def _run_call(self, fn, callback) -> None:
+    def _run_call(self, call, callback) -> None:
         try:
-            result = self.service.call(fn)
+            result = call()
         except Exception as exc:  # delivered to the caller's error slot or the notifier
             self.call_done.emit(callback, None, exc)
             return

@@ -26,15 +26,27 @@ def _has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def main_window(qapp, tmp_path_factory, **options):
+def main_window(qapp, tmp_path_factory, *, thread_worker: bool = False, **options):
     """Yield a main window made with ``options`` (its QSettings in a temporary file), then
-    close it; skips without an X server. The body of every module's window fixture."""
+    close it; skips without an X server. The body of every module's window fixture.
+
+    ``thread_worker`` renders in a thread of this process (the fallback worker: tests that
+    read ``frame.bands`` or run closures in the worker) instead of the render process.
+    """
     if not _has_display():
         pytest.skip("GUI tests need an X server (run under xvfb-run -a)")
+    from app.core.render_process import ENV_SWITCH
     from app.qt.application import make_main_window
 
     ini = tmp_path_factory.mktemp("qsettings") / "spectracad.ini"
-    window = make_main_window(settings_path=ini, **options)
+    saved = os.environ.get(ENV_SWITCH)
+    if thread_worker:
+        os.environ[ENV_SWITCH] = "0"  # read once, when the window's worker is made
+    try:
+        window = make_main_window(settings_path=ini, **options)
+    finally:
+        if thread_worker:
+            os.environ.pop(ENV_SWITCH) if saved is None else os.environ.__setitem__(ENV_SWITCH, saved)
     yield window
     window.close()
     window.deleteLater()
@@ -46,6 +58,13 @@ def gui_window(qapp, tmp_path_factory):
     """A main window with nothing open yet (module-scoped: one per test file)."""
     yield from main_window(qapp, tmp_path_factory, dialogs=False, size=GUI_SIZE,
                            confirm_script=lambda path: False)
+
+
+def worker_counters(window) -> dict:
+    """How often each pipeline stage ran in the window's renderer (thread or process)."""
+    from app.core import render_jobs
+
+    return window.session.worker.service.call(render_jobs.counters)
 
 
 def full_frame(request, frame) -> bool:

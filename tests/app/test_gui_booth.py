@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from app.core.booths import BOOTHS
-from tests.app.conftest import wait_full_frame
+from tests.app.conftest import wait_full_frame, worker_counters
 
 pytestmark = pytest.mark.gui
 
@@ -41,16 +41,16 @@ def test_switching_a_tube_is_a_relight(opened, qtbot):
     w = opened
     if w.session.request.settings.lights.sources[0].kind != "rect":
         wait_full_frame(qtbot, w, lambda: _choose_booth(w, "textile"))
-    before = dict(w.session.pipeline.counters)
+    before = worker_counters(w)
 
     def switch():
         w.booth_panel.checks["TL84"].setChecked(True)
 
     request, frame = wait_full_frame(qtbot, w, switch)
     assert request.settings.lights.scale_of("TL84") == 1.0
-    assert w.session.pipeline.counters["raycast"] == before["raycast"]
-    assert w.session.pipeline.counters["shade"] == before["shade"]
-    assert w.session.pipeline.counters["relight"] > before["relight"]
+    assert worker_counters(w)["raycast"] == before["raycast"]
+    assert worker_counters(w)["shade"] == before["shade"]
+    assert worker_counters(w)["relight"] > before["relight"]
 
 
 def test_no_booth_returns_to_one_directional_light(opened, qtbot):
@@ -68,7 +68,7 @@ def test_the_spectral_panel_sets_one_tubes_illuminant_as_a_relight(opened, qtbot
     assert panel.group_names() == list(BOOTHS["textile"].groups)
     panel.select_group("TL84")
     assert panel.illuminant.currentText() == "FL11"  # the tube's own spectrum is shown
-    before = dict(w.session.pipeline.counters)
+    before = worker_counters(w)
 
     def choose():
         panel.illuminant.setCurrentText("FL2")
@@ -77,6 +77,6 @@ def test_the_spectral_panel_sets_one_tubes_illuminant_as_a_relight(opened, qtbot
     request, _ = wait_full_frame(qtbot, w, choose)
     s = request.settings
     assert s.group_illuminants["TL84"] == "FL2" and s.group_illuminants["D65"] == "D65"
-    assert w.session.pipeline.counters["raycast"] == before["raycast"]
+    assert worker_counters(w)["raycast"] == before["raycast"]
     panel.select_group(None)
     assert panel.illuminant.currentText() == s.illuminant

@@ -15,13 +15,20 @@ from app.core.environments import bundled_environments, environment_of, environm
 from app.core.settings_fields import LIGHT_SAMPLING
 from app.core.stages import FLOOR
 from spectral.io.environment_maps import write_exr_rgb
-from tests.app.conftest import wait_full_frame
+from tests.app.conftest import GUI_SIZE, main_window, wait_full_frame
 
 pytestmark = pytest.mark.gui
 
 ENV_GROUPS = ("env:R", "env:G", "env:B")
 #: share of the metal ring's band signal the studio map gives beside the key light
 MIN_RING_ENV_SHARE = 0.3
+
+
+@pytest.fixture(scope="module")
+def gui_window(qapp, tmp_path_factory):
+    """The thread worker: these tests read frames' band images (a render process keeps them)."""
+    yield from main_window(qapp, tmp_path_factory, thread_worker=True, dialogs=False, size=GUI_SIZE,
+                           confirm_script=lambda path: False)
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import pytest
 
 from app.core.settings import LightSpec
 from app.core.state import LightModel
-from tests.app.conftest import wait_full_frame
+from tests.app.conftest import wait_full_frame, worker_counters
 
 #: direction agreement (unit vectors; float64 through VTK and back)
 DIR_TOL = 1e-9
@@ -93,7 +93,7 @@ def test_dragging_the_handle_moves_the_light_the_sliders_follow_and_a_render_run
     before = model.sources[0].vector
     changes = []
     model.events.sources.connect(changes.append)
-    raycasts = w.session.pipeline.counters["raycast"]
+    raycasts = worker_counters(w)["raycast"]
     start = gizmo.display_position(0)
     end = (start[0] + DRAG_PX[0], start[1] + DRAG_PX[1])
     request, frame = wait_full_frame(qtbot, w, lambda: _drag(w.viewport, start, end))
@@ -108,7 +108,7 @@ def test_dragging_the_handle_moves_the_light_the_sliders_follow_and_a_render_run
     az, el, _ = w.lights_panel.controls(0)
     assert (az.value(), el.value()) == tuple(int(round(a)) for a in light_angles(after))
     assert request.settings.lights[0].vector == after
-    assert w.session.pipeline.counters["raycast"] == raycasts + 1  # shadows of the new light
+    assert worker_counters(w)["raycast"] == raycasts + 1  # shadows of the new light
 
 
 @pytest.mark.gui

@@ -11,12 +11,19 @@ from PySide6.QtCore import Qt
 
 from app.core.light_edits import ADDABLE_KINDS, rect_edges
 from app.qt.qt_lights import ADD_ACTIONS
-from tests.app.conftest import wait_full_frame
+from tests.app.conftest import GUI_SIZE, main_window, wait_full_frame
 
 pytestmark = pytest.mark.gui
 
 #: mm, through spin boxes of 1 decimal (values set here are whole numbers)
 MM_TOL = 1e-9
+
+
+@pytest.fixture(scope="module")
+def gui_window(qapp, tmp_path_factory):
+    """The thread worker: these tests read frames' band images (a render process keeps them)."""
+    yield from main_window(qapp, tmp_path_factory, thread_worker=True, dialogs=False, size=GUI_SIZE,
+                           confirm_script=lambda path: False)
 
 
 @pytest.fixture(scope="module")

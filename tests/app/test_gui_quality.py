@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from PySide6.QtCore import QTimer
 
+from app.core import render_jobs
 from app.core.settings import FLAT, RenderSettings
 from app.core.state import AppState
 from tests.app.conftest import FRAME_TIMEOUT_MS, wait_full_frame
@@ -130,7 +131,7 @@ def test_auto_chooses_shows_the_report_and_the_next_render_uses_it(opened, qtbot
     # the next full frame shown is rendered with the chosen settings
     qtbot.waitUntil(lambda: _uses(w.session.request.settings, q.changes), timeout=FRAME_TIMEOUT_MS)
     timer.stop()
-    assert _uses(w.session.pipeline.settings, q.changes)
+    assert _uses(w.session.worker.service.call(render_jobs.settings), q.changes)
     assert panel.busy.isHidden() and panel.target.isEnabled()
     assert set(q.changes) <= set(FLAT)
     assert "wavelength step" in q.report and "combined" in q.report

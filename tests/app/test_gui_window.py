@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from PySide6.QtCore import QPoint, Qt, QTimer
 
-from tests.app.conftest import FRAME_TIMEOUT_MS, wait_full_frame
+from app.core import render_jobs
+from tests.app.conftest import FRAME_TIMEOUT_MS, wait_full_frame, worker_counters
 
 pytestmark = pytest.mark.gui
 
@@ -44,7 +45,7 @@ def _select(combo, text: str) -> None:
 
 
 def _part_ids(window) -> tuple[np.ndarray, tuple]:
-    gb = window.session.worker.service.call(lambda pipe: pipe.gbuffer())
+    gb = window.session.worker.service.call(render_jobs.gbuffer)
     return gb.part_id.copy() * gb.hit + (~gb.hit) * -1, gb.part_names
 
 
@@ -97,7 +98,7 @@ def test_hiding_a_part_removes_it_from_render_and_preview(opened, qtbot):
 def test_illuminant_change_relights_without_ray_casting(opened, qtbot):
     w = opened
     before = w.session.frame.srgb.astype(int)
-    counters = dict(w.session.pipeline.counters)
+    counters = worker_counters(w)
     wait_full_frame(qtbot, w, lambda: _select(w.spectral_panel.illuminant, "A"))
     after = w.session.frame.srgb.astype(int)
     hit = w.session.frame.hit
@@ -106,7 +107,7 @@ def test_illuminant_change_relights_without_ray_casting(opened, qtbot):
     def ratio(img):
         return img[hit][:, 0].mean() / max(img[hit][:, 2].mean(), 1)
     assert ratio(after) > ratio(before)
-    now = w.session.pipeline.counters
+    now = worker_counters(w)
     assert now["raycast"] == counters["raycast"] and now["tessellate"] == counters["tessellate"]
     assert now["relight"] == counters["relight"] + 1
     assert w.session.request.settings.illuminant == "A"
@@ -162,7 +163,8 @@ def test_export_each_format_and_read_back(opened, qtbot, tmp_path):
         written[kind] = blocker.args[1]
     assert np.array_equal(images.read_png(written["png"][0]), frame.srgb)
     bands, centers = images.read_band_tiff(written["bands"][0])
-    np.testing.assert_allclose(bands, sum(frame.bands.values()), rtol=1e-6)
+    frame_bands = w.session.worker.service.call(render_jobs.frame_bands, frame)  # the renderer's copy
+    np.testing.assert_allclose(bands, sum(frame_bands.values()), rtol=1e-6)
     assert len(centers) == bands.shape[-1]
     v, wl = images.read_spectral_exr(written["exr"][0])
     assert v.shape == frame.srgb.shape[:2] + (wl.size,) and wl[0] == 380
@@ -211,14 +213,14 @@ def test_gui_thread_never_stalls_during_a_full_render(opened, qtbot):
     qtbot.waitUntil(lambda: len(ticks) > IDLE_TICKS
                     and np.diff(ticks[-IDLE_TICKS:]).max() * 1e3 < IDLE_GAP_MS,
                     timeout=FRAME_TIMEOUT_MS)
-    counters = dict(w.session.pipeline.counters)
+    counters = worker_counters(w)
     # the light moves: ray casting (shadows), shading, relight and display all run again
     w.lights_panel.set_direction(0, 60.0, 35.0)
     n, serial = len(ticks), w.session.worker.service.latest_serial
     qtbot.waitUntil(lambda: any(s == serial for s, _ in done), timeout=FRAME_TIMEOUT_MS)
     timer.stop()
     end = next(t for s, t in done if s == serial)
-    assert w.session.pipeline.counters["raycast"] == counters["raycast"] + 1
+    assert worker_counters(w)["raycast"] == counters["raycast"] + 1
     # from the first tick after the action (its own repaints are done) to the hand-over
     start = ticks[n]
     inside = [t for t in ticks if start <= t < end] + [end]
