@@ -12,7 +12,8 @@ on the same cores, in one run. The largest gap is what a user feels as a freeze.
         [--changes 12] [--repeat 2] [--workers thread process] [--loads quiet busy]
 
 Writes ``bench/results/gui_latency.json`` (per case: max / p99 / median gap, the gaps over
-100 ms, the wall time, ``/proc/loadavg`` before and after). Not a unit test: figures depend
+100 ms, how much of the five worst gaps the viewport's own VTK draws took, the wall time,
+``/proc/loadavg`` before and after). Not a unit test: figures depend
 on the machine and on whatever else runs on it.
 """
 
@@ -90,6 +91,21 @@ def drag(viewport, moves: list[int]) -> None:
     QTimer.singleShot(MOVE_MS * (len(moves) + 1), lambda: send(QEvent.MouseButtonRelease, Qt.NoButton))
 
 
+def vtk_draws(window) -> list[tuple[float, float]]:
+    """A list that fills with (start, end) of every VTK render of the viewport (GUI thread):
+    how much of a gap was the preview's own drawing (Mesa's software GL), not a wait."""
+    out, start = [], []
+    ren_win = window.viewport.plotter.ren_win
+    ren_win.AddObserver("StartEvent", lambda *_: start.append(time.perf_counter()))
+    ren_win.AddObserver("EndEvent", lambda *_: start and out.append((start.pop(), time.perf_counter())))
+    return out
+
+
+def overlap_ms(spans, a: float, b: float) -> float:
+    """Milliseconds of ``spans`` inside the interval (a, b)."""
+    return sum(max(0.0, min(e, b) - max(s, a)) for s, e in spans) * 1e3
+
+
 def measure(window, changes: int) -> dict:
     """Orbit ``changes`` times under the 10 ms ticker; gap statistics in ms."""
     from PySide6.QtCore import QTimer
@@ -97,6 +113,7 @@ def measure(window, changes: int) -> dict:
     session = window.session
     shown: list[tuple[int, float]] = []
     session.frame_shown.connect(lambda r, f: shown.append((r.serial, r.scale)))
+    draws = vtk_draws(window)
     ticks: list[float] = []
     timer = QTimer(interval=TICK_MS)
     timer.timeout.connect(lambda: ticks.append(time.perf_counter()))
@@ -116,7 +133,12 @@ def measure(window, changes: int) -> dict:
     wait_until(lambda: len(ticks) > n + IDLE_TICKS)
     timer.stop()
     gaps = np.diff(ticks[first:]) * 1e3
-    return {"changes": changes, "ticks": len(gaps), "wall_s": round(time.perf_counter() - t0, 2),
+    worst = np.argsort(gaps)[-5:][::-1]
+    in_draws = [round(overlap_ms(draws, ticks[first + i], ticks[first + i + 1]), 1) for i in worst]
+    return {"worst5_in_vtk_draws_ms": in_draws, "vtk_draws": len(draws),
+            "vtk_draw_max_ms": round(max((b - a for a, b in draws), default=0.0) * 1e3, 1),
+            "frames_shown": len(shown),
+"changes": changes, "ticks": len(gaps), "wall_s": round(time.perf_counter() - t0, 2),
             "max_ms": round(float(gaps.max()), 1), "p99_ms": round(float(np.percentile(gaps, 99)), 1),
             "median_ms": round(float(np.median(gaps)), 1),
             "over_target": int((gaps > TARGET_MS).sum()),
