@@ -100,6 +100,11 @@ class RenderProcess:
         """The current child's process id."""
         return self._proc.pid
 
+    @property
+    def pids(self) -> tuple[int, ...]:
+        """Every child started so far (restarts included): none may outlive :meth:`close`."""
+        return tuple(self._children)
+
     def wait_ready(self, timeout: float | None = None) -> bool:
         """Wait until the current child has started (imports done); False on timeout."""
         return self._ready.wait(timeout)

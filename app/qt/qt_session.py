@@ -10,7 +10,6 @@ load in the worker; errors go to the notifier and the window keeps its old scene
 from __future__ import annotations
 
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -226,7 +225,6 @@ class Session(QObject):
     def _read_environment_groups(self, *_) -> None:
         """Ask the worker for the groups of environments set elsewhere (a saved view, a script);
         a bad file is left to the render to report."""
-        from app.core import environments as env
 
         for spec in self.state.lights.sources:
             key = (spec.file, spec.group)

@@ -30,7 +30,7 @@ def test_closing_the_window_leaves_no_render_process(qapp, qtbot, tmp_path_facto
     assert worker.process and isinstance(worker.service, RenderProcess)
     wait_full_frame(qtbot, window, functools.partial(window.open_file, demo_path))
     assert window.viewport.image_shown and window.session.frame.bands == {}  # bands stay there
-    pids = list(worker.service._children)
+    pids = list(worker.service.pids)
     assert pids and all(_alive(pid) for pid in pids)
     assert worker.service.call(render_jobs.counters)["raycast"] >= 1
     # a camera change in flight when the window closes: its frame must not outlive the close

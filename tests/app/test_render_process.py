@@ -157,7 +157,7 @@ def test_close_leaves_no_process_and_no_shared_memory(settings):
     inbox.wait_final(svc.submit(settings, progressive=True))
     for _ in range(3):  # frames in flight at close: their segments must go too
         svc.submit(settings.with_(illuminant="FL11"), progressive=True)
-    pids = list(svc._children)
+    pids = list(svc.pids)
     svc.close()
     assert not any(_alive(pid) for pid in pids)
     assert frame_shm.leftover_segments(os.getpid()) == []
