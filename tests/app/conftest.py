@@ -61,6 +61,23 @@ def wait_full_frame(qtbot, window, action, timeout=FRAME_TIMEOUT_MS):
     return blocker.args
 
 
+def assert_loop_turned(ticks, start: float, end: float, slices: int = 4) -> None:
+    """The GUI event loop turned throughout ``[start, end]`` (s, perf_counter): a timer tick
+    in each of ``slices`` equal slices of that span.
+
+    A functional check relative to the work's own duration, not a wall-clock bound: a GUI
+    thread that waits for the worker for more than one slice of the work fails however fast
+    or loaded the machine is. The latency figures themselves are benchmarks (bench/).
+    """
+    import numpy as np
+
+    inside = [t for t in ticks if start <= t <= end]
+    slices = max(1, min(slices, len(inside) // 5))  # a short render: fewer, wider slices
+    counts = np.histogram(inside, bins=np.linspace(start, end, slices + 1))[0]
+    assert counts.min() > 0, (f"the event loop stood still for a 1/{slices} slice of a "
+                              f"{(end - start) * 1e3:.0f} ms job (ticks per slice {counts.tolist()})")
+
+
 @pytest.fixture(scope="module")
 def demo_path():
     from app.demo import demo_part

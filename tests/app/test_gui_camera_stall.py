@@ -24,14 +24,12 @@ from PySide6.QtCore import QEvent, QPoint, QPointF, Qt, QTimer
 from PySide6.QtGui import QMouseEvent, QWheelEvent
 from PySide6.QtWidgets import QApplication
 
-from tests.app.conftest import FRAME_TIMEOUT_MS, main_window, wait_full_frame
+from tests.app.conftest import FRAME_TIMEOUT_MS, assert_loop_turned, main_window, wait_full_frame
 
 pytestmark = pytest.mark.gui
 
-#: a regression guard, not the target: the 100 ms target is a benchmark figure (54-108 ms on a
-#: quiet machine, 187-268 ms beside a CPU-heavy process); a wall-clock bound that load could
-#: break does not belong in a unit test, so this only catches a stall 5x worse than measured
-MAX_STALL_MS = 1500
+#: the gaps themselves are a benchmark figure (54-108 ms on a quiet machine, 187-268 ms beside
+#: a CPU-heavy process: bench/gui_latency.py); the test checks that the loop kept turning
 TICK_MS = 10
 #: consecutive on-time ticks (gaps under IDLE_GAP_MS) that count as an idle event loop
 IDLE_TICKS, IDLE_GAP_MS = 5, 200
@@ -126,5 +124,5 @@ def test_first_camera_changes_during_full_renders_never_stall(window, qtbot, dem
     print(f"\ncamera changes during full renders: {len(gaps_ms)} gaps, max {gaps_ms.max():.0f} ms, "
           f"median {np.median(gaps_ms):.0f} ms, gap at each change {own}, "
           f"viewport {w.viewport.pixel_size()}")
-    assert gaps_ms.max() < MAX_STALL_MS, f"event loop stalled {gaps_ms.max():.0f} ms"
+    assert_loop_turned(ticks, ticks[first_tick], ticks[-1], slices=len(changes) * 2)
 

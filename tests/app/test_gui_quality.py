@@ -10,12 +10,10 @@ from PySide6.QtCore import QTimer
 
 from app.core.settings import FLAT, RenderSettings
 from app.core.state import AppState
-from tests.app.conftest import FRAME_TIMEOUT_MS, wait_full_frame
+from tests.app.conftest import FRAME_TIMEOUT_MS, assert_loop_turned, wait_full_frame
 
-#: the chooser runs in the worker: the GUI's event loop keeps running. Its longest gap stays
-#: under the issue's 100 ms (measured 26-37 ms during a ~0.7 s choice since the probes'
-#: tessellation runs in the mesh child process; 158-239 ms while BRepMesh held the GIL here)
-MAX_GAP_MS = 1000  # regression guard (5x+ the 26-37 ms measured; load must not break it)
+#: the chooser runs in the worker: the GUI's event loop keeps running (its longest gap was
+#: 26-37 ms during a ~0.7 s choice on a quiet machine; a benchmark figure, not a test bound)
 #: typical event-loop gaps while the worker chooses (10 ms timer; a loaded 2-core box)
 MEDIAN_GAP_MS = 300  # the loop kept turning (a functional check; 10 ms ticks)
 #: a choice renders ~10 probes of the view and up to 256 passes of one: generous on a
@@ -125,8 +123,7 @@ def test_auto_chooses_shows_the_report_and_the_next_render_uses_it(opened, qtbot
     print(f"choice {choice_ms:.0f} ms, event-loop gaps: max {gaps_ms.max():.0f} ms, "
           f"median {np.median(gaps_ms):.0f} ms")
     assert len(gaps_ms) > 5 and np.median(gaps_ms) < MEDIAN_GAP_MS
-    assert gaps_ms.max() < MAX_GAP_MS, \
-        f"GUI blocked {gaps_ms.max():.0f} ms during a {choice_ms:.0f} ms choice"
+    assert_loop_turned(ticks, ticks[n], chosen_at[0])
     # the next full frame shown is rendered with the chosen settings
     qtbot.waitUntil(lambda: _uses(w.session.request.settings, q.changes), timeout=FRAME_TIMEOUT_MS)
     timer.stop()
