@@ -24,6 +24,7 @@ import spectral
 from app.core import mis, stages
 from app.core.frame import Frame
 from app.core.memo import Memo
+from app.core.preview_colors import part_preview_colors
 from app.core.settings import CameraSpec, LightSpec, RenderSettings
 from spectral.render import pixel_kernels
 from spectral.render.brdf_sampling import BRDFSampler
@@ -557,6 +558,8 @@ class Pipeline:
                  "passes": timings.get("passes_done", s.spp), "spp": s.spp,
                  "sampling": "mis" if self.uses_mis() else "light",
                  "rays": gb.stats.get("n_primary_rays", 0) + gb.stats.get("n_shadow_rays", 0)}
+        if stats["passes"] >= s.spp and gb.part_id.shape == shown.srgb.shape[:2]:
+            stats["part_colors"] = part_preview_colors(shown.srgb, gb.part_id, gb.part_names)
         return Frame(srgb=shown.srgb, XYZ_hits=XYZ, index=index, bands=bands, hit=hit,
                      signals=shown.signals,
                      gamut_mask=shown.gamut_mask, timings=timings, stats=stats)

@@ -287,6 +287,8 @@ class Session(QObject):
             self.frame, self.request = frame, request
             if self._changed_at is not None and request.final:
                 self.last_latency_ms = (time.perf_counter() - self._changed_at) * 1e3
+            if "part_colors" in frame.stats:  # the preview while orbiting: the parts as rendered
+                self.viewport.set_part_colors(frame.stats["part_colors"])
         self.frame_shown.emit(request, frame)
 
     def _on_failed(self, what, exc) -> None:

@@ -102,6 +102,11 @@ class Viewport(QWidget):
         """The whole preview mesh (``pyvista.PolyData``, hidden parts included), or None."""
         return self._poly
 
+    @property
+    def part_names(self) -> tuple:
+        """The preview mesh's part names, in the order of its ``part`` cell array."""
+        return self._part_names
+
     def set_mesh(self, mesh, colors: list[tuple], bounds) -> None:
         """Replace the preview mesh; ``colors`` per part index (RGB 0–1)."""
         self._poly, self._part_names = None, ()
@@ -109,10 +114,36 @@ class Viewport(QWidget):
             poly = mesh_to_polydata(mesh)
             rgb = np.array([colors[i] if i < len(colors) and colors[i] else PREVIEW_GREY
                             for i in range(len(mesh.part_names) or 1)], float)
-            poly.cell_data["rgb"] = (rgb[poly.cell_data["part"]] * 255).astype(np.uint8)
+            self._part_rgb = (rgb * 255).astype(np.uint8)  # per part index
+            poly.cell_data["rgb"] = self._part_rgb[poly.cell_data["part"]]
             self._poly, self._part_names = poly, tuple(mesh.part_names)
         self.bounds = bounds
         self.set_hidden_parts(())
+
+    def set_part_colors(self, colors: dict) -> bool:
+        """Paint the named parts of the preview in ``colors`` (name -> RGB 0–1), e.g. their
+        colours in the last full render (:func:`app.core.preview_colors.part_preview_colors`).
+
+        Updates the cell colours in place (no new actor); False when nothing changed.
+        """
+        if self._poly is None:
+            return False
+        new = self._part_rgb.copy()
+        for i, name in enumerate(self._part_names[:len(new)]):
+            if name in colors:
+                new[i] = np.clip(np.round(np.asarray(colors[name]) * 255), 0, 255)
+        if np.array_equal(new, self._part_rgb):
+            return False
+        self._part_rgb = new
+        self._poly.cell_data["rgb"] = new[self._poly.cell_data["part"]]
+        actor = self.plotter.actors.get("preview")
+        shown = actor.mapper.dataset if actor is not None else None  # the mapper's input is a filter's output
+        if shown is not None:
+            shown.cell_data["rgb"] = new[shown.cell_data["part"]]
+            shown.Modified()
+        if not self.image_shown:
+            self.refresh()
+        return True
 
     def set_hidden_parts(self, hidden) -> None:
         """Leave the named parts out of the raster preview (the render leaves them out too)."""

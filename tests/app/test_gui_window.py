@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from PySide6.QtCore import QPoint, Qt, QTimer
 
+from app.viewport.viewport import PREVIEW_GREY
 from tests.app.conftest import FRAME_TIMEOUT_MS, assert_loop_turned, wait_full_frame
 
 pytestmark = pytest.mark.gui
@@ -71,6 +72,25 @@ def test_material_of_one_part_changes_only_its_pixels(opened, qtbot):
     assert changed[body].mean() > 0.5
     assert not changed[~body].any()
     assert w.session.state.scene.material_of("body") == "matte-paint"
+
+
+def _preview_rgb(w, part: str) -> np.ndarray:
+    """The preview's cell colours (8-bit) of ``part``."""
+    poly = w.viewport.plotter.actors["preview"].mapper.dataset
+    mine = poly.cell_data["part"] == w.viewport.part_names.index(part)
+    return np.unique(poly.cell_data["rgb"][mine], axis=0)
+
+
+def test_the_preview_takes_each_parts_rendered_colour(opened, qtbot):
+    w = opened
+    wait_full_frame(qtbot, w, lambda: w.scene_tree.set_material("body", "metal"))
+    metal = _preview_rgb(w, "body")
+    expected = np.round(np.array(w.session.frame.stats["part_colors"]["body"]) * 255)
+    assert metal.shape == (1, 3) and np.array_equal(metal[0], expected)  # one colour: the render's
+    grey = np.round(np.array(PREVIEW_GREY) * 255)
+    assert np.abs(metal[0] - grey).max() > 10  # not the grey preview of an unrendered part
+    wait_full_frame(qtbot, w, lambda: w.scene_tree.set_material("body", "matte-paint"))
+    assert not np.array_equal(_preview_rgb(w, "body"), metal)  # it follows the material
 
 
 def test_hiding_a_part_removes_it_from_render_and_preview(opened, qtbot):
