@@ -25,7 +25,7 @@ from app.core import mis, stages
 from app.core.frame import Frame
 from app.core.memo import Memo
 from app.core.preview_colors import part_preview_colors
-from app.core.settings import CameraSpec, LightSpec, RenderSettings
+from app.core.settings import CameraSpec, LightSpec, RenderSettings, check_material_map
 from spectral.render import pixel_kernels
 from spectral.render.brdf_sampling import BRDFSampler
 
@@ -76,6 +76,7 @@ class Pipeline:
         if not settings.part:
             raise ValueError("settings name no part file")
         scene = cad.load(settings.part, allow_scripts=allow_scripts)
+        check_material_map(settings.material_map, scene.part_names, settings.part)
         return cls(scene, settings)
 
     def derive(self, *, mesh_cache=None, **changes) -> Pipeline:

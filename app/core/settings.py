@@ -325,6 +325,17 @@ class RenderSettings:
         return rows
 
 
+def check_material_map(material_map: dict, part_names, source: str) -> None:
+    """Refuse ``scene.material_map`` entries naming parts that ``source`` does not have.
+
+    A misspelt part name would otherwise silently leave that part in the default material.
+    """
+    problems = [f"settings: scene.material_map.{name}: no part of that name in {source}"
+                f"{_nearest(name, part_names)}" for name in sorted(set(material_map) - set(part_names))]
+    if problems:
+        raise SettingsError("\n".join(problems))
+
+
 def knob_doc(section: str, name: str) -> str:
     """The documentation of field ``name`` of ``section`` (tooltips, help texts)."""
     return next(f.metadata["doc"] for f in fields(SECTIONS[section]) if f.name == name)

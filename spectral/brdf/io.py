@@ -7,10 +7,13 @@ pickled objects, no object or opaque dtypes (h5py never unpickles anything).
 from __future__ import annotations
 
 import json
+import os
+import shutil
 from pathlib import Path
 
 import numpy as np
 
+from spectral.brdf import h5_checks as h5
 from spectral.brdf.grid import AXES, AngleGrid
 from spectral.core.errors import SpectralError
 
@@ -18,12 +21,49 @@ FORMAT_NAME = "spectracad-measured-brdf"
 SUPPORTED_MAJOR = "1"
 #: negative signals below −NEGATIVE_TOLERANCE × max(signal) are invalid (dark-noise floor)
 NEGATIVE_TOLERANCE = 0.02
+#: every band must respond somewhere in this range (nm)
+VISIBLE_NM = (380.0, 780.0)
+#: free space kept beyond the table's size when writing (bytes)
+FREE_SPACE_MARGIN = 1 << 20
 _REQUIRED_ROOT_ATTRS = ("format", "format_version", "calibration_scale", "isotropic",
                         "reciprocal")
 
 
 def write_brdf(path, brdf) -> None:
-    """Write ``brdf`` to ``path`` (overwrites)."""
+    """Write ``brdf`` to ``path`` atomically: to a temporary file beside it, read back and
+    checked, then renamed over ``path`` (never a half-written file under the final name).
+
+    Refuses up front (SpectralError) when the folder lacks the free space of the uncompressed
+    table plus a margin: HDF5 does not always survive a full disk in the middle of a write.
+    """
+    path = Path(path)
+    _check_free_space(path, np.asarray(brdf.signals).nbytes)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        _write_open(tmp, brdf)
+        read_brdf(tmp)  # what was written reads back
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise SpectralError(f"{path}: cannot write the material file ({exc.strerror or exc})") \
+            from exc
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _check_free_space(path: Path, nbytes: int) -> None:
+    folder = path.parent if str(path.parent) else Path(".")
+    try:
+        free = shutil.disk_usage(folder).free
+    except OSError as exc:
+        raise SpectralError(f"{path}: cannot write there ({exc.strerror or exc})") from exc
+    need = int(nbytes * 1.1) + FREE_SPACE_MARGIN
+    if free < need:
+        raise SpectralError(f"{path}: not enough free disk space ({free / 2**20:.1f} MiB free, "
+                            f"{need / 2**20:.1f} MiB needed): free some space or choose "
+                            "another folder")
+
+
+def _write_open(path: Path, brdf) -> None:
     import h5py
 
     with h5py.File(path, "w") as f:
@@ -49,69 +89,76 @@ def write_brdf(path, brdf) -> None:
 
 
 def read_brdf(path) -> dict:
-    """Fields of a MeasuredBRDF read from ``path``; SpectralError names file and reason."""
+    """Fields of a MeasuredBRDF read from ``path``; SpectralError names file, field and reason.
+
+    Special files (FIFOs, devices, directories) are refused before opening; every object is
+    read through :mod:`spectral.brdf.h5_checks` (no external storage, declared sizes
+    limited, strict attribute types).
+    """
     import h5py
 
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise FileNotFoundError(f"{path}: no such material file")
+    if not path.is_file():
+        raise SpectralError(f"{path}: not a regular file (a directory, FIFO or device is "
+                            "refused)")
     try:
         with h5py.File(path, "r") as f:
             return _read_open(f, path)
-    except OSError as exc:
-        raise SpectralError(f"{path}: not a readable HDF5 material file ({exc})") from exc
+    except SpectralError:
+        raise
     except KeyError as exc:
         raise SpectralError(f"{path}: missing field {exc}") from exc
+    except (OSError, RuntimeError, ValueError, TypeError) as exc:  # h5py on a damaged file
+        raise SpectralError(f"{path}: not a readable HDF5 material file ({exc})") from exc
 
 
 def _read_open(f, path: Path) -> dict:
     missing = [a for a in _REQUIRED_ROOT_ATTRS if a not in f.attrs]
     if missing:
         raise SpectralError(f"{path}: missing attributes {missing}")
-    if _text(f.attrs["format"]) != FORMAT_NAME:
-        raise SpectralError(f"{path}: format is {_text(f.attrs['format'])!r}, "
-                            f"expected {FORMAT_NAME!r}")
-    version = _text(f.attrs["format_version"])
+    fmt = h5.attr_text(f.attrs, "format", path)
+    if fmt != FORMAT_NAME:
+        raise SpectralError(f"{path}: format is {fmt!r}, expected {FORMAT_NAME!r}")
+    version = h5.attr_text(f.attrs, "format_version", path)
     if version.split(".")[0] != SUPPORTED_MAJOR:
         raise SpectralError(f"{path}: format version {version} not supported "
                             f"(this reader: {SUPPORTED_MAJOR}.x)")
-    kind = _text(f["grid"].attrs["kind"])
+    grid_group, bands = _group(f, "grid", path), _group(f, "bands", path)
+    kind = h5.attr_text(grid_group.attrs, "kind", path)
     if kind not in AXES:
         raise SpectralError(f"{path}: unknown grid kind {kind!r}")
-    grid = AngleGrid(kind, {n: _numeric(f["grid"][n], path) for n in AXES[kind]})
+    try:
+        grid = AngleGrid(kind, {n: h5.dataset(grid_group, n, path) for n in AXES[kind]})
+    except SpectralError as exc:
+        if str(path) in str(exc):
+            raise
+        raise SpectralError(f"{path}: {exc}") from exc
     return {
-        "signals": _numeric(f["signals"], path),
+        "signals": h5.dataset(f, "signals", path, floats_only=True),
         "grid": grid,
-        "band_wavelengths": _numeric(f["bands"]["wavelengths"], path),
-        "H": _numeric(f["bands"]["H"], path),
-        "band_centers_nm": _numeric(f["bands"]["centers_nm"], path),
-        "calibration_scale": float(f.attrs["calibration_scale"]),
-        "isotropic": bool(f.attrs["isotropic"]),
-        "reciprocal": bool(f.attrs["reciprocal"]),
-        "provenance": _provenance(f.attrs.get("provenance", "{}"), path),
-        "name": _text(f.attrs.get("name", path.stem)) or path.stem,
+        "band_wavelengths": h5.dataset(bands, "wavelengths", path),
+        "H": h5.dataset(bands, "H", path),
+        "band_centers_nm": h5.dataset(bands, "centers_nm", path),
+        "calibration_scale": h5.attr_number(f.attrs, "calibration_scale", path),
+        "isotropic": h5.attr_bool(f.attrs, "isotropic", path),
+        "reciprocal": h5.attr_bool(f.attrs, "reciprocal", path),
+        "provenance": h5.attr_json_object(f.attrs, "provenance", path),
+        "name": h5.attr_text(f.attrs, "name", path, default=path.stem) or path.stem,
         "format_version": version,
     }
 
 
-def _numeric(ds, path: Path) -> np.ndarray:
-    if ds.dtype.kind not in "fiu":
-        raise SpectralError(f"{path}: dataset {ds.name} has dtype {ds.dtype}, expected numbers")
-    return ds[()]
+def _group(f, name: str, path: Path):
+    import h5py
 
-
-def _text(value) -> str:
-    return value.decode() if isinstance(value, bytes) else str(value)
-
-
-def _provenance(raw, path: Path) -> dict:
-    try:
-        value = json.loads(_text(raw))
-    except json.JSONDecodeError as exc:
-        raise SpectralError(f"{path}: provenance is not valid JSON ({exc})") from exc
-    if not isinstance(value, dict):
-        raise SpectralError(f"{path}: provenance must be a JSON object")
-    return value
+    if name not in f or not isinstance(f.get(name, getlink=True), h5py.HardLink):
+        raise SpectralError(f"{path}: missing group /{name}")
+    g = f[name]
+    if not isinstance(g, h5py.Group):
+        raise SpectralError(f"{path}: /{name} is a {type(g).__name__}, expected a group")
+    return g
 
 
 def validate_fields(brdf, source: str) -> None:
@@ -119,7 +166,7 @@ def validate_fields(brdf, source: str) -> None:
     if not isinstance(brdf.grid, AngleGrid):
         raise SpectralError(f"{source}: grid must be an AngleGrid, got {type(brdf.grid).__name__}")
     s = np.asarray(brdf.signals)
-    if s.dtype.kind != "f":
+    if s.dtype.name not in ("float32", "float64"):
         raise SpectralError(f"{source}: signals must be float32/float64, got {s.dtype}")
     if s.shape[:-1] != brdf.grid.shape or s.ndim != len(brdf.grid.shape) + 1:
         raise SpectralError(f"{source}: signals shape {s.shape}, expected grid shape "
@@ -148,8 +195,22 @@ def _check_bands(brdf, n: int, source: str) -> None:
         raise SpectralError(f"{source}: H shape {H.shape}, expected ({n}, {wl.size})")
     if centers.shape != (n,):
         raise SpectralError(f"{source}: band_centers_nm shape {centers.shape}, expected ({n},)")
-    if not (np.all(np.isfinite(H)) and np.all(np.isfinite(centers))):
-        raise SpectralError(f"{source}: H and band centres must be finite")
+    if not (np.all(np.isfinite(H)) and np.all(np.isfinite(centers)) and np.all(np.isfinite(wl))):
+        raise SpectralError(f"{source}: H, band wavelengths and band centres must be finite")
+    _check_sensitivity(H, wl, source)
+
+
+def _check_sensitivity(H: np.ndarray, wl: np.ndarray, source: str) -> None:
+    """Every band must see the visible range: a band with no visible response renders black."""
+    peak = float(np.max(np.abs(H))) if H.size else 0.0
+    if H.size and H.min() < -NEGATIVE_TOLERANCE * peak:
+        raise SpectralError(f"{source}: H goes down to {H.min():g}, expected sensitivities >= 0")
+    visible = (wl >= VISIBLE_NM[0]) & (wl <= VISIBLE_NM[1])
+    blind = [k for k in range(H.shape[0]) if not np.any(H[k, visible] > 0)]
+    if blind:
+        raise SpectralError(f"{source}: band(s) {blind} have no sensitivity in the visible range "
+                            f"{VISIBLE_NM[0]:g}-{VISIBLE_NM[1]:g} nm (H zero, negative or "
+                            "outside it)")
 
 
 def _check_negative(s: np.ndarray, source: str) -> None:

@@ -7,6 +7,7 @@ import pytest
 from PIL import Image
 
 from app.cli import main
+from app.core.settings import RenderSettings
 from tests.conftest import DATA
 
 CAD_FILES = sorted(p for p in (DATA / "cad").iterdir() if p.suffix.lower() in
@@ -88,3 +89,13 @@ def test_every_subcommand_has_help(capsys):
             main([name, "--help"])
         assert exc.value.code == 0
     assert "render" in sub.choices and "demo" in sub.choices
+
+
+def test_a_material_map_naming_a_missing_part_is_refused(tmp_path, demo_path, capsys):
+    from app.core.pipeline import Pipeline
+
+    part = Pipeline.from_settings(RenderSettings(part=str(demo_path))).scene.part_names[0]
+    code, out, _ = _render(tmp_path, demo_path, "--material-map", f"{part}x=metal")
+    err = capsys.readouterr().err
+    assert code == 2 and not out.exists()
+    assert f"scene.material_map.{part}x: no part of that name" in err and f"did you mean {part!r}" in err

@@ -108,7 +108,7 @@ def test_bad_grids_are_rejected():
 
 @pytest.mark.parametrize("what, match", [
     ("not_hdf5", "not a readable HDF5"),
-    ("missing_signals", "missing field"),
+    ("missing_signals", "missing dataset /signals"),
     ("format", "format is"),
     ("version", "not supported"),
 ])
