@@ -31,7 +31,6 @@ Results are cached by (spec, grid) (and file modification time); a
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
@@ -41,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from spectral.core.errors import SpectralError
+from spectral.core.text_io import read_small_json, read_small_text
 from spectral.core.wavelengths import WAVELENGTHS, resample, validate_spectrum
 
 NORMALISATION_NM = 560.0
@@ -294,10 +294,7 @@ def _read_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _read_json(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    try:
-        doc = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise SpectralError(f"{path.name}: not valid JSON: {exc}") from exc
+    doc = read_small_json(path, "illuminant file")
     if isinstance(doc, dict) and "wavelengths" in doc and "values" in doc:
         return np.asarray(doc["wavelengths"], float), np.asarray(doc["values"], float)
     pairs = doc.get("data") if isinstance(doc, dict) else doc
@@ -317,7 +314,7 @@ def _read_json(path: Path) -> tuple[np.ndarray, np.ndarray]:
 
 def _read_spdx(path: Path) -> tuple[np.ndarray, np.ndarray]:
     try:
-        root = ET.parse(path).getroot()
+        root = ET.fromstring(read_small_text(path, "illuminant file"))
     except ET.ParseError as exc:
         raise SpectralError(f"{path.name}: not valid TM-27 XML: {exc}") from exc
     # Namespace-agnostic: TM-27-14 files use a namespace, older ones do not.

@@ -6,13 +6,13 @@ format is documented in docs/formats.md, section "Band model (JSON)".
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from spectral.core.errors import SpectralError
 from spectral.core.spectra_io import read_multicolumn_csv
+from spectral.core.text_io import read_small_json
 from spectral.core.wavelengths import validate_spectrum
 from spectral.estimation.noise import CameraNoise
 
@@ -59,10 +59,7 @@ def rgb_camera_sensitivities(name_or_csv: str | Path) -> tuple[list[str], np.nda
 def parse_band_json(path: str | Path) -> dict:
     """Keyword arguments of :class:`spectral.BandModel` from a band-model JSON file."""
     path = Path(path)
-    try:
-        doc = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise SpectralError(f"{path.name}: not valid JSON: {exc}") from exc
+    doc = read_small_json(path, "band model")
     if not isinstance(doc, dict) or doc.get("format") != JSON_FORMAT:
         raise SpectralError(f"{path.name}: not a band model (expected format {JSON_FORMAT!r})")
     bands = doc.get("bands")
