@@ -23,33 +23,12 @@ from OCP.TopTools import TopTools_IndexedMapOfShape
 
 from cad import step_xcaf
 from cad.errors import CADLoadError, CADWarning
+from cad.exchange_text import check_iges_text, check_step_text
 from cad.guard import run_guarded
 from cad.repair import count, repair_solid, subshapes
 from cad.scene import Part, Scene
 from cad.script import run_script
 from cad.step_xcaf import RawShape
-
-_STEP_HEAD = b"ISO-10303-21"
-_STEP_TAIL = b"END-ISO-10303-21"
-_TAIL_BYTES = 4096
-
-
-def _check_step_text(path: Path) -> None:
-    """Cheap text checks before the kernel sees the file (truncation does not always fail it)."""
-    with path.open("rb") as fh:
-        head = fh.read(256).lstrip(b"\xef\xbb\xbf \t\r\n")
-        fh.seek(0, 2)
-        size = fh.tell()
-        fh.seek(max(0, size - _TAIL_BYTES))
-        tail = fh.read()
-    if size == 0:
-        raise CADLoadError(path, "empty file (0 bytes)")
-    if not head.startswith(_STEP_HEAD):
-        raise CADLoadError(path, f"not a STEP file: expected it to start with "
-                                 f"'ISO-10303-21;', found {head[:20]!r}")
-    if _STEP_TAIL not in tail:
-        raise CADLoadError(path, f"truncated: the file ({size} bytes) ends without "
-                                 f"'END-ISO-10303-21;' (cut short while writing or copying?)")
 
 
 def _read_exchange(read, path: Path) -> tuple[list[RawShape], list[str]]:
@@ -60,16 +39,17 @@ def _read_exchange(read, path: Path) -> tuple[list[RawShape], list[str]]:
         return run_guarded(partial(read, damaged_ok=True), path)
 
 
-def _read_step(path: Path) -> tuple[list[RawShape], list[str]]:
-    _check_step_text(path)
+def _read_step(path: Path, allow_partial: bool = False) -> tuple[list[RawShape], list[str]]:
+    check_step_text(path, allow_partial=allow_partial)
     return _read_exchange(step_xcaf.read_step, path)
 
 
-def _read_iges(path: Path) -> tuple[list[RawShape], list[str]]:
+def _read_iges(path: Path, allow_partial: bool = False) -> tuple[list[RawShape], list[str]]:
+    check_iges_text(path, allow_partial=allow_partial)
     return _read_exchange(step_xcaf.read_iges, path)
 
 
-def _read_brep(path: Path) -> tuple[list[RawShape], list[str]]:
+def _read_brep(path: Path, allow_partial: bool = False) -> tuple[list[RawShape], list[str]]:
     shape = TopoDS_Shape()
     with step_xcaf.quiet_kernel():
         ok = BRepTools.Read_s(shape, str(path), BRep_Builder())
@@ -78,7 +58,7 @@ def _read_brep(path: Path) -> tuple[list[RawShape], list[str]]:
     return [RawShape(path.stem, shape, None, None, [])], []
 
 
-def _read_script(path: Path) -> tuple[list[RawShape], list[str]]:
+def _read_script(path: Path, allow_partial: bool = False) -> tuple[list[RawShape], list[str]]:
     return run_script(path), []
 
 
@@ -95,7 +75,7 @@ SCRIPT_REFUSAL = ("is a Python (cadquery) script: loading it runs its code. Load
                   "trust it: cad.load(path, allow_scripts=True), or --allow-scripts on the CLI")
 
 
-def load(path, *, allow_scripts: bool = False) -> Scene:
+def load(path, *, allow_scripts: bool = False, allow_partial: bool = False) -> Scene:
     """Load a CAD file into a scene of named parts (millimetres).
 
     Parameters
@@ -106,6 +86,9 @@ def load(path, *, allow_scripts: bool = False) -> Scene:
         Extensions are case-insensitive.
     allow_scripts : bool
         Scripts are code: they run only when this is True.
+    allow_partial : bool
+        Read a STEP/IGES file that looks truncated or damaged (entities referenced but not
+        defined, IGES section counts short) for what is there, instead of refusing it.
 
     Returns
     -------
@@ -127,7 +110,7 @@ def load(path, *, allow_scripts: bool = False) -> Scene:
     if path.suffix.lower() == ".py" and not allow_scripts:
         raise CADLoadError(path, SCRIPT_REFUSAL)
     with _kernel_errors(path):
-        raws, notes = reader(path)
+        raws, notes = reader(path, allow_partial)
         parts, more = _parts_from(raws, path)
     notes = notes + more
     for note in notes:

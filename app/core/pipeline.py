@@ -72,10 +72,11 @@ class Pipeline:
         return p
 
     @classmethod
-    def from_settings(cls, settings: RenderSettings, *, allow_scripts: bool = False) -> Pipeline:
+    def from_settings(cls, settings: RenderSettings, *, allow_scripts: bool = False,
+                      allow_partial: bool = False) -> Pipeline:
         if not settings.part:
             raise ValueError("settings name no part file")
-        scene = cad.load(settings.part, allow_scripts=allow_scripts)
+        scene = cad.load(settings.part, allow_scripts=allow_scripts, allow_partial=allow_partial)
         check_material_map(settings.material_map, scene.part_names, settings.part)
         return cls(scene, settings)
 

@@ -125,9 +125,12 @@ def test_reversed_face_is_repaired_with_a_warning(data_dir):
     assert any("oriented" in w for w in scene.warnings)
 
 
-def test_garbled_step_loads_what_survives_with_a_warning(data_dir):
+def test_garbled_step_is_refused_unless_a_partial_read_is_asked_for(data_dir):
+    with pytest.raises(CADLoadError, match="referenced but not defined.*--allow-partial"):
+        cad.load(data_dir / "cad_broken" / "occt_bug32314_corrupted.stp")
     with pytest.warns(CADWarning) as record:
-        scene = cad.load(data_dir / "cad_broken" / "occt_bug32314_corrupted.stp")
+        scene = cad.load(data_dir / "cad_broken" / "occt_bug32314_corrupted.stp",
+                         allow_partial=True)
     assert len(scene.parts) > 0
     assert any("parse or reference errors" in str(w.message) for w in record)
     assert [str(w.message).split(": ", 1)[1] for w in record] == scene.warnings
@@ -140,8 +143,10 @@ def test_tessellated_only_step(data_dir):
 
 def test_step_that_crashes_the_kernel_is_a_load_error(data_dir):
     """screw.step with 200 bytes changed: translating it segfaults OCCT (in a child here)."""
+    with pytest.raises(CADLoadError, match="referenced but not defined"):
+        cad.load(data_dir / "cad_broken" / "DERIVED_fuzzed_screw.stp")  # the text check
     with pytest.raises(CADLoadError, match="garbled: the kernel crashed"):
-        cad.load(data_dir / "cad_broken" / "DERIVED_fuzzed_screw.stp")
+        cad.load(data_dir / "cad_broken" / "DERIVED_fuzzed_screw.stp", allow_partial=True)
 
 
 def test_truncated_brep(tmp_path, data_dir):

@@ -74,6 +74,8 @@ def register(sub) -> None:
                         "--spp and --wavelength-step given here are kept, not chosen")
     p.add_argument("--target-de", type=float, default=1.0, help="ΔE00 budget of --quality auto")
     p.add_argument("--allow-scripts", action="store_true", help="allow cadquery .py scripts (runs code)")
+    p.add_argument("--allow-partial", action="store_true",
+                   help="read a STEP/IGES file that looks truncated or damaged for what is there")
     p.set_defaults(func=run)
 
 
@@ -133,7 +135,8 @@ def run(args) -> int:
 
     settings = settings_from_args(args)
     t0 = time.perf_counter()
-    pipe = Pipeline.from_settings(settings, allow_scripts=args.allow_scripts)
+    pipe = Pipeline.from_settings(settings, allow_scripts=args.allow_scripts,
+                                  allow_partial=args.allow_partial)
     load_ms = (time.perf_counter() - t0) * 1e3
     _light_booth(pipe, args)
     choice = _auto_quality(pipe, args) if args.quality == "auto" else None
