@@ -1,0 +1,81 @@
+"""Display calibration on the simulated bench: the real PR-655 driver through a pty."""
+
+import numpy as np
+import pytest
+
+from rig.display_calibration import (
+    MIN_PATCHES,
+    N_TEST,
+    RECALIBRATE_DE00,
+    DisplayCalibrationError,
+    Stopped,
+    calibrate,
+    calibration_patches,
+    measure_patches,
+)
+from rig.simulate_display import CHANNELS, WIRING, SimDisplayBench
+
+#: the issue's target for the simulated display (mean ΔE00 on the held-out colours)
+TARGET_DE00 = 1.0
+PATCHES = 60
+
+
+@pytest.fixture(scope="module")
+def calibrated():
+    with SimDisplayBench(seed=1) as bench:
+        meter = bench.connect()
+        cal = calibrate(bench.screen, meter, n_patches=PATCHES, seed=1, wiring=WIRING,
+                        channel_names=CHANNELS)
+        yield bench, meter, cal
+
+
+def test_fit_recovers_the_simulated_display_on_held_out_colours(calibrated):
+    _, _, cal = calibrated
+    v = cal.report["verification"]
+    assert v["n"] == N_TEST and len(v["dE00"]) == N_TEST
+    assert v["dE00_mean"] <= TARGET_DE00, v
+    assert v["dE00_max"] == pytest.approx(max(v["dE00"]), abs=1e-4)
+
+
+def test_test_colours_are_not_fit_patches(calibrated):
+    _, _, cal = calibrated
+    fit = {p.signals for p in calibration_patches(PATCHES, seed=1)}
+    assert not fit & {p.signals for p in cal.test_patches}
+
+
+def test_profile_round_trips_through_the_profile_format(calibrated, tmp_path):
+    from spectral.display.profile import DisplayProfile
+
+    _, _, cal = calibrated
+    back = DisplayProfile.load(cal.profile.save(tmp_path / "cal.json"))
+    np.testing.assert_allclose(back.primaries, cal.profile.primaries, rtol=1e-8, atol=1e-14)
+    assert back.tone.kind == "lut" and back.wiring == WIRING and back.channel_names == CHANNELS
+
+
+def test_recheck_after_drift_reports_a_larger_error_and_advises_calibrating(calibrated):
+    bench, meter, cal = calibrated
+    fresh = cal.recheck(bench.screen, meter)
+    bench.age(3000)
+    drifted = cal.recheck(bench.screen, meter)
+    assert drifted["dE00_mean"] > fresh["dE00_mean"] + 0.3
+    assert drifted["white_dE00"] > fresh["white_dE00"] and drifted["white_luminance_change_pct"] < 0
+    assert drifted["recalibrate"] and drifted["dE00_mean_increase"] > 0
+    assert not fresh["recalibrate"] and fresh["dE00_mean"] <= RECALIBRATE_DE00
+
+
+def test_stop_keeps_nothing_half_done(calibrated):
+    bench, meter, _ = calibrated
+    asked = []
+    with pytest.raises(Stopped, match="after 2 of"):
+        measure_patches(calibration_patches(MIN_PATCHES), bench.screen, meter,
+                        should_stop=lambda: asked.append(1) or len(asked) > 2)
+
+
+def test_patch_sequence_has_black_white_ramps_and_mixtures():
+    patches = calibration_patches(40, seed=0)
+    kinds = [p.kind for p in patches]
+    assert len(patches) == 40 and kinds.count("black") == 1 and kinds.count("white") == 1
+    assert {p.channel for p in patches if p.kind == "ramp"} == set(range(6))
+    assert kinds.count("mix") >= 1
+    with pytest.raises(DisplayCalibrationError, match=f"at least {MIN_PATCHES}"):
+        calibration_patches(MIN_PATCHES - 1)
