@@ -15,7 +15,9 @@ The workflow (Qt-free; the CLI and the GUI dialog run the same functions):
    the profile, shown and measured; ΔE00 (and ΔE*ab) of displayed versus intended XYZ,
    Lab relative to the profile's white;
 5. :func:`drift_check`: the same colours and white measured again later; the report says
-   how far white moved and whether to calibrate again.
+   how far white moved from the white measured during the calibration (not from the
+   profile's additive white, which the display's non-additivity puts ~1 ΔE00 away) and
+   whether to calibrate again.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ MIN_PATCHES = 14
 MIX_SHARE = 0.2
 #: a re-check advises calibrating again above this mean ΔE00 of the test colours ...
 RECALIBRATE_DE00 = 1.0
-#: ... or this ΔE00 of white against the profile's white
+#: ... or this ΔE00 of white against the white measured during the calibration
 RECALIBRATE_WHITE_DE00 = 1.5
 
 Progress = Callable[[int, int, str], None]  # (done, total, phase)
@@ -75,7 +77,11 @@ class DisplayCalibrationError(RigError):
 
 
 class Stopped(DisplayCalibrationError):
-    """The user stopped the calibration (the patches measured so far are kept)."""
+    """The user stopped the calibration; ``.partial`` holds the patches measured so far."""
+
+    def __init__(self, message: str, partial: Measured | None = None):
+        super().__init__(message)
+        self.partial = partial
 
 
 def calibration_patches(n: int, n_channels: int = 6, seed: int = 0) -> list[Patch]:
@@ -104,7 +110,9 @@ def measure_patches(patches, screen, meter, *, on_progress: Progress | None = No
     spectra = []
     for i, patch in enumerate(patches):
         if should_stop is not None and should_stop():
-            raise Stopped(f"calibration stopped after {i} of {len(patches)} patches")
+            partial = Measured(list(patches[:i]), np.array(spectra).reshape(i, len(wavelengths)),
+                               np.asarray(wavelengths, float))
+            raise Stopped(f"calibration stopped after {i} of {len(patches)} patches", partial)
         screen.show(np.asarray(patch.signals, float))
         wl, values, _status = meter.measure_spectrum()
         spectra.append(resample(wl, values, wavelengths, what="measured spectrum"))
@@ -190,16 +198,21 @@ def verify(profile: DisplayProfile, screen, meter, *, n: int = N_TEST, seed: int
 
 
 def drift_check(profile: DisplayProfile, patches, intended, screen, meter, *,
-                before: dict | None = None, **measure_kw) -> dict:
-    """Measure white and the verification patches again (module docstring, step 5)."""
+                white_ref: np.ndarray | None = None, before: dict | None = None,
+                **measure_kw) -> dict:
+    """Measure white and the verification patches again (module docstring, step 5).
+
+    ``white_ref`` (3,): white XYZ (profile scale) measured at calibration time; default the
+    profile's white. ``before``: the verification figures, for ``dE00_mean_increase``."""
     white = Patch("white", (1.0,) * profile.n_primaries)
     m = measure_patches([white, *patches], screen, meter, phase="re-check",
                         wavelengths=profile.wavelengths, **measure_kw)
     figures = delta_E_figures(profile, intended, m.spectra[1:])
     w = profile.spectra_to_XYZ(m.spectra[0])
-    white_de = float(delta_E00(XYZ_to_Lab(w, profile.white), XYZ_to_Lab(profile.white,
-                                                                       profile.white)))
-    figures.update(white_dE00=white_de, white_luminance_change_pct=float(w[1] - 100.0),
+    ref = profile.white if white_ref is None else np.asarray(white_ref, float)
+    white_de = float(delta_E00(XYZ_to_Lab(w, profile.white), XYZ_to_Lab(ref, profile.white)))
+    figures.update(white_dE00=white_de,
+                   white_luminance_change_pct=float(100.0 * (w[1] / ref[1] - 1.0)),
                    white_xy=(w[:2] / w.sum()).round(5).tolist(),
                    recalibrate=bool(figures["dE00_mean"] > RECALIBRATE_DE00
                                     or white_de > RECALIBRATE_WHITE_DE00))
@@ -216,13 +229,19 @@ class Calibration:
     report: dict
     test_patches: list[Patch]
     intended: np.ndarray
+    options: dict = field(default_factory=dict)  # what :func:`calibrate` was asked (refit)
 
     def recheck(self, screen, meter, **measure_kw) -> dict:
         """:func:`drift_check` of this calibration; also stored in ``report["drift"]``."""
         self.report["drift"] = drift_check(self.profile, self.test_patches, self.intended,
                                            screen, meter, before=self.report["verification"],
+                                           white_ref=self.report["white_measured_XYZ"],
                                            **measure_kw)
         return self.report["drift"]
+
+    def refit(self, screen, meter, **measure_kw) -> Calibration:
+        """Calibrate again with the same options (after a re-check advised it)."""
+        return calibrate(screen, meter, **self.options, **measure_kw)
 
 
 def calibrate(screen, meter, *, n_patches: int = 120, seed: int = 0, method: str = "spectral",
@@ -238,7 +257,11 @@ def calibrate(screen, meter, *, n_patches: int = 120, seed: int = 0, method: str
     profile = fit_calibration(m, name=name, wiring=wiring, channel_names=channel_names)
     figures, tests, intended = verify(profile, screen, meter, n=n_test, seed=seed,
                                       method=method, **measure_kw)
+    white = next(i for i, p in enumerate(m.patches) if p.kind == "white")
     report = {"patches": len(patches), "method": method, "seed": seed,
+              "white_measured_XYZ": profile.spectra_to_XYZ(m.spectra[white]).round(4).tolist(),
               "white_xy": (profile.white[:2] / profile.white.sum()).round(5).tolist(),
               "peak_luminance_cd_m2": profile.peak_luminance(), "verification": figures}
-    return Calibration(profile, report, tests, intended)
+    options = {"n_patches": n_patches, "seed": seed, "method": method, "name": name,
+               "wiring": wiring, "channel_names": channel_names, "n_test": n_test}
+    return Calibration(profile, report, tests, intended, options)

@@ -18,6 +18,8 @@ from rig.simulate_display import CHANNELS, WIRING, SimDisplayBench
 #: the issue's target for the simulated display (mean ΔE00 on the held-out colours)
 TARGET_DE00 = 1.0
 PATCHES = 60
+#: the profile file keeps spectra to 10 decimals (W sr⁻¹ m⁻² nm⁻¹)
+SAVED_ATOL = 1e-10
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +50,7 @@ def test_profile_round_trips_through_the_profile_format(calibrated, tmp_path):
 
     _, _, cal = calibrated
     back = DisplayProfile.load(cal.profile.save(tmp_path / "cal.json"))
-    np.testing.assert_allclose(back.primaries, cal.profile.primaries, rtol=1e-8, atol=1e-14)
+    np.testing.assert_allclose(back.primaries, cal.profile.primaries, atol=SAVED_ATOL)
     assert back.tone.kind == "lut" and back.wiring == WIRING and back.channel_names == CHANNELS
 
 
@@ -63,12 +65,25 @@ def test_recheck_after_drift_reports_a_larger_error_and_advises_calibrating(cali
     assert not fresh["recalibrate"] and fresh["dE00_mean"] <= RECALIBRATE_DE00
 
 
-def test_stop_keeps_nothing_half_done(calibrated):
+def test_stop_keeps_the_patches_measured_so_far(calibrated):
     bench, meter, _ = calibrated
     asked = []
-    with pytest.raises(Stopped, match="after 2 of"):
-        measure_patches(calibration_patches(MIN_PATCHES), bench.screen, meter,
+    patches = calibration_patches(MIN_PATCHES)
+    with pytest.raises(Stopped, match="after 2 of") as info:
+        measure_patches(patches, bench.screen, meter,
                         should_stop=lambda: asked.append(1) or len(asked) > 2)
+    kept = info.value.partial
+    assert kept.patches == patches[:2] and kept.spectra.shape == (2, len(kept.wavelengths))
+    assert np.all(kept.spectra.sum(axis=1) > 0)
+
+
+def test_refit_after_drift_brings_the_error_back_down(calibrated):
+    bench, meter, cal = calibrated
+    bench.age(3000)
+    assert cal.recheck(bench.screen, meter)["recalibrate"]
+    again = cal.refit(bench.screen, meter)
+    assert again.options == cal.options
+    assert again.report["verification"]["dE00_mean"] <= TARGET_DE00
 
 
 def test_patch_sequence_has_black_white_ramps_and_mixtures():

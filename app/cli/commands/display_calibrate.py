@@ -3,16 +3,17 @@
 Examples::
 
     spectracad display-calibrate --simulate --out six.json
-    spectracad display-calibrate --simulate --patches 60 --seed 3 --drift-hours 2000
+    spectracad display-calibrate --simulate --patches 60 --seed 3 --drift-hours 2000 --refit
 
 The simulated bench is a six-primary display (spectral primaries, crosstalk,
 non-additivity, tone curves, drift: none of it told to the fit) watched by a simulated
 PR-655 behind a serial pty, driven by the real PR-655 driver. The fit patches are
 measured, the profile fitted, 30 colours not used in the fit shown and measured (ΔE00 of
 displayed versus intended), then the display is aged by ``--drift-hours`` and the same
-colours re-checked. Writes the profile (display profile JSON, docs/formats.md) and a JSON
+colours re-checked; when the re-check advises it, ``--refit`` calibrates the aged display
+again (the refitted profile replaces the first one in ``--out``). Writes the profile (display profile JSON, docs/formats.md) and a JSON
 report (``--report``, default ``<out>.report.json``). On a real display the patches must
-be shown full-screen: use the GUI (Window ▸ Calibrate display…).
+be shown full-screen: use the GUI (Display ▸ Calibrate…).
 """
 
 from __future__ import annotations
@@ -41,6 +42,8 @@ def register(sub) -> None:
     p.add_argument("--drift-hours", type=float, default=1000.0,
                    help="simulated hours of use before the re-check (default %(default)s)")
     p.add_argument("--name", default="calibrated", help="profile name")
+    p.add_argument("--refit", action="store_true",
+                   help="calibrate again after the re-check when it advises so")
     p.set_defaults(func=run)
 
 
@@ -61,7 +64,7 @@ def run(args) -> int:
     if args.port:
         raise DisplayCalibrationError(
             "a real display needs its patches shown full-screen: calibrate it from the GUI "
-            "(Window ▸ Calibrate display…); the command line calibrates --simulate")
+            "(Display ▸ Calibrate…); the command line calibrates --simulate")
     if args.patches < MIN_PATCHES:
         raise ValueError(f"--patches: need at least {MIN_PATCHES}, got {args.patches}")
     out = Path(args.out)
@@ -88,9 +91,19 @@ def _simulate(args, out: Path) -> dict:
         print(_line("verification", cal.report["verification"]))
         bench.age(args.drift_hours)
         drift = cal.recheck(bench.screen, meter, on_progress=_progress)
-    print(_line(f"after {args.drift_hours:g} h", drift))
-    print(f"white moved ΔE00 {drift['white_dE00']:.2f}, luminance "
-          f"{drift['white_luminance_change_pct']:+.1f} %: "
-          + ("re-calibration advised" if drift["recalibrate"] else "no re-calibration needed"))
+        print(_line(f"after {args.drift_hours:g} h", drift))
+        print(f"white moved ΔE00 {drift['white_dE00']:.2f}, luminance "
+              f"{drift['white_luminance_change_pct']:+.1f} %: " + _advice(drift, args.refit))
+        if args.refit and drift["recalibrate"]:
+            again = cal.refit(bench.screen, meter, on_progress=_progress)
+            again.profile.save(out)
+            print(_line("refit", again.report["verification"]))
+            cal.report["refit"] = again.report
     cal.report.update(profile=str(out), simulated=True, drift_hours=args.drift_hours)
     return cal.report
+
+
+def _advice(drift: dict, refit: bool) -> str:
+    if not drift["recalibrate"]:
+        return "no re-calibration needed"
+    return "re-calibration advised" + ("; refitting" if refit else " (run again, or pass --refit)")
