@@ -2,7 +2,9 @@
 
 Sources: the sRGB soft proof, or one of the two RGB outputs a dual-projector set-up
 drives with the six-primary signals (``spectral.display.output.split_dual_rgb``). The
-signals are shown 8-bit here; the 16-bit files come from File ▸ Export.
+signals are shown 8-bit here; the 16-bit files come from File ▸ Export. A display
+calibration (Display ▸ Calibrate…) puts uniform patches here instead of the frame
+(:meth:`QtOutputWindow.show_patch`).
 """
 
 from __future__ import annotations
@@ -46,21 +48,38 @@ class QtOutputWindow(QWidget):
         self.image = QLabel(alignment=Qt.AlignCenter)
         self.image.setStyleSheet("background: black")
         bar = QHBoxLayout()
-        for w in (QLabel("Show"), self.source, QLabel("on"), self.screen_choice, self.full):
+        self._bar = (QLabel("Show"), self.source, QLabel("on"), self.screen_choice, self.full)
+        for w in self._bar:
             bar.addWidget(w)
         box = QVBoxLayout(self)
         box.addLayout(bar)
         box.addWidget(self.image, 1)
         self.full.clicked.connect(self.toggle_full_screen)
         self.source.currentTextChanged.connect(lambda _t: self._redraw())
-        self._frame = self._profile = None
+        self._frame = self._profile = self._patch = None
         self.resize(640, 480)
 
     def show_frame(self, frame, profile) -> None:
         self._frame, self._profile = frame, profile
         self._redraw()
 
+    def show_patch(self, rgb8) -> None:
+        """Fill the window with one uniform colour (3,) uint8, the controls hidden, until
+        ``show_patch(None)`` brings the frame back; painted before this returns."""
+        self._patch = None if rgb8 is None else np.asarray(rgb8, np.uint8).reshape(3)
+        for w in self._bar:
+            w.setVisible(self._patch is None)
+        self._redraw()
+        self.image.repaint()
+
     def _redraw(self):
+        if self._patch is not None:
+            # the label's background, not a pixmap: a pixmap's size would push the window's
+            self.shown = np.broadcast_to(self._patch, (1, 1, 3))
+            self.image.clear()
+            self.image.setStyleSheet("background: rgb({}, {}, {})".format(*self._patch.tolist()))
+            return
+        self.image.setStyleSheet("background: black")
         if self._frame is None:
             return
         self.shown = output_image(self._frame, self._profile, self.source.currentText())

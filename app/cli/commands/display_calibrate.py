@@ -11,8 +11,9 @@ PR-655 behind a serial pty, driven by the real PR-655 driver. The fit patches ar
 measured, the profile fitted, 30 colours not used in the fit shown and measured (ΔE00 of
 displayed versus intended), then the display is aged by ``--drift-hours`` and the same
 colours re-checked; when the re-check advises it, ``--refit`` calibrates the aged display
-again (the refitted profile replaces the first one in ``--out``). Writes the profile (display profile JSON, docs/formats.md) and a JSON
-report (``--report``, default ``<out>.report.json``). On a real display the patches must
+again (the refitted profile replaces the first one in ``--out``). Writes the profile
+(display profile JSON, docs/formats.md) and a JSON report (``--report``, default
+``<out>.report.json``). On a real display the patches must
 be shown full-screen: use the GUI (Display ▸ Calibrate…).
 """
 
@@ -59,7 +60,7 @@ def _line(label: str, f: dict) -> str:
 
 
 def run(args) -> int:
-    from rig.display_calibration import DisplayCalibrationError, MIN_PATCHES
+    from rig.display_calibration import MIN_PATCHES, DisplayCalibrationError
 
     if args.port:
         raise DisplayCalibrationError(
