@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rig.display_calibration import (
     MIN_PATCHES,
@@ -11,7 +13,9 @@ from rig.display_calibration import (
     Stopped,
     calibrate,
     calibration_patches,
+    delta_E_figures,
     measure_patches,
+    verification_targets,
 )
 from rig.simulate_display import CHANNELS, WIRING, SimDisplayBench
 
@@ -20,6 +24,8 @@ TARGET_DE00 = 1.0
 PATCHES = 60
 #: the profile file keeps spectra to 10 decimals (W sr⁻¹ m⁻² nm⁻¹)
 SAVED_ATOL = 1e-10
+#: ΔE of a colour shown exactly as intended (solver and float rounding)
+EXACT_DE00 = 1e-4
 
 
 @pytest.fixture(scope="module")
@@ -94,3 +100,27 @@ def test_patch_sequence_has_black_white_ramps_and_mixtures():
     assert kinds.count("mix") >= 1
     with pytest.raises(DisplayCalibrationError, match=f"at least {MIN_PATCHES}"):
         calibration_patches(MIN_PATCHES - 1)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(MIN_PATCHES, 400), st.integers(0, 2**16))
+def test_any_patch_count_gives_that_many_patches_with_full_drive_ramps(n, seed):
+    patches = calibration_patches(n, seed=seed)
+    s = np.array([p.signals for p in patches])
+    assert len(patches) == n and s.min() >= 0.0 and s.max() <= 1.0
+    kinds = [p.kind for p in patches]
+    assert kinds.count("black") == kinds.count("white") == 1
+    for ch in range(6):   # the profile fit needs every channel at full drive
+        assert any(p.kind == "ramp" and p.channel == ch and p.signals[ch] == 1.0 for p in patches)
+
+
+def test_colours_displayed_as_the_profile_predicts_score_zero():
+    from spectral.display.methods import XYZ_to_display_signals
+    from spectral.display.profile import DisplayProfile
+
+    p = DisplayProfile.load("six-primary")
+    intended = verification_targets(p, N_TEST, seed=4)
+    s = XYZ_to_display_signals(intended, p, "spectral", out_of_gamut="clip")
+    spectra = p.black + p.tone.to_linear(s) @ p.primaries       # the additive model, exactly
+    f = delta_E_figures(p, intended, spectra)
+    assert f["n"] == N_TEST and f["dE00_max"] < EXACT_DE00 and f["dEab_max"] < EXACT_DE00
