@@ -16,7 +16,7 @@ from __future__ import annotations
 import threading
 
 import numpy as np
-from PySide6.QtCore import QEvent, QObject, QThread, Signal
+from PySide6.QtCore import QEvent, QObject, Qt, QThread, Signal
 from PySide6.QtGui import QGuiApplication
 from PySide6.QtWidgets import (
     QComboBox,
@@ -98,6 +98,7 @@ class QtDisplayCalibration(QDialog):
     progressed = Signal(int, int, str)
     finished_check = Signal(str)
     failed = Signal(str)
+    closed = Signal()
 
     def __init__(self, output_window, parent=None, *, notifier=None, choose_file=None):
         super().__init__(parent)
@@ -196,8 +197,9 @@ class QtDisplayCalibration(QDialog):
         """Paint on the output window, full-screen on the chosen screen."""
         window = self._output_window()
         window.screen_choice.setCurrentIndex(self.screen_choice.currentIndex())
-        if not window.isFullScreen():
-            window.toggle_full_screen()
+        if window.isFullScreen():   # perhaps on another screen: go there
+            window.showNormal()
+        window.toggle_full_screen()
         if self.screen is None:
             self.screen = PatchScreen(window, _wiring(), parent=self)
         self.screen.projector = self.projector.currentIndex()
@@ -256,6 +258,9 @@ class QtDisplayCalibration(QDialog):
         self.table.resizeColumnsToContents()
 
     # ------------------------------------------------------------------ close
+    def reject(self) -> None:
+        self.close()  # Escape: stop and clean up as the close button does
+
     def closeEvent(self, event):
         self._stop.set()
         if self.screen is not None:
@@ -267,7 +272,8 @@ class QtDisplayCalibration(QDialog):
         elif self.meter is not None:
             self.meter.t.close()
         self.meter = None
-        super().closeEvent(event)
+        event.accept()  # not QDialog's closeEvent: it calls reject(), which closes here
+        self.closed.emit()
 
 
 class _Session:
@@ -343,9 +349,12 @@ def install_display_calibration(window) -> None:
         return window.output_window
 
     def open_dialog():
-        if "dialog" not in holder:
-            holder["dialog"] = QtDisplayCalibration(
-                output_window, window, notifier=getattr(window, "notifier", None))
+        if "dialog" not in holder:  # a closed dialog has shut its worker down: a new one
+            d = QtDisplayCalibration(output_window, window,
+                                     notifier=getattr(window, "notifier", None))
+            d.setAttribute(Qt.WA_DeleteOnClose)
+            d.closed.connect(lambda: holder.pop("dialog", None))
+            holder["dialog"] = d
         holder["dialog"].show()
         holder["dialog"].raise_()
 

@@ -94,3 +94,9 @@ def test_menu_opens_the_dialog_in_the_main_window(qtbot, gui_window):
     qtbot.waitUntil(d.isVisible)
     assert d.parent() is gui_window and d.buttons["Calibrate"].isEnabled()
     d.close()
+    assert gui_window.display_calibration_dialog() is None                   # closed: gone
+    gui_window.display_calibration_action.trigger()                          # a new one
+    again = gui_window.display_calibration_dialog()
+    assert again is not None and again.isVisible()
+    again.reject()                                                           # Escape
+    assert gui_window.display_calibration_dialog() is None
