@@ -138,9 +138,14 @@ def lit_sources(settings) -> tuple:
 
 def white_XYZ(pipe) -> np.ndarray:
     """XYZ of the perfect white under the view's illuminant, at its exposure (the ΔE00 white)."""
+    return settings_white_XYZ(pipe.settings)
+
+
+def settings_white_XYZ(settings) -> np.ndarray:
+    """(3,) XYZ of the perfect white under ``settings``' illuminant at its exposure (0–100·exposure)."""
     wl = spectral.WAVELENGTHS
-    S = spectral.illuminant(pipe.settings.illuminant, wl)
-    return np.asarray(colorimetry.illuminant_white_XYZ(S, wl), float) * pipe.settings.exposure
+    S = spectral.illuminant(settings.illuminant, wl)
+    return np.asarray(colorimetry.illuminant_white_XYZ(S, wl), float) * settings.exposure
 
 
 def mean_de(XYZ, hit, ref_XYZ, ref_hit, white) -> float:

@@ -1,0 +1,235 @@
+"""Compare mode (issue 13): two sides of one view and the CIEDE2000 map between them.
+
+A *side* is the current settings with a few overrides (:data:`SIDE_FIELDS`): its own
+materials, illuminant and display. The camera, image size, lights and quality are the
+view's, so both sides see the same pixels and the map compares like with like.
+
+The ΔE00 is the one the quality chooser and the benches use
+(:func:`spectral.core.colorimetry.delta_E00`, colour-science's ``delta_E(..., "CIE 2000")``)
+on CIELAB relative to a reference white (:func:`app.core.quality.settings_white_XYZ`, the
+perfect white under the side's illuminant at its exposure). Two colour bases:
+
+* ``"scene"``: the rendered XYZ (``Frame.XYZ``), what the material reflects; the default
+  when both sides share the display.
+* ``"shown"``: the soft proof the monitor shows (``Frame.srgb`` decoded, sRGB white): the
+  only basis in which two display methods or profiles differ; the default when they do.
+
+Qt-free; the GUI runs :func:`render_sides` in the render worker.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from app.core.quality import settings_white_XYZ
+from app.core.settings import RenderSettings, SettingsError
+from spectral.core import colorimetry
+
+#: the settings a side may override (flat names of :class:`RenderSettings`)
+SIDE_FIELDS = ("material", "material_map", "illuminant", "display", "display_method")
+BASES = ("scene", "shown")
+#: reference white of side B's Lab: side A's (one observer looks at both) or its own
+WHITES = ("A", "each")
+SIDES = ("A", "B")
+
+
+def side_settings(base: RenderSettings, overrides: dict) -> RenderSettings:
+    """``base`` with one side's ``overrides`` applied (``base.with_``).
+
+    Parameters
+    ----------
+    base : the view's settings (camera, size, lights, quality shared by both sides).
+    overrides : flat names of :data:`SIDE_FIELDS` -> value. ``material`` gives every part
+        that material (the view's per-part map is dropped) unless ``material_map`` is also
+        given; ``material_map`` (part -> material) is merged over the resulting map;
+        ``illuminant`` lights every light group (the view's per-group illuminants are
+        dropped); ``display``/``display_method`` are the profile and conversion method.
+
+    Raises
+    ------
+    SettingsError : an override outside :data:`SIDE_FIELDS`, or a value the schema rejects.
+    """
+    unknown = sorted(set(overrides) - set(SIDE_FIELDS))
+    if unknown:
+        raise SettingsError(f"compare side: {', '.join(unknown)} cannot differ between the sides "
+                            f"(only {', '.join(SIDE_FIELDS)})")
+    changes = {k: v for k, v in overrides.items() if k != "material_map"}
+    material_map = {} if "material" in overrides else dict(base.material_map)
+    material_map.update(overrides.get("material_map", {}))
+    changes["material_map"] = material_map
+    if "illuminant" in overrides:
+        changes["group_illuminants"] = {}
+    return base.with_(**changes)
+
+
+@dataclass(frozen=True)
+class Sides:
+    """The overrides of side A and side B (dicts of :data:`SIDE_FIELDS`), as an immutable value."""
+
+    a: dict = field(default_factory=dict)
+    b: dict = field(default_factory=dict)
+
+    def settings(self, base: RenderSettings) -> tuple[RenderSettings, RenderSettings]:
+        """(settings of A, settings of B) over the view's ``base``."""
+        return side_settings(base, self.a), side_settings(base, self.b)
+
+    def swapped(self) -> Sides:
+        return Sides(dict(self.b), dict(self.a))
+
+    def b_equals_a(self) -> Sides:
+        return Sides(dict(self.a), dict(self.a))
+
+    def with_b(self, **changes) -> Sides:
+        """Side B with ``changes`` (a value of None removes that override)."""
+        b = {**self.b, **changes}
+        return Sides(dict(self.a), {k: v for k, v in b.items() if v is not None})
+
+    def with_b_part_material(self, part: str, material: str) -> Sides:
+        """Side B with ``material`` on ``part`` only (added to its per-part overrides)."""
+        return self.with_b(material_map={**self.b.get("material_map", {}), part: material})
+
+
+def basis_of(settings_a: RenderSettings, settings_b: RenderSettings) -> str:
+    """"shown" when the sides' displays differ (scene XYZ would not see it), else "scene"."""
+    return "shown" if settings_a.display != settings_b.display else "scene"
+
+
+def shown_XYZ(srgb8: np.ndarray) -> np.ndarray:
+    """XYZ (0–100, sRGB white Y = 100) of 8-bit sRGB pixels, (..., 3) uint8 -> (..., 3) float."""
+    linear = colorimetry.decode_sRGB(np.asarray(srgb8, float) / 255.0)
+    return 100.0 * np.linalg.solve(colorimetry.XYZ_to_RGB_matrix("sRGB"), linear.reshape(-1, 3).T).T.reshape(
+        linear.shape)
+
+
+def side_XYZ_and_white(frame, settings: RenderSettings, basis: str) -> tuple[np.ndarray, np.ndarray]:
+    """The side's (H, W, 3) XYZ in ``basis`` and its own reference white (3,)."""
+    if basis == "scene":
+        return np.asarray(frame.XYZ, float), settings_white_XYZ(settings)
+    if basis == "shown":
+        return shown_XYZ(frame.srgb), shown_XYZ(np.full(3, 255, np.uint8))
+    raise ValueError(f"colour basis {basis!r}: expected one of {', '.join(BASES)}")
+
+
+def delta_E_map(Lab_a: np.ndarray, Lab_b: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """CIEDE2000 between two Lab images where ``mask`` holds, NaN elsewhere.
+
+    Parameters
+    ----------
+    Lab_a, Lab_b : (H, W, 3) CIELAB (L in 0–100).
+    mask : (H, W) bool, the pixels to compare (the part's pixels on both sides).
+
+    Returns
+    -------
+    (H, W) float32 ΔE00 (unitless; 1 ≈ a just-noticeable difference), NaN outside ``mask``.
+    """
+    out = np.full(mask.shape, np.nan, np.float32)
+    out[mask] = colorimetry.delta_E00(Lab_a[mask], Lab_b[mask])
+    return out
+
+
+def statistics(delta_E: np.ndarray, mask: np.ndarray) -> dict:
+    """Mean, 95th percentile (linear interpolation), max and count of ``delta_E`` over ``mask``.
+
+    Parameters
+    ----------
+    delta_E : (H, W) ΔE00 map; mask : (H, W) bool.
+
+    Returns
+    -------
+    dict with ``mean``, ``p95``, ``max`` (floats; None when no pixel) and ``pixels`` (int).
+    """
+    values = np.asarray(delta_E, float)[mask]
+    if values.size == 0:
+        return {"mean": None, "p95": None, "max": None, "pixels": 0}
+    return {"mean": float(values.mean()), "p95": float(np.percentile(values, 95)),
+            "max": float(values.max()), "pixels": int(values.size)}
+
+
+@dataclass(frozen=True, eq=False)
+class Comparison:
+    """Two rendered sides and their ΔE00 map (:func:`compare_frames`).
+
+    Attributes
+    ----------
+    settings_a, settings_b : RenderSettings of the sides; frame_a, frame_b : their Frames.
+    basis : "scene" or "shown"; white : "A" or "each" (side B's Lab white).
+    white_a, white_b : (3,) XYZ reference whites of each side's Lab.
+    Lab_a, Lab_b : (H, W, 3) CIELAB images; mask : (H, W) bool, part pixels on both sides.
+    delta_E : (H, W) float32 ΔE00, NaN outside ``mask``; stats : :func:`statistics` of it.
+    """
+
+    settings_a: RenderSettings
+    settings_b: RenderSettings
+    frame_a: object
+    frame_b: object
+    basis: str
+    white: str
+    white_a: np.ndarray
+    white_b: np.ndarray
+    Lab_a: np.ndarray
+    Lab_b: np.ndarray
+    mask: np.ndarray
+    delta_E: np.ndarray
+    stats: dict
+
+    def Lab(self, side: str) -> np.ndarray:
+        if side not in SIDES:
+            raise ValueError(f"side {side!r}: expected A or B")
+        return self.Lab_a if side == "A" else self.Lab_b
+
+    def hit(self, side: str) -> np.ndarray:
+        return (self.frame_a if side == "A" else self.frame_b).hit
+
+
+def compare_frames(frame_a, frame_b, settings_a: RenderSettings, settings_b: RenderSettings, *,
+                   basis: str | None = None, white: str = "A") -> Comparison:
+    """The ΔE00 map and statistics between two frames of the same camera and size.
+
+    ``basis``: "scene" or "shown" (default :func:`basis_of`); ``white``: "A" (both sides'
+    Lab relative to side A's white: the difference one adapted observer sees) or "each"
+    (each side relative to its own illuminant's white: what chromatic adaptation leaves).
+    """
+    if frame_a.hit.shape != frame_b.hit.shape:
+        raise ValueError(f"the sides are {frame_a.size[0]}×{frame_a.size[1]} and "
+                         f"{frame_b.size[0]}×{frame_b.size[1]} pixels: they must share the view")
+    if white not in WHITES:
+        raise ValueError(f"white {white!r}: expected one of {', '.join(WHITES)}")
+    basis = basis or basis_of(settings_a, settings_b)
+    XYZ_a, white_a = side_XYZ_and_white(frame_a, settings_a, basis)
+    XYZ_b, white_b = side_XYZ_and_white(frame_b, settings_b, basis)
+    white_b = white_a if white == "A" else white_b
+    Lab_a, Lab_b = colorimetry.XYZ_to_Lab(XYZ_a, white_a), colorimetry.XYZ_to_Lab(XYZ_b, white_b)
+    mask = frame_a.hit & frame_b.hit
+    de = delta_E_map(Lab_a, Lab_b, mask)
+    return Comparison(settings_a, settings_b, frame_a, frame_b, basis, white, white_a, white_b,
+                      Lab_a, Lab_b, mask, de, statistics(de, mask))
+
+
+def render_sides(pipe, settings_a: RenderSettings, settings_b: RenderSettings, **options) -> Comparison:
+    """Render both sides with pipelines derived from ``pipe`` and compare them.
+
+    The derived pipelines share ``pipe``'s scene, meshes, BVH and stage outputs
+    (:meth:`app.core.pipeline.Pipeline.derive`): a side equal to the view costs nothing,
+    an illuminant override one relight, a material override one shading. ``pipe`` is not
+    changed. ``options``: :func:`compare_frames`'s ``basis`` and ``white``.
+    """
+    frames = []
+    for s in (settings_a, settings_b):
+        side = pipe.derive()
+        side.update(s)
+        frames.append(side.render())
+    return compare_frames(frames[0], frames[1], settings_a, settings_b, **options)
+
+
+def pixel_delta_E(cmp: Comparison, first: tuple, second: tuple) -> float:
+    """ΔE00 between two picked pixels, each ``(side, x, y)`` (side "A" or "B", pixels from the
+    top left), in the comparison's Lab (its basis and whites)."""
+    labs = []
+    for side, x, y in (first, second):
+        h, w = cmp.mask.shape
+        if not (0 <= x < w and 0 <= y < h):
+            raise ValueError(f"pixel ({x}, {y}) is outside the {w}×{h} image")
+        labs.append(cmp.Lab(side)[y, x])
+    return float(colorimetry.delta_E00(labs[0], labs[1]))
