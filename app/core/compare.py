@@ -14,7 +14,8 @@ perfect white under the side's illuminant at its exposure). Two colour bases:
 * ``"shown"``: the soft proof the monitor shows (``Frame.srgb`` decoded, sRGB white): the
   only basis in which two display methods or profiles differ; the default when they do.
 
-Qt-free; the GUI runs :func:`render_sides` in the render worker.
+Qt-free; the GUI (:mod:`app.qt.qt_compare`) binds to :class:`CompareModel` and runs
+:func:`compare_job` in the render worker.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from psygnal import evented
 
 from app.core.quality import settings_white_XYZ
 from app.core.settings import RenderSettings, SettingsError
@@ -89,6 +91,19 @@ class Sides:
     def with_b_part_material(self, part: str, material: str) -> Sides:
         """Side B with ``material`` on ``part`` only (added to its per-part overrides)."""
         return self.with_b(material_map={**self.b.get("material_map", {}), part: material})
+
+
+def copied_side(settings: RenderSettings) -> dict:
+    """Overrides that make a side equal to ``settings`` (side B when compare mode is entered).
+
+    ``side_settings(settings, copied_side(settings)) == settings``; later edits of the view
+    then change side A only. The illuminant is copied only when no light group has its own
+    (an illuminant override clears the per-group ones)."""
+    out = {"material": settings.material, "material_map": dict(settings.material_map),
+           "display": settings.display.profile, "display_method": settings.display.method}
+    if not settings.group_illuminants:
+        out["illuminant"] = str(settings.illuminant)
+    return out
 
 
 def basis_of(settings_a: RenderSettings, settings_b: RenderSettings) -> str:
@@ -223,13 +238,72 @@ def render_sides(pipe, settings_a: RenderSettings, settings_b: RenderSettings, *
     return compare_frames(frames[0], frames[1], settings_a, settings_b, **options)
 
 
+def compare_job(pipe, base: RenderSettings, sides: Sides, white: str = "A") -> Comparison:
+    """Worker job: :func:`render_sides` of ``sides`` over the view's settings ``base``.
+
+    Raises
+    ------
+    RuntimeError : the worker has no pipeline of ``base``'s part (nothing rendered yet).
+    """
+    if pipe is None or str(pipe.settings.part) != str(base.part):
+        raise RuntimeError("compare: the view has no rendered part yet; open a part first")
+    return render_sides(pipe, *sides.settings(base), white=white)
+
+
 def pixel_delta_E(cmp: Comparison, first: tuple, second: tuple) -> float:
     """ΔE00 between two picked pixels, each ``(side, x, y)`` (side "A" or "B", pixels from the
     top left), in the comparison's Lab (its basis and whites)."""
-    labs = []
-    for side, x, y in (first, second):
-        h, w = cmp.mask.shape
-        if not (0 <= x < w and 0 <= y < h):
-            raise ValueError(f"pixel ({x}, {y}) is outside the {w}×{h} image")
-        labs.append(cmp.Lab(side)[y, x])
+    labs = [_pixel_Lab(cmp, *pick) for pick in (first, second)]
     return float(colorimetry.delta_E00(labs[0], labs[1]))
+
+
+def _pixel_Lab(cmp: Comparison, side: str, x: int, y: int) -> np.ndarray:
+    h, w = cmp.mask.shape
+    if not (0 <= x < w and 0 <= y < h):
+        raise ValueError(f"pixel ({x}, {y}) is outside the {w}×{h} image")
+    return cmp.Lab(side)[y, x]
+
+
+def pixel_probe(cmp: Comparison, first: tuple, second: tuple) -> dict:
+    """The ΔE00 of two picks (``(side, x, y)`` each) with what each pixel is: a JSON-ready dict
+    ``{"first": {side, x, y, hit, Lab}, "second": {...}, "delta_E": float or None}``; the ΔE is
+    None when either pixel is background (a miss has no colour to compare)."""
+    picks = []
+    for side, x, y in (first, second):
+        lab = _pixel_Lab(cmp, side, int(x), int(y))
+        picks.append({"side": side, "x": int(x), "y": int(y), "hit": bool(cmp.hit(side)[y, x]),
+                      "Lab": [float(v) for v in lab]})
+    both = picks[0]["hit"] and picks[1]["hit"]
+    return {"first": picks[0], "second": picks[1],
+            "delta_E": pixel_delta_E(cmp, first, second) if both else None}
+
+
+#: what the viewport shows in compare mode: A left of the split and B right of it, one side,
+#: or the false-colour ΔE00 map
+SHOW = ("split", "A", "B", "dE")
+#: pixel probes: the same pixel on both sides, or a pixel of A then a pixel of B (two clicks)
+PROBE_MODES = ("same", "pair")
+
+
+@evented
+@dataclass
+class CompareModel:
+    """Compare mode's state, set on the GUI thread (:mod:`app.qt.qt_compare` binds to it).
+
+    ``active``: compare mode on; side A is the view, ``b`` side B's overrides
+    (:data:`SIDE_FIELDS`, :func:`copied_side` when entered); ``white``: :data:`WHITES`;
+    ``show``/``split``: :data:`SHOW` and the split's position (0–1 of the width);
+    ``probe_mode``: :data:`PROBE_MODES`; ``stats``: the shown comparison's
+    :func:`statistics` (None before one); ``probe``: the last :func:`pixel_probe`;
+    ``busy`` while a comparison renders.
+    """
+
+    active: bool = False
+    b: dict = field(default_factory=dict)
+    white: str = "A"
+    show: str = "split"
+    split: float = 0.5
+    probe_mode: str = "same"
+    stats: dict | None = None
+    probe: dict | None = None
+    busy: bool = False

@@ -1,11 +1,15 @@
 """Compare mode's images and files: the false-colour ΔE00 map, its colour bar, the export.
 
 Qt-free; the GUI shows :func:`false_colour` and :func:`colour_bar` and runs
-:func:`export_comparison` in the render worker.
+:func:`export_comparison` in the render worker. The exported map PNG carries its legend
+(:func:`map_with_legend`: the map pixel for pixel, a labelled colour bar under it); the
+statistics go to a one-row CSV and, with both sides' settings, to JSON.
 """
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import os
 from pathlib import Path
@@ -52,13 +56,96 @@ def colour_bar(width: int, height: int) -> np.ndarray:
     return np.ascontiguousarray(np.broadcast_to(lut[None, :width], (height, width, 3)))
 
 
-def summary(cmp: Comparison) -> dict:
-    """The JSON body of an export: statistics, basis, whites and both sides' settings."""
+#: the line between the sides of a split view
+DIVIDER_RGB = (255, 255, 255)
+
+
+def split_image(rgb_a: np.ndarray, rgb_b: np.ndarray, split: float) -> np.ndarray:
+    """(H, W, 3) uint8: ``rgb_a``'s columns left of ``split`` (0–1 of W), ``rgb_b``'s from there
+    on, and a one-pixel divider at the boundary (unless it is an edge)."""
+    w = rgb_a.shape[1]
+    col = int(round(float(np.clip(split, 0.0, 1.0)) * w))
+    out = np.concatenate([rgb_a[:, :col], rgb_b[:, col:]], axis=1)
+    if 0 < col < w:
+        out[:, col] = DIVIDER_RGB
+    return out
+
+
+def shown_image(cmp: Comparison, show: str, split: float = 0.5) -> np.ndarray:
+    """What the viewport shows for ``show`` (:data:`app.core.compare.SHOW`), (H, W, 3) uint8."""
+    if show == "split":
+        return split_image(cmp.frame_a.srgb, cmp.frame_b.srgb, split)
+    if show in ("A", "B"):
+        return (cmp.frame_a if show == "A" else cmp.frame_b).srgb
+    if show == "dE":
+        return false_colour(cmp.delta_E, scale_max(cmp.stats))
+    raise ValueError(f"compare view {show!r}: expected split, A, B or dE")
+
+
+#: height (px) of the legend strip under the exported map, and its least width (the labels
+#: must stay readable under a small map)
+LEGEND_HEIGHT, LEGEND_MIN_WIDTH = 56, 320
+LEGEND_DPI = 100
+
+
+def map_with_legend(delta_E: np.ndarray, vmax: float) -> np.ndarray:
+    """The false-colour map with a labelled colour bar under it, as one RGB image.
+
+    Parameters
+    ----------
+    delta_E : (H, W) ΔE00, NaN where not compared; vmax : top of the scale.
+
+    Returns
+    -------
+    (H + LEGEND_HEIGHT, max(W, LEGEND_MIN_WIDTH), 3) uint8: rows ``[:H]``, columns ``[:W]``
+    are :func:`false_colour` exactly (placed with ``figimage``: no resampling); below them
+    the colour bar from 0 to ``vmax`` with ticks and the label "ΔE00 (CIEDE2000)".
+    """
+    from matplotlib import colormaps
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.colorbar import ColorbarBase
+    from matplotlib.colors import Normalize
+    from matplotlib.figure import Figure
+
+    h, w = delta_E.shape
+    width, height = max(w, LEGEND_MIN_WIDTH), h + LEGEND_HEIGHT
+    fig = Figure(figsize=(width / LEGEND_DPI, height / LEGEND_DPI), dpi=LEGEND_DPI, facecolor="white")
+    canvas = FigureCanvasAgg(fig)
+    fig.figimage(false_colour(delta_E, vmax), xo=0, yo=LEGEND_HEIGHT, origin="upper")
+    # the bar in the legend strip, in figure fractions: room for tick labels and the label
+    bar = fig.add_axes((0.06, 0.62 * LEGEND_HEIGHT / height, 0.88, 0.22 * LEGEND_HEIGHT / height))
+    cb = ColorbarBase(bar, cmap=colormaps[COLOUR_MAP], norm=Normalize(0.0, vmax), orientation="horizontal")
+    cb.ax.tick_params(labelsize=7, length=2, pad=1)
+    cb.set_label("ΔE00 (CIEDE2000)", fontsize=7, labelpad=1)
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+
+def summary(cmp: Comparison, probes=()) -> dict:
+    """The JSON body of an export: statistics, basis, whites, both sides' settings and the
+    pixel probes made (``probes``: dicts of :func:`app.core.compare.pixel_probe`)."""
     return {"format": "spectracad-compare", "version": 1, "delta_E": "CIEDE2000",
             "statistics": cmp.stats, "basis": cmp.basis, "white": cmp.white,
             "white_XYZ": {"A": cmp.white_a.tolist(), "B": cmp.white_b.tolist()},
-            "scale_max": scale_max(cmp.stats),
+            "scale_max": scale_max(cmp.stats), "probes": list(probes),
             "A": cmp.settings_a.to_dict(), "B": cmp.settings_b.to_dict()}
+
+
+#: columns of the statistics CSV (one row per comparison)
+CSV_FIELDS = ("mean_dE00", "p95_dE00", "max_dE00", "pixels", "basis", "white",
+              "illuminant_A", "illuminant_B", "display_A", "display_B")
+
+
+def stats_csv(cmp: Comparison) -> str:
+    """The statistics as CSV text: a header (:data:`CSV_FIELDS`) and one row (empty: no pixel)."""
+    st, a, b = cmp.stats, cmp.settings_a, cmp.settings_b
+    row = ["" if st[k] is None else f"{st[k]:.6g}" for k in ("mean", "p95", "max")]
+    row += [st["pixels"], cmp.basis, cmp.white, str(a.illuminant), str(b.illuminant),
+            a.display.profile, b.display.profile]
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerows([CSV_FIELDS, row])
+    return out.getvalue()
 
 
 def _atomic(path: Path, write) -> Path:
@@ -80,10 +167,12 @@ def _write_exr(path: Path, delta_E: np.ndarray) -> None:
         f.write(str(path))
 
 
-def export_comparison(cmp: Comparison, path) -> list[Path]:
-    """Write ``<stem>_dE.png`` (false colour), ``<stem>_dE.exr`` and ``<stem>_dE.npy`` (float32
-    ΔE00, NaN off the part), ``<stem>_A.png``, ``<stem>_B.png`` and ``<stem>.json``
-    (:func:`summary`) beside ``path``; each through a temporary file renamed when complete."""
+def export_comparison(cmp: Comparison, path, probes=()) -> list[Path]:
+    """Write ``<stem>_dE.png`` (false colour with its legend, :func:`map_with_legend`),
+    ``<stem>_dE.exr`` and ``<stem>_dE.npy`` (float32 ΔE00, NaN off the part), ``<stem>_A.png``,
+    ``<stem>_B.png``, ``<stem>_stats.csv`` (:func:`stats_csv`) and ``<stem>.json``
+    (:func:`summary` with ``probes``) beside ``path``; each through a temporary file renamed
+    when complete."""
     from spectral import images
 
     p = Path(path)
@@ -91,11 +180,12 @@ def export_comparison(cmp: Comparison, path) -> list[Path]:
     stem = p.with_suffix("")
     vmax = scale_max(cmp.stats)
     files = {
-        f"{stem.name}_dE.png": lambda t: images.write_png(t, false_colour(cmp.delta_E, vmax)),
+        f"{stem.name}_dE.png": lambda t: images.write_png(t, map_with_legend(cmp.delta_E, vmax)),
         f"{stem.name}_dE.exr": lambda t: _write_exr(t, cmp.delta_E),
         f"{stem.name}_dE.npy": lambda t: np.save(t, cmp.delta_E.astype(np.float32)),
         f"{stem.name}_A.png": lambda t: images.write_png(t, cmp.frame_a.srgb),
         f"{stem.name}_B.png": lambda t: images.write_png(t, cmp.frame_b.srgb),
-        f"{stem.name}.json": lambda t: t.write_text(json.dumps(summary(cmp), indent=2) + "\n"),
+        f"{stem.name}_stats.csv": lambda t: t.write_text(stats_csv(cmp)),
+        f"{stem.name}.json": lambda t: t.write_text(json.dumps(summary(cmp, probes), indent=2) + "\n"),
     }
     return [_atomic(p.parent / name, write) for name, write in files.items()]

@@ -24,6 +24,7 @@ from PySide6.QtWidgets import (
 import cad
 from app.qt import exports
 from app.qt.qt_booth import QtBooth
+from app.qt.qt_compare import install_compare
 from app.qt.qt_display_panel import QtDisplayPanel
 from app.qt.qt_environment import ENV_FILTER, QtEnvironment
 from app.qt.qt_floor import QtFloor
@@ -113,6 +114,7 @@ class QtMainWindow(QMainWindow):
         self._build_menus()
         self._connect()
         self.measurement_tab = install_measurement_tab(self)
+        self.compare = install_compare(self)  # View ▸ Compare (Ctrl+K) and its dock
         self.restoreGeometry(self.qsettings.value("geometry", b""))
 
     # ------------------------------------------------------------------ composition

@@ -1,0 +1,384 @@
+"""Compare mode (View ▸ Compare, Ctrl+K): the view against a side B, and the ΔE00 between them.
+
+Side A is the view, edited with the usual panels; side B starts as a copy of it when the
+mode is entered (:func:`app.core.compare.copied_side`) and has its own illuminant,
+material and display profile in the Compare dock ("same as A" follows the view). Both
+sides share the camera, size, lights and quality. The viewport shows A left of a split
+and B right of it, one side, or the ΔE00 map; the dock shows the statistics, the colour
+bar and pixel probes (a click: the same pixel on both sides, or a pixel of A then one of B).
+
+:class:`QtCompare` binds to :class:`app.core.compare.CompareModel` (its slots set one model
+value); :class:`CompareController` renders the comparison in the render worker after each
+finished frame of the view and whenever side B changes (newest wins), and shows it. The
+main window needs one line, ``install_compare(self)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from PySide6.QtCore import QEvent, QObject, Qt
+from PySide6.QtGui import QAction, QImage, QKeySequence, QPixmap
+from PySide6.QtWidgets import (
+    QComboBox,
+    QDockWidget,
+    QFormLayout,
+    QHBoxLayout,
+    QLabel,
+    QPushButton,
+    QSlider,
+    QVBoxLayout,
+    QWidget,
+)
+
+import spectral
+from app.core import compare, compare_export
+from app.qt.signals import signals_blocked
+
+SHORTCUT = "Ctrl+K"
+SHOW_LABELS = {"split": "Split: A | B", "A": "Side A", "B": "Side B", "dE": "ΔE00 map"}
+WHITE_LABELS = {"A": "A's white (one adapted observer)", "each": "each side's own white"}
+PROBE_LABELS = {"same": "same pixel, A vs B", "pair": "pixel of A, then pixel of B"}
+SAME_AS_A = "same as A (follows the view)"
+COPIED = "as copied from A (per part)"
+BAR_SIZE = (220, 12)
+
+
+def stats_text(stats: dict | None) -> str:
+    """One line of the comparison's statistics (``stats``: :func:`app.core.compare.statistics`
+    and the comparison's ``basis``)."""
+    if stats is None:
+        return "no comparison yet"
+    if not stats["pixels"]:
+        return "no pixel shows the part on both sides"
+    basis = stats.get("basis", "scene")
+    return (f"ΔE00 over {stats['pixels']} part pixels ({basis}): mean {stats['mean']:.3f} · "
+            f"p95 {stats['p95']:.3f} · max {stats['max']:.3f}")
+
+
+def probe_text(probe: dict | None) -> str:
+    """The last pixel probe (:func:`app.core.compare.pixel_probe`) as one line."""
+    if probe is None:
+        return "Click the viewport to probe."
+    first, second = probe["first"], probe["second"]
+    where = f"{first['side']} ({first['x']}, {first['y']})"
+    if second is None:
+        return f"{where} picked; click a pixel of B"
+    where += f" vs {second['side']} ({second['x']}, {second['y']})"
+    if probe["delta_E"] is None:
+        return f"{where}: background (no colour to compare)"
+    return f"{where}: ΔE00 {probe['delta_E']:.3f}"
+
+
+def _pixmap(rgb8: np.ndarray) -> QPixmap:
+    h, w = rgb8.shape[:2]
+    data = np.ascontiguousarray(rgb8)
+    return QPixmap.fromImage(QImage(data.data, w, h, 3 * w, QImage.Format_RGB888).copy())
+
+
+def _combo(items) -> QComboBox:
+    """A combo of (label, data) pairs."""
+    combo = QComboBox()
+    combo.setSizeAdjustPolicy(QComboBox.AdjustToMinimumContentsLengthWithIcon)
+    for label, data in items:
+        combo.addItem(label, data)
+    return combo
+
+
+class QtCompare(QWidget):
+    """Side B's illuminant, material and display; what to show; statistics, colour bar, probes."""
+
+    def __init__(self, model, parent=None):
+        super().__init__(parent)
+        self.model = model
+        self.illuminant = _combo([(SAME_AS_A, None)] + [(n, n) for n in spectral.illuminant_names()])
+        self.material = _combo([(SAME_AS_A, None)] + [(n, n) for n in spectral.material_names()])
+        self.display = _combo([(SAME_AS_A, None)] + [(n, n) for n in spectral.display_profile_names()])
+        self.white = _combo((v, k) for k, v in WHITE_LABELS.items())
+        self.show_combo = _combo((v, k) for k, v in SHOW_LABELS.items())
+        self.split = QSlider(Qt.Horizontal, minimum=0, maximum=100)
+        self.probe_mode = _combo((v, k) for k, v in PROBE_LABELS.items())
+        self.copy_button = QPushButton("Copy A to B")
+        self.export_button = QPushButton("Export…")
+        self.stats_label = QLabel(wordWrap=True)
+        self.bar = QLabel()
+        self.bar.setPixmap(_pixmap(compare_export.colour_bar(*BAR_SIZE)))
+        self.bar_max = QLabel()
+        self.probe_label = QLabel(wordWrap=True)
+        self._layout()
+        self.illuminant.activated.connect(lambda i: self._set_b(illuminant=self.illuminant.itemData(i)))
+        self.material.activated.connect(self._material_chosen)
+        self.display.activated.connect(lambda i: self._set_b(display=self.display.itemData(i)))
+        self.white.activated.connect(lambda i: setattr(model, "white", self.white.itemData(i)))
+        self.show_combo.activated.connect(lambda i: setattr(model, "show", self.show_combo.itemData(i)))
+        self.split.valueChanged.connect(lambda v: setattr(model, "split", v / 100.0))
+        self.probe_mode.activated.connect(lambda i: setattr(model, "probe_mode", self.probe_mode.itemData(i)))
+        model.events.connect(self._sync)
+        self._sync()
+
+    def _layout(self) -> None:
+        form = QFormLayout()
+        form.addRow("B illuminant", self.illuminant)
+        form.addRow("B material", self.material)
+        form.addRow("B display", self.display)
+        form.addRow("Lab white", self.white)
+        form.addRow("Show", self.show_combo)
+        form.addRow("Split", self.split)
+        form.addRow("Probe", self.probe_mode)
+        bar = QHBoxLayout()
+        bar.addWidget(QLabel("0"))
+        bar.addWidget(self.bar)
+        bar.addWidget(self.bar_max)
+        bar.addStretch(1)
+        buttons = QHBoxLayout()
+        buttons.addWidget(self.copy_button)
+        buttons.addWidget(self.export_button)
+        box = QVBoxLayout(self)
+        box.addLayout(form)
+        box.addWidget(self.stats_label)
+        box.addLayout(bar)
+        box.addWidget(self.probe_label)
+        box.addLayout(buttons)
+        box.addStretch(1)
+
+    # ------------------------------------------------------------------ slots
+    def _set_b(self, **changes) -> None:
+        self.model.b = dict(compare.Sides(b=self.model.b).with_b(**changes).b)
+
+    def _material_chosen(self, i: int) -> None:
+        name = self.material.itemData(i)
+        if name == COPIED:
+            return  # the copy is what B has: nothing to change
+        # one material on every part (the copied per-part map goes), or none: follow A
+        self._set_b(material=name, material_map=None)
+
+    def choose(self, combo: QComboBox, data) -> None:
+        """What picking the item with ``data`` in ``combo`` does (tests, scripting)."""
+        i = combo.findData(data)
+        if i < 0:
+            raise ValueError(f"{data!r} is not a choice of this combo")
+        combo.setCurrentIndex(i)
+        combo.activated.emit(i)
+
+    # ------------------------------------------------------------------ from the model
+    def _sync(self, *_) -> None:
+        m, b = self.model, self.model.b
+        combos = (self.illuminant, self.material, self.display, self.white, self.show_combo, self.probe_mode)
+        with signals_blocked(*combos, self.split):
+            self._select(self.illuminant, b.get("illuminant"))
+            self._select_material(b)
+            self._select(self.display, b.get("display"))
+            for combo, value in ((self.white, m.white), (self.show_combo, m.show),
+                                 (self.probe_mode, m.probe_mode)):
+                combo.setCurrentIndex(combo.findData(value))
+            self.split.setValue(round(m.split * 100))
+        self.split.setEnabled(m.show == "split")
+        self.stats_label.setText(("rendering the comparison… " if m.busy else "") +
+                                 stats_text(m.stats))
+        self.bar_max.setText(f"{compare_export.scale_max(m.stats or {}):g}")
+        self.probe_label.setText(probe_text(m.probe))
+
+    @staticmethod
+    def _select(combo: QComboBox, value) -> None:
+        i = combo.findData(value)
+        if i < 0:  # a value set elsewhere (a file, a script): show it as it is
+            combo.addItem(str(value), value)
+            i = combo.count() - 1
+        combo.setCurrentIndex(i)
+
+    def _select_material(self, b: dict) -> None:
+        if b.get("material_map"):
+            self._select(self.material, COPIED)
+        else:
+            self._select(self.material, b.get("material"))
+
+    def disconnect_model(self) -> None:
+        self.model.events.disconnect(self._sync)
+
+
+class CompareController(QObject):
+    """Renders and shows comparisons of the view against side B (see the module docstring).
+
+    Parameters
+    ----------
+    model : app.core.compare.CompareModel; session : app.qt.qt_session.Session (its worker,
+    state and shown frame); viewport : app.viewport.viewport.Viewport; choose_file :
+    ``(mode, caption, name, filter) -> path or ""`` (the window's file chooser).
+    """
+
+    def __init__(self, model, session, viewport, choose_file, parent=None):
+        super().__init__(parent)
+        self.model, self.session, self.viewport = model, session, viewport
+        self.choose_file = choose_file
+        self.comparison = None
+        self.shown_rgb = None  # the image last put in the viewport (what the user sees)
+        self.probes: list[dict] = []
+        self._again = self._closed = False
+        self._pick = None
+        self._sources = ((model.events.active, self._active_changed),
+                         (model.events.b, self.run), (model.events.white, self.run),
+                         (model.events.show, self.redisplay), (model.events.split, self.redisplay),
+                         (model.events.probe_mode, self._probe_mode_changed),
+                         (session.frame_shown, self._frame_shown), (viewport.clicked, self._clicked))
+        for signal, slot in self._sources:
+            signal.connect(slot)
+
+    # ------------------------------------------------------------------ mode
+    def _active_changed(self, active: bool) -> None:
+        if active:
+            with self.model.events.b.blocked():  # one comparison, run below
+                self.model.b = compare.copied_side(self.session.state.to_settings())
+            self.run()
+            return
+        self.comparison, self.shown_rgb, self._pick = None, None, None
+        self.model.stats = self.model.probe = None
+        frame, request = self.session.frame, self.session.request
+        if frame is not None:  # back to the view's own image
+            s = request.settings
+            self.viewport.show_image(frame.srgb, s.camera, (s.width, s.height))
+
+    def _frame_shown(self, request, frame) -> None:
+        if self.model.active and request.final:
+            self.run()
+
+    # ------------------------------------------------------------------ comparisons
+    def run(self, *_) -> None:
+        """Compare the shown view with side B (after the queued renders); a request while one
+        runs starts again once it is done."""
+        if not self.model.active or self.session.request is None:
+            return
+        if self.model.busy:
+            self._again = True
+            return
+        base, white = self.session.request.settings, self.model.white
+        sides = compare.Sides(b=dict(self.model.b))
+        self.model.busy = True
+        self.session.worker.call_async(lambda pipe: compare.compare_job(pipe, base, sides, white),
+                                       self._done, self._failed)
+
+    def _done(self, cmp) -> None:
+        if self._closed:
+            return
+        self.model.busy = False
+        again, self._again = self._again, False
+        if again:  # side B or the view changed meanwhile: this comparison is stale
+            self.run()
+            return
+        if not self.model.active:
+            return
+        self.comparison, self.probes, self._pick = cmp, [], None
+        self.model.probe = None
+        self.model.stats = {**cmp.stats, "basis": cmp.basis}
+        self.redisplay()
+
+    def _failed(self, exc) -> None:
+        if self._closed:
+            return
+        self.model.busy = self._again = False
+        self.session.notifier.error("Compare", exc)
+
+    def redisplay(self, *_) -> None:
+        """Put the comparison's image (:data:`app.core.compare.SHOW`) in the viewport."""
+        cmp = self.comparison
+        if cmp is None or not self.model.active:
+            return
+        img = compare_export.shown_image(cmp, self.model.show, self.model.split)
+        s = cmp.settings_a
+        if self.viewport.show_image(img, s.camera, (s.width, s.height)):
+            self.shown_rgb = img
+
+    # ------------------------------------------------------------------ probes
+    def _probe_mode_changed(self, *_) -> None:
+        self._pick = None
+
+    def _clicked(self, x: int, y: int) -> None:
+        cmp = self.comparison
+        if cmp is None or not self.model.active:
+            return
+        h, w = cmp.mask.shape
+        if not (0 <= x < w and 0 <= y < h):
+            return  # the view was resized since: the click is not on this comparison
+        self.probe(x, y)
+
+    def probe(self, x: int, y: int) -> None:
+        """A click at viewport pixel (x, y): the same pixel on both sides, or the pair's next pick."""
+        cmp = self.comparison
+        if self.model.probe_mode == "same":
+            result = compare.pixel_probe(cmp, ("A", x, y), ("B", x, y))
+        elif self._pick is None:
+            self._pick = ("A", x, y)
+            first = compare.pixel_probe(cmp, self._pick, self._pick)["first"]
+            self.model.probe = {"first": first, "second": None, "delta_E": None}
+            return
+        else:
+            result, self._pick = compare.pixel_probe(cmp, self._pick, ("B", x, y)), None
+        self.probes.append(result)
+        self.model.probe = result
+
+    # ------------------------------------------------------------------ export
+    def export_dialog(self) -> None:
+        path = self.choose_file("save", "Export comparison", "compare.json", "Comparison (*.json)")
+        if path:
+            self.export(path)
+
+    def export(self, path) -> None:
+        """Write the comparison's files beside ``path`` in the worker
+        (:func:`app.core.compare_export.export_comparison`)."""
+        cmp, probes = self.comparison, list(self.probes)
+        if cmp is None:
+            self.session.notifier.error("Export comparison", "no comparison yet: enter compare mode first")
+            return
+        self.session.worker.call_async(lambda _pipe: compare_export.export_comparison(cmp, path, probes),
+                                       lambda paths: self.session.exported.emit("compare", paths),
+                                       lambda exc: self.session.notifier.error("Export comparison", exc))
+
+    def close(self) -> None:
+        self._closed = True
+        for signal, slot in self._sources:
+            signal.disconnect(slot)
+
+
+class _CloseWatcher(QObject):
+    """Disconnects the controller and panel when the main window closes (before its session)."""
+
+    def __init__(self, window, controller, panel):
+        super().__init__(window)
+        self.controller, self.panel = controller, panel
+        window.installEventFilter(self)
+
+    def eventFilter(self, obj, event):
+        if event.type() == QEvent.Close and self.controller is not None:
+            self.controller.close()
+            self.panel.disconnect_model()
+            self.controller = self.panel = None
+        return False
+
+
+def install_compare(window) -> CompareController:
+    """Add View ▸ Compare (checkable, :data:`SHORTCUT`) and the Compare dock (shown while the
+    mode is on) to ``window`` (a :class:`app.qt.qt_main_window.QtMainWindow`)."""
+    model = compare.CompareModel()
+    panel = QtCompare(model)
+    controller = CompareController(model, window.session, window.viewport, window._choose_file, parent=window)
+    panel.copy_button.clicked.connect(
+        lambda: setattr(model, "b", compare.copied_side(window.session.state.to_settings())))
+    panel.export_button.clicked.connect(controller.export_dialog)
+    dock = QDockWidget("Compare", window)
+    dock.setObjectName("Compare")
+    dock.setWidget(panel)
+    window.addDockWidget(Qt.BottomDockWidgetArea, dock)
+    dock.hide()
+    action = QAction("&Compare", window, checkable=True)
+    action.setShortcut(QKeySequence(SHORTCUT))
+    action.toggled.connect(lambda on: setattr(model, "active", on))
+    model.events.active.connect(lambda on: (action.setChecked(on), dock.setVisible(on)))
+    _view_menu(window).addAction(action)
+    window.compare_panel, window.compare_dock, window.compare_action = panel, dock, action
+    _CloseWatcher(window, controller, panel)
+    return controller
+
+
+def _view_menu(window):
+    for action in window.menuBar().actions():
+        if action.menu() is not None and action.text().replace("&", "") == "View":
+            return action.menu()
+    return window.menuBar().addMenu("&View")
