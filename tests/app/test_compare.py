@@ -1,5 +1,7 @@
 """Compare mode, Qt-free: the ΔE00 map against independent renders, statistics, sides, export."""
 
+import csv
+import io
 import json
 
 import colour
@@ -188,17 +190,97 @@ def test_export_writes_every_file_whole(view_pipe, base, tmp_path):
     from spectral import images
 
     cmp = compare.render_sides(view_pipe, *compare.Sides(b={"illuminant": "A"}).settings(base))
-    written = compare_export.export_comparison(cmp, tmp_path / "out" / "cmp.json")
+    y, x = np.argwhere(cmp.mask)[0]
+    probe = compare.pixel_probe(cmp, ("A", x, y), ("B", x, y))
+    written = compare_export.export_comparison(cmp, tmp_path / "out" / "cmp.json", [probe])
     assert sorted(p.name for p in written) == sorted(
-        ["cmp_dE.png", "cmp_dE.exr", "cmp_dE.npy", "cmp_A.png", "cmp_B.png", "cmp.json"])
+        ["cmp_dE.png", "cmp_dE.exr", "cmp_dE.npy", "cmp_A.png", "cmp_B.png", "cmp_stats.csv", "cmp.json"])
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted(p.name for p in written)
     np.testing.assert_array_equal(np.load(tmp_path / "out" / "cmp_dE.npy"), cmp.delta_E)
     np.testing.assert_array_equal(images.read_png(tmp_path / "out" / "cmp_B.png"), cmp.frame_b.srgb)
+    legend = images.read_png(tmp_path / "out" / "cmp_dE.png")
+    h, w = cmp.delta_E.shape
+    np.testing.assert_array_equal(legend[:h, :w], compare_export.false_colour(
+        cmp.delta_E, compare_export.scale_max(cmp.stats)))
+    rows = list(csv.DictReader(io.StringIO((tmp_path / "out" / "cmp_stats.csv").read_text())))
+    assert len(rows) == 1 and rows[0]["illuminant_B"] == "A" and int(rows[0]["pixels"]) == cmp.stats["pixels"]
+    for k in ("mean", "p95", "max"):
+        assert float(rows[0][f"{k}_dE00"]) == pytest.approx(cmp.stats[k], rel=1e-5)
     doc = json.loads((tmp_path / "out" / "cmp.json").read_text())
     assert doc["statistics"] == cmp.stats
+    assert doc["probes"] == [probe]
+    assert probe["delta_E"] == pytest.approx(float(cmp.delta_E[y, x]), abs=DE_ATOL)
     assert RenderSettings.from_dict(doc["B"]) == cmp.settings_b
     import OpenEXR
 
     with OpenEXR.File(str(tmp_path / "out" / "cmp_dE.exr")) as f:
         dE = f.channels()["dE"].pixels
     np.testing.assert_array_equal(dE, cmp.delta_E)
+
+
+def test_legend_keeps_the_map_pixel_for_pixel_and_draws_a_bar_under_it():
+    de = np.linspace(0.0, 4.0, 30 * 40, dtype=np.float32).reshape(30, 40)
+    de[0, 0] = np.nan
+    img = compare_export.map_with_legend(de, 5.0)
+    assert img.shape == (30 + compare_export.LEGEND_HEIGHT, compare_export.LEGEND_MIN_WIDTH, 3)
+    np.testing.assert_array_equal(img[:30, :40], compare_export.false_colour(de, 5.0))
+    strip = img[30:]
+    lut = {tuple(c) for c in compare_export.colour_bar(256, 1)[0]}
+    coloured = sum(tuple(px) in lut for px in strip.reshape(-1, 3))
+    assert coloured > 0.5 * 0.88 * compare_export.LEGEND_MIN_WIDTH  # a bar row's worth of the map's colours
+    assert (strip < 64).all(axis=-1).any()  # dark tick labels on the white strip
+
+
+def test_stats_csv_of_no_pixel_leaves_the_figures_empty(base):
+    f = synthetic_frame(np.zeros((2, 2, 3), np.float32), np.zeros((2, 2), bool))
+    cmp = compare.compare_frames(f, f, base, base)
+    row = list(csv.DictReader(io.StringIO(compare_export.stats_csv(cmp))))[0]
+    assert (row["mean_dE00"], row["pixels"], row["basis"]) == ("", "0", "scene")
+
+
+# ---------------------------------------------------------------------- the viewport's images
+def test_split_image_and_what_each_view_shows(view_pipe, base):
+    cmp = compare.render_sides(view_pipe, *compare.Sides(b={"illuminant": "A"}).settings(base))
+    a, b = cmp.frame_a.srgb, cmp.frame_b.srgb
+    img = compare_export.shown_image(cmp, "split", 0.25)
+    col = round(0.25 * a.shape[1])
+    np.testing.assert_array_equal(img[:, :col], a[:, :col])
+    np.testing.assert_array_equal(img[:, col + 1:], b[:, col + 1:])
+    assert (img[:, col] == compare_export.DIVIDER_RGB).all()
+    np.testing.assert_array_equal(compare_export.shown_image(cmp, "split", 0.0), b)
+    np.testing.assert_array_equal(compare_export.shown_image(cmp, "split", 1.0), a)
+    np.testing.assert_array_equal(compare_export.shown_image(cmp, "B"), b)
+    np.testing.assert_array_equal(compare_export.shown_image(cmp, "dE"), compare_export.false_colour(
+        cmp.delta_E, compare_export.scale_max(cmp.stats)))
+    with pytest.raises(ValueError, match="expected split"):
+        compare_export.shown_image(cmp, "both")
+
+
+# ---------------------------------------------------------------------- entering compare mode
+def test_copied_side_reproduces_the_view(base):
+    views = [base, base.with_(material_map={"grip": "metal"}, display="P3",
+                        display_method="matrix-switching"),
+             base.with_(group_illuminants={"key": "A"})]
+    for s in views:
+        copy = compare.copied_side(s)
+        assert compare.side_settings(s, copy) == s
+        if "illuminant" in copy:  # a later edit of the view leaves the copy as it was
+            assert compare.side_settings(s.with_(illuminant="FL2"), copy).illuminant == s.illuminant
+    assert "illuminant" not in compare.copied_side(views[2])  # the per-group illuminants stay the view's
+
+
+def test_pixel_probe_reports_both_pixels_and_no_delta_E_on_background(view_pipe, base):
+    cmp = compare.render_sides(view_pipe, *compare.Sides(b={"illuminant": "A"}).settings(base))
+    y, x = np.argwhere(cmp.mask)[0]
+    by, bx = np.argwhere(~cmp.mask)[0]
+    probe = compare.pixel_probe(cmp, ("A", x, y), ("B", x, y))
+    assert probe["first"]["hit"] and probe["second"]["Lab"] == pytest.approx(cmp.Lab_b[y, x].tolist())
+    assert probe["delta_E"] == pytest.approx(float(cmp.delta_E[y, x]), abs=DE_ATOL)
+    miss = compare.pixel_probe(cmp, ("A", x, y), ("B", bx, by))
+    assert miss["delta_E"] is None and not miss["second"]["hit"]
+    json.dumps(probe)  # JSON-ready: it goes into the export
+
+
+def test_compare_job_refuses_a_view_with_nothing_rendered(base):
+    with pytest.raises(RuntimeError, match="open a part first"):
+        compare.compare_job(None, base, compare.Sides())
