@@ -118,13 +118,28 @@ def shown_XYZ(srgb8: np.ndarray) -> np.ndarray:
         linear.shape)
 
 
-def side_XYZ_and_white(frame, settings: RenderSettings, basis: str) -> tuple[np.ndarray, np.ndarray]:
-    """The side's (H, W, 3) XYZ in ``basis`` and its own reference white (3,)."""
+def side_XYZ_and_white(frame, settings: RenderSettings, basis: str,
+                       where: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The side's XYZ in ``basis`` and its own reference white (3,).
+
+    ``where``: (H, W) bool, the pixels wanted ((n, 3) XYZ of them, in row-major order);
+    None: the whole (H, W, 3) image.
+    """
     if basis == "scene":
-        return np.asarray(frame.XYZ, float), settings_white_XYZ(settings)
+        XYZ = np.asarray(frame.XYZ, float)
+        return (XYZ if where is None else XYZ[where]), settings_white_XYZ(settings)
     if basis == "shown":
-        return shown_XYZ(frame.srgb), shown_XYZ(np.full(3, 255, np.uint8))
+        srgb = frame.srgb if where is None else frame.srgb[where]
+        return shown_XYZ(srgb), shown_XYZ(np.full(3, 255, np.uint8))
     raise ValueError(f"colour basis {basis!r}: expected one of {', '.join(BASES)}")
+
+
+def _Lab_image(XYZ: np.ndarray, white: np.ndarray, where: np.ndarray) -> np.ndarray:
+    """(H, W, 3) CIELAB of the (n, 3) ``XYZ`` of the ``where`` pixels, NaN elsewhere (the
+    background is not converted: on a 640×480 view of the demo that is 6× the part's pixels)."""
+    out = np.full(where.shape + (3,), np.nan)
+    out[where] = colorimetry.XYZ_to_Lab(XYZ, white)
+    return out
 
 
 def delta_E_map(Lab_a: np.ndarray, Lab_b: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -171,7 +186,8 @@ class Comparison:
     settings_a, settings_b : RenderSettings of the sides; frame_a, frame_b : their Frames.
     basis : "scene" or "shown"; white : "A" or "each" (side B's Lab white).
     white_a, white_b : (3,) XYZ reference whites of each side's Lab.
-    Lab_a, Lab_b : (H, W, 3) CIELAB images; mask : (H, W) bool, part pixels on both sides.
+    Lab_a, Lab_b : (H, W, 3) CIELAB images, NaN where neither side shows the part;
+    mask : (H, W) bool, part pixels on both sides.
     delta_E : (H, W) float32 ΔE00, NaN outside ``mask``; stats : :func:`statistics` of it.
     """
 
@@ -212,10 +228,11 @@ def compare_frames(frame_a, frame_b, settings_a: RenderSettings, settings_b: Ren
     if white not in WHITES:
         raise ValueError(f"white {white!r}: expected one of {', '.join(WHITES)}")
     basis = basis or basis_of(settings_a, settings_b)
-    XYZ_a, white_a = side_XYZ_and_white(frame_a, settings_a, basis)
-    XYZ_b, white_b = side_XYZ_and_white(frame_b, settings_b, basis)
+    where = frame_a.hit | frame_b.hit  # a probe may pick a part pixel of either side
+    XYZ_a, white_a = side_XYZ_and_white(frame_a, settings_a, basis, where)
+    XYZ_b, white_b = side_XYZ_and_white(frame_b, settings_b, basis, where)
     white_b = white_a if white == "A" else white_b
-    Lab_a, Lab_b = colorimetry.XYZ_to_Lab(XYZ_a, white_a), colorimetry.XYZ_to_Lab(XYZ_b, white_b)
+    Lab_a, Lab_b = _Lab_image(XYZ_a, white_a, where), _Lab_image(XYZ_b, white_b, where)
     mask = frame_a.hit & frame_b.hit
     de = delta_E_map(Lab_a, Lab_b, mask)
     return Comparison(settings_a, settings_b, frame_a, frame_b, basis, white, white_a, white_b,
@@ -252,7 +269,8 @@ def compare_job(pipe, base: RenderSettings, sides: Sides, white: str = "A") -> C
 
 def pixel_delta_E(cmp: Comparison, first: tuple, second: tuple) -> float:
     """ΔE00 between two picked pixels, each ``(side, x, y)`` (side "A" or "B", pixels from the
-    top left), in the comparison's Lab (its basis and whites)."""
+    top left), in the comparison's Lab (its basis and whites); NaN where a pixel shows the part
+    on neither side (its Lab is not computed)."""
     labs = [_pixel_Lab(cmp, *pick) for pick in (first, second)]
     return float(colorimetry.delta_E00(labs[0], labs[1]))
 
@@ -266,13 +284,14 @@ def _pixel_Lab(cmp: Comparison, side: str, x: int, y: int) -> np.ndarray:
 
 def pixel_probe(cmp: Comparison, first: tuple, second: tuple) -> dict:
     """The ΔE00 of two picks (``(side, x, y)`` each) with what each pixel is: a JSON-ready dict
-    ``{"first": {side, x, y, hit, Lab}, "second": {...}, "delta_E": float or None}``; the ΔE is
-    None when either pixel is background (a miss has no colour to compare)."""
+    ``{"first": {side, x, y, hit, Lab}, "second": {...}, "delta_E": float or None}``; Lab and
+    ΔE are None on background (a miss has no colour to compare)."""
     picks = []
     for side, x, y in (first, second):
         lab = _pixel_Lab(cmp, side, int(x), int(y))
-        picks.append({"side": side, "x": int(x), "y": int(y), "hit": bool(cmp.hit(side)[y, x]),
-                      "Lab": [float(v) for v in lab]})
+        hit = bool(cmp.hit(side)[y, x])
+        picks.append({"side": side, "x": int(x), "y": int(y), "hit": hit,
+                      "Lab": [float(v) for v in lab] if hit else None})
     both = picks[0]["hit"] and picks[1]["hit"]
     return {"first": picks[0], "second": picks[1],
             "delta_E": pixel_delta_E(cmp, first, second) if both else None}
