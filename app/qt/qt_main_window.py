@@ -113,8 +113,10 @@ class QtMainWindow(QMainWindow):
         self.actions_by_name: dict = {}
         self._build_menus()
         self._connect()
+        # View ▸ Compare (Ctrl+K) and its dock; before the measurement tab, whose close check
+        # (a run under way) then vetoes a close before compare mode lets go of the window
+        self.compare = install_compare(self)
         self.measurement_tab = install_measurement_tab(self)
-        self.compare = install_compare(self)  # View ▸ Compare (Ctrl+K) and its dock
         self.restoreGeometry(self.qsettings.value("geometry", b""))
 
     # ------------------------------------------------------------------ composition
