@@ -297,10 +297,11 @@ def pixel_probe(cmp: Comparison, first: tuple, second: tuple) -> dict:
             "delta_E": pixel_delta_E(cmp, first, second) if both else None}
 
 
-#: what the viewport shows in compare mode: A left of the split and B right of it, one side,
-#: or the false-colour ΔE00 map
-SHOW = ("split", "A", "B", "dE")
-#: pixel probes: the same pixel on both sides, or a pixel of A then a pixel of B (two clicks)
+#: what the viewport shows in compare mode: A left of the split and B right of it, A and B
+#: side by side (each whole, at half size), one side, or the false-colour ΔE00 map
+SHOW = ("split", "side", "A", "B", "dE")
+#: pixel probes: the same pixel on both sides, or two pixels (two clicks; each of the side
+#: under the click, else the first of A and the second of B)
 PROBE_MODES = ("same", "pair")
 
 

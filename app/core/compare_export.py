@@ -64,22 +64,65 @@ def split_image(rgb_a: np.ndarray, rgb_b: np.ndarray, split: float) -> np.ndarra
     """(H, W, 3) uint8: ``rgb_a``'s columns left of ``split`` (0–1 of W), ``rgb_b``'s from there
     on, and a one-pixel divider at the boundary (unless it is an edge)."""
     w = rgb_a.shape[1]
-    col = int(round(float(np.clip(split, 0.0, 1.0)) * w))
+    col = _split_column(w, split)
     out = np.concatenate([rgb_a[:, :col], rgb_b[:, col:]], axis=1)
     if 0 < col < w:
         out[:, col] = DIVIDER_RGB
     return out
 
 
+def _split_column(width: int, split: float) -> int:
+    return int(round(float(np.clip(split, 0.0, 1.0)) * width))
+
+
+def _half_layout(h: int, w: int) -> tuple[int, int, int, int]:
+    """Side by side: (top row, height, width) of each half-size image and B's first column."""
+    hs, ws = (h + 1) // 2, w // 2
+    return (h - hs) // 2, hs, ws, w - w // 2
+
+
+def side_by_side(rgb_a: np.ndarray, rgb_b: np.ndarray) -> np.ndarray:
+    """(H, W, 3) uint8: the whole of ``rgb_a`` at half size (every other pixel) in the left half,
+    ``rgb_b`` in the right half, vertically centred on :data:`BACKGROUND_RGB`: one camera, two
+    images. :func:`picked_pixel` maps a click back to a side's pixel."""
+    h, w = rgb_a.shape[:2]
+    top, hs, ws, b0 = _half_layout(h, w)
+    out = np.empty_like(rgb_a)
+    out[:] = BACKGROUND_RGB
+    out[top:top + hs, :ws] = rgb_a[::2, ::2][:, :ws]
+    out[top:top + hs, b0:b0 + ws] = rgb_b[::2, ::2][:, :ws]
+    return out
+
+
+def picked_pixel(show: str, split: float, shape: tuple, x: int, y: int):
+    """The image pixel under viewport pixel (x, y) for view ``show``: ``(side, x, y)``, side "A",
+    "B" or None (the ΔE map: both), or None where no image is (side by side's margins).
+
+    ``shape``: the images' (H, W); ``split``: as for :func:`split_image`.
+    """
+    h, w = shape[:2]
+    if show == "split":
+        return ("A" if x < _split_column(w, split) else "B"), x, y
+    if show == "side":
+        top, hs, ws, b0 = _half_layout(h, w)
+        side, col = ("A", x) if x < ws else ("B", x - b0)
+        if not (0 <= col < ws and top <= y < top + hs):
+            return None
+        return side, 2 * col, 2 * (y - top)
+    return (show if show in ("A", "B") else None), x, y
+
+
 def shown_image(cmp: Comparison, show: str, split: float = 0.5) -> np.ndarray:
     """What the viewport shows for ``show`` (:data:`app.core.compare.SHOW`), (H, W, 3) uint8."""
     if show == "split":
         return split_image(cmp.frame_a.srgb, cmp.frame_b.srgb, split)
+    if show == "side":
+        return side_by_side(cmp.frame_a.srgb, cmp.frame_b.srgb)
     if show in ("A", "B"):
         return (cmp.frame_a if show == "A" else cmp.frame_b).srgb
     if show == "dE":
         return false_colour(cmp.delta_E, scale_max(cmp.stats))
-    raise ValueError(f"compare view {show!r}: expected split, A, B or dE")
+    raise ValueError(f"compare view {show!r}: expected split, side, A, B or dE")
 
 
 #: height (px) of the legend strip under the exported map, and its least width (the labels

@@ -4,8 +4,9 @@ Side A is the view, edited with the usual panels; side B starts as a copy of it 
 mode is entered (:func:`app.core.compare.copied_side`) and has its own illuminant,
 material and display profile in the Compare dock ("same as A" follows the view). Both
 sides share the camera, size, lights and quality. The viewport shows A left of a split
-and B right of it, one side, or the ΔE00 map; the dock shows the statistics, the colour
-bar and pixel probes (a click: the same pixel on both sides, or a pixel of A then one of B).
+and B right of it, both side by side at half size, one side, or the ΔE00 map; the dock
+shows the statistics, the colour bar and pixel probes (a click: the same pixel on both
+sides, or two pixels, each of the side under the click; in the map, first A then B).
 
 :class:`QtCompare` binds to :class:`app.core.compare.CompareModel` (its slots set one model
 value); :class:`CompareController` renders the comparison in the render worker after each
@@ -35,9 +36,10 @@ from app.core import compare, compare_export
 from app.qt.signals import signals_blocked
 
 SHORTCUT = "Ctrl+K"
-SHOW_LABELS = {"split": "Split: A | B", "A": "Side A", "B": "Side B", "dE": "ΔE00 map"}
+SHOW_LABELS = {"split": "Split: A | B", "side": "Side by side", "A": "Side A", "B": "Side B",
+               "dE": "ΔE00 map"}
 WHITE_LABELS = {"A": "A's white (one adapted observer)", "each": "each side's own white"}
-PROBE_LABELS = {"same": "same pixel, A vs B", "pair": "pixel of A, then pixel of B"}
+PROBE_LABELS = {"same": "same pixel, A vs B", "pair": "two pixels (the side under each click)"}
 SAME_AS_A = "same as A (follows the view)"
 COPIED = "as copied from A (per part)"
 BAR_SIZE = (220, 12)
@@ -62,7 +64,7 @@ def probe_text(probe: dict | None) -> str:
     first, second = probe["first"], probe["second"]
     where = f"{first['side']} ({first['x']}, {first['y']})"
     if second is None:
-        return f"{where} picked; click a pixel of B"
+        return f"{where} picked; click a second pixel"
     where += f" vs {second['side']} ({second['x']}, {second['y']})"
     if probe["delta_E"] is None:
         return f"{where}: background (no colour to compare)"
@@ -300,19 +302,24 @@ class CompareController(QObject):
         self.probe(x, y)
 
     def probe(self, x: int, y: int) -> None:
-        """A click at viewport pixel (x, y): the same pixel on both sides, or the pair's next pick."""
-        cmp = self.comparison
-        if self.model.probe_mode == "same":
-            result = compare.pixel_probe(cmp, ("A", x, y), ("B", x, y))
+        """A click at viewport pixel (x, y): the pixel under it on both sides ("same"), or the
+        pair's next pick (of the side under the click; in the ΔE map, first A then B)."""
+        m, cmp = self.model, self.comparison
+        picked = compare_export.picked_pixel(m.show, m.split, cmp.mask.shape, x, y)
+        if picked is None:
+            return  # a margin of the side-by-side view: no pixel there
+        side, px, py = picked
+        if m.probe_mode == "same":
+            result = compare.pixel_probe(cmp, ("A", px, py), ("B", px, py))
         elif self._pick is None:
-            self._pick = ("A", x, y)
+            self._pick = (side or "A", px, py)
             first = compare.pixel_probe(cmp, self._pick, self._pick)["first"]
-            self.model.probe = {"first": first, "second": None, "delta_E": None}
+            m.probe = {"first": first, "second": None, "delta_E": None}
             return
         else:
-            result, self._pick = compare.pixel_probe(cmp, self._pick, ("B", x, y)), None
+            result, self._pick = compare.pixel_probe(cmp, self._pick, (side or "B", px, py)), None
         self.probes.append(result)
-        self.model.probe = result
+        m.probe = result
 
     # ------------------------------------------------------------------ export
     def export_dialog(self) -> None:

@@ -284,3 +284,31 @@ def test_pixel_probe_reports_both_pixels_and_no_delta_E_on_background(view_pipe,
 def test_compare_job_refuses_a_view_with_nothing_rendered(base):
     with pytest.raises(RuntimeError, match="open a part first"):
         compare.compare_job(None, base, compare.Sides())
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 9), st.integers(1, 9), st.integers(0, 2**32 - 1))
+def test_a_click_on_the_side_by_side_view_finds_the_pixel_it_shows(h, w, seed):
+    rng = np.random.default_rng(seed)
+    a, b = (rng.integers(0, 256, (h, w, 3), dtype=np.uint8) for _ in range(2))
+    img = compare_export.side_by_side(a, b)
+    assert img.shape == a.shape
+    found = {"A": 0, "B": 0}
+    for vy in range(h):
+        for vx in range(w):
+            picked = compare_export.picked_pixel("side", 0.5, (h, w), vx, vy)
+            if picked is None:
+                assert tuple(img[vy, vx]) == compare_export.BACKGROUND_RGB
+                continue
+            side, x, y = picked
+            assert (side == "A") == (vx < w // 2)
+            np.testing.assert_array_equal(img[vy, vx], (a if side == "A" else b)[y, x])
+            found[side] += 1
+    assert found["A"] == found["B"] == (h + 1) // 2 * (w // 2)  # every other pixel of each, at half size
+
+
+def test_a_click_on_the_split_or_one_side_is_that_pixel():
+    assert compare_export.picked_pixel("split", 0.5, (4, 10), 4, 2) == ("A", 4, 2)
+    assert compare_export.picked_pixel("split", 0.5, (4, 10), 5, 2) == ("B", 5, 2)
+    assert compare_export.picked_pixel("B", 0.5, (4, 10), 1, 3) == ("B", 1, 3)
+    assert compare_export.picked_pixel("dE", 0.5, (4, 10), 1, 3) == (None, 1, 3)

@@ -101,13 +101,24 @@ def test_pixel_probes_and_export(opened, qtbot, tmp_path):
     w.viewport.clicked.emit(int(x), int(y))  # a click on the viewport: the same pixel, A vs B
     assert ctrl.model.probe["delta_E"] == pytest.approx(float(cmp.delta_E[y, x]), abs=DE_ATOL)
     assert "ΔE00" in panel.probe_label.text()
-    panel.choose(panel.probe_mode, "pair")
+    panel.choose(panel.show_combo, "dE")
+    panel.choose(panel.probe_mode, "pair")  # in the map: a pixel of A, then one of B
     w.viewport.clicked.emit(int(x), int(y))
-    assert "click a pixel of B" in panel.probe_label.text()
+    assert "click a second pixel" in panel.probe_label.text()
     w.viewport.clicked.emit(int(x2), int(y2))
     lab_a, lab_b = cmp.Lab_a[y, x], cmp.Lab_b[y2, x2]
     assert ctrl.model.probe["delta_E"] == pytest.approx(
         float(colour.delta_E(lab_a, lab_b, method="CIE 2000")), abs=1e-9)
+
+    panel.choose(panel.show_combo, "side")  # side by side: each click probes the side under it
+    h, wd = cmp.mask.shape
+    both = compare_export.side_by_side(cmp.frame_a.srgb, cmp.frame_b.srgb)
+    np.testing.assert_array_equal(ctrl.shown_rgb, both)
+    w.viewport.clicked.emit(wd * 3 // 4, h // 2)  # B's half first
+    w.viewport.clicked.emit(wd // 4, h // 2)
+    first, second = ctrl.model.probe["first"], ctrl.model.probe["second"]
+    assert (first["side"], second["side"]) == ("B", "A") and (first["x"], second["x"]) == (
+        2 * (wd * 3 // 4 - (wd - wd // 2)), 2 * (wd // 4))
 
     with qtbot.waitSignal(w.session.exported, timeout=FRAME_TIMEOUT_MS) as blocker:
         ctrl.export(tmp_path / "cmp.json")
