@@ -2,9 +2,10 @@
 
 The main window on the demo scene under D65 and under illuminant A, the spectral
 panel, the pixel probe and the display gamut view, the Lights dock with a rect and a sphere
-light, the booth and the studio environment, at the default window size (1280 × 800).
+light, the booth, the studio environment and compare mode, at the default window size
+(1280 × 800).
 ``python docs/make_screenshots.py NAME ...`` makes only the shots named (:data:`SHOTS`:
-``lights``, ``environment``; ``--lights`` is ``lights``).
+``lights``, ``environment``, ``compare``; ``--lights`` is ``lights``).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ OUT = Path(__file__).resolve().parent / "screenshots"
 TIMEOUT_MS = 300_000
 RELIGHT_CYCLE = ("A", "FL2", "D50", "LED-B3")
 #: the shots that can be made alone (``make_screenshots.py NAME ...``)
-SHOTS = ("lights", "environment")
+SHOTS = ("lights", "environment", "compare")
 #: passes of the environment shot: the studio's softbox in the metal ring without sample noise
 ENVIRONMENT_SPP = 32
 
@@ -99,6 +100,8 @@ def main(argv=None) -> int:
         booth_shots(w, s, n)
     if not only or "environment" in only:
         environment_shot(w, s, n)
+    if not only or "compare" in only:
+        compare_shots(w)
     w.close()
     return 0
 
@@ -170,6 +173,28 @@ def environment_shot(w, s, n) -> None:
     w.dock("Lights").raise_()
     settle()
     w.grab().save(str(OUT / "gui_environment.png"))
+
+
+def compare_shots(w) -> None:
+    """View ▸ Compare: the view against side B under illuminant A, split, then the ΔE00 map."""
+    ctrl, panel = w.compare, w.compare_panel
+
+    def compared(action, done=lambda cmp: True):
+        action()
+        until(lambda: not ctrl.model.busy and w.session.worker.busy == 0 and ctrl.comparison is not None
+              and done(ctrl.comparison))
+        settle()
+
+    compared(w.compare_action.trigger)
+    compared(lambda: panel.choose(panel.illuminant, "A"), lambda c: str(c.settings_b.illuminant) == "A")
+    w.grab().save(str(OUT / "compare_split.png"))
+    panel.choose(panel.show_combo, "dE")
+    settle()
+    ys, xs = ctrl.comparison.mask.nonzero()
+    ctrl.probe(int(xs[len(xs) // 2]), int(ys[len(ys) // 2]))
+    settle()
+    w.grab().save(str(OUT / "compare_map.png"))
+    w.compare_action.trigger()
 
 
 if __name__ == "__main__":

@@ -118,29 +118,30 @@ class QtCompare(QWidget):
         self._sync()
 
     def _layout(self) -> None:
-        form = QFormLayout()
-        form.addRow("B illuminant", self.illuminant)
-        form.addRow("B material", self.material)
-        form.addRow("B display", self.display)
-        form.addRow("Lab white", self.white)
-        form.addRow("Show", self.show_combo)
-        form.addRow("Split", self.split)
-        form.addRow("Probe", self.probe_mode)
+        """Three columns (side B, the view, the results): a low dock under the viewport."""
+        side_b, view = QFormLayout(), QFormLayout()
+        for form, rows in ((side_b, (("B illuminant", self.illuminant), ("B material", self.material),
+                                     ("B display", self.display))),
+                           (view, (("Lab white", self.white), ("Show", self.show_combo),
+                                   ("Split", self.split), ("Probe", self.probe_mode)))):
+            for label, widget in rows:
+                form.addRow(label, widget)
         bar = QHBoxLayout()
-        bar.addWidget(QLabel("0"))
-        bar.addWidget(self.bar)
-        bar.addWidget(self.bar_max)
+        for widget in (QLabel("0"), self.bar, self.bar_max):
+            bar.addWidget(widget)
         bar.addStretch(1)
         buttons = QHBoxLayout()
         buttons.addWidget(self.copy_button)
         buttons.addWidget(self.export_button)
-        box = QVBoxLayout(self)
-        box.addLayout(form)
-        box.addWidget(self.stats_label)
-        box.addLayout(bar)
-        box.addWidget(self.probe_label)
-        box.addLayout(buttons)
-        box.addStretch(1)
+        results = QVBoxLayout()
+        results.addWidget(self.stats_label)
+        results.addLayout(bar)
+        results.addWidget(self.probe_label)
+        results.addLayout(buttons)
+        results.addStretch(1)
+        box = QHBoxLayout(self)
+        for column in (side_b, view, results):
+            box.addLayout(column, 1)
 
     # ------------------------------------------------------------------ slots
     def _set_b(self, **changes) -> None:
