@@ -191,8 +191,11 @@ class QtCompare(QWidget):
     def _select_material(self, b: dict) -> None:
         if b.get("material_map"):
             self._select(self.material, COPIED)
-        else:
-            self._select(self.material, b.get("material"))
+            return
+        copied = self.material.findData(COPIED)
+        if copied >= 0:  # B no longer has the copy: the item would choose nothing
+            self.material.removeItem(copied)
+        self._select(self.material, b.get("material"))
 
     def disconnect_model(self) -> None:
         self.model.events.disconnect(self._sync)

@@ -128,3 +128,24 @@ def test_pixel_probes_and_export(opened, qtbot, tmp_path):
     w.compare_action.trigger()  # leave compare mode: the view's own image is back
     qtbot.waitUntil(lambda: not ctrl.model.active and ctrl.comparison is None)
     assert not w.compare_dock.isVisible() and ctrl.model.stats is None
+
+
+def test_the_panel_sets_side_b_and_shows_the_model(qtbot):
+    from app.core.settings import RenderSettings
+    from app.qt.qt_compare import COPIED, QtCompare
+
+    model = compare.CompareModel(b=compare.copied_side(RenderSettings(material_map={"grip": "metal"})))
+    panel = QtCompare(model)
+    qtbot.addWidget(panel)
+    assert panel.material.currentData() == COPIED and panel.illuminant.currentData() == "D65"
+    panel.choose(panel.material, "matte-paint")  # one material on every part
+    assert model.b["material"] == "matte-paint" and "material_map" not in model.b
+    assert panel.material.findData(COPIED) < 0  # nothing left to choose "as copied" from
+    panel.choose(panel.illuminant, None)  # same as A: follows the view
+    assert "illuminant" not in model.b and model.b["display"] == "sRGB"
+    model.show = "dE"
+    assert panel.show_combo.currentData() == "dE" and not panel.split.isEnabled()
+    model.stats = {"mean": 1.25, "p95": 2.5, "max": 3.0, "pixels": 7, "basis": "shown"}
+    assert panel.stats_label.text() == "ΔE00 over 7 part pixels (shown): mean 1.250 · p95 2.500 · max 3.000"
+    assert panel.bar_max.text() == "5"
+    panel.disconnect_model()
