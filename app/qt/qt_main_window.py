@@ -24,6 +24,7 @@ from PySide6.QtWidgets import (
 import cad
 from app.qt import exports
 from app.qt.qt_booth import QtBooth
+from app.qt.qt_compare import install_compare
 from app.qt.qt_display_calibration import install_display_calibration
 from app.qt.qt_display_panel import QtDisplayPanel
 from app.qt.qt_environment import ENV_FILTER, QtEnvironment
@@ -113,6 +114,9 @@ class QtMainWindow(QMainWindow):
         self.actions_by_name: dict = {}
         self._build_menus()
         self._connect()
+        # View ▸ Compare (Ctrl+K) and its dock; before the measurement tab, whose close check
+        # (a run under way) then vetoes a close before compare mode lets go of the window
+        self.compare = install_compare(self)
         self.measurement_tab = install_measurement_tab(self)
         install_display_calibration(self)
         self.restoreGeometry(self.qsettings.value("geometry", b""))
