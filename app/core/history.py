@@ -3,7 +3,8 @@
 A :class:`Snapshot` is what one undo step restores: the base render settings
 (:meth:`app.core.state.AppState.base_settings`, auto quality's changes not included) with
 the view section left out, since camera moves are not undo steps (bookmarks keep views),
-plus the auto-quality mode and target. :class:`History` keeps the steps between snapshots
+plus the auto-quality mode and target and the camera bookmarks (adding or deleting one is
+a step). :class:`History` keeps the steps between snapshots
 and coalesces bursts: a change of the same field within ``coalesce_s`` of the previous one
 (a slider drag, a light drag) extends the last step instead of adding one.
 
@@ -31,11 +32,13 @@ class Snapshot:
     settings: RenderSettings
     quality_mode: str = "manual"
     target_de: float = 1.0
+    bookmarks: tuple = ()
 
 
-def snapshot(settings: RenderSettings, quality_mode: str = "manual", target_de: float = 1.0) -> Snapshot:
+def snapshot(settings: RenderSettings, quality_mode: str = "manual", target_de: float = 1.0,
+             bookmarks: tuple = ()) -> Snapshot:
     """A snapshot of ``settings`` with the view (camera, image size) at its default."""
-    return Snapshot(settings.with_(view=ViewSection()), quality_mode, target_de)
+    return Snapshot(settings.with_(view=ViewSection()), quality_mode, target_de, tuple(bookmarks))
 
 
 @dataclass
@@ -61,9 +64,19 @@ def _field_changes(section: str, name: str, old, new) -> list[tuple[tuple, str]]
     if name == "sources":
         if len(new) != len(old):
             return [((section, name, "count"), "add light" if len(new) > len(old) else "remove light")]
-        return [((section, name, i), f"light {i + 1}") for i, (a, b) in enumerate(zip(old, new)) if a != b]
+        pairs = enumerate(zip(old, new, strict=True))  # same length here
+        return [((section, name, i), f"light {i + 1}") for i, (a, b) in pairs if a != b]
     label = name.replace("_", " ")
     return [((section, name), f"display {label}" if section == "display" else label)]
+
+
+def _bookmark_change(old: tuple, new: tuple) -> tuple[tuple, str]:
+    """(key, text) of a bookmark edit: each edit is its own step (the key holds the result)."""
+    came = sorted({m.name for m in new} - {m.name for m in old})
+    gone = sorted({m.name for m in old} - {m.name for m in new})
+    text = (f"add bookmark {', '.join(came)}" if came else
+            f"delete bookmark {', '.join(gone)}" if gone else "bookmarks")
+    return ("bookmarks", new), text
 
 
 def describe(before: Snapshot, after: Snapshot) -> tuple[tuple, str]:
@@ -79,6 +92,8 @@ def describe(before: Snapshot, after: Snapshot) -> tuple[tuple, str]:
         changes.append((("quality", "mode"), "quality mode"))
     if before.target_de != after.target_de:
         changes.append((("quality", "target_de"), "target ΔE"))
+    if before.bookmarks != after.bookmarks:
+        changes.append(_bookmark_change(before.bookmarks, after.bookmarks))
     if len(changes) == 1:
         return changes[0]
     keys = tuple(k for k, _ in changes)

@@ -21,6 +21,7 @@ from dataclasses import MISSING, dataclass, field, fields
 
 from psygnal import evented
 
+from app.core.bookmarks import BookmarkModel
 from app.core.settings import SECTIONS, RenderSettings, Section
 
 
@@ -114,6 +115,7 @@ class AppState:
         self.render_quality = RenderQualityModel()
         self.probe = ProbeModel()
         self.quality = QualityModel()
+        self.bookmarks = BookmarkModel()  # named cameras (View ▸ Bookmarks), saved in a session
 
     @property
     def sections(self) -> dict:

@@ -34,7 +34,9 @@ def run_application(file=None) -> int:
 
     app = QApplication.instance() or QApplication(sys.argv[:1])
     app.setApplicationName("SpectraCAD")
-    window = make_main_window(file or DEMO.part)
+    window = make_main_window()
+    if not window.session_files.offer_recovery():  # after a crash: the autosaved session instead
+        window.open_file(file or DEMO.part)
     code = app.exec()
     del window
     return code

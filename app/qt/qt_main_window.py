@@ -7,6 +7,7 @@ in a QSettings INI file whose path tests inject.
 
 from __future__ import annotations
 
+from operator import attrgetter
 from pathlib import Path
 
 from PySide6.QtCore import QSettings, Qt, QTimer
@@ -35,23 +36,29 @@ from app.qt.qt_probe import QtProbe
 from app.qt.qt_quality import QtQuality, QualityRunner
 from app.qt.qt_scene_tree import QtSceneTree
 from app.qt.qt_session import CAD_SUFFIXES, SCRIPT_SUFFIXES, Session
+from app.qt.qt_session_files import SESSION_FILTER, close_session_tools, install_session_tools, is_session
 from app.qt.qt_spectral_panel import QtSpectralPanel
 from app.qt.qt_status import QtStatus
 from app.viewport.light_gizmo import set_light_direction
 from app.viewport.viewport import Viewport
 
 MAX_RECENT = 8
-OPEN_FILTER = ("CAD files (*.step *.stp *.iges *.igs *.brep *.brp);;"
-               "cadquery scripts (*.py);;All files (*)")
+OPEN_FILTER = ("CAD files and sessions (*.step *.stp *.iges *.igs *.brep *.brp *.scsession);;"
+               f"cadquery scripts (*.py);;{SESSION_FILTER};;All files (*)")
 
-#: (menu, label, shortcut, method name, argument)
+#: (menu, label, shortcut, method name (a dotted path from the window), argument)
 ACTIONS = (
     ("&File", "&Open…", QKeySequence.Open, "open_dialog", None),
+    ("&File", "&Save session", QKeySequence.Save, "session_files.save", None),
+    ("&File", "Save session &as…", QKeySequence.SaveAs, "session_files.save_as", None),
     *(("&File/&Export", label, None, "export_dialog", kind)
       for kind, (label, *_rest) in exports.EXPORTERS.items()),
     ("&File", "&Quit", QKeySequence.Quit, "close", None),
+    ("&Edit", "&Undo", "Ctrl+Z", "history.undo", None),
+    ("&Edit", "&Redo", "Ctrl+Shift+Z", "history.redo", None),
     *(("&View", f"{name.capitalize()} view", None, "standard_view", name) for name in cad.VIEW_NAMES),
     ("&View", "&Fit", "F", "fit_view", None),
+    ("&View/&Bookmarks", "&Add current view…", "Ctrl+B", "bookmarks.add", None),
     ("&Window", "&Output window", "Ctrl+Shift+O", "show_output", None),
 )
 
@@ -112,6 +119,7 @@ class QtMainWindow(QMainWindow):
         self.actions_by_name: dict = {}
         self._build_menus()
         self._connect()
+        install_session_tools(self)  # after _connect: a session's title and recent entry win
         self.measurement_tab = install_measurement_tab(self)
         self.restoreGeometry(self.qsettings.value("geometry", b""))
 
@@ -137,11 +145,13 @@ class QtMainWindow(QMainWindow):
             action = QAction(label, self)
             if shortcut:
                 action.setShortcut(QKeySequence(shortcut))
-            handler = getattr(self, method)
-            action.triggered.connect(lambda _c=False, h=handler, a=arg: h(a) if a is not None else h())
+            handler = attrgetter(method)  # looked up when triggered: the session tools come later
+            action.triggered.connect(lambda _c=False, h=handler, a=arg: h(self)(a) if a is not None
+                                     else h(self)())
             menu.addAction(action)
             self.actions_by_name[(method, arg)] = action
         self.recent_menu = self._menu(menus, "&File").addMenu("Open &recent")
+        self.menus = menus
         self._fill_recent()
 
     def _menu(self, menus: dict, path: str):
@@ -188,13 +198,17 @@ class QtMainWindow(QMainWindow):
 
     def _scene_loaded(self, path: str) -> None:
         self.setWindowTitle(f"SpectraCAD — {Path(path).name}")
+        self.add_recent(path)
+
+    def add_recent(self, path: str) -> None:
         recent = [path] + [p for p in self.recent_files() if p != path]
         self.qsettings.setValue("recent", recent[:MAX_RECENT])
         self._fill_recent()
 
     # ------------------------------------------------------------------ actions
     def open_file(self, path) -> bool:
-        return self.session.open_file(path)
+        """Open a CAD file or a session (``.scsession``)."""
+        return self.session_files.open(path) if is_session(path) else self.session.open_file(path)
 
     def open_dialog(self) -> None:
         path = self._choose_file("open", "Open CAD file", "", OPEN_FILTER)
@@ -259,7 +273,7 @@ class QtMainWindow(QMainWindow):
 
     def dropEvent(self, event):
         for url in event.mimeData().urls():
-            if Path(url.toLocalFile()).suffix.lower() in CAD_SUFFIXES + SCRIPT_SUFFIXES:
+            if Path(url.toLocalFile()).suffix.lower() in CAD_SUFFIXES + SCRIPT_SUFFIXES + (".scsession",):
                 self.open_file(url.toLocalFile())
                 break
 
@@ -270,6 +284,7 @@ class QtMainWindow(QMainWindow):
         self._diagram_timer.stop()
         self._diagram_frame = None
         self.quality_runner.close()
+        close_session_tools(self)
         self.session.state.quality.events.changes.disconnect(self.session.submit)
         self.session.environment_groups_known.disconnect(self.environment_panel.refresh)
         self.session.close()

@@ -98,8 +98,11 @@ class Session(QObject):
         return self.worker.pipeline
 
     # ------------------------------------------------------------------ files
-    def open_file(self, path) -> bool:
-        """Load a CAD file in the worker; False if refused (unknown type, script not confirmed)."""
+    def open_file(self, path, settings=None) -> bool:
+        """Load a CAD file in the worker; False if refused (unknown type, script not confirmed).
+
+        ``settings`` (a session's, a settings file's): the part opens with them instead of the
+        defaults (materials, lights, camera, ...), at the viewport's pixel size."""
         path = str(path)
         suffix = Path(path).suffix.lower()
         if suffix not in CAD_SUFFIXES + SCRIPT_SUFFIXES:
@@ -111,11 +114,11 @@ class Session(QObject):
             return False
         self.viewport.hide_image()
         self.worker.call_async(lambda _pipe: load_job(path, allow),
-                               lambda res: self._loaded(path, *res),
+                               lambda res: self._loaded(path, *res, settings=settings),
                                lambda exc: self.notifier.error(f"Open {Path(path).name}", exc))
         return True
 
-    def _loaded(self, path: str, scene, mesh, notes) -> None:
+    def _loaded(self, path: str, scene, mesh, notes, settings=None) -> None:
         self._loading = True  # the model changes below submit one render, at the end
         try:
             self._scenes = {path: scene}
@@ -130,6 +133,8 @@ class Session(QObject):
             self.viewport.set_camera(cad.standard_view(scene.bounds, "iso", w, h))
             v = self.state.view
             v.camera, v.width, v.height = self.viewport.camera_spec(), w, h
+            if settings is not None:
+                self._apply(settings.with_(part=path))
             self._show_lights()
         finally:
             self._loading = False
@@ -167,6 +172,35 @@ class Session(QObject):
         finally:
             self._loading = False
         self.submit()
+
+    def apply_settings(self, settings) -> None:
+        """Set every model from ``settings`` (a session, a settings file, an undo step) and
+        render once; the viewport takes the settings' camera, at its own pixel size."""
+        view = self.state.view.camera, self.state.view.width, self.state.view.height
+        self._loading = True
+        try:
+            self._apply(settings)
+        finally:
+            self._loading = False
+        v = self.state.view
+        self._progressive_next |= (v.camera, v.width, v.height) != view
+        self.submit()
+
+    def _apply(self, settings) -> None:
+        w, h = self.viewport.pixel_size()
+        self.state.apply_settings(settings.with_(width=w, height=h))
+        scene = next(iter(self._scenes.values()), None)
+        camera = settings.camera
+        if camera.eye is None and scene is not None:  # a standard view: frame the part
+            camera = cad.standard_view(scene.bounds, camera.view, w, h)
+        if camera.eye is not None:
+            self.viewport.set_camera(camera)
+            self.state.view.camera = self.viewport.camera_spec()
+
+    def set_camera(self, camera) -> None:
+        """Put the viewport's camera at ``camera`` (a CameraSpec with an eye) and render that view."""
+        self.viewport.set_camera(camera)
+        self._on_camera_rest(self.viewport.camera_spec(), *self.viewport.pixel_size())
 
     def scene_bounds(self):
         """The open part's bounds ``(lo, hi)`` in mm, or None (where new lights go)."""

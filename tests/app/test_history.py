@@ -106,3 +106,18 @@ def test_any_changes_then_undo_all_returns_to_the_start_and_redo_all_to_the_end(
     while h.can_redo:
         last = h.redo()
     assert h.current == snapshot(s)
+
+
+def test_bookmark_edits_are_steps_each_and_undo_restores_them():
+    from app.core.bookmarks import added, removed
+
+    clock = Clock()
+    h = History(snapshot(START), clock=clock)
+    one = added((), "front", CameraSpec(view="front"))
+    two = added(one, "top", CameraSpec(view="top"))
+    assert h.record(snapshot(START, bookmarks=one)) == "new" and h.undo_text == "add bookmark front"
+    clock.t += 0.1  # quick edits of the bookmarks are still one step each
+    assert h.record(snapshot(START, bookmarks=two)) == "new" and h.undo_text == "add bookmark top"
+    assert h.record(snapshot(START, bookmarks=removed(two, 0))) == "new"
+    assert h.undo_text == "delete bookmark front"
+    assert h.undo().bookmarks == two and h.undo().bookmarks == one and h.undo().bookmarks == ()
