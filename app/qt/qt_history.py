@@ -104,3 +104,6 @@ class QtHistory(QObject):
         self._pending.stop()
         for signal, slot in self._sources:
             signal.disconnect(slot)
+        st = self.stack  # the window's actions go first when it is deleted: no label updates then
+        for signal in (st.canUndoChanged, st.canRedoChanged, st.undoTextChanged, st.redoTextChanged):
+            signal.disconnect()
