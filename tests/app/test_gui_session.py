@@ -78,6 +78,17 @@ def _undo_redo_restores(qtbot, w, change, undo_text: str) -> None:
     assert settings == after and np.array_equal(px, after_px)
 
 
+def test_menus_and_shortcuts(opened):
+    w = opened
+    shortcut = {m: _action(w, m).shortcut().toString() for m in (
+        "session_files.save", "session_files.save_as", "history.undo", "history.redo", "bookmarks.add")}
+    assert shortcut == {"session_files.save": "Ctrl+S", "session_files.save_as": "Ctrl+Shift+S",
+                        "history.undo": "Ctrl+Z", "history.redo": "Ctrl+Shift+Z", "bookmarks.add": "Ctrl+B"}
+    titles = [a.text() for a in w.menuBar().actions()]
+    assert titles.index("&Edit") == titles.index("&File") + 1
+    assert not _action(w, "history.undo").isEnabled()  # nothing done since the part opened
+
+
 def test_undo_of_a_material_change(opened, qtbot):
     w = opened
     _undo_redo_restores(qtbot, w, lambda: w.scene_tree.set_material("body", "matte-paint"),
@@ -151,8 +162,15 @@ def test_a_saved_session_reopens_pixel_equal_in_a_fresh_window(opened, qtbot, tm
     data = json.loads(path.read_text())
     assert data["format"] == "spectracad-session" and data["bookmarks"][-1]["name"] == "mine"
     assert data["settings"]["spectral"]["illuminant"] == "FL2"
+    monkeypatch.setattr(w, "_choose_file", lambda *a: pytest.fail("Save asked again"))
+    w.session_files.path.unlink()
+    _action(w, "session_files.save").trigger()  # the second time: the same file, no question
+    assert json.loads(path.read_text()) == data
     with fresh_window(tmp_path / "fresh.ini") as fresh:
-        wait_full_frame(qtbot, fresh, lambda: fresh.open_file(path))
+        asked = []
+        monkeypatch.setattr(fresh, "_choose_file", lambda *a: asked.append(a) or str(path))
+        wait_full_frame(qtbot, fresh, lambda: _action(fresh, "open_dialog").trigger())  # File ▸ Open
+        assert "*.scsession" in asked[0][3].split(";;")[0]
         settings, px = _shown(fresh)
         assert settings == saved
         assert np.array_equal(px, saved_px)
