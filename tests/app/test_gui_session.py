@@ -107,6 +107,18 @@ def test_undo_of_an_illuminant_change(opened, qtbot):
     assert w.session.state.spectral.illuminant == "A"
 
 
+def test_undo_of_a_light_group_change(opened, qtbot):
+    w = opened
+    lights = w.session.state.lights
+    _undo_redo_restores(qtbot, w, lambda: setattr(lights, "group_scale", {"key": 0.4}), "intensity of key")
+
+
+def test_undo_of_a_display_change(opened, qtbot):
+    w = opened
+    _undo_redo_restores(qtbot, w, lambda: _select(w.display_panel.profile, "P3"), "display profile")
+    assert w.display_panel.profile.currentText() == "P3"
+
+
 def test_camera_moves_are_not_undone(opened, qtbot):
     w = opened
     text = _action(w, "history.undo").text()
