@@ -5,9 +5,10 @@ settings set by hand (auto quality's changes are chosen again), the auto-quality
 target and the camera bookmarks. Opening one loads its CAD file with its settings, then
 sets the bookmarks and quality and starts a new undo history.
 
-Autosave: ``autosave_s`` seconds after a change (a model, a camera move, a bookmark) the
-session is written to the recovery file, beside the window's QSettings file (the user's
-config folder, a test's temporary folder). A clean exit removes it and notes the time;
+Autosave: ``autosave_s`` seconds (QSettings, default :data:`AUTOSAVE_S`) after a change
+(a model, a camera move, a bookmark) the session is written to the recovery file, beside
+the window's QSettings file (the user's config folder, a test's temporary folder). A
+clean exit removes it and notes the time;
 :meth:`QtSessionFiles.offer_recovery` (called on start) offers to restore a recovery file
 newer than the last clean exit, which a crash leaves behind.
 """
@@ -35,13 +36,14 @@ class QtSessionFiles(QObject):
     """Session files of ``window`` (a QtMainWindow: its session, notifier, QSettings, history,
     ``_choose_file`` and ``_ask``, ``add_recent``); see the module docstring."""
 
-    def __init__(self, window, history, *, autosave_s: float = AUTOSAVE_S):
+    def __init__(self, window, history):
         super().__init__(window)
         self.window, self.history = window, history
         self.session, self.state = window.session, window.session.state
         self.path: Path | None = None  # the session file Save writes to
         self.recovery_path = Path(window.qsettings.fileName()).absolute().parent / RECOVERY_NAME
         self._opening: tuple[Path | None, sf.SessionDoc] | None = None
+        autosave_s = float(window.qsettings.value("autosave_s", AUTOSAVE_S))  # the user's choice
         self._timer = QTimer(self, singleShot=True, interval=int(autosave_s * 1000))
         self._timer.timeout.connect(self.autosave)
         st = self.state

@@ -205,9 +205,9 @@ def test_an_invalid_session_is_refused_with_one_line_and_the_scene_stays(opened,
 
 def test_autosave_and_recovery_after_a_crash(qtbot, tmp_path, demo_path):
     ini = tmp_path / "spectracad.ini"
+    ini.write_text("[General]\nautosave_s=0.05\n")  # the autosave delay (30 s by default)
     with fresh_window(ini) as w:
         files = w.session_files
-        files._timer.setInterval(50)  # the autosave delay (30 s in use)
         wait_full_frame(qtbot, w, lambda: w.open_file(demo_path))
         files.recovery_path.unlink(missing_ok=True)
         wait_full_frame(qtbot, w, lambda: _select(w.spectral_panel.illuminant, "A"))
