@@ -36,7 +36,7 @@ from app.qt.qt_probe import QtProbe
 from app.qt.qt_quality import QtQuality, QualityRunner
 from app.qt.qt_scene_tree import QtSceneTree
 from app.qt.qt_session import CAD_SUFFIXES, SCRIPT_SUFFIXES, Session
-from app.qt.qt_session_files import SESSION_FILTER, close_session_tools, install_session_tools, is_session
+from app.qt.qt_session_files import SESSION_FILTER, SUFFIX, close_session_tools, install_session_tools
 from app.qt.qt_spectral_panel import QtSpectralPanel
 from app.qt.qt_status import QtStatus
 from app.viewport.light_gizmo import set_light_direction
@@ -208,7 +208,7 @@ class QtMainWindow(QMainWindow):
     # ------------------------------------------------------------------ actions
     def open_file(self, path) -> bool:
         """Open a CAD file or a session (``.scsession``)."""
-        return self.session_files.open(path) if is_session(path) else self.session.open_file(path)
+        return self.session_files.open(path)
 
     def open_dialog(self) -> None:
         path = self._choose_file("open", "Open CAD file", "", OPEN_FILTER)
@@ -273,7 +273,7 @@ class QtMainWindow(QMainWindow):
 
     def dropEvent(self, event):
         for url in event.mimeData().urls():
-            if Path(url.toLocalFile()).suffix.lower() in CAD_SUFFIXES + SCRIPT_SUFFIXES + (".scsession",):
+            if Path(url.toLocalFile()).suffix.lower() in CAD_SUFFIXES + SCRIPT_SUFFIXES + (SUFFIX,):
                 self.open_file(url.toLocalFile())
                 break
 

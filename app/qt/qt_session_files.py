@@ -24,7 +24,8 @@ from app.core import session_file as sf
 
 #: seconds after a change before the autosave
 AUTOSAVE_S = 30.0
-RECOVERY_NAME = "recovery" + sf.SUFFIX
+SUFFIX = sf.SUFFIX
+RECOVERY_NAME = "recovery" + SUFFIX
 SESSION_FILTER = f"SpectraCAD sessions (*{sf.SUFFIX})"
 
 
@@ -92,8 +93,12 @@ class QtSessionFiles(QObject):
 
     # ------------------------------------------------------------------ open
     def open(self, path, *, keep_path: bool = True) -> bool:
-        """Open session ``path``: False (the notifier says why) if it is invalid or its part is
-        missing; missing material files are warned about and replaced by the default."""
+        """Open session ``path`` (a CAD file: that file alone): False (the notifier says why) if
+        it is invalid or its part is missing; missing material files are warned about and
+        replaced by the default."""
+        self._opening = None  # a session whose part failed to load is forgotten
+        if not is_session(path):
+            return self.session.open_file(path)
         try:
             doc, missing = sf.load_session(path)
         except sf.SessionError as exc:
