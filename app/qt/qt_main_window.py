@@ -211,7 +211,7 @@ class QtMainWindow(QMainWindow):
         return self.session_files.open(path)
 
     def open_dialog(self) -> None:
-        path = self._choose_file("open", "Open CAD file", "", OPEN_FILTER)
+        path = self._choose_file("open", "Open CAD file or session", "", OPEN_FILTER)
         if path:
             self.open_file(path)
 
