@@ -4,27 +4,36 @@ Binds to :class:`app.core.state.DisplayModel`; the lists come from
 ``spectral.display_profile_names()`` and ``spectral.DISPLAY_METHODS``. The diagram
 (colour-science's CIE 1931 plot) shows every display's gamut and a sample of the
 shown frame's pixels, both computed by :mod:`app.core.chromaticity`; the diagram background
-is drawn once and only the overlays change with each frame.
+is drawn once and only the overlays change with each frame. "Load profile file…" takes a
+profile JSON once it has been read (``check_import``: the session's, in its worker); a bad
+file leaves the previous profile.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from PySide6.QtWidgets import QCheckBox, QComboBox, QFormLayout, QVBoxLayout, QWidget
+from PySide6.QtWidgets import QCheckBox, QComboBox, QFileDialog, QFormLayout, QVBoxLayout, QWidget
 
 import spectral
+from app.core import import_checks
 from app.core.chromaticity import MONITOR_SPACES, gamut_xy, pixel_xy
 from app.qt.qt_plots import QtPlot, no_pyplot_figures
+
+LOAD_PROFILE = "Load profile file…"
 
 
 class QtDisplayPanel(QWidget):
     """Profile, method and gamut-warning controls over :class:`DisplayModel`, plus the diagram."""
 
-    def __init__(self, model, parent=None):
+    def __init__(self, model, parent=None, *, pick_file=None):
         super().__init__(parent)
         self.model = model
+        self.pick_file = pick_file or self._dialog
+        #: check_import(kind, value, apply, rejected=): the session's (in its worker) replaces this
+        self.check_import = self._check_now
+        self.rejection = ""  # the default check's last refusal (the session's goes to the notifier)
         self.profile = QComboBox()
-        self.profile.addItems(spectral.display_profile_names())
+        self.profile.addItems(spectral.display_profile_names() + [LOAD_PROFILE])
         self.method = QComboBox()
         self.method.addItems(list(spectral.DISPLAY_METHODS))
         self.gamut_warning = QCheckBox("Gamut warning overlay")
@@ -42,16 +51,40 @@ class QtDisplayPanel(QWidget):
         box.addLayout(form)
         box.addWidget(self.diagram)
         box.addStretch(1)
-        self.profile.activated.connect(lambda _i: setattr(model, "profile", self.profile.currentText()))
+        self.profile.activated.connect(lambda _i: self._profile_chosen(self.profile.currentText()))
         self.method.activated.connect(lambda _i: setattr(model, "method", self.method.currentText()))
         self.gamut_warning.toggled.connect(lambda on: setattr(model, "gamut_warning", bool(on)))
         for name in ("profile", "method", "gamut_warning"):
             getattr(model.events, name).connect(self._sync)
         self._sync()
 
+    def _profile_chosen(self, text: str) -> None:
+        if text != LOAD_PROFILE:
+            self.model.profile = text
+            return
+        path = self.pick_file()
+        if path:
+            self.check_import("display profile", str(path), self._profile_loaded, rejected=self._sync)
+        else:
+            self._sync()
+
+    def _profile_loaded(self, path: str) -> None:
+        self.model.profile = path
+        self._sync()
+
+    def _check_now(self, kind: str, value, apply, *, rejected=None, **_context) -> None:
+        if not import_checks.apply_if_valid(kind, value, apply, lambda text: setattr(self, "rejection", text)):
+            (rejected or self._sync)()
+
+    def _dialog(self) -> str | None:
+        path, _ = QFileDialog.getOpenFileName(self, "Load display profile", "", "Display profile (*.json)")
+        return path or None
+
     def _sync(self, *_):
         for w in (self.profile, self.method, self.gamut_warning):
             w.blockSignals(True)
+        if self.profile.findText(self.model.profile) < 0:  # a profile file: listed once chosen
+            self.profile.insertItem(self.profile.count() - 1, self.model.profile)
         self.profile.setCurrentText(self.model.profile)
         self.method.setCurrentText(self.model.method)
         self.gamut_warning.setChecked(self.model.gamut_warning)

@@ -87,6 +87,8 @@ class QtMainWindow(QMainWindow):
         self.display_panel = QtDisplayPanel(state.display)
         self.quality_panel = QtQuality(state.quality)
         self.quality_runner = QualityRunner(state, self.session.worker, self.notifier, parent=self)
+        for panel in (self.spectral_panel, self.scene_tree, self.display_panel):
+            panel.check_import = self.session.check_import  # imported files are read in the worker first
         self.status = QtStatus(self)
         self.setStatusBar(self.status)
         self.output_window = None

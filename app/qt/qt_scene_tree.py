@@ -14,6 +14,7 @@ from PySide6.QtCore import Qt, Signal
 from PySide6.QtWidgets import QComboBox, QFileDialog, QTreeWidget, QTreeWidgetItem
 
 import spectral
+from app.core import import_checks
 
 LOAD_ITEM = "Load material file…"
 
@@ -27,6 +28,9 @@ class QtSceneTree(QTreeWidget):
         super().__init__(parent)
         self.model = model
         self.pick_file = pick_file or self._dialog
+        #: check_import(kind, value, apply, part=, rejected=): the session's replaces this default
+        self.check_import = self._check_now
+        self.rejection = ""  # the default check's last refusal (the session's goes to the notifier)
         self.extra_materials: list[str] = []
         self.setHeaderLabels(["Part", "Material"])
         self.setColumnWidth(0, 130)
@@ -82,11 +86,21 @@ class QtSceneTree(QTreeWidget):
             self.model.set_material(part, text)
             return
         path = self.pick_file()
-        if path:
-            self.extra_materials.append(str(path))
-            self.model.set_material(part, str(path))
+        if path:  # a material file is read before the part takes it; a bad one leaves the previous
+            self.check_import("material", str(path), lambda value: self._loaded(part, value),
+                              part=part, rejected=self._sync)
         else:
             self._sync()
+
+    def _loaded(self, part: str, path: str) -> None:
+        if path not in self.extra_materials:
+            self.extra_materials.append(path)
+        self.model.set_material(part, path)
+        self._sync()  # the combo shows the file even when the part had it already
+
+    def _check_now(self, kind: str, value, apply, *, rejected=None, **_context) -> None:
+        if not import_checks.apply_if_valid(kind, value, apply, lambda text: setattr(self, "rejection", text)):
+            (rejected or self._sync)()
 
     def _dialog(self) -> str | None:
         path, _ = QFileDialog.getOpenFileName(self, "Load material", str(Path.home()),

@@ -5,6 +5,11 @@ Any change of a render model submits ``state.to_settings()`` (a camera or size c
 progressively: quarter resolution first); a frame is shown only when it is still the
 newest request and the camera has not moved since (stale frames are dropped). Files
 load in the worker; errors go to the notifier and the window keeps its old scene.
+
+Files the user imports (SPD, material, display profile) are read in the worker with the
+pipeline's readers before any model takes them (:meth:`Session.check_import`). A render
+that fails all the same puts the models back to the last settings that rendered (the
+camera stays), says so with the real cause, and renders again (:mod:`app.core.recovery`).
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ import numpy as np
 from PySide6.QtCore import QObject, Signal
 
 import cad
+from app.core import import_checks, recovery
 from app.core.pipeline import Pipeline
 from app.core.spectral_info import spectral_info
 from app.core.state import AppState
@@ -50,6 +56,16 @@ def load_job(path: str, allow_scripts: bool):
     return scene, mesh, notes
 
 
+def _other_materials(pipe, part: str | None) -> list:
+    """The materials of the parts other than ``part`` in the worker's pipeline (none: every part)."""
+    if pipe is None or part is None:
+        return []
+    try:
+        return [m for name, m in pipe.materials().items() if name != part]
+    except (ValueError, OSError):  # the pipeline's own materials are the render's to report
+        return []
+
+
 class Session(QObject):
     """Binds state, worker and viewport; see the module docstring."""
 
@@ -58,6 +74,7 @@ class Session(QObject):
     spectral_info = Signal(object)
     exported = Signal(str, object)  # kind, paths
     environment_groups_known = Signal()  # the worker read an environment file's light groups
+    reverted = Signal(str)  # after a failed render: what went back to the last settings that rendered
 
     def __init__(self, viewport, notifier, *, synchronous: bool = False, confirm_script=None,
                  parent=None):
@@ -74,6 +91,8 @@ class Session(QObject):
         self.last_latency_ms = None
         self._progressive_next = False
         self._loading = False
+        self._bases: dict[int, object] = {}  # serial -> base settings submitted (what a revert restores)
+        self._good_base = None  # base settings of the newest request that rendered
         self._env_choice = 0  # the newest environment choice (a slow read never undoes a later one)
         self._env_groups: dict[tuple, tuple] = {}  # (file, group prefix) -> its light groups, as read
         self._env_reading: set[tuple] = set()
@@ -263,7 +282,11 @@ class Session(QObject):
             return None
         progressive, self._progressive_next = self._progressive_next, False
         self._changed_at = time.perf_counter()
-        return self.worker.submit(self.state.to_settings(), progressive=progressive)
+        base = self.state.base_settings()
+        serial = self.worker.submit(base.with_(**self.state.quality.changes), progressive=progressive)
+        self._bases = {k: v for k, v in self._bases.items() if k > serial - 16}
+        self._bases[serial] = base
+        return serial
 
     def _on_camera_rest(self, camera, width: int, height: int) -> None:
         v = self.state.view
@@ -277,6 +300,7 @@ class Session(QObject):
     def _on_frame(self, request, frame) -> None:
         if not self.worker.is_current(request):
             return  # stale: a newer request exists
+        self._rendered(request.serial)
         s = request.settings
         shown = frame.srgb
         if self.state.display.gamut_warning:
@@ -289,8 +313,62 @@ class Session(QObject):
                 self.last_latency_ms = (time.perf_counter() - self._changed_at) * 1e3
         self.frame_shown.emit(request, frame)
 
+    def _rendered(self, serial: int) -> None:
+        self._good_base = self._bases.get(serial, self._good_base)
+        self._bases = {k: v for k, v in self._bases.items() if k >= serial}
+
     def _on_failed(self, what, exc) -> None:
-        self.notifier.error("Render failed" if what != "task" else "Task failed", exc)
+        if what == "task":
+            self.notifier.error("Task failed", recovery.cause(exc))
+            return
+        if not self.worker.is_current(what):
+            return  # a newer request decides (and reports if it fails too)
+        failed = self._bases.get(what.serial, self.state.base_settings())
+        sections = recovery.reverted_sections(failed, self._good_base)
+        text = recovery.cause(exc)
+        if sections:
+            changed = ", ".join(recovery.changed_fields(failed, sections)) or "settings"
+            self._loading = True  # one render for every model put back
+            try:
+                recovery.restore(self.state.sections, sections)
+            finally:
+                self._loading = False
+            text += f" — back to the last settings that rendered ({changed})"
+        self._show_last_frame()
+        self.notifier.error("Render failed", text)
+        if sections:
+            self.reverted.emit(text)
+            self.submit()
+
+    def _show_last_frame(self) -> None:
+        """The last good full frame, if the view has not moved since (else the preview stays)."""
+        if self.frame is not None and self.request is not None:
+            s = self.request.settings
+            self.viewport.show_image(self.frame.srgb, s.camera, (s.width, s.height))
+
+    # ------------------------------------------------------------------ imports
+    def check_import(self, kind: str, value, apply, *, part: str | None = None, rejected=None) -> None:
+        """Read ``value`` (a key of :data:`app.core.import_checks.CHECKS`: "illuminant",
+        "material", "display profile") in the worker with the pipeline's reader; ``apply(value)``
+        on the GUI thread if it passes, else one line to the notifier and no model changes.
+
+        ``part``: the part a material is for (it must share the band model of the others);
+        ``rejected()``: called after a rejection (a widget shows the model's value again).
+        """
+        step = self.state.base_settings().wavelength_step
+
+        def job(pipe):
+            context = {"wavelength_step": step} if kind != "material" else {
+                "others": _other_materials(pipe, part)}
+            return import_checks.check(kind, value, **context)
+
+        def refused(exc) -> None:
+            self.notifier.error(f"Import {kind}", str(exc) if isinstance(exc, import_checks.ImportRejected)
+                                else import_checks.one_line(value, exc))
+            if rejected is not None:
+                rejected()
+
+        self.worker.call_async(job, apply, refused)
 
     # ------------------------------------------------------------------ probe, info, export
     def probe(self, x: int, y: int) -> None:

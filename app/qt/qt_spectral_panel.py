@@ -26,6 +26,7 @@ from PySide6.QtWidgets import (
 )
 
 import spectral
+from app.core import import_checks
 from app.qt.qt_plots import QtPlot
 from spectral.core.specs import ILLUMINANT_FORMULAS, MARKOV_RHO, IlluminantSpec, NoiseSpec, PriorSpec
 
@@ -54,6 +55,8 @@ class QtSpectralPanel(QWidget):
         super().__init__(parent)
         self.model, self.lights = model, lights
         self.pick_file = pick_file or self._dialog
+        #: check_import(kind, value, apply, **options): the session's (in its worker) replaces this
+        self.check_import = self._check_now
         self.group = QComboBox()
         self.group.setToolTip("The light group the illuminant is for (every group, or one booth "
                               "tube / environment component): a relight either way")
@@ -179,9 +182,13 @@ class QtSpectralPanel(QWidget):
         self._set_illuminant(f"{formula.prefix}{self.cct.value()}")
 
     def _import(self):
+        """An SPD file becomes the illuminant only once read; a bad one leaves the previous."""
         path = self.pick_file()
         if path:
-            self._set_illuminant(str(path))
+            self.check_import("illuminant", str(path), self._set_illuminant)
+
+    def _check_now(self, kind: str, value, apply, **_context) -> None:
+        import_checks.apply_if_valid(kind, value, apply, self.error_label.setText)
 
     def _dialog(self) -> str | None:
         path, _ = QFileDialog.getOpenFileName(self, "Import illuminant SPD", "",
