@@ -29,11 +29,25 @@ def reverted_sections(failed: RenderSettings, good: RenderSettings | None) -> di
             if name not in KEPT}
 
 
-def changed_fields(failed: RenderSettings, sections: dict) -> list[str]:
-    """The fields a revert to ``sections`` changes, in the user's words ("material map")."""
+def differing_sections(models: dict, good: RenderSettings | None) -> dict:
+    """Like :func:`reverted_sections` when the models make no valid settings at all (a
+    value the schema refuses, set by a script or a typed name): section name -> the good
+    section, for the sections (not :data:`KEPT`) whose models hold other values."""
+    if good is None:
+        return {}
+    return {name: getattr(good, name) for name, model in models.items() if name not in KEPT
+            and any(getattr(model, f.name) != getattr(getattr(good, name), f.name)
+                    for f in fields(getattr(good, name)))}
+
+
+def changed_fields(failed, sections: dict) -> list[str]:
+    """The fields a revert to ``sections`` changes, in the user's words ("material map").
+
+    ``failed``: the settings that failed, or section name -> model (:func:`differing_sections`).
+    """
     names = []
     for name, section in sections.items():
-        now = getattr(failed, name)
+        now = failed[name] if isinstance(failed, dict) else getattr(failed, name)
         names += [f.name.replace("_", " ") for f in fields(section)
                   if getattr(section, f.name) != getattr(now, f.name)]
     return names

@@ -1,8 +1,11 @@
 """File ▸ Export: what each format writes (Qt-free; run in the render worker).
 
-Each exporter takes the worker's pipeline, the frame the viewport shows and a path,
-and returns the paths written. They reuse the writers of ``spectral.images`` and
-``spectral.display`` that the CLI uses, so GUI and CLI files are the same format.
+Each exporter takes the worker's pipeline, the frame to write, a target path and the
+export's :class:`~app.core.export_job.AtomicFiles` (it writes to ``files.path(target)``:
+a temporary in the target's folder, renamed once every file is written), and returns
+nothing. They reuse the writers of ``spectral.images`` and ``spectral.display`` that the
+CLI uses, so GUI and CLI files are the same format. :func:`export` with a ``size``
+renders the view again at that size first (:func:`app.core.export_job.render_at`).
 """
 
 from __future__ import annotations
@@ -10,34 +13,29 @@ from __future__ import annotations
 from pathlib import Path
 
 from app.core import stages
+from app.core.export_job import Progress, render_at, write_atomically
 
 
-def _parent(path) -> Path:
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    return p
-
-
-def export_png(pipe, frame, path) -> list[Path]:
+def export_png(pipe, frame, path, files) -> None:
     from spectral import images
 
-    return [images.write_png(_parent(path), frame.srgb)]
+    images.write_png(files.path(path), frame.srgb)
 
 
-def export_bands(pipe, frame, path) -> list[Path]:
+def export_bands(pipe, frame, path, files) -> None:
     from spectral import images
 
     total = sum(frame.bands.values())
-    return [images.write_band_tiff(_parent(path), total, pipe.band_model().band_centers_nm)]
+    images.write_band_tiff(files.path(path), total, pipe.band_model().band_centers_nm)
 
 
-def export_exr(pipe, frame, path) -> list[Path]:
+def export_exr(pipe, frame, path, files) -> None:
     from spectral import images
 
-    return [images.write_spectral_exr(_parent(path), pipe.spectral_image(), pipe.wavelengths)]
+    images.write_spectral_exr(files.path(path), pipe.spectral_image(), pipe.wavelengths)
 
 
-def export_signals(pipe, frame, path) -> list[Path]:
+def export_signals(pipe, frame, path, files) -> None:
     """6-sample 16-bit TIFF, plus the two projectors' RGB PNGs when the profile is dual-RGB."""
     from spectral.display import write_signals_tiff
     from spectral.display.output import write_dual_rgb_pngs
@@ -46,19 +44,16 @@ def export_signals(pipe, frame, path) -> list[Path]:
     if frame.signals is None or isinstance(profile, str) or frame.signals.shape[-1] != 6:
         raise ValueError(f"six-primary signals need a six-primary display profile, "
                          f"not {pipe.settings.display.profile!r} (Display ▸ profile)")
-    p = _parent(path)
-    written = [write_signals_tiff(p, frame.signals)]
+    p = Path(path)
+    write_signals_tiff(files.path(p), frame.signals)
     if profile.wiring.get("kind") == "dual-rgb":
         a, b = p.with_name(p.stem + "_A.png"), p.with_name(p.stem + "_B.png")
-        written += list(write_dual_rgb_pngs(a, b, frame.signals, profile))
-    return written
+        write_dual_rgb_pngs(files.path(a), files.path(b), frame.signals, profile)
 
 
-def export_settings(pipe, frame, path) -> list[Path]:
+def export_settings(pipe, frame, path, files) -> None:
     """The view's settings: ``spectracad render --settings`` reproduces the frame."""
-    p = _parent(path)
-    pipe.settings.to_json(p)
-    return [p]
+    pipe.settings.to_json(files.path(path))
 
 
 #: kind -> (menu label, file filter, default suffix, exporter)
@@ -70,11 +65,22 @@ EXPORTERS = {
                 export_signals),
     "settings": ("View settings (JSON)…", "Settings JSON (*.json)", ".json", export_settings),
 }
+#: the kinds the export-size dialog asks a size for (rendered again off screen at that size)
+SIZED = ("png", "exr")
 
 
-def export(kind: str, pipe, frame, path) -> list[Path]:
+def export(kind: str, pipe, frame, path, *, settings=None, size=None,
+           progress: Progress | None = None) -> list[Path]:
+    """Write export ``kind`` of the shown ``frame`` (or, with ``size``, of ``settings``
+    rendered again at ``size = (width, height)``) atomically; returns the paths written.
+
+    Raises :class:`~app.core.export_job.ExportCancelled` when ``progress`` was cancelled.
+    """
     if kind not in EXPORTERS:
         raise ValueError(f"unknown export {kind!r}; known: {', '.join(EXPORTERS)}")
     if pipe is None or frame is None:
         raise ValueError("nothing rendered yet: open a part first")
-    return EXPORTERS[kind][3](pipe, frame, path)
+    progress = progress or Progress()
+    if size is not None and tuple(size) != tuple(frame.size):
+        pipe, frame = render_at(pipe, settings or pipe.settings, size, progress)
+    return write_atomically(lambda files: EXPORTERS[kind][3](pipe, frame, path, files), progress)

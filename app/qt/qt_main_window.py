@@ -22,7 +22,7 @@ from PySide6.QtWidgets import (
 )
 
 import cad
-from app.qt import exports
+from app.qt import exports, qt_export
 from app.qt.qt_booth import QtBooth
 from app.qt.qt_display_panel import QtDisplayPanel
 from app.qt.qt_environment import ENV_FILTER, QtEnvironment
@@ -91,6 +91,7 @@ class QtMainWindow(QMainWindow):
             panel.check_import = self.session.check_import  # imported files are read in the worker first
         self.status = QtStatus(self)
         self.setStatusBar(self.status)
+        self.export_runner = qt_export.ExportRunner(self.session, self, say=self.status.show_busy)
         self.output_window = None
         self._diagram_frame = None
         self._diagram_timer = QTimer(self, singleShot=True, interval=0)
@@ -160,6 +161,7 @@ class QtMainWindow(QMainWindow):
         s.state.quality.events.changes.connect(s.submit)  # chosen settings: render with them
         s.exported.connect(lambda kind, paths: self.status.show_busy(
             "exported " + ", ".join(str(p) for p in paths)))
+        s.render_failed.connect(lambda text: self.status.showMessage(f"Render failed: {text}", 20_000))
         self.viewport.clicked.connect(self._probe_click)
         self._docks[4].visibilityChanged.connect(lambda shown: shown and self._diagram_timer.start())
         self.viewport.light_moved.connect(self._light_moved)
@@ -208,14 +210,16 @@ class QtMainWindow(QMainWindow):
         ask = QFileDialog.getOpenFileName if mode == "open" else QFileDialog.getSaveFileName
         return ask(self, caption, name, filt)[0]
 
-    def export(self, kind: str, path) -> None:
-        self.session.export(kind, path)
+    def export(self, kind: str, path, size=None):
+        """Export ``kind`` to ``path`` (PNG/EXR: at ``size`` px) with a progress dialog; its Progress."""
+        return self.export_runner.start(kind, path, size)
 
     def export_dialog(self, kind: str) -> None:
-        label, filt, suffix, _ = exports.EXPORTERS[kind]
-        path = self._choose_file("save", label.rstrip("…"), "view" + suffix, filt)
-        if path:
-            self.export(kind, path)
+        qt_export.export_dialog(self, kind)
+
+    def ask_export_size(self, default):
+        """The export-size dialog ((width, height) or None); tests replace it."""
+        return qt_export.ask_export_size(self, default)
 
     def standard_view(self, name: str) -> None:
         scene = next(iter(self.session._scenes.values()), None)
@@ -272,6 +276,8 @@ class QtMainWindow(QMainWindow):
         self._diagram_timer.stop()
         self._diagram_frame = None
         self.quality_runner.close()
+        for task in self.export_runner.running:
+            task.progress.cancel()
         self.session.state.quality.events.changes.disconnect(self.session.submit)
         self.session.environment_groups_known.disconnect(self.environment_panel.refresh)
         self.session.close()

@@ -153,7 +153,7 @@ class QualityRunner(QObject):
         settings, target = self.state.base_settings(), self.model.target_de
         self.model.busy = True
         self.worker.call_async(lambda pipe: choose_job(pipe, settings, target), self._chosen,
-                               self._failed)
+                               lambda exc: self._failed(exc, settings))
 
     def _chosen(self, choice) -> None:
         if self._closed:
@@ -168,11 +168,16 @@ class QualityRunner(QObject):
             self.model.report = f"{choice.report()}\n(chosen in {choice.seconds:.1f} s)"
             self.model.changes = dict(choice.changes)  # the next render uses them
 
-    def _failed(self, exc) -> None:
+    def _failed(self, exc, settings=None) -> None:
         if self._closed:  # the window closed under the job: nobody to tell
             return
         self.model.busy = False
         self._again = False
+        if settings is not None and settings != self.state.base_settings():
+            # the settings changed meanwhile (a failed render put them back): the render reports
+            # the cause; a choice for the settings now replaces this one
+            self._schedule()
+            return
         self.model.report = f"auto quality failed: {exc}"
         self.notifier.error("Auto quality", exc)
 

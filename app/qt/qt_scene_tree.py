@@ -99,7 +99,8 @@ class QtSceneTree(QTreeWidget):
         self._sync()  # the combo shows the file even when the part had it already
 
     def _check_now(self, kind: str, value, apply, *, rejected=None, **_context) -> None:
-        if not import_checks.apply_if_valid(kind, value, apply, lambda text: setattr(self, "rejection", text)):
+        refuse = lambda text: setattr(self, "rejection", text)  # noqa: E731
+        if not import_checks.apply_if_valid(kind, value, apply, refuse):
             (rejected or self._sync)()
 
     def _dialog(self) -> str | None:

@@ -23,7 +23,9 @@ from PySide6.QtCore import QObject, Signal
 
 import cad
 from app.core import import_checks, recovery
+from app.core.export_job import ExportCancelled
 from app.core.pipeline import Pipeline
+from app.core.settings import SettingsError
 from app.core.spectral_info import spectral_info
 from app.core.state import AppState
 from app.demo import scene_materials
@@ -75,6 +77,7 @@ class Session(QObject):
     exported = Signal(str, object)  # kind, paths
     environment_groups_known = Signal()  # the worker read an environment file's light groups
     reverted = Signal(str)  # after a failed render: what went back to the last settings that rendered
+    render_failed = Signal(str)  # the newest render failed: the cause (and what went back), one line
 
     def __init__(self, viewport, notifier, *, synchronous: bool = False, confirm_script=None,
                  parent=None):
@@ -282,7 +285,13 @@ class Session(QObject):
             return None
         progressive, self._progressive_next = self._progressive_next, False
         self._changed_at = time.perf_counter()
-        base = self.state.base_settings()
+        try:
+            base = self.state.base_settings()
+        except SettingsError as exc:  # a value the schema refuses reached a model (script, typed name)
+            models = self.state.sections
+            back = recovery.differing_sections(models, self._good_base)
+            self._revert("Settings refused", exc, models, back)
+            return None
         serial = self.worker.submit(base.with_(**self.state.quality.changes), progressive=progressive)
         self._bases = {k: v for k, v in self._bases.items() if k > serial - 16}
         self._bases[serial] = base
@@ -324,7 +333,10 @@ class Session(QObject):
         if not self.worker.is_current(what):
             return  # a newer request decides (and reports if it fails too)
         failed = self._bases.get(what.serial, self.state.base_settings())
-        sections = recovery.reverted_sections(failed, self._good_base)
+        self._revert("Render failed", exc, failed, recovery.reverted_sections(failed, self._good_base))
+
+    def _revert(self, title: str, exc, failed, sections: dict) -> None:
+        """Report ``exc``; put the models of ``sections`` back (one render follows)."""
         text = recovery.cause(exc)
         if sections:
             changed = ", ".join(recovery.changed_fields(failed, sections)) or "settings"
@@ -335,7 +347,8 @@ class Session(QObject):
                 self._loading = False
             text += f" — back to the last settings that rendered ({changed})"
         self._show_last_frame()
-        self.notifier.error("Render failed", text)
+        self.notifier.error(title, text)
+        self.render_failed.emit(text)
         if sections:
             self.reverted.emit(text)
             self.submit()
@@ -387,11 +400,24 @@ class Session(QObject):
                                self.spectral_info.emit,
                                lambda exc: self.notifier.error("Spectral settings", exc))
 
-    def export(self, kind: str, path) -> None:
-        frame = self.frame
-        self.worker.call_async(lambda pipe: exports.export(kind, pipe, frame, path),
-                               lambda paths: self.exported.emit(kind, paths),
-                               lambda exc: self.notifier.error(f"Export {kind}", exc))
+    def export(self, kind: str, path, *, size=None, progress=None, ended=None) -> None:
+        """Export the shown frame (``size``: its view rendered again at that size) in the worker;
+        ``ended(exc or None)`` on the GUI thread either way (a cancel is no error to report)."""
+        frame, settings = self.frame, self.request.settings if self.request is not None else None
+
+        def done(paths) -> None:
+            if ended is not None:
+                ended(None)
+            self.exported.emit(kind, paths)
+
+        def failed(exc) -> None:
+            if ended is not None:
+                ended(exc)
+            if not isinstance(exc, ExportCancelled):
+                self.notifier.error(f"Export {kind}", exc)
+
+        self.worker.call_async(lambda pipe: exports.export(kind, pipe, frame, path, settings=settings,
+                                                           size=size, progress=progress), done, failed)
 
     def close(self) -> None:
         for model in self.state.render_models:

@@ -107,10 +107,13 @@ def test_export_dialog_writes_the_chosen_file(window, qtbot, tmp_path, monkeypat
     target = tmp_path / "chosen.png"
     _idle(qtbot, window)
     asked = []
+    sizes = []  # the export-size question: its default is the viewport's size (the shown frame)
     monkeypatch.setattr(window, "_choose_file", lambda *a: asked.append(a) or str(target))
+    monkeypatch.setattr(window, "ask_export_size", lambda default: sizes.append(default) or default)
     with qtbot.waitSignal(window.session.exported, timeout=FRAME_TIMEOUT_MS):
         window.actions_by_name[("export_dialog", "png")].trigger()
     assert asked[0][0] == "save" and asked[0][2].endswith(".png")
+    assert sizes == [window.session.frame.size]
     assert np.array_equal(images.read_png(target), window.session.frame.srgb)
     monkeypatch.setattr(window, "_choose_file", lambda *a: "")
     window.actions_by_name[("export_dialog", "png")].trigger()

@@ -1,10 +1,12 @@
 """Robustness: a bad imported file is refused and the previous choice stays; a render that
-fails puts the models back to the last settings that rendered, and later renders succeed."""
+fails puts the models back to the last settings that rendered, and later renders succeed;
+exports are written atomically, at any size, with progress and the last folder remembered."""
 
 from __future__ import annotations
 
 import shutil
 
+import numpy as np
 import pytest
 
 from tests.app.conftest import FRAME_TIMEOUT_MS, wait_full_frame
@@ -143,9 +145,116 @@ def test_bad_illuminant_set_without_import_reverts(opened, qtbot):
     with qtbot.waitSignal(s.reverted, timeout=FRAME_TIMEOUT_MS) as blocker:
         s.state.spectral.illuminant = "no-such-lamp"
     assert "no-such-lamp" in blocker.args[0] and "illuminant" in blocker.args[0]
+    assert w.status.currentMessage() == f"Render failed: {blocker.args[0]}"  # the real cause
+    assert "Auto quality" not in w.status.currentMessage()
     assert s.state.spectral.illuminant == before
     assert w.spectral_panel.illuminant.currentText() == before
     qtbot.waitUntil(lambda: s.request.final and s.request.settings.illuminant == before
                     and s.worker.busy == 0, timeout=FRAME_TIMEOUT_MS)
     request, _frame = _move_camera(qtbot, w, 2)
     assert request.settings.illuminant == before
+
+
+# ---------------------------------------------------------------------- exports
+def _export(qtbot, w, kind, path, size=None):
+    """Export and wait for it; returns the paths written."""
+    with qtbot.waitSignal(w.session.exported, timeout=FRAME_TIMEOUT_MS) as blocker:
+        w.export(kind, path, size)
+    return blocker.args[1]
+
+
+def _idle(qtbot, w) -> None:
+    qtbot.waitUntil(lambda: w.session.worker.busy == 0 and not w.export_runner.running,
+                    timeout=FRAME_TIMEOUT_MS)
+
+
+def test_png_export_at_1600x1200_is_rendered_at_that_size(opened, qtbot, tmp_path):
+    from spectral import images
+
+    w, s = opened, opened.session
+    _move_camera(qtbot, w, 3)
+    _idle(qtbot, w)
+    shown, request = s.frame, s.request
+    target = tmp_path / "big.png"
+    target.write_bytes(b"old")  # an earlier export: replaced only once the new one is whole
+    seen = []
+    progress = w.export("png", target, (1600, 1200))  # the old file stays while the view renders
+    task = w.export_runner.running[-1]
+    task.progressed.connect(lambda f: seen.append((f, target.read_bytes())))
+    assert task.dialog.labelText() == "Exporting big.png…" and not progress.cancelled
+    with qtbot.waitSignal(s.exported, timeout=FRAME_TIMEOUT_MS) as blocker:
+        pass
+    assert blocker.args[1] == [target]
+    img = images.read_png(target)
+    assert img.shape == (1200, 1600, 3) and img.max() > 0
+    assert seen and all(old == b"old" for _f, old in seen)
+    assert [f for f, _ in seen] == sorted(f for f, _ in seen)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["big.png"]  # no temporary left
+    assert s.frame is shown and s.request is request  # the viewport's frame is untouched
+    _idle(qtbot, w)
+    assert w.export_runner.running == []
+
+
+def test_export_at_a_size_equals_the_pipeline_render_at_that_size(opened, qtbot, tmp_path):
+    """Not an upscale of the viewport: the same pixels as a new pipeline at that size."""
+    from app.core.pipeline import Pipeline
+    from spectral import images
+
+    w, s = opened, opened.session
+    _idle(qtbot, w)
+    settings = s.request.settings
+    (png,) = _export(qtbot, w, "png", tmp_path / "small.png", (320, 240))
+    (exr,) = _export(qtbot, w, "exr", tmp_path / "small.exr", (160, 120))
+    scene = s._scenes[str(settings.part)]
+    expected = Pipeline(scene, settings.with_(width=320, height=240)).render().srgb
+    assert np.abs(images.read_png(png).astype(int) - expected).max() <= 1
+    v, wl = images.read_spectral_exr(exr)
+    assert v.shape == (120, 160, wl.size) and v.max() > 0
+
+
+def test_a_failed_export_leaves_no_temporary(opened, qtbot, tmp_path):
+    w = opened
+    _idle(qtbot, w)
+    taken = tmp_path / "taken.png"
+    taken.mkdir()  # the file is written, the rename onto the target fails
+    with qtbot.waitSignal(w.notifier.notified, timeout=FRAME_TIMEOUT_MS) as blocker:
+        w.export("png", taken, (64, 48))
+    assert blocker.args[:2] == ("error", "Export png")
+    _idle(qtbot, w)
+    assert [p.name for p in tmp_path.iterdir()] == ["taken.png"] and not any(taken.iterdir())
+
+
+def test_a_cancelled_export_writes_nothing(opened, qtbot, tmp_path):
+    w = opened
+    _idle(qtbot, w)
+    progress = w.export("png", tmp_path / "never.png", (800, 600))
+    w.export_runner.running[-1].dialog.cancel()  # the dialog's Cancel button
+    assert progress.cancelled
+    _idle(qtbot, w)
+    assert list(tmp_path.iterdir()) == []
+    assert w.status.timings.text() == "export of never.png cancelled: nothing written"
+
+
+def test_export_dialogs_start_in_the_last_folder(opened, qtbot, tmp_path, monkeypatch):
+    from PySide6.QtCore import QSettings
+
+    from app.qt.qt_export import LAST_FOLDER
+
+    w = opened
+    _idle(qtbot, w)
+    folder = tmp_path / "renders"
+    asked, sizes = [], []
+    monkeypatch.setattr(w, "_choose_file", lambda *a: asked.append(a) or str(folder / f"v{len(asked)}.json"))
+    monkeypatch.setattr(w, "ask_export_size", lambda default: sizes.append(default) or default)
+    with qtbot.waitSignal(w.session.exported, timeout=FRAME_TIMEOUT_MS):
+        w.export_dialog("settings")
+    assert (folder / "v1.json").is_file() and sizes == []  # a view JSON has no size to ask
+    with qtbot.waitSignal(w.session.exported, timeout=FRAME_TIMEOUT_MS):
+        w.export_dialog("settings")
+    assert asked[1][2] == str(folder / "view.json")
+    assert QSettings(w.qsettings.fileName(), QSettings.IniFormat).value(LAST_FOLDER) == str(folder)
+    monkeypatch.setattr(w, "ask_export_size", lambda default: None)  # size dialog cancelled
+    w.export_dialog("png")
+    assert asked[2][2] == str(folder / "view.png") and not (folder / "v3.json").exists()
+    assert w.export_runner.running == []
+    assert sorted(p.name for p in folder.iterdir()) == ["v1.json", "v2.json"]
