@@ -88,7 +88,10 @@ class AtomicFiles:
                 raise OSError(f"{temp.name}: the writer left no file")
         done = []
         for temp, target in self._pending:
-            os.replace(temp, target)
+            try:
+                os.replace(temp, target)
+            except OSError as exc:  # said of the target: the temporary's name means nothing to the user
+                raise OSError(f"{target.name}: cannot be replaced ({exc.strerror or exc})") from exc
             done.append(target)
         self._pending.clear()
         return done

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from app.core import stages
 from app.core.export_job import Progress, render_at, write_atomically
 
@@ -29,10 +31,27 @@ def export_bands(pipe, frame, path, files) -> None:
     images.write_band_tiff(files.path(path), total, pipe.band_model().band_centers_nm)
 
 
+#: rows of the spectral image computed at once (a 3840-wide float64 band stays ~0.3 GB)
+EXR_ROWS = 128
+
+
+def spectral_image_in_rows(pipe, rows: int = EXR_ROWS) -> np.ndarray:
+    """``pipe.spectral_image()``, (H, W, M) float32, computed ``rows`` image rows at a time:
+    the float64 spectra of a large export never exist for every pixel at once."""
+    hit, bands = pipe.coverage(), pipe.band_images()
+    out = np.zeros(hit.shape + (pipe.wavelengths.size,), np.float32)
+    for y0 in range(0, hit.shape[0], rows):
+        mask = np.zeros_like(hit)
+        mask[y0:y0 + rows] = hit[y0:y0 + rows]
+        if mask.any():
+            out[mask] = pipe.spectral_samples(mask, bands)
+    return out
+
+
 def export_exr(pipe, frame, path, files) -> None:
     from spectral import images
 
-    images.write_spectral_exr(files.path(path), pipe.spectral_image(), pipe.wavelengths)
+    images.write_spectral_exr(files.path(path), spectral_image_in_rows(pipe), pipe.wavelengths)
 
 
 def export_signals(pipe, frame, path, files) -> None:
@@ -71,8 +90,8 @@ SIZED = ("png", "exr")
 
 def export(kind: str, pipe, frame, path, *, settings=None, size=None,
            progress: Progress | None = None) -> list[Path]:
-    """Write export ``kind`` of the shown ``frame`` (or, with ``size``, of ``settings``
-    rendered again at ``size = (width, height)``) atomically; returns the paths written.
+    """Write export ``kind`` of the shown ``frame`` (or, with ``size``, of ``settings`` (the
+    frame's) rendered again at ``size = (width, height)``) atomically; returns the paths written.
 
     Raises :class:`~app.core.export_job.ExportCancelled` when ``progress`` was cancelled.
     """
@@ -81,6 +100,10 @@ def export(kind: str, pipe, frame, path, *, settings=None, size=None,
     if pipe is None or frame is None:
         raise ValueError("nothing rendered yet: open a part first")
     progress = progress or Progress()
-    if size is not None and tuple(size) != tuple(frame.size):
-        pipe, frame = render_at(pipe, settings or pipe.settings, size, progress)
+    progress.check()  # cancelled while it waited for the renders queued before it
+    # the worker's pipeline may have moved on to a newer view since the frame was shown: the
+    # exports that read it (all but the PNG) then render the shown view again (shared caches)
+    stale = kind != "png" and settings is not None and pipe.settings != settings
+    if stale or (size is not None and tuple(size) != tuple(frame.size)):
+        pipe, frame = render_at(pipe, settings or pipe.settings, size or frame.size, progress)
     return write_atomically(lambda files: EXPORTERS[kind][3](pipe, frame, path, files), progress)

@@ -414,7 +414,7 @@ class Session(QObject):
             if ended is not None:
                 ended(exc)
             if not isinstance(exc, ExportCancelled):
-                self.notifier.error(f"Export {kind}", exc)
+                self.notifier.error(f"Export {kind}", recovery.cause(exc))
 
         self.worker.call_async(lambda pipe: exports.export(kind, pipe, frame, path, settings=settings,
                                                            size=size, progress=progress), done, failed)

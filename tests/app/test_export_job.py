@@ -106,3 +106,10 @@ def test_render_at_stops_when_cancelled(pipeline):
     progress.cancel()
     with pytest.raises(ExportCancelled):
         render_at(pipeline, pipeline.settings, (64, 48), progress)
+
+
+def test_the_spectral_image_in_rows_equals_the_whole(pipeline):
+    from app.qt.exports import spectral_image_in_rows
+
+    pipeline.render()
+    np.testing.assert_array_equal(spectral_image_in_rows(pipeline, rows=7), pipeline.spectral_image())

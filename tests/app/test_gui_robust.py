@@ -219,7 +219,8 @@ def test_a_failed_export_leaves_no_temporary(opened, qtbot, tmp_path):
     taken.mkdir()  # the file is written, the rename onto the target fails
     with qtbot.waitSignal(w.notifier.notified, timeout=FRAME_TIMEOUT_MS) as blocker:
         w.export("png", taken, (64, 48))
-    assert blocker.args[:2] == ("error", "Export png")
+    assert blocker.args[:2] == ["error", "Export png"]
+    assert blocker.args[2] == "taken.png: cannot be replaced (Is a directory)"
     _idle(qtbot, w)
     assert [p.name for p in tmp_path.iterdir()] == ["taken.png"] and not any(taken.iterdir())
 
@@ -228,7 +229,9 @@ def test_a_cancelled_export_writes_nothing(opened, qtbot, tmp_path):
     w = opened
     _idle(qtbot, w)
     progress = w.export("png", tmp_path / "never.png", (800, 600))
-    w.export_runner.running[-1].dialog.cancel()  # the dialog's Cancel button
+    from PySide6.QtWidgets import QPushButton
+
+    w.export_runner.running[-1].dialog.findChild(QPushButton).click()  # the dialog's Cancel button
     assert progress.cancelled
     _idle(qtbot, w)
     assert list(tmp_path.iterdir()) == []
