@@ -88,3 +88,22 @@ def apply_if_valid(kind: str, value, apply, on_error, **context) -> bool:
         return False
     apply(checked)
     return True
+
+
+def _other_materials(pipe, part: str | None) -> list:
+    """The materials of the parts other than ``part`` in the worker's pipeline (none: every part)."""
+    if pipe is None or part is None:
+        return []
+    try:
+        return [m for name, m in pipe.materials().items() if name != part]
+    except (ValueError, OSError):  # the pipeline's own materials are the render's to report
+        return []
+
+
+def check_in_worker(pipe, kind: str, value, part: str | None = None, wavelength_step: float = 5.0) -> str:
+    """:func:`check` as the render worker runs it: a material against the other parts'
+    materials in ``pipe`` (the worker's pipeline, or None before the first render); an SPD
+    or a profile on the grid of ``wavelength_step`` nm."""
+    if kind == "material":
+        return check(kind, value, others=_other_materials(pipe, part))
+    return check(kind, value, wavelength_step=wavelength_step)

@@ -58,16 +58,6 @@ def load_job(path: str, allow_scripts: bool):
     return scene, mesh, notes
 
 
-def _other_materials(pipe, part: str | None) -> list:
-    """The materials of the parts other than ``part`` in the worker's pipeline (none: every part)."""
-    if pipe is None or part is None:
-        return []
-    try:
-        return [m for name, m in pipe.materials().items() if name != part]
-    except (ValueError, OSError):  # the pipeline's own materials are the render's to report
-        return []
-
-
 class Session(QObject):
     """Binds state, worker and viewport; see the module docstring."""
 
@@ -368,12 +358,7 @@ class Session(QObject):
         ``part``: the part a material is for (it must share the band model of the others);
         ``rejected()``: called after a rejection (a widget shows the model's value again).
         """
-        step = self.state.base_settings().wavelength_step
-
-        def job(pipe):
-            context = {"wavelength_step": step} if kind != "material" else {
-                "others": _other_materials(pipe, part)}
-            return import_checks.check(kind, value, **context)
+        step = self.state.spectral.wavelength_step
 
         def refused(exc) -> None:
             self.notifier.error(f"Import {kind}", str(exc) if isinstance(exc, import_checks.ImportRejected)
@@ -381,7 +366,8 @@ class Session(QObject):
             if rejected is not None:
                 rejected()
 
-        self.worker.call_async(job, apply, refused)
+        self.worker.call_async(lambda pipe: import_checks.check_in_worker(pipe, kind, value, part, step),
+                               apply, refused)
 
     # ------------------------------------------------------------------ probe, info, export
     def probe(self, x: int, y: int) -> None:
