@@ -261,3 +261,32 @@ def test_export_dialogs_start_in_the_last_folder(opened, qtbot, tmp_path, monkey
     assert asked[2][2] == str(folder / "view.png") and not (folder / "v3.json").exists()
     assert w.export_runner.running == []
     assert sorted(p.name for p in folder.iterdir()) == ["v1.json", "v2.json"]
+
+
+def test_auto_quality_leaves_a_render_failure_to_the_render(opened, qtbot, tmp_path):
+    """The issue: a bad file was reported as an "Auto quality" failure (the chooser ran on the
+    settings that broke the render). After the revert the chooser runs again quietly."""
+    from spectral.brdf.library import material_path
+
+    w, s = opened, opened.session
+    quality = s.state.quality
+    w.quality_panel.target.setValue(10.0)  # a loose target: a short choice
+    w.quality_panel.set_mode("auto")
+    try:
+        qtbot.waitUntil(lambda: not quality.busy and quality.report, timeout=FRAME_TIMEOUT_MS)
+        errors = len(_errors(w))
+        path = tmp_path / "soon_broken.h5"
+        shutil.copy(material_path("matte-paint"), path)
+
+        def take_broken(value: str) -> None:
+            path.write_bytes(b"truncated")
+            w.scene_tree._loaded("body", value)
+
+        with qtbot.waitSignal(s.reverted, timeout=FRAME_TIMEOUT_MS):
+            s.check_import("material", str(path), take_broken, part="body")
+        qtbot.waitUntil(lambda: not quality.busy and s.worker.busy == 0 and s.request.final
+                        and "failed" not in quality.report, timeout=FRAME_TIMEOUT_MS)
+        titles = [title for title, _text in _errors(w)[errors:]]
+        assert titles == ["Render failed"]
+    finally:
+        w.quality_panel.set_mode("manual")
