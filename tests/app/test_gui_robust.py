@@ -273,7 +273,7 @@ def test_auto_quality_leaves_a_render_failure_to_the_render(opened, qtbot, tmp_p
     w.quality_panel.target.setValue(10.0)  # a loose target: a short choice
     w.quality_panel.set_mode("auto")
     try:
-        qtbot.waitUntil(lambda: not quality.busy and quality.report, timeout=FRAME_TIMEOUT_MS)
+        qtbot.waitUntil(lambda: not quality.busy and bool(quality.report), timeout=FRAME_TIMEOUT_MS)
         errors = len(_errors(w))
         path = tmp_path / "soon_broken.h5"
         shutil.copy(material_path("matte-paint"), path)
@@ -290,3 +290,16 @@ def test_auto_quality_leaves_a_render_failure_to_the_render(opened, qtbot, tmp_p
         assert titles == ["Render failed"]
     finally:
         w.quality_panel.set_mode("manual")
+
+
+def test_the_export_size_dialog_starts_at_the_viewport_size_with_presets(qtbot):
+    from app.qt.qt_export import ExportSizeDialog
+
+    dialog = ExportSizeDialog((640, 480))
+    qtbot.addWidget(dialog)
+    assert dialog.chosen() == (640, 480) and dialog.preset.currentText() == "Viewport (640×480)"
+    dialog.preset.setCurrentText("3840×2160 (4K UHD)")
+    assert dialog.chosen() == (3840, 2160)
+    dialog.preset.setCurrentText("1920×1080 (Full HD)")
+    dialog.width_box.setValue(1234)
+    assert dialog.chosen() == (1234, 1080)
