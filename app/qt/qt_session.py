@@ -5,6 +5,11 @@ Any change of a render model submits ``state.to_settings()`` (a camera or size c
 progressively: quarter resolution first); a frame is shown only when it is still the
 newest request and the camera has not moved since (stale frames are dropped). Files
 load in the worker; errors go to the notifier and the window keeps its old scene.
+
+Files the user imports (SPD, material, display profile) are read in the worker with the
+pipeline's readers before any model takes them (:meth:`Session.check_import`). A render
+that fails all the same puts the models back to the last settings that rendered (the
+camera stays), says so with the real cause, and renders again (:mod:`app.core.recovery`).
 """
 
 from __future__ import annotations
@@ -17,7 +22,10 @@ import numpy as np
 from PySide6.QtCore import QObject, Signal
 
 import cad
+from app.core import import_checks, recovery
+from app.core.export_job import ExportCancelled
 from app.core.pipeline import Pipeline
+from app.core.settings import SettingsError
 from app.core.spectral_info import spectral_info
 from app.core.state import AppState
 from app.demo import scene_materials
@@ -58,6 +66,8 @@ class Session(QObject):
     spectral_info = Signal(object)
     exported = Signal(str, object)  # kind, paths
     environment_groups_known = Signal()  # the worker read an environment file's light groups
+    reverted = Signal(str)  # after a failed render: what went back to the last settings that rendered
+    render_failed = Signal(str)  # the newest render failed: the cause (and what went back), one line
 
     def __init__(self, viewport, notifier, *, synchronous: bool = False, confirm_script=None,
                  parent=None):
@@ -74,6 +84,8 @@ class Session(QObject):
         self.last_latency_ms = None
         self._progressive_next = False
         self._loading = False
+        self._bases: dict[int, object] = {}  # serial -> base settings submitted (what a revert restores)
+        self._good_base = None  # base settings of the newest request that rendered
         self._env_choice = 0  # the newest environment choice (a slow read never undoes a later one)
         self._env_groups: dict[tuple, tuple] = {}  # (file, group prefix) -> its light groups, as read
         self._env_reading: set[tuple] = set()
@@ -297,7 +309,17 @@ class Session(QObject):
             return None
         progressive, self._progressive_next = self._progressive_next, False
         self._changed_at = time.perf_counter()
-        return self.worker.submit(self.state.to_settings(), progressive=progressive)
+        try:
+            base = self.state.base_settings()
+        except SettingsError as exc:  # a value the schema refuses reached a model (script, typed name)
+            models = self.state.sections
+            back = recovery.differing_sections(models, self._good_base)
+            self._revert("Settings refused", exc, models, back)
+            return None
+        serial = self.worker.submit(base.with_(**self.state.quality.changes), progressive=progressive)
+        self._bases = {k: v for k, v in self._bases.items() if k > serial - 16}
+        self._bases[serial] = base
+        return serial
 
     def _on_camera_rest(self, camera, width: int, height: int) -> None:
         v = self.state.view
@@ -311,6 +333,7 @@ class Session(QObject):
     def _on_frame(self, request, frame) -> None:
         if not self.worker.is_current(request):
             return  # stale: a newer request exists
+        self._rendered(request.serial)
         s = request.settings
         shown = frame.srgb
         if self.state.display.gamut_warning:
@@ -325,8 +348,62 @@ class Session(QObject):
                 self.viewport.set_part_colors(frame.stats["part_colors"])
         self.frame_shown.emit(request, frame)
 
+    def _rendered(self, serial: int) -> None:
+        self._good_base = self._bases.get(serial, self._good_base)
+        self._bases = {k: v for k, v in self._bases.items() if k >= serial}
+
     def _on_failed(self, what, exc) -> None:
-        self.notifier.error("Render failed" if what != "task" else "Task failed", exc)
+        if what == "task":
+            self.notifier.error("Task failed", recovery.cause(exc))
+            return
+        if not self.worker.is_current(what):
+            return  # a newer request decides (and reports if it fails too)
+        failed = self._bases.get(what.serial, self.state.base_settings())
+        self._revert("Render failed", exc, failed, recovery.reverted_sections(failed, self._good_base))
+
+    def _revert(self, title: str, exc, failed, sections: dict) -> None:
+        """Report ``exc``; put the models of ``sections`` back (one render follows)."""
+        text = recovery.cause(exc)
+        if sections:
+            changed = ", ".join(recovery.changed_fields(failed, sections)) or "settings"
+            self._loading = True  # one render for every model put back
+            try:
+                recovery.restore(self.state.sections, sections)
+            finally:
+                self._loading = False
+            text += f" — back to the last settings that rendered ({changed})"
+        self._show_last_frame()
+        self.notifier.error(title, text)
+        self.render_failed.emit(text)
+        if sections:
+            self.reverted.emit(text)
+            self.submit()
+
+    def _show_last_frame(self) -> None:
+        """The last good full frame, if the view has not moved since (else the preview stays)."""
+        if self.frame is not None and self.request is not None:
+            s = self.request.settings
+            self.viewport.show_image(self.frame.srgb, s.camera, (s.width, s.height))
+
+    # ------------------------------------------------------------------ imports
+    def check_import(self, kind: str, value, apply, *, part: str | None = None, rejected=None) -> None:
+        """Read ``value`` (a key of :data:`app.core.import_checks.CHECKS`: "illuminant",
+        "material", "display profile") in the worker with the pipeline's reader; ``apply(value)``
+        on the GUI thread if it passes, else one line to the notifier and no model changes.
+
+        ``part``: the part a material is for (it must share the band model of the others);
+        ``rejected()``: called after a rejection (a widget shows the model's value again).
+        """
+        step = self.state.spectral.wavelength_step
+
+        def refused(exc) -> None:
+            self.notifier.error(f"Import {kind}", str(exc) if isinstance(exc, import_checks.ImportRejected)
+                                else import_checks.one_line(value, exc))
+            if rejected is not None:
+                rejected()
+
+        self.worker.call_async(lambda pipe: import_checks.check_in_worker(pipe, kind, value, part, step),
+                               apply, refused)
 
     # ------------------------------------------------------------------ probe, info, export
     def probe(self, x: int, y: int) -> None:
@@ -345,11 +422,24 @@ class Session(QObject):
                                self.spectral_info.emit,
                                lambda exc: self.notifier.error("Spectral settings", exc))
 
-    def export(self, kind: str, path) -> None:
-        frame = self.frame
-        self.worker.call_async(lambda pipe: exports.export(kind, pipe, frame, path),
-                               lambda paths: self.exported.emit(kind, paths),
-                               lambda exc: self.notifier.error(f"Export {kind}", exc))
+    def export(self, kind: str, path, *, size=None, progress=None, ended=None) -> None:
+        """Export the shown frame (``size``: its view rendered again at that size) in the worker;
+        ``ended(exc or None)`` on the GUI thread either way (a cancel is no error to report)."""
+        frame, settings = self.frame, self.request.settings if self.request is not None else None
+
+        def done(paths) -> None:
+            if ended is not None:
+                ended(None)
+            self.exported.emit(kind, paths)
+
+        def failed(exc) -> None:
+            if ended is not None:
+                ended(exc)
+            if not isinstance(exc, ExportCancelled):
+                self.notifier.error(f"Export {kind}", recovery.cause(exc))
+
+        self.worker.call_async(lambda pipe: exports.export(kind, pipe, frame, path, settings=settings,
+                                                           size=size, progress=progress), done, failed)
 
     def close(self) -> None:
         for model in self.state.render_models:
