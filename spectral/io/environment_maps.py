@@ -83,7 +83,9 @@ def write_exr_rgb(path, rgb: np.ndarray) -> Path:
     """Write (H, W, 3) linear RGB as a 32-bit FLOAT, ZIP-compressed OpenEXR (R, G, B channels)."""
     import OpenEXR
 
-    arr = np.ascontiguousarray(rgb, dtype=np.float32)
+    from spectral.io.images import refuse_non_finite
+
+    arr = refuse_non_finite(np.ascontiguousarray(rgb, dtype=np.float32), "the RGB image", path)
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     with OpenEXR.File(header, {"RGB": arr}) as f:
         f.write(str(path))

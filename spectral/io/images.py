@@ -37,6 +37,21 @@ def _image(a, channels: int | None, what: str, dtype=None) -> np.ndarray:
     return arr
 
 
+def refuse_non_finite(arr: np.ndarray, what: str, path) -> np.ndarray:
+    """The last guard before an output file: NaN or inf never reaches a written image.
+
+    A non-finite value here means a defect upstream (a reader or kernel let one through):
+    the file is refused, with the count, rather than written with holes that look like data.
+    """
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        pixels = int(bad.reshape(bad.shape[0], bad.shape[1], -1).any(axis=2).sum()) \
+            if bad.ndim >= 2 else int(bad.sum())
+        raise SpectralError(f"{path}: not written: {what} has {int(bad.sum())} NaN/inf values "
+                            f"in {pixels} pixels (a defect upstream: please report it)")
+    return arr
+
+
 def write_png(path, rgb8: np.ndarray) -> Path:
     """Write an (H, W, 3) uint8 image as PNG."""
     from PIL import Image
@@ -63,7 +78,7 @@ def write_band_tiff(path, bands: np.ndarray, centers_nm) -> Path:
     """
     import tifffile
 
-    arr = _image(bands, None, "bands", np.float32)
+    arr = refuse_non_finite(_image(bands, None, "bands", np.float32), "the band image", path)
     centers = [float(x) for x in np.asarray(centers_nm, float).ravel()]
     if len(centers) != arr.shape[2]:
         raise SpectralError(f"{arr.shape[2]} bands but {len(centers)} band centres")
@@ -107,7 +122,8 @@ def write_spectral_exr(path, v: np.ndarray, wavelengths, units: str = "W.m^-2.sr
     """
     import OpenEXR
 
-    arr = _image(v, None, "spectral image", np.float32)
+    arr = refuse_non_finite(_image(v, None, "spectral image", np.float32), "the spectral image",
+                            path)
     wl = np.asarray(wavelengths, float).ravel()
     if wl.size != arr.shape[2]:
         raise SpectralError(f"{arr.shape[2]} spectral channels but {wl.size} wavelengths")
@@ -123,6 +139,8 @@ def write_spectral_exr(path, v: np.ndarray, wavelengths, units: str = "W.m^-2.sr
     }
     if groups is not None:
         more_channels, more_header = exr_groups.groups_layout(groups, arr.shape[:2], wl)
+        for name, channel in more_channels.items():
+            refuse_non_finite(channel, f"light-group channel {name}", path)
         channels.update(more_channels)
         header.update(more_header)
     with OpenEXR.File(header, channels) as f:

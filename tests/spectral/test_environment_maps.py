@@ -73,8 +73,14 @@ def test_bundled_studio_reads():
     (-np.ones((4, 8, 3), np.float32), "negative"),
 ])
 def test_bad_exr_maps_are_refused(tmp_path, bad, match):
+    import OpenEXR  # written raw: our own writer refuses non-finite images
+
+    path = tmp_path / "bad.exr"
+    with OpenEXR.File({"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage},
+                      {"RGB": np.ascontiguousarray(bad)}) as f:
+        f.write(str(path))
     with pytest.raises(SpectralError, match=match):
-        read_environment(write_exr_rgb(tmp_path / "bad.exr", bad))
+        read_environment(path)
 
 
 def test_size_limit_is_checked_from_the_header(tmp_path, monkeypatch):

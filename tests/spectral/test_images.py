@@ -126,3 +126,20 @@ def test_plain_tiff_is_not_a_band_image(tmp_path):
     tifffile.imwrite(tmp_path / "p.tiff", np.zeros((2, 2), np.uint8))
     with pytest.raises(SpectralError, match="centers_nm"):
         read_band_tiff(tmp_path / "p.tiff")
+
+
+@pytest.mark.parametrize("writer", ["exr", "tiff", "rgb_exr"])
+def test_non_finite_values_never_reach_a_file(tmp_path, writer):
+    from spectral.core.errors import SpectralError
+    from spectral.io.environment_maps import write_exr_rgb
+    from spectral.io.images import write_band_tiff, write_spectral_exr
+
+    img = np.ones((4, 5, 3), np.float32)
+    img[1, 2, 0], img[3, 3, 2] = np.nan, np.inf
+    out = tmp_path / f"out.{writer}"
+    write = {"exr": lambda: write_spectral_exr(out, img, [450.0, 550.0, 650.0]),
+             "tiff": lambda: write_band_tiff(out, img, [450.0, 550.0, 650.0]),
+             "rgb_exr": lambda: write_exr_rgb(out, img)}[writer]
+    with pytest.raises(SpectralError, match="2 NaN/inf values in 2 pixels"):
+        write()
+    assert not out.exists()
