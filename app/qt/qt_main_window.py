@@ -27,6 +27,7 @@ from app.qt.qt_booth import QtBooth
 from app.qt.qt_display_panel import QtDisplayPanel
 from app.qt.qt_environment import ENV_FILTER, QtEnvironment
 from app.qt.qt_floor import QtFloor
+from app.qt.qt_library import install_library
 from app.qt.qt_lights import QtLights
 from app.qt.qt_measurement_dock import install_measurement_tab
 from app.qt.qt_notifier import QtNotifier
@@ -113,6 +114,7 @@ class QtMainWindow(QMainWindow):
         self._build_menus()
         self._connect()
         self.measurement_tab = install_measurement_tab(self)
+        install_library(self)  # the Library dock, material drops, Ctrl+click picking, CAD colours
         self.restoreGeometry(self.qsettings.value("geometry", b""))
 
     # ------------------------------------------------------------------ composition

@@ -3,7 +3,9 @@
 Binds to :class:`app.core.state.SceneModel`: a check box or combo sets one model value; the
 tree rebuilds from the model (inside a signal blocker) when parts or materials change.
 Materials are the bundled library (``spectral.material_names()``) plus material files
-the user loaded ("Load material file…").
+the user loaded ("Load material file…"). A material dragged from the library
+(:mod:`app.qt.qt_library`) onto a part's row assigns it; the wheel over a combo that has
+not been clicked scrolls the tree instead of changing the material.
 """
 
 from __future__ import annotations
@@ -14,8 +16,27 @@ from PySide6.QtCore import Qt, Signal
 from PySide6.QtWidgets import QComboBox, QFileDialog, QTreeWidget, QTreeWidgetItem
 
 import spectral
+from app.qt.qt_library import dropped_material
 
 LOAD_ITEM = "Load material file…"
+
+
+class PartCombo(QComboBox):
+    """A material combo the mouse wheel changes only once it has focus (clicked or tabbed to).
+
+    An unfocused combo ignores the wheel event, so it reaches the tree, which scrolls:
+    scrolling a long part list never changes the material of the part under the pointer.
+    """
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        self.setFocusPolicy(Qt.StrongFocus)  # the wheel gives no focus
+
+    def wheelEvent(self, event):
+        if self.hasFocus():
+            super().wheelEvent(event)
+        else:
+            event.ignore()
 
 
 class QtSceneTree(QTreeWidget):
@@ -28,9 +49,12 @@ class QtSceneTree(QTreeWidget):
         self.model = model
         self.pick_file = pick_file or self._dialog
         self.extra_materials: list[str] = []
+        self.material_names = spectral.material_names  # the library panel offers its own list
         self.setHeaderLabels(["Part", "Material"])
         self.setColumnWidth(0, 130)
         self.setRootIsDecorated(False)
+        self.setAcceptDrops(True)
+        self.setDragDropMode(QTreeWidget.DropOnly)
         self.itemChanged.connect(self._item_changed)
         model.events.parts.connect(self._rebuild)
         model.events.material_map.connect(self._sync)
@@ -40,7 +64,7 @@ class QtSceneTree(QTreeWidget):
         self._rebuild()
 
     def materials(self) -> list[str]:
-        return list(spectral.material_names()) + self.extra_materials
+        return list(dict.fromkeys([*self.material_names(), *self.extra_materials]))
 
     def _rebuild(self, *_):
         self.blockSignals(True)
@@ -49,7 +73,7 @@ class QtSceneTree(QTreeWidget):
         for part in self.model.parts:
             item = QTreeWidgetItem(self, [part])
             item.setFlags(item.flags() | Qt.ItemIsUserCheckable)
-            combo = QComboBox()
+            combo = PartCombo()
             combo.currentTextChanged.connect(lambda text, p=part: self._combo_changed(p, text))
             self.setItemWidget(item, 1, combo)
             self._combos[part] = combo
@@ -96,6 +120,38 @@ class QtSceneTree(QTreeWidget):
     def set_material(self, part: str, material: str) -> None:
         """What choosing ``material`` in the part's combo does (tests, scripting)."""
         self._combos[part].setCurrentText(material)
+
+    def select_part(self, part: str) -> None:
+        """Make ``part``'s row the current one (a part picked in the viewport)."""
+        if part in self.model.parts:
+            item = self.topLevelItem(list(self.model.parts).index(part))
+            self.setCurrentItem(item)
+            self.scrollToItem(item)
+
+    def part_at(self, pos) -> str | None:
+        """The part of the row at viewport position ``pos``, or None."""
+        item = self.itemAt(pos)
+        return None if item is None else item.text(0)
+
+    # a material dragged from the library: accepted over a part's row, assigned on drop
+    def dragEnterEvent(self, event):
+        self._accept_material(event)
+
+    def dragMoveEvent(self, event):
+        self._accept_material(event)
+
+    def dropEvent(self, event):
+        name, part = self._accept_material(event)
+        if name and part:
+            self.model.set_material(part, name)
+
+    def _accept_material(self, event) -> tuple[str | None, str | None]:
+        name, part = dropped_material(event.mimeData()), self.part_at(event.position().toPoint())
+        if name and (part or event.type() == event.Type.DragEnter):
+            event.acceptProposedAction()
+        else:
+            event.ignore()
+        return name, part
 
     def closeEvent(self, event):
         self.disconnect_model()

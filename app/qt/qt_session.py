@@ -9,6 +9,7 @@ load in the worker; errors go to the notifier and the window keeps its old scene
 
 from __future__ import annotations
 
+import logging
 import time
 import warnings
 from pathlib import Path
@@ -24,6 +25,7 @@ from app.demo import scene_materials
 from app.qt import exports
 from app.qt.qt_worker import QtRenderWorker
 
+log = logging.getLogger(__name__)
 CAD_SUFFIXES = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
 SCRIPT_SUFFIXES = (".py",)
 GAMUT_WARNING_RGB = (255, 0, 255)
@@ -40,14 +42,17 @@ def with_gamut_warning(srgb: np.ndarray, mask) -> np.ndarray:
     return out
 
 
-def load_job(path: str, allow_scripts: bool):
-    """Worker job: the scene, a coarse preview mesh and the load warnings."""
+def load_job(path: str, allow_scripts: bool, first_materials=None):
+    """Worker job: the scene, a coarse preview mesh, the load warnings and, for a file that
+    names no materials of its own (the demo does), the parts' first materials:
+    ``first_materials(scene)`` -> (part -> material, lines saying why), or None."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", cad.CADWarning)
         scene = cad.load(path, allow_scripts=allow_scripts)
     mesh = cad.tessellate(scene, deflection=max(scene.size * 2e-3, 1e-3))
     notes = [str(w.message) for w in caught if issubclass(w.category, cad.CADWarning)]
-    return scene, mesh, notes
+    own = scene_materials(path, scene.part_names)
+    return scene, mesh, notes, (first_materials(scene) if first_materials and not own else None)
 
 
 class Session(QObject):
@@ -65,6 +70,9 @@ class Session(QObject):
         self.state = AppState()
         self.viewport, self.notifier = viewport, notifier
         self.confirm_script = confirm_script or (lambda path: False)
+        #: scene -> (part -> material, lines): the library's CAD colour/name match (qt_library)
+        self.first_materials = None
+        self.first_material_lines: list[str] = []
         self._scenes: dict[str, object] = {}
         self.worker = QtRenderWorker(self._make_pipeline, synchronous=synchronous, parent=self)
         self.worker.frame_ready.connect(self._on_frame)
@@ -110,12 +118,13 @@ class Session(QObject):
         if allow and not self.confirm_script(path):
             return False
         self.viewport.hide_image()
-        self.worker.call_async(lambda _pipe: load_job(path, allow),
+        first = self.first_materials
+        self.worker.call_async(lambda _pipe: load_job(path, allow, first),
                                lambda res: self._loaded(path, *res),
                                lambda exc: self.notifier.error(f"Open {Path(path).name}", exc))
         return True
 
-    def _loaded(self, path: str, scene, mesh, notes) -> None:
+    def _loaded(self, path: str, scene, mesh, notes, first=None) -> None:
         self._loading = True  # the model changes below submit one render, at the end
         try:
             self._scenes = {path: scene}
@@ -123,7 +132,9 @@ class Session(QObject):
             sc.part = path
             sc.parts = scene.part_names
             sc.part_colors = {p.name: p.color for p in scene.parts if p.color}
-            sc.material_map = scene_materials(path, scene.part_names)
+            sc.material_map, self.first_material_lines = first or (scene_materials(path, scene.part_names), [])
+            for line in self.first_material_lines:
+                log.info("%s", line)
             sc.hidden_parts = ()
             self.viewport.set_mesh(mesh, [p.color for p in scene.parts], scene.bounds)
             w, h = self.viewport.pixel_size()

@@ -52,6 +52,7 @@ class Viewport(QWidget):
 
     camera_rested = Signal(object, int, int)
     clicked = Signal(int, int)  # render-window pixel (x, y), y down; a click without a drag
+    part_clicked = Signal(int, int)  # the same, with Ctrl held (pick a part; a plain click probes)
     light_moved = Signal(int, object)  # directional light index, new travel direction (gizmo)
 
     def __init__(self, parent=None):
@@ -93,7 +94,9 @@ class Viewport(QWidget):
             self._press = None
             if moved <= CLICK_SLOP_PX:
                 ratio = self.plotter.interactor.devicePixelRatioF()
-                self.clicked.emit(int(event.position().x() * ratio), int(event.position().y() * ratio))
+                ctrl = bool(event.modifiers() & Qt.ControlModifier)
+                (self.part_clicked if ctrl else self.clicked).emit(int(event.position().x() * ratio),
+                                                                   int(event.position().y() * ratio))
         return False
 
     # ------------------------------------------------------------------ scene
@@ -101,6 +104,33 @@ class Viewport(QWidget):
     def mesh(self):
         """The whole preview mesh (``pyvista.PolyData``, hidden parts included), or None."""
         return self._poly
+
+    def part_at(self, x: int, y: int) -> str | None:
+        """The name of the shown part under render-window pixel (x, y) (y down), or None.
+
+        Picks the preview mesh (hidden parts are not in it) even while the spectral image
+        covers it: both show the same camera.
+        """
+        actor = self.plotter.actors.get("preview")
+        if actor is None:
+            return None
+        from vtkmodules.vtkRenderingCore import vtkCellPicker
+
+        picker = vtkCellPicker()
+        picker.SetTolerance(1e-4)
+        picker.PickFromListOn()
+        picker.AddPickList(actor)
+        shown = actor.GetVisibility()
+        actor.SetVisibility(True)  # pickers skip hidden actors; nothing is drawn in between
+        try:
+            height = self.plotter.render_window.GetSize()[1]
+            hit = picker.Pick(float(x), float(height - 1 - y), 0.0, self.plotter.renderer)
+        finally:
+            actor.SetVisibility(shown)
+        if not hit or picker.GetCellId() < 0:
+            return None
+        part = int(picker.GetDataSet().GetCellData().GetArray("part").GetValue(picker.GetCellId()))
+        return self._part_names[part] if 0 <= part < len(self._part_names) else None
 
     def set_mesh(self, mesh, colors: list[tuple], bounds) -> None:
         """Replace the preview mesh; ``colors`` per part index (RGB 0–1)."""
