@@ -176,11 +176,14 @@ class QtLibrary(QWidget):
         self._spec_timer.timeout.connect(self.refresh)
         self._models = (state.spectral.events, state.display.events)
         for events in self._models:
-            events.connect(self._spec_timer.start)
-        library.changed.connect(self._spec_timer.start)
+            events.connect(self._changed)
+        library.changed.connect(self._changed)
         self.refresh()
 
     # ------------------------------------------------------------------ rows
+    def _changed(self, *_) -> None:
+        self._spec_timer.start()  # one refresh for a burst of model changes
+
     def refresh(self, *_) -> None:
         """Rows for the library's names; cards (re)computed for those not shown under the current spec."""
         spec = SwatchSpec.of(self.state.to_settings(), size=ICON_PX)
@@ -259,8 +262,8 @@ class QtLibrary(QWidget):
 
     def disconnect_model(self) -> None:
         for events in self._models:
-            events.disconnect(self._spec_timer.start)
-        self.library.changed.disconnect(self._spec_timer.start)
+            events.disconnect(self._changed)
+        self.library.changed.disconnect(self._changed)
         self._spec_timer.stop()
         self.jobs.close()
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from PySide6.QtCore import Qt, Signal
-from PySide6.QtWidgets import QComboBox, QFileDialog, QTreeWidget, QTreeWidgetItem
+from PySide6.QtWidgets import QApplication, QComboBox, QFileDialog, QTreeWidget, QTreeWidgetItem
 
 import spectral
 from app.qt.qt_library import dropped_material
@@ -24,8 +24,9 @@ LOAD_ITEM = "Load material file…"
 class PartCombo(QComboBox):
     """A material combo the mouse wheel changes only once it has focus (clicked or tabbed to).
 
-    An unfocused combo ignores the wheel event, so it reaches the tree, which scrolls:
-    scrolling a long part list never changes the material of the part under the pointer.
+    An unfocused combo hands the wheel event to the tree's viewport (its parent), which
+    scrolls: scrolling a long part list never changes the material of the part under the
+    pointer. (Handed on explicitly: Qt does not pass an ignored synthetic wheel event up.)
     """
 
     def __init__(self, parent=None):
@@ -33,10 +34,10 @@ class PartCombo(QComboBox):
         self.setFocusPolicy(Qt.StrongFocus)  # the wheel gives no focus
 
     def wheelEvent(self, event):
-        if self.hasFocus():
+        if self.hasFocus() or self.parentWidget() is None:
             super().wheelEvent(event)
         else:
-            event.ignore()
+            QApplication.sendEvent(self.parentWidget(), event)
 
 
 class QtSceneTree(QTreeWidget):
