@@ -84,7 +84,8 @@ def patch_Lab(patch_XYZ: Mapping[str, np.ndarray], spec: SwatchSpec = MATCH_SPEC
     """CIELAB of swatch patches (name -> XYZ (3,), white Y = 100) relative to ``spec``'s illuminant."""
     wl = spectral.wavelengths.WAVELENGTHS
     white = spectral.colorimetry.illuminant_white_XYZ(spectral.illuminant(spec.illuminant, wl), wl)
-    return {name: spectral.colorimetry.XYZ_to_Lab(np.asarray(xyz, float), white) for name, xyz in patch_XYZ.items()}
+    return {name: spectral.colorimetry.XYZ_to_Lab(np.asarray(xyz, float), white)
+            for name, xyz in patch_XYZ.items()}
 
 
 def nearest(Lab, candidates: Mapping[str, np.ndarray]) -> tuple[str, float]:
@@ -92,7 +93,8 @@ def nearest(Lab, candidates: Mapping[str, np.ndarray]) -> tuple[str, float]:
     names = list(candidates)
     if not names:
         raise ValueError("no library material to match a colour against")
-    dE = spectral.colorimetry.delta_E00(np.asarray(Lab, float)[None], np.stack([candidates[n] for n in names]))
+    table = np.stack([candidates[n] for n in names])
+    dE = spectral.colorimetry.delta_E00(np.asarray(Lab, float)[None], table)
     k = int(np.argmin(dE))
     return names[k], float(dE[k])
 
@@ -120,7 +122,8 @@ def first_choices(parts, library, spec: SwatchSpec = MATCH_SPEC) -> list[Choice]
     for part in parts:
         match = by_name(getattr(part, "material", None), names, library.display_name)
         if match is not None:
-            choices.append(Choice(part.name, match, library.display_name(match), "name", cad_name=part.material))
+            choices.append(Choice(part.name, match, library.display_name(match), "name",
+                                  cad_name=part.material))
         elif part.color is not None:
             if lab is None:  # patches only when a colour needs them (loading every material)
                 lab = patch_Lab({n: library.swatch(n, spec).patch_XYZ for n in names}, spec)

@@ -102,7 +102,8 @@ def describe(name: str, material, source: str, path: str | None = None) -> Mater
         # an unresolved peak reads as half a step to a step wide whatever its true width
         warnings = (f"{COARSE} (θ step {lobe.step_deg:g}° > specular lobe half width "
                     f"{lobe.hwhm_deg:.1f}° at θi {lobe.theta_i_deg:g}°: the highlight falls between nodes)",)
-    return MaterialEntry(name, display, source, path, round(_step_deg(grid["theta_o"]), 6), grid_text(grid), n,
+    step = round(_step_deg(grid["theta_o"]), 6)
+    return MaterialEntry(name, display, source, path, step, grid_text(grid), n,
                          None if lobe is None else lobe.hwhm_deg, warnings)
 
 
@@ -133,6 +134,7 @@ class MaterialLibrary:
         self._files: list[str] = []
         self._entries: dict[str, MaterialEntry] = {}
         self._swatches: dict[tuple, Swatch] = {}
+        self._materials: dict[str, object] = {}
 
     def names(self) -> list[str]:
         """Pipeline names: registered, bundled, then the user's files (in the order opened)."""
@@ -156,6 +158,7 @@ class MaterialLibrary:
         if source != "measured .h5":
             spectral.register_material(name, material)  # the pipeline resolves the path by name
         self._entries[name] = describe(name, material, source, name)
+        self._materials[name] = material
         self._files.append(name)
         self.changed.emit()
         return name
@@ -165,7 +168,7 @@ class MaterialLibrary:
         if name not in self._entries:
             is_file = name in self._files or Path(name).suffix.lower() in FILE_SOURCES
             source = FILE_SOURCES.get(Path(name).suffix.lower(), BUILT_IN) if is_file else BUILT_IN
-            self._entries[name] = describe(name, stages.material(name), source, name if is_file else None)
+            self._entries[name] = describe(name, self.material(name), source, name if is_file else None)
         return self._entries[name]
 
     def display_name(self, name: str) -> str:
@@ -179,8 +182,14 @@ class MaterialLibrary:
         """The swatch of ``name`` under ``spec`` (cached by both)."""
         key = (name, spec)
         if key not in self._swatches:
-            self._swatches[key] = render_swatch(stages.material(name), spec)
+            self._swatches[key] = render_swatch(self.material(name), spec)
         return self._swatches[key]
+
+    def material(self, name: str):
+        """The material object of a pipeline name (read once: a file is read on first use)."""
+        if name not in self._materials:
+            self._materials[name] = stages.material(name)
+        return self._materials[name]
 
     def card(self, name: str, spec: SwatchSpec) -> tuple[MaterialEntry, Swatch]:
         """Entry and swatch of ``name`` (what one row of the library panel shows; worker thread)."""

@@ -89,7 +89,8 @@ def sphere_gbuffer(size: int) -> dict:
     light = LIGHT_DIR.astype(np.float32)[None]
     ti, pi, cos_i = frames.local_angles(light, n, t, b)
     to, po, _ = frames.local_angles(view, n, t, b)
-    out = {k: np.zeros((1, size, size), np.float32) for k in ("theta_i", "phi_i", "visibility", "light_scale")}
+    per_light = ("theta_i", "phi_i", "visibility", "light_scale")
+    out = {k: np.zeros((1, size, size), np.float32) for k in per_light}
     out.update({k: np.zeros((size, size), np.float32) for k in ("theta_o", "phi_o")})
     out["theta_i"][0][hit], out["phi_i"][0][hit] = ti, pi
     out["visibility"][0][hit] = (cos_i > 0).astype(np.float32)

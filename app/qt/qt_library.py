@@ -144,7 +144,8 @@ class LibraryList(QListWidget):
         return material_mime(items[0].data(Qt.UserRole)) if items else None
 
     def item_of(self, name: str) -> QListWidgetItem | None:
-        return next((self.item(i) for i in range(self.count()) if self.item(i).data(Qt.UserRole) == name), None)
+        rows = (self.item(i) for i in range(self.count()))
+        return next((item for item in rows if item.data(Qt.UserRole) == name), None)
 
 
 class QtLibrary(QWidget):
@@ -253,8 +254,16 @@ class QtLibrary(QWidget):
 
     # ------------------------------------------------------------------ CAD colours
     def first_materials(self, scene) -> tuple[dict, list[str]]:
-        """Worker job (the session's load): part -> library material, and one line per part."""
-        choices = cad_materials.first_choices(scene.parts, self.library)
+        """Worker job (the session's load): part -> library material, and one line per part.
+
+        A material that cannot be read must not stop the CAD file from opening: then the
+        parts keep the render's material and the one line says why.
+        """
+        try:
+            choices = cad_materials.first_choices(scene.parts, self.library)
+        except Exception as exc:  # a broken library file: the file opens all the same
+            log.warning("CAD colours not matched: %s", exc)
+            return {}, [f"CAD colours not matched: {type(exc).__name__}: {exc}"]
         return cad_materials.material_map(choices), [c.line() for c in choices]
 
     def show_assignment(self, lines) -> None:
@@ -319,16 +328,25 @@ class WindowHooks(QObject):
         self.window.status.showMessage(f"picked part {part}" if part else "no part there", 5000)
 
 
+def _show_assignment(window, panel: QtLibrary) -> None:
+    lines = window.session.first_material_lines
+    panel.show_assignment(lines)
+    if lines:
+        window.status.showMessage(f"{len(lines)} parts in library materials matching their CAD colours "
+                                  "or names (see the Library dock)", 8000)
+
+
 def install_library(window) -> QtLibrary:
     """Dock the library in ``window`` (tabbed with Lights, under the scene tree) and wire it.
 
-    The main window needs this one line; the panel finds the session, scene tree, viewport
-    and status bar itself and closes with the window.
+    The main window needs this one line (before any other close watcher: the panel closes
+    when the window's Close event reaches it); the panel finds the session, scene tree,
+    viewport and status bar itself.
     """
     session = window.session
     library = MaterialLibrary()
-    panel = QtLibrary(library, session.state, notifier=window.notifier,
-                      synchronous=session.worker.service.synchronous)
+    # cards in their own thread even in a synchronous window: a window waits for no swatch
+    panel = QtLibrary(library, session.state, notifier=window.notifier)
     dock = QDockWidget("Library", window)
     dock.setObjectName("Library")
     dock.setWidget(panel)
@@ -339,7 +357,7 @@ def install_library(window) -> QtLibrary:
     window.scene_tree.material_names = library.names
     library.changed.connect(window.scene_tree._sync)
     session.first_materials = panel.first_materials
-    session.scene_loaded.connect(lambda _path: panel.show_assignment(session.first_material_lines))
+    session.scene_loaded.connect(lambda _path: _show_assignment(window, panel))
     hooks = WindowHooks(window, panel)
     window.viewport.part_clicked.connect(hooks.pick)
     window.library_panel, window.library_hooks = panel, hooks

@@ -113,8 +113,8 @@ class QtMainWindow(QMainWindow):
         self.actions_by_name: dict = {}
         self._build_menus()
         self._connect()
-        self.measurement_tab = install_measurement_tab(self)
         install_library(self)  # the Library dock, material drops, Ctrl+click picking, CAD colours
+        self.measurement_tab = install_measurement_tab(self)
         self.restoreGeometry(self.qsettings.value("geometry", b""))
 
     # ------------------------------------------------------------------ composition

@@ -132,7 +132,8 @@ class Session(QObject):
             sc.part = path
             sc.parts = scene.part_names
             sc.part_colors = {p.name: p.color for p in scene.parts if p.color}
-            sc.material_map, self.first_material_lines = first or (scene_materials(path, scene.part_names), [])
+            own = scene_materials(path, scene.part_names)  # the demo's; else the library's match
+            sc.material_map, self.first_material_lines = first or (own, [])
             for line in self.first_material_lines:
                 log.info("%s", line)
             sc.hidden_parts = ()

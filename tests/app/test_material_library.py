@@ -151,7 +151,8 @@ def test_linear_rgb_to_Lab_references():
     np.testing.assert_allclose(cad_materials.linear_rgb_to_Lab((1.0, 1.0, 1.0)), [100.0, 0.0, 0.0], atol=1e-6)
     np.testing.assert_allclose(cad_materials.linear_rgb_to_Lab((0.0, 0.0, 0.0)), [0.0, 0.0, 0.0], atol=1e-6)
     # sRGB red (255, 0, 0): CIELAB (D65) L 53.24, a 80.09, b 67.20
-    np.testing.assert_allclose(cad_materials.linear_rgb_to_Lab((1.0, 0.0, 0.0)), [53.24, 80.09, 67.20], atol=0.05)
+    red = cad_materials.linear_rgb_to_Lab((1.0, 0.0, 0.0))
+    np.testing.assert_allclose(red, [53.24, 80.09, 67.20], atol=0.05)
     assert cad_materials.linear_rgb_to_Lab(np.ones((2, 4, 3))).shape == (2, 4, 3)
     assert cad_materials.hex_of_linear((0.2159, 0.2159, 0.2159)) == "#808080"
 
