@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import pytest
 from PySide6.QtCore import QPoint, QPointF, Qt
 from PySide6.QtGui import QDragEnterEvent, QDropEvent, QWheelEvent
@@ -111,8 +110,7 @@ def test_an_added_file_shows_its_stem_and_its_path_in_the_tooltip(window, qtbot)
     row = _row(panel, path)
     assert row.text().splitlines()[0] == "carpaint_red" and path not in row.text()
     assert path in row.toolTip() and "MDL file" in row.text() and "⚠ grid too coarse" in row.text()
-    combo = window.scene_tree._combos  # the scene tree offers it too (once a part is open)
-    assert path in window.scene_tree.materials() and isinstance(combo, dict)
+    assert path in window.scene_tree.materials()  # the scene tree's combos offer it too
 
 
 def test_assembly_opens_in_the_materials_its_cad_colours_match(assembly):
@@ -196,4 +194,15 @@ def test_wheel_over_an_unfocused_combo_scrolls_the_tree_not_the_material(assembl
     qtbot.waitUntil(combo.hasFocus, timeout=5000)
     _wheel(combo, 1)
     assert scene.material_of(part) != before and combo.currentText() == scene.material_of(part)
-    assert np.isfinite(bar.value())
+
+
+def test_a_cad_file_dragged_over_the_scene_tree_is_still_the_window_s_to_open(assembly):
+    from PySide6.QtCore import QMimeData, QUrl
+
+    tree = assembly.scene_tree
+    mime = QMimeData()
+    mime.setUrls([QUrl.fromLocalFile(str(AS1))])
+    pos = QPointF(tree.viewport().mapTo(assembly, tree.viewport().rect().center()))
+    enter = QDragEnterEvent(pos.toPoint(), Qt.CopyAction, mime, Qt.LeftButton, Qt.NoModifier)
+    QApplication.sendEvent(assembly.windowHandle(), enter)
+    assert enter.isAccepted()  # the tree takes only library materials; files reach the window
