@@ -71,7 +71,11 @@ class MaterialEntry:
         if self.path:
             lines.append(f"File: {self.path}")
         lines += [f"Grid: {self.grid}", f"Bands: {self.n_bands}"]
-        if self.lobe_hwhm_deg is not None:
+        if self.lobe_hwhm_deg is not None and any(w.startswith(COARSE) for w in self.warnings):
+            # an unresolved peak reads as wide as the grid's nodes allow, whatever its true width
+            lines.append(f"Specular lobe: narrower than the grid resolves (reads {self.lobe_hwhm_deg:.1f}° "
+                         "half width at half maximum: the grid's figure, not the material's)")
+        elif self.lobe_hwhm_deg is not None:
             lines.append(f"Specular lobe: {self.lobe_hwhm_deg:.1f}° half width at half maximum")
         lines += [f"Warning: {w}" for w in self.warnings]
         return "\n".join(lines)

@@ -80,10 +80,13 @@ class CardJobs(QObject):
         self.synchronous = synchronous
         self._pool = None if synchronous else ThreadPoolExecutor(1, "library", initializer=_nice)
         self._pending: list = []
+        self._closed = False
         self.call_done.connect(self._deliver)
 
     def cards(self, names, spec: SwatchSpec) -> None:
         """Compute the cards of ``names`` under ``spec``; pending cards of older requests are cancelled."""
+        if self._closed:
+            return
         for future in self._pending:
             future.cancel()
         self._pending = [self._run(self._card, name, spec) for name in names]
@@ -118,7 +121,12 @@ class CardJobs(QObject):
         on_done, on_error = callback
         on_done(result) if exc is None else on_error(exc)
 
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
     def close(self) -> None:
+        self._closed = True
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
 
@@ -225,11 +233,6 @@ class QtLibrary(QWidget):
             item.setToolTip(f"{name}\n{type(exc).__name__}: {exc}")
             item.setForeground(WARNING_COLOUR)
 
-    def entry_text(self, name: str) -> str:
-        """What the row of ``name`` shows (tests, the status bar)."""
-        item = self.list.item_of(name)
-        return "" if item is None else item.text()
-
     # ------------------------------------------------------------------ files
     def add_dialog(self) -> None:
         path = self.pick_file()
@@ -239,6 +242,8 @@ class QtLibrary(QWidget):
     def add_file(self, path) -> None:
         """Read a material file in the background (an import takes seconds), then list it."""
         path = str(path)
+        if path in self.library.names() or self.jobs.closed:
+            return
         self.jobs.call(lambda: load_file(path), lambda material: self.library.add_loaded(path, material),
                        lambda exc: self._error(f"Material file {Path(path).name}", exc))
 

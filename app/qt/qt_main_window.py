@@ -115,6 +115,7 @@ class QtMainWindow(QMainWindow):
         self._connect()
         install_library(self)  # the Library dock, material drops, Ctrl+click picking, CAD colours
         self.measurement_tab = install_measurement_tab(self)
+        self.measurement_tab.material_added.connect(self.library_panel.add_file)  # measured: listed
         self.restoreGeometry(self.qsettings.value("geometry", b""))
 
     # ------------------------------------------------------------------ composition

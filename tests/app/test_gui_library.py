@@ -11,7 +11,6 @@ from PySide6.QtGui import QDragEnterEvent, QDropEvent, QWheelEvent
 from PySide6.QtWidgets import QApplication
 
 from app.core import cad_materials
-from app.core.material_library import MaterialLibrary
 from tests.app.conftest import FRAME_TIMEOUT_MS, GUI_SIZE, main_window, wait_full_frame
 
 pytestmark = pytest.mark.gui
@@ -113,10 +112,25 @@ def test_an_added_file_shows_its_stem_and_its_path_in_the_tooltip(window, qtbot)
     assert path in window.scene_tree.materials()  # the scene tree's combos offer it too
 
 
+def test_a_material_the_rig_measured_joins_the_library(window, qtbot, tmp_path):
+    import shutil
+
+    from spectral.brdf.library import material_path
+
+    path = str(tmp_path / "measured_metal.h5")
+    shutil.copy(material_path("metal"), path)
+    panel = window.library_panel
+    window.measurement_tab.material_added.emit(path)
+    qtbot.waitUntil(lambda: path in panel.shown, timeout=FRAME_TIMEOUT_MS)
+    row = _row(panel, path)
+    assert row.text().splitlines()[:2] == ["measured_metal", "measured .h5 · grid 5° · 16 bands"]
+    assert path in row.toolTip()
+
+
 def test_assembly_opens_in_the_materials_its_cad_colours_match(assembly):
     scene = assembly.session.state.scene
-    expected = cad_materials.first_choices(next(iter(assembly.session._scenes.values())).parts,
-                                           MaterialLibrary())
+    parts = next(iter(assembly.session._scenes.values())).parts
+    expected = cad_materials.first_choices(parts, assembly.library_panel.library)  # the files added too
     assert scene.material_map == cad_materials.material_map(expected)
     assert len(set(scene.material_map.values())) >= 3  # not everything in red satin
     assert scene.material_of("l-bracket-assembly_1/nut-bolt-assembly_1/bolt_1") == "glossy-plastic"
