@@ -180,6 +180,7 @@ class QtLibrary(QWidget):
         box.addWidget(self.add_button)
         box.addWidget(self.assignment)
         self.spec = None
+        self.choices: list = []  # the last CAD file's first materials (cad_materials.Choice)
         self.shown: dict[str, tuple] = {}  # name -> (entry, swatch) under self.spec
         self._spec_timer = QTimer(self, singleShot=True, interval=0)
         self._spec_timer.timeout.connect(self.refresh)
@@ -269,6 +270,7 @@ class QtLibrary(QWidget):
         except Exception as exc:  # a broken library file: the file opens all the same
             log.warning("CAD colours not matched: %s", exc)
             return {}, [f"CAD colours not matched: {type(exc).__name__}: {exc}"]
+        self.choices = choices  # read on the GUI thread once the load's result is delivered
         return cad_materials.material_map(choices), [c.line() for c in choices]
 
     def show_assignment(self, lines) -> None:
@@ -336,6 +338,11 @@ class WindowHooks(QObject):
 def _show_assignment(window, panel: QtLibrary) -> None:
     lines = window.session.first_material_lines
     panel.show_assignment(lines)
+    tree = window.scene_tree
+    for choice in panel.choices if lines else ():
+        if choice.part in tree.model.parts:  # the part's row says why it wears its material
+            tree.topLevelItem(list(tree.model.parts).index(choice.part)).setToolTip(0, choice.line())
+            tree._combos[choice.part].setToolTip(choice.line())
     if lines:
         window.status.showMessage(f"{len(lines)} parts in library materials matching their CAD colours "
                                   "or names (see the Library dock)", 8000)

@@ -139,6 +139,8 @@ def test_assembly_opens_in_the_materials_its_cad_colours_match(assembly):
     assert f"part nut_1: CAD colour #ff0000 → '{nut.display_name}' (ΔE {nut.delta_e:.1f})" in text
     assert assembly.session.first_material_lines == [c.line() for c in expected]
     assert assembly.scene_tree._combos["nut_1"].currentText() == nut.material
+    assert assembly.scene_tree.topLevelItem(list(scene.parts).index("nut_1")).toolTip(0) == nut.line()
+    assert assembly.scene_tree._combos["nut_1"].toolTip() == nut.line()
 
 
 def test_dropping_a_material_on_a_scene_tree_row_assigns_it(assembly, qtbot):
