@@ -30,6 +30,7 @@ from app.qt.qt_display_calibration import install_display_calibration
 from app.qt.qt_display_panel import QtDisplayPanel
 from app.qt.qt_environment import ENV_FILTER, QtEnvironment
 from app.qt.qt_floor import QtFloor
+from app.qt.qt_library import install_library
 from app.qt.qt_lights import QtLights
 from app.qt.qt_measurement_dock import install_measurement_tab
 from app.qt.qt_notifier import QtNotifier
@@ -128,7 +129,9 @@ class QtMainWindow(QMainWindow):
         # View ▸ Compare (Ctrl+K) and its dock; before the measurement tab, whose close check
         # (a run under way) then vetoes a close before compare mode lets go of the window
         self.compare = install_compare(self)
+        install_library(self)  # the Library dock, material drops, Ctrl+click picking, CAD colours
         self.measurement_tab = install_measurement_tab(self)
+        self.measurement_tab.material_added.connect(self.library_panel.add_file)  # measured: listed
         install_display_calibration(self)
         self.restoreGeometry(self.qsettings.value("geometry", b""))
 
