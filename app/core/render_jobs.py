@@ -99,3 +99,23 @@ def choose_quality(pipe, settings, target_de: float):
     if pipe is None or str(pipe.settings.part) != str(settings.part):
         raise RuntimeError("auto quality: the view has no rendered part yet; open a part first")
     return quality.choose(Pipeline(pipe.scene, settings), target_de)
+
+
+def compare(pipe, base, sides, white: str = "A"):
+    """:func:`app.core.compare.compare_job`, its sides' frames without band images (the
+    comparison shows and exports their sRGB and coverage only; the bands, tens of MB, would
+    travel back from a render process for nothing)."""
+    import dataclasses
+
+    from app.core import compare as cmp_mod
+
+    cmp = cmp_mod.compare_job(pipe, base, sides, white)
+    return dataclasses.replace(cmp, frame_a=dataclasses.replace(cmp.frame_a, bands={}),
+                               frame_b=dataclasses.replace(cmp.frame_b, bands={}))
+
+
+def export_comparison(_pipe, cmp, path, probes=()):
+    """:func:`app.core.compare_export.export_comparison` (after the renders queued before it)."""
+    from app.core import compare_export
+
+    return compare_export.export_comparison(cmp, path, probes)

@@ -10,7 +10,9 @@ service's callbacks. Frames come back through shared memory (:mod:`app.core.fram
 
 Jobs are ``fn(pipeline, *args)`` pickled by reference: module-level functions with picklable
 arguments (:mod:`app.core.render_jobs`); a closure is refused with a ``TypeError``. A frame
-this side received stands for the child's copy of it (which has the band images). Scenes
+this side received stands for the child's copy of it (which has the band images); a
+:class:`~app.core.export_job.Progress` argument is proxied (the child's reports reach it, its
+cancel reaches the child while the job runs). Scenes
 load in the child (:meth:`load`); this side receives an outline and the preview mesh.
 
 A child that dies is reported through ``on_error("render process", error)``, waiting calls
@@ -31,7 +33,9 @@ import weakref
 from contextlib import contextmanager
 
 from app.core import frame_shm
+from app.core.export_job import ExportCancelled, Progress
 from app.core.frame import Frame
+from app.core.render_server import ProgressRef
 
 log = logging.getLogger(__name__)
 #: "0" runs the GUI's renderer in a thread of the GUI process (the fallback); default: a child process
@@ -69,6 +73,8 @@ class RenderProcess:
         self._lock = threading.Lock()
         self._calls: dict[int, tuple[threading.Event, dict]] = {}
         self._refs: weakref.WeakKeyDictionary[Frame, int] = weakref.WeakKeyDictionary()
+        self._progress: dict[int, Progress] = {}  # token -> Progress of a job in the child
+        self._tokens = itertools.count(1)
         self._loaded = None  # (path, allow) of the newest load: replayed into a new child
         self._closing = False
         self._children: list[int] = []
@@ -168,6 +174,14 @@ class RenderProcess:
             self._on_error(msg[1], msg[2])
         elif kind == "reply":
             self._finish(msg[1], msg[2], msg[3])
+        elif kind == "progress":
+            with self._lock:
+                progress = self._progress.get(msg[1])
+            if progress is not None:
+                try:
+                    progress.report(msg[2])
+                except ExportCancelled:  # cancelled here meanwhile: the child hears of it
+                    pass
 
     def _finish(self, job, value, error) -> None:
         with self._lock:
@@ -237,14 +251,38 @@ class RenderProcess:
 
         Raises ``TypeError`` when ``fn`` or an argument cannot be pickled (a lambda, a closure).
         """
-        args = tuple(frame_shm.FrameRef(self._refs[a]) if isinstance(a, Frame) and a in self._refs
-                     else a for a in args)
+        tokens: list[int] = []
         try:
-            payload = pickle.dumps((fn, args))
-        except (pickle.PicklingError, AttributeError, TypeError) as exc:
-            raise TypeError(f"{getattr(fn, '__qualname__', fn)!r} cannot run in the render process "
-                            "(a module-level function with picklable arguments can)") from exc
-        return self._ask("call", payload)
+            args = tuple(self._portable(a, tokens) for a in args)
+            try:
+                payload = pickle.dumps((fn, args))
+            except (pickle.PicklingError, AttributeError, TypeError) as exc:
+                raise TypeError(f"{getattr(fn, '__qualname__', fn)!r} cannot run in the render process "
+                                "(a module-level function with picklable arguments can)") from exc
+            return self._ask("call", payload)
+        finally:
+            with self._lock:
+                for token in tokens:
+                    self._progress.pop(token, None)
+
+    def _portable(self, arg, tokens: list[int]):
+        """``arg`` as it travels: a shown frame by reference, a Progress as a proxy."""
+        if isinstance(arg, Frame) and arg in self._refs:
+            return frame_shm.FrameRef(self._refs[arg])
+        if isinstance(arg, Progress):
+            token = next(self._tokens)
+            with self._lock:
+                self._progress[token] = arg
+            tokens.append(token)
+            arg.when_cancelled(lambda: self._cancel(token))
+            return ProgressRef(token)
+        return arg
+
+    def _cancel(self, token: int) -> None:
+        with self._lock:
+            running = token in self._progress
+        if running:  # a job that has ended needs no cancel
+            self._post(("cancel", token))
 
     def load(self, path: str, allow_scripts: bool):
         """Load ``path`` in the child (its pipeline renders it); (outline, preview mesh, notes).

@@ -6,9 +6,13 @@ in the GUI process); every reply, frame and error goes back from that worker thr
 lock. Messages (tuples):
 
 - in: ``("submit", settings, progressive, probe, serial)``, ``("call", job, pickled (fn, args))``,
-  ``("load", job, path, allow_scripts)``, ``("close",)``
+  ``("load", job, path, allow_scripts)``, ``("cancel", token)``, ``("close",)``
 - out: ``("ready", niced)``, ``("frame", request, key, segment, layout, timings, stats)``,
-  ``("failed", request, error)``, ``("reply", job, value, error)``
+  ``("failed", request, error)``, ``("reply", job, value, error)``, ``("progress", token, fraction)``
+
+A job's :class:`~app.core.export_job.Progress` argument travels as a :class:`ProgressRef`: the
+job gets a Progress of this process whose reports go back as "progress" messages and which a
+"cancel" message (read by the main thread while the worker runs the job) cancels.
 """
 
 from __future__ import annotations
@@ -19,13 +23,22 @@ import pickle
 import threading
 import traceback
 from collections import OrderedDict
+from dataclasses import dataclass
 
 from app.core import frame_shm, render_jobs
+from app.core.export_job import Progress
 from app.core.render_service import RenderService
 
 log = logging.getLogger(__name__)
 CLOSE_WAIT_S = 0.5  # s the closing child waits for a render in progress (the window is closing)
 KEPT_FRAMES = 4  # full-resolution frames kept for jobs that name them (exports of the shown one)
+
+
+@dataclass(frozen=True)
+class ProgressRef:
+    """Stands for a job's Progress of the GUI process (reports and cancels travel by ``token``)."""
+
+    token: int
 
 
 def portable(exc: BaseException) -> Exception:
@@ -49,6 +62,8 @@ class RenderServer:
         self.scenes: dict[str, object] = {}
         self.kept: OrderedDict[int, object] = OrderedDict()
         self._keys = itertools.count(1)
+        self._progress: dict[int, Progress] = {}  # token -> this side's Progress of a running job
+        self._progress_lock = threading.Lock()
         self.service = RenderService(self._make_pipeline, self._on_result, self._on_error)
 
     def _send(self, msg: tuple) -> bool:
@@ -93,9 +108,26 @@ class RenderServer:
     # ---------------------------------------------------------------- jobs
     def _call(self, pipe, payload: bytes):
         fn, args = pickle.loads(payload)
-        return fn(pipe, *(self._resolve(a) for a in args))
+        tokens = [a.token for a in args if isinstance(a, ProgressRef)]
+        try:
+            return fn(pipe, *(self._resolve(a) for a in args))
+        finally:
+            with self._progress_lock:
+                for token in tokens:
+                    self._progress.pop(token, None)
+
+    def progress_of(self, token: int) -> Progress:
+        """This side's Progress for ``token`` (made by the job or by a cancel that came first)."""
+        with self._progress_lock:
+            progress = self._progress.get(token)
+            if progress is None:
+                progress = self._progress[token] = Progress(
+                    lambda fraction: self._send(("progress", token, fraction)))
+            return progress
 
     def _resolve(self, arg):
+        if isinstance(arg, ProgressRef):
+            return self.progress_of(arg.token)
         if isinstance(arg, frame_shm.FrameRef):
             if arg.key not in self.kept:
                 raise ValueError("that frame is no longer kept by the renderer; render again")
@@ -133,5 +165,7 @@ class RenderServer:
         elif kind == "load":
             job = msg[1]
             self.service.post(self._load, lambda v, e: self._reply(job, v, e), *msg[2:])
+        elif kind == "cancel":  # here, not queued: the job it cancels is running in the worker
+            self.progress_of(msg[1]).cancel()
         else:
             log.error("unknown request %r", kind)

@@ -7,6 +7,7 @@ in a QSettings INI file whose path tests inject.
 
 from __future__ import annotations
 
+from operator import attrgetter
 from pathlib import Path
 
 from PySide6.QtCore import QSettings, Qt, QTimer
@@ -22,11 +23,14 @@ from PySide6.QtWidgets import (
 )
 
 import cad
-from app.qt import exports
+from app.qt import exports, qt_export
 from app.qt.qt_booth import QtBooth
+from app.qt.qt_compare import install_compare
+from app.qt.qt_display_calibration import install_display_calibration
 from app.qt.qt_display_panel import QtDisplayPanel
 from app.qt.qt_environment import ENV_FILTER, QtEnvironment
 from app.qt.qt_floor import QtFloor
+from app.qt.qt_library import install_library
 from app.qt.qt_lights import QtLights
 from app.qt.qt_measurement_dock import install_measurement_tab
 from app.qt.qt_notifier import QtNotifier
@@ -35,23 +39,29 @@ from app.qt.qt_probe import QtProbe
 from app.qt.qt_quality import QtQuality, QualityRunner
 from app.qt.qt_scene_tree import QtSceneTree
 from app.qt.qt_session import CAD_SUFFIXES, SCRIPT_SUFFIXES, Session
+from app.qt.qt_session_files import SESSION_FILTER, SUFFIX, close_session_tools, install_session_tools
 from app.qt.qt_spectral_panel import QtSpectralPanel
 from app.qt.qt_status import QtStatus
 from app.viewport.light_gizmo import set_light_direction
 from app.viewport.viewport import Viewport
 
 MAX_RECENT = 8
-OPEN_FILTER = ("CAD files (*.step *.stp *.iges *.igs *.brep *.brp);;"
-               "cadquery scripts (*.py);;All files (*)")
+OPEN_FILTER = ("CAD files and sessions (*.step *.stp *.iges *.igs *.brep *.brp *.scsession);;"
+               f"cadquery scripts (*.py);;{SESSION_FILTER};;All files (*)")
 
-#: (menu, label, shortcut, method name, argument)
+#: (menu, label, shortcut, method name (a dotted path from the window), argument)
 ACTIONS = (
     ("&File", "&Open…", QKeySequence.Open, "open_dialog", None),
+    ("&File", "&Save session", QKeySequence.Save, "session_files.save", None),
+    ("&File", "Save session &as…", QKeySequence.SaveAs, "session_files.save_as", None),
     *(("&File/&Export", label, None, "export_dialog", kind)
       for kind, (label, *_rest) in exports.EXPORTERS.items()),
     ("&File", "&Quit", QKeySequence.Quit, "close", None),
+    ("&Edit", "&Undo", "Ctrl+Z", "history.undo", None),
+    ("&Edit", "&Redo", "Ctrl+Shift+Z", "history.redo", None),
     *(("&View", f"{name.capitalize()} view", None, "standard_view", name) for name in cad.VIEW_NAMES),
     ("&View", "&Fit", "F", "fit_view", None),
+    ("&View/&Bookmarks", "&Add current view…", "Ctrl+B", "bookmarks.add", None),
     ("&Window", "&Output window", "Ctrl+Shift+O", "show_output", None),
 )
 
@@ -87,8 +97,11 @@ class QtMainWindow(QMainWindow):
         self.display_panel = QtDisplayPanel(state.display)
         self.quality_panel = QtQuality(state.quality)
         self.quality_runner = QualityRunner(state, self.session.worker, self.notifier, parent=self)
+        for panel in (self.spectral_panel, self.scene_tree, self.display_panel):
+            panel.check_import = self.session.check_import  # imported files are read in the worker first
         self.status = QtStatus(self)
         self.setStatusBar(self.status)
+        self.export_runner = qt_export.ExportRunner(self.session, self, say=self.status.show_busy)
         self.output_window = None
         self._diagram_frame = None
         self._diagram_timer = QTimer(self, singleShot=True, interval=0)
@@ -112,7 +125,14 @@ class QtMainWindow(QMainWindow):
         self.actions_by_name: dict = {}
         self._build_menus()
         self._connect()
+        install_session_tools(self)  # after _connect: a session's title and recent entry win
+        # View ▸ Compare (Ctrl+K) and its dock; before the measurement tab, whose close check
+        # (a run under way) then vetoes a close before compare mode lets go of the window
+        self.compare = install_compare(self)
+        install_library(self)  # the Library dock, material drops, Ctrl+click picking, CAD colours
         self.measurement_tab = install_measurement_tab(self)
+        self.measurement_tab.material_added.connect(self.library_panel.add_file)  # measured: listed
+        install_display_calibration(self)
         self.restoreGeometry(self.qsettings.value("geometry", b""))
 
     # ------------------------------------------------------------------ composition
@@ -137,11 +157,13 @@ class QtMainWindow(QMainWindow):
             action = QAction(label, self)
             if shortcut:
                 action.setShortcut(QKeySequence(shortcut))
-            handler = getattr(self, method)
-            action.triggered.connect(lambda _c=False, h=handler, a=arg: h(a) if a is not None else h())
+            handler = attrgetter(method)  # looked up when triggered: the session tools come later
+            action.triggered.connect(lambda _c=False, h=handler, a=arg: h(self)(a) if a is not None
+                                     else h(self)())
             menu.addAction(action)
             self.actions_by_name[(method, arg)] = action
         self.recent_menu = self._menu(menus, "&File").addMenu("Open &recent")
+        self.menus = menus
         self._fill_recent()
 
     def _menu(self, menus: dict, path: str):
@@ -158,6 +180,7 @@ class QtMainWindow(QMainWindow):
         s.state.quality.events.changes.connect(s.submit)  # chosen settings: render with them
         s.exported.connect(lambda kind, paths: self.status.show_busy(
             "exported " + ", ".join(str(p) for p in paths)))
+        s.render_failed.connect(lambda text: self.status.showMessage(f"Render failed: {text}", 20_000))
         self.viewport.clicked.connect(self._probe_click)
         self._docks[4].visibilityChanged.connect(lambda shown: shown and self._diagram_timer.start())
         self.viewport.light_moved.connect(self._light_moved)
@@ -188,16 +211,20 @@ class QtMainWindow(QMainWindow):
 
     def _scene_loaded(self, path: str) -> None:
         self.setWindowTitle(f"SpectraCAD — {Path(path).name}")
+        self.add_recent(path)
+
+    def add_recent(self, path: str) -> None:
         recent = [path] + [p for p in self.recent_files() if p != path]
         self.qsettings.setValue("recent", recent[:MAX_RECENT])
         self._fill_recent()
 
     # ------------------------------------------------------------------ actions
     def open_file(self, path) -> bool:
-        return self.session.open_file(path)
+        """Open a CAD file or a session (``.scsession``)."""
+        return self.session_files.open(path)
 
     def open_dialog(self) -> None:
-        path = self._choose_file("open", "Open CAD file", "", OPEN_FILTER)
+        path = self._choose_file("open", "Open CAD file or session", "", OPEN_FILTER)
         if path:
             self.open_file(path)
 
@@ -206,14 +233,16 @@ class QtMainWindow(QMainWindow):
         ask = QFileDialog.getOpenFileName if mode == "open" else QFileDialog.getSaveFileName
         return ask(self, caption, name, filt)[0]
 
-    def export(self, kind: str, path) -> None:
-        self.session.export(kind, path)
+    def export(self, kind: str, path, size=None):
+        """Export ``kind`` to ``path`` (PNG/EXR: at ``size`` px) with a progress dialog; its Progress."""
+        return self.export_runner.start(kind, path, size)
 
     def export_dialog(self, kind: str) -> None:
-        label, filt, suffix, _ = exports.EXPORTERS[kind]
-        path = self._choose_file("save", label.rstrip("…"), "view" + suffix, filt)
-        if path:
-            self.export(kind, path)
+        qt_export.export_dialog(self, kind)
+
+    def ask_export_size(self, default):
+        """The export-size dialog ((width, height) or None); tests replace it."""
+        return qt_export.ask_export_size(self, default)
 
     def standard_view(self, name: str) -> None:
         scene = next(iter(self.session._scenes.values()), None)
@@ -259,7 +288,7 @@ class QtMainWindow(QMainWindow):
 
     def dropEvent(self, event):
         for url in event.mimeData().urls():
-            if Path(url.toLocalFile()).suffix.lower() in CAD_SUFFIXES + SCRIPT_SUFFIXES:
+            if Path(url.toLocalFile()).suffix.lower() in CAD_SUFFIXES + SCRIPT_SUFFIXES + (SUFFIX,):
                 self.open_file(url.toLocalFile())
                 break
 
@@ -270,6 +299,9 @@ class QtMainWindow(QMainWindow):
         self._diagram_timer.stop()
         self._diagram_frame = None
         self.quality_runner.close()
+        close_session_tools(self)
+        for task in self.export_runner.running:
+            task.progress.cancel()
         self.session.state.quality.events.changes.disconnect(self.session.submit)
         self.session.environment_groups_known.disconnect(self.environment_panel.refresh)
         self.session.close()

@@ -91,16 +91,31 @@ class QtRenderWorker(QObject):
         thread (``on_error(exc)``, else the ``failed`` signal, when it raises)."""
         self._start_call(lambda: self.service.call(fn, *args), (on_done, on_error))
 
-    def load_async(self, path: str, allow_scripts: bool, on_done, on_error=None) -> None:
-        """Load a CAD file in the worker; ``on_done((scene, preview mesh, notes))``.
+    def load_async(self, path: str, allow_scripts: bool, on_done, on_error=None, *, then=None) -> None:
+        """Load a CAD file in the worker; ``on_done((scene, preview mesh, notes))``, with
+        ``then(scene)``'s value appended when ``then`` is given.
 
         In the render process the scene stays there and ``scene`` is its outline
-        (:func:`app.core.render_jobs.scene_outline`: no kernel shapes).
+        (:func:`app.core.render_jobs.scene_outline`: no kernel shapes). ``then`` runs in this
+        process off the GUI thread (niced), after the load: it may be any callable (the
+        material library's CAD-colour match, whose swatch cache lives here).
         """
         if self.process:
-            self._start_call(lambda: self.service.load(path, allow_scripts), (on_done, on_error))
+            def load():
+                return self.service.load(path, allow_scripts)
         else:
-            self.call_async(render_jobs.load_scene, on_done, on_error, args=(path, allow_scripts))
+            def load():
+                return self.service.call(render_jobs.load_scene, path, allow_scripts)
+
+        def call():
+            scene, mesh, notes = load()
+            if then is None:
+                return scene, mesh, notes
+            if not self.service.synchronous:  # a short-lived waiter thread: the GUI thread first
+                lower_thread_priority()
+            return scene, mesh, notes, then(scene)
+
+        self._start_call(call, (on_done, on_error))
 
     def _start_call(self, call, callback) -> None:
         self.busy += 1
