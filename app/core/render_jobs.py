@@ -87,6 +87,17 @@ def fail(_pipe, message: str):
     raise ValueError(message)
 
 
+def report_until_cancelled(_pipe, progress, poll_s: float = 0.01):
+    """Report 0 to ``progress``, then wait for its cancel and raise ExportCancelled (tests: a
+    cancel reaches a job while it runs)."""
+    import time
+
+    progress.report(0.0)
+    while not progress.cancelled:
+        time.sleep(poll_s)
+    progress.check()
+
+
 def choose_quality(pipe, settings, target_de: float):
     """:func:`app.core.quality.choose` for ``settings`` (the view without quality changes).
 

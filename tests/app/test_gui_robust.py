@@ -205,8 +205,8 @@ def test_export_at_a_size_equals_the_pipeline_render_at_that_size(opened, qtbot,
     settings = s.request.settings
     (png,) = _export(qtbot, w, "png", tmp_path / "small.png", (320, 240))
     (exr,) = _export(qtbot, w, "exr", tmp_path / "small.exr", (160, 120))
-    scene = s._scenes[str(settings.part)]
-    expected = Pipeline(scene, settings.with_(width=320, height=240)).render().srgb
+    # the part read again here: with the render process this side holds only its outline
+    expected = Pipeline.from_settings(settings.with_(width=320, height=240)).render().srgb
     assert np.abs(images.read_png(png).astype(int) - expected).max() <= 1
     v, wl = images.read_spectral_exr(exr)
     assert v.shape == (120, 160, wl.size) and v.max() > 0

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from app.core import frame_shm, render_jobs
+from app.core.export_job import ExportCancelled, Progress
 from app.core.pipeline import Pipeline
 from app.core.render_process import RenderProcess, RenderProcessError
 from app.core.settings import CameraSpec, RenderSettings
@@ -105,6 +106,30 @@ def test_jobs_run_by_reference_and_closures_are_refused(service, settings, tmp_p
     written = service.call(exports.export_job, "bands", frame, tmp_path / "bands.tif")
     assert [p.name for p in written] == ["bands.tif"] and (tmp_path / "bands.tif").stat().st_size > 0
     assert service.call(render_jobs.loaded_modules, GUI_MODULES) == []  # the jobs' modules neither
+
+
+def test_a_jobs_progress_reports_back_and_a_cancel_reaches_it_while_it_runs(service, settings, tmp_path):
+    from app.qt import exports
+    from spectral import images
+
+    reports = []
+    progress = Progress(lambda f: (reports.append(f), progress.cancel()))  # cancel on the first
+    with pytest.raises(ExportCancelled):  # the job waits for the cancel: it came over the pipe
+        service.call(render_jobs.report_until_cancelled, progress)
+    assert reports == [0.0]
+    frame = service.inbox.wait_final(service.submit(settings))
+    seen = []
+    target = tmp_path / "big.png"
+    written = service.call(exports.export_job, "png", frame, target, settings, (160, 120),
+                           Progress(seen.append))
+    assert written == [target] and images.read_png(target).shape == (120, 160, 3)
+    assert seen and seen == sorted(seen)  # the passes' progress, in order
+    cancelled = Progress()
+    cancelled.cancel()
+    with pytest.raises(ExportCancelled):
+        service.call(exports.export_job, "png", frame, tmp_path / "no.png", settings, (160, 120),
+                     cancelled)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["big.png"]  # nothing else written
 
 
 def test_a_failure_in_the_child_reaches_the_caller_with_its_message(service, settings, tmp_path):
