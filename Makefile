@@ -8,7 +8,7 @@ GUI_DEBS := xvfb xauth libxkbcommon-x11-0 libxcb-cursor0 libxcb-icccm4 libxcb-ke
             libxcb-shape0 libxcb-render-util0 libxcb-image0 libegl1 libgl1
 export PIP_DISABLE_PIP_VERSION_CHECK=1
 
-.PHONY: demo test gui screenshots bench lint clean debs
+.PHONY: demo test gui screenshots bench lint clean debs fuzz
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -46,6 +46,11 @@ screenshots: $(TSTAMP) debs
 
 bench: $(STAMP)
 	$(BIN)/python -m bench.geometry
+
+## make fuzz: the hostile corpus (tests/data/fuzz) and MINUTES of random mutations through the CLI
+MINUTES ?= 10
+fuzz: $(STAMP)
+	mkdir -p out && $(BIN)/python -m tools.fuzz.campaign tests/data/fuzz --minutes $(MINUTES) --json out/fuzz.json
 
 ## make lint: ruff, the import contracts (forbid by default) and the import-circle check
 lint: | $(TSTAMP)
