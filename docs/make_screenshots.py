@@ -5,7 +5,8 @@ panel, the pixel probe and the display gamut view, the Lights dock with a rect a
 light, the booth, the studio environment and compare mode, at the default window size
 (1280 × 800).
 ``python docs/make_screenshots.py NAME ...`` makes only the shots named (:data:`SHOTS`:
-``lights``, ``environment``, ``compare``; ``--lights`` is ``lights``).
+``lights``, ``environment``, ``compare``, ``library``, ``sizes`` (the window at 1280×800 and
+1920×1080); ``--lights`` is ``lights``).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ OUT = Path(__file__).resolve().parent / "screenshots"
 TIMEOUT_MS = 300_000
 RELIGHT_CYCLE = ("A", "FL2", "D50", "LED-B3")
 #: the shots that can be made alone (``make_screenshots.py NAME ...``)
-SHOTS = ("lights", "environment", "compare")
+SHOTS = ("lights", "environment", "compare", "library", "sizes")
 #: passes of the environment shot: the studio's softbox in the metal ring without sample noise
 ENVIRONMENT_SPP = 32
 
@@ -102,6 +103,10 @@ def main(argv=None) -> int:
         environment_shot(w, s, n)
     if not only or "compare" in only:
         compare_shots(w)
+    if not only or "library" in only:
+        library_shots(w)
+    if not only or "sizes" in only:
+        size_shots(w)
     w.close()
     return 0
 
@@ -195,6 +200,30 @@ def compare_shots(w) -> None:
     settle()
     w.grab().save(str(OUT / "compare_map.png"))
     w.compare_action.trigger()
+
+
+
+def library_shots(w) -> None:
+    """The Library dock raised, every swatch rendered under the current illuminant."""
+    panel, dock = w.library_panel, w.dock("Library")
+    dock.raise_()
+    panel.refresh()
+    until(lambda: panel.list.count() > 0 and len(panel.shown) == panel.list.count())
+    settle()
+    w.grab().save(str(OUT / "library_main.png"))
+    dock.grab().save(str(OUT / "library_dock.png"))
+    w.dock("Lights").raise_()
+
+
+def size_shots(w) -> None:
+    """The main window at the two screen sizes the layout is checked at (1280×800, 1920×1080)."""
+    for width, height in ((1280, 800), (1920, 1080)):
+        w.showNormal()
+        w.resize(width, height)
+        settle(1500)
+        until(lambda: w.session.worker.busy == 0)
+        settle()
+        w.grab().save(str(OUT / f"main_{width}x{height}.png"))
 
 
 if __name__ == "__main__":

@@ -110,8 +110,8 @@ class SceneSection(Section):
 
 @dataclass(frozen=True)
 class ViewSection(Section):
-    width: int = knob(640, P.pixels, Stage.RAYCAST, "image width", type_="int px", range_="≥ 1")
-    height: int = knob(480, P.pixels, Stage.RAYCAST, "image height", type_="int px", range_="≥ 1")
+    width: int = knob(640, P.pixels, Stage.RAYCAST, "image width", type_="int px", range_="1–32768")
+    height: int = knob(480, P.pixels, Stage.RAYCAST, "image height", type_="int px", range_="1–32768")
     camera: CameraSpec = knob(CameraSpec(), P.camera, Stage.RAYCAST,
                               "standard view or eye/target/up/fov (re-tessellates on a 2× footprint change)",
                               type_="CameraSpec", range_="view in cad.VIEW_NAMES or custom; fov (0, 180) °")

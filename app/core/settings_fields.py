@@ -103,12 +103,18 @@ def positive(value) -> float:
     return value
 
 
+#: the widest or tallest image (OpenEXR and our tiles handle more; memory is checked per render)
+MAX_PIXELS_PER_SIDE = 32768
+
+
 def pixels(value) -> int:
     if isinstance(value, bool) or not isinstance(value, int) and not (
             isinstance(value, float) and value.is_integer()):
         raise ValueError(f"expected a whole number of pixels, got {value!r}")
     if value < 1:
         raise ValueError(f"expected at least 1 pixel, got {value!r}")
+    if value > MAX_PIXELS_PER_SIDE:
+        raise ValueError(f"expected at most {MAX_PIXELS_PER_SIDE} pixels, got {value!r}")
     return int(value)
 
 

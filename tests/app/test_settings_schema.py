@@ -127,3 +127,9 @@ def test_memo_entries_keep_their_owner_alive():
     for _ in range(50):  # new objects: none may share the live entry's id
         assert memo.get("k", 1, lambda: calls.append(1) or "b", owner=Owner()) == "b"
     assert len(calls) == 51
+
+
+def test_an_image_side_beyond_the_limit_is_refused():
+    with pytest.raises(SettingsError, match="at most 32768 pixels, got 1000000000"):
+        RenderSettings(width=10**9)
+    assert RenderSettings(height=32768).height == 32768

@@ -38,15 +38,15 @@ FAILURES = ("traceback", "crash", "hang", "nan")
 def commands(case: Path, out: Path) -> list[list[str]]:
     """The CLI invocations that read ``case`` (by its category prefix)."""
     kind = case.name.split("_", 1)[0]
-    render = ["render", *SIZE, "--out", str(out)]
+    render = ["render", "--out", str(out.with_suffix(".png")), "--spectral-out", str(out)]
     if kind == "material":
-        return [["info", str(case)], [*render, str(DEMO), "--material", str(case)]]
+        return [["info", str(case)], [*render, *SIZE, str(DEMO), "--material", str(case)]]
     if kind == "illuminant":
-        return [[*render, str(DEMO), "--illuminant", str(case)]]
-    if kind == "settings":
+        return [[*render, *SIZE, str(DEMO), "--illuminant", str(case)]]
+    if kind == "settings":  # the file's own image size
         return [[*render, "--settings", str(case)]]
     if kind == "step":
-        return [[*render, str(case)]]
+        return [[*render, *SIZE, str(case)]]
     raise ValueError(f"{case.name}: unknown category {kind!r}")
 
 
