@@ -27,6 +27,7 @@ import numpy as np
 
 from spectral.core.colorimetry import spectra_to_XYZ
 from spectral.core.errors import SpectralError
+from spectral.core.text_io import read_small_text
 from spectral.core.wavelengths import WAVELENGTHS, resample
 from spectral.display.tone import ToneResponse
 
@@ -36,14 +37,11 @@ ADDITIVITY_TOL = 0.02
 def read_ramps_csv(path) -> dict:
     """Parse the CSV layout above -> {"wavelengths", "channel" (list), "drive", "spectra"}."""
     path = Path(path)
-    try:
-        lines = [
-            ln
-            for ln in path.read_text(encoding="utf-8").splitlines()
-            if ln.strip() and not ln.lstrip().startswith("#")
-        ]
-    except OSError as exc:
-        raise SpectralError(f"{path}: cannot read measurements ({exc})") from exc
+    lines = [
+        ln
+        for ln in read_small_text(path, "measurement file").splitlines()
+        if ln.strip() and not ln.lstrip().startswith("#")
+    ]
     rows = list(csv.reader(lines))
     if len(rows) < 2 or [c.strip().lower() for c in rows[0][:2]] != ["channel", "drive"]:
         raise SpectralError(f"{path}: header must start with 'channel,drive,' then wavelengths")

@@ -24,6 +24,7 @@ import numpy as np
 
 from spectral.core.colorimetry import spectra_to_XYZ
 from spectral.core.errors import SpectralError
+from spectral.core.text_io import read_small_json
 from spectral.core.wavelengths import WAVELENGTHS, grid_step, resample, validate_spectrum
 from spectral.display.measurements import fit_profile_fields
 from spectral.display.tone import ToneResponse
@@ -224,10 +225,10 @@ class DisplayProfile:
         Spectra are resampled onto ``wavelengths``.
         """
         path = _resolve(path_or_name)
-        try:
-            doc = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
-            raise SpectralError(f"{path}: cannot read display profile ({exc})") from exc
+        doc = read_small_json(path, "display profile")  # bounded: regular files, no deep nesting
+        if not isinstance(doc, dict):
+            raise SpectralError(f"{path}: not a display profile (expected a JSON object, got "
+                                f"{type(doc).__name__})")
         return from_json(doc, wavelengths, str(path))
 
     def save(self, path) -> Path:
