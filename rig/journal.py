@@ -103,6 +103,23 @@ class Journal:
             self.db.executemany("INSERT OR REPLACE INTO meta VALUES (?, ?)",
                                 [(k, json.dumps(v)) for k, v in items.items()])
 
+    def bind(self, **items) -> None:
+        """Replace the whole run description by ``items`` in one transaction (a new run, or
+        one that died before its first step: nothing measured refers to the old one).
+
+        Raises
+        ------
+        RigError
+            The journal already holds a committed step.
+        """
+        with self.db:
+            self.db.execute("BEGIN IMMEDIATE")
+            if self.db.execute("SELECT 1 FROM steps LIMIT 1").fetchone() is not None:
+                raise RigError(f"{self.path} already holds measured steps: not re-bound")
+            self.db.execute("DELETE FROM meta")
+            self.db.executemany("INSERT INTO meta VALUES (?, ?)",
+                                [(k, json.dumps(v)) for k, v in items.items()])
+
     def meta(self, key: str, default=None):
         row = self.db.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
         return default if row is None else json.loads(row[0])

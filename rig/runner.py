@@ -43,7 +43,7 @@ from rig.journal import Journal
 from rig.kinematics import AXES
 from rig.ordering import white_stage
 from rig.plan import Plan, Step
-from rig.resume import check_resume
+from rig.rundir import RunLock, binding_meta, check_binding
 from rig.spectroradiometer import SpectroradiometerInstrument
 from rig.store import ImageStore
 
@@ -145,42 +145,32 @@ class Runner:
         self.hooks = hooks or HardwareHooks()
         self.select_target, self.on_progress = select_target, on_progress
         self.max_step_attempts, self.stop_on_fault = max_step_attempts, stop_on_fault
-        self.journal = Journal(run_dir)
-        self.store = ImageStore(run_dir)
-        self.instrument = instrument or make_instrument(
-            self.journal.meta("instrument", "camera"), devices, config=config, seed=seed,
-            store_images=store_images)
-        self._check_resume((meta or {}).get("sample"))
-        self._check_instrument()
-        self._init_meta(meta or {})
+        meta = dict(meta or {})
+        self._lock = RunLock(run_dir).acquire()
+        try:
+            self.journal = Journal(run_dir)
+            self.store = ImageStore(run_dir)
+            fresh = not self.journal.done_steps()
+            name = (meta.get("instrument") or self.journal.meta("instrument") or "camera") \
+                if fresh else self.journal.meta("instrument", "camera")
+            self.instrument = instrument or make_instrument(
+                name, devices, config=config, seed=seed, store_images=store_images)
+            if fresh:
+                self._bind(meta)
+            else:
+                check_binding(self.journal, plan=plan, instrument=self.instrument.name,
+                              sample=meta.get("sample"), config=config.to_dict())
+        except BaseException:
+            if hasattr(self, "journal"):
+                self.journal.close()
+            self._lock.release()
+            raise
         self.state, self.fault, self.error = RunState.IDLE, "", None
         self._pause, self._abort = threading.Event(), threading.Event()
         self._wake = threading.Condition()
         self._thread: threading.Thread | None = None
         self._white = white_stage(plan)
         self.estimate_s = self.instrument.estimate(plan)
-
-    def _check_resume(self, sample: str | None) -> None:
-        """A journal that holds a run continues only with its sample, plan and instrument."""
-        if self.journal.meta("plan") is None:
-            return
-        try:
-            check_resume(self.journal, plan=self.plan, sample=sample,
-                         instrument=self.instrument.name)
-        except RigError:
-            self.journal.close()
-            raise
-
-    def _check_instrument(self) -> None:
-        """The journal names the instrument of its run (a resume measures with the same);
-        a new run with another than the camera records its name."""
-        fresh = self.journal.meta("plan") is None
-        recorded = self.journal.meta("instrument", None if fresh else "camera")
-        name = self.instrument.name
-        if recorded is None and name != "camera":
-            self.journal.set_meta(instrument=name)
-        elif (recorded or "camera") != name:
-            raise RigError(f"{self.journal.run_dir} holds a {recorded} run, not a {name} run")
 
     # -- control (any thread) ---------------------------------------------------------------
     def start(self) -> Runner:
@@ -214,6 +204,12 @@ class Runner:
     def run(self) -> RunState:
         """Execute every step not yet in the journal (synchronously); returns the final state."""
         self.state = RunState.RUNNING
+        try:
+            return self._run()
+        finally:
+            self._lock.release()
+
+    def _run(self) -> RunState:
         try:
             self._prepare_resume()
             for index, step in enumerate(self.plan.steps):
@@ -326,11 +322,15 @@ class Runner:
                                    actual=tuple(float(here[a]) for a in AXES))
 
     # -- bookkeeping ------------------------------------------------------------------------
-    def _init_meta(self, meta: dict) -> None:
-        if self.journal.meta("plan") is None:
-            self.journal.set_meta(plan=self.plan.to_dict(), config=self.config.to_dict(),
-                                  seed=self.seed, store_images=self.store_images,
-                                  created=time.time(), **meta)
+    def _bind(self, meta: dict) -> None:
+        """Record the run's binding and description in one transaction, before any move
+        (:mod:`rig.rundir`); a journal without a committed step is re-bound."""
+        meta.pop("instrument", None)
+        meta["sample"] = meta.get("sample") or ""
+        items = {**meta, **binding_meta(plan=self.plan.to_dict(), instrument=self.instrument.name,
+                                        sample=meta["sample"], config=self.config.to_dict())}
+        self.journal.bind(seed=self.seed, store_images=self.store_images, created=time.time(),
+                          **items)
 
     def _prepare_resume(self) -> None:
         self._done = self.journal.done_steps()

@@ -53,11 +53,12 @@ def run_simulated(plan: Plan, run_dir, *, sample: str = "red-satin", seed: int =
                   config: RigConfig | None = None, faults=None,
                   on_progress: Callable[[Progress], None] | None = None,
                   runner_hook: Callable[[Runner], None] | None = None,
-                  stop_on_fault: bool = False) -> Runner:
+                  stop_on_fault: bool = False, meta: dict | None = None) -> Runner:
     """Run (or resume, if ``run_dir`` holds a journal) ``plan`` on a fresh simulated rig.
 
     Returns the finished :class:`Runner` (``.state``, ``.error``, ``.journal``).
-    ``runner_hook`` receives the runner before it starts (e.g. to pause or abort it).
+    ``runner_hook`` receives the runner before it starts (e.g. to pause or abort it);
+    ``meta`` adds to the run description (output path, instrument of a new run).
     """
     spec = _sim_spec(sample, seed, sensor_shape, lamp_drift, acceleration)
     config = config or RigConfig()
@@ -78,7 +79,8 @@ def run_simulated(plan: Plan, run_dir, *, sample: str = "red-satin", seed: int =
                             hooks=SimWorldHooks(world),
                             store_images=store_images, select_target=select_target,
                             on_progress=on_progress, stop_on_fault=stop_on_fault,
-                            meta={"simulation": spec, "sample": sample, "bands": _band_meta(world)})
+                            meta={**(meta or {}), "simulation": spec, "sample": sample,
+                                  "bands": _band_meta(world)})
             if runner_hook is not None:
                 runner_hook(runner)
             runner.run()

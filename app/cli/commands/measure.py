@@ -6,10 +6,13 @@ Examples::
     spectracad measure --simulate --sample lambert:0.5 --step 45 --bands 1,8,16 --dry-run
     spectracad measure --config rig.toml --step 20 --out satin.h5
     spectracad measure --resume satin.h5.run
+    spectracad measure --resume satin.h5.run --out elsewhere/satin.h5
+    spectracad measure --discard satin.h5.run      # a run that measured nothing
     spectracad measure --simulate --instrument spectroradiometer --step 45 --out satin.h5
 
 The run directory (``<out>.run`` by default) holds the journal and the image store; a run
-interrupted for any reason continues with ``--resume`` and loses at most one step.
+interrupted for any reason continues with ``--resume`` and loses at most one step. A run
+directory holds one run (plan, instrument, sample, configuration): another is refused.
 """
 
 from __future__ import annotations
@@ -35,6 +38,8 @@ def register(sub) -> None:
     src.add_argument("--simulate", action="store_true", help="use the simulated rig")
     src.add_argument("--config", help="rig.toml of the real rig")
     src.add_argument("--resume", metavar="JOURNAL", help="continue the run in this directory")
+    src.add_argument("--discard", metavar="RUN_DIR",
+                     help="remove a run directory that holds nothing measured")
     p.add_argument("--sample", default=None,
                    help="virtual sample: red-satin (default), plastic, gold, copper, "
                         "lambert:<r> (simulate); with --resume, checked against the journal")
@@ -156,10 +161,16 @@ def _progress(p) -> None:
 def run(args) -> int:
     from rig.config import RigConfig, load_config
 
+    if args.discard:
+        from rig.rundir import discard_run
+
+        print(discard_run(args.discard))
+        return 0
     if args.resume:
         return _resume(args)
-    args.sample = args.sample or DEFAULT_SAMPLE
     config = load_config(args.config) if args.config else RigConfig()
+    if args.simulate:
+        args.sample = args.sample or DEFAULT_SAMPLE
     plan, full = build_cli_plan(args, config)
     print(_describe(plan, full, config, args.instrument))
     if args.dry_run:
@@ -169,46 +180,67 @@ def run(args) -> int:
     if args.instrument == "spectroradiometer" and not args.simulate and not config.spectro_port:
         raise ValueError("--instrument spectroradiometer on hardware needs [spectroradiometer] "
                          "port = ... in the rig config (--config rig.toml)")
+    from rig.rundir import RunLock
+
     run_dir = Path(args.run_dir or f"{args.out}.run")
-    if (run_dir / "journal.sqlite").exists() and args.simulate:
-        raise ValueError(f"{run_dir} already holds a run: use --resume {run_dir}, or another "
-                         "--run-dir")
+    with RunLock(run_dir):
+        _check_start(run_dir, plan, config, args)
+        from rig.preflight import preflight
+
+        print(preflight(plan, config, out=args.out, run_dir=run_dir,
+                        store_images=args.store_images))
+        meta = {"out": str(args.out), "instrument": args.instrument}
+        if args.simulate:
+            from rig.simulate import run_simulated
+
+            runner = run_simulated(plan, run_dir, sample=args.sample, seed=args.seed,
+                                   acceleration=args.accel, store_images=args.store_images,
+                                   config=config, on_progress=_progress, stop_on_fault=True,
+                                   meta=meta)
+        else:
+            runner = _run_hardware(plan, run_dir, config, args, meta)
+        return _finish(runner, run_dir, args.out)
+
+
+def _check_start(run_dir: Path, plan, config, args) -> None:
+    """Before any device is opened: a run directory holding another run is refused (a
+    simulated start always; a hardware start continues only the same run)."""
     from rig.journal import Journal
+    from rig.rundir import check_binding, run_state
 
-    with Journal(run_dir) as j:             # a hardware run in an existing directory resumes
-        j.set_meta(out=str(args.out))
-    if args.instrument != "camera":         # before the first step: a resume keeps it
-        from rig.spectroradiometer import mark_journal
-
-        mark_journal(run_dir, args.instrument)
+    state, n = run_state(run_dir)
+    if state == "unstarted":
+        print(f"{run_dir}: a run that stopped before its first step (nothing measured) is "
+              "started afresh", file=sys.stderr)
+    if state != "bound":
+        return
     if args.simulate:
-        from rig.simulate import run_simulated
-
-        runner = run_simulated(plan, run_dir, sample=args.sample, seed=args.seed,
-                               acceleration=args.accel, store_images=args.store_images,
-                               config=config, on_progress=_progress, stop_on_fault=True)
-    else:
-        runner = _run_hardware(plan, run_dir, config, args)
-    return _finish(runner, run_dir, args.out)
+        raise ValueError(f"{run_dir} already holds a run ({n} steps measured): use --resume "
+                         f"{run_dir}, or another --run-dir")
+    with Journal(run_dir) as j:
+        check_binding(j, plan=plan, instrument=args.instrument, sample=args.sample,
+                      config=config.to_dict())
 
 
-def _run_hardware(plan, run_dir, config, args):
+def _run_hardware(plan, run_dir, config, args, meta: dict):
     from rig.config import open_devices
     from rig.runner import Runner
 
-    devices = open_devices(config, args.instrument)
+    instrument = meta.get("instrument", args.instrument)
+    devices = open_devices(config, instrument)
 
     def select_target(name: str) -> None:
         input(f"\nput the {'white reference' if name == 'white' else 'sample'} on the table, "
               "then press Enter ")
 
     try:
+        # bound (one journal transaction) before the first move: homing comes after it
+        runner = Runner(plan, devices, run_dir, config=config, store_images=args.store_images,
+                        select_target=select_target, on_progress=_progress, stop_on_fault=True,
+                        meta={"sample": args.sample, "config_file": str(args.config), **meta})
         # the controllers' logical origin is the mechanical home (also after a crash)
         devices.light_stage.home()
         devices.sample_stage.home()
-        runner = Runner(plan, devices, run_dir, config=config, store_images=args.store_images,
-                        select_target=select_target, on_progress=_progress, stop_on_fault=True,
-                        meta={"sample": args.out, "config_file": str(args.config)})
         runner.run()
         return runner
     finally:
@@ -216,23 +248,53 @@ def _run_hardware(plan, run_dir, config, args):
 
 
 def _resume(args) -> int:
+    from rig.config import config_from_dict
     from rig.journal import Journal, find_journal
-    from rig.simulate import resume_simulated
+    from rig.plan import Plan
+    from rig.preflight import preflight
+    from rig.rundir import RunLock, run_state, unstarted_message
 
     run_dir = find_journal(args.resume)
-    with Journal(run_dir) as j:
-        simulated = j.meta("simulation") is not None
-        out = args.out or j.meta("out")
-    if not simulated:
-        raise ValueError("resuming a hardware run: run the same --config command with "
-                         f"--run-dir {run_dir}")
-    runner = resume_simulated(run_dir, sample=args.sample, on_progress=_progress,
-                              stop_on_fault=True)
-    return _finish(runner, run_dir, out or str(run_dir).removesuffix(".run"))
+    with RunLock(run_dir):
+        if run_state(run_dir)[0] == "unstarted":
+            raise ValueError(unstarted_message(run_dir))
+        with Journal(run_dir) as j:
+            rec = _recorded(j)
+        out = args.out or rec["out"] or str(run_dir).removesuffix(".run")
+        plan, config = Plan.from_dict(rec["plan"]), config_from_dict(rec["config"])
+        print(preflight(plan, config, out=out, run_dir=run_dir,
+                        store_images=rec["store_images"]))
+        if rec["done"] >= len(plan.steps):                # measured: only the saving is left
+            return _save(run_dir, out, rec["instrument"])
+        if rec["simulation"] is None:
+            args.store_images, args.config = rec["store_images"], rec["config_file"]
+            runner = _run_hardware(plan, run_dir, config, args,
+                                   {"instrument": rec["instrument"], "out": out})
+        else:
+            from rig.simulate import resume_simulated
+
+            runner = resume_simulated(run_dir, sample=args.sample, on_progress=_progress,
+                                      stop_on_fault=True)
+        return _finish(runner, run_dir, out)
+
+
+def _recorded(j) -> dict:
+    """What a resume needs from the journal; a key a run always records, missing, is one
+    line (a tampered or foreign journal), never a KeyError."""
+    from rig.errors import RigError
+
+    rec = {k: j.meta(k) for k in ("plan", "config", "simulation", "out", "config_file")}
+    for key in ("plan", "config"):
+        if not isinstance(rec[key], dict):
+            raise RigError(f"journal {j.path}: the run's {key} is missing or damaged (meta "
+                           f"'{key}'): the run cannot be continued; start a new run directory")
+    rec["instrument"] = j.meta("instrument", "camera")
+    rec["store_images"] = bool(j.meta("store_images", False))
+    rec["done"] = len(j.done_steps())
+    return rec
 
 
 def _finish(runner, run_dir: Path, out: str) -> int:
-    from rig.reduce import reduce_run
     from rig.runner import RunState
 
     print(file=sys.stderr)
@@ -241,15 +303,34 @@ def _finish(runner, run_dir: Path, out: str) -> int:
         print(f"acquisition {runner.state}: {reason}\ncontinue with: spectracad measure "
               f"--resume {run_dir}", file=sys.stderr)
         return 1
-    with runner.journal.__class__(run_dir) as j:
-        j.set_meta(out=str(out))
-    if runner.instrument.name == "spectroradiometer":
-        from rig.spectro_reduce import save_spectro_material
+    runner.journal.close()
+    return _save(run_dir, out, runner.instrument.name)
 
-        material = save_spectro_material(run_dir, out)
-    else:
-        material = reduce_run(run_dir)
-        material.save(out)
+
+def _save(run_dir: Path, out: str, instrument: str) -> int:
+    """Reduce the complete run and write ``out``; a storage fault is one line saying how
+    to recover the data (they stay in the run directory)."""
+    from rig.errors import OperatorError
+    from rig.journal import Journal
+    from rig.reduce import reduce_run
+
+    with Journal(run_dir) as j:
+        j.set_meta(out=str(out))
+    try:
+        Path(out).parent.mkdir(parents=True, exist_ok=True)
+        if instrument == "spectroradiometer":
+            from rig.spectro_reduce import save_spectro_material
+
+            material = save_spectro_material(run_dir, out)
+        else:
+            material = reduce_run(run_dir)
+            material.save(out)
+    except OSError as exc:
+        reason = (exc.strerror or str(exc)).lower()
+        raise OperatorError(f"cannot write {out} ({reason}); the measurement is kept in "
+                            f"{run_dir}: spectracad measure --resume {run_dir} --out "
+                            "ELSEWHERE.h5 writes it elsewhere") from None
+    if instrument != "spectroradiometer":
         _print_symmetry_check(material.provenance.get("symmetry_check") or {})
     print(f"wrote {out} ({material.grid.kind} {material.grid.shape}, {material.n_bands} bands)")
     return 0

@@ -1,0 +1,105 @@
+"""Pre-flight checks of an acquisition, run before the first move.
+
+A measurement lasts hours; a fault that only shows at the end (an output folder that
+cannot be written, a full disk, a pose outside a stage's travel) must stop it before it
+starts. :func:`preflight` checks, in order:
+
+1. the ``--out`` folder exists (or can be created) and a file can be written in it;
+2. the run directory can be written;
+3. the run directory's file system has room for the estimated data volume
+   (:func:`estimate_bytes`, with a 2x margin);
+4. every pose of the plan and the white-reference pose lie within the stages' limits
+   (``[geometry] limits_deg`` of the configuration).
+
+The instruments' answers are checked by opening them (each driver's handshake) before
+homing. Every refusal is one :class:`rig.errors.OperatorError` line.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from rig.errors import OperatorError
+from rig.kinematics import AXES
+
+#: journal bytes per sample row and per step row (SQLite, JSON columns), measured order
+ROW_BYTES, STEP_BYTES = 400, 600
+#: material file bytes per pose and band (float64 signal + variance + provenance share)
+MATERIAL_BYTES = 32
+#: bytes of one stored raw frame when the configuration names no ROI (2048² 16-bit)
+FRAME_BYTES = 2048 * 2048 * 2
+#: free space required: the estimate times this margin
+SPACE_MARGIN = 2.0
+
+
+def estimate_bytes(plan, config, *, store_images: bool = False) -> int:
+    """Estimated data volume of ``plan`` (bytes): journal + material (+ raw frames)."""
+    n = plan.n_measurements
+    total = n * ROW_BYTES + len(plan.steps) * STEP_BYTES
+    total += plan.n_poses * max(len(plan.bands), 101) * MATERIAL_BYTES
+    if store_images:
+        frame = FRAME_BYTES if config.roi is None else int(config.roi[2] * config.roi[3] * 2)
+        total += n * int(plan.hdr.max_frames) * frame
+    return int(total)
+
+
+def _probe(folder: Path, what: str, hint: str) -> None:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, name = tempfile.mkstemp(prefix=".spectracad-write-test-", dir=folder)
+        os.close(fd)
+        os.unlink(name)
+    except OSError as exc:
+        reason = (exc.strerror or str(exc)).lower()
+        raise OperatorError(f"{what} {folder} cannot be written ({reason}): {hint}") from None
+
+
+def _mb(n: float) -> str:
+    return f"{n / 1e6:.1f} MB"
+
+
+def check_limits(plan, geometry, white=None) -> None:
+    """Refuse a plan with a pose (or the white reference) outside the stages' limits."""
+    stages = np.asarray(plan.stages, float).reshape(-1, 4)
+    if white is not None:
+        stages = np.vstack([stages, np.asarray(white, float).reshape(1, 4)])
+    ok = geometry.within_limits(stages)
+    if not np.all(ok):
+        i = int(np.flatnonzero(~ok)[0])
+        pose = "the white reference" if white is not None and i == len(stages) - 1 else \
+            f"pose {i}"
+        axes = {a: round(float(v), 3) for a, v in zip(AXES, stages[i], strict=True)}
+        raise OperatorError(f"{pose} {axes} lies outside the stage limits "
+                            f"{dict(geometry.limits_deg)} of the rig configuration: build the "
+                            "plan with this configuration's [geometry]")
+
+
+def preflight(plan, config, *, out, run_dir, store_images: bool = False) -> str:
+    """Run the checks of the module docstring; returns the one-line summary.
+
+    Raises
+    ------
+    OperatorError
+        The first check that fails, naming what to change.
+    """
+    from rig.ordering import white_stage
+
+    out_dir = Path(out).resolve().parent
+    _probe(out_dir, "the --out folder", "choose another --out (nothing was moved)")
+    _probe(Path(run_dir), "the run directory", "choose another --run-dir (nothing was moved)")
+    need = estimate_bytes(plan, config, store_images=store_images)
+    free = shutil.disk_usage(run_dir).free
+    if free < SPACE_MARGIN * need:
+        raise OperatorError(f"not enough free space for {run_dir}: the run needs about "
+                            f"{_mb(need)} (estimated data volume, x{SPACE_MARGIN:g} margin "
+                            f"required), {_mb(free)} free: free some space or choose another "
+                            "--run-dir")
+    white = white_stage(plan) if plan.n_white_samples else None
+    check_limits(plan, config.geometry, white)
+    return (f"pre-flight: {out_dir} writable; {_mb(free)} free for about {_mb(need)} of data; "
+            f"{plan.n_poses} poses within the stage limits")
