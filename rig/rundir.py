@@ -140,21 +140,14 @@ def check_binding(journal, *, plan, instrument: str, sample: str | None,
     sample (None: not checked) or configuration differs from the journal's binding."""
     from rig.resume import check_resume
 
-    where = journal.run_dir
-    try:
-        check_resume(journal, plan=plan, sample=sample, instrument=instrument)
-    except ResumeMismatch as exc:
-        raise ResumeMismatch(f"{where}: {exc} (new run directory: --run-dir ELSEWHERE; or "
-                             f"resume unchanged: spectracad measure --resume {where})",
-                             field=exc.field, recorded=exc.recorded,
-                             current=exc.current) from None
+    check_resume(journal, plan=plan, sample=sample, instrument=instrument)
     recorded = journal.meta("config_digest") or config_digest(journal.meta("config") or {})
     if recorded != config_digest(config):
         differs = config_differences(journal.meta("config") or {}, config)
         raise ResumeMismatch(
-            f"{where}: this run was measured with another rig configuration "
-            f"({', '.join(differs) or 'digest'} differ): start a new run directory "
-            f"(--run-dir ELSEWHERE), or resume unchanged: spectracad measure --resume {where}",
+            f"This run was measured with another rig configuration "
+            f"({', '.join(differs) or 'digest'} differ{'s' if len(differs) == 1 else ''}). "
+            "Continue with the run's own configuration or start a new run.",
             field="config", recorded=recorded, current=config_digest(config))
 
 
@@ -162,8 +155,9 @@ def check_binding(journal, *, plan, instrument: str, sample: str | None,
 def run_state(run_dir: str | Path) -> tuple[str, int]:
     """(state, committed steps) of ``run_dir``.
 
-    state: ``"none"`` (no journal), ``"unstarted"`` (a journal without binding or without a
-    committed step: the run died before measuring anything), ``"bound"``.
+    state: ``"none"`` (no journal), ``"unbound"`` (a journal without binding: the run died
+    between the journal's creation and its binding, or the file is empty), ``"bound"``
+    (a run that can be resumed; with 0 steps it measured nothing yet).
 
     Raises
     ------
@@ -174,7 +168,7 @@ def run_state(run_dir: str | Path) -> tuple[str, int]:
     if not path.is_file():
         return "none", 0
     if path.stat().st_size == 0:
-        return "unstarted", 0
+        return "unbound", 0
     try:
         db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
         try:
@@ -187,7 +181,16 @@ def run_state(run_dir: str | Path) -> tuple[str, int]:
     except sqlite3.DatabaseError as exc:
         raise RigError(f"journal {path} is damaged ({exc}): its steps cannot be read; move "
                        f"{Path(run_dir)} aside and start a new run") from None
-    return ("bound" if plan is not None and n else "unstarted"), int(n)
+    return ("bound" if plan is not None else "unbound"), int(n)
+
+
+def clear_unstarted(run_dir: str | Path) -> None:
+    """Empty a run directory that measured nothing (the caller holds its lock, which
+    stays: removing the lock file would let a second process lock a new one)."""
+    for p in Path(run_dir).iterdir():
+        if p.name == LOCK_NAME:
+            continue
+        shutil.rmtree(p) if p.is_dir() and not p.is_symlink() else p.unlink()
 
 
 def unstarted_message(run_dir) -> str:
@@ -210,7 +213,7 @@ def discard_run(run_dir: str | Path) -> str:
         raise OperatorError(f"{run_dir}: no such run directory")
     with RunLock(run_dir):
         state, n = run_state(run_dir)
-        if state == "bound":
+        if n:
             raise OperatorError(f"{run_dir} holds {n} measured step(s): continue it with "
                                 f"spectracad measure --resume {run_dir} (a run with data is "
                                 "never discarded by a command)")

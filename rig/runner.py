@@ -150,7 +150,7 @@ class Runner:
         try:
             self.journal = Journal(run_dir)
             self.store = ImageStore(run_dir)
-            fresh = not self.journal.done_steps()
+            fresh = self.journal.meta("plan") is None
             name = (meta.get("instrument") or self.journal.meta("instrument") or "camera") \
                 if fresh else self.journal.meta("instrument", "camera")
             self.instrument = instrument or make_instrument(
@@ -324,7 +324,7 @@ class Runner:
     # -- bookkeeping ------------------------------------------------------------------------
     def _bind(self, meta: dict) -> None:
         """Record the run's binding and description in one transaction, before any move
-        (:mod:`rig.rundir`); a journal without a committed step is re-bound."""
+        (:mod:`rig.rundir`)."""
         meta.pop("instrument", None)
         meta["sample"] = meta.get("sample") or ""
         items = {**meta, **binding_meta(plan=self.plan.to_dict(), instrument=self.instrument.name,

@@ -250,8 +250,7 @@ class RigSession:
         dev = self._require()
         writable_dir(run_dir)
         if not resume and (Path(run_dir) / JOURNAL_NAME).exists():
-            raise RigError(f"{run_dir} already holds a run: continue it, or choose another "
-                           "output file")
+            refuse_started_run(run_dir)
         world = self.sim.world if self.sim is not None else None
         if world is not None:
             select_target = self._sim_target(world)
@@ -324,6 +323,18 @@ class RigSession:
         runner.join()
         runner.journal.close()
         return str(runner.journal.run_dir), runner.error
+
+
+def refuse_started_run(run_dir) -> None:
+    """A new run in ``run_dir``: refused if it holds measured steps; a run that stopped
+    before its first step (nothing measured, :mod:`rig.rundir`) is cleared instead."""
+    from rig.rundir import RunLock, clear_unstarted, run_state
+
+    with RunLock(run_dir):
+        if run_state(run_dir)[1]:
+            raise RigError(f"{run_dir} already holds a run: continue it, or choose another "
+                           "output file")
+        clear_unstarted(run_dir)
 
 
 def writable_dir(run_dir) -> None:

@@ -67,3 +67,30 @@ def test_resume_with_the_recorded_sample_completes(stopped):
     r = resume_simulated(stopped, sample="plastic")
     assert r.state == "done"
     assert _kept(stopped)[0] == set(range(len(_plan().steps)))
+
+
+def test_resume_with_another_configuration_is_refused_naming_the_section(stopped):
+    import dataclasses
+
+    from rig.config import RigConfig
+    from rig.plan import HDRPolicy
+
+    config = dataclasses.replace(RigConfig(), hdr=HDRPolicy(factor=2.0))
+    before = _kept(stopped)
+    with pytest.raises(ResumeMismatch, match=r"another rig configuration \(\[hdr\] differs\)"):
+        run_simulated(_plan(), stopped, sample="plastic", config=config)
+    assert _kept(stopped) == before
+
+
+def test_a_new_run_is_bound_in_one_transaction_before_its_first_step(tmp_path):
+    from rig.rundir import config_digest
+
+    def abort_at_once(runner):
+        runner.abort()
+
+    run_simulated(_plan(), tmp_path, sample="plastic", runner_hook=abort_at_once)
+    with Journal(tmp_path) as j:
+        assert j.done_steps() == set()
+        assert j.meta("plan") == _plan().to_dict() | j.meta("plan")
+        assert j.meta("instrument") == "camera" and j.meta("sample") == "plastic"
+        assert j.meta("config_digest") == config_digest(j.meta("config"))

@@ -71,7 +71,7 @@ def test_another_plan_in_the_run_directory_is_refused(rig, tmp_path, capsys):
     capsys.readouterr()
     assert main(hw(cfg, run_dir, tmp_path / "b.h5", "30")) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "plan" in err[0] and "new run directory" in err[0]
+    assert len(err) == 1 and "plan differs" in err[0] and "New run directory" in err[0]
     with Journal(run_dir) as j:
         assert j.done_steps() == {0, 1, 2}
     assert operator.prompts == 0                       # refused before any motion
@@ -79,6 +79,33 @@ def test_another_plan_in_the_run_directory_is_refused(rig, tmp_path, capsys):
     with Journal(run_dir) as j:
         steps = j.steps()
     assert [s[0] for s in steps] == list(range(len(steps)))
+
+
+@pytest.mark.parametrize("change, differs", [
+    (["--instrument", "camera"], "instrument"),
+    (["--sample", "B"], "sample"),
+    ("[camera]\ngain_e_per_dn = 5.0\n", "[camera]"),
+])
+def test_another_instrument_sample_or_configuration_is_refused(rig, tmp_path, capsys,
+                                                               change, differs):
+    cfg, operator = rig
+    run_dir = tmp_path / "R"
+    operator.stop_after = 3
+    assert main(hw(cfg, run_dir, tmp_path / "a.h5") + ["--sample", "A"]) != 0
+    operator.stop_after, operator.prompts = None, 0
+    capsys.readouterr()
+    argv = hw(cfg, run_dir, tmp_path / "a.h5") + ["--sample", "A"]
+    if isinstance(change, str):
+        cfg.write_text(cfg.read_text() + change)
+    else:
+        argv += change
+    if "--instrument" in change:
+        argv.remove("spectroradiometer")
+        argv.remove("--instrument")
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and differs in err[0] and f"--resume {run_dir}" in err[0]
+    assert "--run-dir" in err[0] and operator.prompts == 0
 
 
 def test_hardware_run_resumes_from_its_directory_alone(rig, tmp_path):

@@ -17,6 +17,7 @@ directory holds one run (plan, instrument, sample, configuration): another is re
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 from pathlib import Path
@@ -206,20 +207,36 @@ def _check_start(run_dir: Path, plan, config, args) -> None:
     """Before any device is opened: a run directory holding another run is refused (a
     simulated start always; a hardware start continues only the same run)."""
     from rig.journal import Journal
-    from rig.rundir import check_binding, run_state
+    from rig.rundir import check_binding, clear_unstarted, run_state
 
     state, n = run_state(run_dir)
-    if state == "unstarted":
+    if state != "none" and n == 0:
         print(f"{run_dir}: a run that stopped before its first step (nothing measured) is "
               "started afresh", file=sys.stderr)
-    if state != "bound":
+        clear_unstarted(run_dir)
+        return
+    if state == "none":
         return
     if args.simulate:
         raise ValueError(f"{run_dir} already holds a run ({n} steps measured): use --resume "
                          f"{run_dir}, or another --run-dir")
-    with Journal(run_dir) as j:
+    with Journal(run_dir) as j, _how_to_proceed(run_dir):
         check_binding(j, plan=plan, instrument=args.instrument, sample=args.sample,
                       config=config.to_dict())
+
+
+@contextlib.contextmanager
+def _how_to_proceed(run_dir: Path):
+    """A refused start or resume says, in command-line terms, how to go on."""
+    from rig.errors import ResumeMismatch
+
+    try:
+        yield
+    except ResumeMismatch as exc:
+        raise ResumeMismatch(
+            f"{run_dir}: {exc} New run directory: --run-dir OTHER; or resume unchanged: "
+            f"spectracad measure --resume {run_dir}", field=exc.field, recorded=exc.recorded,
+            current=exc.current) from None
 
 
 def _run_hardware(plan, run_dir, config, args, meta: dict):
@@ -256,7 +273,7 @@ def _resume(args) -> int:
 
     run_dir = find_journal(args.resume)
     with RunLock(run_dir):
-        if run_state(run_dir)[0] == "unstarted":
+        if run_state(run_dir)[0] == "unbound":
             raise ValueError(unstarted_message(run_dir))
         with Journal(run_dir) as j:
             rec = _recorded(j)
@@ -266,16 +283,20 @@ def _resume(args) -> int:
                         store_images=rec["store_images"]))
         if rec["done"] >= len(plan.steps):                # measured: only the saving is left
             return _save(run_dir, out, rec["instrument"])
-        if rec["simulation"] is None:
-            args.store_images, args.config = rec["store_images"], rec["config_file"]
-            runner = _run_hardware(plan, run_dir, config, args,
-                                   {"instrument": rec["instrument"], "out": out})
-        else:
-            from rig.simulate import resume_simulated
-
-            runner = resume_simulated(run_dir, sample=args.sample, on_progress=_progress,
-                                      stop_on_fault=True)
+        with _how_to_proceed(run_dir):
+            runner = _continue(args, run_dir, rec, plan, config, out)
         return _finish(runner, run_dir, out)
+
+
+def _continue(args, run_dir: Path, rec: dict, plan, config, out: str):
+    if rec["simulation"] is None:
+        args.store_images, args.config = rec["store_images"], rec["config_file"]
+        return _run_hardware(plan, run_dir, config, args,
+                             {"instrument": rec["instrument"], "out": out})
+    from rig.simulate import resume_simulated
+
+    return resume_simulated(run_dir, sample=args.sample, on_progress=_progress,
+                            stop_on_fault=True)
 
 
 def _recorded(j) -> dict:
