@@ -46,10 +46,10 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from rig.drivers.photoresearch_pr655 import N_SAMPLES
+from rig.config_schema import check_config
 from rig.errors import RigError
 from rig.instrument import INSTRUMENTS
-from rig.kinematics import AXES, RigGeometry
+from rig.kinematics import RigGeometry
 from rig.plan import HDRPolicy
 from rig.timing import TimingModel
 
@@ -116,6 +116,33 @@ def _drop_none(d):
     return d
 
 
+def format_toml(d: dict) -> str:
+    """``rig.toml`` text of a :meth:`RigConfig.to_dict` (plain values, nested tables)."""
+    def value(v) -> str:
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{k} = {value(x)}" for k, x in v.items()) + " }"
+        if isinstance(v, list | tuple):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return repr(v).lower() if isinstance(v, bool) else repr(v)
+
+    lines = [f"{k} = {value(v)}" for k, v in d.items() if not isinstance(v, dict)]
+
+    def table(name: str, t: dict) -> None:
+        plain = {k: v for k, v in t.items()
+                 if not isinstance(v, dict) or k == "limits_deg"}
+        lines.extend(["", f"[{name}]", *(f"{k} = {value(v)}" for k, v in plain.items())])
+        for k, v in t.items():
+            if isinstance(v, dict) and k != "limits_deg":
+                table(f"{name}.{k}", v)
+
+    for k, v in d.items():
+        if isinstance(v, dict):
+            table(k, v)
+    return "\n".join(lines)
+
+
 def _section(data: dict, key: str) -> dict:
     value = data.get(key, {})
     if not isinstance(value, dict):
@@ -123,41 +150,21 @@ def _section(data: dict, key: str) -> dict:
     return value
 
 
-def _fields(cls, values: dict, where: str):
-    known = {f.name for f in dataclasses.fields(cls)}
-    unknown = set(values) - known
-    if unknown:
-        raise RigError(f"rig config [{where}]: unknown keys {sorted(unknown)}; "
-                       f"known {sorted(known)}")
-    return cls(**values)
-
-
 def config_from_dict(data: dict) -> RigConfig:
-    """Build and check a :class:`RigConfig` from parsed TOML (or :meth:`RigConfig.to_dict`)."""
+    """Build a :class:`RigConfig` from parsed TOML (or :meth:`RigConfig.to_dict`), checked
+    first against the schema (:func:`rig.config_schema.check_config`)."""
+    check_config(data)
     geo = _section(data, "geometry")
     limits = {a: tuple(float(v) for v in geo.get("limits_deg", {}).get(a, lim))
               for a, lim in RigGeometry().limits_deg.items()}
-    unknown_axes = set(geo.get("limits_deg", {})) - set(AXES)
-    if unknown_axes:
-        raise RigError(f"rig config [geometry.limits_deg]: unknown axes {sorted(unknown_axes)}")
     geometry = RigGeometry(limits, float(geo.get("min_separation_deg", 10.0)))
     stages = {}
     for ctrl in STAGE_AXES:
         s = _section(_section(data, "stages"), ctrl)
         ppd = tuple(float(v) for v in s.get("pulses_per_degree", (400.0, 400.0)))
-        if len(ppd) != 2 or min(ppd) <= 0:
-            raise RigError(f"rig config [stages.{ctrl}]: pulses_per_degree must be two positive "
-                           f"numbers, got {ppd}")
         stages[ctrl] = StageConfig(s.get("port"), ppd)
     filters, camera = _section(data, "filters"), _section(data, "camera")
     spectro = _section(data, "spectroradiometer")
-    unknown = set(spectro) - {"port", "model"}
-    if unknown:
-        raise RigError(f"rig config [spectroradiometer]: unknown keys {sorted(unknown)}; "
-                       "known ['model', 'port']")
-    if str(spectro.get("model", "PR-655")) not in N_SAMPLES:
-        raise RigError(f"rig config [spectroradiometer]: model must be one of "
-                       f"{sorted(N_SAMPLES)}, got {spectro.get('model')!r}")
     roi = camera.get("roi")
     return RigConfig(
         name=str(data.get("name", "rig")), geometry=geometry, stages=stages,
@@ -169,8 +176,7 @@ def config_from_dict(data: dict) -> RigConfig:
         full_scale=float(camera.get("full_scale", 4095)),
         gain_e_per_dn=float(camera.get("gain_e_per_dn", 4.5)),
         read_noise_dn=float(camera.get("read_noise_dn", 2.0)),
-        hdr=_fields(HDRPolicy, dict(data.get("hdr", {})), "hdr"),
-        timing=_fields(TimingModel, dict(data.get("timing", {})), "timing"))
+        hdr=HDRPolicy(**data.get("hdr", {})), timing=TimingModel(**data.get("timing", {})))
 
 
 def load_config(path: str | Path) -> RigConfig:
@@ -185,8 +191,8 @@ def load_config(path: str | Path) -> RigConfig:
         raise RigError(f"{path}: not valid TOML: {exc}") from exc
     try:
         return config_from_dict(data)
-    except (TypeError, ValueError) as exc:
-        raise RigError(f"{path}: {exc}") from exc
+    except (TypeError, ValueError, RigError) as exc:
+        raise RigError(f"{path}: {exc}") from None
 
 
 @dataclass

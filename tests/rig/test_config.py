@@ -43,9 +43,11 @@ def test_rig_toml_is_parsed_with_defaults(tmp_path):
 
 
 @pytest.mark.parametrize("text, match", [
-    ("[hdr]\nstart = 1", r"\[hdr\]: unknown keys \['start'\]"),
-    ("[geometry]\nlimits_deg = { elbow = [0, 1] }", "unknown axes"),
-    ("[stages.light]\npulses_per_degree = [0, 400]", "two positive"),
+    ("[hdr]\nstart = 1", r"unknown key 'start' in \[hdr\] \(did you mean 'start_s'\?\)"),
+    ("[geometry]\nlimits_deg = { elbow = [0, 1] }",
+     r"unknown key 'elbow' in \[geometry.limits_deg\]"),
+    ("[stages.light]\npulses_per_degree = [0, 400]",
+     r"\[stages.light\] pulses_per_degree\[0\] must be a number in \[1, 100000\], got 0"),
     ("name = ", "not valid TOML"),
 ])
 def test_bad_config_names_the_problem(tmp_path, text, match):
@@ -68,7 +70,7 @@ def test_spectroradiometer_section_round_trips_and_checks_the_model(tmp_path):
     assert config_from_dict(c.to_dict()) == c
     with pytest.raises(RigError, match="model must be one of"):
         config_from_dict({"spectroradiometer": {"model": "PR-999"}})
-    with pytest.raises(RigError, match=r"unknown keys \['baud'\]"):
+    with pytest.raises(RigError, match=r"unknown key 'baud' in \[spectroradiometer\]"):
         config_from_dict({"spectroradiometer": {"baud": 9600}})
 
 
@@ -80,3 +82,61 @@ def test_open_devices_for_the_spectroradiometer_needs_its_port():
         open_devices(config_from_dict(stages), "spectroradiometer")
     with pytest.raises(RigError, match="unknown instrument"):
         open_devices(config_from_dict(stages), "bolometer")
+
+
+@pytest.mark.parametrize("text, match", [
+    ("[stages.light]\npulses_per_degre = [800, 800]",
+     r"unknown key 'pulses_per_degre' in \[stages.light\] \(did you mean 'pulses_per_degree'"),
+    ("[stages.sample]\npulses_per_degree = [400]", "must be a list of 2 numbers"),
+    ("[filters]\npositon = 12", r"did you mean 'positions'"),
+    ("[filters]\npositions = 6\nband_slots = [1, 7]", r"band_slots \[7\] exceed positions = 6"),
+    ("[camera]\nfull_scal = 4095", r"did you mean 'full_scale'"),
+    ("[camera]\nroi = [0, 0, 0, 10]", "width, height > 0"),
+    ("[camera]\nbackend = \"dcma\"", r"did you mean 'dcam'"),
+    ("[geometry]\nmin_separaton_deg = 10", r"did you mean 'min_separation_deg'"),
+    ("[geometry]\nlimits_deg = { yaw = [95, -95] }", "low < high"),
+    ("[geometry]\nlimits_deg = { yaw = [-500, 95] }", r"must be a number in \[-360, 360\]"),
+    ("[cameras]\nbackend = \"dcam\"", r"unknown key 'cameras' in the top level \(did you mean "
+                                       r"'camera'"),
+    ("[hdr]\nstart_s = 20.0", "min_s <= start_s <= max_s"),
+    ("[hdr]\nmin_s = 0.0", r"\[hdr\] min_s must be a number in \[1e-06, 3600\]"),
+    ("[hdr]\nmax_frames = 2.5", r"\[hdr\] max_frames must be an integer"),
+    ("[timing]\nstage_speed_pps = \"fast\"", "must be a number"),
+    ("[filters]\npositions = true", "must be an integer"),
+    ("camera = 3", r"\[camera\] must be a table"),
+])
+def test_rig_toml_is_strict(tmp_path, text, match):
+    path = tmp_path / "rig.toml"
+    path.write_text(text)
+    with pytest.raises(RigError, match=match) as info:
+        load_config(path)
+    assert str(info.value).startswith(str(path)) and "\n" not in str(info.value)
+
+
+def test_a_typo_stops_a_hardware_measure_before_any_device_opens(tmp_path, capsys):
+    from app.cli import main
+
+    path = tmp_path / "rig.toml"
+    path.write_text('[stages.light]\nport = "/dev/nonexistent"\npulses_per_degre = [800, 800]\n')
+    assert main(["measure", "--config", str(path), "--step", "45", "--out",
+                 str(tmp_path / "x.h5")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "did you mean 'pulses_per_degree'" in err[0]
+
+
+def test_rig_config_check_prints_the_effective_configuration(tmp_path, capsys):
+    import tomllib
+
+    from app.cli import main
+
+    path = tmp_path / "rig.toml"
+    path.write_text(TOML)
+    assert main(["rig", "config", "--check", "--config", str(path)]) == 0
+    text = capsys.readouterr().out
+    assert "valid" in text.splitlines()[0]
+    effective = config_from_dict(tomllib.loads(text))
+    assert effective == load_config(path)
+    assert effective.hdr.max_frames == 8 and "max_frames = 8" in text      # defaults shown
+    path.write_text("[filters]\npositon = 12\n")
+    assert main(["rig", "config", "--check", "--config", str(path)]) == 2
+    assert "did you mean 'positions'" in capsys.readouterr().err

@@ -8,6 +8,7 @@ Examples::
     spectracad rig filter 3 --simulate
     spectracad rig snap --simulate --exposure 0.1 --out frame.npy
     spectracad rig status --simulate
+    spectracad rig config --check --config rig.toml    # validate, print the effective config
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import contextlib
 
 from rig.kinematics import AXES
 
-ACTIONS = ("ports", "status", "home", "jog", "filter", "snap")
+ACTIONS = ("ports", "status", "home", "jog", "filter", "snap", "config")
 
 
 def register(sub) -> None:
@@ -30,6 +31,9 @@ def register(sub) -> None:
     p.add_argument("--sample", default="lambert:0.5", help="virtual sample (--simulate)")
     p.add_argument("--exposure", type=float, default=0.05, help="snap exposure (s)")
     p.add_argument("--out", help="snap: save the frame (.npy)")
+    p.add_argument("--check", action="store_true",
+                   help="config: validate rig.toml (no device opened) and print the effective "
+                        "configuration, defaults included")
     p.set_defaults(func=run)
 
 
@@ -90,6 +94,8 @@ def run(args) -> int:
         if not ports:
             print("no serial ports found")
         return 0
+    if args.action == "config":
+        return _config(args)
     with _devices(args) as dev:
         if args.action == "home":
             dev.light_stage.home()
@@ -117,3 +123,15 @@ def _snap(dev, args) -> None:
     if args.out:
         np.save(args.out, frame)
         print(f"wrote {args.out}")
+
+
+def _config(args) -> int:
+    """``rig config --check``: the effective configuration as TOML (defaults filled in)."""
+    from rig.config import RigConfig, format_toml, load_config
+
+    if not args.check:
+        raise ValueError("rig config needs --check (validate and print the configuration)")
+    config = load_config(args.config) if args.config else RigConfig()
+    print(f"# effective configuration of {args.config or 'the simulated rig'}: valid")
+    print(format_toml(config.to_dict()))
+    return 0
