@@ -155,9 +155,9 @@ def check_binding(journal, *, plan, instrument: str, sample: str | None,
 def run_state(run_dir: str | Path) -> tuple[str, int]:
     """(state, committed steps) of ``run_dir``.
 
-    state: ``"none"`` (no journal), ``"unbound"`` (a journal without binding: the run died
-    between the journal's creation and its binding, or the file is empty), ``"bound"``
-    (a run that can be resumed; with 0 steps it measured nothing yet).
+    state: ``"none"`` (no journal), ``"unbound"`` (a journal without binding nor step: the
+    run died between the journal's creation and its binding, or the file is empty),
+    ``"bound"`` (a run that can be resumed; with 0 steps it measured nothing yet).
 
     Raises
     ------
@@ -181,7 +181,7 @@ def run_state(run_dir: str | Path) -> tuple[str, int]:
     except sqlite3.DatabaseError as exc:
         raise RigError(f"journal {path} is damaged ({exc}): its steps cannot be read; move "
                        f"{Path(run_dir)} aside and start a new run") from None
-    return ("bound" if plan is not None else "unbound"), int(n)
+    return ("bound" if plan is not None or n else "unbound"), int(n)
 
 
 def clear_unstarted(run_dir: str | Path) -> None:

@@ -40,6 +40,7 @@ from rig.errors import PositionMismatch, RigError
 from rig.hooks import HardwareHooks, RunHooks
 from rig.instrument import INSTRUMENTS, Instrument, StepContext
 from rig.journal import Journal
+from rig.journal_check import check_journal
 from rig.kinematics import AXES
 from rig.ordering import white_stage
 from rig.plan import Plan, Step
@@ -158,6 +159,7 @@ class Runner:
             if fresh:
                 self._bind(meta)
             else:
+                check_journal(run_dir)
                 check_binding(self.journal, plan=plan, instrument=self.instrument.name,
                               sample=meta.get("sample"), config=config.to_dict())
         except BaseException:

@@ -114,3 +114,18 @@ def test_write_atomic_replaces_whole_files(tmp_path):
     write_atomic(p, np.arange(5))
     np.testing.assert_array_equal(np.load(p), np.arange(5))
     assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_bind_replaces_the_description_in_one_transaction_and_never_after_a_step(tmp_path):
+    from rig.errors import RigError
+    from rig.journal import Journal, Sample
+
+    with Journal(tmp_path) as j:
+        j.set_meta(out="old.h5", simulation={"seed": 1})
+        j.bind(plan={"p": 1}, instrument="camera", sample="A")
+        assert j.meta("plan") == {"p": 1} and j.meta("simulation") is None
+        j.commit_step(0, 0, [Sample(0, 0, 0, 1.0, 0.1, (0,), 0, 0.0)], t_start=0.0,
+                      t_end=1.0, state={})
+        with pytest.raises(RigError, match="already holds measured steps"):
+            j.bind(plan={"p": 2})
+        assert j.meta("plan") == {"p": 1}

@@ -207,6 +207,7 @@ def _check_start(run_dir: Path, plan, config, args) -> None:
     """Before any device is opened: a run directory holding another run is refused (a
     simulated start always; a hardware start continues only the same run)."""
     from rig.journal import Journal
+    from rig.journal_check import check_journal
     from rig.rundir import check_binding, clear_unstarted, run_state
 
     state, n = run_state(run_dir)
@@ -220,6 +221,7 @@ def _check_start(run_dir: Path, plan, config, args) -> None:
     if args.simulate:
         raise ValueError(f"{run_dir} already holds a run ({n} steps measured): use --resume "
                          f"{run_dir}, or another --run-dir")
+    check_journal(run_dir)
     with Journal(run_dir) as j, _how_to_proceed(run_dir):
         check_binding(j, plan=plan, instrument=args.instrument, sample=args.sample,
                       config=config.to_dict())
@@ -267,6 +269,7 @@ def _run_hardware(plan, run_dir, config, args, meta: dict):
 def _resume(args) -> int:
     from rig.config import config_from_dict
     from rig.journal import Journal, find_journal
+    from rig.journal_check import check_journal
     from rig.plan import Plan
     from rig.preflight import preflight
     from rig.rundir import RunLock, run_state, unstarted_message
@@ -275,6 +278,7 @@ def _resume(args) -> int:
     with RunLock(run_dir):
         if run_state(run_dir)[0] == "unbound":
             raise ValueError(unstarted_message(run_dir))
+        check_journal(run_dir)
         with Journal(run_dir) as j:
             rec = _recorded(j)
         out = args.out or rec["out"] or str(run_dir).removesuffix(".run")
@@ -300,15 +304,10 @@ def _continue(args, run_dir: Path, rec: dict, plan, config, out: str):
 
 
 def _recorded(j) -> dict:
-    """What a resume needs from the journal; a key a run always records, missing, is one
-    line (a tampered or foreign journal), never a KeyError."""
-    from rig.errors import RigError
-
-    rec = {k: j.meta(k) for k in ("plan", "config", "simulation", "out", "config_file")}
-    for key in ("plan", "config"):
-        if not isinstance(rec[key], dict):
-            raise RigError(f"journal {j.path}: the run's {key} is missing or damaged (meta "
-                           f"'{key}'): the run cannot be continued; start a new run directory")
+    """What a resume needs from the journal (checked by rig.journal_check before)."""
+    rec = {k: j.meta(k) for k in ("plan", "config", "simulation", "config_file")}
+    out = j.meta("out")
+    rec["out"] = out if isinstance(out, str) else None
     rec["instrument"] = j.meta("instrument", "camera")
     rec["store_images"] = bool(j.meta("store_images", False))
     rec["done"] = len(j.done_steps())
