@@ -157,6 +157,7 @@ class Runner:
             self.instrument = instrument or make_instrument(
                 name, devices, config=config, seed=seed, store_images=store_images)
             if fresh:
+                self._check_marked_instrument()
                 self._bind(meta)
             else:
                 check_journal(run_dir)
@@ -324,6 +325,14 @@ class Runner:
                                    actual=tuple(float(here[a]) for a in AXES))
 
     # -- bookkeeping ------------------------------------------------------------------------
+    def _check_marked_instrument(self) -> None:
+        """A directory marked for one instrument before its binding
+        (:func:`rig.spectroradiometer.mark_journal`) is not measured with another."""
+        recorded = self.journal.meta("instrument")
+        if recorded is not None and recorded != self.instrument.name:
+            raise RigError(f"{self.journal.run_dir} holds a {recorded} run, not a "
+                           f"{self.instrument.name} run")
+
     def _bind(self, meta: dict) -> None:
         """Record the run's binding and description in one transaction, before any move
         (:mod:`rig.rundir`)."""

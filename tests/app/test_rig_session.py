@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -107,10 +109,30 @@ def test_new_run_refuses_a_directory_holding_a_run(tmp_path):
     session.connect(ConnectSpec(acceleration=0.0, sensor_shape=(8, 8), timeout_s=0.2))
     try:
         plan, _ = rig_session.build_plan(PlanModel(bands="1"), session.config, N_BANDS)
-        Journal(tmp_path).close()
+        with Journal(tmp_path) as j:                   # a run with one measured step
+            j.bind(plan=plan.to_dict())
+            j.commit_step(0, 0, [], t_start=0.0, t_end=1.0, state={})
         with pytest.raises(RigError, match="already holds a run"):
             session.start_run(plan, tmp_path, on_progress=lambda *report: None)
         assert session.runner is None
+    finally:
+        session.disconnect()
+
+
+def test_new_run_replaces_a_run_that_stopped_before_its_first_step(tmp_path):
+    from app.core.rig_state import ConnectSpec
+
+    session = rig_session.RigSession()
+    session.connect(ConnectSpec(acceleration=0.0, sensor_shape=(8, 8), timeout_s=0.2))
+    try:
+        plan, _ = rig_session.build_plan(PlanModel(bands="1"), session.config, N_BANDS)
+        Journal(tmp_path).close()                      # killed before the binding
+        session.start_run(plan, tmp_path, on_progress=lambda *report: None)
+        session.runner.join()
+        assert session.runner.state == "done"
+        session.release_run()
+        with Journal(tmp_path) as j:
+            assert j.meta("plan") == json.loads(json.dumps(plan.to_dict()))
     finally:
         session.disconnect()
 
