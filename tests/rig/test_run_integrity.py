@@ -252,3 +252,54 @@ def test_a_plan_outside_the_stage_limits_is_refused():
     narrow = RigGeometry({**RigGeometry().limits_deg, "arm": (10.0, 60.0)})
     with pytest.raises(OperatorError, match="outside the stage limits"):
         check_limits(plan, narrow)
+
+
+def test_two_measure_processes_on_one_run_the_second_refuses(tmp_path, capsys):
+    """A real second process: `measure --simulate` running in a child (slowed so it is
+    still measuring), `measure --resume` of the same directory here."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    run_dir = tmp_path / "R"
+    env = {**os.environ, "PYTHONPATH": os.getcwd()}
+    child = subprocess.Popen([sys.executable, "-m", "app.cli", "measure", "--simulate",
+                              "--step", "45", "--bands", "1", "--accel", "2", "--run-dir",
+                              str(run_dir), "--out", str(tmp_path / "x.h5")], env=env,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        for _ in range(6000):              # until the child holds the lock and is bound
+            lock = run_dir / "lock"
+            if lock.is_file() and lock.read_text().strip() == str(child.pid) and \
+                    (run_dir / "journal.sqlite").is_file():
+                with Journal(run_dir) as j:
+                    if j.meta("plan") is not None:
+                        break
+            assert child.poll() is None, "the child finished before the check"
+            time.sleep(0.01)
+        capsys.readouterr()
+        assert main(["measure", "--resume", str(run_dir)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and f"in use by another process (pid {child.pid})" in err[0]
+    finally:
+        child.send_signal(signal.SIGKILL)
+        child.wait()
+    from rig.rundir import RunLock
+
+    RunLock(run_dir).acquire().release()                         # the lock died with it
+
+
+def test_too_little_free_space_is_refused_before_any_motion(rig, tmp_path, capsys,
+                                                             monkeypatch):
+    import shutil
+    from collections import namedtuple
+
+    cfg, operator = rig
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda path: usage(10**6, 10**6 - 1000, 1000))
+    assert main(hw(cfg, tmp_path / "R", tmp_path / "a.h5")) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not enough free space" in err[0] and "MB" in err[0]
+    assert "0.0 MB free" in err[0] and operator.prompts == 0
