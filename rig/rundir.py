@@ -54,7 +54,13 @@ class RunLock:
         self._key: str | None = None
 
     def acquire(self) -> RunLock:
-        self.run_dir.mkdir(parents=True, exist_ok=True)
+        try:
+            self.run_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            reason = (exc.strerror or str(exc)).lower()
+            raise OperatorError(f"the run directory {self.run_dir} cannot be created "
+                                f"({reason}): choose another --out or --run-dir (nothing was "
+                                "moved)") from None
         key = os.path.realpath(self.run_dir)
         with _held_guard:
             if key in _held:

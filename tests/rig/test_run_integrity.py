@@ -215,6 +215,12 @@ def test_a_read_only_out_folder_is_refused_before_any_motion(rig, tmp_path, caps
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--out folder" in err[0] and "cannot be written" in err[0]
     assert operator.prompts == 0 and not (tmp_path / "R" / "journal.sqlite").exists()
+    argv = hw(cfg, tmp_path / "R", out)                      # default run dir: <out>.run
+    del argv[argv.index("--run-dir"):argv.index("--run-dir") + 2]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot be created" in err[0] and "--out" in err[0]
+    assert operator.prompts == 0
 
 
 def test_an_out_folder_lost_during_the_run_says_how_to_recover(rig, tmp_path, capsys):
