@@ -11,8 +11,9 @@ starts. :func:`preflight` checks, in order:
 4. every pose of the plan and the white-reference pose lie within the stages' limits
    (``[geometry] limits_deg`` of the configuration).
 
-The instruments' answers are checked by opening them (each driver's handshake) before
-homing. Every refusal is one :class:`rig.errors.OperatorError` line.
+Once the ports are open, :func:`check_answering` asks every device for its state (stage
+status ``Q:``, turret position; the PR-655 answered its remote-mode handshake when it was
+opened) before homing. Every refusal is one :class:`rig.errors.OperatorError` line.
 """
 
 from __future__ import annotations
@@ -103,3 +104,22 @@ def preflight(plan, config, *, out, run_dir, store_images: bool = False) -> str:
     check_limits(plan, config.geometry, white)
     return (f"pre-flight: {out_dir} writable; {_mb(free)} free for about {_mb(need)} of data; "
             f"{plan.n_poses} poses within the stage limits")
+
+
+def check_answering(devices) -> None:
+    """Ask each opened device for its state (no motion); one line naming the silent one."""
+    from rig.errors import RigError
+
+    asks = [("light stage controller", getattr(devices, "light_stage", None), "status"),
+            ("sample stage controller", getattr(devices, "sample_stage", None), "status"),
+            ("filter turret", getattr(devices, "filters", None), "position")]
+    for label, device, query in asks:
+        if device is None:
+            continue
+        try:
+            getattr(device, query)()
+        except RigError as exc:
+            port = getattr(getattr(device, "t", None), "url", "") or ""
+            raise OperatorError(f"the {label}{' on ' + str(port) if port else ''} does not "
+                                f"answer ({exc}): check its cable and power (nothing was "
+                                "moved)") from None

@@ -309,3 +309,22 @@ def test_too_little_free_space_is_refused_before_any_motion(rig, tmp_path, capsy
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "not enough free space" in err[0] and "MB" in err[0]
     assert "0.0 MB free" in err[0] and operator.prompts == 0
+
+
+def test_a_silent_stage_controller_is_refused_before_any_motion(rig, tmp_path, capsys):
+    import os
+    import re
+
+    cfg, operator = rig
+    master, slave = os.openpty()                       # a port with nothing behind it
+    try:
+        silent = os.ttyname(slave)
+        cfg.write_text(re.sub(r'(\[stages.light\]\nport = )"[^"]*"', rf'\1"{silent}"',
+                              cfg.read_text()))
+        assert main(hw(cfg, tmp_path / "R", tmp_path / "a.h5")) == 2
+    finally:
+        os.close(master)
+        os.close(slave)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"light stage controller on {silent} does not answer" in err[0]
+    assert operator.prompts == 0 and not (tmp_path / "R" / "journal.sqlite").exists()

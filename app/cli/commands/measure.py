@@ -253,6 +253,9 @@ def _run_hardware(plan, run_dir, config, args, meta: dict):
               "then press Enter ")
 
     try:
+        from rig.preflight import check_answering
+
+        check_answering(devices)
         # bound (one journal transaction) before the first move: homing comes after it
         runner = Runner(plan, devices, run_dir, config=config, store_images=args.store_images,
                         select_target=select_target, on_progress=_progress, stop_on_fault=True,
