@@ -140,3 +140,41 @@ def test_rig_config_check_prints_the_effective_configuration(tmp_path, capsys):
     path.write_text("[filters]\npositon = 12\n")
     assert main(["rig", "config", "--check", "--config", str(path)]) == 2
     assert "did you mean 'positions'" in capsys.readouterr().err
+
+
+def _config_documents():
+    """Documents near the schema: its own sections and keys, misspelt ones, and values of
+    every TOML type (in and out of range)."""
+    from hypothesis import strategies as st
+
+    from rig.config_schema import SCHEMA
+
+    names = set()
+
+    def collect(d):
+        for k, v in d.items():
+            names.add(k)
+            if isinstance(v, dict):
+                collect(v)
+    collect(SCHEMA)
+    key = st.sampled_from(sorted(names)) | st.sampled_from(sorted(names)).map(lambda k: k[:-1])
+    scalar = (st.integers(-10**6, 10**6) | st.floats(allow_nan=True) | st.booleans()
+              | st.text(max_size=8) | st.sampled_from(["dcam", "sim", "PR-655"]))
+    value = st.recursive(scalar, lambda inner: st.lists(inner, max_size=5)
+                         | st.dictionaries(key, inner, max_size=4), max_leaves=12)
+    return st.dictionaries(key, value, max_size=6)
+
+
+def test_any_document_is_a_config_or_one_rig_error():
+    from hypothesis import given, settings
+
+    @settings(max_examples=200, deadline=None)
+    @given(_config_documents())
+    def check(doc):
+        try:
+            c = config_from_dict(doc)
+        except RigError as exc:
+            assert "\n" not in str(exc)
+            return
+        assert config_from_dict(c.to_dict()) == c
+    check()
