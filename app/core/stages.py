@@ -340,8 +340,11 @@ def display(XYZ: np.ndarray, hit: np.ndarray, index: np.ndarray, profile, method
     if isinstance(profile, str):  # a monitor: its encoded RGB is the signal
         srgb, oog = pixel_kernels.XYZ_hits_to_sRGB8(XYZ, hit, profile, index)
         return Shown(srgb, None, oog)
+    from spectral.display import fused
     from spectral.display.methods import XYZ_to_linear_drives
 
+    if method == "spectral" and projected is not None and fused.supports(profile):
+        return Shown(*fused.show_hits(XYZ, projected(), hit, index, profile))  # one compiled pass
     kwargs = {}
     if method == "spectral" and projected is not None:
         kwargs["projected_spectra"] = projected()

@@ -138,6 +138,39 @@ def _solve_pixel(i, q, tc, A, d, free, nfree, exact, Q, C, a, st, sol) -> bool:
     return False
 
 
+def _pixel_targets(t, i, proj, has_proj, consts, q, tc, j):
+    """Targets q[j] (as :func:`spectral_method._targets`) and scaled XYZ tc[j] of the
+    black-subtracted XYZ t (3,) with projections proj[i] (module docstring)."""
+    P = q.shape[1]
+    white_Y, eps, s2, cs = consts[2, 0], consts[2, 1], consts[2, 2], consts[2, 3]
+    y = t[1] / white_Y
+    den, num = 0.0, 0.0
+    if has_proj:
+        for m in range(3):
+            x = proj[i, P + m]
+            den += x * x
+            num += (t[m] + consts[3, m]) * x
+    if den > 0:
+        scale = num / den
+        for k in range(P):
+            q[j, k] = (scale * proj[i, k] - consts[1, k]) / s2 + eps * y
+    else:
+        for k in range(P):
+            q[j, k] = y * (consts[0, k] + eps)
+    for m in range(3):
+        tc[j, m] = t[m] / cs
+
+
+def _pixel_inside(x, y, z, zN, zoff) -> bool:
+    """Black-subtracted XYZ (x, y, z) inside the gamut (as ``Zonotope.contains``, scaled slabs)."""
+    inside = True
+    for f in range(zN.shape[0]):
+        h = zN[f, 0] * x + zN[f, 1] * y + zN[f, 2] * z - zoff[f]
+        if not abs(h) <= 1.0:  # NaN is outside, as Zonotope.contains
+            inside = False
+    return inside
+
+
 def _drive_kernel(t, proj, has_proj, consts, zN, zoff, A, d, free, nfree, exact, Q, C, q, tc, a, ok,
                   inside):
     """Per pixel: targets q (as :func:`_targets`), scaled XYZ tc, the gamut test (as
@@ -147,38 +180,20 @@ def _drive_kernel(t, proj, has_proj, consts, zN, zoff, A, d, free, nfree, exact,
     black XYZ (3) in the first columns of rows 2 and 3.
     """
     K, P = q.shape
-    white_Y, eps, s2, cs = consts[2, 0], consts[2, 1], consts[2, 2], consts[2, 3]
     n_blocks = (K + _BLOCK - 1) // _BLOCK
     for b in numba.prange(n_blocks):
         st = np.zeros(P, np.int64)  # one scratch set per block, not per pixel
         sol = np.zeros(P + 3)
         for i in range(b * _BLOCK, min(K, (b + 1) * _BLOCK)):
-            y = t[i, 1] / white_Y
-            den, num = 0.0, 0.0
-            if has_proj:
-                for m in range(3):
-                    x = proj[i, P + m]
-                    den += x * x
-                    num += (t[i, m] + consts[3, m]) * x
-            if den > 0:
-                scale = num / den
-                for k in range(P):
-                    q[i, k] = (scale * proj[i, k] - consts[1, k]) / s2 + eps * y
-            else:
-                for k in range(P):
-                    q[i, k] = y * (consts[0, k] + eps)
-            for m in range(3):
-                tc[i, m] = t[i, m] / cs
-            inside[i] = True
-            for f in range(zN.shape[0]):
-                h = zN[f, 0] * t[i, 0] + zN[f, 1] * t[i, 1] + zN[f, 2] * t[i, 2] - zoff[f]
-                if not abs(h) <= 1.0:  # NaN is outside, as Zonotope.contains
-                    inside[i] = False
+            _pixel_targets(t[i], i, proj, has_proj, consts, q, tc, i)
+            inside[i] = _pixel_inside(t[i, 0], t[i, 1], t[i, 2], zN, zoff)
             ok[i] = inside[i] and _solve_pixel(i, q, tc, A, d, free, nfree, exact, Q, C, a, st, sol)
 
 
 if numba is not None:
     _solve_pixel = numba.njit(nogil=True, cache=True, inline="always")(_solve_pixel)
+    _pixel_targets = numba.njit(nogil=True, cache=True, inline="always")(_pixel_targets)
+    _pixel_inside = numba.njit(nogil=True, cache=True, inline="always")(_pixel_inside)
     _drive_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_drive_kernel)
 
 
@@ -199,13 +214,11 @@ def linear_drive(t: np.ndarray, profile, spectra=None, projected=None) -> np.nda
         projected = np.asarray(spectra, float).reshape(len(t), -1) @ target_projection(profile)
     P = profile.n_primaries
     proj = np.zeros((1, P + 3)) if projected is None else np.ascontiguousarray(projected, float)
-    z = profile_zonotope(profile)
-    half = 0.5 * (z.h_max - z.h_min) + INSIDE_TOL
-    zN, zoff = z.normals / half[:, None], 0.5 * (z.h_max + z.h_min) / half
     q, tc, a = np.empty((len(t), P)), np.empty((len(t), 3)), np.empty((len(t), P))
     ok, inside = np.empty(len(t), np.bool_), np.empty(len(t), np.bool_)
-    _drive_kernel(np.ascontiguousarray(t), proj, projected is not None, _constants(profile, prob),
-                  zN, zoff, *_tables(prob), prob.Q, prob.C, q, tc, a, ok, inside)
+    consts, zN, zoff, *solver = kernel_inputs(profile)
+    _drive_kernel(np.ascontiguousarray(t), proj, projected is not None, consts, zN, zoff, *solver,
+                  q, tc, a, ok, inside)
     rest = inside & ~ok
     if np.any(rest):  # unsettled, or a hair outside: the reference's solve from its start
         start = np.clip(pyramid_drive(t[rest], profile), 0.0, 1.0)
@@ -213,6 +226,16 @@ def linear_drive(t: np.ndarray, profile, spectra=None, projected=None) -> np.nda
     if not np.all(inside):
         a[~inside] = pyramid_drive(t[~inside], profile)
     return a
+
+
+def kernel_inputs(profile) -> tuple:
+    """(consts, zN, zoff, A, d, free, nfree, exact, Q, C): the profile's constants of
+    :func:`_drive_kernel` after t, proj and has_proj (also :mod:`spectral.display.fused`)."""
+    prob = profile.spectral_problem
+    z = profile_zonotope(profile)
+    half = 0.5 * (z.h_max - z.h_min) + INSIDE_TOL
+    zN, zoff = z.normals / half[:, None], 0.5 * (z.h_max + z.h_min) / half
+    return (_constants(profile, prob), zN, zoff, *_tables(prob), prob.Q, prob.C)
 
 
 def _constants(profile, prob) -> np.ndarray:

@@ -48,16 +48,37 @@ def _relight_kernel(bands, M, index, out, accumulate):
             out[k, 2] = z
 
 
+#: pixels per block of :func:`_project_kernel`
+_PROJECT_BLOCK = 512
+
+
 def _project_kernel(bands, B, index, out, accumulate):
-    """out[k] (+)= bands[index[k]] @ B. bands (P, N) f32, B (N, C) f64, out (K, C) f64."""
+    """out[k] (+)= bands[index[k]] @ B. bands (P, N) f32, B (N, C) f64, out (K, C) f64.
+
+    Per block of pixels, their band signals transposed to float64 (N, block) so that every
+    product runs over the block's pixels, innermost and vectorised.
+    """
     n, c = B.shape
-    for k in numba.prange(index.size):
-        p = index[k]
-        for j in range(c):  # one accumulator in a register per output
-            s = 0.0
+    K = index.size
+    for blk in numba.prange((K + _PROJECT_BLOCK - 1) // _PROJECT_BLOCK):
+        lo = blk * _PROJECT_BLOCK
+        m = min(K, lo + _PROJECT_BLOCK) - lo
+        x = np.empty((n, _PROJECT_BLOCK))
+        acc = np.empty(_PROJECT_BLOCK)
+        for r in range(m):
+            p = index[lo + r]
             for i in range(n):
-                s += np.float64(bands[p, i]) * B[i, j]
-            out[k, j] = out[k, j] + s if accumulate else s
+                x[i, r] = bands[p, i]
+        for j in range(c):
+            for r in range(m):
+                acc[r] = out[lo + r, j] if accumulate else 0.0
+            for i in range(n):
+                b = B[i, j]
+                xi = x[i]
+                for r in range(m):
+                    acc[r] += b * xi[r]
+            for r in range(m):
+                out[lo + r, j] = acc[r]
 
 
 def _encode8(v, lut, top):
@@ -67,45 +88,48 @@ def _encode8(v, lut, top):
     return np.uint8(e * np.float32(255.0) + np.float32(0.5))
 
 
+def _srgb8_pixel(X, Y, Z, M, lut, top, out, p) -> bool:
+    """One pixel of :func:`_srgb8_kernel`: writes out[p] (uint8 RGB), returns out-of-gamut.
+    Scalars only: a per-pixel temporary array is a heap allocation in every thread."""
+    zero = np.float32(0.0)
+    if not (np.isfinite(X) and np.isfinite(Y) and np.isfinite(Z)):
+        out[p, 0] = out[p, 1] = out[p, 2] = 0
+        return True  # shown black, flagged: the policy of spectral.colorimetry
+    r = M[0, 0] * X + M[0, 1] * Y + M[0, 2] * Z
+    g = M[1, 0] * X + M[1, 1] * Y + M[1, 2] * Z
+    b = M[2, 0] * X + M[2, 1] * Y + M[2, 2] * Z
+    lo = min(r, min(g, b))
+    hi = max(r, max(g, b))
+    Yc = max(Y * np.float32(0.01), zero)
+    if lo < 0:  # desaturate towards (Y, Y, Y) until no channel is negative
+        t = Yc / (Yc - lo) if Yc - lo > 0 else zero
+        t = min(max(t, zero), np.float32(1.0))
+        r = Yc + t * (r - Yc)
+        g = Yc + t * (g - Yc)
+        b = Yc + t * (b - Yc)
+    out[p, 0] = _encode8(r, lut, top)
+    out[p, 1] = _encode8(g, lut, top)
+    out[p, 2] = _encode8(b, lut, top)
+    return lo < 0 or hi > np.float32(1.0 + 1e-6)
+
+
 def _srgb8_kernel(XYZ, M, lut, index, out, oog):
     """The gamut policy of :mod:`spectral.colorimetry` and the sRGB curve, per hit pixel.
 
     XYZ (K, 3) rows of the hit pixels; out (P, 3) uint8 and oog (P,) bool full frames,
-    written at ``index`` only. Scalars only: a per-pixel temporary array is a heap
-    allocation in every thread.
+    written at ``index`` only.
     """
     top = lut.size - 1
-    zero = np.float32(0.0)
     for k in numba.prange(index.size):
         p = index[k]
-        X, Y, Z = XYZ[k, 0], XYZ[k, 1], XYZ[k, 2]
-        if not (np.isfinite(X) and np.isfinite(Y) and np.isfinite(Z)):
-            oog[p] = True  # shown black, flagged: the policy of spectral.colorimetry
-            out[p, 0] = out[p, 1] = out[p, 2] = 0
-            continue
-        r = M[0, 0] * X + M[0, 1] * Y + M[0, 2] * Z
-        g = M[1, 0] * X + M[1, 1] * Y + M[1, 2] * Z
-        b = M[2, 0] * X + M[2, 1] * Y + M[2, 2] * Z
-        lo = min(r, min(g, b))
-        hi = max(r, max(g, b))
-        Yc = max(Y * np.float32(0.01), zero)
-        if lo < 0:  # desaturate towards (Y, Y, Y) until no channel is negative
-            t = Yc / (Yc - lo) if Yc - lo > 0 else zero
-            t = min(max(t, zero), np.float32(1.0))
-            r = Yc + t * (r - Yc)
-            g = Yc + t * (g - Yc)
-            b = Yc + t * (b - Yc)
-        oog[p] = lo < 0 or hi > np.float32(1.0 + 1e-6)
-        out[p, 0] = _encode8(r, lut, top)
-        out[p, 1] = _encode8(g, lut, top)
-        out[p, 2] = _encode8(b, lut, top)
+        oog[p] = _srgb8_pixel(XYZ[k, 0], XYZ[k, 1], XYZ[k, 2], M, lut, top, out, p)
 
 
 if numba is not None:
     _relight_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_relight_kernel)
-    # fastmath: the 16-term sums may be reassociated (vectorised); 1e-16 relative
-    _project_kernel = numba.njit(parallel=True, nogil=True, cache=True, fastmath=True)(_project_kernel)
+    _project_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_project_kernel)
     _encode8 = numba.njit(nogil=True, cache=True, inline="always")(_encode8)
+    _srgb8_pixel = numba.njit(nogil=True, cache=True, inline="always")(_srgb8_pixel)
     _srgb8_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_srgb8_kernel)
 
 

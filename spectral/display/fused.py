@@ -1,0 +1,278 @@
+"""The spectral method's display of a render's hit pixels, fused into one compiled pass.
+
+What :func:`spectral.display.methods.XYZ_to_linear_drives` followed by the inverse tone
+response and the float32 soft proof compute for a renderer's hit pixels (``app.core.stages.display``),
+but per pixel in one pass: the gamut test, the targets, the primal-dual solve of
+:mod:`spectral.display.spectral_fast` (its per-pixel functions, inlined), the clip, the
+inverse gamma, the soft proof ``black + a @ primaries_XYZ`` and the sRGB encode, written
+straight into the full-frame outputs. No (K, P) temporaries, no second gamut test, no
+scatter.
+
+Why it is enough to do this per pixel
+-------------------------------------
+A colour inside the gamut (the 99 % of a render's pixels) needs neither the gamut mapping
+nor the reference solver: its drives are the primal-dual optimum, accepted only where the
+KKT conditions hold (nearly always after the first, all-free round: the per-illuminant
+linear solve). The few other pixels — outside the gamut, not finite, or unsettled —
+are flagged and go through the general path (:func:`XYZ_to_linear_drives` on those rows
+only; every step of it is per pixel, so the rows get what the whole image would), then
+through the same finishing code.
+
+Only for tone responses of kind ``"gamma"`` (:func:`supports`); the caller uses the
+general path otherwise.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from spectral.core import colorimetry
+from spectral.display import spectral_fast
+from spectral.display.methods import _SNAP, XYZ_to_linear_drives
+from spectral.display.spectral_method import _FEAS_TOL
+from spectral.render import pixel_kernels
+
+try:  # numba is a declared dependency; without it the caller uses the general path
+    import numba
+except ImportError:  # pragma: no cover
+    numba = None
+
+_BLOCK = 2048
+#: degree of the polynomial of m ** (1/γ) on the mantissa (:func:`inverse_gamma_tables`)
+_POW_DEGREE = 10
+_POW_OCTAVES = 32
+#: status of a hit pixel after the fused pass: shown, or left to the general path
+DONE, LEFT = 0, 1
+
+
+def supports(profile) -> bool:
+    """True when :func:`show_hits` can display through ``profile`` (gamma tone, numba)."""
+    return numba is not None and profile.tone.kind == "gamma"
+
+
+def _block_drives(XYZ, proj, lo, n, lin, zN, zoff, t, a, ok, w, scale, y, fit):
+    """The all-free drives a (P, n) of pixels lo … lo + n − 1 and ok (n,): inside the gamut
+    and those drives within [0, 1] (then they are the optimum: no bound is active).
+
+    Pixels innermost (vectorised): t (3, n) black-subtracted XYZ; the gamut's slab tests
+    as ``Zonotope.contains``; the target scale of :func:`spectral_fast._pixel_targets`; a =
+    Aq w + At t (:func:`_linear_part`), w the pixel's target term. Scratch: w (P, n), scale,
+    y (n,) float64, fit (n,) bool.
+    """
+    P = a.shape[0]
+    for m in range(3):
+        for r in range(n):
+            t[m, r] = np.float64(XYZ[lo + r, m]) - lin[P + 3, m]
+    for r in range(n):
+        ok[r] = True
+    for f in range(zN.shape[0]):
+        for r in range(n):
+            h = zN[f, 0] * t[0, r] + zN[f, 1] * t[1, r] + zN[f, 2] * t[2, r] - zoff[f]
+            ok[r] &= abs(h) <= 1.0  # NaN is outside, as Zonotope.contains
+    s2, white_Y = lin[P, 0], lin[P, 1]
+    for r in range(n):
+        den, num = 0.0, 0.0
+        for m in range(3):
+            x = proj[lo + r, P + m]
+            den += x * x
+            num += (t[m, r] + lin[P + 3, m]) * x
+        fit[r] = den > 0
+        scale[r] = num / den if den > 0 else 0.0
+        y[r] = t[1, r] / white_Y
+    for j in range(P):  # w_j: the fitted target's term, or the default target's
+        bq, wq = lin[P + 2, j], lin[P + 1, j]
+        for r in range(n):
+            w[j, r] = (scale[r] * proj[lo + r, j] - bq) / s2 if fit[r] else y[r] * wq
+    for k in range(P):
+        for r in range(n):
+            a[k, r] = lin[k, P] * t[0, r] + lin[k, P + 1] * t[1, r] + lin[k, P + 2] * t[2, r]
+        for j in range(P):
+            c = lin[k, j]
+            for r in range(n):
+                a[k, r] += c * w[j, r]
+    for k in range(P):
+        for r in range(n):
+            ok[r] &= (a[k, r] >= -_FEAS_TOL) & (a[k, r] <= 1.0 + _FEAS_TOL)
+
+
+def _block_finish(a, n, index, lo, pow_coef, pow_scale, black, prim, M, lut, signals, srgb, ok,
+                  v32, sig, g):
+    """Pixels r < n with ok[r]: drives a (P, n) -> clip, snap, float32 -> signals[index[lo + r]]
+    (inverse gamma) and srgb (soft proof black + a @ prim through the sRGB encode), as
+    ``XYZ_to_linear_drives``' clip, ``ToneResponse.to_signals`` and ``stages.display``."""
+    P = a.shape[0]
+    top = lut.size - 1
+    for k in range(P):
+        for r in range(n):
+            v = min(max(a[k, r], 0.0), 1.0)
+            v = 0.0 if v < _SNAP else (1.0 if v > 1.0 - _SNAP else v)
+            v32[k, r] = np.float32(v)
+    bits = v32.view(np.int32)
+    top_octave = pow_scale.shape[1] - 1
+    for k in range(P):  # v32 ** (1/γ_k) (inverse_gamma_tables): Horner on the mantissa, vectorised
+        c0, c1, c2, c3, c4, c5 = pow_coef[k, 0], pow_coef[k, 1], pow_coef[k, 2], pow_coef[k, 3], \
+            pow_coef[k, 4], pow_coef[k, 5]
+        c6, c7, c8, c9, c10 = pow_coef[k, 6], pow_coef[k, 7], pow_coef[k, 8], pow_coef[k, 9], \
+            pow_coef[k, 10]
+        bk = bits[k]
+        for r in range(n):
+            u = np.float64(bk[r] & 0x7FFFFF) * 2.0**-22 - 1.0  # 2m − 3, m the mantissa in [1, 2)
+            g[r] = (((((((((c0 * u + c1) * u + c2) * u + c3) * u + c4) * u + c5) * u + c6) * u + c7)
+                     * u + c8) * u + c9) * u + c10
+        for r in range(n):  # times 2^(−e/γ) of the binary exponent −e; 0 stays 0
+            e = min(max(127 - (bk[r] >> 23), 0), top_octave)
+            sig[k, r] = np.float32(g[r] * pow_scale[k, e]) if bk[r] != 0 else np.float32(0.0)
+    for r in range(n):
+        if not ok[r]:
+            continue
+        p = index[lo + r]
+        sx, sy, sz = np.float32(0.0), np.float32(0.0), np.float32(0.0)
+        for k in range(P):
+            signals[p, k] = sig[k, r]
+            sx += v32[k, r] * prim[k, 0]
+            sy += v32[k, r] * prim[k, 1]
+            sz += v32[k, r] * prim[k, 2]
+        pixel_kernels._srgb8_pixel(black[0] + sx, black[1] + sy, black[2] + sz, M, lut, top, srgb, p)
+
+
+def _show_kernel(XYZ, proj, index, lin, zN, zoff, consts, A, d, free, nfree, exact, Q, C,
+                 pow_coef, pow_scale, black, prim, M, lut, signals, srgb, status):
+    """Per hit pixel k: solve and finish (module docstring), or status[k] = LEFT.
+
+    XYZ (K, 3) float32 and proj (K, P + 3) float64 rows in ``index`` order; signals
+    (H·W, P) float32 and srgb (H·W, 3) uint8 full frames, written at ``index`` only.
+    Blocks of pixels: the all-free drives vectorised (:func:`_block_drives`), the
+    primal-dual rounds of ``spectral_fast`` for the pixels inside with a bound active.
+    """
+    K, P = proj.shape[0], proj.shape[1] - 3
+    n_blocks = (K + _BLOCK - 1) // _BLOCK
+    for b in numba.prange(n_blocks):
+        lo = b * _BLOCK
+        n = min(K, lo + _BLOCK) - lo
+        t, a, ok = np.empty((3, _BLOCK)), np.empty((P, _BLOCK)), np.empty(_BLOCK, np.bool_)
+        v32, sig = np.empty((P, _BLOCK), np.float32), np.empty((P, _BLOCK), np.float32)
+        q, tc, a1 = np.empty((1, P)), np.empty((1, 3)), np.empty((1, P))
+        st, sol, t1 = np.zeros(P, np.int64), np.zeros(P + 3), np.empty(3)
+        _block_drives(XYZ, proj, lo, n, lin, zN, zoff, t, a, ok, np.empty((P, _BLOCK)),
+                      np.empty(_BLOCK), np.empty(_BLOCK), np.empty(_BLOCK, np.bool_))
+        for r in range(n):
+            status[lo + r] = DONE if ok[r] else LEFT
+            if ok[r] or not spectral_fast._pixel_inside(t[0, r], t[1, r], t[2, r], zN, zoff):
+                continue  # done, or outside (or not finite): the gamut mapping
+            for m in range(3):
+                t1[m] = t[m, r]
+            spectral_fast._pixel_targets(t1, lo + r, proj, True, consts, q, tc, 0)
+            if spectral_fast._solve_pixel(0, q, tc, A, d, free, nfree, exact, Q, C, a1, st, sol):
+                for k in range(P):
+                    a[k, r] = a1[0, k]
+                ok[r] = True
+                status[lo + r] = DONE
+        _block_finish(a, n, index, lo, pow_coef, pow_scale, black, prim, M, lut, signals, srgb, ok,
+                      v32, sig, np.empty(_BLOCK))
+
+
+def _finish_kernel(a, index, pow_coef, pow_scale, black, prim, M, lut, signals, srgb):
+    """:func:`_block_finish` for rows a (n, P) float64 at flat pixels ``index`` (n,)."""
+    n, P = a.shape
+    _block_finish(np.ascontiguousarray(a.T), n, index, 0, pow_coef, pow_scale, black, prim, M, lut,
+                  signals, srgb, np.ones(n, np.bool_), np.empty((P, n), np.float32),
+                  np.empty((P, n), np.float32), np.empty(n))
+
+
+if numba is not None:
+    _block_drives = numba.njit(nogil=True, cache=True)(_block_drives)
+    _block_finish = numba.njit(nogil=True, cache=True)(_block_finish)
+    _show_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_show_kernel)
+    _finish_kernel = numba.njit(nogil=True, cache=True)(_finish_kernel)
+
+
+def _linear_part(profile) -> np.ndarray:
+    """The all-free solve as one (P + 4, max(P, 3) + 3) matrix ``lin`` (:func:`_block_drives`).
+
+    Rows 0 … P − 1: drives a = Aq w + At t, Aq (P, P) in columns 0 … P − 1, At (P, 3) in
+    columns P … P + 2; with the targets q = w + ε y 1 and tc = t / c_scale of
+    :func:`spectral_fast._pixel_targets`, Aq and the KKT inverse's blocks give At =
+    A_t / c_scale + ε (Aq 1) ⊗ e_Y / white_Y. Row P: (phi_scale², white_Y); P + 1: white_q;
+    P + 2: black_q; P + 3: black XYZ.
+    """
+    prob = profile.spectral_problem
+    P = profile.n_primaries
+    A = spectral_fast._tables(prob)[0][0]  # working set 0: every drive free
+    consts = spectral_fast._constants(profile, prob)
+    white_Y, eps, s2, cs = consts[2, :4]
+    lin = np.zeros((P + 4, max(P, 3) + 3))
+    lin[:P, :P] = A[:P, :P]
+    lin[:P, P:P + 3] = A[:P, P:] / cs
+    lin[:P, P + 1] += eps * A[:P, :P].sum(axis=1) / white_Y
+    lin[P, :2] = s2, white_Y
+    lin[P + 1, :P], lin[P + 2, :P], lin[P + 3, :3] = consts[0, :P], consts[1, :P], consts[3, :3]
+    return lin
+
+
+@functools.lru_cache(maxsize=8)
+def inverse_gamma_tables(gamma: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """(coefficients (P, D + 1), octave scales (P, 32)): x ** (1/γ_k) of float32 drives x.
+
+    x = m · 2^−e (m in [1, 2)) gives x^g = m^g · 2^(−e·g): a Chebyshev interpolant of m^g
+    in u = 2m − 3 (power basis, highest degree first, for Horner) and the table 2^(−e·g),
+    g = 1/γ in float32 as ``ToneResponse.to_signals`` takes it. Relative error 1e-10 in
+    float64: the float32 result is powf's but for 1 ulp on ~0.06 % of drives (powf itself
+    is not correctly rounded there); drives below SNAP = 1e-9 > 2^−30 are 0.
+    """
+    from numpy.polynomial import chebyshev
+
+    assert _POW_DEGREE == 10  # _block_finish's Horner is written out for degree 10
+
+    g = (1.0 / np.asarray(gamma, np.float32)).astype(float)
+    coef = np.array([chebyshev.cheb2poly(chebyshev.chebinterpolate(
+        lambda u, e=e: ((u + 3.0) / 2.0) ** e, _POW_DEGREE))[::-1] for e in g])
+    return coef, 2.0 ** (-np.arange(_POW_OCTAVES)[None, :] * g[:, None])
+
+
+def _finishing(profile) -> tuple:
+    """(:func:`inverse_gamma_tables`, black XYZ (3,), primaries' XYZ (P, 3), XYZ -> linear
+    sRGB / 100, encode LUT): float32 but the tables, as the general path's tone and soft proof."""
+    black = profile.black_XYZ().astype(np.float32)
+    prim = np.ascontiguousarray(profile.primaries_XYZ(), np.float32)
+    M = np.ascontiguousarray(colorimetry.XYZ_to_RGB_matrix("sRGB") / 100.0, dtype=np.float32)
+    return (*inverse_gamma_tables(profile.tone.gamma), black, prim, M, colorimetry._encode_lut())
+
+
+def show_hits(XYZ: np.ndarray, projected: np.ndarray, hit: np.ndarray, index: np.ndarray,
+              profile) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The spectral method's display of the hit pixels (module docstring).
+
+    Parameters
+    ----------
+    XYZ : (K, 3) the hit pixels' XYZ (0–100 scale), in ``index`` order.
+    projected : (K, P + 3) their target spectra projected
+        (``spectral_fast.target_projection``).
+    hit : (H, W) bool; index (K,) the flat indices of its True pixels.
+    profile : a ``DisplayProfile`` with :func:`supports`.
+
+    Returns
+    -------
+    srgb (H, W, 3) uint8 soft proof, signals (H, W, P) float32 drive signals, gamut mask
+    (H, W) bool (outside the gamut or not finite); zero/False off the hit pixels.
+    """
+    P = profile.n_primaries
+    rows = np.ascontiguousarray(XYZ, np.float32)
+    proj = np.ascontiguousarray(projected, np.float64)
+    signals = np.zeros((hit.size, P), np.float32)
+    srgb = np.zeros((hit.size, 3), np.uint8)
+    mask = np.zeros(hit.size, bool)
+    status = np.empty(len(index), np.uint8)
+    finishing = _finishing(profile)
+    consts, zN, zoff, *solver = spectral_fast.kernel_inputs(profile)
+    _show_kernel(rows, proj, index, _linear_part(profile), zN, zoff, consts, *solver, *finishing,
+                 signals, srgb, status)
+    left = np.flatnonzero(status)
+    if left.size:
+        a, mask_left = XYZ_to_linear_drives(rows[left], profile, "spectral",
+                                            projected_spectra=proj[left])
+        mask[index[left]] = mask_left
+        _finish_kernel(a, index[left], *finishing, signals, srgb)
+    return (srgb.reshape(hit.shape + (3,)), signals.reshape(hit.shape + (P,)),
+            mask.reshape(hit.shape))
