@@ -549,7 +549,7 @@ class Pipeline:
                            lambda: self._relight_groups(bands, hit, index), timings)
         shown = self._cached("display", (id(XYZ), s.display), lambda: stages.display(
             XYZ, hit, index, self.display_profile(), s.display.method,
-            projected=lambda: self.projected_spectra(hit, index, bands)), timings)
+            projection=lambda: (bands, self.projection_matrices(bands))), timings)
         timings["total"] = (time.perf_counter() - t_all) * 1e3
         mesh = self._last_mesh
         stats = {"triangles": mesh.n_triangles if mesh is not None else 0,
@@ -574,7 +574,12 @@ class Pipeline:
     def projected_spectra(self, hit: np.ndarray, index: np.ndarray, bands: dict) -> np.ndarray:
         """The hit pixels' spectra v = W G c projected for the spectral display method, (K, P + 3)
         (``v @ spectral_fast.target_projection(profile)``): one (N, P + 3) matrix per light
-        group, memoised per illuminant, G, exposure and profile; no (K, M) spectra."""
+        group (:meth:`projection_matrices`); no (K, M) spectra."""
+        return pixel_kernels.project_hits(bands, self.projection_matrices(bands), hit, index)
+
+    def projection_matrices(self, bands: dict) -> dict:
+        """Light group -> (N, P + 3) matrix taking band signals c to ``v @ target_projection``
+        (v = W G c times the group's factor), memoised per illuminant, G, exposure and profile."""
         from spectral.display.spectral_fast import target_projection
 
         G, wl, s, profile = self.G(), self.wavelengths, self.settings, self.display_profile()
@@ -585,7 +590,7 @@ class Pipeline:
                 np.eye(G.shape[1]), G, self.illuminant_spd(g), wl, exposure=s.exposure)
                 @ target_projection(profile), owner=G)
             matrices[group] = B * self.group_factor(group)
-        return pixel_kernels.project_hits(bands, matrices, hit, index)
+        return matrices
 
     def spectral_image(self) -> np.ndarray:
         """v = W G c summed over light groups, (H, W, M) float32 (on demand: export)."""

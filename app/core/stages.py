@@ -319,7 +319,7 @@ def display_profile(name: str, wavelengths: np.ndarray | None = None):
 
 
 def display(XYZ: np.ndarray, hit: np.ndarray, index: np.ndarray, profile, method: str,
-            spectra=None, projected=None) -> Shown:
+            spectra=None, projected=None, projection=None) -> Shown:
     """XYZ -> what the monitor shows, plus display signals (six-primary: P = 6).
 
     Parameters
@@ -331,7 +331,10 @@ def display(XYZ: np.ndarray, hit: np.ndarray, index: np.ndarray, profile, method
     spectra : callable returning the hit pixels' spectra v = W G c (K, M), for the spectral
         method (called only when needed), or
     projected : callable returning them projected, (K, P + 3) ``v @
-        spectral.display.spectral_fast.target_projection(profile)`` (preferred: no (K, M)).
+        spectral.display.spectral_fast.target_projection(profile)`` (no (K, M)), or
+    projection : callable returning (band images {group: (H, W, N)}, matrices {group:
+        (N, P + 3)}) whose ``pixel_kernels.project_hits`` are those rows (preferred: the
+        compiled pass ``spectral.display.fused`` projects per pixel, no (K, P + 3) rows).
 
     Only pixels that show a part are converted; the background is black (zero drive). The
     soft proof is the drives' XYZ through the sRGB kernel (float32, the encode table of
@@ -343,8 +346,13 @@ def display(XYZ: np.ndarray, hit: np.ndarray, index: np.ndarray, profile, method
     from spectral.display import fused
     from spectral.display.methods import XYZ_to_linear_drives
 
+    if method == "spectral" and projection is not None and fused.supports(profile):  # one pass
+        bands, matrices = projection()
+        return Shown(*fused.show_hits(XYZ, hit, index, profile, bands=bands, matrices=matrices))
     if method == "spectral" and projected is not None and fused.supports(profile):
-        return Shown(*fused.show_hits(XYZ, projected(), hit, index, profile))  # one compiled pass
+        return Shown(*fused.show_hits(XYZ, hit, index, profile, projected=projected()))
+    if projection is not None:
+        projected = lambda: pixel_kernels.project_hits(*projection(), hit, index)  # noqa: E731
     kwargs = {}
     if method == "spectral" and projected is not None:
         kwargs["projected_spectra"] = projected()

@@ -30,6 +30,7 @@ import numpy as np
 
 from spectral.core import colorimetry
 from spectral.display import spectral_fast
+from spectral.display.gamut import _map_points, in_gamut
 from spectral.display.methods import _SNAP, XYZ_to_linear_drives
 from spectral.display.spectral_method import _FEAS_TOL
 from spectral.render import pixel_kernels
@@ -52,7 +53,35 @@ def supports(profile) -> bool:
     return numba is not None and profile.tone.kind == "gamma"
 
 
-def _block_drives(XYZ, proj, lo, n, lin, zN, zoff, t, a, ok, w, scale, y, fit):
+def _block_projection(bands, Bs, proj, from_rows, lo, n, index, x, pj):
+    """The projections pj (P + 3, n) of pixels lo … lo + n − 1: rows proj[lo + r] if
+    ``from_rows``, else Σ_g bands[g][index[lo + r]] @ Bs[g] (as
+    ``pixel_kernels.project_hits``; bands a tuple of (H·W, N) float32 images, Bs (G, N, P + 3))
+    with the pixels innermost (vectorised); x (N, n) scratch."""
+    C = pj.shape[0]
+    if from_rows:
+        for j in range(C):
+            for r in range(n):
+                pj[j, r] = proj[lo + r, j]
+        return
+    for j in range(C):
+        for r in range(n):
+            pj[j, r] = 0.0
+    for g in range(len(bands)):
+        bg = bands[g]
+        for i in range(bg.shape[1]):
+            xi = x[i]
+            for r in range(n):
+                xi[r] = bg[index[lo + r], i]
+        for j in range(C):
+            pjj = pj[j]
+            for i in range(bg.shape[1]):
+                b, xi = Bs[g, i, j], x[i]
+                for r in range(n):
+                    pjj[r] += b * xi[r]
+
+
+def _block_drives(XYZ, pj, lo, n, lin, zN, zoff, t, a, ok, w, scale, y, fit):
     """The all-free drives a (P, n) of pixels lo … lo + n − 1 and ok (n,): inside the gamut
     and those drives within [0, 1] (then they are the optimum: no bound is active).
 
@@ -75,7 +104,7 @@ def _block_drives(XYZ, proj, lo, n, lin, zN, zoff, t, a, ok, w, scale, y, fit):
     for r in range(n):
         den, num = 0.0, 0.0
         for m in range(3):
-            x = proj[lo + r, P + m]
+            x = pj[P + m, r]
             den += x * x
             num += (t[m, r] + lin[P + 3, m]) * x
         fit[r] = den > 0
@@ -84,7 +113,7 @@ def _block_drives(XYZ, proj, lo, n, lin, zN, zoff, t, a, ok, w, scale, y, fit):
     for j in range(P):  # w_j: the fitted target's term, or the default target's
         bq, wq = lin[P + 2, j], lin[P + 1, j]
         for r in range(n):
-            w[j, r] = (scale[r] * proj[lo + r, j] - bq) / s2 if fit[r] else y[r] * wq
+            w[j, r] = (scale[r] * pj[j, r] - bq) / s2 if fit[r] else y[r] * wq
     for k in range(P):
         for r in range(n):
             a[k, r] = lin[k, P] * t[0, r] + lin[k, P + 1] * t[1, r] + lin[k, P + 2] * t[2, r]
@@ -137,16 +166,18 @@ def _block_finish(a, n, index, lo, pow_coef, pow_scale, black, prim, M, lut, sig
         pixel_kernels._srgb8_pixel(black[0] + sx, black[1] + sy, black[2] + sz, M, lut, top, srgb, p)
 
 
-def _show_kernel(XYZ, proj, index, lin, zN, zoff, consts, A, d, free, nfree, exact, Q, C,
-                 pow_coef, pow_scale, black, prim, M, lut, signals, srgb, status):
+def _show_kernel(XYZ, bands, Bs, proj, from_rows, index, lin, zN, zoff, consts, A, d, free, nfree, exact, Q,
+                 C, pow_coef, pow_scale, black, prim, M, lut, signals, srgb, status):
     """Per hit pixel k: solve and finish (module docstring), or status[k] = LEFT.
 
-    XYZ (K, 3) float32 and proj (K, P + 3) float64 rows in ``index`` order; signals
+    XYZ (K, 3) rows in ``index`` order; the projections from band images and matrices
+    (bands, Bs) or given as rows proj (K, P + 3) (:func:`_block_projection`); signals
     (H·W, P) float32 and srgb (H·W, 3) uint8 full frames, written at ``index`` only.
     Blocks of pixels: the all-free drives vectorised (:func:`_block_drives`), the
     primal-dual rounds of ``spectral_fast`` for the pixels inside with a bound active.
     """
-    K, P = proj.shape[0], proj.shape[1] - 3
+    K, P = index.size, lin.shape[0] - 4
+    N = Bs.shape[1]
     n_blocks = (K + _BLOCK - 1) // _BLOCK
     for b in numba.prange(n_blocks):
         lo = b * _BLOCK
@@ -154,8 +185,10 @@ def _show_kernel(XYZ, proj, index, lin, zN, zoff, consts, A, d, free, nfree, exa
         t, a, ok = np.empty((3, _BLOCK)), np.empty((P, _BLOCK)), np.empty(_BLOCK, np.bool_)
         v32, sig = np.empty((P, _BLOCK), np.float32), np.empty((P, _BLOCK), np.float32)
         q, tc, a1 = np.empty((1, P)), np.empty((1, 3)), np.empty((1, P))
-        st, sol, t1 = np.zeros(P, np.int64), np.zeros(P + 3), np.empty(3)
-        _block_drives(XYZ, proj, lo, n, lin, zN, zoff, t, a, ok, np.empty((P, _BLOCK)),
+        st, sol, t1, row = np.zeros(P, np.int64), np.zeros(P + 3), np.empty(3), np.empty((1, P + 3))
+        pj = np.empty((P + 3, _BLOCK))
+        _block_projection(bands, Bs, proj, from_rows, lo, n, index, np.empty((N, _BLOCK)), pj)
+        _block_drives(XYZ, pj, lo, n, lin, zN, zoff, t, a, ok, np.empty((P, _BLOCK)),
                       np.empty(_BLOCK), np.empty(_BLOCK), np.empty(_BLOCK, np.bool_))
         for r in range(n):
             status[lo + r] = DONE if ok[r] else LEFT
@@ -163,7 +196,9 @@ def _show_kernel(XYZ, proj, index, lin, zN, zoff, consts, A, d, free, nfree, exa
                 continue  # done, or outside (or not finite): the gamut mapping
             for m in range(3):
                 t1[m] = t[m, r]
-            spectral_fast._pixel_targets(t1, lo + r, proj, True, consts, q, tc, 0)
+            for j in range(P + 3):
+                row[0, j] = pj[j, r]
+            spectral_fast._pixel_targets(t1, 0, row, True, consts, q, tc, 0)
             if spectral_fast._solve_pixel(0, q, tc, A, d, free, nfree, exact, Q, C, a1, st, sol):
                 for k in range(P):
                     a[k, r] = a1[0, k]
@@ -182,6 +217,7 @@ def _finish_kernel(a, index, pow_coef, pow_scale, black, prim, M, lut, signals, 
 
 
 if numba is not None:
+    _block_projection = numba.njit(nogil=True, cache=True)(_block_projection)
     _block_drives = numba.njit(nogil=True, cache=True)(_block_drives)
     _block_finish = numba.njit(nogil=True, cache=True)(_block_finish)
     _show_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_show_kernel)
@@ -240,17 +276,21 @@ def _finishing(profile) -> tuple:
     return (*inverse_gamma_tables(profile.tone.gamma), black, prim, M, colorimetry._encode_lut())
 
 
-def show_hits(XYZ: np.ndarray, projected: np.ndarray, hit: np.ndarray, index: np.ndarray,
-              profile) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def show_hits(XYZ: np.ndarray, hit: np.ndarray, index: np.ndarray, profile, *,
+              projected: np.ndarray | None = None, bands: dict | None = None,
+              matrices: dict | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The spectral method's display of the hit pixels (module docstring).
 
     Parameters
     ----------
     XYZ : (K, 3) the hit pixels' XYZ (0–100 scale), in ``index`` order.
-    projected : (K, P + 3) their target spectra projected
-        (``spectral_fast.target_projection``).
     hit : (H, W) bool; index (K,) the flat indices of its True pixels.
     profile : a ``DisplayProfile`` with :func:`supports`.
+    projected : (K, P + 3) the pixels' target spectra projected
+        (``spectral_fast.target_projection``), or
+    bands, matrices : {group: (H, W, N) band images} and {group: (N, P + 3)}: the same
+        projections as ``pixel_kernels.project_hits(bands, matrices, hit, index)``,
+        computed in the pass (no (K, P + 3) rows).
 
     Returns
     -------
@@ -259,19 +299,46 @@ def show_hits(XYZ: np.ndarray, projected: np.ndarray, hit: np.ndarray, index: np
     """
     P = profile.n_primaries
     rows = np.ascontiguousarray(XYZ, np.float32)
-    proj = np.ascontiguousarray(projected, np.float64)
     signals = np.zeros((hit.size, P), np.float32)
     srgb = np.zeros((hit.size, 3), np.uint8)
     mask = np.zeros(hit.size, bool)
-    status = np.empty(len(index), np.uint8)
-    finishing = _finishing(profile)
+    finishing, lin = _finishing(profile), _linear_part(profile)
     consts, zN, zoff, *solver = spectral_fast.kernel_inputs(profile)
-    _show_kernel(rows, proj, index, _linear_part(profile), zN, zoff, consts, *solver, *finishing,
-                 signals, srgb, status)
-    left = np.flatnonzero(status)
-    if left.size:
+
+    no_images = (np.zeros((1, 1), np.float32),), np.zeros((1, 1, P + 3))  # rows given instead
+
+    def shown(X, idx, images, Bs, proj) -> np.ndarray:
+        """One pass over rows X (n, 3): positions (m,) of the rows it left."""
+        status = np.empty(len(idx), np.uint8)
+        from_rows = images is None
+        images, Bs = no_images if from_rows else (images, Bs)
+        _show_kernel(X, images, Bs, proj, from_rows, idx, lin, zN, zoff, consts, *solver,
+                     *finishing, signals, srgb, status)
+        return np.flatnonzero(status)
+
+    if bands is not None:
+        images = tuple(np.ascontiguousarray(b, np.float32).reshape(hit.size, -1) for b in bands.values())
+        Bs = np.stack([np.asarray(matrices[g], np.float64) for g in bands])
+        left = shown(rows, index, images, Bs, np.zeros((1, P + 3)))
+
+        def proj_of(sel):
+            return pixel_kernels.project_hits(bands, matrices, hit, index[sel])
+    else:
+        proj = np.ascontiguousarray(projected, np.float64)
+        left = shown(rows, index, None, None, proj)
+
+        def proj_of(sel):
+            return proj[sel]
+    if left.size:  # outside the gamut: mapped as map_lab_neutral does, then the same pass
+        X, proj_left = rows[left].astype(float), proj_of(left)
+        outside = np.isfinite(X).all(axis=1) & ~in_gamut(X, profile)
+        X[outside] = _map_points(X[outside], profile)
+        mask[index[left[outside]]] = True
+        rest = shown(X, index[left], None, None, proj_left)
+        left, proj_left = left[rest], proj_left[rest]
+    if left.size:  # not finite, or unsettled: the general path
         a, mask_left = XYZ_to_linear_drives(rows[left], profile, "spectral",
-                                            projected_spectra=proj[left])
+                                            projected_spectra=proj_left)
         mask[index[left]] = mask_left
         _finish_kernel(a, index[left], *finishing, signals, srgb)
     return (srgb.reshape(hit.shape + (3,)), signals.reshape(hit.shape + (P,)),
