@@ -220,6 +220,9 @@ if numba is not None:
     _block_projection = numba.njit(nogil=True, cache=True)(_block_projection)
     _block_drives = numba.njit(nogil=True, cache=True)(_block_drives)
     _block_finish = numba.njit(nogil=True, cache=True)(_block_finish)
+    # one block or less (the pixels left by the first pass): the serial twin, the same code
+    # without a thread-pool wake-up (milliseconds on a loaded machine)
+    _show_kernel_serial = numba.njit(nogil=True, cache=True)(_show_kernel)
     _show_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_show_kernel)
     _finish_kernel = numba.njit(nogil=True, cache=True)(_finish_kernel)
 
@@ -312,7 +315,8 @@ def show_hits(XYZ: np.ndarray, hit: np.ndarray, index: np.ndarray, profile, *,
         status = np.empty(len(idx), np.uint8)
         from_rows = images is None
         images, Bs = no_images if from_rows else (images, Bs)
-        _show_kernel(X, images, Bs, proj, from_rows, idx, lin, zN, zoff, consts, *solver,
+        kernel = _show_kernel if len(idx) > _BLOCK else _show_kernel_serial
+        kernel(X, images, Bs, proj, from_rows, idx, lin, zN, zoff, consts, *solver,
                      *finishing, signals, srgb, status)
         return np.flatnonzero(status)
 

@@ -40,6 +40,8 @@ PARALLEL_SIN = 1e-4
 INSIDE_TOL = 1e-6
 _BISECTIONS = 30
 _CHUNK = 1 << 14
+#: fewer colours than this are mapped by the serial bisection kernel
+_SERIAL_BELOW = 4096
 
 
 @dataclass(frozen=True, eq=False)
@@ -144,7 +146,8 @@ def _bisect(anchor: np.ndarray, delta: np.ndarray, profile) -> np.ndarray:
         z = profile_zonotope(profile)
         half = 0.5 * (z.h_max - z.h_min) - INSIDE_TOL
         lo = np.empty(len(anchor))
-        _bisect_kernel(np.ascontiguousarray(anchor), np.ascontiguousarray(delta), W,
+        kernel = _bisect_kernel if len(anchor) > _SERIAL_BELOW else _bisect_kernel_serial
+        kernel(np.ascontiguousarray(anchor), np.ascontiguousarray(delta), W,
                        profile.black_XYZ(), z.normals / half[:, None],
                        0.5 * (z.h_max + z.h_min) / half, lo)
         return lo
@@ -183,6 +186,9 @@ def _bisect_kernel(anchor, delta, white, black, zN, zoff, lo_out):
 
 
 if numba is not None:
+    # few colours: the serial twin (the same code) spares a thread-pool wake-up (milliseconds
+    # on a loaded machine)
+    _bisect_kernel_serial = numba.njit(nogil=True, cache=True)(_bisect_kernel)
     _bisect_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_bisect_kernel)
 
 

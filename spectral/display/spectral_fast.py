@@ -194,6 +194,9 @@ if numba is not None:
     _solve_pixel = numba.njit(nogil=True, cache=True, inline="always")(_solve_pixel)
     _pixel_targets = numba.njit(nogil=True, cache=True, inline="always")(_pixel_targets)
     _pixel_inside = numba.njit(nogil=True, cache=True, inline="always")(_pixel_inside)
+    # one block or less: the serial twin (the same code) spares a thread-pool wake-up, which
+    # costs milliseconds on a loaded machine
+    _drive_kernel_serial = numba.njit(nogil=True, cache=True)(_drive_kernel)
     _drive_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_drive_kernel)
 
 
@@ -217,7 +220,8 @@ def linear_drive(t: np.ndarray, profile, spectra=None, projected=None) -> np.nda
     q, tc, a = np.empty((len(t), P)), np.empty((len(t), 3)), np.empty((len(t), P))
     ok, inside = np.empty(len(t), np.bool_), np.empty(len(t), np.bool_)
     consts, zN, zoff, *solver = kernel_inputs(profile)
-    _drive_kernel(np.ascontiguousarray(t), proj, projected is not None, consts, zN, zoff, *solver,
+    kernel = _drive_kernel if len(t) > _BLOCK else _drive_kernel_serial
+    kernel(np.ascontiguousarray(t), proj, projected is not None, consts, zN, zoff, *solver,
                   q, tc, a, ok, inside)
     rest = inside & ~ok
     if np.any(rest):  # unsettled, or a hair outside: the reference's solve from its start

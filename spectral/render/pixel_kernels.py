@@ -127,6 +127,8 @@ def _srgb8_kernel(XYZ, M, lut, index, out, oog):
 
 if numba is not None:
     _relight_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_relight_kernel)
+    # a few blocks: the serial twin (the same code) spares a thread-pool wake-up
+    _project_kernel_serial = numba.njit(nogil=True, cache=True)(_project_kernel)
     _project_kernel = numba.njit(parallel=True, nogil=True, cache=True)(_project_kernel)
     _encode8 = numba.njit(nogil=True, cache=True, inline="always")(_encode8)
     _srgb8_pixel = numba.njit(nogil=True, cache=True, inline="always")(_srgb8_pixel)
@@ -187,7 +189,8 @@ def project_hits(bands_by_group: dict, matrices_by_group: dict, hit: np.ndarray,
             continue
         if out is None:
             out = np.empty((index.size, B.shape[1]))
-        _project_kernel(flat, B, index, out, k > 0)
+        kernel = _project_kernel if index.size > 8 * _PROJECT_BLOCK else _project_kernel_serial
+        kernel(flat, B, index, out, k > 0)
     return out
 
 
