@@ -21,10 +21,11 @@ Relight side by side (:func:`relight_side_by_side`, also alone with ``--relight-
 written to bench/results/display_relight.json): a real ``Pipeline`` at 1024×768 on the
 soap box (red satin), illuminant changes D65 <-> A, best of ``--repeat`` interleaved
 rounds of the display stage and the whole relight (``frame.timings``) for sRGB, the
-six-primary spectral method (compiled solver, projected targets: the default) and the
+six-primary spectral method (the fused pass of ``spectral.display.fused``: the default) and the
 same relight with the display stage as it was (``app.core.stages.display_reference``:
 reference solver on (K, 81) spectra, float64 soft proof; its whole relight is the
-relight stage plus that display). Targets: new display ≤ 50 ms, new relight ≤ 3× sRGB's;
+relight stage plus that display), and the CPU time of the new relights (all threads;
+less sensitive to the load than wall time). Targets: new display ≤ 50 ms, new relight ≤ 3× sRGB's;
 the new and old drives and previews are compared on the same frame.
 """
 
@@ -213,14 +214,17 @@ def relight_side_by_side(repeat: int) -> dict:
         p.render()
     state = {"ill": "D65"}
     best = {k: np.inf for k in ("srgb_display", "srgb_relight", "six_display", "six_relight",
-                                "old_display", "old_relight")}
+                                "old_display", "old_relight", "srgb_relight_cpu", "six_relight_cpu")}
     frames = {}
     for _ in range(repeat):
         for ill in ("A", "D65"):
             state["ill"] = ill
             for name, p in pipes.items():
                 p.set_illuminant(ill)
+                c0 = time.process_time()  # CPU time of all threads: less sensitive to load
                 f = p.render()
+                best[f"{name}_relight_cpu"] = min(best[f"{name}_relight_cpu"],
+                                                  (time.process_time() - c0) * 1e3)
                 best[f"{name}_display"] = min(best[f"{name}_display"], f.timings["display"])
                 best[f"{name}_relight"] = min(best[f"{name}_relight"], f.timings["total"])
                 frames[name] = f
@@ -241,6 +245,7 @@ def relight_side_by_side(repeat: int) -> dict:
            "illuminant": state["ill"], "repeat": repeat, "load_average": list(os.getloadavg()),
            "targets": RELIGHT_TARGETS, "ms": best,
            "six_relight_over_srgb": best["six_relight"] / best["srgb_relight"],
+           "six_relight_over_srgb_cpu": best["six_relight_cpu"] / best["srgb_relight_cpu"],
            "old_relight_over_srgb": best["old_relight"] / best["srgb_relight"],
            "display_speedup": best["old_display"] / best["six_display"],
            "signals_max_abs_diff_new_old": float(np.abs(new.signals - old.signals).max()),
@@ -263,6 +268,8 @@ def report_relight(res: dict) -> None:
     print(f"six-primary relight / sRGB: new {res['six_relight_over_srgb']:.2f}, old "
           f"{res['old_relight_over_srgb']:.2f} (target ≤ {RELIGHT_TARGETS['six_relight_over_srgb']:g}); "
           f"display speed-up {res['display_speedup']:.0f}×")
+    print(f"CPU time per relight (all threads): sRGB {ms['srgb_relight_cpu']:.1f} ms, six-primary "
+          f"{ms['six_relight_cpu']:.1f} ms, ratio {res['six_relight_over_srgb_cpu']:.2f}")
     print(f"new vs old: signals max |Δ| {res['signals_max_abs_diff_new_old']:.1e}, preview "
           f"{res['srgb_pixels_differing']} pixels differ (max {res['srgb_max_level_diff']} level); round "
           f"trip ΔE00 max new {res['round_trip_dE00_max_new']:.1e}, old {res['round_trip_dE00_max_old']:.1e}")
