@@ -1,22 +1,26 @@
 """The spectral method's display of a render's hit pixels, fused into one compiled pass.
 
 What :func:`spectral.display.methods.XYZ_to_linear_drives` followed by the inverse tone
-response and the float32 soft proof compute for a renderer's hit pixels (``app.core.stages.display``),
-but per pixel in one pass: the gamut test, the targets, the primal-dual solve of
-:mod:`spectral.display.spectral_fast` (its per-pixel functions, inlined), the clip, the
-inverse gamma, the soft proof ``black + a @ primaries_XYZ`` and the sRGB encode, written
-straight into the full-frame outputs. No (K, P) temporaries, no second gamut test, no
-scatter.
+response and the float32 soft proof compute for a renderer's hit pixels
+(``app.core.stages.display``), in one pass over blocks of pixels: the projections of the
+band images (``pixel_kernels.project_hits``, or given rows), the gamut test, the solve,
+the clip, the inverse gamma, the soft proof ``black + a @ primaries_XYZ`` and the sRGB
+encode, written straight into the full-frame outputs. No (K, P + 3) or (K, P)
+temporaries, no second gamut test, no scatter.
 
-Why it is enough to do this per pixel
--------------------------------------
-A colour inside the gamut (the 99 % of a render's pixels) needs neither the gamut mapping
-nor the reference solver: its drives are the primal-dual optimum, accepted only where the
-KKT conditions hold (nearly always after the first, all-free round: the per-illuminant
-linear solve). The few other pixels — outside the gamut, not finite, or unsettled —
-are flagged and go through the general path (:func:`XYZ_to_linear_drives` on those rows
-only; every step of it is per pixel, so the rows get what the whole image would), then
-through the same finishing code.
+Why it is exact
+---------------
+For a colour inside the gamut the problem of :mod:`spectral.display.spectral_method` with
+every drive free is one linear map of (target term w, XYZ t), per profile
+(:func:`_linear_part`, from the reference's own KKT solve): where its drives lie in
+[0, 1] no bound is active and they are the optimum (99.4 % of the soap box's pixels).
+Inside with a bound active, the pixel gets the primal-dual rounds of
+:mod:`spectral.display.spectral_fast` (its per-pixel functions, inlined). Outside the
+gamut, the pixels are mapped (``gamut._map_points``, as ``map_lab_neutral``) and shown by
+a second pass; not finite or unsettled, the general path on those rows only (every step
+of it is per pixel, so the rows get what the whole image would), then the same finishing.
+The float32 signals equal the general path's but for 1 ulp (the inverse gamma's
+polynomial, the solve's rounding).
 
 Only for tone responses of kind ``"gamma"`` (:func:`supports`); the caller uses the
 general path otherwise.

@@ -17,8 +17,9 @@ import numpy as np
 
 REL_TOL = 1e-6
 #: integer outputs allowed to move by this many levels, and why: the six-primary outputs come
-#: from the compiled active-set solve (issue 13), which equals the reference solve to float
-#: rounding (drives within 6e-8), so a quantised level can flip where a value sits on a boundary
+#: from the compiled active-set solve and the fused display pass (issue 13: linear all-free
+#: solve, polynomial inverse gamma), which equal the reference to float rounding (drives within
+#: 6e-8, signals within 1 ulp), so a quantised level can flip where a value sits on a boundary
 INTEGER_LEVELS = {"six_signals": 1, "six_srgb": 1}
 DE00_TOL = 1e-3
 
