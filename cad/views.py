@@ -52,25 +52,59 @@ def standard_view(bounds, name: str = "iso", width: int = 640, height: int = 480
     """
     if name not in _VIEWS:
         raise ValueError(f"unknown view {name!r}; expected one of {', '.join(VIEW_NAMES)}")
+    forward_dir, up = _VIEWS[name]
+    if not orthographic:
+        return fit_bounds(bounds, forward_dir, up, width, height, fov_deg)
     corners = _corners(bounds)
     centre = corners.mean(axis=0)
     size = max(float(np.max(corners[-1] - corners[0])), 1e-9)
-    forward_dir, up = _VIEWS[name]
     probe = Camera(eye=tuple(centre - np.asarray(forward_dir)), target=tuple(centre), up=up,
+                   fov_deg=fov_deg, width=width, height=height)
+    right, true_up, forward = probe.basis()
+    q = corners - centre
+    x, y = np.abs(q @ right), np.abs(q @ true_up)
+    view_height = max(2 * y.max(), 2 * x.max() * height / width) / FILL
+    distance = size * 2.0  # outside the box: tnear is 0, so the eye must not cut it
+    return OrthographicCamera(eye=tuple(centre - distance * forward), target=tuple(centre),
+                              up=up, view_height=max(view_height, 1e-9),
+                              width=width, height=height)
+
+
+def fit_bounds(bounds, direction, up, width: int = 640, height: int = 480,
+               fov_deg: float = 30.0) -> Camera:
+    """A perspective camera looking along ``direction`` at the centre of ``bounds``, framing them.
+
+    What View ▸ Fit does: the view direction and image up stay, the eye moves so that the
+    whole box is in view again (after a pan or a zoom out, say).
+
+    Parameters
+    ----------
+    bounds : ((3,), (3,)) mm, the (lo, hi) corners (``Scene.bounds``, ``Mesh.bounds``).
+    direction : (3,) view direction, eye to target (any length but zero).
+    up : (3,) image up (not parallel to ``direction``).
+    width, height : image size, pixels.
+    fov_deg : vertical field of view.
+
+    Returns
+    -------
+    Camera
+        Eye placed so that all eight box corners fall inside ``FILL`` of the image.
+    """
+    direction = np.asarray(direction, dtype=float)
+    if direction.shape != (3,) or not np.linalg.norm(direction) > 0:
+        raise ValueError(f"view direction must be a non-zero 3-vector, got {direction!r}")
+    corners = _corners(bounds)
+    centre = corners.mean(axis=0)
+    size = max(float(np.max(corners[-1] - corners[0])), 1e-9)
+    probe = Camera(eye=tuple(centre - direction), target=tuple(centre), up=tuple(map(float, up)),
                    fov_deg=fov_deg, width=width, height=height)
     right, true_up, forward = probe.basis()
     q = corners - centre
     x, y, z = np.abs(q @ right), np.abs(q @ true_up), q @ forward
     tan_h = np.tan(np.radians(fov_deg) / 2.0) * FILL
     tan_w = tan_h * width / height
-    if orthographic:
-        view_height = max(2 * y.max(), 2 * x.max() * height / width) / FILL
-        distance = size * 2.0  # outside the box: tnear is 0, so the eye must not cut it
-        return OrthographicCamera(eye=tuple(centre - distance * forward), target=tuple(centre),
-                                  up=up, view_height=max(view_height, 1e-9),
-                                  width=width, height=height)
     # Corner q is inside the frustum when |x| <= (d + z) tan_w and |y| <= (d + z) tan_h.
     distance = float(np.max(np.maximum(x / tan_w, y / tan_h) - z))
     distance = max(distance, float(np.max(-z)) + 1e-3 * size, 1e-6)
-    return Camera(eye=tuple(centre - distance * forward), target=tuple(centre), up=up,
+    return Camera(eye=tuple(centre - distance * forward), target=tuple(centre), up=probe.up,
                   fov_deg=fov_deg, width=width, height=height)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 from PySide6.QtCore import QSettings, Qt, QTimer
 from PySide6.QtGui import QAction, QKeySequence
 from PySide6.QtWidgets import (
@@ -22,7 +23,7 @@ from PySide6.QtWidgets import (
 )
 
 import cad
-from app.qt import exports
+from app.qt import exports, qt_help
 from app.qt.qt_booth import QtBooth
 from app.qt.qt_display_panel import QtDisplayPanel
 from app.qt.qt_environment import ENV_FILTER, QtEnvironment
@@ -39,10 +40,15 @@ from app.qt.qt_spectral_panel import QtSpectralPanel
 from app.qt.qt_status import QtStatus
 from app.viewport.light_gizmo import set_light_direction
 from app.viewport.viewport import Viewport
+from cad.views import fit_bounds
 
 MAX_RECENT = 8
 OPEN_FILTER = ("CAD files (*.step *.stp *.iges *.igs *.brep *.brp);;"
                "cadquery scripts (*.py);;All files (*)")
+
+#: standard views on Alt+digit (Ctrl+digit is taken by camera bookmarks), in the order of the menu
+VIEW_SHORTCUTS = {"iso": "Alt+0", "front": "Alt+1", "back": "Alt+2", "left": "Alt+3", "right": "Alt+4",
+                  "top": "Alt+5", "bottom": "Alt+6"}
 
 #: (menu, label, shortcut, method name, argument)
 ACTIONS = (
@@ -50,9 +56,13 @@ ACTIONS = (
     *(("&File/&Export", label, None, "export_dialog", kind)
       for kind, (label, *_rest) in exports.EXPORTERS.items()),
     ("&File", "&Quit", QKeySequence.Quit, "close", None),
-    *(("&View", f"{name.capitalize()} view", None, "standard_view", name) for name in cad.VIEW_NAMES),
+    *(("&View", f"{name.capitalize()} view", VIEW_SHORTCUTS[name], "standard_view", name)
+      for name in cad.VIEW_NAMES),
     ("&View", "&Fit", "F", "fit_view", None),
     ("&Window", "&Output window", "Ctrl+Shift+O", "show_output", None),
+    ("&Help", "&Keyboard shortcuts", "Ctrl+/", "show_shortcuts", None),
+    ("&Help", "&Documentation", QKeySequence.HelpContents, "open_documentation", None),
+    ("&Help", "&About SpectraCAD", None, "show_about", None),
 )
 
 
@@ -221,8 +231,22 @@ class QtMainWindow(QMainWindow):
             self.viewport.set_camera(cad.standard_view(scene.bounds, name, *self.viewport.pixel_size()))
 
     def fit_view(self) -> None:
-        self.viewport.plotter.reset_camera()
-        self.viewport.refresh()
+        """Frame the whole part again, looking the way the view looks now (after a pan or zoom)."""
+        bounds = self.session.scene_bounds()
+        if bounds is not None:
+            spec = self.viewport.camera_spec()
+            direction = np.subtract(spec.target, spec.eye)
+            self.viewport.set_camera(fit_bounds(bounds, direction, spec.up, *self.viewport.pixel_size(),
+                                                fov_deg=spec.fov_deg))
+
+    def show_shortcuts(self) -> None:
+        qt_help.show_shortcuts(self)
+
+    def open_documentation(self) -> None:
+        qt_help.open_documentation(self.notifier)
+
+    def show_about(self) -> None:
+        qt_help.show_about(self)
 
     def show_output(self) -> None:
         if self.output_window is None:
@@ -279,6 +303,7 @@ class QtMainWindow(QMainWindow):
             panel.disconnect_model()
         if self.output_window is not None:
             self.output_window.close()
+        qt_help.close_dialogs(self)
         self.notifier.close()
         self.viewport.close_viewport()
         super().closeEvent(event)

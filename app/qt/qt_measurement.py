@@ -32,6 +32,7 @@ from PySide6.QtWidgets import (
 )
 
 from app.core import rig_session
+from app.core.messages import user_text
 from app.core.rig_state import Coverage, RigState
 from app.qt.qt_acquisition import QtAcquisition
 from app.qt.qt_camera_view import QtCameraView
@@ -41,7 +42,6 @@ from app.qt.qt_rig_connect import QtRigConnect
 from app.qt.qt_rig_status import QtRigStatus
 from app.qt.qt_rig_worker import QtLatest, QtRigWorker
 from app.qt.qt_run_panel import QtRunPanel
-from rig.errors import OperatorError
 from rig.runner import ACTIVE_STATES, RunState
 
 #: plan edits settle this long (ms) before the planner runs
@@ -179,11 +179,10 @@ class QtMeasurementTab(QWidget):
     def report_error(self, title: str):
         def show(exc: BaseException) -> None:
             self.state.devices.operation = ""
-            kind = "" if isinstance(exc, OperatorError) else f"{type(exc).__name__}: "
-            self.message = f"{title}: {kind}{exc}"
+            self.message = f"{title}: {user_text(exc)}"
             self.message_label.setText(self.message)
             if self.notifier is not None:
-                self.notifier.error(title, str(exc) if isinstance(exc, OperatorError) else exc)
+                self.notifier.error(title, exc)
             self.error_shown.emit(self.message)
         return show
 

@@ -11,6 +11,8 @@ import logging
 from PySide6.QtCore import QObject, Signal
 from PySide6.QtWidgets import QMessageBox
 
+from app.core.messages import user_text
+
 log = logging.getLogger(__name__)
 
 _ICONS = {"error": QMessageBox.Critical, "warning": QMessageBox.Warning, "info": QMessageBox.Information}
@@ -41,8 +43,11 @@ class QtNotifier(QObject):
         self.notified.emit(level, title, text)
 
     def error(self, title: str, exc: BaseException | str) -> None:
-        text = exc if isinstance(exc, str) else f"{type(exc).__name__}: {exc}"
-        self.notify("error", title, text)
+        """Show ``exc`` in the user's words (:func:`app.core.messages.user_text`); the log gets
+        its class and traceback."""
+        if not isinstance(exc, str):
+            log.debug("%s: %s", title, type(exc).__name__, exc_info=exc)
+        self.notify("error", title, user_text(exc))
 
     def _show(self, level: str, title: str, text: str) -> None:
         if self._box is None:

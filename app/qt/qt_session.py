@@ -23,6 +23,7 @@ from app.core.state import AppState
 from app.demo import scene_materials
 from app.qt import exports
 from app.qt.qt_worker import QtRenderWorker
+from cad.notes import in_user_words
 
 CAD_SUFFIXES = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
 SCRIPT_SUFFIXES = (".py",)
@@ -42,12 +43,11 @@ def with_gamut_warning(srgb: np.ndarray, mask) -> np.ndarray:
 
 def load_job(path: str, allow_scripts: bool):
     """Worker job: the scene, a coarse preview mesh and the load warnings."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", cad.CADWarning)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", cad.CADWarning)  # they are scene.warnings, said below
         scene = cad.load(path, allow_scripts=allow_scripts)
     mesh = cad.tessellate(scene, deflection=max(scene.size * 2e-3, 1e-3))
-    notes = [str(w.message) for w in caught if issubclass(w.category, cad.CADWarning)]
-    return scene, mesh, notes
+    return scene, mesh, [in_user_words(note) for note in scene.warnings]
 
 
 class Session(QObject):

@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import cad
+from cad.views import fit_bounds
 
 BOUNDS = (np.array([-10.0, -3.0, 0.0]), np.array([30.0, 5.0, 12.0]))
 EXPECTED_FORWARD = {
@@ -82,3 +85,36 @@ def test_degenerate_and_bad_bounds():
         cad.standard_view(BOUNDS, "isometric")
     with pytest.raises(ValueError, match="bounds"):
         cad.standard_view((BOUNDS[1], BOUNDS[0]), "iso")
+
+
+# --- fit_bounds: View ▸ Fit keeps the direction and frames the box again ----------------------
+
+unit = st.floats(-1.0, 1.0, allow_nan=False)
+
+
+@settings(max_examples=60, deadline=None)
+@given(d=st.tuples(unit, unit, unit), aspect=st.floats(0.4, 2.5), fov=st.floats(10.0, 80.0))
+def test_fit_bounds_keeps_direction_and_frames_every_corner(d, aspect, fov):
+    direction = np.asarray(d)
+    if np.linalg.norm(direction) < 0.1 or np.linalg.norm(np.cross(direction, (0, 0, 1))) < 0.05:
+        return  # no direction, or looking straight along the up vector
+    width, height = int(400 * aspect), 400
+    cam = fit_bounds(BOUNDS, direction, (0, 0, 1), width, height, fov)
+    np.testing.assert_allclose(cam.basis()[2], direction / np.linalg.norm(direction), atol=1e-9)
+    col, row, depth = project(cam, corners(BOUNDS))
+    assert np.all(depth > 0)
+    assert np.all((col >= -1e-6) & (col <= width + 1e-6) & (row >= -1e-6) & (row <= height + 1e-6))
+    span = max((col.max() - col.min()) / width, (row.max() - row.min()) / height)
+    assert span > 0.6, "framed, not lost in the middle"
+
+
+def test_standard_view_is_fit_bounds_along_its_direction():
+    for name, forward in EXPECTED_FORWARD.items():
+        a = cad.standard_view(BOUNDS, name, 320, 200)
+        b = fit_bounds(BOUNDS, forward, a.up, 320, 200)
+        np.testing.assert_allclose(a.eye, b.eye, atol=1e-9)
+
+
+def test_fit_bounds_refuses_a_zero_direction():
+    with pytest.raises(ValueError, match="non-zero"):
+        fit_bounds(BOUNDS, (0, 0, 0), (0, 0, 1))
