@@ -10,6 +10,7 @@ the solid's own sub-shape label.
 from __future__ import annotations
 
 import contextlib
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -36,6 +37,11 @@ from cad.errors import CADLoadError
 
 # Fixes the STEP reader makes on sound files too: reporting them would cry wolf.
 _ROUTINE_FIXES = ("Missing seam-edge added",)
+
+# Names XCAF makes up when the file has none (XCAFDoc_ShapeTool auto-naming): an instance gets
+# "=>[0:1:1:2]", the entry of its prototype, and a shape the name of its type ("COMPOUND").
+# They say nothing to the user; the prototype's product name, or the file's, says more.
+_AUTO_NAME = re.compile(r"=>\[[\d:]+\]|(COMPOUND|COMPSOLID|SOLID|SHELL|FACE|WIRE|EDGE|VERTEX|SHAPE)")
 
 # Surface colour wins over the generic one; curve colours say nothing about how a part looks.
 _COLOR_TYPES = (XCAFDoc_ColorType.XCAFDoc_ColorSurf, XCAFDoc_ColorType.XCAFDoc_ColorGen)
@@ -70,7 +76,7 @@ class _Doc:
         gid = TDataStd_Name.GetID_s()
         if label.IsAttribute(gid) and label.FindAttribute(gid, attr):
             text = attr.Get().ToExtString().strip()
-            return text or None
+            return None if not text or _AUTO_NAME.fullmatch(text) else text
         return None
 
     def color(self, label: TDF_Label) -> tuple[float, float, float] | None:

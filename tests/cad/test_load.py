@@ -10,6 +10,8 @@ from cad import CADLoadError, CADWarning
 
 # file -> number of parts (solids, or shells for surface models)
 PART_COUNTS = {
+    "DERIVED_two_bodies.igs": 2,
+    "DERIVED_unnamed_instances.stp": 2,
     "as1-oc-214-mat.stp": 18,
     "bottle.brep": 1,
     "bug27693_cornetta-step.stp": 1,
@@ -45,6 +47,18 @@ def test_sample_loads_with_expected_parts(loaded, name):
     assert len(set(scene.part_names)) == len(scene.parts), "part names must be unique"
     lo, hi = scene.bounds
     assert np.all(hi > lo) and np.all(np.isfinite(lo))
+
+
+def test_unnamed_instances_take_their_product_names(loaded):
+    # the file's NEXT_ASSEMBLY_USAGE_OCCURRENCEs are named '=>[0:1:1:2]' (XCAF auto-naming)
+    assert sorted(loaded["DERIVED_unnamed_instances.stp"].part_names) == ["blue_cylinder", "red_cube"]
+
+
+def test_a_multi_body_compound_becomes_its_bodies_named_after_the_file(loaded):
+    # one IGES entity, a compound XCAF calls "COMPOUND", holding two solids
+    scene = loaded["DERIVED_two_bodies.igs"]
+    assert list(scene.part_names) == ["DERIVED_two_bodies_1", "DERIVED_two_bodies_2"]
+    assert not any("COMPOUND" in name or "=>" in name for name in scene.part_names)
 
 
 def test_red_cube_blue_cylinder_names_and_colours(loaded):
