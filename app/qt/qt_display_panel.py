@@ -28,6 +28,11 @@ class QtDisplayPanel(QWidget):
         self.method = QComboBox()
         self.method.addItems(list(spectral.DISPLAY_METHODS))
         self.gamut_warning = QCheckBox("Gamut warning overlay")
+        self.profile.setToolTip("The display the image is converted for (its primaries, white and "
+                                "transfer curve)")
+        self.method.setToolTip("How colours the display cannot show are brought into its gamut")
+        self.gamut_warning.setToolTip("Paint the pixels the display cannot show in a warning "
+                                      "colour")
         self.diagram = QtPlot(self, size=(3.4, 3.4))
         self._overlays: list = []
         self._gamuts: dict[str, np.ndarray] = {}  # profile name -> gamut polygon (read once)

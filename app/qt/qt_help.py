@@ -15,6 +15,7 @@ from PySide6.QtGui import QAction, QDesktopServices, QKeySequence
 from PySide6.QtWidgets import (
     QDialog,
     QDialogButtonBox,
+    QDockWidget,
     QHeaderView,
     QLineEdit,
     QMessageBox,
@@ -28,6 +29,36 @@ from app.core import about
 #: what the mouse does in the viewport (not actions, so not in any menu)
 MOUSE = (("Viewport", "Orbit", "left drag"), ("Viewport", "Pan", "Shift + left drag, or middle drag"),
          ("Viewport", "Zoom", "wheel, or right drag"), ("Viewport", "Probe a pixel", "left click"))
+
+
+#: what each action of the ACTIONS table does (status bar and tooltip), by method name
+ACTION_TIPS = {
+    "open_dialog": "Open a CAD file (STEP, IGES, BREP) or a cadquery script",
+    "export_dialog": "Save the current view: {label}",
+    "close": "Close SpectraCAD",
+    "standard_view": "Look at the whole part from {arg}",
+    "fit_view": "Frame the whole part again, keeping the direction you look from",
+    "show_output": "Show the image in a window of its own, for a second display or a projector",
+    "show_shortcuts": "List every action and its keyboard shortcut",
+    "open_documentation": "Open SpectraCAD's documentation (README and docs/) in your viewer",
+    "show_about": "SpectraCAD's version, and the bundled data with their licences",
+}
+
+
+def describe_actions(window) -> None:
+    """Give every menu action of ``window`` a status tip: the ACTIONS table's from
+    :data:`ACTION_TIPS`, a dock's toggle ("Show or hide the Lights panel")."""
+    for (method, arg), action in window.actions_by_name.items():
+        tip = ACTION_TIPS.get(method)
+        if tip:
+            side = "above a corner (isometric)" if arg == "iso" else f"the {arg}"
+            text = tip.format(arg=side, label=_plain(action.text()))
+            action.setStatusTip(text)
+            action.setToolTip(text)
+    for dock in window.findChildren(QDockWidget):
+        toggle = dock.toggleViewAction()
+        if not toggle.statusTip():
+            toggle.setStatusTip(f"Show or hide the {dock.windowTitle()} panel")
 
 
 def action_rows(window) -> list[tuple[str, str, str]]:

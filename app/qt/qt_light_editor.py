@@ -90,6 +90,9 @@ class QtLightEditor(QGroupBox):
         self.group.setMinimumContentsLength(GROUP_CHARS)
         self.remove_button = QToolButton(text="✕", toolTip="Remove this light")
         self.azimuth, self.elevation = QSlider(Qt.Horizontal), QSlider(Qt.Horizontal)
+        self.azimuth.setToolTip("Azimuth (°): the compass direction the light comes from")
+        self.elevation.setToolTip("Elevation (°): the light's height above the horizon; 90 is "
+                                  "straight down")
         self.position = tuple(spin(-MAX_MM, MAX_MM, 1, tip=f"{c} of the light (mm)", compact=True)
                               for c in "xyz")
         self.width = spin(0.1, MAX_MM, 1, tip="Width: length of the edge u (mm)", compact=True)

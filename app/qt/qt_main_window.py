@@ -123,6 +123,7 @@ class QtMainWindow(QMainWindow):
         self._build_menus()
         self._connect()
         self.measurement_tab = install_measurement_tab(self)
+        qt_help.describe_actions(self)
         self.restoreGeometry(self.qsettings.value("geometry", b""))
 
     # ------------------------------------------------------------------ composition
@@ -265,7 +266,8 @@ class QtMainWindow(QMainWindow):
     def _fill_recent(self) -> None:
         self.recent_menu.clear()
         for path in self.recent_files():
-            self.recent_menu.addAction(path, lambda p=path: self.open_file(p))
+            action = self.recent_menu.addAction(path, lambda p=path: self.open_file(p))
+            action.setStatusTip(f"Open {path} again")
 
     def _confirm_script(self, path: str) -> bool:
         return self._ask("Run a cadquery script?",

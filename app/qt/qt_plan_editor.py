@@ -36,6 +36,14 @@ _NUMBERS = {
     "white_every": ("White reference every", lambda: QSpinBox(minimum=1, maximum=10000,
                                                               suffix=" poses")),
 }
+#: what each number of the plan means
+_TIPS = {"step_deg": "Angular step of the measurement grid",
+         "theta_min_deg": "Smallest zenith angle of light and view",
+         "theta_max_deg": "Largest zenith angle of light and view",
+         "hdr_start_s": "Exposure of the first frame of each HDR bracket",
+         "hdr_factor": "Each further HDR frame is exposed this many times longer",
+         "hdr_max_frames": "At most this many frames per band and pose",
+         "white_every": "Measure the white reference again after this many poses"}
 _CHECKS = {"isotropic": "Isotropic sample (3-D grid)", "reciprocal": "Use reciprocity"}
 #: mirror symmetries of anisotropic samples (rig.symmetry.SYMMETRIES), with what they mean
 SYMMETRY_LABELS = {"none": "none (measure every azimuth)",
@@ -54,6 +62,14 @@ class QtPlanEditor(QWidget):
         self.bands = QLineEdit(placeholderText="all, or filters 1,5,9 / 1-8")
         self.checks = {name: QCheckBox(label) for name, label in _CHECKS.items()}
         self.symmetry = QComboBox()
+        for name, w in self.fields.items():
+            w.setToolTip(_TIPS[name])
+        self.bands.setToolTip("The filter-wheel bands to measure: all, a list (1,5,9) or a range "
+                              "(1-8)")
+        self.checks["isotropic"].setToolTip("The sample looks the same turned about its normal: "
+                                            "measure a 3-D grid (far fewer poses)")
+        self.checks["reciprocal"].setToolTip("Light and view may swap (Helmholtz reciprocity): "
+                                             "measure each pair once")
         for key, label in SYMMETRY_LABELS.items():
             self.symmetry.addItem(label, key)
         self.symmetry.setToolTip("Measure one mirror image of each configuration plus "

@@ -63,6 +63,10 @@ class QtQuality(QWidget):
         self.mode.setSizeAdjustPolicy(QComboBox.AdjustToMinimumContentsLengthWithIcon)  # a narrow dock
         self.target = QDoubleSpinBox(minimum=0.1, maximum=10.0, singleStep=0.1, decimals=2)
         self.target.setKeyboardTracking(False)  # one choice per entered value, not per keystroke
+        self.mode.setToolTip("Manual: the render settings as set; Auto: the cheapest settings whose "
+                             "colour error stays under the target")
+        self.target.setToolTip("Auto's target: the largest colour error (ΔE00) allowed against a "
+                               "full-quality render")
         self.busy = QProgressBar()
         self.busy.setRange(0, 0)  # indeterminate: choose() reports no progress
         self.busy.setFormat("choosing settings…")

@@ -57,6 +57,11 @@ class QtRunPanel(QWidget):
         (self.start_button, self.pause_button, self.resume_button, self.abort_button,
          self.continue_button) = self.buttons
         self.continue_button.setToolTip("continue the stopped run from its journal")
+        self.output.setToolTip("Where the measured material is written (.h5)")
+        for button, tip in zip(self.buttons[:4], ("Start measuring the plan", "Pause after the "
+                               "current pose", "Go on with a paused run", "Stop the run; what was "
+                               "measured stays in its journal"), strict=True):
+            button.setToolTip(tip)
         self.bar = QProgressBar(minimum=0, maximum=1000)
         self.label = QLabel("")
         self.label.setWordWrap(True)

@@ -50,6 +50,7 @@ class QtSceneTree(QTreeWidget):
             item = QTreeWidgetItem(self, [part])
             item.setFlags(item.flags() | Qt.ItemIsUserCheckable)
             combo = QComboBox()
+            combo.setToolTip(f"The material of {part}")
             combo.currentTextChanged.connect(lambda text, p=part: self._combo_changed(p, text))
             self.setItemWidget(item, 1, combo)
             self._combos[part] = combo

@@ -11,7 +11,7 @@ data the session computes in the worker (:func:`app.qt.qt_session.spectral_info`
 
 from __future__ import annotations
 
-from PySide6.QtCore import Qt
+from PySide6.QtCore import Qt, QTimer
 from PySide6.QtWidgets import (
     QComboBox,
     QDoubleSpinBox,
@@ -26,10 +26,14 @@ from PySide6.QtWidgets import (
 )
 
 import spectral
+from app.core.illuminant_families import DAYLIGHT, family_of, nominal_cct
+from app.qt.qt_illuminant_chooser import QtIlluminantChooser
 from app.qt.qt_plots import QtPlot
 from spectral.core.specs import ILLUMINANT_FORMULAS, MARKOV_RHO, IlluminantSpec, NoiseSpec, PriorSpec
 
 NOISE_CHOICES = ("camera", "1e-5", "1e-4", "1e-3", "1e-2")
+#: while the CCT slider is dragged, relight at most this often (ms): live, and the worker keeps up
+CCT_THROTTLE_MS = 80
 
 
 def formula_of(spec: str):
@@ -38,6 +42,12 @@ def formula_of(spec: str):
         return IlluminantSpec(spec).formula
     except ValueError:
         return None
+
+
+def cct_formula(spec: str):
+    """The formula the CCT slider sets for ``spec``: its own, CIE daylight for the daylight
+    family, else a blackbody (the slider works whatever the illuminant is)."""
+    return formula_of(spec) or ILLUMINANT_FORMULAS["d" if family_of(spec) == DAYLIGHT else "blackbody"]
 
 
 def markov_rho(spec: str) -> float | None:
@@ -57,20 +67,32 @@ class QtSpectralPanel(QWidget):
         self.group = QComboBox()
         self.group.setToolTip("The light group the illuminant is for (every group, or one booth "
                               "tube / environment component): a relight either way")
-        self.illuminant = QComboBox()
-        self.illuminant.addItems(spectral.illuminant_names())
-        self.illuminant.setEditable(True)
+        self.illuminant = QtIlluminantChooser()
         self.cct = QSlider(Qt.Horizontal)
+        self.cct.setToolTip("Correlated colour temperature: dragging relights live with a blackbody "
+                            "(or, for a daylight illuminant, CIE daylight) at this temperature")
         self.cct_label = QLabel()
+        self.cct_label.setAlignment(Qt.AlignRight | Qt.AlignVCenter)
+        self.cct_label.setMinimumWidth(self.cct_label.fontMetrics().horizontalAdvance("25000 K") + 6)
+        self._cct_timer = QTimer(self, singleShot=True, interval=CCT_THROTTLE_MS)
         self.import_button = QPushButton("Import SPD…")
+        self.import_button.setToolTip("Use a measured lamp spectrum from a file (CSV, TXT, JSON, "
+                                      "SPDX: wavelength in nm, relative power)")
         self.prior = QComboBox()
         self.prior.addItems(spectral.prior_names())
         self.rho = QDoubleSpinBox(decimals=3, minimum=MARKOV_RHO.low, maximum=MARKOV_RHO.high - 1e-3,
                                   singleStep=MARKOV_RHO.step, value=MARKOV_RHO.default)
         self.estimator = QComboBox()
+        self.prior.setToolTip("The reflectance set whose statistics the estimation of spectra "
+                              "from the camera bands assumes")
+        self.rho.setToolTip("Markov prior: correlation of neighbouring wavelengths (closer to 1: "
+                            "smoother spectra)")
+        self.estimator.setToolTip("The method that turns band signals into spectra")
         self.estimator.addItems(list(spectral.ESTIMATORS))
         self.noise = QComboBox(editable=True)
         self.noise.addItems(NOISE_CHOICES)
+        self.noise.setToolTip("Signal noise the estimation allows for: the camera's model, a "
+                              "variance, or snr:<dB>")
         self.error_label = QLabel("training error: –")
         self.error_label.setWordWrap(True)  # a long figure line must not widen the dock
         self.spd_plot, self.G_plot, self.H_plot = QtPlot(self), QtPlot(self), QtPlot(self)
@@ -102,11 +124,10 @@ class QtSpectralPanel(QWidget):
 
     def _connect(self):
         m = self.model
-        self.illuminant.activated.connect(lambda _i: self._set_illuminant(self.illuminant.currentText()))
-        self.illuminant.lineEdit().editingFinished.connect(
-            lambda: self._set_illuminant(self.illuminant.currentText()))
+        self.illuminant.chosen.connect(self._set_illuminant)
         self.group.activated.connect(lambda _i: self._sync())
-        self.cct.sliderReleased.connect(self._cct_set)
+        self.cct.sliderReleased.connect(self._cct_released)
+        self._cct_timer.timeout.connect(self._cct_set)
         self.cct.valueChanged.connect(self._cct_moved)
         self.import_button.clicked.connect(self._import)
         self.prior.activated.connect(lambda _i: self._set("prior", self._prior_text()))
@@ -173,10 +194,17 @@ class QtSpectralPanel(QWidget):
         self.cct_label.setText(f"{value} K")
         if not self.cct.isSliderDown():
             self._cct_set()
+        elif not self._cct_timer.isActive():  # throttled, not debounced: it relights while dragged
+            self._cct_timer.start()
+
+    def _cct_released(self):
+        self._cct_timer.stop()
+        self._cct_set()
 
     def _cct_set(self):
-        formula = formula_of(self._shown_illuminant()) or ILLUMINANT_FORMULAS["blackbody"]
-        self._set_illuminant(f"{formula.prefix}{self.cct.value()}")
+        spec = f"{cct_formula(self._shown_illuminant()).prefix}{self.cct.value()}"
+        if spec != self._shown_illuminant():
+            self._set_illuminant(spec)
 
     def _import(self):
         path = self.pick_file()
@@ -196,15 +224,13 @@ class QtSpectralPanel(QWidget):
             w.blockSignals(True)
         self._sync_groups()
         shown = self._shown_illuminant()
-        self.illuminant.setCurrentText(shown)
-        illuminant = IlluminantSpec(shown) if formula_of(shown) else None
-        formula = illuminant.formula if illuminant else None
-        self.cct.setEnabled(formula is not None)
-        lo, hi = (formula or ILLUMINANT_FORMULAS["blackbody"]).slider_k
+        self.illuminant.show_spec(shown)
+        lo, hi = cct_formula(shown).slider_k
         self.cct.setRange(int(lo), int(hi))
-        if formula:
-            self.cct.setValue(int(illuminant.kelvin))
-        self.cct_label.setText(f"{self.cct.value()} K" if formula else "–")
+        kelvin = nominal_cct(shown)
+        if kelvin is not None:
+            self.cct.setValue(int(round(kelvin)))
+        self.cct_label.setText(f"{self.cct.value()} K")
         rho = markov_rho(m.prior)
         self.prior.setCurrentText(str(PriorSpec.markov(MARKOV_RHO.default)) if rho is not None else m.prior)
         self.rho.setEnabled(rho is not None)
