@@ -42,7 +42,9 @@ class QtLights(QWidget):
     def __init__(self, model, parent=None, *, bounds=lambda: None):
         super().__init__(parent)
         self.model, self.bounds = model, bounds
-        self.add_button = QToolButton(text="Add light", popupMode=QToolButton.InstantPopup)
+        self.add_button = QToolButton(text="Add light ▾", popupMode=QToolButton.InstantPopup)
+        # the style draws its arrow over the text in a narrow dock: the text carries it instead
+        self.add_button.setStyleSheet("QToolButton::menu-indicator { image: none; }")
         self.add_button.setToolTip("Add a light, placed around the part")
         menu = QMenu(self.add_button)
         for kind, label in ADD_ACTIONS:

@@ -11,9 +11,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from PySide6.QtCore import Qt, Signal
-from PySide6.QtWidgets import QComboBox, QFileDialog, QTreeWidget, QTreeWidgetItem
+from PySide6.QtWidgets import QComboBox, QFileDialog, QHeaderView, QTreeWidget, QTreeWidgetItem
 
 import spectral
+from app.qt.narrow import narrow_combo
 
 LOAD_ITEM = "Load material file…"
 
@@ -29,7 +30,10 @@ class QtSceneTree(QTreeWidget):
         self.pick_file = pick_file or self._dialog
         self.extra_materials: list[str] = []
         self.setHeaderLabels(["Part", "Material"])
-        self.setColumnWidth(0, 130)
+        # the part's name takes what the material column leaves; a long one elides, its tooltip is whole
+        self.header().setStretchLastSection(False)
+        self.header().setSectionResizeMode(0, QHeaderView.Stretch)
+        self.header().setSectionResizeMode(1, QHeaderView.ResizeToContents)
         self.setRootIsDecorated(False)
         self.itemChanged.connect(self._item_changed)
         model.events.parts.connect(self._rebuild)
@@ -49,7 +53,8 @@ class QtSceneTree(QTreeWidget):
         for part in self.model.parts:
             item = QTreeWidgetItem(self, [part])
             item.setFlags(item.flags() | Qt.ItemIsUserCheckable)
-            combo = QComboBox()
+            item.setToolTip(0, f"{part}: tick to show, untick to hide")
+            combo = narrow_combo(QComboBox(), chars=9)
             combo.setToolTip(f"The material of {part}")
             combo.currentTextChanged.connect(lambda text, p=part: self._combo_changed(p, text))
             self.setItemWidget(item, 1, combo)

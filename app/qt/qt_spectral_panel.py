@@ -27,6 +27,7 @@ from PySide6.QtWidgets import (
 
 import spectral
 from app.core.illuminant_families import DAYLIGHT, family_of, nominal_cct
+from app.qt.narrow import narrow_combo
 from app.qt.qt_illuminant_chooser import QtIlluminantChooser
 from app.qt.qt_plots import QtPlot
 from spectral.core.specs import ILLUMINANT_FORMULAS, MARKOV_RHO, IlluminantSpec, NoiseSpec, PriorSpec
@@ -97,6 +98,8 @@ class QtSpectralPanel(QWidget):
         self.error_label.setWordWrap(True)  # a long figure line must not widen the dock
         self.spd_plot, self.G_plot, self.H_plot = QtPlot(self), QtPlot(self), QtPlot(self)
         self._G_key = None
+        for combo in (self.group, self.illuminant, self.prior, self.estimator, self.noise):
+            narrow_combo(combo)
         self._layout()
         self._connect()
         self._sync()

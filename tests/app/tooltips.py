@@ -37,8 +37,8 @@ def controls_without_tips(window) -> list[str]:
     without a tooltip or status tip."""
     out = []
     for w in window.findChildren(QWidget):
-        top = w.window()
-        if not isinstance(w, CONTROLS) or _internal(w) or (top is not window and not isinstance(top, QDockWidget)):
+        top = w.window()  # the window or a floating dock; dialogs are windows of their own
+        if not isinstance(w, CONTROLS) or _internal(w) or not (top is window or isinstance(top, QDockWidget)):
             continue
         if not _described(w):
             out.append(f"{type(w).__name__} {_label(w)!r} in {_chain(w)}")
