@@ -60,13 +60,17 @@ class QtCameraView(QWidget):
         self._sync()
 
     def _layout(self) -> None:
-        row = QHBoxLayout()
-        for w in (QLabel("Exposure"), self.exposure, self.snap_button, self.live, self.overlay):
+        row, checks = QHBoxLayout(), QHBoxLayout()  # two rows: one was wider than the column
+        for w in (QLabel("Exposure"), self.exposure, self.snap_button):
             row.addWidget(w)
         row.addStretch()
+        for w in (self.live, self.overlay):
+            checks.addWidget(w)
+        checks.addStretch()
         box = QVBoxLayout(self)
         box.addWidget(self.picture, 1)
         box.addLayout(row)
+        box.addLayout(checks)
         box.addWidget(self.stats)
 
     def set_enabled(self, usable: bool) -> None:

@@ -46,6 +46,8 @@ from rig.runner import ACTIVE_STATES, RunState
 
 #: plan edits settle this long (ms) before the planner runs
 ESTIMATE_DELAY_MS = 150
+#: a column's scroll area needs this much beyond its contents (frame, vertical scroll bar), px
+SCROLL_MARGIN = 24
 #: device operations during which the camera cannot be used
 _EXCLUSIVE = ("acquisition", "connecting", "disconnecting")
 #: answers of the close question while a run is under way (the last one is the escape)
@@ -138,6 +140,10 @@ class QtMeasurementTab(QWidget):
             scroll.setWidget(w)
             scroll.setWidgetResizable(True)
             splitter.addWidget(scroll)
+        # the side columns as wide as they need (no sideways scrolling), the camera takes the rest
+        splitter.setStretchFactor(1, 1)
+        sides = [w.minimumSizeHint().width() + SCROLL_MARGIN for w in (left, right)]
+        splitter.setSizes([sides[0], max(self.width() - sum(sides), 1), sides[1]])
         box = QVBoxLayout(self)
         box.addWidget(splitter, 1)
         box.addWidget(self.message_label)

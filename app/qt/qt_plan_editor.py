@@ -20,6 +20,8 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from app.qt.narrow import narrow_combo
+
 #: PlanModel field -> (label, widget factory)
 _NUMBERS = {
     "step_deg": ("Step", lambda: QDoubleSpinBox(decimals=1, minimum=1.0, maximum=90.0,
@@ -74,6 +76,7 @@ class QtPlanEditor(QWidget):
             self.symmetry.addItem(label, key)
         self.symmetry.setToolTip("Measure one mirror image of each configuration plus "
                                  "verification poses; only for anisotropic samples")
+        narrow_combo(self.symmetry, chars=12)
         self.estimate_label = QLabel("")
         self.estimate_label.setWordWrap(True)
         form = QFormLayout(self)

@@ -23,6 +23,7 @@ from PySide6.QtWidgets import (
 )
 
 from app.core.rig_state import PORT_DEVICES, SIM_SAMPLES
+from app.qt.narrow import narrow_combo
 
 CAMERA_BACKENDS = ("dcam", "micromanager")
 
@@ -70,6 +71,8 @@ class QtRigConnect(QWidget):
         self.config_file.setToolTip("A rig description (TOML) with the device settings; optional")
         self.connect_button.setToolTip("Connect to the rig")
         self.disconnect_button.setToolTip("Disconnect from the rig")
+        for combo in (self.sample, self.camera, *self.ports.values()):
+            narrow_combo(combo, chars=8)
         self.description = QLabel("not connected")
         self.description.setWordWrap(True)
         self._layout()
@@ -81,6 +84,7 @@ class QtRigConnect(QWidget):
         sim.addRow("Sample", self.sample)
         sim.addRow("Time ×", self.acceleration)
         real = QFormLayout()
+        real.setRowWrapPolicy(QFormLayout.WrapLongRows)  # "Light arm stage (SHOT-702)" is long
         for name, label in PORT_DEVICES.items():
             self.ports[name].addItems([""] + serial_ports())
             real.addRow(label, self.ports[name])

@@ -11,7 +11,7 @@ import threading
 
 from PySide6.QtCore import QObject, Signal
 from PySide6.QtWidgets import (
-    QHBoxLayout,
+    QGridLayout,
     QLabel,
     QLineEdit,
     QListWidget,
@@ -67,9 +67,9 @@ class QtRunPanel(QWidget):
         self.label.setWordWrap(True)
         self.materials = QListWidget()
         self.materials.setMaximumHeight(90)
-        row = QHBoxLayout()
-        for b in self.buttons:
-            row.addWidget(b)
+        row = QGridLayout()  # two rows of buttons: five in one clipped "Continue" in a narrow column
+        for i, b in enumerate(self.buttons):
+            row.addWidget(b, i // 3, i % 3)
         box = QVBoxLayout(self)
         box.addWidget(self.output)
         box.addLayout(row)
