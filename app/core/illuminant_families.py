@@ -22,7 +22,7 @@ FAMILIES = (
 DAYLIGHT = FAMILIES[0][0]
 #: the family of SPD files the user imported (they are not registry names)
 IMPORTED = "Measured and imported (files)"
-_COMPILED = tuple((family, re.compile(pattern)) for family, pattern in FAMILIES)
+_COMPILED = tuple((family, re.compile(pattern, re.S)) for family, pattern in FAMILIES)
 
 
 def family_of(name: str) -> str:

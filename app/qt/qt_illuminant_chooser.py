@@ -50,6 +50,7 @@ class QtIlluminantChooser(QComboBox):
         self.search.setCompletionRole(SEARCH_ROLE)
         self.search.setMaxVisibleItems(16)
         self.setCompleter(self.search)
+        self.search.popup()  # made now, with the window: Qt would make it on first use
         self._fill()
         self.activated.connect(self._activated)
         self.search.activated[str].connect(self.chosen.emit)

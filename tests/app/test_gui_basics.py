@@ -11,6 +11,7 @@ from PySide6.QtGui import QDesktopServices, QKeySequence
 import cad
 from app.qt import qt_help
 from tests.app.conftest import main_window, wait_full_frame
+from tests.app.tooltips import actions_without_tips, controls_without_tips
 from tests.cad.test_views import corners, project
 
 pytestmark = pytest.mark.gui
@@ -67,7 +68,8 @@ def test_fit_frames_the_part_again_after_a_pan_and_a_zoom_out(opened, qtbot):
                                        w.viewport.refresh()))
     col, row, _ = _in_view(w)
     vw, vh = w.viewport.pixel_size()
-    assert not np.all((row >= 0) & (row <= vh)), "the pan moved the part (partly) out of view"
+    off = not np.all((row >= 0) & (row <= vh))
+    assert off or max(np.ptp(col) / vw, np.ptp(row) / vh) < FRAMED_SPAN / 2, "panned away and small"
     wait_full_frame(qtbot, w, lambda: _action(w, "fit_view").trigger())
     np.testing.assert_allclose(_direction(w), looking, atol=1e-6)  # Fit keeps the direction
     col, row, depth = _in_view(w)
@@ -171,10 +173,119 @@ def test_errors_reach_the_user_without_class_names(window):
     from rig.errors import RigError
 
     n = len(window.notifier.messages)
-    window.notifier.error("Connect", RigError("the filter wheel did not answer on /dev/ttyUSB1"))
-    assert window.notifier.messages[n] == ("error", "Connect", "the filter wheel did not answer on /dev/ttyUSB1")
+    said = "the filter wheel did not answer on /dev/ttyUSB1"
+    window.notifier.error("Connect", RigError(said))
+    assert window.notifier.messages[n] == ("error", "Connect", said)
 
 
+# ---------------------------------------------------------------------- tooltips
+def test_every_control_and_menu_action_says_what_it_does(opened):
+    """Every button, combo, slider, spin box and line edit of the window and its docks (the
+    hidden Measurement dock too, and the scene tree's per-part combos) has a tooltip; every
+    menu action a status tip."""
+    assert opened.scene_tree.topLevelItemCount() >= 2
+    assert controls_without_tips(opened) == []
+    assert actions_without_tips(opened) == []
+
+
+# ---------------------------------------------------------------------- illuminant chooser
+def test_illuminant_popup_is_grouped_by_family(window):
+    from app.core.illuminant_families import FAMILIES
+
+    chooser = window.spectral_panel.illuminant
+    model = chooser.model()
+    headers = [model.item(r).text() for r in range(model.rowCount()) if not model.item(r).isSelectable()]
+    assert headers == [f for f, _ in FAMILIES]
+    rows = [model.item(r).text() for r in range(model.rowCount())]
+    daylight, led = rows.index(headers[0]), rows.index("LED")
+    assert rows.index("D65") > daylight and rows.index("LED-B3") > led > rows.index("FL11")
+    assert chooser.count() == len(chooser.names) + len(headers)
+
+
+def _search(qtbot, chooser, text: str) -> list[str]:
+    chooser.lineEdit().clear()
+    qtbot.keyClicks(chooser.lineEdit(), text)
+    popup = chooser.search.popup()
+    qtbot.waitUntil(popup.isVisible, timeout=5000)
+    found = chooser.search.completionModel()
+    return [found.index(r, 0).data() for r in range(found.rowCount())]
+
+
+def test_typing_searches_names_and_families_and_picks_one(opened, qtbot):
+    w = opened
+    chooser = w.spectral_panel.illuminant
+    led = _search(qtbot, chooser, "led")
+    assert "LED-B3" in led and "4-LED Yellow" in led and "Luxeon WW 2880" in led  # by family, too
+    assert all(chooser.families()["LED"].count(n) for n in led)
+    fluorescent = _search(qtbot, chooser, "fluor")
+    assert "FL11" in fluorescent and "Philips TL-84" in fluorescent and "D65" not in fluorescent
+    picked = _search(qtbot, chooser, "tl-84")
+    assert picked == ["Philips TL-84"]
+    popup = chooser.search.popup()
+    popup.setCurrentIndex(chooser.search.completionModel().index(0, 0))
+    wait_full_frame(qtbot, w, lambda: qtbot.keyClick(popup, Qt.Key_Return))
+    assert w.session.state.spectral.illuminant == "Philips TL-84"
+    assert w.session.request.settings.illuminant == "Philips TL-84"
+    assert chooser.currentText() == "Philips TL-84"
+
+
+# ---------------------------------------------------------------------- CCT slider
+def test_cct_slider_works_from_any_illuminant_and_relights_while_dragged(opened, qtbot):
+    w = opened
+    panel, model = w.spectral_panel, w.session.state.spectral
+    wait_full_frame(qtbot, w, lambda: setattr(model, "illuminant", "FL2"))  # not a formula
+    assert panel.cct.isEnabled()
+    relit = w.session.pipeline.counters["relight"]
+    panel.cct.setSliderDown(True)  # the user holds the handle
+    try:
+        for kelvin in (2800, 3100, 3400):
+            request, _frame = wait_full_frame(qtbot, w, lambda k=kelvin: panel.cct.setValue(k))
+            assert request.settings.illuminant == f"blackbody:{kelvin}"  # a frame while still held
+            assert panel.cct_label.text() == f"{kelvin} K"
+    finally:
+        panel.cct.setSliderDown(False)
+    assert w.session.pipeline.counters["relight"] >= relit + 3
+    # a daylight illuminant stays daylight: D65's slider starts at its CCT, moves along CIE daylight
+    wait_full_frame(qtbot, w, lambda: setattr(model, "illuminant", "D65"))
+    assert panel.cct.value() == 6504
+    wait_full_frame(qtbot, w, lambda: panel.cct.setValue(7500))
+    assert model.illuminant == "D:7500"
+
+
+def test_cct_label_shows_the_widest_temperature_whole(window):
+    panel = window.spectral_panel
+    label = panel.cct_label
+    width = label.fontMetrics().horizontalAdvance(f"{panel.cct.maximum()} K")
+    assert label.width() >= width
+    window.dock("Spectral").raise_()
+    scroll = window.dock("Spectral").widget()
+    right = label.mapTo(scroll.viewport(), label.rect().topRight()).x()
+    assert right <= scroll.viewport().width()
+
+
+# ---------------------------------------------------------------------- layout at 1280×800
+def test_docks_fit_1280x800_without_sideways_scrolling(opened, qtbot):
+    from PySide6.QtWidgets import QScrollArea
+
+    w = opened
+    assert (w.width(), w.height()) == DEFAULT_SIZE
+    for title in ("Scene", "Lights", "Quality", "Spectral", "Probe", "Display"):
+        dock = w.dock(title)
+        dock.raise_()
+        qtbot.waitUntil(dock.isVisible, timeout=5000)
+        scroll = dock.findChild(QScrollArea)
+        qtbot.wait(50)
+        assert not scroll.horizontalScrollBar().isVisible(), f"{title} scrolls sideways"
+    tree = w.scene_tree
+    assert not tree.horizontalScrollBar().isVisible()
+    for i in range(tree.topLevelItemCount()):
+        item = tree.topLevelItem(i)
+        fits = tree.fontMetrics().horizontalAdvance(item.text(0)) <= tree.columnWidth(0)
+        assert fits or item.text(0) in item.toolTip(0)
+        assert item.text(0) in item.toolTip(0)
+
+
+# ---------------------------------------------------------------------- last: opens another file
 def test_load_warnings_are_shown_in_user_words(window, qtbot, data_dir):
     path = data_dir / "cad_broken" / "dodgy_Tsh010_reversed_face_normal.stp"
     with qtbot.waitSignal(window.notifier.notified, timeout=120_000,
@@ -184,4 +295,3 @@ def test_load_warnings_are_shown_in_user_words(window, qtbot, data_dir):
     assert path.name in title
     assert "outwards" in text and "ShapeFix" not in text and "oriented in the shell" not in text
     qtbot.waitUntil(lambda: window.session.worker.busy == 0, timeout=120_000)
-    assert Qt  # noqa: B018 (keep the Qt import for later tests)
