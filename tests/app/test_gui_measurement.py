@@ -252,7 +252,8 @@ def test_fault_injected_timeout_is_shown_and_tab_keeps_working(qtbot, tmp_path):
         tab.status_panel.jog_axis.setCurrentText("tilt")
         with qtbot.waitSignal(tab.error_shown, timeout=OP_MS) as blocker:
             tab.status_panel.jog_plus.click()
-        assert "DeviceTimeout" in blocker.args[0]
+        # in the operator's words: what did not answer, not the exception's class
+        assert "no complete reply" in blocker.args[0] and "DeviceTimeout" not in blocker.args[0]
         assert tab.message_label.text() == blocker.args[0]
         assert tab.state.devices.operation == "" and tab.state.devices.connected
         # the other stage and the filter wheel still answer
