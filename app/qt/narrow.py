@@ -22,8 +22,21 @@ class _PopupWidth(QObject):
 
     def eventFilter(self, view, event):
         if event.type() == QEvent.Show:
-            view.setMinimumWidth(view.sizeHintForColumn(0) + POPUP_MARGIN)
+            width = view.sizeHintForColumn(0) + POPUP_MARGIN
+            view.setMinimumWidth(width)
+            _keep_on_screen(view.window(), width)
         return False
+
+
+def _keep_on_screen(popup, width: int) -> None:
+    """Widen the popup (Qt placed it combo-wide) and keep it inside the screen: the docks sit
+    at the screen's right edge."""
+    geometry = popup.geometry()
+    geometry.setWidth(max(geometry.width(), width))
+    screen = popup.screen().availableGeometry()
+    if geometry.right() > screen.right():
+        geometry.moveRight(screen.right())
+    popup.setGeometry(geometry)
 
 
 def narrow_combo(combo: QComboBox, chars: int = COMBO_CHARS) -> QComboBox:

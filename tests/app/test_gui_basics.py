@@ -264,6 +264,20 @@ def test_cct_label_shows_the_widest_temperature_whole(window):
 
 
 # ---------------------------------------------------------------------- layout at 1280×800
+def test_a_narrow_combo_opens_a_popup_with_every_name_whole_on_screen(window, qtbot):
+    chooser = window.spectral_panel.illuminant
+    window.dock("Spectral").raise_()
+    chooser.showPopup()
+    view = chooser.view()
+    try:
+        qtbot.waitUntil(view.isVisible, timeout=5000)
+        popup = view.window().geometry()
+        assert view.width() >= view.sizeHintForColumn(0) > chooser.width()  # wider than the box
+        assert popup.right() <= chooser.screen().availableGeometry().right()
+    finally:
+        chooser.hidePopup()
+
+
 def test_docks_fit_1280x800_without_sideways_scrolling(opened, qtbot):
     from PySide6.QtWidgets import QScrollArea
 
