@@ -24,7 +24,8 @@ import spectral
 from app.core import mis, stages
 from app.core.frame import Frame
 from app.core.memo import Memo
-from app.core.settings import CameraSpec, LightSpec, RenderSettings
+from app.core.preview_colors import part_preview_colors
+from app.core.settings import CameraSpec, LightSpec, RenderSettings, check_material_map
 from spectral.render import pixel_kernels
 from spectral.render.brdf_sampling import BRDFSampler
 
@@ -71,10 +72,12 @@ class Pipeline:
         return p
 
     @classmethod
-    def from_settings(cls, settings: RenderSettings, *, allow_scripts: bool = False) -> Pipeline:
+    def from_settings(cls, settings: RenderSettings, *, allow_scripts: bool = False,
+                      allow_partial: bool = False) -> Pipeline:
         if not settings.part:
             raise ValueError("settings name no part file")
-        scene = cad.load(settings.part, allow_scripts=allow_scripts)
+        scene = cad.load(settings.part, allow_scripts=allow_scripts, allow_partial=allow_partial)
+        check_material_map(settings.material_map, scene.part_names, settings.part)
         return cls(scene, settings)
 
     def derive(self, *, mesh_cache=None, **changes) -> Pipeline:
@@ -557,6 +560,8 @@ class Pipeline:
                  "passes": timings.get("passes_done", s.spp), "spp": s.spp,
                  "sampling": "mis" if self.uses_mis() else "light",
                  "rays": gb.stats.get("n_primary_rays", 0) + gb.stats.get("n_shadow_rays", 0)}
+        if stats["passes"] >= s.spp and gb.part_id.shape == shown.srgb.shape[:2]:
+            stats["part_colors"] = part_preview_colors(shown.srgb, gb.part_id, gb.part_names)
         return Frame(srgb=shown.srgb, XYZ_hits=XYZ, index=index, bands=bands, hit=hit,
                      signals=shown.signals,
                      gamut_mask=shown.gamut_mask, timings=timings, stats=stats)
