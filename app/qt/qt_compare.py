@@ -101,6 +101,19 @@ class QtCompare(QWidget):
         self.probe_mode = _combo((v, k) for k, v in PROBE_LABELS.items())
         self.copy_button = QPushButton("Copy A to B")
         self.export_button = QPushButton("Export…")
+        for widget, tip in ((self.illuminant, "Side B's illuminant (same as A: follows A's)"),
+                            (self.material, "Side B's material for every part (same as A: A's)"),
+                            (self.display, "Side B's display profile (same as A: A's)"),
+                            (self.white, "The white the eye adapts to: A's for both sides, or "
+                                         "each side's own"),
+                            (self.show_combo, "What the view shows: a split, side by side, one side, "
+                                              "or the ΔE00 map"),
+                            (self.split, "Where the split between A and B sits"),
+                            (self.probe_mode, "What a click compares: the same pixel in A and B, "
+                                              "or two pixels, one per side"),
+                            (self.copy_button, "Make B's settings the same as A's"),
+                            (self.export_button, "Save the comparison (images and statistics)")):
+            widget.setToolTip(tip)
         self.stats_label = QLabel(wordWrap=True)
         self.bar = QLabel()
         self.bar.setPixmap(_pixmap(compare_export.colour_bar(*BAR_SIZE)))
@@ -380,6 +393,8 @@ def install_compare(window) -> CompareController:
     dock.hide()
     action = QAction("&Compare", window, checkable=True)
     action.setShortcut(QKeySequence(SHORTCUT))
+    action.setStatusTip("Compare the view with a second setting (B: another illuminant, material "
+                        "or display)")
     action.toggled.connect(lambda on: setattr(model, "active", on))
     model.events.active.connect(lambda on: (action.setChecked(on), dock.setVisible(on)))
     _view_menu(window).addAction(action)

@@ -359,5 +359,6 @@ def install_display_calibration(window) -> None:
         holder["dialog"].raise_()
 
     window.display_calibration_action = menu.addAction("&Calibrate…", open_dialog)
+    window.display_calibration_action.setStatusTip("Measure and profile a display or projector")
     window.display_calibration_dialog = lambda: holder.get("dialog")
     _CloseWithWindow(window, window.display_calibration_dialog)
