@@ -50,6 +50,16 @@ ACTION_TIPS = {
 }
 
 
+def finish_menus(window) -> None:
+    """After every module has added its menus: Help goes last, every action gets a status tip."""
+    bar = window.menuBar()
+    for action in bar.actions():
+        if _plain(action.text()) == "Help":
+            bar.removeAction(action)
+            bar.addAction(action)
+    describe_actions(window)
+
+
 def describe_actions(window) -> None:
     """Give every menu action of ``window`` a status tip: the ACTIONS table's from
     :data:`ACTION_TIPS`, a dock's toggle ("Show or hide the Lights panel")."""

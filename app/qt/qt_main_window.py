@@ -140,7 +140,7 @@ class QtMainWindow(QMainWindow):
         self.compare = install_compare(self)
         self.measurement_tab = install_measurement_tab(self)
         install_display_calibration(self)
-        qt_help.describe_actions(self)
+        qt_help.finish_menus(self)  # last: Help after the menus other modules add
         self.restoreGeometry(self.qsettings.value("geometry", b""))
 
     # ------------------------------------------------------------------ composition
