@@ -11,7 +11,7 @@ import threading
 
 from PySide6.QtCore import QObject, Signal
 from PySide6.QtWidgets import (
-    QHBoxLayout,
+    QGridLayout,
     QLabel,
     QLineEdit,
     QListWidget,
@@ -57,14 +57,19 @@ class QtRunPanel(QWidget):
         (self.start_button, self.pause_button, self.resume_button, self.abort_button,
          self.continue_button) = self.buttons
         self.continue_button.setToolTip("continue the stopped run from its journal")
+        self.output.setToolTip("Where the measured material is written (.h5)")
+        for button, tip in zip(self.buttons[:4], ("Start measuring the plan", "Pause after the "
+                               "current pose", "Go on with a paused run", "Stop the run; what was "
+                               "measured stays in its journal"), strict=True):
+            button.setToolTip(tip)
         self.bar = QProgressBar(minimum=0, maximum=1000)
         self.label = QLabel("")
         self.label.setWordWrap(True)
         self.materials = QListWidget()
         self.materials.setMaximumHeight(90)
-        row = QHBoxLayout()
-        for b in self.buttons:
-            row.addWidget(b)
+        row = QGridLayout()  # two rows of buttons: five in one clipped "Continue" in a narrow column
+        for i, b in enumerate(self.buttons):
+            row.addWidget(b, i // 3, i % 3)
         box = QVBoxLayout(self)
         box.addWidget(self.output)
         box.addLayout(row)

@@ -32,6 +32,7 @@ from app.core.state import AppState
 from app.demo import scene_materials
 from app.qt import exports
 from app.qt.qt_worker import QtRenderWorker
+from cad.notes import in_user_words
 
 log = logging.getLogger(__name__)
 CAD_SUFFIXES = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
@@ -51,14 +52,14 @@ def with_gamut_warning(srgb: np.ndarray, mask) -> np.ndarray:
 
 
 def load_job(path: str, allow_scripts: bool, first_materials=None):
-    """Worker job: the scene, a coarse preview mesh, the load warnings and, for a file that
-    names no materials of its own (the demo does), the parts' first materials:
+    """Worker job: the scene, a coarse preview mesh, the load warnings in the user's words and,
+    for a file that names no materials of its own (the demo does), the parts' first materials:
     ``first_materials(scene)`` -> (part -> material, lines saying why), or None."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", cad.CADWarning)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", cad.CADWarning)  # they are scene.warnings, said below
         scene = cad.load(path, allow_scripts=allow_scripts)
     mesh = cad.tessellate(scene, deflection=max(scene.size * 2e-3, 1e-3))
-    notes = [str(w.message) for w in caught if issubclass(w.category, cad.CADWarning)]
+    notes = [in_user_words(note) for note in scene.warnings]
     own = scene_materials(path, scene.part_names)
     return scene, mesh, notes, (first_materials(scene) if first_materials and not own else None)
 
