@@ -13,17 +13,20 @@ import cad
 
 
 def load_scene(_pipe, path: str, allow_scripts: bool):
-    """The scene of ``path``, a coarse preview mesh and the load warnings (one line each).
+    """The scene of ``path``, a coarse preview mesh and the load warnings in the user's words
+    (one line each: :func:`cad.notes.in_user_words` of ``scene.warnings``).
 
     Returns
     -------
     (cad.Scene, cad.Mesh, list of str)
     """
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", cad.CADWarning)
+    from cad.notes import in_user_words
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", cad.CADWarning)  # they are scene.warnings, said below
         scene = cad.load(path, allow_scripts=allow_scripts)
     mesh = cad.tessellate(scene, deflection=max(scene.size * 2e-3, 1e-3))
-    notes = [str(w.message) for w in caught if issubclass(w.category, cad.CADWarning)]
+    notes = [in_user_words(note) for note in scene.warnings]
     return scene, mesh, notes
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 from operator import attrgetter
 from pathlib import Path
 
+import numpy as np
 from PySide6.QtCore import QSettings, Qt, QTimer
 from PySide6.QtGui import QAction, QKeySequence
 from PySide6.QtWidgets import (
@@ -23,7 +24,7 @@ from PySide6.QtWidgets import (
 )
 
 import cad
-from app.qt import exports, qt_export
+from app.qt import exports, qt_export, qt_help
 from app.qt.qt_booth import QtBooth
 from app.qt.qt_compare import install_compare
 from app.qt.qt_display_calibration import install_display_calibration
@@ -44,10 +45,15 @@ from app.qt.qt_spectral_panel import QtSpectralPanel
 from app.qt.qt_status import QtStatus
 from app.viewport.light_gizmo import set_light_direction
 from app.viewport.viewport import Viewport
+from cad.views import fit_bounds
 
 MAX_RECENT = 8
 OPEN_FILTER = ("CAD files and sessions (*.step *.stp *.iges *.igs *.brep *.brp *.scsession);;"
                f"cadquery scripts (*.py);;{SESSION_FILTER};;All files (*)")
+
+#: standard views on Alt+digit (Ctrl+digit is taken by camera bookmarks), in the order of the menu
+VIEW_SHORTCUTS = {"iso": "Alt+0", "front": "Alt+1", "back": "Alt+2", "left": "Alt+3", "right": "Alt+4",
+                  "top": "Alt+5", "bottom": "Alt+6"}
 
 #: (menu, label, shortcut, method name (a dotted path from the window), argument)
 ACTIONS = (
@@ -59,10 +65,14 @@ ACTIONS = (
     ("&File", "&Quit", QKeySequence.Quit, "close", None),
     ("&Edit", "&Undo", "Ctrl+Z", "history.undo", None),
     ("&Edit", "&Redo", "Ctrl+Shift+Z", "history.redo", None),
-    *(("&View", f"{name.capitalize()} view", None, "standard_view", name) for name in cad.VIEW_NAMES),
+    *(("&View", f"{name.capitalize()} view", VIEW_SHORTCUTS[name], "standard_view", name)
+      for name in cad.VIEW_NAMES),
     ("&View", "&Fit", "F", "fit_view", None),
     ("&View/&Bookmarks", "&Add current view…", "Ctrl+B", "bookmarks.add", None),
     ("&Window", "&Output window", "Ctrl+Shift+O", "show_output", None),
+    ("&Help", "&Keyboard shortcuts", "Ctrl+/", "show_shortcuts", None),
+    ("&Help", "&Documentation", QKeySequence.HelpContents, "open_documentation", None),
+    ("&Help", "&About SpectraCAD", None, "show_about", None),
 )
 
 
@@ -133,6 +143,7 @@ class QtMainWindow(QMainWindow):
         self.measurement_tab = install_measurement_tab(self)
         self.measurement_tab.material_added.connect(self.library_panel.add_file)  # measured: listed
         install_display_calibration(self)
+        qt_help.finish_menus(self)  # last: Help after the menus other modules add
         self.restoreGeometry(self.qsettings.value("geometry", b""))
 
     # ------------------------------------------------------------------ composition
@@ -250,8 +261,22 @@ class QtMainWindow(QMainWindow):
             self.viewport.set_camera(cad.standard_view(scene.bounds, name, *self.viewport.pixel_size()))
 
     def fit_view(self) -> None:
-        self.viewport.plotter.reset_camera()
-        self.viewport.refresh()
+        """Frame the whole part again, looking the way the view looks now (after a pan or zoom)."""
+        bounds = self.session.scene_bounds()
+        if bounds is not None:
+            spec = self.viewport.camera_spec()
+            direction = np.subtract(spec.target, spec.eye)
+            self.viewport.set_camera(fit_bounds(bounds, direction, spec.up, *self.viewport.pixel_size(),
+                                                fov_deg=spec.fov_deg))
+
+    def show_shortcuts(self) -> None:
+        qt_help.show_shortcuts(self)
+
+    def open_documentation(self) -> None:
+        qt_help.open_documentation(self.notifier)
+
+    def show_about(self) -> None:
+        qt_help.show_about(self)
 
     def show_output(self) -> None:
         if self.output_window is None:
@@ -270,7 +295,8 @@ class QtMainWindow(QMainWindow):
     def _fill_recent(self) -> None:
         self.recent_menu.clear()
         for path in self.recent_files():
-            self.recent_menu.addAction(path, lambda p=path: self.open_file(p))
+            action = self.recent_menu.addAction(path, lambda p=path: self.open_file(p))
+            action.setStatusTip(f"Open {path} again")
 
     def _confirm_script(self, path: str) -> bool:
         return self._ask("Run a cadquery script?",
@@ -311,6 +337,7 @@ class QtMainWindow(QMainWindow):
             panel.disconnect_model()
         if self.output_window is not None:
             self.output_window.close()
+        qt_help.close_dialogs(self)
         self.notifier.close()
         self.viewport.close_viewport()
         super().closeEvent(event)

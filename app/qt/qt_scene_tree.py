@@ -13,10 +13,18 @@ from __future__ import annotations
 from pathlib import Path
 
 from PySide6.QtCore import Qt, Signal
-from PySide6.QtWidgets import QApplication, QComboBox, QFileDialog, QTreeWidget, QTreeWidgetItem
+from PySide6.QtWidgets import (
+    QApplication,
+    QComboBox,
+    QFileDialog,
+    QHeaderView,
+    QTreeWidget,
+    QTreeWidgetItem,
+)
 
 import spectral
 from app.core import import_checks
+from app.qt.narrow import narrow_combo
 from app.qt.qt_library import dropped_material
 
 LOAD_ITEM = "Load material file…"
@@ -56,7 +64,10 @@ class QtSceneTree(QTreeWidget):
         self.extra_materials: list[str] = []
         self.material_names = spectral.material_names  # the library panel offers its own list
         self.setHeaderLabels(["Part", "Material"])
-        self.setColumnWidth(0, 130)
+        # the part's name takes what the material column leaves; a long one elides, its tooltip is whole
+        self.header().setStretchLastSection(False)
+        self.header().setSectionResizeMode(0, QHeaderView.Stretch)
+        self.header().setSectionResizeMode(1, QHeaderView.ResizeToContents)
         self.setRootIsDecorated(False)
         self.setAcceptDrops(True)
         self.setDragDropMode(QTreeWidget.DropOnly)
@@ -78,7 +89,9 @@ class QtSceneTree(QTreeWidget):
         for part in self.model.parts:
             item = QTreeWidgetItem(self, [part])
             item.setFlags(item.flags() | Qt.ItemIsUserCheckable)
-            combo = PartCombo()
+            item.setToolTip(0, f"{part}: tick to show, untick to hide")
+            combo = narrow_combo(PartCombo(), chars=9)
+            combo.setToolTip(f"The material of {part}")
             combo.currentTextChanged.connect(lambda text, p=part: self._combo_changed(p, text))
             self.setItemWidget(item, 1, combo)
             self._combos[part] = combo
