@@ -170,7 +170,11 @@ class QtLibrary(QWidget):
         self.jobs.card_ready.connect(self._card_ready)
         self.jobs.card_failed.connect(self._card_failed)
         self.list = LibraryList()
+        self.list.setToolTip("Materials with a swatch under the current light: drag one onto a "
+                             "part in the scene tree or the viewport")
         self.add_button = QPushButton("Add material file…")
+        self.add_button.setToolTip("Add a measured material (.h5), an RGL .bsdf or an MDL .mbsdf "
+                                   "to the library; drag it onto a part to assign it")
         self.add_button.clicked.connect(self.add_dialog)
         self.assignment = QLabel("")
         self.assignment.setWordWrap(True)
