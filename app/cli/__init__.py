@@ -20,8 +20,20 @@ import app.cli.commands
 EXIT_USER_ERROR = 2
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """A parser whose usage errors are one line and exit 2, like every other user error.
+
+    argparse prints the whole usage first; for a subcommand with thirty options that hides
+    the one line that matters. ``spectracad COMMAND --help`` still shows the usage.
+    Subparsers inherit the class (``add_subparsers`` uses the parent's class).
+    """
+
+    def error(self, message: str):
+        self.exit(EXIT_USER_ERROR, f"{self.prog}: error: {message}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="spectracad",
         description="Multispectral rendering of CAD parts in measured materials.",
     )

@@ -12,6 +12,8 @@ import json
 
 import numpy as np
 
+from app.cli import values as V
+
 
 def register(sub) -> None:
     p = sub.add_parser("info", help="summarise a measured material file (.h5)",
@@ -26,7 +28,7 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, help="material file to write (.h5)")
     p.add_argument("--bands", default="default",
                    help="target band model: 'default' or a band-model JSON file")
-    p.add_argument("--grid-step", type=float, default=5.0,
+    p.add_argument("--grid-step", type=V.float_in(1, 45, unit="degrees"), default=5.0,
                    help="grid step in degrees for .bsdf files (default 5)")
     p.set_defaults(func=run_import)
 

@@ -9,14 +9,15 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from app.cli import values as V
 from app.demo import DEMO
 
 
 def register(sub) -> None:
     p = sub.add_parser("demo", help="render the bundled demo scene", description=__doc__)
     p.add_argument("--out-dir", default="out", help="where to write (default: %(default)s)")
-    p.add_argument("--width", type=int, default=1024)
-    p.add_argument("--height", type=int, default=768)
+    p.add_argument("--width", type=V.pixels, default=1024)
+    p.add_argument("--height", type=V.pixels, default=768)
     p.add_argument("--material", default="red-satin")
     p.set_defaults(func=run)
 

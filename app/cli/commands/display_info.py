@@ -11,6 +11,8 @@ import json
 
 import numpy as np
 
+from app.cli import values as V
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -21,7 +23,8 @@ def register(sub) -> None:
         "--reference", default="sRGB", help="gamut volume reference (default: %(default)s)"
     )
     p.add_argument(
-        "--samples", type=int, default=2000, help="round-trip colours (default: %(default)s)"
+        "--samples", type=V.int_in(1, 1_000_000), default=2000,
+        help="round-trip colours (default: %(default)s)"
     )
     p.add_argument("--json", help="also write the figures to this JSON file")
     p.set_defaults(func=run)

@@ -18,7 +18,7 @@ import math
 import sys
 from pathlib import Path
 
-import numpy as np
+from app.cli import values as V
 
 #: samples whose BRDF does not depend on azimuth (measured on the isotropic 3-D grid)
 ISOTROPIC_SAMPLES = ("lambert", "plastic", "gold", "copper", "spectralon")
@@ -26,6 +26,9 @@ ISOTROPIC_SAMPLES = ("lambert", "plastic", "gold", "copper", "spectralon")
 DEFAULT_SAMPLE = "red-satin"
 #: --symmetry values that keep the 4-D grid and measure one mirror image (rig.symmetry)
 MIRRORS = ("mirror_u", "mirror_v", "orthotropic")
+#: largest angle grid a plan is built on (cells): 20° has 20 736, 10° 104 976 (a 32 s dry
+#: run, 150 h of measuring); 5° (1.5 M cells) took over 2.6 GB and 5 min only to plan
+MAX_GRID_CELLS = 250_000
 
 
 def register(sub) -> None:
@@ -38,14 +41,16 @@ def register(sub) -> None:
     p.add_argument("--sample", default=None,
                    help="virtual sample: red-satin (default), plastic, gold, copper, "
                         "lambert:<r> (simulate); with --resume, checked against the journal")
-    p.add_argument("--step", type=float, default=20.0, help="angular step (degrees)")
-    p.add_argument("--theta-max", type=float, default=80.0, help="largest θ node (degrees)")
+    p.add_argument("--step", type=V.float_in(0, 90, lo_open=True, unit="degrees"), default=20.0,
+                   help=f"angular step (degrees; the grid at most {MAX_GRID_CELLS} cells)")
+    p.add_argument("--theta-max", type=V.float_in(0, 90, hi_open=True, unit="degrees"),
+                   default=80.0, help="largest θ node (degrees)")
     p.add_argument("--symmetry", choices=("auto", "isotropic", "anisotropic", *MIRRORS),
                    default="auto",
                    help="auto: isotropic grid for samples known to be isotropic; mirror_u "
                         "(φ -> -φ), mirror_v (φ -> 180°-φ), orthotropic (both: satin, woven, "
                         "brushed): measure one mirror image, check it with --verify poses")
-    p.add_argument("--verify", type=int, default=None, metavar="N",
+    p.add_argument("--verify", type=V.int_in(0, 100_000), default=None, metavar="N",
                    help="verification poses from the mirrored domain (default 24)")
     p.add_argument("--no-reciprocity", action="store_true", help="measure (i,o) and (o,i) both")
     p.add_argument("--bands", default="all", help="'all', or filter numbers '1,5,9' / '1-8'")
@@ -54,13 +59,14 @@ def register(sub) -> None:
                         "--bands ignored, the material gets every band through VMSC)")
     p.add_argument("--scene", help="G-buffer angles (.npz with theta_i, phi_i, theta_o, phi_o, "
                                    "hit): measure only the cells the scene uses")
-    p.add_argument("--margin", type=int, default=1, help="scene plan: extra nodes around cells")
-    p.add_argument("--white-every", type=int, default=40, help="poses between white references")
+    p.add_argument("--margin", type=V.int_in(0, 90), default=1, help="scene plan: extra nodes around cells")
+    p.add_argument("--white-every", type=V.int_in(1, 1_000_000), default=40,
+                   help="poses between white references")
     p.add_argument("--out", help="material file to write (.h5)")
     p.add_argument("--run-dir", help="journal + images directory (default <out>.run)")
     p.add_argument("--dry-run", action="store_true", help="print plan size and duration only")
-    p.add_argument("--seed", type=int, default=0, help="noise seed of the simulation")
-    p.add_argument("--accel", type=float, default=math.inf,
+    p.add_argument("--seed", type=V.seed, default=0, help="noise seed of the simulation")
+    p.add_argument("--accel", type=V.float_in(0, math.inf, lo_open=True), default=math.inf,
                    help="simulated seconds per wall second (default: virtual clock)")
     p.add_argument("--store-images", action="store_true", help="keep the full frames (BTF)")
     p.set_defaults(func=run)
@@ -97,18 +103,31 @@ def build_cli_plan(args, config):
 
     n = spectral.BandModel.default().n_bands
     grid = make_grid(args.step, theta_max_deg=args.theta_max, isotropic=_isotropic(args))
+    _check_grid_size(grid, args.step)
     common = dict(geometry=config.geometry, reciprocal=not args.no_reciprocity, hdr=config.hdr,
                   white_every=args.white_every, **_mirror_options(args))
     spectro = getattr(args, "instrument", "camera") == "spectroradiometer"
     bands = (SPECTRUM_CHANNEL,) if spectro else parse_bands(args.bands, n)
     mask = None
     if args.scene:
-        with np.load(args.scene) as g:
-            mask = scene_cell_mask(grid, g["theta_i"], g["phi_i"], g["theta_o"], g["phi_o"],
-                                   g["hit"] if "hit" in g else None, margin=args.margin)
+        from app.cli.scene_angles import read_scene_angles
+
+        mask = scene_cell_mask(grid, *read_scene_angles(args.scene), margin=args.margin)
+        if not mask.any():
+            raise ValueError(f"--scene {args.scene}: no pixel reads a grid cell (no hit, or "
+                             "no finite angle below 90°): nothing to measure")
     plan = order_plan(build_plan(grid, bands, cell_mask=mask, **common), config.timing)
     full = order_plan(build_plan(grid, bands, **common), config.timing) if args.scene else None
     return plan, full
+
+
+def _check_grid_size(grid, step: float) -> None:
+    """Refuse a grid too fine to plan (the plan's arrays grow with the cell count)."""
+    cells = math.prod(grid.shape)
+    if cells > MAX_GRID_CELLS:
+        raise ValueError(f"--step {step:g}: the {grid.kind} grid {grid.shape} has {cells:.3g} "
+                         f"cells, more than the {MAX_GRID_CELLS} a plan takes; use a coarser "
+                         f"--step (or a smaller --theta-max)")
 
 
 def _describe(plan, full, config, instrument: str = "camera") -> str:

@@ -7,8 +7,9 @@ import json
 import time
 from pathlib import Path
 
+from app.cli import values as V
 from app.core.settings import CameraSpec, LightSpec, RenderSettings
-from app.core.settings_fields import LIGHT_SAMPLING
+from app.core.settings_fields import LIGHT_SAMPLING, MAX_BOUNCE_SAMPLES, MAX_SPP, wavelength_step
 
 
 def register(sub) -> None:
@@ -16,8 +17,8 @@ def register(sub) -> None:
     p.add_argument("part", nargs="?", help="STEP/IGES/BREP file or cadquery script (.py)")
     p.add_argument("--out", default="out/render.png", help="sRGB PNG (default: %(default)s)")
     p.add_argument("--settings", help="view settings JSON (as exported by the GUI); flags override")
-    p.add_argument("--width", type=int)
-    p.add_argument("--height", type=int)
+    p.add_argument("--width", type=V.pixels)
+    p.add_argument("--height", type=V.pixels)
     p.add_argument("--view", help="iso, front, back, left, right, top, bottom")
     p.add_argument("--camera", help="eye,target,up,fov: 10 numbers ex,ey,ez,tx,ty,tz,ux,uy,uz,fov")
     p.add_argument("--light", action="append", metavar="DIRECTION",
@@ -28,17 +29,17 @@ def register(sub) -> None:
                         "spectral .exr, Fichet et al. 2021 layout, split into K <= 8 components "
                         "env:S0 ..); "
                         "added to --light's or the settings' lights (alone without them)")
-    p.add_argument("--environment-rotation", type=float, default=0.0, metavar="DEG",
+    p.add_argument("--environment-rotation", type=V.finite_float, default=0.0, metavar="DEG",
                    help="rotation of the environment about +z (default: %(default)s)")
-    p.add_argument("--environment-intensity", type=float, default=1.0, metavar="FACTOR",
+    p.add_argument("--environment-intensity", type=V.float_in(0, 1e12), default=1.0, metavar="FACTOR",
                    help="factor on the environment's radiance (default: %(default)s)")
     p.add_argument("--material", help="bundled material name or .h5 file (spectracad materials)")
     p.add_argument("--material-map", action="append", default=[], metavar="PART=MATERIAL")
     p.add_argument("--illuminant", help="e.g. D65, A, FL11, blackbody:3200, D:5000, file.csv")
     p.add_argument("--prior", help="prior of the Wiener estimation (e.g. ohta, markov:0.98)")
     p.add_argument("--estimator", help="wiener, pinv, tikhonov, pca")
-    p.add_argument("--exposure", type=float)
-    p.add_argument("--wavelength-step", type=float, metavar="NM",
+    p.add_argument("--exposure", type=V.positive_float)
+    p.add_argument("--wavelength-step", type=_wavelength_step, metavar="NM",
                    help="render grid step: 1, 5 (default), 10 or 20 nm")
     p.add_argument("--display", help="sRGB, P3, six-primary or a display profile JSON")
     p.add_argument("--display-method", help="spectral, matrix-switching or lut")
@@ -56,7 +57,8 @@ def register(sub) -> None:
     p.add_argument("--group", action="append", default=[], metavar="NAME=on|off|FACTOR",
                    help="switch light groups (booth tubes) on or off, or scale them; comma lists "
                         "or repeated (a relight: no ray casting)")
-    p.add_argument("--spp", type=int, help="samples per pixel (passes: anti-aliasing, soft shadows)")
+    p.add_argument("--spp", type=V.int_in(1, MAX_SPP),
+                   help="samples per pixel (passes: anti-aliasing, soft shadows)")
     p.add_argument("--sampling", choices=list(LIGHT_SAMPLING),
                    help="area and environment lights: mis (light + BRDF samples), light samples "
                         "only, or auto (the default: mis for an area light wider than twice its "
@@ -67,14 +69,22 @@ def register(sub) -> None:
                    help="back and side walls on the floor's edges, open towards -y (with --floor)")
     p.add_argument("--bounce", action=argparse.BooleanOptionalAction, default=None,
                    help="one bounce of light off the floor and walls (with --floor; costs rays)")
-    p.add_argument("--bounce-samples", type=int, metavar="N",
+    p.add_argument("--bounce-samples", type=V.int_in(1, MAX_BOUNCE_SAMPLES), metavar="N",
                    help="floor/wall points per pass of the bounce (default 1)")
     p.add_argument("--quality", choices=["manual", "auto"], default="manual",
                    help="auto: cheapest settings meeting --target-de (app.core.quality); "
                         "--spp and --wavelength-step given here are kept, not chosen")
-    p.add_argument("--target-de", type=float, default=1.0, help="ΔE00 budget of --quality auto")
+    p.add_argument("--target-de", type=V.positive_float, default=1.0, help="ΔE00 budget of --quality auto")
     p.add_argument("--allow-scripts", action="store_true", help="allow cadquery .py scripts (runs code)")
     p.set_defaults(func=run)
+
+
+def _wavelength_step(text: str) -> float:
+    """--wavelength-step through the settings schema's parser (one list of allowed steps)."""
+    try:
+        return wavelength_step(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _floats(text: str, n: int, what: str) -> tuple[float, ...]:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 
+from app.cli import values as V
 from rig.kinematics import AXES
 
 ACTIONS = ("ports", "status", "home", "jog", "filter", "snap")
@@ -28,7 +29,8 @@ def register(sub) -> None:
     src.add_argument("--config", help="rig.toml of the real rig")
     src.add_argument("--simulate", action="store_true", help="use the simulated rig")
     p.add_argument("--sample", default="lambert:0.5", help="virtual sample (--simulate)")
-    p.add_argument("--exposure", type=float, default=0.05, help="snap exposure (s)")
+    p.add_argument("--exposure", type=V.float_in(1e-6, 3600, unit="s"), default=0.05,
+                   help="snap exposure (s)")
     p.add_argument("--out", help="snap: save the frame (.npy)")
     p.set_defaults(func=run)
 
