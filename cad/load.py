@@ -53,11 +53,16 @@ def _check_step_text(path: Path) -> None:
 
 
 def _read_exchange(read, path: Path) -> tuple[list[RawShape], list[str]]:
-    """Sound files in-process; damaged ones in a child process that may crash harmlessly."""
+    """Every translation in a child with a time and memory limit (cad.guard), damaged or not."""
+    return run_guarded(partial(_read_damaged_ok, read), path)
+
+
+def _read_damaged_ok(read, path: Path) -> tuple[list[RawShape], list[str]]:
+    """Runs in the guarded child: a file whose parse failed is read again, taking what survives."""
     try:
         return read(path)
     except step_xcaf.DamagedFile:
-        return run_guarded(partial(read, damaged_ok=True), path)
+        return read(path, damaged_ok=True)
 
 
 def _read_step(path: Path) -> tuple[list[RawShape], list[str]]:
@@ -70,6 +75,10 @@ def _read_iges(path: Path) -> tuple[list[RawShape], list[str]]:
 
 
 def _read_brep(path: Path) -> tuple[list[RawShape], list[str]]:
+    return run_guarded(_read_brep_file, path)
+
+
+def _read_brep_file(path: Path) -> tuple[list[RawShape], list[str]]:
     shape = TopoDS_Shape()
     with step_xcaf.quiet_kernel():
         ok = BRepTools.Read_s(shape, str(path), BRep_Builder())

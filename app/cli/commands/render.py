@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from pathlib import Path
 
@@ -75,6 +76,9 @@ def register(sub) -> None:
                    help="auto: cheapest settings meeting --target-de (app.core.quality); "
                         "--spp and --wavelength-step given here are kept, not chosen")
     p.add_argument("--target-de", type=V.positive_float, default=1.0, help="ΔE00 budget of --quality auto")
+    p.add_argument("--cad-timeout", type=V.positive_float, metavar="S",
+                   help="wall-time limit of reading the CAD file (default 120 s, or "
+                        "SPECTRACAD_CAD_TIMEOUT_S); memory: SPECTRACAD_CAD_MEMORY_GB")
     p.add_argument("--allow-scripts", action="store_true", help="allow cadquery .py scripts (runs code)")
     p.set_defaults(func=run)
 
@@ -142,6 +146,10 @@ def run(args) -> int:
     from app.core.pipeline import Pipeline
 
     settings = settings_from_args(args)
+    if args.cad_timeout is not None:  # cad.guard reads it at each translation
+        from cad.guard import TIMEOUT_ENV
+
+        os.environ[TIMEOUT_ENV] = repr(args.cad_timeout)
     t0 = time.perf_counter()
     pipe = Pipeline.from_settings(settings, allow_scripts=args.allow_scripts)
     load_ms = (time.perf_counter() - t0) * 1e3
