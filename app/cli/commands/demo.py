@@ -28,6 +28,10 @@ def run(args) -> int:
 
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    from app.core.render_memory import check_render_memory
+    from app.core.settings import RenderSettings
+
+    check_render_memory(RenderSettings().with_(width=args.width, height=args.height))
     t0 = time.perf_counter()
     pipe = Pipeline.from_file(DEMO.part, size=(args.width, args.height), material=args.material)
     for part, material in DEMO.materials_for(pipe.scene.part_names).items():

@@ -76,6 +76,9 @@ def register(sub) -> None:
                    help="auto: cheapest settings meeting --target-de (app.core.quality); "
                         "--spp and --wavelength-step given here are kept, not chosen")
     p.add_argument("--target-de", type=V.positive_float, default=1.0, help="ΔE00 budget of --quality auto")
+    p.add_argument("--max-memory-gb", type=V.positive_float, metavar="GB",
+                   help="refuse a render estimated above this (default: 80%% of the memory "
+                        "available now; app.core.render_memory)")
     p.add_argument("--cad-timeout", type=V.positive_float, metavar="S",
                    help="wall-time limit of reading the CAD file (default 120 s, or "
                         "SPECTRACAD_CAD_TIMEOUT_S); memory: SPECTRACAD_CAD_MEMORY_GB")
@@ -150,10 +153,12 @@ def run(args) -> int:
         from cad.guard import TIMEOUT_ENV
 
         os.environ[TIMEOUT_ENV] = repr(args.cad_timeout)
+    check_memory(settings, args)
     t0 = time.perf_counter()
     pipe = Pipeline.from_settings(settings, allow_scripts=args.allow_scripts)
     load_ms = (time.perf_counter() - t0) * 1e3
     _light_booth(pipe, args)
+    check_memory(pipe.settings, args)  # a booth brings its lights
     choice = _auto_quality(pipe, args) if args.quality == "auto" else None
     if args.shading == "lambert":
         report = outputs.render_lambert(pipe, args.out)
@@ -170,6 +175,18 @@ def run(args) -> int:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(report, indent=2, default=float) + "\n")
     return 0
+
+
+def check_memory(settings, args) -> None:
+    """Refuse a render (and its spectral export) estimated above --max-memory-gb."""
+    from app.core.render_memory import check_render_memory
+    from spectral import WAVELENGTHS
+
+    span = float(WAVELENGTHS[-1] - WAVELENGTHS[0])
+    samples = round(span / settings.wavelength_step) + 1 if getattr(args, "spectral_out", None) else 0
+    limit = getattr(args, "max_memory_gb", None)
+    check_render_memory(settings, limit_bytes=None if limit is None else int(limit * 2**30),
+                        n_wavelengths=samples)
 
 
 def _booth_names() -> list[str]:
