@@ -27,6 +27,7 @@ from cad.guard import run_guarded
 from cad.repair import count, repair_solid, subshapes
 from cad.scene import Part, Scene
 from cad.script import run_script
+from cad.step_numbers import check_numbers
 from cad.step_xcaf import RawShape
 
 _STEP_HEAD = b"ISO-10303-21"
@@ -50,6 +51,7 @@ def _check_step_text(path: Path) -> None:
     if _STEP_TAIL not in tail:
         raise CADLoadError(path, f"truncated: the file ({size} bytes) ends without "
                                  f"'END-ISO-10303-21;' (cut short while writing or copying?)")
+    check_numbers(path)
 
 
 def _read_exchange(read, path: Path) -> tuple[list[RawShape], list[str]]:

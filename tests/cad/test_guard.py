@@ -43,13 +43,19 @@ def test_time_limit_on_a_large_valid_step(data_dir, monkeypatch):
         cad.load(data_dir / "cad" / "ec_soapbox-A.stp")
 
 
-def test_overflowing_coordinates_hit_the_time_limit_or_fail(data_dir, tmp_path, monkeypatch):
-    """The hang of the issue ends at the limit (a crash or a refusal would also be one line)."""
-    monkeypatch.setenv(TIMEOUT_ENV, "0.5")
-    with pytest.raises(CADLoadError) as info:
+def test_overflowing_coordinates_are_refused_before_the_kernel(data_dir, tmp_path):
+    with pytest.raises(CADLoadError, match=r"out of double range \(exponent \+400\) at line \d+"):
         cad.load(_overflowing_screw(data_dir, tmp_path))
+
+
+def test_overflowing_coordinates_in_the_kernel_end_at_the_time_limit(data_dir, tmp_path):
+    """The issue's hang, past the pre-scan: the guarded child is stopped at the limit (a crash
+    would be one line too)."""
+    reader = partial(_read_damaged_ok, step_xcaf.read_step)
+    with pytest.raises(CADLoadError) as info:
+        run_guarded(reader, _overflowing_screw(data_dir, tmp_path), timeout_s=0.5)
     assert "\n" not in str(info.value)
-    assert re.search(r"time limit of 0\.5 s|crashed|garbled|out of|range", str(info.value))
+    assert re.search(r"time limit of 0\.5 s|crashed|garbled", str(info.value))
 
 
 def test_memory_limit(data_dir, monkeypatch):
