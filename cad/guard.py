@@ -3,23 +3,25 @@
 OCCT parses garbled STEP without harm, but translating what it parsed can segfault (found by
 fuzzing screw.step: ``STEPCAFControl_Reader.Transfer`` crashes on several mutilated copies),
 and coordinates out of double range (``1.E+400``) make ``STEPControl_ActorRead::Transfer``
-run for many minutes. So every STEP, IGES and BREP translation runs in a child, which hands
-the shapes back as one BREP compound (topology sharing survives, so sub-shape colours still
-match) and the names, colours and notes as JSON. The child has a wall-time limit
-(:data:`TIMEOUT_S`, or ``SPECTRACAD_CAD_TIMEOUT_S``) and an address-space limit
-(``RLIMIT_AS``: its size at the fork plus :func:`memory_allowance`, or
-``SPECTRACAD_CAD_MEMORY_GB``); a crash, an overrun or an exhausted limit becomes one
-:class:`CADLoadError` line.
+run for many minutes. So STEP, IGES and BREP translations run in a child, which hands the
+shapes back as one binary BRep compound (topology sharing survives, so sub-shape colours
+still match) and the names, colours and notes as JSON; only sound files under
+:data:`IN_PROCESS_MAX_BYTES` stay in process, where the fork would cost more than the
+reading. The child has a wall-time limit (:data:`TIMEOUT_S`, or ``SPECTRACAD_CAD_TIMEOUT_S``)
+and an address-space limit (``RLIMIT_AS``: its size at the fork plus
+:func:`memory_allowance`, or ``SPECTRACAD_CAD_MEMORY_GB``); a crash, an overrun or an
+exhausted limit becomes one :class:`CADLoadError` line.
 
-The child is a ``fork`` of this process: nothing to import or pickle, so its cost is the
-BREP hand-back (figures in ``bench/cad_guard.py``). Forking a threaded process (Qt, OpenBLAS)
-can in principle inherit a lock another thread held; OCCT's reader takes none of ours, and
-were it to block, the time limit turns that into an error, not a hang.
+The child is a ``fork`` of this process: nothing to import or pickle; it costs the fork and
+the hand-back, 40-60 ms a file (``bench/cad_guard.py``). Forking a threaded process (Qt,
+OpenBLAS) can in principle inherit a lock another thread held; OCCT's reader takes none of
+ours, and were it to block, the time limit turns that into an error, not a hang.
 """
 
 from __future__ import annotations
 
 import faulthandler
+import io
 import json
 import multiprocessing
 import os
@@ -28,8 +30,8 @@ import signal
 import tempfile
 from pathlib import Path
 
+from OCP.BinTools import BinTools, BinTools_FormatVersion
 from OCP.BRep import BRep_Builder
-from OCP.BRepTools import BRepTools
 from OCP.TopoDS import TopoDS_Compound, TopoDS_Iterator, TopoDS_Shape
 
 from cad.errors import CADLoadError
@@ -43,6 +45,13 @@ MEMORY_ENV = "SPECTRACAD_CAD_MEMORY_GB"
 #: cap of the default allowance (bytes): the largest test part needs well under 1 GB
 MAX_DEFAULT_ALLOWANCE = 16 << 30
 _EXIT_LOAD_ERROR, _EXIT_NO_MEMORY = 2, 3
+#: files up to this size are translated in process when sound (bytes; ``SPECTRACAD_CAD_GUARD_ALL=1``
+#: sends every file to the child). The fork and the hand-back cost a fixed 40-60 ms, more than
+#: 30 % of the translation of every test part under 400 kB (bench/cad_guard.py); the STEP
+#: pre-scan (cad.step_numbers) and the damage check still run on them, and a damaged file goes
+#: to the child whatever its size
+IN_PROCESS_MAX_BYTES = 256 * 1024
+GUARD_ALL_ENV = "SPECTRACAD_CAD_GUARD_ALL"
 
 
 def _env_number(name: str, default: float) -> float:
@@ -82,6 +91,13 @@ def memory_allowance() -> int:
     return int(_env_number(MEMORY_ENV, default) * 2**30)
 
 
+def in_process(path: Path) -> bool:
+    """Whether a sound file this small is read in process (see :data:`IN_PROCESS_MAX_BYTES`)."""
+    if os.environ.get(GUARD_ALL_ENV, "") not in ("", "0"):
+        return False
+    return path.stat().st_size <= IN_PROCESS_MAX_BYTES
+
+
 def _address_space() -> int | None:
     """This process's virtual size (bytes), None where /proc is missing."""
     try:
@@ -102,13 +118,15 @@ def _write(raws: list[RawShape], notes: list[str], folder: Path) -> None:
         meta.append({"name": raw.name, "color": raw.color, "material": raw.material,
                      "path": list(raw.path),
                      "subs": [[n, c] for _, n, c in raw.sub_labels]})
-    BRepTools.Write_s(compound, str(folder / "shapes.brep"))
+    out = io.BytesIO()  # binary: a third of the text format's time on the test parts
+    BinTools.Write_s(compound, out, True, False, BinTools_FormatVersion.BinTools_FormatVersion_CURRENT)
+    (folder / "shapes.bin").write_bytes(out.getvalue())
     (folder / "meta.json").write_text(json.dumps({"raws": meta, "notes": notes}))
 
 
 def _read(folder: Path) -> tuple[list[RawShape], list[str]]:
     compound = TopoDS_Shape()
-    BRepTools.Read_s(compound, str(folder / "shapes.brep"), BRep_Builder())
+    BinTools.Read_s(compound, io.BytesIO((folder / "shapes.bin").read_bytes()))
     shapes, it = [], TopoDS_Iterator(compound)
     while it.More():
         shapes.append(it.Value())

@@ -23,7 +23,7 @@ from OCP.TopTools import TopTools_IndexedMapOfShape
 
 from cad import step_xcaf
 from cad.errors import CADLoadError, CADWarning
-from cad.guard import run_guarded
+from cad.guard import in_process, run_guarded
 from cad.repair import count, repair_solid, subshapes
 from cad.scene import Part, Scene
 from cad.script import run_script
@@ -55,7 +55,12 @@ def _check_step_text(path: Path) -> None:
 
 
 def _read_exchange(read, path: Path) -> tuple[list[RawShape], list[str]]:
-    """Every translation in a child with a time and memory limit (cad.guard), damaged or not."""
+    """Small sound files in process; larger or damaged ones in the limited child (cad.guard)."""
+    if in_process(path):
+        try:
+            return read(path)
+        except step_xcaf.DamagedFile:
+            pass
     return run_guarded(partial(_read_damaged_ok, read), path)
 
 
@@ -77,7 +82,7 @@ def _read_iges(path: Path) -> tuple[list[RawShape], list[str]]:
 
 
 def _read_brep(path: Path) -> tuple[list[RawShape], list[str]]:
-    return run_guarded(_read_brep_file, path)
+    return _read_brep_file(path) if in_process(path) else run_guarded(_read_brep_file, path)
 
 
 def _read_brep_file(path: Path) -> tuple[list[RawShape], list[str]]:

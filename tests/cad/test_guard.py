@@ -12,7 +12,15 @@ import cad
 from app.cli import main
 from cad import step_xcaf
 from cad.errors import CADLoadError
-from cad.guard import MEMORY_ENV, TIMEOUT_ENV, memory_allowance, run_guarded, time_limit
+from cad.guard import (
+    GUARD_ALL_ENV,
+    IN_PROCESS_MAX_BYTES,
+    MEMORY_ENV,
+    TIMEOUT_ENV,
+    memory_allowance,
+    run_guarded,
+    time_limit,
+)
 from cad.load import _read_brep_file, _read_damaged_ok
 from cad.repair import subshapes
 
@@ -56,6 +64,18 @@ def test_overflowing_coordinates_in_the_kernel_end_at_the_time_limit(data_dir, t
         run_guarded(reader, _overflowing_screw(data_dir, tmp_path), timeout_s=0.5)
     assert "\n" not in str(info.value)
     assert re.search(r"time limit of 0\.5 s|crashed|garbled", str(info.value))
+
+
+def test_small_sound_files_stay_in_process_unless_told(data_dir, monkeypatch):
+    """Below IN_PROCESS_MAX_BYTES a sound file skips the child (so no limit applies to it);
+    SPECTRACAD_CAD_GUARD_ALL=1 sends it there too."""
+    path = data_dir / "cad" / "red_cube_blue_cylinder.step"
+    assert path.stat().st_size <= IN_PROCESS_MAX_BYTES
+    monkeypatch.setenv(TIMEOUT_ENV, "1e-9")
+    assert len(cad.load(path).parts) == 2
+    monkeypatch.setenv(GUARD_ALL_ENV, "1")
+    with pytest.raises(CADLoadError, match="time limit"):
+        cad.load(path)
 
 
 def test_memory_limit(data_dir, monkeypatch):
