@@ -48,7 +48,7 @@ _EXIT_LOAD_ERROR, _EXIT_NO_MEMORY = 2, 3
 #: files up to this size are translated in process when sound (bytes; ``SPECTRACAD_CAD_GUARD_ALL=1``
 #: sends every file to the child). The fork and the hand-back cost a fixed 40-60 ms, more than
 #: 30 % of the translation of every test part under 400 kB (bench/cad_guard.py); the STEP
-#: pre-scan (cad.step_numbers) and the damage check still run on them, and a damaged file goes
+#: pre-scan (cad.exchange_text) and the damage check still run on them, and a damaged file goes
 #: to the child whatever its size
 IN_PROCESS_MAX_BYTES = 256 * 1024
 GUARD_ALL_ENV = "SPECTRACAD_CAD_GUARD_ALL"

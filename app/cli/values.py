@@ -11,6 +11,8 @@ from __future__ import annotations
 import argparse
 import math
 
+from app.core.settings_fields import MAX_PIXELS_PER_SIDE
+
 
 def _float(text: str) -> float:
     try:
@@ -73,8 +75,8 @@ def int_in(lo: int, hi: int):
     return parse
 
 
-#: largest image side a render takes (pixels); the memory estimate bounds the area
-MAX_PIXELS_SIDE = 1 << 16
+#: largest image side a render takes (pixels): the settings schema's; the memory estimate bounds the area
+MAX_PIXELS_SIDE = MAX_PIXELS_PER_SIDE
 #: largest seed numpy's generators take from the CLI (a 63-bit int)
 MAX_SEED = (1 << 63) - 1
 

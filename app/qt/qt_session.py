@@ -5,10 +5,16 @@ Any change of a render model submits ``state.to_settings()`` (a camera or size c
 progressively: quarter resolution first); a frame is shown only when it is still the
 newest request and the camera has not moved since (stale frames are dropped). Files
 load in the worker; errors go to the notifier and the window keeps its old scene.
+
+Files the user imports (SPD, material, display profile) are read in the worker with the
+pipeline's readers before any model takes them (:meth:`Session.check_import`). A render
+that fails all the same puts the models back to the last settings that rendered (the
+camera stays), says so with the real cause, and renders again (:mod:`app.core.recovery`).
 """
 
 from __future__ import annotations
 
+import logging
 import time
 import warnings
 from pathlib import Path
@@ -17,13 +23,17 @@ import numpy as np
 from PySide6.QtCore import QObject, Signal
 
 import cad
+from app.core import import_checks, recovery
+from app.core.export_job import ExportCancelled
 from app.core.pipeline import Pipeline
+from app.core.settings import SettingsError
 from app.core.spectral_info import spectral_info
 from app.core.state import AppState
 from app.demo import scene_materials
 from app.qt import exports
 from app.qt.qt_worker import QtRenderWorker
 
+log = logging.getLogger(__name__)
 CAD_SUFFIXES = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
 SCRIPT_SUFFIXES = (".py",)
 GAMUT_WARNING_RGB = (255, 0, 255)
@@ -40,14 +50,17 @@ def with_gamut_warning(srgb: np.ndarray, mask) -> np.ndarray:
     return out
 
 
-def load_job(path: str, allow_scripts: bool):
-    """Worker job: the scene, a coarse preview mesh and the load warnings."""
+def load_job(path: str, allow_scripts: bool, first_materials=None):
+    """Worker job: the scene, a coarse preview mesh, the load warnings and, for a file that
+    names no materials of its own (the demo does), the parts' first materials:
+    ``first_materials(scene)`` -> (part -> material, lines saying why), or None."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", cad.CADWarning)
         scene = cad.load(path, allow_scripts=allow_scripts)
     mesh = cad.tessellate(scene, deflection=max(scene.size * 2e-3, 1e-3))
     notes = [str(w.message) for w in caught if issubclass(w.category, cad.CADWarning)]
-    return scene, mesh, notes
+    own = scene_materials(path, scene.part_names)
+    return scene, mesh, notes, (first_materials(scene) if first_materials and not own else None)
 
 
 class Session(QObject):
@@ -58,6 +71,8 @@ class Session(QObject):
     spectral_info = Signal(object)
     exported = Signal(str, object)  # kind, paths
     environment_groups_known = Signal()  # the worker read an environment file's light groups
+    reverted = Signal(str)  # after a failed render: what went back to the last settings that rendered
+    render_failed = Signal(str)  # the newest render failed: the cause (and what went back), one line
 
     def __init__(self, viewport, notifier, *, synchronous: bool = False, confirm_script=None,
                  parent=None):
@@ -65,6 +80,9 @@ class Session(QObject):
         self.state = AppState()
         self.viewport, self.notifier = viewport, notifier
         self.confirm_script = confirm_script or (lambda path: False)
+        #: scene -> (part -> material, lines): the library's CAD colour/name match (qt_library)
+        self.first_materials = None
+        self.first_material_lines: list[str] = []
         self._scenes: dict[str, object] = {}
         self.worker = QtRenderWorker(self._make_pipeline, synchronous=synchronous, parent=self)
         self.worker.frame_ready.connect(self._on_frame)
@@ -74,6 +92,8 @@ class Session(QObject):
         self.last_latency_ms = None
         self._progressive_next = False
         self._loading = False
+        self._bases: dict[int, object] = {}  # serial -> base settings submitted (what a revert restores)
+        self._good_base = None  # base settings of the newest request that rendered
         self._env_choice = 0  # the newest environment choice (a slow read never undoes a later one)
         self._env_groups: dict[tuple, tuple] = {}  # (file, group prefix) -> its light groups, as read
         self._env_reading: set[tuple] = set()
@@ -98,8 +118,11 @@ class Session(QObject):
         return self.worker.pipeline
 
     # ------------------------------------------------------------------ files
-    def open_file(self, path) -> bool:
-        """Load a CAD file in the worker; False if refused (unknown type, script not confirmed)."""
+    def open_file(self, path, settings=None) -> bool:
+        """Load a CAD file in the worker; False if refused (unknown type, script not confirmed).
+
+        ``settings`` (a session's, a settings file's): the part opens with them instead of the
+        defaults (materials, lights, camera, ...), at the viewport's pixel size."""
         path = str(path)
         suffix = Path(path).suffix.lower()
         if suffix not in CAD_SUFFIXES + SCRIPT_SUFFIXES:
@@ -110,12 +133,13 @@ class Session(QObject):
         if allow and not self.confirm_script(path):
             return False
         self.viewport.hide_image()
-        self.worker.call_async(lambda _pipe: load_job(path, allow),
-                               lambda res: self._loaded(path, *res),
+        first = None if settings is not None else self.first_materials  # a session names its own
+        self.worker.call_async(lambda _pipe: load_job(path, allow, first),
+                               lambda res: self._loaded(path, *res, settings=settings),
                                lambda exc: self.notifier.error(f"Open {Path(path).name}", exc))
         return True
 
-    def _loaded(self, path: str, scene, mesh, notes) -> None:
+    def _loaded(self, path: str, scene, mesh, notes, first=None, settings=None) -> None:
         self._loading = True  # the model changes below submit one render, at the end
         try:
             self._scenes = {path: scene}
@@ -123,13 +147,18 @@ class Session(QObject):
             sc.part = path
             sc.parts = scene.part_names
             sc.part_colors = {p.name: p.color for p in scene.parts if p.color}
-            sc.material_map = scene_materials(path, scene.part_names)
+            own = scene_materials(path, scene.part_names)  # the demo's; else the library's match
+            sc.material_map, self.first_material_lines = first or (own, [])
+            for line in self.first_material_lines:
+                log.info("%s", line)
             sc.hidden_parts = ()
             self.viewport.set_mesh(mesh, [p.color for p in scene.parts], scene.bounds)
             w, h = self.viewport.pixel_size()
             self.viewport.set_camera(cad.standard_view(scene.bounds, "iso", w, h))
             v = self.state.view
             v.camera, v.width, v.height = self.viewport.camera_spec(), w, h
+            if settings is not None:
+                self._apply(settings.with_(part=path))
             self._show_lights()
         finally:
             self._loading = False
@@ -167,6 +196,35 @@ class Session(QObject):
         finally:
             self._loading = False
         self.submit()
+
+    def apply_settings(self, settings) -> None:
+        """Set every model from ``settings`` (a session, a settings file, an undo step) and
+        render once; the viewport takes the settings' camera, at its own pixel size."""
+        view = self.state.view.camera, self.state.view.width, self.state.view.height
+        self._loading = True
+        try:
+            self._apply(settings)
+        finally:
+            self._loading = False
+        v = self.state.view
+        self._progressive_next |= (v.camera, v.width, v.height) != view
+        self.submit()
+
+    def _apply(self, settings) -> None:
+        w, h = self.viewport.pixel_size()
+        self.state.apply_settings(settings.with_(width=w, height=h))
+        scene = next(iter(self._scenes.values()), None)
+        camera = settings.camera
+        if camera.eye is None and scene is not None:  # a standard view: frame the part
+            camera = cad.standard_view(scene.bounds, camera.view, w, h)
+        if camera.eye is not None:
+            self.viewport.set_camera(camera)
+            self.state.view.camera = self.viewport.camera_spec()
+
+    def set_camera(self, camera) -> None:
+        """Put the viewport's camera at ``camera`` (a CameraSpec with an eye) and render that view."""
+        self.viewport.set_camera(camera)
+        self._on_camera_rest(self.viewport.camera_spec(), *self.viewport.pixel_size())
 
     def scene_bounds(self):
         """The open part's bounds ``(lo, hi)`` in mm, or None (where new lights go)."""
@@ -263,7 +321,17 @@ class Session(QObject):
             return None
         progressive, self._progressive_next = self._progressive_next, False
         self._changed_at = time.perf_counter()
-        return self.worker.submit(self.state.to_settings(), progressive=progressive)
+        try:
+            base = self.state.base_settings()
+        except SettingsError as exc:  # a value the schema refuses reached a model (script, typed name)
+            models = self.state.sections
+            back = recovery.differing_sections(models, self._good_base)
+            self._revert("Settings refused", exc, models, back)
+            return None
+        serial = self.worker.submit(base.with_(**self.state.quality.changes), progressive=progressive)
+        self._bases = {k: v for k, v in self._bases.items() if k > serial - 16}
+        self._bases[serial] = base
+        return serial
 
     def _on_camera_rest(self, camera, width: int, height: int) -> None:
         v = self.state.view
@@ -277,6 +345,7 @@ class Session(QObject):
     def _on_frame(self, request, frame) -> None:
         if not self.worker.is_current(request):
             return  # stale: a newer request exists
+        self._rendered(request.serial)
         s = request.settings
         shown = frame.srgb
         if self.state.display.gamut_warning:
@@ -291,8 +360,62 @@ class Session(QObject):
                 self.viewport.set_part_colors(frame.stats["part_colors"])
         self.frame_shown.emit(request, frame)
 
+    def _rendered(self, serial: int) -> None:
+        self._good_base = self._bases.get(serial, self._good_base)
+        self._bases = {k: v for k, v in self._bases.items() if k >= serial}
+
     def _on_failed(self, what, exc) -> None:
-        self.notifier.error("Render failed" if what != "task" else "Task failed", exc)
+        if what == "task":
+            self.notifier.error("Task failed", recovery.cause(exc))
+            return
+        if not self.worker.is_current(what):
+            return  # a newer request decides (and reports if it fails too)
+        failed = self._bases.get(what.serial, self.state.base_settings())
+        self._revert("Render failed", exc, failed, recovery.reverted_sections(failed, self._good_base))
+
+    def _revert(self, title: str, exc, failed, sections: dict) -> None:
+        """Report ``exc``; put the models of ``sections`` back (one render follows)."""
+        text = recovery.cause(exc)
+        if sections:
+            changed = ", ".join(recovery.changed_fields(failed, sections)) or "settings"
+            self._loading = True  # one render for every model put back
+            try:
+                recovery.restore(self.state.sections, sections)
+            finally:
+                self._loading = False
+            text += f" — back to the last settings that rendered ({changed})"
+        self._show_last_frame()
+        self.notifier.error(title, text)
+        self.render_failed.emit(text)
+        if sections:
+            self.reverted.emit(text)
+            self.submit()
+
+    def _show_last_frame(self) -> None:
+        """The last good full frame, if the view has not moved since (else the preview stays)."""
+        if self.frame is not None and self.request is not None:
+            s = self.request.settings
+            self.viewport.show_image(self.frame.srgb, s.camera, (s.width, s.height))
+
+    # ------------------------------------------------------------------ imports
+    def check_import(self, kind: str, value, apply, *, part: str | None = None, rejected=None) -> None:
+        """Read ``value`` (a key of :data:`app.core.import_checks.CHECKS`: "illuminant",
+        "material", "display profile") in the worker with the pipeline's reader; ``apply(value)``
+        on the GUI thread if it passes, else one line to the notifier and no model changes.
+
+        ``part``: the part a material is for (it must share the band model of the others);
+        ``rejected()``: called after a rejection (a widget shows the model's value again).
+        """
+        step = self.state.spectral.wavelength_step
+
+        def refused(exc) -> None:
+            self.notifier.error(f"Import {kind}", str(exc) if isinstance(exc, import_checks.ImportRejected)
+                                else import_checks.one_line(value, exc))
+            if rejected is not None:
+                rejected()
+
+        self.worker.call_async(lambda pipe: import_checks.check_in_worker(pipe, kind, value, part, step),
+                               apply, refused)
 
     # ------------------------------------------------------------------ probe, info, export
     def probe(self, x: int, y: int) -> None:
@@ -311,11 +434,24 @@ class Session(QObject):
                                self.spectral_info.emit,
                                lambda exc: self.notifier.error("Spectral settings", exc))
 
-    def export(self, kind: str, path) -> None:
-        frame = self.frame
-        self.worker.call_async(lambda pipe: exports.export(kind, pipe, frame, path),
-                               lambda paths: self.exported.emit(kind, paths),
-                               lambda exc: self.notifier.error(f"Export {kind}", exc))
+    def export(self, kind: str, path, *, size=None, progress=None, ended=None) -> None:
+        """Export the shown frame (``size``: its view rendered again at that size) in the worker;
+        ``ended(exc or None)`` on the GUI thread either way (a cancel is no error to report)."""
+        frame, settings = self.frame, self.request.settings if self.request is not None else None
+
+        def done(paths) -> None:
+            if ended is not None:
+                ended(None)
+            self.exported.emit(kind, paths)
+
+        def failed(exc) -> None:
+            if ended is not None:
+                ended(exc)
+            if not isinstance(exc, ExportCancelled):
+                self.notifier.error(f"Export {kind}", recovery.cause(exc))
+
+        self.worker.call_async(lambda pipe: exports.export(kind, pipe, frame, path, settings=settings,
+                                                           size=size, progress=progress), done, failed)
 
     def close(self) -> None:
         for model in self.state.render_models:

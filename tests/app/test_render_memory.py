@@ -15,14 +15,19 @@ from bench.render_memory import bytes_per_pixel
 MODEL_FACTOR = 2.0
 
 
-@pytest.mark.parametrize(("width", "height"), [(20000, 20000), (40000, 10000)])
-def test_huge_render_is_refused_in_one_line(capsys, data_dir, tmp_path, width, height):
+@pytest.mark.parametrize(("width", "height", "expect"), [
+    (20000, 20000, "needs about 72.6 GB"), (32000, 12500, "needs about 72.6 GB"),
+    (40000, 10000, "argument --width"),  # beyond the schema's 32768 pixels a side
+])
+def test_huge_render_is_refused_in_one_line(capsys, data_dir, tmp_path, width, height, expect):
     code = main(["render", str(data_dir / "cad" / "screw.step"), "--out", str(tmp_path / "x.png"),
                  "--width", str(width), "--height", str(height), "--max-memory-gb", "16"])
     lines = capsys.readouterr().err.splitlines()
     assert code == 2
-    assert len(lines) == 1 and lines[0].startswith(f"error: render {width}×{height}: needs about ")
-    assert "72.6 GB" in lines[0] and "limit of 16.0 GB" in lines[0] and "--max-memory-gb" in lines[0]
+    assert len(lines) == 1 and "error:" in lines[0] and expect in lines[0]
+    if "GB" in expect:
+        assert lines[0].startswith(f"error: render {width}×{height}: ")
+        assert "limit of 16.0 GB" in lines[0] and "--max-memory-gb" in lines[0]
     assert not (tmp_path / "x.png").exists()
 
 

@@ -52,7 +52,7 @@ def test_time_limit_on_a_large_valid_step(data_dir, monkeypatch):
 
 
 def test_overflowing_coordinates_are_refused_before_the_kernel(data_dir, tmp_path):
-    with pytest.raises(CADLoadError, match=r"out of double range \(exponent \+400\) at line \d+"):
+    with pytest.raises(CADLoadError, match=r"exponent E\+400 at byte \d+: beyond double range"):
         cad.load(_overflowing_screw(data_dir, tmp_path))
 
 

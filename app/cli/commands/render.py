@@ -83,6 +83,8 @@ def register(sub) -> None:
                    help="wall-time limit of reading the CAD file (default 120 s, or "
                         "SPECTRACAD_CAD_TIMEOUT_S); memory: SPECTRACAD_CAD_MEMORY_GB")
     p.add_argument("--allow-scripts", action="store_true", help="allow cadquery .py scripts (runs code)")
+    p.add_argument("--allow-partial", action="store_true",
+                   help="read a STEP/IGES file that looks truncated or damaged for what is there")
     p.set_defaults(func=run)
 
 
@@ -155,7 +157,8 @@ def run(args) -> int:
         os.environ[TIMEOUT_ENV] = repr(args.cad_timeout)
     check_memory(settings, args)
     t0 = time.perf_counter()
-    pipe = Pipeline.from_settings(settings, allow_scripts=args.allow_scripts)
+    pipe = Pipeline.from_settings(settings, allow_scripts=args.allow_scripts,
+                                  allow_partial=args.allow_partial)
     load_ms = (time.perf_counter() - t0) * 1e3
     _light_booth(pipe, args)
     check_memory(pipe.settings, args)  # a booth brings its lights
