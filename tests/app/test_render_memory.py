@@ -20,8 +20,11 @@ MODEL_FACTOR = 2.0
     (40000, 10000, "argument --width"),  # beyond the schema's 32768 pixels a side
 ])
 def test_huge_render_is_refused_in_one_line(capsys, data_dir, tmp_path, width, height, expect):
-    code = main(["render", str(data_dir / "cad" / "screw.step"), "--out", str(tmp_path / "x.png"),
-                 "--width", str(width), "--height", str(height), "--max-memory-gb", "16"])
+    try:
+        code = main(["render", str(data_dir / "cad" / "screw.step"), "--out", str(tmp_path / "x.png"),
+                     "--width", str(width), "--height", str(height), "--max-memory-gb", "16"])
+    except SystemExit as exc:  # argparse's refusal
+        code = exc.code
     lines = capsys.readouterr().err.splitlines()
     assert code == 2
     assert len(lines) == 1 and "error:" in lines[0] and expect in lines[0]
@@ -33,7 +36,7 @@ def test_huge_render_is_refused_in_one_line(capsys, data_dir, tmp_path, width, h
 
 def test_default_limit_from_available_memory():
     with pytest.raises(RenderTooLarge, match="of the memory available now"):
-        check_render_memory(RenderSettings().with_(width=60000, height=60000))
+        check_render_memory(RenderSettings().with_(width=32768, height=32768))
 
 
 def test_limit_can_be_raised():

@@ -26,8 +26,6 @@ from cad.repair import subshapes
 
 #: far below what forking and translating the 1.3 MB soap box takes on any machine
 TINY_TIMEOUT_S = 0.02
-#: 10 kB: the child's first real allocation fails (a Python MemoryError, reported as such)
-TINY_MEMORY_GB = 1e-5
 
 
 def _overflowing_screw(data_dir, tmp_path):
@@ -78,12 +76,23 @@ def test_small_sound_files_stay_in_process_unless_told(data_dir, monkeypatch):
         cad.load(path)
 
 
-def test_memory_limit(data_dir, monkeypatch):
-    """The child runs out of its address space: a clean MemoryError, or OCCT's SIGSEGV on a
-    failed allocation; either way one line naming the limit and how to raise it."""
-    monkeypatch.setenv(MEMORY_ENV, str(TINY_MEMORY_GB))
-    with pytest.raises(CADLoadError, match=f"memory limit (of )?1e-05 GB.*{MEMORY_ENV}"):
-        cad.load(data_dir / "cad" / "ec_soapbox-A.stp")
+def _read_after_allocating(path):
+    """A reader whose translation needs 2 GB (as a part with a huge B-spline table might)."""
+    buffer = bytearray(2 << 30)
+    return step_xcaf.read_step(path) if buffer else ([], [])
+
+
+def test_memory_limit(data_dir):
+    """The child's address space is limited: an allocation past the allowance is one line
+    naming the limit and how to raise it (OCCT may instead crash on it: also one line)."""
+    with pytest.raises(CADLoadError, match=f"memory limit of 0.5 GB \\(raise it with {MEMORY_ENV}"):
+        run_guarded(_read_after_allocating, data_dir / "cad" / "screw.step",
+                    memory_bytes=1 << 29)
+
+
+def test_memory_allowance_from_the_environment(monkeypatch):
+    monkeypatch.setenv(MEMORY_ENV, "0.25")
+    assert memory_allowance() == 1 << 28
 
 
 @pytest.mark.parametrize("name", ["red_cube_blue_cylinder.step", "as1-oc-214-mat.stp",

@@ -23,6 +23,8 @@ import json
 import sys
 from pathlib import Path
 
+from app.cli import values as V
+
 
 def register(sub) -> None:
     import argparse
@@ -33,14 +35,15 @@ def register(sub) -> None:
     src.add_argument("--simulate", action="store_true",
                      help="the simulated six-primary display and PR-655")
     src.add_argument("--port", help="serial port of a real PR-655 (needs the GUI to show patches)")
-    p.add_argument("--patches", type=int, default=120, help="fit patches (default %(default)s)")
+    p.add_argument("--patches", type=V.int_in(1, 10_000), default=120,
+                   help="fit patches (default %(default)s)")
     p.add_argument("--out", default="display-calibrated.json",
                    help="profile JSON to write (default %(default)s)")
     p.add_argument("--report", help="report JSON (default <out>.report.json)")
-    p.add_argument("--seed", type=int, default=0, help="simulation and patch seed")
+    p.add_argument("--seed", type=V.seed, default=0, help="simulation and patch seed")
     p.add_argument("--method", default="spectral",
                    help="XYZ -> signals method of the verification (spectral, matrix-switching, lut)")
-    p.add_argument("--drift-hours", type=float, default=1000.0,
+    p.add_argument("--drift-hours", type=V.float_in(0, 1e6), default=1000.0,
                    help="simulated hours of use before the re-check (default %(default)s)")
     p.add_argument("--name", default="calibrated", help="profile name")
     p.add_argument("--refit", action="store_true",
