@@ -63,7 +63,7 @@ def _env_number(name: str, default: float) -> float:
     except ValueError:
         value = float("nan")
     if not value > 0 or value == float("inf"):
-        raise CADLoadError(Path("."), f"{name}={text!r}: expected a positive number")
+        raise ValueError(f"{name}={text!r}: expected a positive number")
     return value
 
 
@@ -195,8 +195,11 @@ def run_guarded(reader, path: Path, *, timeout_s: float | None = None,
     if "fork" not in multiprocessing.get_all_start_methods():
         return reader(path)  # no cheap isolation on this platform: read in-process
     ctx = multiprocessing.get_context("fork")
-    timeout_s = time_limit() if timeout_s is None else timeout_s
-    memory_bytes = memory_allowance() if memory_bytes is None else memory_bytes
+    try:
+        timeout_s = time_limit() if timeout_s is None else timeout_s
+        memory_bytes = memory_allowance() if memory_bytes is None else memory_bytes
+    except ValueError as exc:
+        raise CADLoadError(path, str(exc)) from None
     with tempfile.TemporaryDirectory(prefix="spectracad-guard-") as tmp:
         folder = Path(tmp)
         child = ctx.Process(target=_child, args=(reader, path, folder, memory_bytes), daemon=True)

@@ -118,11 +118,13 @@ def _summary(raw) -> tuple:
 
 
 @pytest.mark.parametrize("text", ["0", "-1", "nan", "inf", "soon"])
-def test_bad_limit_variables_are_one_line_errors(monkeypatch, text):
+def test_bad_limit_variables_are_one_line_errors(data_dir, monkeypatch, text):
     for env, read in ((TIMEOUT_ENV, time_limit), (MEMORY_ENV, memory_allowance)):
         monkeypatch.setenv(env, text)
-        with pytest.raises(CADLoadError, match=f"{env}=.*expected a positive number"):
+        with pytest.raises(ValueError, match=f"{env}=.*expected a positive number"):
             read()
+        with pytest.raises(CADLoadError, match=f"^ec_soapbox-A.stp: {env}="):
+            cad.load(data_dir / "cad" / "ec_soapbox-A.stp")
         monkeypatch.delenv(env)
 
 
