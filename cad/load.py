@@ -24,7 +24,7 @@ from OCP.TopTools import TopTools_IndexedMapOfShape
 from cad import step_xcaf
 from cad.errors import CADLoadError, CADWarning
 from cad.exchange_text import check_iges_text, check_step_text
-from cad.guard import run_guarded
+from cad.guard import in_process, run_guarded
 from cad.repair import count, repair_solid, subshapes
 from cad.scene import Part, Scene
 from cad.script import run_script
@@ -32,11 +32,21 @@ from cad.step_xcaf import RawShape
 
 
 def _read_exchange(read, path: Path) -> tuple[list[RawShape], list[str]]:
-    """Sound files in-process; damaged ones in a child process that may crash harmlessly."""
+    """Small sound files in process; larger or damaged ones in the limited child (cad.guard)."""
+    if in_process(path):
+        try:
+            return read(path)
+        except step_xcaf.DamagedFile:
+            pass
+    return run_guarded(partial(_read_damaged_ok, read), path)
+
+
+def _read_damaged_ok(read, path: Path) -> tuple[list[RawShape], list[str]]:
+    """Runs in the guarded child: a file whose parse failed is read again, taking what survives."""
     try:
         return read(path)
     except step_xcaf.DamagedFile:
-        return run_guarded(partial(read, damaged_ok=True), path)
+        return read(path, damaged_ok=True)
 
 
 def _read_step(path: Path, allow_partial: bool = False) -> tuple[list[RawShape], list[str]]:
@@ -50,6 +60,10 @@ def _read_iges(path: Path, allow_partial: bool = False) -> tuple[list[RawShape],
 
 
 def _read_brep(path: Path, allow_partial: bool = False) -> tuple[list[RawShape], list[str]]:
+    return _read_brep_file(path) if in_process(path) else run_guarded(_read_brep_file, path)
+
+
+def _read_brep_file(path: Path) -> tuple[list[RawShape], list[str]]:
     shape = TopoDS_Shape()
     with step_xcaf.quiet_kernel():
         ok = BRepTools.Read_s(shape, str(path), BRep_Builder())

@@ -9,14 +9,15 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from app.cli import values as V
 from app.demo import DEMO
 
 
 def register(sub) -> None:
     p = sub.add_parser("demo", help="render the bundled demo scene", description=__doc__)
     p.add_argument("--out-dir", default="out", help="where to write (default: %(default)s)")
-    p.add_argument("--width", type=int, default=1024)
-    p.add_argument("--height", type=int, default=768)
+    p.add_argument("--width", type=V.pixels, default=1024)
+    p.add_argument("--height", type=V.pixels, default=768)
     p.add_argument("--material", default="red-satin")
     p.set_defaults(func=run)
 
@@ -27,6 +28,10 @@ def run(args) -> int:
 
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    from app.core.render_memory import check_render_memory
+    from app.core.settings import RenderSettings
+
+    check_render_memory(RenderSettings().with_(width=args.width, height=args.height))
     t0 = time.perf_counter()
     pipe = Pipeline.from_file(DEMO.part, size=(args.width, args.height), material=args.material)
     for part, material in DEMO.materials_for(pipe.scene.part_names).items():
