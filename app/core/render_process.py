@@ -342,6 +342,9 @@ def _serve(conn, owner_pid: int, nice: int) -> None:
     from cad import mesh_worker
 
     os.environ[mesh_worker.ENV_SWITCH] = "0"  # meshing here holds only this process's GIL
+    # the parent starts it as a daemon (ended with the GUI process), but its own children must
+    # be allowed: CAD files are read in a forked, limited child (cad.guard)
+    multiprocessing.current_process().daemon = False
     niced = False
     if nice > 0 and hasattr(os, "nice"):
         try:

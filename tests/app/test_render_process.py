@@ -83,6 +83,22 @@ def test_a_frame_from_the_process_equals_the_same_render_in_process(service, set
     assert not service.inbox.errors
 
 
+def test_a_part_read_in_the_guarded_child_loads_in_the_render_process(settings, monkeypatch):
+    """CAD files are translated in a forked child with limits (cad.guard): the render process
+    may start it (it is no daemon to its own children)."""
+    from cad.guard import GUARD_ALL_ENV
+
+    monkeypatch.setenv(GUARD_ALL_ENV, "1")  # the demo is small: sent to the child all the same
+    inbox = Inbox()
+    svc = RenderProcess(inbox.on_result, inbox.on_error)
+    try:
+        outline, mesh, _notes = svc.load(settings.part, False)
+        assert outline.part_names and mesh.n_triangles > 0
+        assert inbox.wait_final(svc.submit(settings)).size == SMALL
+    finally:
+        svc.close()
+
+
 def test_the_renderer_never_imports_qt_or_vtk(service, settings):
     service.inbox.wait_final(service.submit(settings))
     assert service.call(render_jobs.loaded_modules, GUI_MODULES) == []
