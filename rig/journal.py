@@ -149,6 +149,11 @@ class Journal:
         except sqlite3.IntegrityError as exc:
             raise RigError(f"step {step} is already in the journal {self.path}: {exc}") from exc
 
+    def has_step(self, step: int) -> bool:
+        """True when step ``step`` is committed (what is done is what the journal holds)."""
+        return self.db.execute("SELECT 1 FROM steps WHERE step = ?", (step,)).fetchone() \
+            is not None
+
     def done_steps(self) -> set[int]:
         return {r[0] for r in self.db.execute("SELECT step FROM steps")}
 

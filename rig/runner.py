@@ -216,7 +216,8 @@ class Runner:
         try:
             self._prepare_resume()
             for index, step in enumerate(self.plan.steps):
-                if index in self._done:
+                if self.journal.has_step(index):    # the journal, not memory, says what is done
+                    self._done.add(index)
                     continue
                 if not self._checkpoint():
                     return self._finish(RunState.ABORTED)
@@ -253,26 +254,46 @@ class Runner:
         attempt = 0
         while True:
             try:
-                self._run_step(index, step)
-                self.fault = ""
-                return
+                n_samples = self._run_step(index, step)
             except _Aborted:
                 raise
             except RigError as exc:
-                attempt += 1
-                log.warning("step %d attempt %d failed: %s", index, attempt, exc)
-                if attempt < self.max_step_attempts:
+                if not self.journal.has_step(index):
+                    attempt += 1
+                    log.warning("step %d attempt %d failed: %s", index, attempt, exc)
+                    if attempt >= self.max_step_attempts:
+                        self._fault_pause(index, step, exc)
+                        attempt = 0
                     continue
-                self.fault = f"paused at step {index} (pose {step.pose}): {exc}"
-                if self.stop_on_fault:
-                    raise _Stopped() from exc
-                self._pause.set()
-                if not self._checkpoint():
-                    raise _Aborted() from exc
-                attempt = 0
+                # committed before the error surfaced: the step is done (the journal says
+                # what is done); running it again would collide with its own row
+                log.warning("step %d committed, then: %s", index, exc)
+                n_samples = len(step.bands)
+            self._after_commit(index, n_samples)
+            return
+
+    def _fault_pause(self, index: int, step: Step, exc: RigError) -> None:
+        """Pause on a step that failed every attempt (or stop, with ``stop_on_fault``)."""
+        self.fault = f"paused at step {index} (pose {step.pose}): {exc}"
+        if self.stop_on_fault:
+            raise _Stopped() from exc
+        self._pause.set()
+        if not self._checkpoint():
+            raise _Aborted() from exc
+
+    def _after_commit(self, index: int, n_samples: int) -> None:
+        """Bookkeeping of a committed step, outside the retry: nothing raised here may
+        re-run a step the journal already holds."""
+        self.fault = ""
+        self.instrument.committed()
+        self._done.add(index)
+        self._samples_done += n_samples
+        self._session_samples += n_samples
+        self._report()
 
     # -- one step ---------------------------------------------------------------------------
-    def _run_step(self, index: int, step: Step) -> None:
+    def _run_step(self, index: int, step: Step) -> int:
+        """Measure and commit step ``index``; returns its number of samples."""
         t_start = self.hooks.now()
         target = self._white if step.is_white else self.plan.stages[step.pose]
         if self.select_target is not None:
@@ -288,11 +309,7 @@ class Runner:
         state = {"t": self.hooks.now(), "stage": here, **record.state}
         self.journal.commit_step(index, step.pose, record.samples, record.darks,
                                  t_start=t_start, t_end=state["t"], state=state)
-        self.instrument.committed()
-        self._done.add(index)
-        self._samples_done += len(record.samples)
-        self._session_samples += len(record.samples)
-        self._report()
+        return len(record.samples)
 
     def _move_to(self, target: np.ndarray) -> None:
         by_axis = dict(zip(AXES, target, strict=True))
