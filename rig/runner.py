@@ -11,7 +11,9 @@ Faults: a step that raises a :class:`RigError` (after the drivers' own retries) 
 retried ``max_step_attempts`` times; then the runner pauses cleanly with the message
 (:attr:`Runner.fault`); :meth:`Runner.resume` retries, :meth:`Runner.abort` stops.
 Everything committed stays in the journal: ``Runner(..., run_dir)`` on an existing run
-directory resumes after the last committed step.
+directory resumes after the last committed step. The journal alone says what is done: a
+step whose row is committed is skipped, and an error surfacing after its commit does not
+re-run it (that collided with its own row: the duplicate-step pause of issue 14).
 
 What is measured at a pose is the instrument's business (:mod:`rig.instrument`): the
 runner is given one (``instrument=``) or builds the one its journal names
