@@ -203,13 +203,22 @@ def compare_shots(w) -> None:
 
 
 
+def until_full_frame(w) -> None:
+    """Wait for the render of the whole viewport (not its quarter-resolution preview)."""
+    s = w.session
+    until(lambda: s.worker.busy == 0 and s.frame is not None
+          and s.frame.size[0] >= 0.9 * w.viewport.width())
+    settle()
+
+
 def library_shots(w) -> None:
     """The Library dock raised, every swatch rendered under the current illuminant."""
     panel, dock = w.library_panel, w.dock("Library")
     dock.raise_()
     panel.refresh()
     until(lambda: panel.list.count() > 0 and len(panel.shown) == panel.list.count())
-    settle()
+    settle(1500)
+    until_full_frame(w)
     w.grab().save(str(OUT / "library_main.png"))
     dock.grab().save(str(OUT / "library_dock.png"))
     w.dock("Lights").raise_()
@@ -221,8 +230,7 @@ def size_shots(w) -> None:
         w.showNormal()
         w.resize(width, height)
         settle(1500)
-        until(lambda: w.session.worker.busy == 0)
-        settle()
+        until_full_frame(w)
         w.grab().save(str(OUT / f"main_{width}x{height}.png"))
 
 
