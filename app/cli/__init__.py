@@ -67,6 +67,9 @@ def main(argv: list[str] | None = None) -> int:
         with warnings.catch_warnings():
             # every warning is shown once, as one line, whatever filters the caller set
             warnings.simplefilter("always")
+            # an unclosed file is a developer's diagnostic, emitted whenever the collector
+            # runs (even for a file of another caller in this process): not the user's warning
+            warnings.simplefilter("ignore", ResourceWarning)
             if not args.debug:
                 warnings.showwarning = _show_warning
             return int(args.func(args) or 0)

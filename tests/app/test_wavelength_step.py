@@ -164,7 +164,9 @@ def test_render_cli_takes_the_step(tmp_path, demo_path):
 
 def test_render_cli_refuses_a_bad_step(tmp_path, demo_path, capsys):
     args = ["render", demo_path, "--out", str(tmp_path / "a.png"), "--width", "32", "--height", "24"]
-    assert main([*args, "--wavelength-step", "3"]) != 0
+    with pytest.raises(SystemExit) as exited:  # an argparse usage error: one line, exit 2
+        main([*args, "--wavelength-step", "3"])
+    assert exited.value.code == 2
     assert "one of 1, 5, 10, 20 nm" in capsys.readouterr().err
 
 

@@ -12,7 +12,7 @@ import grimp
 
 PYPROJECT = Path(__file__).resolve().parents[2] / "pyproject.toml"
 #: the simulator and its entry point: the modules the contract leaves out
-SIMULATION = ("rig.sim", "rig.simulate")
+SIMULATION = ("rig.sim", "rig.simulate", "rig.simulate_display")  # the simulated benches
 CONTRACT = "production rig code does not import rig.sim"
 
 

@@ -29,6 +29,22 @@ EXACT_TOL = 1e-6
 RNG = np.random.default_rng(5)
 
 
+def _raw_spectral_exr(path, v, wavelengths):
+    """A spectral EXR written directly with OpenEXR: our writer refuses non-finite images."""
+    import OpenEXR
+
+    from spectral.io.images import exr_channel_name
+
+    arr = np.asarray(v, np.float32)
+    channels = {exr_channel_name(w): np.ascontiguousarray(arr[..., i])
+                for i, w in enumerate(wavelengths)}
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage,
+              "spectralLayoutVersion": "1.0", "emissiveUnits": "W.m^-2.sr^-1.nm^-1"}
+    with OpenEXR.File(header, channels) as f:
+        f.write(str(path))
+    return path
+
+
 def _spectra(wl=WL, k=2) -> np.ndarray:
     """k smooth non-negative spectra, each with a band of its own (the map is separable)."""
     centres = np.linspace(450, 650, k)
@@ -141,7 +157,7 @@ def _exr(path, channels: dict, spectral_layout=True):
      "not a spectral EXR"),
     (lambda p: _exr(p, {"S0.500,000000nm": np.ones((4, 8))}), "at least 2 channels"),
     (lambda p: write_spectral_exr(p, np.ones((4, 4, 2)), [500, 600]), "width = 2 × height, got 4 × 4"),
-    (lambda p: write_spectral_exr(p, np.full((4, 8, 2), np.nan), [500, 600]), "non-finite"),
+    (lambda p: _raw_spectral_exr(p, np.full((4, 8, 2), np.nan), [500, 600]), "non-finite"),
     (lambda p: write_spectral_exr(p, -np.ones((4, 8, 2)), [500, 600]), "negative radiance"),
     (lambda p: p.write_bytes(write_spectral_exr(p, np.ones((4, 8, 2)), [500, 600]).read_bytes()[:-40]),
      "cannot read as OpenEXR"),
@@ -156,7 +172,7 @@ def test_bad_files_give_one_line_naming_the_file(tmp_path, make, match):
 
 
 def test_load_refuses_a_spectral_map_with_bad_values_too(tmp_path):
-    path = write_spectral_exr(tmp_path / "nan.exr", np.full((4, 8, 2), np.nan), [500, 600])
+    path = _raw_spectral_exr(tmp_path / "nan.exr", np.full((4, 8, 2), np.nan), [500, 600])
     with pytest.raises(SpectralError, match=f"{path}: non-finite"):
         load_environment(path)
 
