@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import cad
-from cad.views import fit_bounds
+from cad.views import FILL, fit_bounds
 
 BOUNDS = (np.array([-10.0, -3.0, 0.0]), np.array([30.0, 5.0, 12.0]))
 EXPECTED_FORWARD = {
@@ -104,8 +104,11 @@ def test_fit_bounds_keeps_direction_and_frames_every_corner(d, aspect, fov):
     col, row, depth = project(cam, corners(BOUNDS))
     assert np.all(depth > 0)
     assert np.all((col >= -1e-6) & (col <= width + 1e-6) & (row >= -1e-6) & (row <= height + 1e-6))
-    span = max((col.max() - col.min()) / width, (row.max() - row.min()) / height)
-    assert span > 0.6, "framed, not lost in the middle"
+    # framed, not lost in the middle: the outermost corner lands on the FILL border (in
+    # perspective the far corners come closer to the centre, so the span can be small)
+    reach = np.max(np.maximum(np.abs(col - width / 2) / (width / 2),
+                              np.abs(row - height / 2) / (height / 2)))
+    assert reach == pytest.approx(FILL, abs=1e-6)
 
 
 def test_standard_view_is_fit_bounds_along_its_direction():
