@@ -16,7 +16,6 @@ from tests.app.conftest import FRAME_TIMEOUT_MS, assert_loop_turned, wait_full_f
 #: the chooser runs in the worker: the GUI's event loop keeps running (its longest gap was
 #: 26-37 ms during a ~0.7 s choice on a quiet machine; a benchmark figure, not a test bound)
 #: typical event-loop gaps while the worker chooses (10 ms timer; a loaded 2-core box)
-MEDIAN_GAP_MS = 300  # the loop kept turning (a functional check; 10 ms ticks)
 #: a choice renders ~10 probes of the view and up to 256 passes of one: generous on a
 #: loaded 2-core box
 CHOICE_TIMEOUT_MS = 240_000
@@ -123,7 +122,8 @@ def test_auto_chooses_shows_the_report_and_the_next_render_uses_it(opened, qtbot
     gaps_ms, choice_ms = np.diff(inside) * 1e3, (chosen_at[0] - ticks[n]) * 1e3
     print(f"choice {choice_ms:.0f} ms, event-loop gaps: max {gaps_ms.max():.0f} ms, "
           f"median {np.median(gaps_ms):.0f} ms")
-    assert len(gaps_ms) > 5 and np.median(gaps_ms) < MEDIAN_GAP_MS
+    # no wall-clock bound: the loop turned more than a few times (gap figures are bench.gui_latency's)
+    assert len(gaps_ms) > 5
     assert_loop_turned(ticks, ticks[n], chosen_at[0])
     # the next full frame shown is rendered with the chosen settings
     qtbot.waitUntil(lambda: _uses(w.session.request.settings, q.changes), timeout=FRAME_TIMEOUT_MS)

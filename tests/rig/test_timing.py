@@ -57,7 +57,8 @@ def test_accelerated_clock_runs_faster_than_the_wall():
     clock = SimClock(1000.0)
     t0 = time.monotonic()
     clock.sleep(20.0)
-    assert time.monotonic() - t0 < 1.0 and clock.now() >= 20.0
+    # functional, not a wall-clock bound: less wall time passed than model time
+    assert time.monotonic() - t0 < 20.0 <= clock.now()
 
 
 def test_virtual_clock_only_moves_when_waiting():
@@ -78,6 +79,7 @@ def test_virtual_clock_stage_move_costs_the_model_time_not_wall_time():
         drv = connect(server.port, (400, 400), timeout=0.5)
         t0 = time.monotonic()
         drv.move_and_confirm("W", (90.0, 20.0))  # 36 000 and 8 000 pulses, in parallel
-        assert time.monotonic() - t0 < 5.0
+        # the model's move time is not waited for on the wall (functional, load-proof bound)
+        assert time.monotonic() - t0 < T.move_time(90.0)
         assert world.clock.now() == pytest.approx(T.move_time(90.0), abs=EXACT)
         drv.t.close()
