@@ -48,6 +48,8 @@ _BLOCK = 2048
 #: degree of the polynomial of m ** (1/γ) on the mantissa (:func:`inverse_gamma_tables`)
 _POW_DEGREE = 10
 _POW_OCTAVES = 32
+#: rounds tried from a neighbour's working set before the cold start (all drives free)
+_WARM_ROUNDS = 3
 #: status of a hit pixel after the fused pass: shown, or left to the general path
 DONE, LEFT = 0, 1
 
@@ -190,6 +192,7 @@ def _show_kernel(XYZ, bands, Bs, proj, from_rows, index, lin, zN, zoff, consts, 
         v32, sig = np.empty((P, _BLOCK), np.float32), np.empty((P, _BLOCK), np.float32)
         q, tc, a1 = np.empty((1, P)), np.empty((1, 3)), np.empty((1, P))
         st, sol, t1, row = np.zeros(P, np.int64), np.zeros(P + 3), np.empty(3), np.empty((1, P + 3))
+        warm = np.zeros(P, np.int64)
         pj = np.empty((P + 3, _BLOCK))
         _block_projection(bands, Bs, proj, from_rows, lo, n, index, np.empty((N, _BLOCK)), pj)
         _block_drives(XYZ, pj, lo, n, lin, zN, zoff, t, a, ok, np.empty((P, _BLOCK)),
@@ -203,7 +206,19 @@ def _show_kernel(XYZ, bands, Bs, proj, from_rows, index, lin, zN, zoff, consts, 
             for j in range(P + 3):
                 row[0, j] = pj[j, r]
             spectral_fast._pixel_targets(t1, 0, row, True, consts, q, tc, 0)
-            if spectral_fast._solve_pixel(0, q, tc, A, d, free, nfree, exact, Q, C, a1, st, sol):
+            # warm start from the last solved pixel's working set (neighbours mostly share it:
+            # one verifying round instead of 2-3); the optimum is unique, so a start that
+            # settles gives the same drives; one that does not falls back to the cold start
+            for k in range(P):
+                st[k] = warm[k]
+            settled = spectral_fast._solve_rounds(0, q, tc, A, d, free, nfree, exact, Q, C, a1, st,
+                                                  sol, _WARM_ROUNDS)
+            if not settled:
+                settled = spectral_fast._solve_pixel(0, q, tc, A, d, free, nfree, exact, Q, C, a1, st,
+                                                     sol)
+            if settled:
+                for k in range(P):
+                    warm[k] = st[k]
                 for k in range(P):
                     a[k, r] = a1[0, k]
                 ok[r] = True

@@ -89,10 +89,18 @@ def _tables(prob) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.nd
 
 def _solve_pixel(i, q, tc, A, d, free, nfree, exact, Q, C, a, st, sol) -> bool:
     """Primal-dual active-set rounds for pixel i (module docstring); True once KKT holds."""
-    P = q.shape[1]
-    for k in range(P):
+    for k in range(q.shape[1]):
         st[k] = 0
-    for _ in range(_ROUNDS):
+    return _solve_rounds(i, q, tc, A, d, free, nfree, exact, Q, C, a, st, sol, _ROUNDS)
+
+
+def _solve_rounds(i, q, tc, A, d, free, nfree, exact, Q, C, a, st, sol, rounds) -> bool:
+    """At most ``rounds`` primal-dual rounds for pixel i from the working set st (P,) (0 free,
+    1 at 0, 2 at 1; updated in place); True once KKT holds. The optimum is unique (strictly
+    convex problem), so any start that settles gives the same drives: a neighbour's final
+    set is a warm start (:mod:`spectral.display.fused`)."""
+    P = q.shape[1]
+    for _ in range(rounds):
         code, w = 0, 1
         for k in range(P):
             code += st[k] * w
@@ -191,6 +199,7 @@ def _drive_kernel(t, proj, has_proj, consts, zN, zoff, A, d, free, nfree, exact,
 
 
 if numba is not None:
+    _solve_rounds = numba.njit(nogil=True, cache=True, inline="always")(_solve_rounds)
     _solve_pixel = numba.njit(nogil=True, cache=True, inline="always")(_solve_pixel)
     _pixel_targets = numba.njit(nogil=True, cache=True, inline="always")(_pixel_targets)
     _pixel_inside = numba.njit(nogil=True, cache=True, inline="always")(_pixel_inside)

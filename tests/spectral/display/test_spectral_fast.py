@@ -83,3 +83,26 @@ def test_compiled_gamut_test_equals_numpy(monkeypatch):
     monkeypatch.setattr(gamut, "numba", None)
     np.testing.assert_array_equal(fast, SIX.zonotope.contains(t))
     assert 0.05 < fast.mean() < 0.95 and not fast[:5].any()
+
+
+@settings(max_examples=25, deadline=None)
+@given(a=arrays(np.float64, (6,), elements=st.floats(0.02, 0.98)),  # strictly inside
+       start=arrays(np.int64, (6,), elements=st.integers(0, 2)), seed=st.integers(0, 2**16))
+def test_any_start_that_settles_gives_the_cold_starts_drives(a, start, seed):
+    """The fused pass warm-starts from a neighbour's working set: the optimum is unique, so a
+    start that settles (KKT verified) must give what the cold start (all free) gives."""
+    t = (a @ SIX.primaries_XYZ())[None]
+    proj = _targets(np.random.default_rng(seed), 1) @ spectral_fast.target_projection(SIX)
+    consts, zN, zoff, *solver = spectral_fast.kernel_inputs(SIX)
+    q, tc = np.empty((1, 6)), np.empty((1, 3))
+    spectral_fast._pixel_targets(t[0], 0, proj, True, consts, q, tc, 0)
+    cold, warm = np.empty((1, 6)), np.empty((1, 6))
+    sol, st_cold = np.zeros(9), np.zeros(6, np.int64)
+    assert spectral_fast._solve_pixel(0, q, tc, *solver, cold, st_cold, sol)
+    st_warm = start.copy()
+    if spectral_fast._solve_rounds(0, q, tc, *solver, warm, st_warm, sol, spectral_fast._ROUNDS):
+        np.testing.assert_allclose(warm, cold, atol=DRIVE_TOL, rtol=0)
+    # started from the cold start's own final set it settles at once, bit for bit
+    st_again = st_cold.copy()
+    assert spectral_fast._solve_rounds(0, q, tc, *solver, warm, st_again, sol, 1)
+    assert np.array_equal(warm, cold) and np.array_equal(st_again, st_cold)
