@@ -90,7 +90,10 @@ def check_iges_text(path: Path, *, allow_partial: bool = False) -> None:
     if allow_partial:
         return
     letters = [ln[72:73] for ln in lines if len(ln) >= 73]
-    if not letters or letters[-1] != b"T":
+    if not any(x in (b"S", b"G") for x in letters[:2]):
+        raise CADLoadError(path, "not an IGES file: it does not start with 80-column Start (S) "
+                                 "or Global (G) records")
+    if letters[-1] != b"T":
         raise CADLoadError(path, "truncated: no Terminate (T) record at the end of the IGES file "
                                  "(cut short while writing or copying?)")
     declared = _terminate_counts(lines[-1])

@@ -12,6 +12,8 @@ from app.core.settings import RenderSettings, SettingsError
 from cad.errors import CADLoadError
 from spectral import MeasuredBRDF, SpectralError
 from spectral.core.illuminants import read_spd_file
+from spectral.display.profile import DisplayProfile
+from spectral.io.spectral_environment import load_environment
 from tests.conftest import DATA
 from tools.fuzz.campaign import classify, commands, run_case
 
@@ -28,6 +30,10 @@ def _read(path):
         return np.all(np.isfinite(values))
     if kind == "settings":
         return RenderSettings.from_json(path) is not None
+    if kind == "environment":
+        return np.all(np.isfinite(load_environment(path).maps))
+    if kind == "display":
+        return DisplayProfile.load(path) is not None
     return len(cad.load(path).parts) > 0
 
 
@@ -42,13 +48,16 @@ def test_each_crafted_file_is_refused_in_one_line_or_read_finite(path):
 
 def test_the_corpus_covers_every_category():
     kinds = {p.name.split("_", 1)[0] for p in CORPUS}
-    assert kinds == {"material", "illuminant", "settings", "step"} and len(CORPUS) >= 40
+    assert kinds == {"material", "illuminant", "settings", "step", "iges", "environment",
+                     "display"} and len(CORPUS) >= 70
     for path in CORPUS:
         assert commands(path, path)  # the campaign knows how to run each
 
 
 @pytest.mark.parametrize("name", ["material_signals_huge.h5", "illuminant_deep.json",
-                                  "settings_camera_text.json", "step_overflow.step"])
+                                  "settings_camera_text.json", "step_overflow.step",
+                                  "environment_spectral_inf.exr", "display_primaries_text.json",
+                                  "iges_section_short.igs"])
 def test_the_command_line_gives_one_error_line(tmp_path, name):
     rows = run_case(DATA / "fuzz" / name, tmp_path)
     assert [r[2] for r in rows] == ["clean"] * len(rows), rows

@@ -293,37 +293,62 @@ def _spectrum(pairs, wl: np.ndarray, what: str) -> np.ndarray:
     return resample(src, values, wl, what=what)
 
 
+_REQUIRED = object()
+
+
+def _field(doc: dict, key: str, kind, where: str, expect: str, default=_REQUIRED):
+    """doc[key] if it is a ``kind``; absent -> ``default`` (an error for a required field)."""
+    if key not in doc:
+        if default is not _REQUIRED:
+            return default
+        raise SpectralError(f"{where}: missing field {key!r} (expected {expect})")
+    value = doc[key]
+    if not isinstance(value, kind) or isinstance(value, bool) and kind is not bool:
+        raise SpectralError(f"{where}: field {key!r}: expected {expect}, got {type(value).__name__}")
+    return value
+
+
 def from_json(doc: dict, wavelengths: np.ndarray = WAVELENGTHS, where: str = "profile"):
-    """Build a :class:`DisplayProfile` from a parsed JSON document."""
+    """Build a :class:`DisplayProfile` from a parsed JSON document; every rejection is one
+    :class:`SpectralError` line naming ``where`` (the file), the field and the expectation."""
     if doc.get("format") != FORMAT:
         raise SpectralError(
             f"{where}: not a display profile (format {doc.get('format')!r}, expected {FORMAT!r})"
         )
-    if doc.get("version", 0) > VERSION:
-        raise SpectralError(f"{where}: version {doc.get('version')} is newer than {VERSION}")
+    version = _field(doc, "version", int, where, "an integer", default=0)
+    if version > VERSION:
+        raise SpectralError(f"{where}: version {version} is newer than {VERSION}")
+    prims = _field(doc, "primaries", list, where, "a list of {name, spd} objects")
+    for i, p in enumerate(prims):
+        if not isinstance(p, dict) or not isinstance(p.get("spd"), list):
+            raise SpectralError(f"{where}: primaries[{i}]: expected an object with an 'spd' list")
+    white = _field(doc, "white_XYZ", list, where, "[X, Y, Z]", default=[])
+    if white and (len(white) != 3 or not all(isinstance(v, (int, float)) and np.isfinite(v)
+                                             for v in white)):
+        raise SpectralError(f"{where}: field 'white_XYZ': expected three finite numbers, got {white}")
+    tone = _field(doc, "tone", dict, where, "an object {kind, ...}")
     try:
-        prims = doc["primaries"]
-        primaries = np.stack(
-            [
-                _spectrum(p["spd"], wavelengths, f"{where}: primary {p.get('name', i)}")
-                for i, p in enumerate(prims)
-            ]
-        )
         return DisplayProfile(
-            name=doc["name"],
+            name=_field(doc, "name", str, where, "a string"),
             wavelengths=np.asarray(wavelengths, float),
-            primaries=primaries,
-            black=_spectrum(doc["black"], wavelengths, f"{where}: black"),
-            tone=ToneResponse.from_json(doc["tone"]),
-            wiring=dict(doc["wiring"]),
-            white=doc.get("white_XYZ"),
-            additive=bool(doc.get("additive", True)),
-            channel_names=tuple(p.get("name", f"P{i + 1}") for i, p in enumerate(prims)),
-            units=doc.get("units", "relative"),
-            description=doc.get("description", ""),
+            primaries=np.stack([_spectrum(p["spd"], wavelengths, f"{where}: primary {p.get('name', i)}")
+                                for i, p in enumerate(prims)]),
+            black=_spectrum(_field(doc, "black", list, where, "[[wavelength, value], ...]"),
+                            wavelengths, f"{where}: black"),
+            tone=ToneResponse.from_json(tone),
+            wiring=dict(_field(doc, "wiring", dict, where, "an object")),
+            white=white or None,
+            additive=_field(doc, "additive", bool, where, "true or false", default=True),
+            channel_names=tuple(str(p.get("name", f"P{i + 1}")) for i, p in enumerate(prims)),
+            units=_field(doc, "units", str, where, "a string", default="relative"),
+            description=_field(doc, "description", str, where, "a string", default=""),
         )
-    except (KeyError, TypeError) as exc:
-        raise SpectralError(f"{where}: missing or malformed entry ({exc!r})") from exc
+    except SpectralError as exc:  # the profile's own checks: name the file
+        if str(exc).startswith(where):
+            raise
+        raise SpectralError(f"{where}: {exc}") from exc
+    except (KeyError, TypeError, ValueError) as exc:
+        raise SpectralError(f"{where}: malformed entry ({exc})") from exc
 
 
 def to_json(p: DisplayProfile) -> dict:

@@ -45,8 +45,12 @@ def commands(case: Path, out: Path) -> list[list[str]]:
         return [[*render, *SIZE, str(DEMO), "--illuminant", str(case)]]
     if kind == "settings":  # the file's own image size
         return [[*render, "--settings", str(case)]]
-    if kind == "step":
+    if kind in ("step", "iges"):
         return [[*render, *SIZE, str(case)]]
+    if kind == "environment":
+        return [[*render, *SIZE, str(DEMO), "--environment", str(case)]]
+    if kind == "display":
+        return [[*render, *SIZE, str(DEMO), "--display", str(case)]]
     raise ValueError(f"{case.name}: unknown category {kind!r}")
 
 

@@ -17,6 +17,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 MATERIAL = ROOT / "spectral" / "brdf" / "data" / "matte-paint.h5"
 STEP = ROOT / "tests" / "data" / "cad" / "red_cube_blue_cylinder.step"
+IGES = ROOT / "tests" / "data" / "cad" / "DERIVED_two_bodies.igs"
 DEEP = "[" * 50_000 + "]" * 50_000
 
 
@@ -143,12 +144,86 @@ def write_steps(out: Path) -> None:
         (out / f"step_{name}.step").write_bytes(data)
 
 
+def _raw_exr(path: Path, channels: dict, spectral: bool = False) -> None:
+    """An EXR written with OpenEXR directly: our writers refuse non-finite images."""
+    import OpenEXR
+
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    if spectral:
+        header.update(spectralLayoutVersion="1.0", emissiveUnits="W.m^-2.sr^-1.nm^-1")
+    with OpenEXR.File(header, {k: np.ascontiguousarray(v, np.float32) for k, v in channels.items()}) as f:
+        f.write(str(path))
+
+
+def write_environments(out: Path) -> None:
+    from spectral.io.environment_maps import write_exr_rgb, write_rgbe
+    from spectral.io.images import exr_channel_name
+
+    sky = np.ones((16, 32, 3), np.float32)
+    nan = sky.copy()
+    nan[3, 4] = np.nan
+    _raw_exr(out / "environment_nan.exr", {"RGB": nan})
+    _raw_exr(out / "environment_negative.exr", {"RGB": -sky})
+    _raw_exr(out / "environment_square.exr", {"RGB": np.ones((16, 16, 3))})
+    _raw_exr(out / "environment_no_blue.exr", {"R": sky[..., 0], "G": sky[..., 1]})
+    bands = {exr_channel_name(w): np.ones((16, 32)) for w in (450, 550, 650)}
+    _raw_exr(out / "environment_spectral_one_band.exr", {exr_channel_name(550): np.ones((16, 32))}, True)
+    bands[exr_channel_name(550)] = np.full((16, 32), np.inf)
+    _raw_exr(out / "environment_spectral_inf.exr", bands, True)
+    good = write_exr_rgb(out / "environment_truncated.exr", sky)
+    good.write_bytes(good.read_bytes()[: good.stat().st_size // 2])
+    hdr = write_rgbe(out / "environment_truncated.hdr", sky)
+    hdr.write_bytes(hdr.read_bytes()[: hdr.stat().st_size // 2])
+    (out / "environment_huge.hdr").write_bytes(
+        b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 400000 +X 800000\n")
+    (out / "environment_garbage.exr").write_bytes(b"\x76\x2f\x31\x01" + b"\xff" * 64)
+
+
+def write_displays(out: Path) -> None:
+    from spectral.display.profile import DisplayProfile, to_json
+
+    base = to_json(DisplayProfile.load("six-primary"))
+
+    def doc(**changes):
+        d = json.loads(json.dumps(base))
+        d.update(changes)
+        return json.dumps(d)
+
+    first = next(k for k, v in base.items() if isinstance(v, list))
+    cases = {
+        "list": "[]", "deep": DEEP, "null": "null",
+        "primaries_text": doc(primaries="red"),
+        "no_primaries": json.dumps({k: v for k, v in base.items() if k != "primaries"}),
+        "first_list_nan": doc(**{first: [float("nan")] * 3}),
+        "tone_bogus": doc(tone={"kind": "bogus"}),
+    }
+    for name, text in cases.items():
+        (out / f"display_{name}.json").write_text(text)
+
+
+def write_iges(out: Path) -> None:
+    raw = IGES.read_bytes()
+    lines = raw.splitlines(keepends=True)
+    cases = {
+        "truncated": raw[: len(raw) // 2],
+        "no_terminate": b"".join(lines[:-1]),
+        "section_short": b"".join(lines[:-3] + lines[-1:]),
+        "empty": b"",
+        "not_iges": b"hello\n",
+    }
+    for name, data in cases.items():
+        (out / f"iges_{name}.igs").write_bytes(data)
+
+
 def write_all(out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     write_materials(out)
     write_illuminants(out)
     write_settings(out)
     write_steps(out)
+    write_environments(out)
+    write_displays(out)
+    write_iges(out)
 
 
 if __name__ == "__main__":
