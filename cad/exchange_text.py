@@ -60,7 +60,8 @@ def check_step_text(path: Path, *, allow_partial: bool = False) -> None:
     if dangling:
         raise CADLoadError(path, f"truncated or damaged: {len(dangling)} entities are referenced "
                                  f"but not defined (e.g. #{min(dangling)}); the end of the file "
-                                 "looks appended. Use --allow-partial to read what is there")
+                                 "looks appended. Use --allow-partial to read what is there",
+                           partial=True)
 
 
 def _check_numbers(path: Path, body: bytes) -> None:
@@ -104,7 +105,7 @@ def check_iges_text(path: Path, *, allow_partial: bool = False) -> None:
         if found != n:
             raise CADLoadError(path, f"truncated or damaged: the {section} section has {found} "
                                      f"lines, the Terminate record says {n}. Use --allow-partial "
-                                     "to read what is there")
+                                     "to read what is there", partial=True)
 
 
 def _terminate_counts(line: bytes) -> dict[str, int] | None:

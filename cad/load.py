@@ -49,14 +49,29 @@ def _read_damaged_ok(read, path: Path) -> tuple[list[RawShape], list[str]]:
         return read(path, damaged_ok=True)
 
 
+def _checked(check, path: Path, allow_partial: bool) -> list[str]:
+    """Run the text check; with ``allow_partial`` a damage it would refuse becomes a note
+    (the scene says it was read partially), other refusals stand."""
+    try:
+        check(path)
+    except CADLoadError as exc:
+        if not (allow_partial and exc.partial):
+            raise
+        check(path, allow_partial=True)  # what a partial read still refuses (bad numbers)
+        return [f"read partially at your request: {exc.reason.split('. Use --allow-partial')[0]}"]
+    return []
+
+
 def _read_step(path: Path, allow_partial: bool = False) -> tuple[list[RawShape], list[str]]:
-    check_step_text(path, allow_partial=allow_partial)
-    return _read_exchange(step_xcaf.read_step, path)
+    note = _checked(check_step_text, path, allow_partial)
+    raws, notes = _read_exchange(step_xcaf.read_step, path)
+    return raws, note + notes
 
 
 def _read_iges(path: Path, allow_partial: bool = False) -> tuple[list[RawShape], list[str]]:
-    check_iges_text(path, allow_partial=allow_partial)
-    return _read_exchange(step_xcaf.read_iges, path)
+    note = _checked(check_iges_text, path, allow_partial)
+    raws, notes = _read_exchange(step_xcaf.read_iges, path)
+    return raws, note + notes
 
 
 def _read_brep(path: Path, allow_partial: bool = False) -> tuple[list[RawShape], list[str]]:

@@ -12,9 +12,10 @@ import warnings
 import cad
 
 
-def load_scene(_pipe, path: str, allow_scripts: bool):
+def load_scene(_pipe, path: str, allow_scripts: bool, allow_partial: bool = False):
     """The scene of ``path``, a coarse preview mesh and the load warnings in the user's words
-    (one line each: :func:`cad.notes.in_user_words` of ``scene.warnings``).
+    (one line each: :func:`cad.notes.in_user_words` of ``scene.warnings``). ``allow_partial``:
+    read a file that looks truncated or damaged (``cad.load``).
 
     Returns
     -------
@@ -24,7 +25,7 @@ def load_scene(_pipe, path: str, allow_scripts: bool):
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", cad.CADWarning)  # they are scene.warnings, said below
-        scene = cad.load(path, allow_scripts=allow_scripts)
+        scene = cad.load(path, allow_scripts=allow_scripts, allow_partial=allow_partial)
     mesh = cad.tessellate(scene, deflection=max(scene.size * 2e-3, 1e-3))
     notes = [in_user_words(note) for note in scene.warnings]
     return scene, mesh, notes

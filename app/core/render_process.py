@@ -75,7 +75,7 @@ class RenderProcess:
         self._refs: weakref.WeakKeyDictionary[Frame, int] = weakref.WeakKeyDictionary()
         self._progress: dict[int, Progress] = {}  # token -> Progress of a job in the child
         self._tokens = itertools.count(1)
-        self._loaded = None  # (path, allow) of the newest load: replayed into a new child
+        self._loaded = None  # (path, scripts, partial) of the newest load: replayed into a new child
         self._closing = False
         self._children: list[int] = []
         self.niced = False
@@ -284,12 +284,12 @@ class RenderProcess:
         if running:  # a job that has ended needs no cancel
             self._post(("cancel", token))
 
-    def load(self, path: str, allow_scripts: bool):
+    def load(self, path: str, allow_scripts: bool, allow_partial: bool = False):
         """Load ``path`` in the child (its pipeline renders it); (outline, preview mesh, notes).
 
         The outline is :func:`app.core.render_jobs.scene_outline` of the child's scene.
         """
-        self._loaded = (str(path), bool(allow_scripts))
+        self._loaded = (str(path), bool(allow_scripts), bool(allow_partial))
         return self._ask("load", *self._loaded)
 
     def _ask(self, kind: str, *payload):

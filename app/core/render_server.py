@@ -6,7 +6,7 @@ in the GUI process); every reply, frame and error goes back from that worker thr
 lock. Messages (tuples):
 
 - in: ``("submit", settings, progressive, probe, serial)``, ``("call", job, pickled (fn, args))``,
-  ``("load", job, path, allow_scripts)``, ``("cancel", token)``, ``("close",)``
+  ``("load", job, path, allow_scripts, allow_partial)``, ``("cancel", token)``, ``("close",)``
 - out: ``("ready", niced)``, ``("frame", request, key, segment, layout, timings, stats)``,
   ``("failed", request, error)``, ``("reply", job, value, error)``, ``("progress", token, fraction)``
 
@@ -134,8 +134,8 @@ class RenderServer:
             return self.kept[arg.key]
         return arg
 
-    def _load(self, pipe, path: str, allow_scripts: bool):
-        scene, mesh, notes = render_jobs.load_scene(pipe, path, allow_scripts)
+    def _load(self, pipe, path: str, allow_scripts: bool, allow_partial: bool = False):
+        scene, mesh, notes = render_jobs.load_scene(pipe, path, allow_scripts, allow_partial)
         self.scenes = {path: scene}
         return render_jobs.scene_outline(scene), mesh, notes
 

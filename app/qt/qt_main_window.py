@@ -91,6 +91,7 @@ class QtMainWindow(QMainWindow):
         self.notifier = QtNotifier(self, dialogs=dialogs)
         self.session = Session(self.viewport, self.notifier, synchronous=synchronous,
                                confirm_script=confirm_script or self._confirm_script, parent=self)
+        self.session.confirm_partial = self._confirm_partial
         state = self.session.state
         self.scene_tree = QtSceneTree(state.scene)
         self.lights_panel = QtLights(state.lights, bounds=self.session.scene_bounds)
@@ -302,6 +303,11 @@ class QtMainWindow(QMainWindow):
         return self._ask("Run a cadquery script?",
                          f"{Path(path).name} is a Python script: opening it runs its code with your "
                          "rights.\nOpen it only if you trust where it comes from. Run it?")
+
+    def _confirm_partial(self, path: str, reason: str) -> bool:
+        return self._ask("Open a damaged file?",
+                         f"{Path(path).name} looks truncated or damaged:\n{reason}\n\nOpen what it "
+                         "holds? Parts may be missing or incomplete (a warning says so when it opens).")
 
     def _ask(self, title: str, text: str) -> bool:
         """A modal yes/no question; tests replace it."""

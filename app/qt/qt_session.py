@@ -29,6 +29,7 @@ from app.core.settings import SettingsError
 from app.core.state import AppState
 from app.demo import scene_materials
 from app.qt import exports
+from app.qt.qt_partial_open import load_failed
 from app.qt.qt_worker import QtRenderWorker
 
 log = logging.getLogger(__name__)
@@ -73,6 +74,8 @@ class Session(QObject):
         self.state = AppState()
         self.viewport, self.notifier = viewport, notifier
         self.confirm_script = confirm_script or (lambda path: False)
+        #: (path, reason) -> bool: read what a truncated or damaged file holds? (the window asks)
+        self.confirm_partial = lambda path, reason: False
         #: scene -> (part -> material, lines): the library's CAD colour/name match (qt_library)
         self.first_materials = None
         self.first_material_lines: list[str] = []
@@ -111,11 +114,12 @@ class Session(QObject):
         return self.worker.pipeline
 
     # ------------------------------------------------------------------ files
-    def open_file(self, path, settings=None) -> bool:
+    def open_file(self, path, settings=None, *, allow_partial: bool = False) -> bool:
         """Load a CAD file in the worker; False if refused (unknown type, script not confirmed).
 
         ``settings`` (a session's, a settings file's): the part opens with them instead of the
-        defaults (materials, lights, camera, ...), at the viewport's pixel size."""
+        defaults (materials, lights, camera, ...), at the viewport's pixel size. A file that
+        looks truncated or damaged is offered for a partial read (``allow_partial``)."""
         path = str(path)
         suffix = Path(path).suffix.lower()
         if suffix not in CAD_SUFFIXES + SCRIPT_SUFFIXES:
@@ -129,7 +133,8 @@ class Session(QObject):
         first = None if settings is not None else self.first_materials  # a session names its own
         then = None if first is None else (lambda scene: first_materials_of(path, scene, first))
         self.worker.load_async(path, allow, lambda res: self._loaded(path, *res, settings=settings),
-                               lambda exc: self.notifier.error(f"Open {Path(path).name}", exc), then=then)
+                               lambda exc: load_failed(self, path, exc, settings), then=then,
+                               allow_partial=allow_partial)
         return True
 
     def _loaded(self, path: str, scene, mesh, notes, first=None, settings=None) -> None:

@@ -91,7 +91,8 @@ class QtRenderWorker(QObject):
         thread (``on_error(exc)``, else the ``failed`` signal, when it raises)."""
         self._start_call(lambda: self.service.call(fn, *args), (on_done, on_error))
 
-    def load_async(self, path: str, allow_scripts: bool, on_done, on_error=None, *, then=None) -> None:
+    def load_async(self, path: str, allow_scripts: bool, on_done, on_error=None, *, then=None,
+                   allow_partial: bool = False) -> None:
         """Load a CAD file in the worker; ``on_done((scene, preview mesh, notes))``, with
         ``then(scene)``'s value appended when ``then`` is given.
 
@@ -102,10 +103,10 @@ class QtRenderWorker(QObject):
         """
         if self.process:
             def load():
-                return self.service.load(path, allow_scripts)
+                return self.service.load(path, allow_scripts, allow_partial)
         else:
             def load():
-                return self.service.call(render_jobs.load_scene, path, allow_scripts)
+                return self.service.call(render_jobs.load_scene, path, allow_scripts, allow_partial)
 
         def call():
             scene, mesh, notes = load()

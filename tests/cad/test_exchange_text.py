@@ -4,6 +4,7 @@ marker, out-of-range numbers; refusals are one CADLoadError naming the file."""
 from __future__ import annotations
 
 import re
+import warnings
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -85,3 +86,36 @@ def test_damaged_text_is_passed_or_refused_never_an_other_error(tmp_path, step_b
         check_step_text(path)
     except CADLoadError as exc:
         assert "fuzz.step" in str(exc)
+
+
+@pytest.mark.parametrize("name", ["step_truncated_end_appended.step", "iges_section_short.igs"])
+def test_a_partial_read_is_offered_said_and_pickles(name):
+    """A damaged file is refused with ``partial`` set (the GUI offers a partial read; the
+    error crosses the render process whole), and read on request with a note saying so."""
+    import pickle
+
+    import cad
+    from cad.errors import CADLoadError
+    from tests.conftest import DATA
+
+    path = DATA / "fuzz" / name
+    with pytest.raises(CADLoadError) as info:
+        cad.load(path)
+    back = pickle.loads(pickle.dumps(info.value))
+    assert info.value.partial and back.partial and str(back) == str(info.value)
+    with warnings.catch_warnings(record=True) as caught:  # the reader's own skips warn too
+        warnings.simplefilter("always")
+        scene = cad.load(path, allow_partial=True)
+    assert any("read partially at your request" in str(w.message) for w in caught)
+    assert scene.parts and scene.warnings[0].startswith("read partially at your request: truncated")
+    assert "--allow-partial" not in scene.warnings[0]
+
+
+def test_bad_numbers_are_refused_even_for_a_partial_read():
+    import cad
+    from cad.errors import CADLoadError
+    from tests.conftest import DATA
+
+    with pytest.raises(CADLoadError, match="E\\+400") as info:
+        cad.load(DATA / "fuzz" / "step_overflow.step", allow_partial=True)
+    assert not info.value.partial
