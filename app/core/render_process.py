@@ -36,6 +36,7 @@ from app.core import frame_shm
 from app.core.export_job import ExportCancelled, Progress
 from app.core.frame import Frame
 from app.core.render_server import ProgressRef
+from app.core.render_service import NewestWins
 
 log = logging.getLogger(__name__)
 #: "0" runs the GUI's renderer in a thread of the GUI process (the fallback); default: a child process
@@ -52,7 +53,7 @@ def use_render_process() -> bool:
     return os.environ.get(ENV_SWITCH, "1").strip() != "0"
 
 
-class RenderProcess:
+class RenderProcess(NewestWins):
     """A render service whose worker is a child process; see the module docstring.
 
     Parameters
@@ -69,7 +70,6 @@ class RenderProcess:
         self._ctx = multiprocessing.get_context("spawn")
         self._on_result, self._on_error, self._nice = on_result, on_error, nice
         self._serial, self._jobs = itertools.count(1), itertools.count(1)
-        self._latest = 0
         self._lock = threading.Lock()
         self._calls: dict[int, tuple[threading.Event, dict]] = {}
         self._refs: weakref.WeakKeyDictionary[Frame, int] = weakref.WeakKeyDictionary()
@@ -232,13 +232,6 @@ class RenderProcess:
         self._latest = serial
         self._post(("submit", settings, progressive, probe, serial))
         return serial
-
-    def is_current(self, request) -> bool:
-        return request.serial == self._latest
-
-    @property
-    def latest_serial(self) -> int:
-        return self._latest
 
     @property
     def queued_jobs(self) -> int:

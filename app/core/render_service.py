@@ -55,7 +55,27 @@ def pass_steps(spp: int) -> list[int]:
     return steps + [spp]
 
 
-class RenderService:
+class NewestWins:
+    """Knows the newest submitted render, the one whose frames may still be shown.
+
+    The base of :class:`RenderService` and of
+    :class:`app.core.render_process.RenderProcess`: each sets ``_latest`` when it numbers a
+    submitted render.
+    """
+
+    _latest = 0
+
+    def is_current(self, request: RenderRequest) -> bool:
+        """True while ``request`` is the newest submitted render (its frame may be shown)."""
+        return request.serial == self._latest
+
+    @property
+    def latest_serial(self) -> int:
+        """Serial of the newest submitted render (the one a shown frame must match)."""
+        return self._latest
+
+
+class RenderService(NewestWins):
     """A single worker thread that renders the newest :class:`RenderRequest`.
 
     Parameters
@@ -70,7 +90,6 @@ class RenderService:
         self._factory = pipeline_factory
         self._on_result, self._on_error = on_result, on_error
         self._serial = itertools.count(1)
-        self._latest = 0
         self._pending: list[RenderRequest] = []
         self._cv = threading.Condition()
         self._stop = False
@@ -110,14 +129,6 @@ class RenderService:
         if self.synchronous:
             self._drain()
         return serial
-
-    def is_current(self, request: RenderRequest) -> bool:
-        return request.serial == self._latest
-
-    @property
-    def latest_serial(self) -> int:
-        """Serial of the newest submitted render (the one a shown frame must match)."""
-        return self._latest
 
     @property
     def queued_jobs(self) -> int:
