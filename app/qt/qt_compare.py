@@ -22,7 +22,6 @@ from PySide6.QtGui import QAction, QImage, QKeySequence, QPixmap
 from PySide6.QtWidgets import (
     QComboBox,
     QDockWidget,
-    QFormLayout,
     QHBoxLayout,
     QLabel,
     QPushButton,
@@ -33,6 +32,7 @@ from PySide6.QtWidgets import (
 
 import spectral
 from app.core import compare, compare_export, render_jobs
+from app.qt.forms import data_combo, form_rows
 from app.qt.signals import signals_blocked
 
 SHORTCUT = "Ctrl+K"
@@ -77,28 +77,19 @@ def _pixmap(rgb8: np.ndarray) -> QPixmap:
     return QPixmap.fromImage(QImage(data.data, w, h, 3 * w, QImage.Format_RGB888).copy())
 
 
-def _combo(items) -> QComboBox:
-    """A combo of (label, data) pairs."""
-    combo = QComboBox()
-    combo.setSizeAdjustPolicy(QComboBox.AdjustToMinimumContentsLengthWithIcon)
-    for label, data in items:
-        combo.addItem(label, data)
-    return combo
-
-
 class QtCompare(QWidget):
     """Side B's illuminant, material and display; what to show; statistics, colour bar, probes."""
 
     def __init__(self, model, parent=None):
         super().__init__(parent)
         self.model = model
-        self.illuminant = _combo([(SAME_AS_A, None)] + [(n, n) for n in spectral.illuminant_names()])
-        self.material = _combo([(SAME_AS_A, None)] + [(n, n) for n in spectral.material_names()])
-        self.display = _combo([(SAME_AS_A, None)] + [(n, n) for n in spectral.display_profile_names()])
-        self.white = _combo((v, k) for k, v in WHITE_LABELS.items())
-        self.show_combo = _combo((v, k) for k, v in SHOW_LABELS.items())
+        self.illuminant = data_combo([(SAME_AS_A, None)] + [(n, n) for n in spectral.illuminant_names()])
+        self.material = data_combo([(SAME_AS_A, None)] + [(n, n) for n in spectral.material_names()])
+        self.display = data_combo([(SAME_AS_A, None)] + [(n, n) for n in spectral.display_profile_names()])
+        self.white = data_combo((v, k) for k, v in WHITE_LABELS.items())
+        self.show_combo = data_combo((v, k) for k, v in SHOW_LABELS.items())
         self.split = QSlider(Qt.Horizontal, minimum=0, maximum=100)
-        self.probe_mode = _combo((v, k) for k, v in PROBE_LABELS.items())
+        self.probe_mode = data_combo((v, k) for k, v in PROBE_LABELS.items())
         self.copy_button = QPushButton("Copy A to B")
         self.export_button = QPushButton("Export…")
         for widget, tip in ((self.illuminant, "Side B's illuminant (same as A: follows A's)"),
@@ -132,13 +123,10 @@ class QtCompare(QWidget):
 
     def _layout(self) -> None:
         """Three columns (side B, the view, the results): a low dock under the viewport."""
-        side_b, view = QFormLayout(), QFormLayout()
-        for form, rows in ((side_b, (("B illuminant", self.illuminant), ("B material", self.material),
-                                     ("B display", self.display))),
-                           (view, (("Lab white", self.white), ("Show", self.show_combo),
-                                   ("Split", self.split), ("Probe", self.probe_mode)))):
-            for label, widget in rows:
-                form.addRow(label, widget)
+        side_b = form_rows((("B illuminant", self.illuminant), ("B material", self.material),
+                            ("B display", self.display)))
+        view = form_rows((("Lab white", self.white), ("Show", self.show_combo),
+                          ("Split", self.split), ("Probe", self.probe_mode)))
         bar = QHBoxLayout()
         for widget in (QLabel("0"), self.bar, self.bar_max):
             bar.addWidget(widget)

@@ -16,7 +16,6 @@ from PySide6.QtWidgets import (
     QComboBox,
     QDoubleSpinBox,
     QFileDialog,
-    QFormLayout,
     QHBoxLayout,
     QLabel,
     QPushButton,
@@ -28,6 +27,7 @@ from PySide6.QtWidgets import (
 import spectral
 from app.core import import_checks
 from app.core.illuminant_families import DAYLIGHT, family_of, nominal_cct
+from app.qt.forms import form_rows
 from app.qt.narrow import narrow_combo
 from app.qt.qt_illuminant_chooser import QtIlluminantChooser
 from app.qt.qt_plots import QtPlot
@@ -108,18 +108,12 @@ class QtSpectralPanel(QWidget):
         self._sync()
 
     def _layout(self):
-        form = QFormLayout()
-        form.addRow("Applies to", self.group)
-        form.addRow("Illuminant", self.illuminant)
         cct = QHBoxLayout()
         cct.addWidget(self.cct, 1)
         cct.addWidget(self.cct_label)
-        form.addRow("CCT", cct)
-        form.addRow("", self.import_button)
-        form.addRow("Prior", self.prior)
-        form.addRow("Markov ρ", self.rho)
-        form.addRow("Estimator", self.estimator)
-        form.addRow("Noise", self.noise)
+        form = form_rows((("Applies to", self.group), ("Illuminant", self.illuminant), ("CCT", cct),
+                          ("", self.import_button), ("Prior", self.prior), ("Markov ρ", self.rho),
+                          ("Estimator", self.estimator), ("Noise", self.noise)))
         box = QVBoxLayout(self)
         box.addLayout(form)
         box.addWidget(self.spd_plot)
