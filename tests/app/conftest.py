@@ -60,6 +60,15 @@ def gui_window(qapp, tmp_path_factory):
                            confirm_script=lambda path: False)
 
 
+@pytest.fixture(scope="module")
+def opened(gui_window, demo_path, request):
+    """The module's main window with the demo part open and its first full frame shown."""
+    from pytestqt.qtbot import QtBot
+
+    wait_full_frame(QtBot(request), gui_window, lambda: gui_window.open_file(demo_path))
+    return gui_window
+
+
 def worker_counters(window) -> dict:
     """How often each pipeline stage ran in the window's renderer (thread or process)."""
     from app.core import render_jobs

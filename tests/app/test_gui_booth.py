@@ -10,15 +10,6 @@ from tests.app.conftest import wait_full_frame, worker_counters
 pytestmark = pytest.mark.gui
 
 
-@pytest.fixture(scope="module")
-def opened(gui_window, demo_path, request):
-    from pytestqt.qtbot import QtBot
-
-    qtbot = QtBot(request)
-    wait_full_frame(qtbot, gui_window, lambda: gui_window.open_file(demo_path))
-    return gui_window
-
-
 def _choose_booth(w, name: str) -> None:
     combo = w.booth_panel.booth  # as a user's pick: the combo's own signal
     combo.setCurrentText(name)

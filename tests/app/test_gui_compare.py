@@ -12,22 +12,13 @@ import spectral
 from app.core import compare, compare_export
 from app.core.pipeline import Pipeline
 from spectral import colorimetry
-from tests.app.conftest import FRAME_TIMEOUT_MS, wait_full_frame
+from tests.app.conftest import FRAME_TIMEOUT_MS
 
 #: the map is ΔE00 in float64 of the same float32 XYZ as the independent renders
 DE_ATOL = 1e-4
 #: pixels of the shown false-colour map that may fall in the neighbouring colour-map entry
 #: (a ΔE within DE_ATOL of an entry's boundary)
 MAP_MISMATCH_FRACTION = 1e-3
-
-
-@pytest.fixture(scope="module")
-def opened(gui_window, demo_path, request):
-    from pytestqt.qtbot import QtBot
-
-    qtbot = QtBot(request)
-    wait_full_frame(qtbot, gui_window, lambda: gui_window.open_file(demo_path))
-    return gui_window
 
 
 def _settled(qtbot, w, done=lambda cmp: True):

@@ -31,15 +31,6 @@ def gui_window(qapp, tmp_path_factory):
                            confirm_script=lambda path: False)
 
 
-@pytest.fixture(scope="module")
-def opened(gui_window, demo_path, request):
-    from pytestqt.qtbot import QtBot
-
-    qtbot = QtBot(request)
-    wait_full_frame(qtbot, gui_window, lambda: gui_window.open_file(demo_path))
-    return gui_window
-
-
 def _studio(w, qtbot):
     """The studio map chosen (a render if it was not), the key light beside it."""
     if w.environment_panel.map.currentText() != "studio":

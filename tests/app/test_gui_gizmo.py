@@ -38,15 +38,6 @@ def test_direction_points_from_the_handle_to_the_centre():
 
 
 # ---------------------------------------------------------------- GUI
-@pytest.fixture(scope="module")
-def opened(gui_window, demo_path, request):
-    from pytestqt.qtbot import QtBot
-
-    qtbot = QtBot(request)
-    wait_full_frame(qtbot, gui_window, lambda: gui_window.open_file(demo_path))
-    return gui_window
-
-
 def _angle_deg(a, b) -> float:
     a, b = (np.asarray(v, float) / np.linalg.norm(v) for v in (a, b))
     return float(np.degrees(np.arccos(np.clip(a @ b, -1, 1))))

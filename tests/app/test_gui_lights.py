@@ -26,15 +26,6 @@ def gui_window(qapp, tmp_path_factory):
                            confirm_script=lambda path: False)
 
 
-@pytest.fixture(scope="module")
-def opened(gui_window, demo_path, request):
-    from pytestqt.qtbot import QtBot
-
-    qtbot = QtBot(request)
-    wait_full_frame(qtbot, gui_window, lambda: gui_window.open_file(demo_path))
-    return gui_window
-
-
 class Changes:
     """The model's ``sources`` events while in the ``with`` block."""
 

@@ -26,14 +26,6 @@ BAD_SPDS = {
 VIEWS = ("front", "top", "right", "iso")
 
 
-@pytest.fixture(scope="module")
-def opened(gui_window, demo_path, request):
-    from pytestqt.qtbot import QtBot
-
-    wait_full_frame(QtBot(request), gui_window, lambda: gui_window.open_file(demo_path))
-    return gui_window
-
-
 def _move_camera(qtbot, w, step: int):
     """A camera change that must render (a new standard view each time)."""
     return wait_full_frame(qtbot, w, lambda: w.standard_view(VIEWS[step % len(VIEWS)]))

@@ -20,15 +20,6 @@ from tests.app.conftest import GUI_SIZE, _flush_deletes, wait_full_frame
 pytestmark = pytest.mark.gui
 
 
-@pytest.fixture(scope="module")
-def opened(gui_window, demo_path, request):
-    from pytestqt.qtbot import QtBot
-
-    qtbot = QtBot(request)
-    wait_full_frame(qtbot, gui_window, lambda: gui_window.open_file(demo_path))
-    return gui_window
-
-
 @contextlib.contextmanager
 def fresh_window(ini):
     """A new main window whose QSettings (and recovery file) are at ``ini``; closed after."""

@@ -25,15 +25,6 @@ IDLE_TICKS = 5
 SIGNAL_TOL = 1.0 / 65535
 
 
-@pytest.fixture(scope="module")
-def opened(gui_window, demo_path, request):
-    from pytestqt.qtbot import QtBot
-
-    qtbot = QtBot(request)
-    wait_full_frame(qtbot, gui_window, lambda: gui_window.open_file(demo_path))
-    return gui_window
-
-
 def _select(combo, text: str) -> None:
     """What a user choosing ``text`` in a combo box does."""
     i = combo.findText(text)
