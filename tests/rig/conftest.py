@@ -11,6 +11,22 @@ from rig.sim.world import SimWorld
 ACCELERATION = 2000.0
 
 
+def stop_after(steps: int):
+    """A ``runner_hook`` for :func:`rig.simulate.run_simulated` that aborts the run once
+    ``steps`` steps are done (the runner's own progress reports still reach their callback)."""
+    def hook(runner):
+        report = runner.on_progress
+
+        def progress(p):
+            if p.steps_done >= steps:
+                runner.abort()
+            if report is not None:
+                report(p)
+        runner.on_progress = progress
+
+    return hook
+
+
 @pytest.fixture
 def world() -> SimWorld:
     return SimWorld(clock=SimClock(ACCELERATION))

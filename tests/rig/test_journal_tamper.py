@@ -14,6 +14,7 @@ from app.cli import main
 from rig.ordering import order_plan
 from rig.plan import build_plan, make_grid
 from rig.simulate import run_simulated
+from tests.rig.conftest import stop_after
 
 
 def _plan():
@@ -24,20 +25,9 @@ def _plan():
 def runs(tmp_path_factory):
     """(stopped, complete) simulated runs of 'plastic' (pty simulators, real drivers)."""
     base = tmp_path_factory.mktemp("runs")
-
-    def stop_after_three(runner):
-        report = runner.on_progress
-
-        def progress(p):
-            if p.steps_done >= 3:
-                runner.abort()
-            if report is not None:
-                report(p)
-        runner.on_progress = progress
-
     stopped, complete = base / "stopped.run", base / "complete.run"
     assert run_simulated(_plan(), stopped, sample="plastic",
-                         runner_hook=stop_after_three).state == "aborted"
+                         runner_hook=stop_after(3)).state == "aborted"
     assert run_simulated(_plan(), complete, sample="plastic").state == "done"
     return stopped, complete
 

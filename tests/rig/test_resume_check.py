@@ -9,6 +9,7 @@ from rig.ordering import order_plan
 from rig.plan import build_plan, make_grid
 from rig.resume import check_resume
 from rig.simulate import resume_simulated, run_simulated
+from tests.rig.conftest import stop_after
 
 
 def _plan(bands=(0, 8)):
@@ -18,17 +19,7 @@ def _plan(bands=(0, 8)):
 @pytest.fixture
 def stopped(tmp_path):
     """A simulated run of 'plastic' aborted after its first step."""
-    def stop_after_first(runner):
-        report = runner.on_progress
-
-        def progress(p):
-            if p.steps_done >= 1:
-                runner.abort()
-            if report is not None:
-                report(p)
-        runner.on_progress = progress
-
-    r = run_simulated(_plan(), tmp_path, sample="plastic", runner_hook=stop_after_first)
+    r = run_simulated(_plan(), tmp_path, sample="plastic", runner_hook=stop_after(1))
     assert r.state == "aborted"
     return tmp_path
 
