@@ -106,6 +106,15 @@ def assert_loop_turned(ticks, start: float, end: float, slices: int = 4) -> None
                               f"{(end - start) * 1e3:.0f} ms job (ticks per slice {counts.tolist()})")
 
 
+def process_alive(pid: int) -> bool:
+    """The process exists and is not a zombie (an orphan's exit is reaped by whoever adopts it)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
 @pytest.fixture(scope="module")
 def demo_path():
     from app.demo import demo_part

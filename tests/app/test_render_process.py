@@ -14,6 +14,7 @@ from app.core.export_job import ExportCancelled, Progress
 from app.core.pipeline import Pipeline
 from app.core.render_process import RenderProcess, RenderProcessError
 from app.core.settings import CameraSpec, RenderSettings
+from tests.app.conftest import process_alive
 from tests.conftest import SMALL
 
 GUI_MODULES = ("PySide6", "shiboken6", "vtk", "vtkmodules", "pyvista", "pyvistaqt")
@@ -58,15 +59,6 @@ def service():
     svc.inbox = inbox
     yield svc
     svc.close()
-
-
-def _alive(pid: int) -> bool:
-    """The process exists and is not a zombie (an orphan's exit is reaped by whoever adopts it)."""
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
 
 
 def test_a_frame_from_the_process_equals_the_same_render_in_process(service, settings):
@@ -189,7 +181,7 @@ def test_a_killed_render_process_is_reported_and_the_next_render_works(service, 
     frame = service.inbox.wait_final(service.submit(settings.with_(illuminant="A")))
     assert service.pid != old and service.restarts == 1
     assert frame.size == SMALL
-    assert not _alive(old)
+    assert not process_alive(old)
 
 
 def test_close_leaves_no_process_and_no_shared_memory(settings):
@@ -200,7 +192,7 @@ def test_close_leaves_no_process_and_no_shared_memory(settings):
         svc.submit(settings.with_(illuminant="FL11"), progressive=True)
     pids = list(svc.pids)
     svc.close()
-    assert not any(_alive(pid) for pid in pids)
+    assert not any(process_alive(pid) for pid in pids)
     assert frame_shm.leftover_segments(os.getpid()) == []
     with pytest.raises(RuntimeError, match="closed"):
         svc.call(render_jobs.counters)
@@ -225,12 +217,12 @@ def test_a_render_process_whose_parent_dies_exits(tmp_path):
                               stdout=subprocess.PIPE, text=True, env={**os.environ})
     try:
         child = int(parent.stdout.readline())
-        assert _alive(child)
+        assert process_alive(child)
         parent.kill()  # no close(), no atexit: the child sees its pipe end
         parent.wait()
         deadline = time.monotonic() + WAIT_S
-        while _alive(child) and time.monotonic() < deadline:
+        while process_alive(child) and time.monotonic() < deadline:
             time.sleep(0.1)
-        assert not _alive(child), "the render process outlived its GUI process"
+        assert not process_alive(child), "the render process outlived its GUI process"
     finally:
         parent.kill()
