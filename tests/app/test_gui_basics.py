@@ -28,10 +28,8 @@ def window(qapp, tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def opened(window, demo_path, request):
-    from pytestqt.qtbot import QtBot
-
-    wait_full_frame(QtBot(request), window, lambda: window.open_file(demo_path))
+def gui_window(window):
+    """This module's window is the one conftest's ``opened`` opens the demo part in."""
     return window
 
 
