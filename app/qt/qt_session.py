@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import logging
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +30,7 @@ from app.core.settings import SettingsError
 from app.core.state import AppState
 from app.demo import scene_materials
 from app.qt import exports
+from app.qt.environment_lights import EnvironmentLights
 from app.qt.qt_worker import QtRenderWorker
 
 log = logging.getLogger(__name__)
@@ -87,15 +89,13 @@ class Session(QObject):
         self._loading = False
         self._bases: dict[int, object] = {}  # serial -> base settings submitted (what a revert restores)
         self._good_base = None  # base settings of the newest request that rendered
-        self._env_choice = 0  # the newest environment choice (a slow read never undoes a later one)
-        self._env_groups: dict[tuple, tuple] = {}  # (file, group prefix) -> its light groups, as read
-        self._env_reading: set[tuple] = set()
+        self.environments = EnvironmentLights(self)
         for model in self.state.render_models:
             model.events.connect(self._on_model_change)
         self.state.view.events.connect(self._mark_progressive)
         self.state.spectral.events.connect(self.refresh_spectral_info)
         self.state.lights.events.sources.connect(self._show_lights)
-        self.state.lights.events.sources.connect(self._read_environment_groups)
+        self.state.lights.events.sources.connect(self.environments.read_unknown)
         self.state.scene.events.hidden_parts.connect(viewport.set_hidden_parts)
         viewport.camera_rested.connect(self._on_camera_rest)
 
@@ -183,12 +183,8 @@ class Session(QObject):
         except ValueError as exc:
             self.notifier.error("Booth", exc)
             return
-        self._loading = True  # one render for all the models' changes
-        try:
+        with self.one_render():
             self.state.apply_settings(s)
-        finally:
-            self._loading = False
-        self.submit()
 
     def apply_settings(self, settings) -> None:
         """Set every model from ``settings`` (a session, a settings file, an undo step) and
@@ -225,72 +221,13 @@ class Session(QObject):
         return None if scene is None else scene.bounds
 
     def choose_environment(self, path) -> None:
-        """Light the part with the lat-long map ``path`` too (None: remove the environment).
-
-        The map is read in the worker first (the pipeline keeps it for the render); only a
-        readable lat-long map replaces the environment light (the other lights stay, and
-        its rotation and intensity: the groups' factor moves to the new map's groups), else
-        the notifier says why and the lights are left as they were. The environment is
-        removed only while another light remains (:func:`app.core.light_edits.can_remove`).
-        """
-        from app.core import environments as env
-        from app.core import light_edits
-
-        lights, self._env_choice = self.state.lights, self._env_choice + 1
-        current, choice = env.environment_of(lights.sources), self._env_choice
-        if path is None:
-            if current is not None:
-                try:
-                    lights.sources = light_edits.removed(lights.sources, lights.sources.index(current))
-                except ValueError as exc:
-                    self.notifier.error("Environment", exc)
-            return
-        try:
-            spec = env.environment_spec(path, (current.rotation_deg or 0.0) if current else 0.0)
-        except ValueError as exc:
-            self.notifier.error("Environment", exc)
-            return
-
-        def chosen(groups) -> None:
-            if choice != self._env_choice:  # a later choice wins
-                return
-            now = env.environment_of(lights.sources)
-            old = self.environment_groups(now) if now is not None else ()
-            self._learn_environment_groups(spec, groups)
-            self._loading = True  # one render for the lights and the groups' factors
-            try:
-                lights.sources = env.with_environment(lights.sources, spec)
-                lights.group_scale = env.moved_groups(lights.group_scale, old, groups)
-            finally:
-                self._loading = False
-            self.submit()
-
-        self.worker.call_async(render_jobs.environment_groups, chosen,
-                               lambda exc: self.notifier.error("Environment", exc), args=(spec,))
+        """Light the part with the lat-long map ``path`` too (None: remove the environment);
+        the map is read in the worker first (:meth:`EnvironmentLights.choose`)."""
+        self.environments.choose(path)
 
     def environment_groups(self, spec) -> tuple:
-        """The light groups of environment ``spec``: one per component of its file as the worker
-        read it (a spectral EXR: ``<group>:S0`` ..), else ``spec.groups`` (an RGB map's) until then."""
-        return self._env_groups.get((spec.file, spec.group), spec.groups)
-
-    def _learn_environment_groups(self, spec, groups) -> None:
-        key, groups = (spec.file, spec.group), tuple(groups)
-        self._env_reading.discard(key)
-        if self._env_groups.get(key) != groups:
-            self._env_groups[key] = groups
-            self.environment_groups_known.emit()
-
-    def _read_environment_groups(self, *_) -> None:
-        """Ask the worker for the groups of environments set elsewhere (a saved view, a script);
-        a bad file is left to the render to report."""
-
-        for spec in self.state.lights.sources:
-            key = (spec.file, spec.group)
-            if spec.kind == "environment" and key not in self._env_groups and key not in self._env_reading:
-                self._env_reading.add(key)
-                self.worker.call_async(render_jobs.environment_groups,
-                                       lambda groups, spec=spec: self._learn_environment_groups(spec, groups),
-                                       lambda _exc, key=key: self._env_reading.discard(key), args=(spec,))
+        """The light groups of environment ``spec`` (:meth:`EnvironmentLights.groups`)."""
+        return self.environments.groups(spec)
 
     def _show_lights(self, *_) -> None:
         scene = next(iter(self._scenes.values()), None)
@@ -300,6 +237,16 @@ class Session(QObject):
             self.viewport.set_lights(dirs, scene.bounds, sources)
 
     # ------------------------------------------------------------------ renders
+    @contextmanager
+    def one_render(self):
+        """The model changes made inside submit one render, at the end (none if they raise)."""
+        self._loading = True
+        try:
+            yield
+        finally:
+            self._loading = False
+        self.submit()
+
     def _mark_progressive(self, *_):
         self._progressive_next = True
 
