@@ -1,8 +1,8 @@
 """The render service in its own process, so the GUI thread never waits for the renderer's GIL.
 
 :class:`RenderProcess` has the API of :class:`app.core.render_service.RenderService`
-(``submit``, ``is_current``, ``latest_serial``, ``queued_jobs``, ``call``, ``close``) plus
-``load``. A ``spawn`` child (never a fork of the Qt/VTK process) runs a plain
+(``submit``, ``is_current``, ``latest_serial``, ``queued_jobs``, ``call``, ``load``,
+``close``). A ``spawn`` child (never a fork of the Qt/VTK process) runs a plain
 ``RenderService`` on its own pipeline; this side keeps two daemon threads: a sender (the GUI
 thread only appends to an outbox; older unsent renders are dropped there, newest wins) and a
 receiver that waits in ``Connection.poll`` (GIL-free) and turns the child's messages into the
@@ -226,11 +226,11 @@ class RenderProcess(NewestWins):
                 frame_shm.discard(name)
 
     # ---------------------------------------------------------------- API (any thread)
-    def submit(self, settings, *, progressive: bool = False, probe=None) -> int:
+    def submit(self, settings, *, progressive: bool = False) -> int:
         """Queue a render in the child (see :meth:`RenderService.submit`); returns its id."""
         serial = next(self._serial)
         self._latest = serial
-        self._post(("submit", settings, progressive, probe, serial))
+        self._post(("submit", settings, progressive, serial))
         return serial
 
     @property

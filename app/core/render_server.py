@@ -5,7 +5,7 @@ The child's main thread reads requests and queues them on a plain
 in the GUI process); every reply, frame and error goes back from that worker through one
 lock. Messages (tuples):
 
-- in: ``("submit", settings, progressive, probe, serial)``, ``("call", job, pickled (fn, args))``,
+- in: ``("submit", settings, progressive, serial)``, ``("call", job, pickled (fn, args))``,
   ``("load", job, path, allow_scripts)``, ``("cancel", token)``, ``("close",)``
 - out: ``("ready", niced)``, ``("frame", request, key, segment, layout, timings, stats)``,
   ``("failed", request, error)``, ``("reply", job, value, error)``, ``("progress", token, fraction)``
@@ -157,8 +157,8 @@ class RenderServer:
     def _handle(self, msg: tuple) -> None:
         kind = msg[0]
         if kind == "submit":
-            settings, progressive, probe, serial = msg[1:]
-            self.service.submit(settings, progressive=progressive, probe=probe, serial=serial)
+            settings, progressive, serial = msg[1:]
+            self.service.submit(settings, progressive=progressive, serial=serial)
         elif kind == "call":
             job = msg[1]
             self.service.post(self._call, lambda v, e: self._reply(job, v, e), msg[2])

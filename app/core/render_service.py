@@ -15,6 +15,7 @@ import logging
 import threading
 from dataclasses import dataclass
 
+from app.core import render_jobs
 from app.core.settings import RenderSettings
 from cad import mesh_worker
 
@@ -29,7 +30,6 @@ class RenderRequest:
     settings: RenderSettings
     scale: float = 1.0
     serial: int = 0
-    probe: tuple[int, int] | None = None
     passes: int | None = None  # progressive steps: stop after this many of spp passes
 
     @property
@@ -107,7 +107,7 @@ class RenderService(NewestWins):
                              daemon=True).start()
 
     # ---------------------------------------------------------------- API (any thread)
-    def submit(self, settings: RenderSettings, *, progressive: bool = False, probe=None,
+    def submit(self, settings: RenderSettings, *, progressive: bool = False,
                serial: int | None = None) -> int:
         """Queue a render (a quarter-resolution pass first when ``progressive``); returns its id.
 
@@ -117,9 +117,9 @@ class RenderService(NewestWins):
         numbers the render from outside (a render process takes its parent's numbers).
         """
         serial = next(self._serial) if serial is None else serial
-        reqs = [RenderRequest(settings, 0.25, serial, probe)] if progressive else []
+        reqs = [RenderRequest(settings, 0.25, serial)] if progressive else []
         steps = pass_steps(settings.spp) if settings.spp > 1 else [None]
-        reqs += [RenderRequest(settings, 1.0, serial, probe, passes=n) for n in steps]
+        reqs += [RenderRequest(settings, 1.0, serial, passes=n) for n in steps]
         with self._cv:
             self._latest = serial
             # older renders are stale: drop them unstarted; queued jobs (probe, export, loading)
@@ -176,6 +176,12 @@ class RenderService(NewestWins):
         if box["error"] is not None:
             raise box["error"]
         return box["value"]
+
+    def load(self, path: str, allow_scripts: bool):
+        """Load ``path`` in the worker: (scene, preview mesh, notes) of
+        :func:`app.core.render_jobs.load_scene` (the render process's :meth:`load` returns the
+        scene's outline instead, its shapes staying in the child)."""
+        return self.call(render_jobs.load_scene, path, allow_scripts)
 
     def close(self, timeout: float = 10.0) -> None:
         with self._cv:

@@ -26,7 +26,6 @@ import threading
 
 from PySide6.QtCore import QObject, Signal
 
-from app.core import render_jobs
 from app.core.render_process import RenderProcess, use_render_process
 from app.core.render_service import RenderService
 
@@ -100,15 +99,8 @@ class QtRenderWorker(QObject):
         process off the GUI thread (niced), after the load: it may be any callable (the
         material library's CAD-colour match, whose swatch cache lives here).
         """
-        if self.process:
-            def load():
-                return self.service.load(path, allow_scripts)
-        else:
-            def load():
-                return self.service.call(render_jobs.load_scene, path, allow_scripts)
-
         def call():
-            scene, mesh, notes = load()
+            scene, mesh, notes = self.service.load(path, allow_scripts)
             if then is None:
                 return scene, mesh, notes
             if not self.service.synchronous:  # a short-lived waiter thread: the GUI thread first
