@@ -1,8 +1,8 @@
 """The render service in its own process, so the GUI thread never waits for the renderer's GIL.
 
 :class:`RenderProcess` has the API of :class:`app.core.render_service.RenderService`
-(``submit``, ``is_current``, ``latest_serial``, ``queued_jobs``, ``call``, ``close``) plus
-``load``. A ``spawn`` child (never a fork of the Qt/VTK process) runs a plain
+(``submit``, ``is_current``, ``latest_serial``, ``queued_jobs``, ``call``, ``load``,
+``close``). A ``spawn`` child (never a fork of the Qt/VTK process) runs a plain
 ``RenderService`` on its own pipeline; this side keeps two daemon threads: a sender (the GUI
 thread only appends to an outbox; older unsent renders are dropped there, newest wins) and a
 receiver that waits in ``Connection.poll`` (GIL-free) and turns the child's messages into the
@@ -36,6 +36,7 @@ from app.core import frame_shm
 from app.core.export_job import ExportCancelled, Progress
 from app.core.frame import Frame
 from app.core.render_server import ProgressRef
+from app.core.render_service import NewestWins
 
 log = logging.getLogger(__name__)
 #: "0" runs the GUI's renderer in a thread of the GUI process (the fallback); default: a child process
@@ -52,7 +53,7 @@ def use_render_process() -> bool:
     return os.environ.get(ENV_SWITCH, "1").strip() != "0"
 
 
-class RenderProcess:
+class RenderProcess(NewestWins):
     """A render service whose worker is a child process; see the module docstring.
 
     Parameters
@@ -69,7 +70,6 @@ class RenderProcess:
         self._ctx = multiprocessing.get_context("spawn")
         self._on_result, self._on_error, self._nice = on_result, on_error, nice
         self._serial, self._jobs = itertools.count(1), itertools.count(1)
-        self._latest = 0
         self._lock = threading.Lock()
         self._calls: dict[int, tuple[threading.Event, dict]] = {}
         self._refs: weakref.WeakKeyDictionary[Frame, int] = weakref.WeakKeyDictionary()
@@ -226,19 +226,12 @@ class RenderProcess:
                 frame_shm.discard(name)
 
     # ---------------------------------------------------------------- API (any thread)
-    def submit(self, settings, *, progressive: bool = False, probe=None) -> int:
+    def submit(self, settings, *, progressive: bool = False) -> int:
         """Queue a render in the child (see :meth:`RenderService.submit`); returns its id."""
         serial = next(self._serial)
         self._latest = serial
-        self._post(("submit", settings, progressive, probe, serial))
+        self._post(("submit", settings, progressive, serial))
         return serial
-
-    def is_current(self, request) -> bool:
-        return request.serial == self._latest
-
-    @property
-    def latest_serial(self) -> int:
-        return self._latest
 
     @property
     def queued_jobs(self) -> int:

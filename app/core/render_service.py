@@ -15,6 +15,7 @@ import logging
 import threading
 from dataclasses import dataclass
 
+from app.core import render_jobs
 from app.core.settings import RenderSettings
 from cad import mesh_worker
 
@@ -29,7 +30,6 @@ class RenderRequest:
     settings: RenderSettings
     scale: float = 1.0
     serial: int = 0
-    probe: tuple[int, int] | None = None
     passes: int | None = None  # progressive steps: stop after this many of spp passes
 
     @property
@@ -55,7 +55,27 @@ def pass_steps(spp: int) -> list[int]:
     return steps + [spp]
 
 
-class RenderService:
+class NewestWins:
+    """Knows the newest submitted render, the one whose frames may still be shown.
+
+    The base of :class:`RenderService` and of
+    :class:`app.core.render_process.RenderProcess`: each sets ``_latest`` when it numbers a
+    submitted render.
+    """
+
+    _latest = 0
+
+    def is_current(self, request: RenderRequest) -> bool:
+        """True while ``request`` is the newest submitted render (its frame may be shown)."""
+        return request.serial == self._latest
+
+    @property
+    def latest_serial(self) -> int:
+        """Serial of the newest submitted render (the one a shown frame must match)."""
+        return self._latest
+
+
+class RenderService(NewestWins):
     """A single worker thread that renders the newest :class:`RenderRequest`.
 
     Parameters
@@ -70,7 +90,6 @@ class RenderService:
         self._factory = pipeline_factory
         self._on_result, self._on_error = on_result, on_error
         self._serial = itertools.count(1)
-        self._latest = 0
         self._pending: list[RenderRequest] = []
         self._cv = threading.Condition()
         self._stop = False
@@ -88,7 +107,7 @@ class RenderService:
                              daemon=True).start()
 
     # ---------------------------------------------------------------- API (any thread)
-    def submit(self, settings: RenderSettings, *, progressive: bool = False, probe=None,
+    def submit(self, settings: RenderSettings, *, progressive: bool = False,
                serial: int | None = None) -> int:
         """Queue a render (a quarter-resolution pass first when ``progressive``); returns its id.
 
@@ -98,9 +117,9 @@ class RenderService:
         numbers the render from outside (a render process takes its parent's numbers).
         """
         serial = next(self._serial) if serial is None else serial
-        reqs = [RenderRequest(settings, 0.25, serial, probe)] if progressive else []
+        reqs = [RenderRequest(settings, 0.25, serial)] if progressive else []
         steps = pass_steps(settings.spp) if settings.spp > 1 else [None]
-        reqs += [RenderRequest(settings, 1.0, serial, probe, passes=n) for n in steps]
+        reqs += [RenderRequest(settings, 1.0, serial, passes=n) for n in steps]
         with self._cv:
             self._latest = serial
             # older renders are stale: drop them unstarted; queued jobs (probe, export, loading)
@@ -110,14 +129,6 @@ class RenderService:
         if self.synchronous:
             self._drain()
         return serial
-
-    def is_current(self, request: RenderRequest) -> bool:
-        return request.serial == self._latest
-
-    @property
-    def latest_serial(self) -> int:
-        """Serial of the newest submitted render (the one a shown frame must match)."""
-        return self._latest
 
     @property
     def queued_jobs(self) -> int:
@@ -165,6 +176,12 @@ class RenderService:
         if box["error"] is not None:
             raise box["error"]
         return box["value"]
+
+    def load(self, path: str, allow_scripts: bool, allow_partial: bool = False):
+        """Load ``path`` in the worker: (scene, preview mesh, notes) of
+        :func:`app.core.render_jobs.load_scene` (the render process's :meth:`load` returns the
+        scene's outline instead, its shapes staying in the child)."""
+        return self.call(render_jobs.load_scene, path, allow_scripts, allow_partial)
 
     def close(self, timeout: float = 10.0) -> None:
         with self._cv:

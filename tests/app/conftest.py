@@ -60,6 +60,15 @@ def gui_window(qapp, tmp_path_factory):
                            confirm_script=lambda path: False)
 
 
+@pytest.fixture(scope="module")
+def opened(gui_window, demo_path, request):
+    """The module's main window with the demo part open and its first full frame shown."""
+    from pytestqt.qtbot import QtBot
+
+    wait_full_frame(QtBot(request), gui_window, lambda: gui_window.open_file(demo_path))
+    return gui_window
+
+
 def worker_counters(window) -> dict:
     """How often each pipeline stage ran in the window's renderer (thread or process)."""
     from app.core import render_jobs
@@ -95,6 +104,15 @@ def assert_loop_turned(ticks, start: float, end: float, slices: int = 4) -> None
     counts = np.histogram(inside, bins=np.linspace(start, end, slices + 1))[0]
     assert counts.min() > 0, (f"the event loop stood still for a 1/{slices} slice of a "
                               f"{(end - start) * 1e3:.0f} ms job (ticks per slice {counts.tolist()})")
+
+
+def process_alive(pid: int) -> bool:
+    """The process exists and is not a zombie (an orphan's exit is reaped by whoever adopts it)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
 
 
 @pytest.fixture(scope="module")
