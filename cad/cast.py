@@ -17,6 +17,7 @@ import numpy as np
 from cad import coverage, kernels
 from cad.frames import dot, local_angles, orient_frame
 from cad.lights import DirectionalLight
+from cad.terminator import lift_sign, smooth_origin
 
 #: Rays per block handed to one worker (large enough to amortise Python overhead,
 #: small enough that a block's temporaries stay in cache and threads balance).
@@ -104,8 +105,9 @@ class BlockCaster:
     """Fills a G-buffer block by block from a :class:`cad.raycast.Tracer`."""
 
     def __init__(self, tracer, camera, lights, *, shadows: bool = True, compiled: bool = True,
-                 pool: BufferPool | None = None, cull: bool = True):
+                 pool: BufferPool | None = None, cull: bool = True, terminator: bool = True):
         self.tr, self.cam, self.lights, self.shadows = tracer, camera, tuple(lights), shadows
+        self.terminator = bool(terminator)  # shadow rays from the smooth surface (cad.terminator)
         self.compiled = compiled and kernels.fill_block is not None
         self.cull = cull and kernels.block_pixels is not None
         self._bins = None  # per block, the coverage boxes that may meet it (run() sets it)
@@ -234,7 +236,8 @@ class BlockCaster:
                            tr.face_ids, tr.corners, tr.tri_normals, self.eye, self.view_dir,
                            bool(self.cam.orthographic), float(tr.scale), tr.origin,
                            self._kernel_out, self.light_table, bool(self.shadows),
-                           float(SHADOW_OFFSET), float(SHADOW_TFAR_MARGIN), sh)
+                           float(SHADOW_OFFSET), float(SHADOW_TFAR_MARGIN), sh,
+                           self.terminator)
         jobs = []
         for k, light in enumerate(self.lights):
             count = int(sh[4][k])
@@ -263,10 +266,19 @@ class BlockCaster:
                          ("bitangent", b), ("uv", attr[:, _UV]), ("theta_o", theta_o),
                          ("phi_o", phi_o)):
             f[key][idx] = val
-        return [self._light_numpy(k, light, idx, p, ng, n, t, b)
+        base = p
+        if self.terminator and self.shadows:
+            base = self._smooth_numpy(c, u, v, attr[:, _N], ng)
+        return [self._light_numpy(k, light, idx, p, base, ng, n, t, b)
                 for k, light in enumerate(self.lights)]
 
-    def _light_numpy(self, k, light, idx, p, ng, n, t, b) -> tuple:
+    @staticmethod
+    def _smooth_numpy(c, u, v, n_interp, ng):
+        bary = np.concatenate([np.float32(1) - u - v, u, v], axis=1)
+        sign = lift_sign(n_interp, ng)
+        return smooth_origin(c[:, :, _P], c[:, :, _N], bary, sign).astype(np.float32)
+
+    def _light_numpy(self, k, light, idx, p, base, ng, n, t, b) -> tuple:
         dirs, dist_mm, scale = light.towards(p, self.tr.origin, self.tr.scale)
         dirs = dirs.astype(np.float32, copy=False)
         theta, phi, cos_i = local_angles(dirs, n, t, b)
@@ -281,7 +293,7 @@ class BlockCaster:
         d = dirs if len(dirs) == 1 else dirs[sel]
         g = ng[sel]
         side = np.where(dot(g, d) < 0, -SHADOW_OFFSET, SHADOW_OFFSET)  # the light's side
-        origins = np.ascontiguousarray(p[sel] + side[:, None] * g)
+        origins = np.ascontiguousarray(base[sel] + side[:, None] * g)
         tfar = None
         if np.isfinite(dist_mm).any():
             tfar = (dist_mm[sel] / np.float32(self.tr.scale) * SHADOW_TFAR_MARGIN)

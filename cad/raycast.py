@@ -155,7 +155,8 @@ def _build_scene(unit: np.ndarray, tris: np.ndarray, robust: bool,
 
 
 def raycast(mesh, camera, lights=(), *, threads: int | None = None,
-            shadows: bool = True, compiled: bool = True, cull: bool = True) -> GBuffer:
+            shadows: bool = True, compiled: bool = True, cull: bool = True,
+            terminator: bool = True) -> GBuffer:
     """Ray cast ``mesh`` from ``camera`` to a G-buffer, with local angles per light.
 
     Parameters
@@ -172,6 +173,11 @@ def raycast(mesh, camera, lights=(), *, threads: int | None = None,
     shadows : bool
         Trace shadow rays; if False visibility only says whether the light is above
         the shading horizon.
+    terminator : bool
+        Start shadow rays from the smooth surface the vertex normals imply (Hanika 2021,
+        :mod:`cad.terminator`) instead of the flat triangle: no jagged self-shadowing where
+        the shading normal faces the light and the triangle does not. False: from the hit
+        point (lifted by :data:`cad.cast.SHADOW_OFFSET` either way).
     compiled : bool
         Use the numba kernel (:mod:`cad.kernels`) for frames and angles; False (or numba
         missing) runs the numpy reference (:mod:`cad.frames`), 5–10× slower.
@@ -195,7 +201,7 @@ def raycast(mesh, camera, lights=(), *, threads: int | None = None,
     threads = max(1, int(threads or os.cpu_count() or 1))
     lights = tuple(lights)
     cast = BlockCaster(tracer, camera, lights, shadows=shadows, compiled=compiled,
-                       pool=tracer.buffers, cull=cull)
+                       pool=tracer.buffers, cull=cull, terminator=terminator)
     with ThreadPoolExecutor(threads) as pool:
         cast.run(pool)
     tracer.buffers.give(cast.out)
@@ -207,7 +213,7 @@ def raycast(mesh, camera, lights=(), *, threads: int | None = None,
         n_shadow_rays=cast.n_shadow,
         n_hits=int(np.count_nonzero(cast.out["hit"])), n_triangles=tracer.mesh.n_triangles,
         n_lights=len(lights), threads=threads, robust=tracer.robust, compiled=cast.compiled,
-        recycled_buffers=cast.recycled,
+        recycled_buffers=cast.recycled, terminator=cast.terminator,
     )
     stats["total_ms"] = (time.perf_counter() - t_start) * 1e3
     return GBuffer(**cast.out, light_groups=tuple(li.group for li in lights),
