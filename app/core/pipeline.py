@@ -372,8 +372,9 @@ class Pipeline:
         mesh = self.mesh(timings, camera)
         tracer = self._tracer_for(mesh)
         lights = self._pass_lights(0)
-        key = (id(mesh), camera, self.settings.lights.sources, self._bounce_key())
-        gb = self._cached("raycast", key, lambda: cad.raycast(tracer, camera, lights), timings)
+        key = (id(mesh), camera, self.settings.lights.sources, self._bounce_key(), self.settings.terminator)
+        gb = self._cached("raycast", key, lambda: cad.raycast(tracer, camera, lights,
+                                                              terminator=self.settings.terminator), timings)
         if "raycast" in timings:
             for k, v in gb.stats.items():
                 if k.endswith("_ms"):
@@ -427,7 +428,8 @@ class Pipeline:
             self._progress[key] = acc
         camera, tracer = self.camera(), self._tracer
         for p in range(acc.n, target):
-            gb_p = cad.raycast(tracer, camera.jittered(*cad.pixel_jitter(p)), self._pass_lights(p))
+            gb_p = cad.raycast(tracer, camera.jittered(*cad.pixel_jitter(p)), self._pass_lights(p),
+                               terminator=s.terminator)
             acc.add(self._shade_pass(gb_p, p), gb_p.hit)
             self.counters["raycast"] += 1
         timings["shade"] = timings.get("shade", 0.0) + (time.perf_counter() - t0) * 1e3

@@ -15,7 +15,7 @@ Sections (frozen dataclasses)::
       lights    sources (LightSpec, ...)
       spectral  illuminant, group_illuminants, prior, estimator, noise, exposure, wavelength_step
       display   profile, method
-      quality   interpolation, pixel_fraction
+      quality   interpolation, pixel_fraction, spp, terminator, sampling
 
 Fields of every section except the two whose names collide (``lights``, ``display``) are
 also read flat (``settings.illuminant`` is ``settings.spectral.illuminant``), and
@@ -178,6 +178,10 @@ class QualitySection(Section):
     spp: int = knob(1, P.samples, Stage.RAYCAST,
                     "samples per pixel: passes, each with a pixel jitter (box filter) and one sample "
                     "of every area light", type_="int", range_="1..4096")
+    terminator: bool = knob(True, P.flag, Stage.RAYCAST,
+                            "shadow rays from the smooth surface the vertex normals imply (Hanika "
+                            "2021): no jagged black terminator on coarse curved meshes; false: from "
+                            "the flat triangle", type_="bool")
     sampling: str = knob("auto", P.light_sampling, Stage.SHADE,
                          "area and environment lights: "
                          + "; ".join(f"{k}: {v}" for k, v in P.LIGHT_SAMPLING.items()),

@@ -70,6 +70,9 @@ def register(sub) -> None:
                    help="back and side walls on the floor's edges, open towards -y (with --floor)")
     p.add_argument("--bounce", action=argparse.BooleanOptionalAction, default=None,
                    help="one bounce of light off the floor and walls (with --floor; costs rays)")
+    p.add_argument("--terminator", action=argparse.BooleanOptionalAction, default=None,
+                   help="shadow rays from the smooth surface the normals imply (default on; "
+                        "--no-terminator: from the flat triangles, a jagged terminator)")
     p.add_argument("--bounce-samples", type=V.int_in(1, MAX_BOUNCE_SAMPLES), metavar="N",
                    help="floor/wall points per pass of the bounce (default 1)")
     p.add_argument("--quality", choices=["manual", "auto"], default="manual",
@@ -117,7 +120,8 @@ def settings_from_args(args) -> RenderSettings:
     s = RenderSettings.from_json(args.settings) if args.settings else RenderSettings()
     changes = {k: getattr(args, k) for k in ("width", "height", "material", "illuminant", "prior",
                                              "estimator", "exposure", "display", "wavelength_step", "spp",
-                                             "floor", "sampling", "walls", "bounce", "bounce_samples")
+                                             "floor", "sampling", "walls", "bounce", "bounce_samples",
+                                             "terminator")
                if getattr(args, k, None) is not None}
     if args.part:
         changes["part"] = args.part
