@@ -27,6 +27,7 @@ from spectral.core.errors import SpectralError, SpectralWarning
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "cad"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import stability_environment  # noqa: E402
+import stability_terminator  # noqa: E402
 from raycast_meshes import grid_plane, scaled, top_camera, uv_sphere  # noqa: E402
 
 DEG = np.pi / 180.0
@@ -363,7 +364,7 @@ def _other_rows():
 
 def cases() -> list[tuple]:
     return [*_interp_rows(), *_estimator_rows(), *_other_rows(), *_light_rows(),
-            *stability_environment.rows()]
+            *stability_environment.rows(), *stability_terminator.rows()]
 
 
 def table() -> list[Row]:
