@@ -17,7 +17,15 @@ import numpy as np
 from cad import coverage, kernels
 from cad.frames import dot, local_angles, orient_frame
 from cad.lights import DirectionalLight
-from cad.terminator import lift_sign, smooth_origin
+from cad.terminator import (
+    LIFT,
+    SELF_SHADOW_REACH,
+    lift_sign,
+    retry_rays,
+    self_shadow_reach,
+    smooth_origin,
+    still_blocked,
+)
 
 #: Rays per block handed to one worker (large enough to amortise Python overhead,
 #: small enough that a block's temporaries stay in cache and threads balance).
@@ -108,6 +116,7 @@ class BlockCaster:
                  pool: BufferPool | None = None, cull: bool = True, terminator: bool = True):
         self.tr, self.cam, self.lights, self.shadows = tracer, camera, tuple(lights), shadows
         self.terminator = bool(terminator)  # shadow rays from the smooth surface (cad.terminator)
+        self._term = np.array([LIFT if self.terminator else 0.0, SELF_SHADOW_REACH])
         self.compiled = compiled and kernels.fill_block is not None
         self.cull = cull and kernels.block_pixels is not None
         self._bins = None  # per block, the coverage boxes that may meet it (run() sets it)
@@ -219,32 +228,48 @@ class BlockCaster:
             self.n_shadow += n_shadow
             self.n_cast += n_cast
 
-    def _shadow(self, k: int, idx, origins, dirs, tfar) -> int:
-        """Trace light k's shadow rays of one block; returns how many."""
-        if len(idx):
-            hit = self.tr.scene.run(origins, dirs, dists=tfar, query="OCCLUDED")
-            self.flat["visibility"][k, idx[hit >= 0]] = 0
-        return len(idx)
+    def _shadow(self, k: int, idx, origins, dirs, tfar, smooth=None) -> int:
+        """Trace light k's shadow rays of one block; returns how many.
+
+        ``smooth``: (smooth origins (m, 3), base points (m, 3), reach (m,)): a blocked ray
+        is tested again (:func:`cad.terminator.retry_rays`) and clears if the flat surface
+        itself blocked it.
+        """
+        if not len(idx):
+            return 0
+        hit = self.tr.scene.run(origins, dirs, dists=tfar, query="OCCLUDED")
+        blocked = np.flatnonzero(hit >= 0)
+        n_rays = len(idx)
+        if smooth is not None and len(blocked):
+            o, d, t = retry_rays(blocked, origins, dirs, tfar, *smooth)
+            again = self.tr.scene.run(o, d, dists=t, query="OCCLUDED") >= 0
+            n_rays += len(o)
+            blocked = blocked[still_blocked(again)]
+        self.flat["visibility"][k, idx[blocked]] = 0
+        return n_rays
 
     # -- frames and angles: compiled kernel ---------------------------------------------
     def _frames_compiled(self, pix, res: dict) -> list:
         n_lights, m, tr = len(self.lights), len(res["primID"]), self.tr
+        m_smooth = m if self.terminator and self.shadows else 0
         sh = (np.empty((n_lights, m, 3), np.float32), np.empty((n_lights, m, 3), np.float32),
               np.empty((n_lights, m), np.float32), np.empty((n_lights, m), np.int64),
-              np.zeros(n_lights, np.int64))
+              np.zeros(n_lights, np.int64), np.empty((n_lights, m_smooth, 3), np.float32),
+              np.empty((n_lights, m_smooth, 3), np.float32),
+              np.empty((n_lights, m_smooth), np.float32))
         kernels.fill_block(pix, res["primID"], res["u"], res["v"], res["tfar"], tr.part_ids,
                            tr.face_ids, tr.corners, tr.tri_normals, self.eye, self.view_dir,
                            bool(self.cam.orthographic), float(tr.scale), tr.origin,
                            self._kernel_out, self.light_table, bool(self.shadows),
-                           float(SHADOW_OFFSET), float(SHADOW_TFAR_MARGIN), sh,
-                           self.terminator)
+                           float(SHADOW_OFFSET), float(SHADOW_TFAR_MARGIN), sh, self._term)
         jobs = []
         for k, light in enumerate(self.lights):
             count = int(sh[4][k])
             parallel = isinstance(light, DirectionalLight)  # one direction, no distance
             dirs = sh[1][k, :1] if parallel else sh[1][k, :count]
             tfar = None if parallel else sh[2][k, :count]
-            jobs.append((k, sh[3][k, :count], sh[0][k, :count], dirs, tfar))
+            smooth = tuple(a[k, :count] for a in sh[5:]) if m_smooth else None
+            jobs.append((k, sh[3][k, :count], sh[0][k, :count], dirs, tfar, smooth))
         return jobs
 
     # -- frames and angles: numpy reference -----------------------------------------------
@@ -266,19 +291,21 @@ class BlockCaster:
                          ("bitangent", b), ("uv", attr[:, _UV]), ("theta_o", theta_o),
                          ("phi_o", phi_o)):
             f[key][idx] = val
-        base = p
+        smooth = None
         if self.terminator and self.shadows:
-            base = self._smooth_numpy(c, u, v, attr[:, _N], ng)
-        return [self._light_numpy(k, light, idx, p, base, ng, n, t, b)
+            smooth = self._smooth_numpy(c, u, v, attr[:, _N], ng, p)
+        return [self._light_numpy(k, light, idx, p, smooth, ng, n, t, b)
                 for k, light in enumerate(self.lights)]
 
     @staticmethod
-    def _smooth_numpy(c, u, v, n_interp, ng):
+    def _smooth_numpy(c, u, v, n_interp, ng, p):
+        """(smooth origins, hit points ``p``), both lifted along ``ng`` (float32)."""
         bary = np.concatenate([np.float32(1) - u - v, u, v], axis=1)
-        sign = lift_sign(n_interp, ng)
-        return smooth_origin(c[:, :, _P], c[:, :, _N], bary, sign).astype(np.float32)
+        o = smooth_origin(c[:, :, _P], c[:, :, _N], bary, lift_sign(n_interp, ng), LIFT)
+        lift = SHADOW_OFFSET * ng
+        return (o + lift).astype(np.float32), (p + lift).astype(np.float32)
 
-    def _light_numpy(self, k, light, idx, p, base, ng, n, t, b) -> tuple:
+    def _light_numpy(self, k, light, idx, p, smooth, ng, n, t, b) -> tuple:
         dirs, dist_mm, scale = light.towards(p, self.tr.origin, self.tr.scale)
         dirs = dirs.astype(np.float32, copy=False)
         theta, phi, cos_i = local_angles(dirs, n, t, b)
@@ -293,9 +320,13 @@ class BlockCaster:
         d = dirs if len(dirs) == 1 else dirs[sel]
         g = ng[sel]
         side = np.where(dot(g, d) < 0, -SHADOW_OFFSET, SHADOW_OFFSET)  # the light's side
-        origins = np.ascontiguousarray(base[sel] + side[:, None] * g)
+        origins = np.ascontiguousarray(p[sel] + side[:, None] * g)
         tfar = None
         if np.isfinite(dist_mm).any():
             tfar = (dist_mm[sel] / np.float32(self.tr.scale) * SHADOW_TFAR_MARGIN)
             tfar = tfar.astype(np.float32)
-        return k, idx[sel], origins, np.ascontiguousarray(d), tfar
+        extra = None
+        if smooth is not None:
+            o, base = smooth[0][sel], smooth[1][sel]
+            extra = (o, base, self_shadow_reach(o - base, cos_i[sel]))
+        return k, idx[sel], origins, np.ascontiguousarray(d), tfar, extra

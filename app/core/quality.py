@@ -49,13 +49,16 @@ KNOBS = {
     "interpolation": ("nearest", "multilinear"),
     "wavelength_step": (20.0, 10.0, 5.0, 1.0),
     "spp": (1, 2, 4, 8, 16, 32, 64, 128, 256),  # converged: 64 or 256 (:func:`converged_spp`)
+    # no cheaper candidate: off saves at most ~10 % of the ray cast (the bench's terminator
+    # chart), and the flat triangles' black terminator is an error no budget should buy
+    "terminator": (True,),
 }
 #: knob -> the first stage it changes; a probe with it changed re-runs that stage and the
 #: later ones only (geometry: tessellation and ray cast; shade: the BRDF lookup on the
 #: converged probe's G-buffer; relight: the converged probe's band images relit; passes:
 #: the mean of the converged probe's first k passes, from its one accumulation)
 STAGE = {"pixel_fraction": "geometry", "interpolation": "shade", "wavelength_step": "relight",
-         "spp": "passes"}
+         "spp": "passes", "terminator": "geometry"}
 GEOMETRY_KNOBS = tuple(k for k, v in STAGE.items() if v == "geometry")
 #: knobs judged by relighting the converged probe (no ray cast, no shading)
 RELIGHT_KNOBS = tuple(k for k, v in STAGE.items() if v == "relight")
@@ -370,6 +373,9 @@ def _knob_reason(name: str, pick, figures: dict, budget: float, pipe=None, fines
                       for v, (de, _) in figures.items())
     last = KNOBS[name][-1] if finest is None else finest
     against = f" against {last} passes" if STAGE[name] == "passes" else ""
+    if len(KNOBS[name]) == 1:
+        return (f"{name} = {pick}: not traded for time (off saves at most ~10 % of the ray "
+                "cast and blackens the terminator of curved parts)")
     if pick == last:
         return f"{name} = {pick}: every cheaper setting exceeds ΔE {budget:.2f}{against} ({tried})"
     return f"{name} = {pick}: the cheapest within ΔE {budget:.2f}{against} ({tried})"

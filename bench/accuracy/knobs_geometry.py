@@ -58,3 +58,22 @@ def resolution(ctx: Context) -> list[Point]:
         out.append(point(ctx, label, factor, ms, XYZ, hit=hit, interior=False, kind="box",
                          default=(factor == 1)))
     return out
+
+
+@knob("terminator", "Shadow terminator: rays from the smooth surface or the flat triangles",
+      "cold render time (ms)")
+def terminator(ctx: Context) -> list[Point]:
+    """The demo view with the knob on and off; ``extra``: the Lambertian 4k-triangle sphere
+    against its analytic answer (:mod:`bench.accuracy.terminator`), where the knob matters most."""
+    from bench.accuracy import terminator as sphere
+
+    out = []
+    for on in (True, False):
+        frame, ms = timed(_fresh(ctx, terminator=on).render, repeat=1)
+        pt = point(ctx, "smooth origin" if on else "flat triangle", on, ms, frame.XYZ,
+                   hit=frame.hit, default=on)
+        r = sphere.measure("4k", terminator=on)
+        pt.extra.update({f"sphere_4k_{k}": r[k] for k in ("band_dE00_p95", "band_dE00_max",
+                                                          "dE00_p95")})
+        out.append(pt)
+    return out

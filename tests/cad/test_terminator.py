@@ -162,3 +162,70 @@ def test_on_a_sphere_the_point_moves_outwards_and_closer_to_the_surface(dirs, sp
 def test_lift_sign_follows_the_frame():
     ng = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
     np.testing.assert_array_equal(lift_sign([[0.1, 0.0, 0.9], [0.0, 0.2, -0.5]], ng), [1.0, -1.0])
+
+
+# ---------------------------------------------------------------- a near occluder
+STRIP_HALF = (0.3, 0.3)  # mm, across and along
+
+
+def _strip_over_a_triangle(height: float):
+    """A coarse sphere, one of its triangles (normal n, centroid c, depth h of the sphere
+    above it) and a thin strip parallel to it ``height`` × h above the centroid."""
+    mesh = T.uv_sphere(8, 16)
+    p = mesh.vertices[mesh.triangles]
+    ng = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    ng /= np.linalg.norm(ng, axis=1, keepdims=True)
+    tri = int(np.argmax(ng @ np.array([1.0, 0.0, 0.2]) / np.linalg.norm([1.0, 0.0, 0.2])))
+    n, c = ng[tri], p[tri].mean(axis=0)
+    h = T.RADIUS - np.linalg.norm(c)
+    a = np.cross(n, [0.0, 0.0, 1.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(n, a)
+    s0 = c + height * h * n
+    v = np.array([s0 + sa * STRIP_HALF[0] * a + sb * STRIP_HALF[1] * b
+                  for sa, sb in ((-1, -1), (-1, 1), (1, 1), (1, -1))])
+    strip = cad.Mesh(v, np.array([[0, 2, 1], [0, 3, 2]], np.int32), np.tile(n, (4, 1)), v[:, :2],
+                     np.tile(a, (4, 1)), np.zeros(2, np.int32), np.zeros(2, np.int32), ("strip",))
+    return _merged(mesh, strip), (n, a, b, c, s0)
+
+
+def _crosses(points, w, frame) -> np.ndarray:
+    n, a, b, _, s0 = frame
+    t = ((s0 - points) @ n) / (w @ n)
+    q = points + t[:, None] * w - s0
+    return (t > 0) & (np.abs(q @ a) < STRIP_HALF[0]) & (np.abs(q @ b) < STRIP_HALF[1])
+
+
+def test_an_occluder_just_above_the_smooth_surface_still_shadows():
+    """The strip hovers half the sphere's depth above the smooth surface, within the
+    self-shadow reach: the pixels whose shadow rays from the flat hit point and from the
+    true sphere both cross it stay dark (the retry from the smooth origin crosses it too)."""
+    mesh, frame = _strip_over_a_triangle(1.5)
+    n, a, b, c, _ = frame
+    w = np.cos(np.radians(60)) * n + np.sin(np.radians(60)) * a  # towards the light
+    cam = cad.Camera(eye=tuple(c + 20.0 * n), target=tuple(c), up=tuple(b), fov_deg=5.0,
+                     width=96, height=96)
+    gb = _render("coarse", mesh=mesh, camera=cam, lights=[cad.DirectionalLight(direction=tuple(-w))])
+    o, d = cam.rays()
+    k = -np.einsum("ij,ij->i", o, d)  # the true sphere along each primary ray
+    true = o + (k - np.sqrt(np.maximum(k * k - (np.einsum("ij,ij->i", o, o) - T.RADIUS**2), 0)))[:, None] * d
+    on_sphere = (gb.hit & (gb.part_id == 0)).ravel()
+    flat = gb.position.reshape(-1, 3)[on_sphere].astype(float)
+    deep = _crosses(flat, w, frame) & _crosses(true[on_sphere], w, frame)
+    vis = gb.visibility[0].ravel()[on_sphere]
+    assert deep.sum() > 50  # the strip's shadow is in view
+    assert not vis[deep].any()
+    clear = ~_crosses(flat, w, frame) & ~_crosses(true[on_sphere], w, frame)
+    assert vis[clear].all()
+
+
+def test_a_retry_clears_only_what_the_flat_surface_blocked():
+    """near: blocked within the self-shadow reach; retry: from the smooth origin; gap: from
+    the hit point to it. Only (near, not retry, not gap) clears."""
+    near = np.array([True, True, True, False])
+    retry = np.array([False, True, False, False])
+    gap = np.array([False, False, True, False])
+    from cad.terminator import still_blocked
+
+    np.testing.assert_array_equal(still_blocked(np.concatenate([near, retry, gap])),
+                                  [False, True, True, True])

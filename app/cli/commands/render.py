@@ -232,7 +232,7 @@ def _light_booth(pipe, args) -> None:
 
 
 #: auto-quality knobs with a flag of their own: given on the command line, the flag wins
-EXPLICIT_KNOBS = ("spp", "wavelength_step")
+EXPLICIT_KNOBS = ("spp", "wavelength_step", "terminator")
 
 
 def _auto_quality(pipe, args):
