@@ -174,10 +174,11 @@ def raycast(mesh, camera, lights=(), *, threads: int | None = None,
         Trace shadow rays; if False visibility only says whether the light is above
         the shading horizon.
     terminator : bool
-        Start shadow rays from the smooth surface the vertex normals imply (Hanika 2021,
-        :mod:`cad.terminator`) instead of the flat triangle: no jagged self-shadowing where
-        the shading normal faces the light and the triangle does not. False: from the hit
-        point (lifted by :data:`cad.cast.SHADOW_OFFSET` either way).
+        Shadow rays that the flat triangles themselves block are retried from the smooth
+        surface the vertex normals imply (Hanika 2021, :mod:`cad.terminator`): no jagged
+        self-shadowing where the shading normal faces the light and the triangle does not.
+        False: every shadow ray from the flat hit point only (lifted by
+        :data:`cad.cast.SHADOW_OFFSET` either way). ``n_shadow_rays`` counts the retries.
     compiled : bool
         Use the numba kernel (:mod:`cad.kernels`) for frames and angles; False (or numba
         missing) runs the numpy reference (:mod:`cad.frames`), 5–10× slower.

@@ -1,21 +1,28 @@
-"""Shadow terminator: shadow-ray origins on the smooth surface the shading normals imply.
+"""Shadow terminator: shadow rays from the smooth surface the shading normals imply.
 
 A tessellated convex surface lies *inside* the smooth surface its vertex normals describe.
 Near the terminator the interpolated shading normal still faces the light while the flat
 triangle does not, and a shadow ray from the flat hit point runs into the neighbouring
 triangles: a jagged black band where the smooth answer is a soft fall-off (on a 4,000-triangle
-sphere, visibility 0.57 at cos θi < 0.02). Hanika's fix moves the shadow-ray origin from the
-hit point P to the barycentric mean of P projected onto the three vertices' tangent planes,
-for the planes P lies below of only (convex corners); concave and flat corners, and flat
-faces (all vertex normals equal the face normal), keep P.
+sphere, visibility 0.62 at cos θi < 0.02). Hanika's fix moves the shadow-ray origin from the
+hit point P towards the barycentric mean of P projected onto the three vertices' tangent
+planes, for the planes P lies below of only (convex corners); concave and flat corners, and
+flat faces (all vertex normals equal the face normal), keep P. The product moves it
+:data:`LIFT` (half) of the way: that lands on the smooth surface itself to second order.
 
-This module is the numpy reference; :func:`cad.kernels.smooth_origin` is the same arithmetic
+The product never trusts the moved origin alone (:func:`retry_rays`): the ray from the flat
+hit point is cast as before, and only a blocked one is tested again and cleared when the
+flat surface itself was the blocker. Light is only ever added, and only where nothing but
+the tessellation lies in the way.
+
+This module is the numpy reference; :func:`cad.kernels._smooth_origin` is the same arithmetic
 in the compiled per-hit kernel, and the tests compare the two.
 
 References
 ----------
 J. Hanika, "Hacking the Shadow Terminator", in *Ray Tracing Gems II*, ch. 4, Apress 2021,
-doi:10.1007/978-1-4842-7185-8_4.
+doi:10.1007/978-1-4842-7185-8_4. T. Boubekeur, M. Alexa, "Phong Tessellation", ACM Trans.
+Graph. 27(5), 2008 (the same projection, with a shape factor).
 """
 
 from __future__ import annotations

@@ -60,17 +60,21 @@ def resolution(ctx: Context) -> list[Point]:
     return out
 
 
-@knob("terminator", "Shadow terminator: rays from the smooth surface or the flat triangles",
-      "cold render time (ms)")
+@knob("terminator", "Shadow terminator: blocked shadow rays retried from the smooth surface",
+      "ray cast time (ms)")
 def terminator(ctx: Context) -> list[Point]:
-    """The demo view with the knob on and off; ``extra``: the Lambertian 4k-triangle sphere
-    against its analytic answer (:mod:`bench.accuracy.terminator`), where the knob matters most."""
+    """The demo view with the knob on and off, timed by its ray cast alone (mesh and BVH
+    kept); ``extra``: the Lambertian 4k-triangle sphere against its analytic answer
+    (:mod:`bench.accuracy.terminator`), where the knob matters most."""
+    import cad
     from bench.accuracy import terminator as sphere
 
     out = []
     for on in (True, False):
-        frame, ms = timed(_fresh(ctx, terminator=on).render, repeat=1)
-        pt = point(ctx, "smooth origin" if on else "flat triangle", on, ms, frame.XYZ,
+        p = _fresh(ctx, terminator=on)
+        frame = p.render()
+        _, ms = timed(cad.raycast, p._tracer, p.camera(), p.lights(), terminator=on)
+        pt = point(ctx, "smooth retry" if on else "flat triangle", on, ms, frame.XYZ,
                    hit=frame.hit, default=on)
         r = sphere.measure("4k", terminator=on)
         pt.extra.update({f"sphere_4k_{k}": r[k] for k in ("band_dE00_p95", "band_dE00_max",
