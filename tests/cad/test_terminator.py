@@ -4,10 +4,13 @@ What is tested: on a Lambertian UV sphere with exact vertex normals (4k and 40k 
 lit at 90° to the view, the visibility where the shading normal faces the light, and ΔE00 of
 the grey Lambertian (cos θi · V) against the analytic sphere, all pixels both hit and the
 terminator band (|analytic cos θi| < 0.05). No new light: pixels whose true (or shading)
-cos θi ≤ 0 stay at visibility 0; a plate between the light and the sphere still shadows all
-of it; a concave surface (a sphere seen from inside) is not lifted at all. The kernel
-matches the numpy reference (:mod:`cad.terminator`), and the reference's own invariants hold
-on random triangles (hypothesis).
+cos θi ≤ 0 stay at visibility 0 (pixels whose *flat* triangle faces away from the light are
+exactly the ones the fix lights, so that is not a criterion); a plate between the light and
+the sphere still shadows all of it; a strip hovering just above the smooth surface of a
+coarse sphere (inside the self-shadow reach) still shadows where both the flat and the true
+surface point are behind it; a concave surface (a sphere seen from inside) is not changed.
+The kernel matches the numpy reference (:mod:`cad.terminator`), and the reference's own
+invariants hold on random triangles (hypothesis).
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ from hypothesis import strategies as st
 
 import cad
 from bench.accuracy import terminator as T
-from cad.terminator import lift_sign, smooth_origin
+from cad.terminator import LIFT, lift_sign, smooth_origin
 
 #: ΔE00 p95 (all pixels, and the terminator band) and max against the analytic sphere
 P95_TOL, MAX_TOL = 1.0, 5.0
@@ -28,6 +31,9 @@ GRAZING_VIS = 0.99
 SIZE = 200
 #: float64 tolerance of the reference's geometric identities (unit-size coordinates)
 EXACT = 1e-12
+#: the half offset's distance to the sphere, as a fraction of P's depth (0.13 over 20,000
+#: random triangles of up to 0.3 rad)
+SMOOTH_TOL = 0.25
 
 
 def _render(name, terminator=True, compiled=True, lights=(T.LIGHT,), mesh=None, camera=None):
@@ -146,17 +152,20 @@ def test_a_flat_face_keeps_the_hit_point(corners, normal, b):
 
 @settings(max_examples=60, deadline=None)
 @given(st.tuples(_vec, _vec, _vec), st.floats(0.01, 0.3), _bary)
-def test_on_a_sphere_the_point_moves_outwards_and_closer_to_the_surface(dirs, spread, b):
+def test_on_a_sphere_the_point_lands_on_the_smooth_surface(dirs, spread, b):
     """Corners on the unit sphere near a common direction, exact normals: P' is further out
-    than P along every corner normal, and nearer the sphere than P."""
+    than P along every corner normal; Hanika's full offset lands about as far outside the
+    sphere as P is inside it, the product's half offset on it (to second order)."""
     centre = np.array(dirs[0]) / np.linalg.norm(dirs[0])
     n = np.array([centre + spread * np.array(d) for d in dirs])
     n /= np.linalg.norm(n, axis=1, keepdims=True)
     w = _weights(b)
     p = w @ n
-    out = smooth_origin(n[None], n[None], w, np.array([1.0]))[0]
-    assert np.all((out - p[0]) @ n.T >= -EXACT)
-    assert abs(np.linalg.norm(out) - 1.0) <= abs(np.linalg.norm(p) - 1.0) + EXACT
+    depth = 1.0 - np.linalg.norm(p)
+    full, half = (smooth_origin(n[None], n[None], w, np.array([1.0]), f)[0] for f in (1.0, LIFT))
+    assert np.all((half - p[0]) @ n.T >= -EXACT)
+    assert abs(np.linalg.norm(full) - 1.0) <= depth * (1.0 + 1e-6) + EXACT
+    assert abs(np.linalg.norm(half) - 1.0) <= SMOOTH_TOL * depth + EXACT
 
 
 def test_lift_sign_follows_the_frame():
