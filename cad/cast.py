@@ -15,17 +15,9 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from cad import coverage, kernels
+from cad import terminator as smooth_surface
 from cad.frames import dot, local_angles, orient_frame
 from cad.lights import DirectionalLight
-from cad.terminator import (
-    LIFT,
-    SELF_SHADOW_REACH,
-    lift_sign,
-    retry_rays,
-    self_shadow_reach,
-    smooth_origin,
-    still_blocked,
-)
 
 #: Rays per block handed to one worker (large enough to amortise Python overhead,
 #: small enough that a block's temporaries stay in cache and threads balance).
@@ -115,8 +107,7 @@ class BlockCaster:
     def __init__(self, tracer, camera, lights, *, shadows: bool = True, compiled: bool = True,
                  pool: BufferPool | None = None, cull: bool = True, terminator: bool = True):
         self.tr, self.cam, self.lights, self.shadows = tracer, camera, tuple(lights), shadows
-        self.terminator = bool(terminator)  # shadow rays from the smooth surface (cad.terminator)
-        self._term = np.array([LIFT if self.terminator else 0.0, SELF_SHADOW_REACH])
+        self.terminator = bool(terminator)  # retry self-shadowed rays (cad.terminator)
         self.compiled = compiled and kernels.fill_block is not None
         self.cull = cull and kernels.block_pixels is not None
         self._bins = None  # per block, the coverage boxes that may meet it (run() sets it)
@@ -208,9 +199,10 @@ class BlockCaster:
         elif self.recycled:  # warm pages: zeroing the block is a cheap memset
             for key in _LAZY_ZERO:
                 (f[key][:, sl] if key in PER_LIGHT else f[key][sl]).fill(0)
-        jobs = []
+        jobs, self_hits = [], None
         if n_cast and self.compiled:
             jobs = self._frames_compiled(pix, res)
+            self_hits = (pix, res["primID"], res["u"], res["v"])
         elif n_cast:
             prim = res["primID"]
             local = np.flatnonzero(prim >= 0)
@@ -219,8 +211,9 @@ class BlockCaster:
             f["depth"][idx] = res["tfar"][local] * np.float32(tr.scale)
             f["part_id"][idx], f["face_id"][idx] = tr.part_ids[tri], tr.face_ids[tri]
             jobs = self._frames_numpy(idx, tri, res["u"][local], res["v"][local])
+            self_hits = (idx, tri, res["u"][local], res["v"][local])
         t2 = time.perf_counter()
-        n_shadow = sum(self._shadow(*job) for job in jobs)
+        n_shadow = sum(self._shadow(*job, self_hits) for job in jobs)
         t3 = time.perf_counter()
         with self._lock:
             for key, dt in (("primary", t1 - t0), ("frames", t2 - t1), ("shadow", t3 - t2)):
@@ -228,48 +221,59 @@ class BlockCaster:
             self.n_shadow += n_shadow
             self.n_cast += n_cast
 
-    def _shadow(self, k: int, idx, origins, dirs, tfar, smooth=None) -> int:
-        """Trace light k's shadow rays of one block; returns how many.
+    def _shadow(self, k: int, idx, origins, dirs, tfar, hits=None) -> int:
+        """Trace light k's shadow rays of one block; returns how many (retries included).
 
-        ``smooth``: (smooth origins (m, 3), base points (m, 3), reach (m,)): a blocked ray
-        is tested again (:func:`cad.terminator.retry_rays`) and clears if the flat surface
-        itself blocked it.
+        ``hits``: (pixels (ascending), triangles, u, v) of the block's primary hits: with the
+        terminator fix on, the blocked rays are tested again (:func:`_retry`).
         """
         if not len(idx):
             return 0
         hit = self.tr.scene.run(origins, dirs, dists=tfar, query="OCCLUDED")
         blocked = np.flatnonzero(hit >= 0)
         n_rays = len(idx)
-        if smooth is not None and len(blocked):
-            o, d, t = retry_rays(blocked, origins, dirs, tfar, *smooth)
-            again = self.tr.scene.run(o, d, dists=t, query="OCCLUDED") >= 0
-            n_rays += len(o)
-            blocked = blocked[still_blocked(again)]
+        if self.terminator and hits is not None and len(blocked):
+            blocked, n_retry = self._retry(k, idx, blocked, origins, dirs, tfar, hits)
+            n_rays += n_retry
         self.flat["visibility"][k, idx[blocked]] = 0
         return n_rays
+
+    def _retry(self, k, idx, blocked, origins, dirs, tfar, hits) -> tuple:
+        """(the rays still blocked, how many rays the retry cast): :mod:`cad.terminator`."""
+        pix, prim, u, v = hits
+        i = idx[blocked]
+        j = np.searchsorted(pix, i)  # the primary hit of each blocked ray's pixel
+        d = dirs if len(dirs) == 1 else dirs[blocked]
+        f = self.flat
+        rays = smooth_surface.retry_rays(
+            origins[blocked], d, None if tfar is None else tfar[blocked],
+            self.tr.corners[prim[j]], u[j], v[j], f["geometric_normal"][i],
+            np.cos(f["theta_i"][k, i]), float(SHADOW_OFFSET))
+        if rays is None:
+            return blocked, 0
+        cleared, o, dd, t = rays
+        again = self.tr.scene.run(o, dd, dists=t, query="OCCLUDED") >= 0
+        cleared[cleared] = ~smooth_surface.still_blocked(again)
+        return blocked[~cleared], len(o)
 
     # -- frames and angles: compiled kernel ---------------------------------------------
     def _frames_compiled(self, pix, res: dict) -> list:
         n_lights, m, tr = len(self.lights), len(res["primID"]), self.tr
-        m_smooth = m if self.terminator and self.shadows else 0
         sh = (np.empty((n_lights, m, 3), np.float32), np.empty((n_lights, m, 3), np.float32),
               np.empty((n_lights, m), np.float32), np.empty((n_lights, m), np.int64),
-              np.zeros(n_lights, np.int64), np.empty((n_lights, m_smooth, 3), np.float32),
-              np.empty((n_lights, m_smooth, 3), np.float32),
-              np.empty((n_lights, m_smooth), np.float32))
+              np.zeros(n_lights, np.int64))
         kernels.fill_block(pix, res["primID"], res["u"], res["v"], res["tfar"], tr.part_ids,
                            tr.face_ids, tr.corners, tr.tri_normals, self.eye, self.view_dir,
                            bool(self.cam.orthographic), float(tr.scale), tr.origin,
                            self._kernel_out, self.light_table, bool(self.shadows),
-                           float(SHADOW_OFFSET), float(SHADOW_TFAR_MARGIN), sh, self._term)
+                           float(SHADOW_OFFSET), float(SHADOW_TFAR_MARGIN), sh)
         jobs = []
         for k, light in enumerate(self.lights):
             count = int(sh[4][k])
             parallel = isinstance(light, DirectionalLight)  # one direction, no distance
             dirs = sh[1][k, :1] if parallel else sh[1][k, :count]
             tfar = None if parallel else sh[2][k, :count]
-            smooth = tuple(a[k, :count] for a in sh[5:]) if m_smooth else None
-            jobs.append((k, sh[3][k, :count], sh[0][k, :count], dirs, tfar, smooth))
+            jobs.append((k, sh[3][k, :count], sh[0][k, :count], dirs, tfar))
         return jobs
 
     # -- frames and angles: numpy reference -----------------------------------------------
@@ -291,21 +295,10 @@ class BlockCaster:
                          ("bitangent", b), ("uv", attr[:, _UV]), ("theta_o", theta_o),
                          ("phi_o", phi_o)):
             f[key][idx] = val
-        smooth = None
-        if self.terminator and self.shadows:
-            smooth = self._smooth_numpy(c, u, v, attr[:, _N], ng, p)
-        return [self._light_numpy(k, light, idx, p, smooth, ng, n, t, b)
+        return [self._light_numpy(k, light, idx, p, ng, n, t, b)
                 for k, light in enumerate(self.lights)]
 
-    @staticmethod
-    def _smooth_numpy(c, u, v, n_interp, ng, p):
-        """(smooth origins, hit points ``p``), both lifted along ``ng`` (float32)."""
-        bary = np.concatenate([np.float32(1) - u - v, u, v], axis=1)
-        o = smooth_origin(c[:, :, _P], c[:, :, _N], bary, lift_sign(n_interp, ng), LIFT)
-        lift = SHADOW_OFFSET * ng
-        return (o + lift).astype(np.float32), (p + lift).astype(np.float32)
-
-    def _light_numpy(self, k, light, idx, p, smooth, ng, n, t, b) -> tuple:
+    def _light_numpy(self, k, light, idx, p, ng, n, t, b) -> tuple:
         dirs, dist_mm, scale = light.towards(p, self.tr.origin, self.tr.scale)
         dirs = dirs.astype(np.float32, copy=False)
         theta, phi, cos_i = local_angles(dirs, n, t, b)
@@ -325,8 +318,4 @@ class BlockCaster:
         if np.isfinite(dist_mm).any():
             tfar = (dist_mm[sel] / np.float32(self.tr.scale) * SHADOW_TFAR_MARGIN)
             tfar = tfar.astype(np.float32)
-        extra = None
-        if smooth is not None:
-            o, base = smooth[0][sel], smooth[1][sel]
-            extra = (o, base, self_shadow_reach(o - base, cos_i[sel]))
-        return k, idx[sel], origins, np.ascontiguousarray(d), tfar, extra
+        return k, idx[sel], origins, np.ascontiguousarray(d), tfar

@@ -85,17 +85,10 @@ def _frame(c, u, v, ng, view):
     return ng, n, t, b
 
 
-def _light(k, p, o, term, ng, n, t, b, i, lights, shadows, offset, margin, scale, out, sh):
-    """Angles, intensity, horizon visibility and (if lit) the shadow ray of light k.
-
-    The shadow ray starts at the hit point ``p`` lifted by ``offset`` towards the light's
-    side. With the terminator fix on (``term[0]`` > 0, see :func:`_fill_block`), what
-    :func:`cad.terminator.retry_rays` needs is written too: ``o`` (the hit's
-    :func:`_smooth_origin`) and ``p``, both lifted by ``offset`` along ``ng``, and the
-    self-shadow reach (``term[1]`` × |o − p| / cos θi).
-    """
+def _light(k, p, ng, n, t, b, i, lights, shadows, offset, margin, scale, out, sh):
+    """Angles, intensity, horizon visibility and (if lit) the shadow ray of light k."""
     th_i, ph_i, lscale, vis = out
-    sh_org, sh_dir, sh_tfar, sh_sel, sh_count, sh_smooth, sh_base, sh_reach = sh
+    sh_org, sh_dir, sh_tfar, sh_sel, sh_count = sh
     w = (lights[k, 1], lights[k, 2], lights[k, 3])
     kind, tfar, s = lights[k, 0], _NO_TFAR, lights[k, 4]
     if kind == POINT or kind == PATCH:
@@ -117,45 +110,12 @@ def _light(k, p, o, term, ng, n, t, b, i, lights, shadows, offset, margin, scale
         for q in range(3):
             sh_org[k, m, q] = p[q] + side * ng[q]
             sh_dir[k, m, q] = w[q]
-        if term[0] > 0.0:
-            for q in range(3):
-                sh_smooth[k, m, q] = o[q] + offset * ng[q]
-                sh_base[k, m, q] = p[q] + offset * ng[q]
-            gap = (o[0] - p[0], o[1] - p[1], o[2] - p[2])
-            sh_reach[k, m] = term[1] * math.sqrt(_dot(gap, gap)) / cos
         sh_tfar[k, m], sh_sel[k, m] = tfar, i
         sh_count[k] = m + 1
 
 
-def _smooth_origin(c, u, v, p, ng, lift):
-    """Hanika's shadow-ray base point of a hit (the numpy reference: cad.terminator).
-
-    ``c`` (3, 11) corner block, ``u, v`` barycentrics, ``p`` the hit point, ``ng`` the
-    oriented geometric normal: the vertex normals are turned to ``ng``'s side as the frame
-    turns the interpolated one, normalised, and P is projected onto each corner's tangent
-    plane it lies below; the barycentric mean of the projections, moved ``lift`` of the
-    way from ``p``, is returned.
-    """
-    sign = -1.0 if _dot(_lerp3(c, 3, u, v), ng) < 0.0 else 1.0
-    # float64 throughout (+ 0.0 promotes float32): numba indexes a tuple of one type only
-    wts = (1.0 - u - v + 0.0, u + 0.0, v + 0.0)
-    o = (p[0] + 0.0, p[1] + 0.0, p[2] + 0.0)
-    for k in range(3):
-        nk = (c[k, 3] + 0.0, c[k, 4] + 0.0, c[k, 5] + 0.0)
-        length = math.sqrt(_dot(nk, nk))
-        if length <= _DEGENERATE:
-            continue
-        nk = _scaled(nk, sign / length)
-        below = min(0.0, (p[0] - c[k, 0]) * nk[0] + (p[1] - c[k, 1]) * nk[1]
-                    + (p[2] - c[k, 2]) * nk[2])
-        f = lift * wts[k] * below
-        o = (o[0] - f * nk[0], o[1] - f * nk[1], o[2] - f * nk[2])
-    return o
-
-
 def _fill_block(pix, prim, bary_u, bary_v, tfar, part_ids, face_ids, corners, tri_n, eye,
-                view_dir, ortho, scale, origin, out, lights, shadows, offset, margin, sh,
-                term):
+                view_dir, ortho, scale, origin, out, lights, shadows, offset, margin, sh):
     """Write every G-buffer value of the pixels ``pix[j]`` from Embree's hit record j.
 
     hit, depth and ids are written for every cast pixel; the other outputs only for
@@ -164,10 +124,7 @@ def _fill_block(pix, prim, bary_u, bary_v, tfar, part_ids, face_ids, corners, tr
     phi_i, light_scale, visibility), flat (n_pixels, ...) / (L, n_pixels); ``lights``
     (L, 9) rows of :data:`LIGHT_COLUMNS` in the unit frame (:func:`light_table`); ``sh`` = per-light
     shadow-ray buffers (origins (L, m, 3), dirs (L, m, 3), tfar (L, m), pixel (L, m),
-    count (L,), smooth origins (L, m, 3), their base points (L, m, 3), self-shadow reach
-    (L, m)); ``term`` (2,) float64: the terminator fix's lift fraction (0: off) and
-    self-shadow reach factor (:mod:`cad.terminator`); with it on, the last three buffers
-    are written (else they may be empty).
+    count (L,)).
     """
     hit, depth, part, face, pos, ng_o, n_o, t_o, b_o, uv_o, th_o, ph_o, th_i, ph_i, lscale, vis \
         = out
@@ -195,11 +152,8 @@ def _fill_block(pix, prim, bary_u, bary_v, tfar, part_ids, face_ids, corners, tr
         uv_o[i, 0] = (1.0 - u - v) * c[0, 9] + u * c[1, 9] + v * c[2, 9]
         uv_o[i, 1] = (1.0 - u - v) * c[0, 10] + u * c[1, 10] + v * c[2, 10]
         th_o[i], ph_o[i], _ = _angles(view, n, t, b)
-        o = (p[0] + 0.0, p[1] + 0.0, p[2] + 0.0)
-        if term[0] > 0.0 and shadows:
-            o = _smooth_origin(c, u, v, p, ng, term[0])
         for k in range(lights.shape[0]):
-            _light(k, p, o, term, ng, n, t, b, i, lights, shadows, offset, margin, scale,
+            _light(k, p, ng, n, t, b, i, lights, shadows, offset, margin, scale,
                    (th_i, ph_i, lscale, vis), sh)
 
 
@@ -318,7 +272,6 @@ if numba is not None:
     _jit = numba.njit(nogil=True, cache=True, inline="always", error_model="numpy")
     _dot, _scaled, _unit_or, _lerp3 = (_jit(f) for f in (_dot, _scaled, _unit_or, _lerp3))
     _angles, _frame, _light = _jit(_angles), _jit(_frame), _jit(_light)
-    _smooth_origin = _jit(_smooth_origin)
     fill_block = numba.njit(nogil=True, cache=True, error_model="numpy")(_fill_block)
     pinhole_rays = numba.njit(nogil=True, cache=True)(_pinhole_rays)
     pinhole_rays_at = numba.njit(nogil=True, cache=True)(_pinhole_rays_at)

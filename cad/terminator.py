@@ -15,8 +15,8 @@ hit point is cast as before, and only a blocked one is tested again and cleared 
 flat surface itself was the blocker. Light is only ever added, and only where nothing but
 the tessellation lies in the way.
 
-This module is the numpy reference; :func:`cad.kernels._smooth_origin` is the same arithmetic
-in the compiled per-hit kernel, and the tests compare the two.
+Everything here runs on the blocked rays only (numpy, after the compiled kernel and the
+first shadow pass): a frame with no self-shadowing costs nothing more.
 
 References
 ----------
@@ -41,7 +41,8 @@ SELF_SHADOW_REACH = 2.0
 #: above the real surface is not skipped (bench.accuracy.terminator measures both).
 LIFT = 0.5
 _NO_TFAR = 1e37  # embreex's "no limit" ray length
-_SAME_POINT = 1e-6  # unit frame: a ray origin lifted to the back lies 4e-5 from the front one
+#: a gap below this fraction of the rays' lift is a flat face: nothing to retry
+_MIN_GAP = 0.1
 
 
 def smooth_origin(corners_p, corners_n, bary, side, lift: float = 1.0) -> np.ndarray:
@@ -79,62 +80,70 @@ def lift_sign(n_interp, ng) -> np.ndarray:
 
 
 def self_shadow_reach(gap, cos_i) -> np.ndarray:
-    """(m,) float32: how far from the hit point the flat surface can shadow itself.
+    """(b,) float64: how far from the hit point the flat surface can shadow itself.
 
     On a convex smooth surface a ray from a point at depth h below it, rising at elevation e
     above the tangent plane (sin e = the shading cos θi), leaves the smooth surface within
     h / sin e; the flat triangles lie inside that surface, so they can block it only nearer
-    than that. ``gap`` (m, 3): smooth origin − hit point (its length stands for h);
+    than that. ``gap`` (b, 3): smooth origin − hit point (its length stands for h);
     :data:`SELF_SHADOW_REACH` times h / cos θi is returned.
     """
     h = np.sqrt(np.einsum("ij,ij->i", gap, gap))
-    return (SELF_SHADOW_REACH * h / np.asarray(cos_i, float)).astype(np.float32)
+    return SELF_SHADOW_REACH * h / np.asarray(cos_i, float)
 
 
-def retry_rays(blocked, origins, dirs, tfar, smooth, base, reach) -> tuple:
-    """The second test of the shadow rays that the flat surface blocked.
+def retry_rays(origins, dirs, tfar, corners, u, v, ng, cos_i, offset: float):
+    """The second test of shadow rays that the scene blocked, or None if none can clear.
 
     A blocked ray clears when three tests agree that the flat surface itself blocked it
     (:func:`still_blocked`): the flat surface is the blocker (the hit's own triangle faces
-    away from the light, or the ray is blocked within the self-shadow ``reach`` already: a
+    away from the light, or the ray is blocked within the self-shadow reach already: a
     blocker further away is another part of the scene), the ray from the smooth origin is
     not blocked, and neither is the gap from the hit point to the smooth origin (an
     occluder nearer than the smooth surface, a crevice). So the fix only adds light, and
-    only where nothing but the flat surface lies in the way.
+    only where nothing but the flat surface lies in the way. Flat faces (no gap) are not
+    retried: their second test could only repeat the first.
 
     Parameters
     ----------
-    blocked : (b,) int, the indices of the blocked rays among the light's m rays.
-    origins : (m, 3) float32, the rays' origins: ``base``, or the hit point lifted to the
-        back where the light is behind the flat triangle (2 ``cad.cast.SHADOW_OFFSET``
-        from ``base``, far above float32 rounding in the unit frame).
-    dirs : (m, 3) or (1, 3) float32 unit directions towards the light.
-    tfar : (m,) float32 ray lengths or None (directional light: unbounded).
-    smooth, base : (m, 3) float32, the smooth origins and the hit points, both lifted off
-        the surface along the oriented geometric normal.
-    reach : (m,) float32, :func:`self_shadow_reach` (unit-frame lengths).
+    origins : (b, 3) float32, the blocked rays' origins (unit frame).
+    dirs : (b, 3) or (1, 3) float32, their unit directions towards the light.
+    tfar : (b,) float32 lengths, or None (directional light: unbounded).
+    corners : (b, 3, >=6) float32, the hit triangles' corner positions and normals
+        (:attr:`cad.Tracer.corners`); ``u``, ``v`` (b,): the hits' barycentrics.
+    ng : (b, 3) float32, the oriented geometric normals (the viewer's side).
+    cos_i : (b,) float, the shading cos θi of the light (> 0: the rays were cast).
+    offset : the rays' lift off the surface (:data:`cad.cast.SHADOW_OFFSET`).
 
     Returns
     -------
-    origins (3b, 3), directions (3b, 3), lengths (3b,) float32, C-contiguous: the b near
-    tests, the b retries from the smooth origins, then the b gaps.
+    None, or (retried (b,) bool, origins (3c, 3), directions (3c, 3), lengths (3c,)) for the
+    c retried rays, float32 C-contiguous: the near tests, the retries from the smooth
+    origins, then the gaps.
     """
-    b = len(blocked)
-    d = np.broadcast_to(dirs, (len(dirs), 3))[blocked if len(dirs) > 1 else np.zeros(b, int)]
-    o, p = smooth[blocked], base[blocked]
+    u, v = (np.asarray(a, float) for a in (u, v))
+    bary = np.stack([1.0 - u - v, u, v], axis=1)
+    cp, cn = (np.asarray(corners[:, :, k], float) for k in (slice(0, 3), slice(3, 6)))
+    ng = np.asarray(ng, float)
+    p = np.einsum("nk,nkq->nq", bary, cp)
+    o = smooth_origin(cp, cn, bary, lift_sign(np.einsum("nk,nkq->nq", bary, cn), ng), LIFT)
     gap = o - p
-    length = np.sqrt(np.einsum("ij,ij->i", gap, gap))
-    up = np.divide(gap, length[:, None], out=np.zeros_like(gap), where=length[:, None] > 0)
-    up[length == 0] = (0.0, 0.0, 1.0)  # no gap: a zero-length test that cannot hit
-    far = np.full(b, np.float32(_NO_TFAR)) if tfar is None else tfar[blocked]
-    start = origins[blocked]
-    behind = np.einsum("ij,ij->i", start - p, start - p) > _SAME_POINT**2
-    near = np.where(behind, far, np.minimum(reach[blocked], far))  # behind: blocked as it was
+    h = np.sqrt(np.einsum("ij,ij->i", gap, gap))
+    retried = h > _MIN_GAP * offset
+    if not retried.any():
+        return None
+    c = np.flatnonzero(retried)
+    w = np.broadcast_to(np.asarray(dirs, float), (len(retried), 3))[c]
+    far = np.full(len(c), _NO_TFAR) if tfar is None else np.asarray(tfar, float)[c]
+    behind = np.einsum("ij,ij->i", w, ng[c]) < 0  # the own triangle faces away from the light
+    near = np.where(behind, far, np.minimum(self_shadow_reach(gap[c], cos_i[c]), far))
+    lift = offset * ng[c]
     cat = lambda *a: np.ascontiguousarray(np.concatenate(a), np.float32)  # noqa: E731
-    return cat(start, o, p), cat(d, d, up), cat(near, far, length)
+    return (retried, cat(origins[c], o[c] + lift, p[c] + lift), cat(w, w, gap[c] / h[c, None]),
+            cat(near, far, h[c]))
 
 
 def still_blocked(hits) -> np.ndarray:
-    """(b,) bool from the 3b answers of :func:`retry_rays`' rays (True: blocked)."""
+    """(c,) bool from the 3c answers of :func:`retry_rays`' rays (True: blocked)."""
     near, retry, gap = np.split(np.asarray(hits, bool), 3)
     return ~near | retry | gap
