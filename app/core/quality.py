@@ -49,8 +49,8 @@ KNOBS = {
     "interpolation": ("nearest", "multilinear"),
     "wavelength_step": (20.0, 10.0, 5.0, 1.0),
     "spp": (1, 2, 4, 8, 16, 32, 64, 128, 256),  # converged: 64 or 256 (:func:`converged_spp`)
-    # no cheaper candidate: off saves only the retried shadow rays (1.5 % more rays on the
-    # demo view and on the 40k sphere) and the flat triangles' black terminator is an error
+    # no cheaper candidate: off saves ~5 % of the ray cast's CPU time (its retries of blocked
+    # shadow rays, docs/bench/README.md) and the flat triangles' black terminator is an error
     # no budget should buy
     "terminator": (True,),
 }
@@ -375,8 +375,8 @@ def _knob_reason(name: str, pick, figures: dict, budget: float, pipe=None, fines
     last = KNOBS[name][-1] if finest is None else finest
     against = f" against {last} passes" if STAGE[name] == "passes" else ""
     if len(KNOBS[name]) == 1:
-        return (f"{name} = {pick}: not traded for time (off saves only the retried shadow "
-                "rays, ~2 % of them, and blackens the terminator of curved parts)")
+        return (f"{name} = {pick}: not traded for time (off saves ~5 % of the ray cast and "
+                "blackens the terminator of curved parts)")
     if pick == last:
         return f"{name} = {pick}: every cheaper setting exceeds ΔE {budget:.2f}{against} ({tried})"
     return f"{name} = {pick}: the cheapest within ΔE {budget:.2f}{against} ({tried})"

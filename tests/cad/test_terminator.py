@@ -9,8 +9,8 @@ exactly the ones the fix lights, so that is not a criterion); a plate between th
 the sphere still shadows all of it; a strip hovering just above the smooth surface of a
 coarse sphere (inside the self-shadow reach) still shadows where both the flat and the true
 surface point are behind it; a concave surface (a sphere seen from inside) is not changed.
-The kernel matches the numpy reference (:mod:`cad.terminator`), and the reference's own
-invariants hold on random triangles (hypothesis).
+The compiled and the numpy frame paths agree (both retry through :mod:`cad.terminator`),
+and the smooth origin's own invariants hold on random triangles (hypothesis).
 """
 
 from __future__ import annotations
@@ -117,11 +117,11 @@ def test_a_concave_surface_is_not_lifted():
 
 
 @pytest.mark.parametrize("name", list(T.SPHERES))
-def test_the_kernel_matches_the_numpy_reference(name):
+def test_the_compiled_path_matches_the_numpy_reference(name):
     fast, ref = _render(name), _render(name, compiled=False)
     np.testing.assert_array_equal(fast.hit, ref.hit)
-    # float32 (kernel) and float64-then-float32 (reference) origins may settle a ray that
-    # grazes a neighbour differently: a few pixels in 40 000, none in the band's interior
+    # float32 (kernel) and float64-then-float32 (reference) frames may settle a ray that
+    # grazes a neighbour differently: a few pixels in 40 000
     assert (fast.visibility != ref.visibility).sum() <= 2
     assert fast.stats["terminator"] and ref.stats["terminator"]
 
