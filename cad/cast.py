@@ -15,6 +15,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from cad import coverage, kernels
+from cad import terminator as smooth_surface
 from cad.frames import dot, local_angles, orient_frame
 from cad.lights import DirectionalLight
 
@@ -104,8 +105,9 @@ class BlockCaster:
     """Fills a G-buffer block by block from a :class:`cad.raycast.Tracer`."""
 
     def __init__(self, tracer, camera, lights, *, shadows: bool = True, compiled: bool = True,
-                 pool: BufferPool | None = None, cull: bool = True):
+                 pool: BufferPool | None = None, cull: bool = True, terminator: bool = True):
         self.tr, self.cam, self.lights, self.shadows = tracer, camera, tuple(lights), shadows
+        self.terminator = bool(terminator)  # retry self-shadowed rays (cad.terminator)
         self.compiled = compiled and kernels.fill_block is not None
         self.cull = cull and kernels.block_pixels is not None
         self._bins = None  # per block, the coverage boxes that may meet it (run() sets it)
@@ -197,9 +199,10 @@ class BlockCaster:
         elif self.recycled:  # warm pages: zeroing the block is a cheap memset
             for key in _LAZY_ZERO:
                 (f[key][:, sl] if key in PER_LIGHT else f[key][sl]).fill(0)
-        jobs = []
+        jobs, self_hits = [], None
         if n_cast and self.compiled:
             jobs = self._frames_compiled(pix, res)
+            self_hits = (pix, res["primID"], res["u"], res["v"])
         elif n_cast:
             prim = res["primID"]
             local = np.flatnonzero(prim >= 0)
@@ -208,8 +211,9 @@ class BlockCaster:
             f["depth"][idx] = res["tfar"][local] * np.float32(tr.scale)
             f["part_id"][idx], f["face_id"][idx] = tr.part_ids[tri], tr.face_ids[tri]
             jobs = self._frames_numpy(idx, tri, res["u"][local], res["v"][local])
+            self_hits = (idx, tri, res["u"][local], res["v"][local])
         t2 = time.perf_counter()
-        n_shadow = sum(self._shadow(*job) for job in jobs)
+        n_shadow = sum(self._shadow(*job, self_hits) for job in jobs)
         t3 = time.perf_counter()
         with self._lock:
             for key, dt in (("primary", t1 - t0), ("frames", t2 - t1), ("shadow", t3 - t2)):
@@ -217,12 +221,40 @@ class BlockCaster:
             self.n_shadow += n_shadow
             self.n_cast += n_cast
 
-    def _shadow(self, k: int, idx, origins, dirs, tfar) -> int:
-        """Trace light k's shadow rays of one block; returns how many."""
-        if len(idx):
-            hit = self.tr.scene.run(origins, dirs, dists=tfar, query="OCCLUDED")
-            self.flat["visibility"][k, idx[hit >= 0]] = 0
-        return len(idx)
+    def _shadow(self, k: int, idx, origins, dirs, tfar, hits=None) -> int:
+        """Trace light k's shadow rays of one block; returns how many (retries included).
+
+        ``hits``: (pixels (ascending), triangles, u, v) of the block's primary hits: with the
+        terminator fix on, the blocked rays are tested again (:func:`_retry`).
+        """
+        if not len(idx):
+            return 0
+        hit = self.tr.scene.run(origins, dirs, dists=tfar, query="OCCLUDED")
+        blocked = np.flatnonzero(hit >= 0)
+        n_rays = len(idx)
+        if self.terminator and hits is not None and len(blocked):
+            blocked, n_retry = self._retry(k, idx, blocked, origins, dirs, tfar, hits)
+            n_rays += n_retry
+        self.flat["visibility"][k, idx[blocked]] = 0
+        return n_rays
+
+    def _retry(self, k, idx, blocked, origins, dirs, tfar, hits) -> tuple:
+        """(the rays still blocked, how many rays the retry cast): :mod:`cad.terminator`."""
+        pix, prim, u, v = hits
+        i = idx[blocked]
+        j = np.searchsorted(pix, i)  # the primary hit of each blocked ray's pixel
+        d = dirs if len(dirs) == 1 else dirs[blocked]
+        f = self.flat
+        rays = smooth_surface.retry_rays(
+            origins[blocked], d, None if tfar is None else tfar[blocked],
+            self.tr.corners[prim[j]], u[j], v[j], f["geometric_normal"][i],
+            np.cos(f["theta_i"][k, i]), float(SHADOW_OFFSET))
+        if rays is None:
+            return blocked, 0
+        cleared, o, dd, t = rays
+        again = self.tr.scene.run(o, dd, dists=t, query="OCCLUDED") >= 0
+        cleared[cleared] = ~smooth_surface.still_blocked(again)
+        return blocked[~cleared], len(o)
 
     # -- frames and angles: compiled kernel ---------------------------------------------
     def _frames_compiled(self, pix, res: dict) -> list:
