@@ -257,10 +257,19 @@ def noise_argument(noise):
     return spec.to_json()
 
 
-def estimation_matrix(material_like, estimator: str, prior: str, noise, wavelengths) -> np.ndarray:
-    """G (M, N) on ``wavelengths`` for a material's band model (read-only)."""
+def estimation_matrix(material_like, estimator: str, prior: str, noise, wavelengths,
+                      materials=()) -> np.ndarray:
+    """G (M, N) on ``wavelengths`` for a material's band model (read-only).
+
+    Prior ``sample``: the sample priors of ``materials`` (else of ``material_like``), see
+    :func:`app.core.sample_priors.scene_sample_prior`.
+    """
+    from app.core.sample_priors import resolve_prior
+
     H = band_matrix(material_like, wavelengths)
-    G = spectral.estimation_matrix(estimator, H, prior=str(prior), noise=noise_argument(noise),
+    G = spectral.estimation_matrix(estimator, H,
+                                   prior=resolve_prior(prior, list(materials) or [material_like]),
+                                   noise=noise_argument(noise),
                                    wavelengths=np.asarray(wavelengths, float))
     G.setflags(write=False)
     return G

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from spectral.brdf import h5_checks as h5
+from spectral.brdf import sample_prior_io
 from spectral.brdf.grid import AXES, AngleGrid
 from spectral.core.errors import SpectralError
 
@@ -86,6 +87,8 @@ def _write_open(path: Path, brdf) -> None:
         b.create_dataset("wavelengths", data=np.asarray(brdf.band_wavelengths, float))
         b.create_dataset("H", data=np.asarray(brdf.H, float))
         b.create_dataset("centers_nm", data=np.asarray(brdf.band_centers_nm, float))
+        if getattr(brdf, "sample_prior", None) is not None:
+            sample_prior_io.write_group(f, brdf.sample_prior)
 
 
 def read_brdf(path) -> dict:
@@ -147,6 +150,7 @@ def _read_open(f, path: Path) -> dict:
         "provenance": h5.attr_json_object(f.attrs, "provenance", path),
         "name": h5.attr_text(f.attrs, "name", path, default=path.stem) or path.stem,
         "format_version": version,
+        "sample_prior": sample_prior_io.read_group(f, path),
     }
 
 

@@ -35,6 +35,8 @@ class MeasuredBRDF:
     calibration_scale : float, raw signal -> relative units (c = H f cos θi)
     isotropic, reciprocal : flags of the material (reciprocal: c(i,o)/cosθi = c(o,i)/cosθo)
     provenance : dict of plain values (rig, date, plan, exposure, source file, script...)
+    sample_prior : :class:`spectral.estimation.sample_prior.SamplePrior` or None, the
+        spectroradiometer spectra of the sample (the ``sample`` prior of its G)
     """
 
     signals: np.ndarray
@@ -48,6 +50,7 @@ class MeasuredBRDF:
     provenance: dict = field(default_factory=dict)
     name: str = ""
     format_version: str = FORMAT_VERSION
+    sample_prior: object = None
 
     def __post_init__(self):
         self._interpolators: dict[str, object] = {}

@@ -152,7 +152,7 @@ class PriorSpec(str):
 
     Attributes
     ----------
-    kind : "named", "markov", "union" or "file"
+    kind : "named", "markov", "union", "file" or "sample" (the material's own spectra)
     rho : ρ of a Markov prior, else None
     """
 
@@ -176,7 +176,7 @@ class PriorSpec(str):
 
 
 def _classify_prior(text: str) -> tuple[str, float | None]:
-    from spectral.estimation.priors import PRIORS, REFLECTANCE_SETS
+    from spectral.estimation.priors import PRIORS, REFLECTANCE_SETS, SAMPLE_PRIOR
 
     if text.startswith("markov:"):
         try:
@@ -188,6 +188,8 @@ def _classify_prior(text: str) -> tuple[str, float | None]:
         return "markov", rho
     if text in PRIORS:
         return "named", None
+    if text == SAMPLE_PRIOR:
+        return "sample", None
     if os.path.isfile(text):
         return "file", None
     parts = [p.strip() for p in text.split("+")]

@@ -139,9 +139,15 @@ PRIORS["ohta+tcs+vs"] = _set_prior("ohta+tcs+vs")
 PRIORS["markov:0.99"] = lambda wavelengths=WAVELENGTHS: markov(0.99, wavelengths)
 
 
+#: the prior made of a material's own spectroradiometer spectra (its ``sample_prior``);
+#: resolved per material by the application, not by :func:`prior_covariance`
+SAMPLE_PRIOR = "sample"
+
+
 def prior_names() -> list[str]:
-    """Prior names for the GUI (registry keys; ``markov:<rho>``, ``a+b``, CSV paths work too)."""
-    return list(PRIORS)
+    """Prior names for the GUI (registry keys, then :data:`SAMPLE_PRIOR`; ``markov:<rho>``,
+    ``a+b``, CSV paths work too)."""
+    return list(PRIORS) + [SAMPLE_PRIOR]
 
 
 def prior_covariance(name, wavelengths: np.ndarray = WAVELENGTHS) -> np.ndarray:
@@ -160,6 +166,9 @@ def prior_covariance(name, wavelengths: np.ndarray = WAVELENGTHS) -> np.ndarray:
             )
         return R
     key = os.fspath(name)
+    if key == SAMPLE_PRIOR:
+        raise SpectralError("prior 'sample' is a material's own spectra: pass its SamplePrior "
+                            "(MeasuredBRDF.sample_prior), or choose a material that has one")
     if key in PRIORS:
         return PRIORS[key](wl)
     if key.startswith("markov:"):

@@ -5,7 +5,12 @@ Registry :data:`ESTIMATORS` and one dispatcher :func:`estimation_matrix`:
 * ``wiener``: G = R Hᵀ (H R Hᵀ + Rn)⁻¹ (prior R, noise Rn);
 * ``pinv``: Moore–Penrose pseudo-inverse of H (minimum-norm least squares);
 * ``tikhonov``: G = Hᵀ (H Hᵀ + λ I)⁻¹;
-* ``pca``: G = B (H B)⁺ with B the k leading eigenvectors of the prior.
+* ``pca``: G = B (H B)⁺ with B the k leading eigenvectors of the prior;
+* ``colour_fit``: G minimising ΔE00 under booth illuminants over the prior's spectra
+  (:mod:`spectral.estimation.colour_fit`; a reflectance-set name or a sample prior).
+
+``prior`` may also be a :class:`spectral.estimation.sample_prior.SamplePrior` (the
+spectroradiometer spectra of one material).
 
 Every system is solved with ``np.linalg.solve`` (on the transposed, symmetric system)
 or ``lstsq``, never an explicit inverse. When the system is badly conditioned
@@ -127,7 +132,37 @@ def pca_matrix(
 def _wiener_entry(
     H, prior=DEFAULT_PRIOR, noise=1e-4, wavelengths=WAVELENGTHS, signal=DEFAULT_SIGNAL, **_
 ):
+    from spectral.estimation.sample_prior import SamplePrior, sample_prior_matrix
+
+    if isinstance(prior, SamplePrior):
+        prior = sample_prior_matrix(prior, wavelengths)
     return wiener_matrix(H, prior, noise, wavelengths, signal)
+
+
+#: illuminants the ``colour_fit`` estimator minimises ΔE00 under (the booth's, by default)
+COLOUR_FIT_ILLUMINANTS = ("D65", "A", "FL11")
+
+
+def _colour_fit_entry(
+    H, prior=DEFAULT_PRIOR, noise=1e-4, wavelengths=WAVELENGTHS, signal=DEFAULT_SIGNAL,
+    illuminants=COLOUR_FIT_ILLUMINANTS, **_
+):
+    from spectral.core.illuminants import illuminant
+    from spectral.estimation.colour_fit import colour_fit_matrix
+    from spectral.estimation.priors import reflectance_set, second_moment
+    from spectral.estimation.sample_prior import SamplePrior, pose_spectra
+
+    H, wl = _check_H(H, wavelengths), np.asarray(wavelengths, float)
+    if isinstance(prior, SamplePrior):
+        F = pose_spectra(prior, wl)
+    elif isinstance(prior, str) and not prior.startswith("markov:"):
+        F = reflectance_set(prior, wl)
+    else:
+        raise SpectralError("colour_fit needs training spectra: a reflectance-set name, a CSV "
+                            f"path or a sample prior, got {type(prior).__name__}")
+    Rn = noise_covariance(noise, H, second_moment(F), signal)
+    spds = [illuminant(i, wl) if isinstance(i, str) else np.asarray(i, float) for i in illuminants]
+    return colour_fit_matrix(H, F, spds, Rn, wavelengths=wl)
 
 
 #: method name -> callable(H, **params) -> G (M, N)
@@ -136,6 +171,7 @@ ESTIMATORS = {
     "pinv": pinv_matrix,
     "tikhonov": tikhonov_matrix,
     "pca": pca_matrix,
+    "colour_fit": _colour_fit_entry,
 }
 
 
