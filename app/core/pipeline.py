@@ -25,6 +25,7 @@ from app.core import mis, stages
 from app.core.frame import Frame
 from app.core.memo import Memo
 from app.core.preview_colors import part_preview_colors
+from app.core.sample_priors import sample_prior_owners
 from app.core.settings import CameraSpec, LightSpec, RenderSettings, check_material_map
 from spectral.render import pixel_kernels
 from spectral.render.brdf_sampling import BRDFSampler
@@ -267,9 +268,11 @@ class Pipeline:
     def G(self) -> np.ndarray:
         """Estimation matrix (M, N) for the current prior, estimator and noise."""
         s, model, wl = self.settings, self.band_model(), self.wavelengths
-        key = (s.estimator, str(s.prior), str(s.noise), float(wl[1] - wl[0]))
+        mats = list(self.materials().values())  # the "sample" prior is the scene materials' own spectra
+        key = (s.estimator, str(s.prior), str(s.noise), float(wl[1] - wl[0]),
+               sample_prior_owners(s.prior, mats))
         return self.memo.get("G", key, lambda: stages.estimation_matrix(model, s.estimator, s.prior,
-                                                                        s.noise, wl), owner=model)
+                                                                        s.noise, wl, mats), owner=model)
 
     def illuminant_of(self, group: str):
         """A group's illuminant spec: as set, else an environment component's emission (a basis

@@ -56,24 +56,30 @@ def xyz_matrix(illuminant_spd, wavelengths=WAVELENGTHS, observer=None) -> np.nda
 def delta_E00_metric(XYZ, white_XYZ) -> np.ndarray:
     """Local CIEDE2000 metric D (..., 3, 3): ΔE00 ≈ ‖D ΔXYZ‖ near ``XYZ`` (..., 3).
 
-    CIELAB Jacobian (CIE 15:2004 formulas), then (Δa, Δb) rotated onto chroma and hue and
-    the three axes divided by S_L, S_C, S_H (T = 1, no rotation term R_T).
+    CIELAB Jacobian (CIE 15:2004), a* stretched by 1 + G of the colour's own chroma (G held
+    constant), (Δa', Δb) rotated onto chroma and hue, divided by S_L, S_C, S_H (with the hue
+    function T); the rotation term R_T (blues near h = 275°) is left out.
     """
-    t = np.asarray(XYZ, float) / np.asarray(white_XYZ, float)
-    fp = np.where(t > _EPS, np.cbrt(np.maximum(t, _EPS)) ** -2 / 3.0, (29.0 / 6.0) ** 2 / 3.0)
-    fp = fp / np.asarray(white_XYZ, float)
+    white = np.asarray(white_XYZ, float)
+    t = np.asarray(XYZ, float) / white
+    fp = np.where(t > _EPS, np.cbrt(np.maximum(t, _EPS)) ** -2 / 3.0, (29.0 / 6.0) ** 2 / 3.0) / white
     f = np.where(t > _EPS, np.cbrt(np.maximum(t, 0.0)), t * (29.0 / 6.0) ** 2 / 3.0 + 4.0 / 29.0)
     L, a, b = 116.0 * f[..., 1] - 16.0, 500.0 * (f[..., 0] - f[..., 1]), 200.0 * (f[..., 1] - f[..., 2])
+    C7 = np.hypot(a, b) ** 7
+    stretch = 1.0 + 0.5 * (1.0 - np.sqrt(C7 / (C7 + 25.0**7)))       # 1 + G
+    a_p = a * stretch
     zero = np.zeros_like(L)
     J = np.stack([np.stack([zero, 116.0 * fp[..., 1], zero], -1),
-                  np.stack([500.0 * fp[..., 0], -500.0 * fp[..., 1], zero], -1),
+                  np.stack([500.0 * fp[..., 0], -500.0 * fp[..., 1], zero], -1) * stretch[..., None],
                   np.stack([zero, 200.0 * fp[..., 1], -200.0 * fp[..., 2]], -1)], -2)
-    C, h = np.hypot(a, b), np.arctan2(b, a)
+    C, h = np.hypot(a_p, b), np.arctan2(b, a_p)
+    T = (1.0 - 0.17 * np.cos(h - np.radians(30.0)) + 0.24 * np.cos(2.0 * h)
+         + 0.32 * np.cos(3.0 * h + np.radians(6.0)) - 0.20 * np.cos(4.0 * h - np.radians(63.0)))
     S_L = 1.0 + 0.015 * (L - 50.0) ** 2 / np.sqrt(20.0 + (L - 50.0) ** 2)
     cos, sin, one = np.cos(h), np.sin(h), np.ones_like(L)
     rot = np.stack([np.stack([one / S_L, zero, zero], -1),
                     np.stack([zero, cos, sin], -1) / (1.0 + 0.045 * C)[..., None],
-                    np.stack([zero, -sin, cos], -1) / (1.0 + 0.015 * C)[..., None]], -2)
+                    np.stack([zero, -sin, cos], -1) / (1.0 + 0.015 * C * T)[..., None]], -2)
     return rot @ J
 
 

@@ -11,10 +11,14 @@ The prior matrix mixes the sample's second moment with a little of a generic pri
 
     R = (1 − w) (Bᵀ B / P + diag(σ²)) + w · (tr R_s / tr R_g) R_g,
 
-B (P, M) the pose spectra on the grid, σ² (M,) the variance of the readings (the noise
-model of the spectra: repeats, photon noise), R_g the generic prior scaled to the same
-trace; ``w`` (default :data:`DEFAULT_MIX`) keeps the N × N system well conditioned (P is
-below N) and covers signals the poses did not see (a pose-dependent tint).
+B (P, M) the pose spectra on the grid, each scaled to the mean :data:`SHAPE_SCALE` (the
+prior models spectral *shape*: the level of a signal comes from the angles, and without
+the scaling a dark body colour beside a bright specular pose would be shrunk towards the
+specular one), σ² (M,) the variance of the readings (the noise model of the spectra:
+repeats, photon noise) scaled alike, R_g the generic prior scaled to the same trace.
+``w`` (default :data:`DEFAULT_MIX` = 0: the reading variance already makes R definite)
+lets in signals the poses did not see (a pose-dependent tint), at the price of the noise
+suppression that makes the sample prior worth having.
 """
 
 from __future__ import annotations
@@ -29,6 +33,8 @@ from spectral.estimation.priors import DEFAULT_PRIOR, prior_covariance
 
 #: weight of the generic prior in a sample prior (trace-normalised)
 DEFAULT_MIX = 0.0
+#: mean radiance factor every pose spectrum is scaled to (≈ √E[f²] of the ColorChecker)
+SHAPE_SCALE = 0.4
 #: radiance factors above this are refused (a mirror-like specular pose, a calibration fault)
 MAX_RADIANCE_FACTOR = 1e3
 
@@ -103,8 +109,11 @@ def sample_prior_matrix(prior: SamplePrior, wavelengths: np.ndarray = WAVELENGTH
     """
     wl = np.asarray(wavelengths, float)
     B = pose_spectra(prior, wl)
+    level = np.maximum(B.mean(axis=1, keepdims=True), 1e-6)
     var = resample(prior.wavelengths, prior.variance, wl, what="sample prior variance")
-    R_s = B.T @ B / B.shape[0] + np.diag(np.clip(var, 0.0, None))
+    var = np.clip(var, 0.0, None) * float(np.mean((SHAPE_SCALE / level) ** 2))
+    B = B * (SHAPE_SCALE / level)
+    R_s = B.T @ B / B.shape[0] + np.diag(var)
     w = float(prior.mix)
     if w == 0.0:
         return R_s
