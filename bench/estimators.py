@@ -12,11 +12,11 @@ signal-dependent alternatives of :mod:`spectral.estimation.alternatives` (adapti
 kernel regression, non-negative sparse coding), the illuminant-aware ``colour_fit``
 (trained over the training set for FL11 + D65, and for the evaluation illuminant), and the
 sample prior: every test sample read by a spectroradiometer at the poses of
-:data:`rig.spectro_prior.PRIOR_POSES` (two diffuse, a near-specular and a specular pose of a
+:data:`rig.spectro_prior.PRIOR_POSES_DEG` (two diffuse, a near-specular and a specular pose of a
 glossy dielectric: β = f + s, s = 0, 0, 0.04, 0.5; PR-655 simulator noise 0.3 %), those
 spectra as its prior (Wiener), or as the training set of its colour fit.
 
-Usage: python -m bench.estimators [--trials 5] [--seed 0]
+Usage: python -m bench.estimators [--trials 4] [--seed 0]   (about 2 min on a shared 2-core machine)
 Writes bench/results/estimators.json and estimators.txt (+ estimators.png if matplotlib).
 Target (FL11, pmc, sample prior): mean ΔE00 ≤ 0.3, max ≤ 1.0.
 """
@@ -89,13 +89,13 @@ def global_estimators(s: Setup) -> dict:
     return out
 
 
-def evaluate(s: Setup, test: str, noise, rng, trials: int) -> dict:
+def evaluate(s: Setup, estimators: dict, test: str, noise, rng, trials: int) -> dict:
     """estimator -> illuminant -> {mean, p95, max} ΔE00 over samples × trials."""
     F = reflectance_set(test)
     priors = [sample_prior_of(f, rng) for f in F]
     signals = [simulate_signals(s.H, np.tile(f, (trials, 1)), noise, rng) for f in F]
     table = {}
-    for name, est in global_estimators(s).items():
+    for name, est in estimators.items():
         table[name] = {}
         for ill in ILLUMINANTS:
             dE = np.concatenate([_dE(F[i], est(signals[i], ill, priors[i]), s.spd[ill])
@@ -146,7 +146,7 @@ def chart(results: dict, path: Path) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--trials", type=int, default=5, help="noise realisations per sample")
+    ap.add_argument("--trials", type=int, default=4, help="noise realisations per sample")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
     bands = spectral.BandModel.default()
@@ -162,10 +162,11 @@ def main(argv=None) -> int:
     for label, noise in scenarios.items():
         Rn = np.diag(noise.variance(bands.H @ F_train.mean(axis=0)))
         setup = Setup(bands.H, F_train, Rn, spd)
+        estimators = global_estimators(setup)
         results["scenarios"][label] = {}
         for test in TESTS:
             rng = np.random.default_rng(args.seed)
-            table = evaluate(setup, test, noise, rng, args.trials)
+            table = evaluate(setup, estimators, test, noise, rng, args.trials)
             results["scenarios"][label][test] = table
             text.append(render_table(f"{label}; test {test} (trained on {TRAIN})", table))
             print(text[-1], flush=True)
