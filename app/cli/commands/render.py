@@ -37,8 +37,9 @@ def register(sub) -> None:
     p.add_argument("--material", help="bundled material name or .h5 file (spectracad materials)")
     p.add_argument("--material-map", action="append", default=[], metavar="PART=MATERIAL")
     p.add_argument("--illuminant", help="e.g. D65, A, FL11, blackbody:3200, D:5000, file.csv")
-    p.add_argument("--prior", help="prior of the Wiener estimation (e.g. ohta, markov:0.98)")
-    p.add_argument("--estimator", help="wiener, pinv, tikhonov, pca")
+    p.add_argument("--prior", help="prior of the estimation (e.g. ohta, markov:0.98; sample: the "
+                                   "materials' own spectra, spectracad sample-prior)")
+    p.add_argument("--estimator", help="wiener (default), pinv, tikhonov, pca, colour_fit")
     p.add_argument("--exposure", type=V.positive_float)
     p.add_argument("--wavelength-step", type=_wavelength_step, metavar="NM",
                    help="render grid step: 1, 5 (default), 10 or 20 nm")
