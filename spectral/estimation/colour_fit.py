@@ -107,6 +107,7 @@ def colour_fit_matrix(H, spectra, illuminants, noise_cov, *, weights=None,
     w = np.full(K, 1.0 / K) if weights is None else np.asarray(weights, float)
     if w.shape != (K,) or np.any(w < 0) or spectral_weight < 0:
         raise SpectralError("colour fit: weights must be (K,) >= 0 and spectral_weight >= 0")
+    _check_snr(H @ F.T, np.asarray(noise_cov, float))
     Q = _stacked_metrics(F, _illuminant_list(illuminants), wavelengths, observer, metric)
     B = _basis(F, Q)                                  # (M, d)
     QB = Q @ B                                        # (K, 3J, d)
@@ -122,6 +123,15 @@ def colour_fit_matrix(H, spectra, illuminants, noise_cov, *, weights=None,
     rhs = np.einsum("k,kab,bk,nk->an", w, P, B.T @ F.T, C).reshape(d * n)
     gamma = np.linalg.solve(A_sys, rhs).reshape(d, n)
     return B @ gamma
+
+
+def _check_snr(C, Rn) -> None:
+    """Refuse a fit whose noise exceeds the signal (below 0 dB nothing is left to fit, and the
+    colour metric's signed directions would undershoot where Wiener only shrinks)."""
+    power, noise = float(np.mean(C**2)), float(np.mean(np.diag(Rn)))
+    if noise >= power:
+        raise SpectralError(f"colour fit: noise variance {noise:.3g} is above the mean signal "
+                            f"power {power:.3g} (SNR below 0 dB); use wiener")
 
 
 def _illuminant_list(illuminants) -> list[tuple[float, np.ndarray]]:

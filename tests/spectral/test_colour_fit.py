@@ -104,3 +104,8 @@ def test_mismatched_shapes_are_refused():
     with pytest.raises(SpectralError, match="weights"):
         colour_fit_matrix(BANDS.H, OHTA, [co_illuminant("D65")], np.eye(16) * 1e-6,
                           weights=-np.ones(OHTA.shape[0]))
+
+
+def test_noise_above_the_signal_is_refused_with_the_figures():
+    with pytest.raises(SpectralError, match="SNR below 0 dB"):
+        colour_fit_matrix(BANDS.H, OHTA, [co_illuminant("D65")], np.eye(16))
