@@ -104,6 +104,15 @@ def _validation(est, H, prior, noise, wl, validation, G):
     return F, np.stack(out)
 
 
+def training_of(prior, material, wavelengths, named_set) -> tuple[str, object]:
+    """(label, training reflectances or set name) of the panel's training error:
+    the sample's poses for ``sample``, else ``named_set(prior)``."""
+    if str(prior) == SAMPLE_PRIOR:
+        return "sample poses", _training_spectra(resolve_prior(prior, [material]), wavelengths)
+    name = named_set(str(prior))
+    return name, name
+
+
 def _training_spectra(prior, wavelengths) -> np.ndarray:
     from spectral.estimation.priors import reflectance_set
     from spectral.estimation.sample_prior import SamplePrior, pose_spectra

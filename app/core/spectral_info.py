@@ -7,7 +7,7 @@ The GUI runs :func:`spectral_info` in its render worker and only plots the resul
 from __future__ import annotations
 
 import spectral
-from app.core import stages
+from app.core import sample_priors, stages
 from app.core.memo import Memo
 
 #: training set of the error figure when the prior is not one named reflectance set
@@ -38,8 +38,10 @@ def spectral_info(settings, memo=None) -> dict:
         ``spd`` (M,) the illuminant; ``G`` (M, N) the estimation matrix; ``H`` (N, M) the
         band matrix of the material on that grid; ``centers_nm`` (N,) band centres;
         ``training_set`` and ``training_error`` (``spectral.training_error``'s dict, ΔE00
-        of the reflectances of that set through H and G under the illuminant); and the
-        ``illuminant``, ``prior`` and ``estimator`` names.
+        of the reflectances of that set, or of the sample's poses for the ``sample`` prior,
+        through H and G under the illuminant); ``booth_errors``, training and validation
+        ΔE00 under each booth illuminant (:func:`app.core.sample_priors.error_table`); and
+        the ``illuminant``, ``prior`` and ``estimator`` names.
 
     ``memo``: an :class:`app.core.memo.Memo` to keep the material, G and H in (the render
     pipeline's, so the panel and the render share them), or None to compute afresh.
@@ -53,8 +55,11 @@ def spectral_info(settings, memo=None) -> dict:
                  lambda: stages.estimation_matrix(material, s.estimator, s.prior, s.noise, wl),
                  owner=material)
     spd = spectral.illuminant(settings.illuminant, wl)
-    training = training_set(settings.prior)
-    error = spectral.training_error(G, H, training, spd, wl)
+    training, spectra = sample_priors.training_of(settings.prior, material, wl, training_set)
+    error = spectral.training_error(G, H, spectra, spd, wl)
+    booth = sample_priors.error_table(material, (s.estimator,), (s.prior,),
+                                      noise=stages.noise_argument(s.noise), wavelengths=wl)
     return {"wavelengths": wl, "spd": spd, "illuminant": settings.illuminant, "G": G,
             "H": H, "centers_nm": material.band_centers_nm, "training_set": training,
-            "training_error": error, "prior": settings.prior, "estimator": settings.estimator}
+            "training_error": error, "prior": settings.prior, "estimator": settings.estimator,
+            "booth_errors": booth}

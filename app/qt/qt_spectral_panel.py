@@ -99,6 +99,9 @@ class QtSpectralPanel(QWidget):
                               "variance, or snr:<dB>")
         self.error_label = QLabel("training error: –")
         self.error_label.setWordWrap(True)  # a long figure line must not widen the dock
+        self.booth_label = QLabel("")
+        self.booth_label.setToolTip("Mean / max ΔE00 of this estimator and prior under each booth "
+                                    "illuminant: training spectra, then validation spectra")
         self.spd_plot, self.G_plot, self.H_plot = QtPlot(self), QtPlot(self), QtPlot(self)
         self._G_key = None
         for combo in (self.group, self.illuminant, self.prior, self.estimator, self.noise):
@@ -124,6 +127,7 @@ class QtSpectralPanel(QWidget):
         box.addLayout(form)
         box.addWidget(self.spd_plot)
         box.addWidget(self.error_label)
+        box.addWidget(self.booth_label)
         box.addWidget(self.G_plot)
         box.addWidget(self.H_plot)
         box.addStretch(1)
@@ -273,6 +277,7 @@ class QtSpectralPanel(QWidget):
         e = info["training_error"]
         self.error_label.setText(f"training error on {info['training_set']}: mean ΔE00 "
                                  f"{e['mean_dE00']:.2f}, max {e['max_dE00']:.2f}, rms {e['rms']:.4f}")
+        self.booth_label.setText(booth_text(info.get("booth_errors", [])))
         key = (info["estimator"], info["prior"], info["G"].tobytes(), info["H"].tobytes())
         if key != self._G_key:  # an illuminant change leaves G and H as they are
             self._G_key = key
@@ -297,3 +302,8 @@ class QtSpectralPanel(QWidget):
         if self.lights is not None:
             self.lights.events.sources.disconnect(self._sync)
 
+
+def booth_text(rows) -> str:
+    """One line per booth illuminant: training and validation mean / max ΔE00."""
+    return "\n".join(f"{r['illuminant']:<7} train {r['train_mean']:.2f}/{r['train_max']:.2f}  "
+                     f"validation {r['val_mean']:.2f}/{r['val_max']:.2f}" for r in rows)
