@@ -14,7 +14,8 @@ kernel regression, non-negative sparse coding), the illuminant-aware ``colour_fi
 sample prior: every test sample read by a spectroradiometer at the poses of
 :data:`rig.spectro_prior.PRIOR_POSES_DEG` (two diffuse, a near-specular and a specular pose of a
 glossy dielectric: β = f + s, s = 0, 0, 0.04, 0.5; PR-655 simulator noise 0.3 %), those
-spectra as its prior (Wiener), or as the training set of its colour fit.
+spectra as its prior (Wiener), or as the training set of its colour fit; and the union of
+the priors of three materials (a scene's materials share one G in the renderer).
 
 Usage: python -m bench.estimators [--trials 4] [--seed 0]   (about 2 min on a shared 2-core machine)
 Writes bench/results/estimators.json and estimators.txt (+ estimators.png if matplotlib).
@@ -38,7 +39,7 @@ from spectral.core.illuminants import illuminant
 from spectral.estimation import alternatives
 from spectral.estimation.colour_fit import colour_fit_matrix
 from spectral.estimation.priors import reflectance_set, second_moment
-from spectral.estimation.sample_prior import from_spectra, sample_prior_matrix
+from spectral.estimation.sample_prior import from_spectra, sample_prior_matrix, union
 from spectral.estimation.wiener import simulate_signals, wiener_matrix
 
 TRAIN, TESTS = "ohta+tcs", ("pmc", "vs")
@@ -83,16 +84,21 @@ def global_estimators(s: Setup) -> dict:
         out[name] = (lambda m: lambda C, ill, pri: alternatives.estimate(m, s.H, C, s.F_train,
                                                                          s.Rn))(name)
     out["sample prior (wiener)"] = lambda C, ill, pri: C @ _quiet(
-        wiener_matrix, s.H, prior=sample_prior_matrix(pri), noise=s.Rn).T
+        wiener_matrix, s.H, prior=sample_prior_matrix(pri["own"]), noise=s.Rn).T
     out["sample prior + colour_fit"] = lambda C, ill, pri: C @ colour_fit_matrix(
-        s.H, pri.spectra, [s.spd[ill]], s.Rn).T
+        s.H, pri["own"].spectra, [s.spd[ill]], s.Rn).T
+    out["3 materials' union (wiener)"] = lambda C, ill, pri: C @ _quiet(
+        wiener_matrix, s.H, prior=sample_prior_matrix(pri["union3"]), noise=s.Rn).T
     return out
 
 
 def evaluate(s: Setup, estimators: dict, test: str, noise, rng, trials: int) -> dict:
     """estimator -> illuminant -> {mean, p95, max} ΔE00 over samples × trials."""
     F = reflectance_set(test)
-    priors = [sample_prior_of(f, rng) for f in F]
+    own = [sample_prior_of(f, rng) for f in F]
+    # a scene of three materials shares one G: the union of their priors (app.core.sample_priors)
+    priors = [{"own": own[i], "union3": union([own[i], own[(i + 1) % len(F)],
+                                                 own[(i + 2) % len(F)]])} for i in range(len(F))]
     signals = [simulate_signals(s.H, np.tile(f, (trials, 1)), noise, rng) for f in F]
     table = {}
     for name, est in estimators.items():

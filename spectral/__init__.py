@@ -41,6 +41,7 @@ from spectral.display.softproof import signals_to_spectra, signals_to_XYZ, softp
 from spectral.estimation import vmsc
 from spectral.estimation.bands import BandModel, CameraNoise
 from spectral.estimation.priors import PRIORS, prior_covariance, prior_names, reflectance_set
+from spectral.estimation.sample_prior import SamplePrior, sample_prior_matrix
 from spectral.estimation.wiener import (
     ESTIMATORS,
     estimation_matrix,
@@ -58,6 +59,7 @@ __all__ = [
     "PriorSpec", "NoiseSpec",
     "BandModel", "CameraNoise", "wiener_matrix", "estimation_matrix", "ESTIMATORS",
     "PRIORS", "prior_covariance", "prior_names", "reflectance_set", "training_error", "vmsc",
+    "SamplePrior", "sample_prior_matrix",
     "MeasuredBRDF", "INTERPOLATORS", "AngleGrid", "angles", "importers",
     "Material", "AnalyticMaterial", "PhongMaterial", "GreyMaterial", "analytic",
     "material_names", "load_material", "register_material",

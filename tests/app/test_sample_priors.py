@@ -37,8 +37,10 @@ def test_the_renderer_G_uses_the_material_sample_prior_and_follows_the_material(
     G_red = p.G().copy()
     p.set_material(green)
     assert not np.allclose(p.G(), G_red)                 # a new material, a new sample prior
+    p.set_wavelength_step(1.0)                            # the prior follows the render grid
+    assert p.G().shape == (401, G_red.shape[1]) and np.all(np.isfinite(p.G()))
     p.set_prior("ohta")
-    assert not np.allclose(p.G(), G_red)
+    assert not np.allclose(p.G()[::5], G_red)
 
 
 def test_sample_prior_without_any_material_prior_says_which_materials():
