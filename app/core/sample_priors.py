@@ -44,10 +44,12 @@ def sample_prior_owners(prior, materials) -> tuple:
     return tuple((getattr(m, "name", ""), id(m)) for m in materials)
 
 
-def error_table(material, estimators=("wiener",), priors=("ohta", SAMPLE_PRIOR), noise=None,
+def error_table(material, H, estimators=("wiener",), priors=("ohta", SAMPLE_PRIOR), noise=None,
                 validation: str = "pmc", illuminants=BOOTH_ILLUMINANTS,
                 wavelengths=spectral.WAVELENGTHS) -> list[dict]:
     """Training and validation ΔE00 of G per (estimator, prior) under each booth illuminant.
+
+    ``H`` (N, M): the material's band matrix on ``wavelengths`` (:func:`app.core.stages.band_matrix`).
 
     Training: noise-free signals of the prior's own spectra (the sample's poses for
     ``sample``, the reflectance set otherwise). Validation: spectra the G was not built
@@ -59,10 +61,7 @@ def error_table(material, estimators=("wiener",), priors=("ohta", SAMPLE_PRIOR),
     -------
     list of dict(estimator, prior, illuminant, train_mean, train_max, val_mean, val_max)
     """
-    from app.core import stages
-
-    wl = np.asarray(wavelengths, float)
-    H = stages.band_matrix(material, wl)
+    wl, H = np.asarray(wavelengths, float), np.asarray(H, float)
     noise = float(np.mean(spectral.BandModel.default().noise.variance(0.5))) if noise is None \
         else noise
     rows = []

@@ -57,7 +57,7 @@ def spectral_info(settings, memo=None) -> dict:
     spd = spectral.illuminant(settings.illuminant, wl)
     training, spectra = sample_priors.training_of(settings.prior, material, wl, training_set)
     error = spectral.training_error(G, H, spectra, spd, wl)
-    booth = sample_priors.error_table(material, (s.estimator,), (s.prior,),
+    booth = sample_priors.error_table(material, H, (s.estimator,), (s.prior,),
                                       noise=stages.noise_argument(s.noise), wavelengths=wl)
     return {"wavelengths": wl, "spd": spd, "illuminant": settings.illuminant, "G": G,
             "H": H, "centers_nm": material.band_centers_nm, "training_set": training,

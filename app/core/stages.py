@@ -13,6 +13,7 @@ import numpy as np
 
 import cad
 import spectral
+from app.core.sample_priors import resolve_prior
 from app.core.settings import CameraSpec, LightSpec
 from spectral import colorimetry, register_material  # noqa: F401 (public name: app.stages.register_material)
 from spectral.core.specs import NoiseSpec
@@ -264,8 +265,6 @@ def estimation_matrix(material_like, estimator: str, prior: str, noise, waveleng
     Prior ``sample``: the sample priors of ``materials`` (else of ``material_like``), see
     :func:`app.core.sample_priors.scene_sample_prior`.
     """
-    from app.core.sample_priors import resolve_prior
-
     H = band_matrix(material_like, wavelengths)
     G = spectral.estimation_matrix(estimator, H,
                                    prior=resolve_prior(prior, list(materials) or [material_like]),

@@ -58,7 +58,7 @@ def test_two_materials_share_the_union_of_their_poses(tmp_path):
 
 def test_error_table_covers_every_booth_illuminant_for_each_estimator_and_prior(tmp_path):
     m = spectral.MeasuredBRDF.load(_with_prior(tmp_path, "a", reflectance_set("pmc")[5]))
-    rows = error_table(m, estimators=("wiener", "colour_fit"), priors=("ohta", "sample"))
+    rows = error_table(m, m.H, estimators=("wiener", "colour_fit"), priors=("ohta", "sample"))
     assert len(rows) == 2 * 2 * len(BOOTH_ILLUMINANTS)
     own = [r for r in rows if r["prior"] == "sample" and r["illuminant"] == "FL11"]
     assert all(r["train_max"] <= OWN_POSES_DE00 for r in own)
@@ -68,6 +68,6 @@ def test_error_table_covers_every_booth_illuminant_for_each_estimator_and_prior(
 
 
 def test_error_table_leaves_out_the_sample_prior_of_a_material_without_one():
-    rows = error_table(spectral.load_material("red-satin"), priors=("ohta", "sample"),
-                       illuminants=("D65",))
+    m = spectral.load_material("red-satin")
+    rows = error_table(m, m.H, priors=("ohta", "sample"), illuminants=("D65",))
     assert [r["prior"] for r in rows] == ["ohta"]

@@ -68,6 +68,7 @@ def run(args) -> int:
 def _errors(args) -> int:
     import spectral
     from app.core.sample_priors import error_table, format_error_table
+    from app.core.stages import band_matrix
 
     material = spectral.MeasuredBRDF.load(args.material)
     estimators = [e.strip() for e in args.estimator.split(",") if e.strip()]
@@ -77,5 +78,6 @@ def _errors(args) -> int:
     priors = [p.strip() for p in args.prior.split(",") if p.strip()]
     if material.sample_prior is None and "sample" in priors:
         print(f"{args.material}: no /sample_prior (measure one with --simulate or --from-run)")
-    print(format_error_table(error_table(material, estimators, priors)))
+    H = band_matrix(material, spectral.WAVELENGTHS)
+    print(format_error_table(error_table(material, H, estimators, priors)))
     return 0
