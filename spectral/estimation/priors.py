@@ -151,13 +151,16 @@ def prior_names() -> list[str]:
 
 
 def prior_covariance(name, wavelengths: np.ndarray = WAVELENGTHS) -> np.ndarray:
-    """Second-moment matrix of a prior given by name, ``markov:<rho>``, ``a+b``, CSV path or array.
+    """Second-moment matrix of a prior given by name, ``markov:<rho>``, ``a+b``, CSV path, array
+    or :class:`spectral.estimation.sample_prior.SamplePrior`.
 
     Returns
     -------
     (M, M) float64, symmetric positive semi-definite.
     """
     wl = np.asarray(wavelengths, dtype=float)
+    if hasattr(name, "second_moment"):     # a SamplePrior (spectral.estimation.sample_prior)
+        return name.second_moment(wl)
     if not isinstance(name, (str, os.PathLike)):
         R = np.asarray(name, dtype=float)
         if R.shape != (wl.size, wl.size) or not np.all(np.isfinite(R)):

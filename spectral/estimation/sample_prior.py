@@ -63,6 +63,10 @@ class SamplePrior:
     def __post_init__(self):
         check_sample_prior(self, "sample prior")
 
+    def second_moment(self, wavelengths: np.ndarray = WAVELENGTHS) -> np.ndarray:
+        """R (M, M) on ``wavelengths``: :func:`sample_prior_matrix`."""
+        return sample_prior_matrix(self, wavelengths)
+
 
 def check_sample_prior(p: SamplePrior, source: str) -> None:
     """Raise SpectralError naming ``source``, the field and the expectation."""

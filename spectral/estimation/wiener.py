@@ -132,10 +132,6 @@ def pca_matrix(
 def _wiener_entry(
     H, prior=DEFAULT_PRIOR, noise=1e-4, wavelengths=WAVELENGTHS, signal=DEFAULT_SIGNAL, **_
 ):
-    from spectral.estimation.sample_prior import SamplePrior, sample_prior_matrix
-
-    if isinstance(prior, SamplePrior):
-        prior = sample_prior_matrix(prior, wavelengths)
     return wiener_matrix(H, prior, noise, wavelengths, signal)
 
 

@@ -112,3 +112,10 @@ def test_union_stacks_the_poses_and_keeps_the_largest_variance():
 def test_prior_name_sample_needs_the_material():
     with pytest.raises(SpectralError, match="material's own spectra"):
         estimation_matrix("wiener", BANDS.H, prior="sample")
+
+
+@pytest.mark.parametrize("method", ["wiener", "pca", "colour_fit"])
+def test_every_prior_using_estimator_takes_a_sample_prior(method):
+    f = PMC[9]
+    G = estimation_matrix(method, BANDS.H, prior=from_spectra([f, f + 0.2]), noise=1e-6)
+    assert estimate_error(f, G @ (BANDS.H @ f), "FL11")["max_dE00"] <= RECOVERED_DE00
