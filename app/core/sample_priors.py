@@ -27,7 +27,7 @@ def scene_sample_prior(materials):
     if not priors:
         names = ", ".join(repr(getattr(m, "name", "?")) for m in materials)
         raise ValueError(f"prior 'sample': no material of the scene ({names}) carries a sample "
-                         "prior (the /sample_prior group written by `spectracad rig prior`)")
+                         "prior (the /sample_prior group written by `spectracad sample-prior`)")
     return priors[0] if len(priors) == 1 else union(priors)
 
 
