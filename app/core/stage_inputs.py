@@ -19,6 +19,7 @@ import cad
 import spectral
 from app.core import stages
 from app.core.memo import Memo
+from app.core.sample_priors import sample_prior_owners
 from app.core.settings import CameraSpec, LightSpec, RenderSettings
 
 
@@ -210,9 +211,11 @@ class StageInputs:
     def G(self) -> np.ndarray:
         """Estimation matrix (M, N) for the current prior, estimator and noise."""
         s, model, wl = self.settings, self.band_model(), self.wavelengths
-        key = (s.estimator, str(s.prior), str(s.noise), float(wl[1] - wl[0]))
+        mats = list(self.materials().values())  # the "sample" prior is the scene materials' own spectra
+        key = (s.estimator, str(s.prior), str(s.noise), float(wl[1] - wl[0]),
+               sample_prior_owners(s.prior, mats))
         return self.memo.get("G", key, lambda: stages.estimation_matrix(model, s.estimator, s.prior,
-                                                                        s.noise, wl), owner=model)
+                                                                        s.noise, wl, mats), owner=model)
 
     def illuminant_of(self, group: str):
         """A group's illuminant spec: as set, else an environment component's emission (a basis
