@@ -1,12 +1,18 @@
 """Angle grids of measured BRDF tables.
 
-Two kinds, both regular products of 1-D node arrays (radians):
+Three kinds, each a product of 1-D node arrays (radians, spacing free):
 
 - ``"full4d"``: axes ``theta_i, phi_i, theta_o, phi_o`` (anisotropic materials);
-- ``"isotropic3d"``: axes ``theta_i, theta_o, dphi`` with dphi = |φo − φi| folded to [0, π].
+- ``"isotropic3d"``: axes ``theta_i, theta_o, dphi`` with dphi = |φo − φi| folded to [0, π];
+- ``"halfdiff3d"``: axes ``theta_h, theta_d, phi_d``, the Rusinkiewicz half/difference
+  angles of an isotropic material with φd folded to [0, π] (mirror symmetry). A specular
+  peak lies along θh = 0 whatever θd is, so θh nodes packed near 0 resolve a narrow lobe
+  at a table size a regular (θi, θo, dphi) grid needs several times over
+  (:mod:`spectral.brdf.adaptive_grid`). Some of its nodes lie below the horizon
+  (θi or θo > 90°); the table holds there what its importer held (docs/formats.md).
 
-θ nodes lie in [0, π/2) and increase; φ nodes lie in [0, 2π) and increase (periodic);
-dphi nodes lie in [0, π] and increase.
+θ nodes (θi, θo, θh, θd) lie in [0, π/2) and increase; φ nodes lie in [0, 2π) and increase
+(periodic); dphi and φd nodes lie in [0, π] and increase.
 """
 
 from __future__ import annotations
@@ -15,22 +21,27 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from spectral.brdf.angles import TWO_PI, fold_dphi
+from spectral.brdf.angles import TWO_PI, angles_to_half_diff, fold_dphi, half_diff_to_angles
 from spectral.core.errors import SpectralError
 
 #: axis names of each grid kind, in table order
 AXES = {
     "full4d": ("theta_i", "phi_i", "theta_o", "phi_o"),
     "isotropic3d": ("theta_i", "theta_o", "dphi"),
+    "halfdiff3d": ("theta_h", "theta_d", "phi_d"),
 }
+#: the isotropic φd is folded to [0, π] like dphi (not periodic)
+_FOLDED = {"phi_d": "dphi"}
+#: largest θ just below the horizon: a half/difference grid covers every direction above it
+_BELOW_HORIZON = float(np.nextafter(np.pi / 2, 0.0))
 
 #: domain of each axis type (closed ranges, radians; φ is half-open [0, 2π))
 _DOMAIN = {"theta": (0.0, np.pi / 2), "phi": (0.0, TWO_PI), "dphi": (0.0, np.pi)}
 
 
 def axis_type(name: str) -> str:
-    """'theta', 'phi' or 'dphi' for an axis name."""
-    return name.split("_")[0]
+    """'theta', 'phi' or 'dphi' for an axis name (the folded φd is 'dphi')."""
+    return _FOLDED.get(name, name.split("_")[0])
 
 
 @dataclass(frozen=True)
@@ -39,6 +50,8 @@ class AngleGrid:
 
     kind: str
     axes: dict[str, np.ndarray] = field(default_factory=dict)
+    #: how the nodes were placed, in words ("" for a regular grid); stored in the file
+    rule: str = ""
 
     def __post_init__(self):
         if self.kind not in AXES:
@@ -78,13 +91,29 @@ class AngleGrid:
         """Query angles mapped to this grid's axes (isotropic: φ pair -> folded dphi)."""
         if self.kind == "full4d":
             return theta_i, phi_i, theta_o, phi_o
+        if self.kind == "halfdiff3d":
+            th, _, td, pd = angles_to_half_diff(theta_i, phi_i, theta_o, phi_o)
+            return th, td, np.pi - np.abs(np.pi - pd)
         return theta_i, theta_o, fold_dphi(phi_i, phi_o)
+
+    def theta_limits(self) -> tuple[float, float]:
+        """(θi, θo) of the last measured nodes (radians): the grazing policy's limits.
+
+        A half/difference grid covers every direction above the horizon: both limits
+        are the largest angle below π/2.
+        """
+        if self.kind == "halfdiff3d":
+            return _BELOW_HORIZON, _BELOW_HORIZON
+        return float(self.axes["theta_i"][-1]), float(self.axes["theta_o"][-1])
 
     def nodes(self) -> tuple[np.ndarray, ...]:
         """Node coordinates of every table cell, as (θi, φi, θo, φo) arrays of grid shape."""
         mesh = np.meshgrid(*(self.axes[n] for n in self.names), indexing="ij")
         if self.kind == "full4d":
             return tuple(mesh)
+        if self.kind == "halfdiff3d":
+            th, td, pd = mesh
+            return half_diff_to_angles(th, np.zeros_like(th), td, pd)
         ti, to, dphi = mesh
         return ti, np.zeros_like(ti), to, dphi
 
@@ -92,7 +121,8 @@ class AngleGrid:
         """One line: kind, shape and each axis range in degrees."""
         parts = [f"{n} {np.degrees(a[0]):g}..{np.degrees(a[-1]):g}° ({a.size})"
                  for n, a in self.axes.items()]
-        return f"{self.kind} {self.shape}: " + ", ".join(parts)
+        rule = f" [{self.rule}]" if self.rule else ""
+        return f"{self.kind} {self.shape}: " + ", ".join(parts) + rule
 
     @classmethod
     def full4d(cls, step_deg: float = 20.0, theta_max_deg: float = 80.0,

@@ -79,7 +79,9 @@ def pole_averaged(table: np.ndarray, grid: AngleGrid) -> np.ndarray:
     out = np.array(table, copy=True)
     names = grid.names
     pairs = {"full4d": (("theta_i", "phi_i"), ("theta_o", "phi_o")),
-             "isotropic3d": (("theta_i", "dphi"), ("theta_o", "dphi"))}[grid.kind]
+             "isotropic3d": (("theta_i", "dphi"), ("theta_o", "dphi")),
+             # φd is undefined at θd = 0, and an isotropic f does not depend on it at θh = 0
+             "halfdiff3d": (("theta_h", "phi_d"), ("theta_d", "phi_d"))}[grid.kind]
     for theta_name, phi_name in pairs:
         if grid[theta_name][0] != 0.0:
             continue

@@ -15,6 +15,9 @@ from spectral.core.errors import SpectralError
 
 
 def _rusinkiewicz(table: np.ndarray, grid: AngleGrid):
+    """Resampled into half/difference angles, unless the table already is in them."""
+    if grid.kind == "halfdiff3d":
+        return Multilinear(table, grid)
     from spectral.brdf.interp_halfdiff import HalfDiff
 
     return HalfDiff(table, grid)

@@ -25,6 +25,8 @@ NEGATIVE_TOLERANCE = 0.02
 VISIBLE_NM = (380.0, 780.0)
 #: free space kept beyond the table's size when writing (bytes)
 FREE_SPACE_MARGIN = 1 << 20
+#: the first format version of each grid kind (older readers reject newer kinds by name)
+KIND_VERSION = {"full4d": (1, 0), "isotropic3d": (1, 0), "halfdiff3d": (1, 1)}
 _REQUIRED_ROOT_ATTRS = ("format", "format_version", "calibration_scale", "isotropic",
                         "reciprocal")
 
@@ -68,7 +70,7 @@ def _write_open(path: Path, brdf) -> None:
 
     with h5py.File(path, "w") as f:
         f.attrs["format"] = FORMAT_NAME
-        f.attrs["format_version"] = str(brdf.format_version)
+        f.attrs["format_version"] = written_version(brdf.format_version, brdf.grid.kind)
         f.attrs["name"] = str(brdf.name)
         f.attrs["calibration_scale"] = float(brdf.calibration_scale)
         f.attrs["isotropic"] = bool(brdf.isotropic)
@@ -80,12 +82,28 @@ def _write_open(path: Path, brdf) -> None:
         g = f.create_group("grid")
         g.attrs["kind"] = brdf.grid.kind
         g.attrs["units"] = "rad"
+        if brdf.grid.rule:
+            g.attrs["rule"] = str(brdf.grid.rule)
         for name in brdf.grid.names:
             g.create_dataset(name, data=brdf.grid[name])
         b = f.create_group("bands")
         b.create_dataset("wavelengths", data=np.asarray(brdf.band_wavelengths, float))
         b.create_dataset("H", data=np.asarray(brdf.H, float))
         b.create_dataset("centers_nm", data=np.asarray(brdf.band_centers_nm, float))
+
+
+def _version_tuple(version: str) -> tuple[int, int]:
+    major, _, minor = str(version).partition(".")
+    try:
+        return int(major), int(minor.split(".")[0] or 0)
+    except ValueError:
+        return 0, 0
+
+
+def written_version(version: str, kind: str) -> str:
+    """The format version a file needs: ``version``, raised to the first one of ``kind``."""
+    need = KIND_VERSION[kind]
+    return str(version) if _version_tuple(version) >= need else f"{need[0]}.{need[1]}"
 
 
 def read_brdf(path) -> dict:
@@ -129,8 +147,13 @@ def _read_open(f, path: Path) -> dict:
     kind = h5.attr_text(grid_group.attrs, "kind", path)
     if kind not in AXES:
         raise SpectralError(f"{path}: unknown grid kind {kind!r}")
+    if _version_tuple(version) < KIND_VERSION[kind]:
+        need = ".".join(map(str, KIND_VERSION[kind]))
+        raise SpectralError(f"{path}: grid kind {kind!r} needs format version >= {need}, "
+                            f"file says {version}")
+    rule = h5.attr_text(grid_group.attrs, "rule", path, default="")  # absent before 1.1
     try:
-        grid = AngleGrid(kind, {n: h5.dataset(grid_group, n, path) for n in AXES[kind]})
+        grid = AngleGrid(kind, {n: h5.dataset(grid_group, n, path) for n in AXES[kind]}, rule)
     except SpectralError as exc:
         if str(path) in str(exc):
             raise
@@ -179,8 +202,8 @@ def validate_fields(brdf, source: str) -> None:
     if not (np.isfinite(brdf.calibration_scale) and brdf.calibration_scale > 0):
         raise SpectralError(f"{source}: calibration_scale must be > 0, "
                             f"got {brdf.calibration_scale}")
-    if brdf.grid.kind == "isotropic3d" and not brdf.isotropic:
-        raise SpectralError(f"{source}: an isotropic3d grid needs isotropic=True")
+    if brdf.grid.kind != "full4d" and not brdf.isotropic:
+        raise SpectralError(f"{source}: an {brdf.grid.kind} grid needs isotropic=True")
     if not isinstance(brdf.provenance, dict):
         raise SpectralError(f"{source}: provenance must be a dict")
 

@@ -16,7 +16,7 @@ def to_isotropic(brdf, dphi_nodes=None):
     The average uses the multilinear interpolant at φi = every φi node, φo = φi ± dphi, so
     φo need not coincide with a node. Values are in raw signal units (calibration kept).
     """
-    if brdf.grid.kind == "isotropic3d":
+    if brdf.grid.kind != "full4d":
         return brdf
     g = brdf.grid
     if dphi_nodes is None:
@@ -39,6 +39,9 @@ def fold_reciprocity(brdf):
     The result is marked ``reciprocal=True``.
     """
     g = brdf.grid
+    if g.kind == "halfdiff3d":
+        raise SpectralError("reciprocity folding needs a (θi, θo) grid; a half/difference "
+                            "grid swaps i and o by φd -> φd + π, not by a transpose")
     if not np.array_equal(g["theta_i"], g["theta_o"]) or (
             g.kind == "full4d" and not np.array_equal(g["phi_i"], g["phi_o"])):
         raise SpectralError("reciprocity folding needs identical incident and outgoing nodes; "

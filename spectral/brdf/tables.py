@@ -28,7 +28,8 @@ class MeasuredBRDF:
     Attributes
     ----------
     signals : (grid.shape + (N,)) float32/float64, camera signal (see module doc)
-    grid : AngleGrid, "full4d" (θi, φi, θo, φo) or "isotropic3d" (θi, θo, |φo − φi|)
+    grid : AngleGrid, "full4d" (θi, φi, θo, φo), "isotropic3d" (θi, θo, |φo − φi|) or
+        "halfdiff3d" (θh, θd, φd folded)
     band_wavelengths : (M,) nm, grid of the band model
     H : (N, M) band sensitivities (lamp × filter × QE, with Δλ weighting)
     band_centers_nm : (N,) nm
@@ -120,7 +121,7 @@ class MeasuredBRDF:
 
     def _grazing(self, ti, pi, to, po):
         """Clamped angles and the row scale (None when every query is inside the measured range)."""
-        ti_max, to_max = self.grid["theta_i"][-1], self.grid["theta_o"][-1]
+        ti_max, to_max = self.grid.theta_limits()
         if ti.size and _all_inside(ti, pi, to, po, ti_max, to_max):
             return ti, pi, to, po, None   # common case: reductions only, no new arrays
         valid = (ti < HALF_PI) & (to < HALF_PI)  # False for NaN too
@@ -142,7 +143,7 @@ class MeasuredBRDF:
 
     def _reciprocal_swap(self, ti, pi, to, po):
         """Where the grid measured fewer θi than θo, use c(i,o) = c(o,i) cosθi/cosθo."""
-        ti_max, to_max = self.grid["theta_i"][-1], self.grid["theta_o"][-1]
+        ti_max, to_max = self.grid.theta_limits()
         if ti_max >= to_max:
             return ti, pi, to, po, None
         swap = (ti > ti_max) & (to <= ti_max) & (ti < HALF_PI)

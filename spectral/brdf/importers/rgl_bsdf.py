@@ -1,9 +1,13 @@
 """RGL EPFL material database ``.bsdf`` files (Mitsuba ``measured`` plugin, RGB variant).
 
 The tensor (Dupuy & Jakob 2018 adaptive parameterisation) is evaluated exactly as
-Mitsuba does (:mod:`spectral.importers.rgl_warp`) at the nodes of a regular isotropic grid,
-then converted to the target band model by VMSC (:mod:`spectral.importers.rgb_source`).
-Mitsuba's value is f cos θ(light), which is our c for i = light and o = viewer.
+Mitsuba does (:mod:`spectral.importers.rgl_warp`) at the nodes of a grid, then converted
+to the target band model by VMSC (:mod:`spectral.importers.rgb_source`). Mitsuba's value
+is f cos θ(light), which is our c for i = light and o = viewer.
+
+The grid is adaptive by default: a half/difference grid whose θh nodes resolve the
+material's own specular lobe (:mod:`spectral.brdf.adaptive_grid`); a ``grid_step_deg``
+asks for the regular isotropic grid of that step instead.
 """
 
 from __future__ import annotations
@@ -12,7 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from spectral.brdf.angles import angles_to_direction
+from spectral.brdf.adaptive_grid import halfdiff_grid, lobe_hwhm_deg
+from spectral.brdf.angles import angles_to_direction, half_diff_to_angles
 from spectral.brdf.grid import AngleGrid
 from spectral.brdf.importers.rgb_source import brdf_from_rgb, file_digest, target_bands
 from spectral.brdf.importers.rgl_warp import RGLBRDF
@@ -22,34 +27,53 @@ from spectral.core.errors import SpectralError
 REQUIRED = {"theta_i": 1, "phi_i": 1, "ndf": 2, "sigma": 2, "vndf": 4, "rgb": 5, "jacobian": 1}
 #: largest θ node of the imported grid (deg): the tensors cover the hemisphere
 THETA_MAX_DEG = 85.0
+#: half/difference nodes below the horizon hold the value at this θ (deg), same azimuth
+THETA_HOLD_DEG = 89.5
 
 
-def load_rgl_bsdf(path, bands=None, grid_step_deg: float = 5.0):
+def load_rgl_bsdf(path, bands=None, grid_step_deg: float | None = None):
     """Import an isotropic RGB RGL ``.bsdf`` file as a MeasuredBRDF in ``bands``.
 
     Parameters
     ----------
     path : the .bsdf tensor file.
     bands : target band model (None: ``BandModel.default()``; a BandModel; a JSON path).
-    grid_step_deg : step of the isotropic grid θi, θo (0..85°) and dphi (0..180°).
+    grid_step_deg : None (default): the adaptive half/difference grid of the file's lobe;
+        a step (degrees): the regular isotropic grid θi, θo (0..85°), dphi (0..180°).
     """
     path = Path(path)
     fields = read_tensor_file(path)
     _check(fields, path)
     model = RGLBRDF(fields)
-    theta_max = THETA_MAX_DEG - (THETA_MAX_DEG % grid_step_deg)
-    grid = AngleGrid.isotropic3d(grid_step_deg, theta_max)
-    ti, pi, to, po = grid.nodes()
-    # Mitsuba: wi = towards the viewer (our o), wo = towards the light (our i)
-    rgb = model.eval(angles_to_direction(to, po), angles_to_direction(ti, pi))
+    grid = _grid(model, grid_step_deg)
+    rgb = _eval(model, *grid.nodes())
     if not np.all(np.isfinite(rgb)):
         raise SpectralError(f"{path}: the tensor evaluates to NaN/inf (corrupt tables)")
     description = bytes(fields.get("description", b"")).decode("utf-8", "replace")
     provenance = {"source_file": path.name, "source_sha256": file_digest(path),
                   "source_format": "RGL EPFL tensor file (Mitsuba measured, RGB)",
                   "description": description, "importer": "spectral.importers.load_rgl_bsdf",
-                  "grid_step_deg": grid_step_deg}
+                  "grid_step_deg": grid_step_deg, "grid": grid.rule or "regular"}
     return brdf_from_rgb(rgb, grid, target_bands(bands), path.stem, provenance)
+
+
+def _eval(model: RGLBRDF, ti, pi, to, po) -> np.ndarray:
+    """Mitsuba's value (our c, RGB) at our angles; θ beyond THETA_HOLD_DEG held there."""
+    hold = np.radians(THETA_HOLD_DEG)
+    ti, to = np.minimum(ti, hold), np.minimum(to, hold)
+    # Mitsuba: wi = towards the viewer (our o), wo = towards the light (our i)
+    return model.eval(angles_to_direction(to, po), angles_to_direction(ti, pi))
+
+
+def _grid(model: RGLBRDF, step_deg: float | None) -> AngleGrid:
+    if step_deg is not None:
+        return AngleGrid.isotropic3d(step_deg, THETA_MAX_DEG - (THETA_MAX_DEG % step_deg))
+
+    def brightness(th, td, pd):  # f = c / cos θi, summed over RGB
+        ti, pi, to, po = half_diff_to_angles(th, np.zeros_like(th), td, pd)
+        return _eval(model, ti, pi, to, po).sum(axis=-1) / np.cos(np.minimum(ti, 1.5))
+
+    return halfdiff_grid(lobe_hwhm_deg(brightness))
 
 
 def _check(fields: dict, path: Path) -> None:
