@@ -89,6 +89,11 @@ def grid_text(grid) -> str:
     """A grid in words, e.g. "isotropic 3D, θ 5°, Δφ 5°" or "full 4D, θ 20°, φi 20°, φo 20°"."""
     if grid.kind == "isotropic3d":
         return f"isotropic 3D, θ {_step_deg(grid['theta_o']):g}°, Δφ {_step_deg(grid['dphi']):g}°"
+    if grid.kind == "halfdiff3d":
+        th = np.degrees(grid["theta_h"])
+        return (f"half-vector 3D (adaptive), θh {th[1] - th[0]:.2g}° at the peak to "
+                f"{_step_deg(grid['theta_h']):g}°, θd {_step_deg(grid['theta_d']):g}°, "
+                f"φd {_step_deg(grid['phi_d']):g}°")
     return (f"full 4D, θ {_step_deg(grid['theta_o']):g}°, φi {_step_deg(grid['phi_i']):g}°, "
             f"φo {_step_deg(grid['phi_o']):g}°")
 
@@ -100,6 +105,9 @@ def describe(name: str, material, source: str, path: str | None = None) -> Mater
     n = int(np.shape(material.H)[0])
     if grid is None:
         return MaterialEntry(name, display, source, path, None, "analytic (no grid)", n, None)
+    if grid.kind == "halfdiff3d":  # its θh nodes were placed from the lobe: resolved
+        return MaterialEntry(name, display, source, path, round(_step_deg(grid["theta_d"]), 6),
+                             grid_text(grid), n, None)
     lobe = specular_lobe(material)
     warnings = ()
     if lobe is not None and lobe.too_coarse:

@@ -28,8 +28,9 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, help="material file to write (.h5)")
     p.add_argument("--bands", default="default",
                    help="target band model: 'default' or a band-model JSON file")
-    p.add_argument("--grid-step", type=V.float_in(1, 45, unit="degrees"), default=5.0,
-                   help="grid step in degrees for .bsdf files (default 5)")
+    p.add_argument("--grid-step", type=V.float_in(1, 45, unit="degrees"), default=None,
+                   help="regular grid step in degrees for .bsdf files (default: the adaptive "
+                        "half/difference grid of the file's specular lobe)")
     p.set_defaults(func=run_import)
 
 
