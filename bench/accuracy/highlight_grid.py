@@ -30,6 +30,8 @@ from spectral.brdf.importers.tensor_file import read_tensor_file
 
 DATA = Path(__file__).resolve().parents[2] / "tests" / "data" / "brdf"
 FILES = ("satin_rosaline_rgb.bsdf", "cardboard_rgb.bsdf")
+#: pixels whose half vector is this close to the normal (degrees) are the highlight core
+CORE_THETA_H_DEG = 5.0
 #: light angles from the view direction (degrees)
 LIGHT_DEG = (0.0, 20.0, 45.0, 70.0)
 LLVM = "/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1"
@@ -89,9 +91,11 @@ def colour_of_bands(bands) -> np.ndarray:
     return spectral.relight_matrix(G, spectral.illuminant("D65", WL), WL)
 
 
-def stats(d: np.ndarray) -> dict:
+def stats(d: np.ndarray, core: np.ndarray) -> dict:
+    """ΔE00 mean, p95, max over all pixels, and p95 / max over the highlight core."""
     return {"mean": float(d.mean()), "p95": float(np.percentile(d, 95)), "max": float(d.max()),
-            "pixels": int(d.size)}
+            "core_p95": float(np.percentile(d[core], 95)), "core_max": float(d[core].max()),
+            "pixels": int(d.size), "core_pixels": int(core.sum())}
 
 
 def run(size: int, grids: dict) -> dict:
@@ -100,7 +104,10 @@ def run(size: int, grids: dict) -> dict:
     rgb_to_xyz = np.linalg.inv(colorimetry.XYZ_to_RGB_matrix("sRGB")) * 100 * np.pi
     white = colorimetry.illuminant_white_XYZ(spectral.illuminant("D65", WL), WL)
     pairs = [sphere_pairs(size, a) for a in LIGHT_DEG]
-    out = {"size": size, "light_deg": list(LIGHT_DEG), "files": {}}
+    theta_h = np.concatenate([spectral.brdf.angles.angles_to_half_diff(*p)[0] for p in pairs])
+    core = theta_h < np.radians(CORE_THETA_H_DEG)
+    out = {"size": size, "light_deg": list(LIGHT_DEG), "core_theta_h_deg": CORE_THETA_H_DEG,
+           "files": {}}
     for name in FILES:
         path = DATA / name
         ref = np.concatenate([mitsuba_rgb(path, *p) for p in pairs]) @ rgb_to_xyz.T
@@ -108,14 +115,14 @@ def run(size: int, grids: dict) -> dict:
             spectral.brdf.angles.angles_to_direction(p[2], p[3]),
             spectral.brdf.angles.angles_to_direction(p[0], p[1])) for p in pairs])
         floor = np.maximum(ours_exact @ T.T, 0) @ M.T
-        res = {"floor": stats(colorimetry.delta_E00_XYZ(floor, ref, white))}
+        res = {"floor": stats(colorimetry.delta_E00_XYZ(floor, ref, white), core)}
         for label, kwargs in grids.items():
             t0 = time.perf_counter()
             brdf = load_rgl_bsdf(path, bands=bands, **kwargs)
             import_s = time.perf_counter() - t0
             c = np.concatenate([brdf.evaluate(*p).astype(float) for p in pairs])
             d = colorimetry.delta_E00_XYZ(c @ M.T, ref, white)
-            res[label] = {**stats(d), "cells": int(brdf.grid.size),
+            res[label] = {**stats(d, core), "cells": int(brdf.grid.size),
                           "grid": brdf.grid.describe(), "import_s": import_s}
         out["files"][name] = res
     return out
@@ -128,11 +135,15 @@ def main(argv=None) -> int:
     ap.add_argument("--size", type=int, default=160, help="sphere image side (pixels)")
     ap.add_argument("--grids", default="5,2.5,adaptive",
                     help="comma list: regular steps in degrees and/or 'adaptive'")
+    ap.add_argument("--out", help="also write the JSON here (bench/results/highlight_grid.json)")
     args = ap.parse_args(argv)
     grids = {}
     for g in args.grids.split(","):
         grids[g] = {"grid_step_deg": None if g == "adaptive" else float(g)}
-    print(json.dumps(run(args.size, grids), indent=1))
+    res = run(args.size, grids)
+    print(json.dumps(res, indent=1))
+    if args.out:
+        Path(args.out).write_text(json.dumps(res, indent=1) + "\n")
     return 0
 
 
