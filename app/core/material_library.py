@@ -32,6 +32,8 @@ from spectral.brdf import library as registry
 FILE_SOURCES = {".h5": "measured .h5", ".hdf5": "measured .h5", ".bsdf": "RGL file", ".mbsdf": "MDL file"}
 BUILT_IN = "built-in"
 COARSE = "grid too coarse for this lobe"
+#: how a half/difference grid placed from the lobe reads (the grid text starts with it)
+ADAPTIVE = "half-vector 3D (adaptive)"
 
 
 @dataclass(frozen=True)
@@ -91,7 +93,7 @@ def grid_text(grid) -> str:
         return f"isotropic 3D, θ {_step_deg(grid['theta_o']):g}°, Δφ {_step_deg(grid['dphi']):g}°"
     if grid.kind == "halfdiff3d":
         th = np.degrees(grid["theta_h"])
-        return (f"half-vector 3D (adaptive), θh {th[1] - th[0]:.2g}° at the peak to "
+        return (f"{ADAPTIVE}, θh {th[1] - th[0]:.2g}° at the peak to "
                 f"{_step_deg(grid['theta_h']):g}°, θd {_step_deg(grid['theta_d']):g}°, "
                 f"φd {_step_deg(grid['phi_d']):g}°")
     return (f"full 4D, θ {_step_deg(grid['theta_o']):g}°, φi {_step_deg(grid['phi_i']):g}°, "

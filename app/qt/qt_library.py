@@ -35,7 +35,7 @@ from PySide6.QtWidgets import (
 )
 
 from app.core import cad_materials
-from app.core.material_library import FILE_SOURCES, MaterialLibrary, load_file
+from app.core.material_library import ADAPTIVE, FILE_SOURCES, MaterialLibrary, load_file
 from app.core.swatches import SwatchSpec
 
 log = logging.getLogger(__name__)
@@ -289,6 +289,8 @@ class QtLibrary(QWidget):
 
 
 def _step(entry) -> str:
+    if entry.grid.startswith(ADAPTIVE):
+        return "adaptive grid"
     return "analytic" if entry.grid_step_deg is None else f"grid {entry.grid_step_deg:g}°"
 
 

@@ -112,6 +112,16 @@ def test_an_added_file_shows_its_stem_and_its_path_in_the_tooltip(window, qtbot)
     assert path in window.scene_tree.materials()  # the scene tree's combos offer it too
 
 
+def test_an_rgl_file_shows_its_adaptive_grid(window, qtbot):
+    panel = window.library_panel
+    path = str(DATA / "brdf" / "satin_rosaline_rgb.bsdf")
+    panel.add_file(path)
+    qtbot.waitUntil(lambda: path in panel.shown, timeout=FRAME_TIMEOUT_MS)
+    row = _row(panel, path)
+    assert row.text().splitlines()[1] == "RGL file · adaptive grid · 16 bands"
+    assert "Grid: half-vector 3D (adaptive), θh 0.48° at the peak" in row.toolTip()
+
+
 def test_a_material_the_rig_measured_joins_the_library(window, qtbot, tmp_path):
     import shutil
 
