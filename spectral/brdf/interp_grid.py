@@ -141,17 +141,20 @@ class _GridInterpolator:
         return out
 
     def _kernel_coordinates(self, theta_i, phi_i, theta_o, phi_o):
-        """:meth:`coordinates` for the kernel path: the isotropic dphi fold in one compiled
-        pass (numpy's takes 5 array operations). Subclasses with their own coordinates
-        (the half/difference grid) keep them."""
+        """:meth:`coordinates` for the kernel path: the isotropic dphi fold, or a halfdiff3d
+        grid's half/difference angles, in one compiled pass (numpy's take 5 and ~40 array
+        operations). Subclasses with their own coordinates (the resampled half/difference
+        interpolator) keep them."""
         from spectral.render import kernels
 
         if type(self).coordinates is not _GridInterpolator.coordinates or \
-                self.grid.kind != "isotropic3d":
+                self.grid.kind == "full4d":
             return self.coordinates(theta_i, phi_i, theta_o, phi_o)
         pi, po = (np.ascontiguousarray(a, dtype=float) for a in (phi_i, phi_o))
         if pi.ndim != 1 or pi.shape != po.shape:
             return self.coordinates(theta_i, phi_i, theta_o, phi_o)
+        if self.grid.kind == "halfdiff3d":
+            return _halfdiff_kernel(theta_i, pi, theta_o, po), None
         dphi = np.empty_like(pi)
         kernels.fold_dphi_into(pi, po, dphi)
         return (theta_i, theta_o, dphi), None
@@ -170,6 +173,17 @@ class _GridInterpolator:
         kernels.run_blocks(kernels.grid_rows, n, cols, *self._kernel_axes, scale, self.flat,
                            out, self.nearest)
         return out
+
+
+def _halfdiff_kernel(theta_i, phi_i, theta_o, phi_o) -> tuple[np.ndarray, ...]:
+    """(θh, θd, φd folded) of flat float64 queries (φ already contiguous), compiled."""
+    from spectral.render import kernels
+
+    ti, to = (np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), phi_i.shape))
+              for a in (theta_i, theta_o))
+    out = tuple(np.empty_like(phi_i) for _ in range(3))
+    kernels.run_blocks(kernels.halfdiff_rows, phi_i.size, ti, phi_i, to, phi_o, *out)
+    return out
 
 
 def _kernel_axes(axes: list[Axis], strides) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -223,6 +223,33 @@ def _fold_dphi(phi_i, phi_o, out):
         out[p] = math.pi - abs(math.pi - d)
 
 
+def _halfdiff_rows(start, stop, theta_i, phi_i, theta_o, phi_o, th, td, pd):
+    """(θh, θd, φd folded to [0, π]) of queries [start, stop): the "halfdiff3d" grid's
+    :meth:`AngleGrid.coordinates`, i.e. :func:`spectral.angles.angles_to_half_diff` (same
+    operations per sample) and the mirror fold, in one pass instead of ~40 array operations."""
+    for p in range(start, stop):
+        si, so = math.sin(theta_i[p]), math.sin(theta_o[p])
+        wx, wy, wz = si * math.cos(phi_i[p]), si * math.sin(phi_i[p]), math.cos(theta_i[p])
+        hx = wx + so * math.cos(phi_o[p])
+        hy = wy + so * math.sin(phi_o[p])
+        hz = wz + math.cos(theta_o[p])
+        rho = math.hypot(hx, hy)
+        norm = math.hypot(rho, hz)
+        th[p] = math.atan2(rho, hz)
+        cp, sp = (hx / rho, hy / rho) if rho > 0 else (1.0, 0.0)
+        ct, st = hz / norm, rho / norm
+        x = cp * wx + sp * wy
+        y = cp * wy - sp * wx
+        dx, dz = ct * x - st * wz, st * x + ct * wz
+        td[p] = math.atan2(math.hypot(dx, y), dz)
+        phi = math.atan2(y, dx)  # in [-π, π]: np.mod(phi, 2π) is one conditional add
+        if phi < 0.0:
+            phi += _TWO_PI
+        if phi >= _TWO_PI:
+            phi = 0.0
+        pd[p] = math.pi - abs(math.pi - phi)
+
+
 def _all_inside(theta_i, phi_i, theta_o, phi_o, ti_max, to_max):
     """True when every θi ≤ ti_max, θo ≤ to_max and every φ is finite (NaN: False)."""
     for p in range(theta_i.shape[0]):
@@ -288,13 +315,14 @@ if numba is not None:
     grid_rows = numba.njit(nogil=True, cache=True)(_grid_rows)
     lut_rows = numba.njit(nogil=True, cache=True)(_lut_rows)
     fold_dphi_into = numba.njit(nogil=True, cache=True)(_fold_dphi)
+    halfdiff_rows = numba.njit(nogil=True, cache=True)(_halfdiff_rows)
     all_inside = numba.njit(nogil=True, cache=True)(_all_inside)
     scatter_rows = numba.njit(nogil=True, cache=True)(_scatter_rows)
     part_pixels = numba.njit(nogil=True, cache=True)(_part_pixels)
     count_lit = numba.njit(nogil=True, cache=True)(_count_lit)
     gather_lit = numba.njit(nogil=True, cache=True)(_gather_lit)
 else:  # pragma: no cover
-    grid_rows = lut_rows = fold_dphi_into = all_inside = scatter_rows = None
+    grid_rows = lut_rows = fold_dphi_into = halfdiff_rows = all_inside = scatter_rows = None
     part_pixels = count_lit = gather_lit = None
 
 

@@ -16,11 +16,15 @@ from spectral.brdf.importers import load_rgl_bsdf
 from spectral.brdf.importers.rgb_source import rgb_to_bands_matrix
 from spectral.brdf.importers.rgl_warp import RGLBRDF
 from spectral.brdf.importers.tensor_file import read_tensor_file
+from spectral.brdf.interp_grid import Multilinear
+from spectral.render import kernels
 
 #: node angle round trip (radians): float64 trigonometry
 ANGLE_ATOL = 1e-7
 #: table values at the nodes are reproduced to float32 rounding
 NODE_RTOL = 1e-5
+#: compiled half/difference angles vs numpy's (radians): the same operations, libm rounding
+KERNEL_ATOL = 1e-12
 
 
 @pytest.fixture(scope="module")
@@ -176,3 +180,31 @@ def test_satin_highlight_is_kept_within_twice_the_5_degree_table(satin_path, ban
            for name, m in (("adaptive", satin), ("regular", regular))}
     # the regular grid's relative error at the highlight is several times the adaptive one's
     assert np.percentile(err["adaptive"], 95) < 0.5 * np.percentile(err["regular"], 95)
+
+
+# ------------------------------------------------------------------ the compiled lookup
+angle = st.floats(0.0, 1.55)
+azimuth = st.floats(0.0, 6.283)
+
+
+@pytest.mark.skipif(not kernels.AVAILABLE, reason="numba not installed")
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(angle, azimuth, angle, azimuth), min_size=1, max_size=40))
+def test_compiled_half_diff_coordinates_match_the_reference(rows):
+    ti, pi, to, po = (np.array(c) for c in zip(*rows, strict=True))
+    ref = ag.halfdiff_grid(None).coordinates(ti, pi, to, po)
+    out = tuple(np.empty_like(pi) for _ in range(3))
+    kernels.halfdiff_rows(0, ti.size, ti, pi, to, po, *out)
+    for got, want in zip(out, ref, strict=True):
+        assert np.allclose(got, want, rtol=0, atol=KERNEL_ATOL)
+
+
+@pytest.mark.skipif(not kernels.AVAILABLE, reason="numba not installed")
+def test_kernel_and_numpy_lookups_agree_on_satin(satin):
+    rng = np.random.default_rng(4)
+    q = [rng.uniform(0, 1.5, 3000), rng.uniform(0, 6.28, 3000),
+         rng.uniform(0, 1.5, 3000), rng.uniform(0, 6.28, 3000)]
+    compiled = satin.interpolator("multilinear")(*q)
+    reference = Multilinear(satin.table(), satin.grid)
+    reference.use_kernel = False
+    assert np.allclose(compiled, reference(*q), rtol=NODE_RTOL, atol=1e-7)
