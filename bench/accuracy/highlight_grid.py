@@ -98,6 +98,17 @@ def stats(d: np.ndarray, core: np.ndarray) -> dict:
             "pixels": int(d.size), "core_pixels": int(core.sum())}
 
 
+def lookup_ns(brdf, pairs, repeat: int = 3) -> float:
+    """Best-of-``repeat`` time of one multilinear lookup of every pixel, ns per sample."""
+    q = [np.concatenate(a) for a in zip(*pairs, strict=True)]
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        brdf.evaluate(*q)
+        best = min(best, time.perf_counter() - t0)
+    return best / q[0].size * 1e9
+
+
 def run(size: int, grids: dict) -> dict:
     bands = spectral.BandModel.default()
     M, T = colour_of_bands(bands), rgb_to_bands_matrix(bands)
@@ -107,7 +118,7 @@ def run(size: int, grids: dict) -> dict:
     theta_h = np.concatenate([spectral.brdf.angles.angles_to_half_diff(*p)[0] for p in pairs])
     core = theta_h < np.radians(CORE_THETA_H_DEG)
     out = {"size": size, "light_deg": list(LIGHT_DEG), "core_theta_h_deg": CORE_THETA_H_DEG,
-           "files": {}}
+           "load_average": os.getloadavg(), "files": {}}
     for name in FILES:
         path = DATA / name
         ref = np.concatenate([mitsuba_rgb(path, *p) for p in pairs]) @ rgb_to_xyz.T
@@ -123,7 +134,8 @@ def run(size: int, grids: dict) -> dict:
             c = np.concatenate([brdf.evaluate(*p).astype(float) for p in pairs])
             d = colorimetry.delta_E00_XYZ(c @ M.T, ref, white)
             res[label] = {**stats(d, core), "cells": int(brdf.grid.size),
-                          "grid": brdf.grid.describe(), "import_s": import_s}
+                          "grid": brdf.grid.describe(), "import_s": import_s,
+                          "lookup_ns_per_sample": lookup_ns(brdf, pairs)}
         out["files"][name] = res
     return out
 

@@ -23,6 +23,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from spectral.brdf.angles import half_diff_to_angles
 from spectral.brdf.grid import AngleGrid
 from spectral.core.errors import SpectralError
 
@@ -42,6 +43,8 @@ PROFILE_SAMPLES = 400
 PROFILE_THETA_H_MAX_DEG = 60.0
 #: a peak counts as a lobe when it rises this fraction above the profile's floor
 LOBE_CONTRAST = 0.1
+#: nodes below the horizon hold the value at this θ (degrees), same azimuth
+THETA_HOLD_DEG = 89.5
 
 
 def profile_hwhm_deg(theta_h_deg: np.ndarray, y: np.ndarray) -> float | None:
@@ -120,3 +123,28 @@ def halfdiff_grid(hwhm_deg: float | None) -> AngleGrid:
             f"specular peak ({lobe} / {NODES_PER_HWHM:g}) to {THETA_H_STEP_MAX_DEG:g}°; "
             f"theta_d {THETA_D_STEP_DEG:g}°, phi_d {PHI_D_STEP_DEG:g}°")
     return AngleGrid("halfdiff3d", {"theta_h": th, "theta_d": td, "phi_d": pd}, rule)
+
+
+def held_nodes(grid: AngleGrid) -> tuple[np.ndarray, ...]:
+    """(θi, φi, θo, φo) of the grid's nodes with θ held at :data:`THETA_HOLD_DEG`: where a
+    source is evaluated to fill the table (below-horizon nodes take the value just above)."""
+    ti, pi, to, po = grid.nodes()
+    hold = np.radians(THETA_HOLD_DEG)
+    return np.minimum(ti, hold), pi, np.minimum(to, hold), po
+
+
+def halfdiff_grid_of(evaluate: Callable) -> AngleGrid:
+    """The adaptive grid of a source ``evaluate(θi, φi, θo, φo) -> (..., C)`` (c, any C
+    channels): its lobe measured on f = c / cos θi summed over the channels."""
+    def brightness(th, td, pd):
+        ti, pi, to, po = half_diff_to_angles(th, np.zeros_like(th), td, pd)
+        c = np.asarray(evaluate(ti, pi, to, po), float)
+        return c.sum(axis=-1) / np.cos(np.minimum(ti, 1.5))
+
+    return halfdiff_grid(lobe_hwhm_deg(brightness))
+
+
+def tabulate(evaluate: Callable) -> tuple[AngleGrid, np.ndarray]:
+    """(adaptive grid, table grid shape + (C,)) of a source ``evaluate(θi, φi, θo, φo)``."""
+    grid = halfdiff_grid_of(evaluate)
+    return grid, np.asarray(evaluate(*held_nodes(grid)))

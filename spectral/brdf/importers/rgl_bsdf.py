@@ -12,12 +12,13 @@ asks for the regular isotropic grid of that step instead.
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
-from spectral.brdf.adaptive_grid import halfdiff_grid, lobe_hwhm_deg
-from spectral.brdf.angles import angles_to_direction, half_diff_to_angles
+from spectral.brdf import adaptive_grid
+from spectral.brdf.angles import angles_to_direction
 from spectral.brdf.grid import AngleGrid
 from spectral.brdf.importers.rgb_source import brdf_from_rgb, file_digest, target_bands
 from spectral.brdf.importers.rgl_warp import RGLBRDF
@@ -27,8 +28,6 @@ from spectral.core.errors import SpectralError
 REQUIRED = {"theta_i": 1, "phi_i": 1, "ndf": 2, "sigma": 2, "vndf": 4, "rgb": 5, "jacobian": 1}
 #: largest θ node of the imported grid (deg): the tensors cover the hemisphere
 THETA_MAX_DEG = 85.0
-#: half/difference nodes below the horizon hold the value at this θ (deg), same azimuth
-THETA_HOLD_DEG = 89.5
 
 
 def load_rgl_bsdf(path, bands=None, grid_step_deg: float | None = None):
@@ -45,8 +44,13 @@ def load_rgl_bsdf(path, bands=None, grid_step_deg: float | None = None):
     fields = read_tensor_file(path)
     _check(fields, path)
     model = RGLBRDF(fields)
-    grid = _grid(model, grid_step_deg)
-    rgb = _eval(model, *grid.nodes())
+    evaluate = partial(_eval, model)
+    if grid_step_deg is None:
+        grid, rgb = adaptive_grid.tabulate(evaluate)
+    else:
+        grid = AngleGrid.isotropic3d(grid_step_deg,
+                                     THETA_MAX_DEG - (THETA_MAX_DEG % grid_step_deg))
+        rgb = evaluate(*grid.nodes())
     if not np.all(np.isfinite(rgb)):
         raise SpectralError(f"{path}: the tensor evaluates to NaN/inf (corrupt tables)")
     description = bytes(fields.get("description", b"")).decode("utf-8", "replace")
@@ -58,22 +62,9 @@ def load_rgl_bsdf(path, bands=None, grid_step_deg: float | None = None):
 
 
 def _eval(model: RGLBRDF, ti, pi, to, po) -> np.ndarray:
-    """Mitsuba's value (our c, RGB) at our angles; θ beyond THETA_HOLD_DEG held there."""
-    hold = np.radians(THETA_HOLD_DEG)
-    ti, to = np.minimum(ti, hold), np.minimum(to, hold)
+    """Mitsuba's value (our c, RGB) at our angles."""
     # Mitsuba: wi = towards the viewer (our o), wo = towards the light (our i)
     return model.eval(angles_to_direction(to, po), angles_to_direction(ti, pi))
-
-
-def _grid(model: RGLBRDF, step_deg: float | None) -> AngleGrid:
-    if step_deg is not None:
-        return AngleGrid.isotropic3d(step_deg, THETA_MAX_DEG - (THETA_MAX_DEG % step_deg))
-
-    def brightness(th, td, pd):  # f = c / cos θi, summed over RGB
-        ti, pi, to, po = half_diff_to_angles(th, np.zeros_like(th), td, pd)
-        return _eval(model, ti, pi, to, po).sum(axis=-1) / np.cos(np.minimum(ti, 1.5))
-
-    return halfdiff_grid(lobe_hwhm_deg(brightness))
 
 
 def _check(fields: dict, path: Path) -> None:
