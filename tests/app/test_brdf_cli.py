@@ -26,6 +26,18 @@ def test_import_then_info(tmp_path, capsys):
     assert "isotropic3d" in text and "albedo" in text and "source_sha256" in text
 
 
+def test_import_defaults_to_the_adaptive_grid_and_info_shows_it(tmp_path, capsys):
+    out = tmp_path / "satin.h5"
+    assert main(["import-brdf", str(BRDF / "satin_rosaline_rgb.bsdf"), "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["info", str(out), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["format_version"] == "1.1" and s["grid"]["kind"] == "halfdiff3d"
+    assert s["grid"]["rule"].startswith("adaptive:") and "lobe HWHM" in s["grid"]["rule"]
+    assert main(["info", str(out)]) == 0
+    assert "halfdiff3d" in capsys.readouterr().out
+
+
 def test_import_with_a_band_model_file(tmp_path, capsys):
     from spectral import BandModel
 

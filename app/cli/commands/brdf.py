@@ -40,7 +40,7 @@ def summary(brdf) -> dict:
     return {
         "name": brdf.name,
         "format_version": brdf.format_version,
-        "grid": {"kind": g.kind, "shape": list(g.shape),
+        "grid": {"kind": g.kind, "shape": list(g.shape), "rule": g.rule,
                  "axes_deg": {n: [round(float(np.degrees(a[0])), 3),
                                   round(float(np.degrees(a[-1])), 3), int(a.size)]
                               for n, a in g.axes.items()}},
@@ -64,6 +64,8 @@ def _print_summary(s: dict) -> None:
     g = s["grid"]
     axes = ", ".join(f"{n} {lo:g}..{hi:g}° ({k})" for n, (lo, hi, k) in g["axes_deg"].items())
     print(f"grid       {g['kind']} {tuple(g['shape'])}: {axes}")
+    if g.get("rule"):
+        print(f"           {g['rule']}")
     b = s["bands"]
     print(f"bands      {b['n']}: " + " ".join(f"{c:g}" for c in b["centers_nm"]) + " nm"
           f"  (H on {b['wavelengths_nm'][0]:g}–{b['wavelengths_nm'][1]:g} nm, "
