@@ -212,21 +212,29 @@ def interpolation(ctx: Context) -> list[Point]:
     return out
 
 
-def tabulated(material: str, step: float):
+def tabulated(material: str, step):
     """A bundled analytic material re-tabulated every ``step`` degrees through the default band
     model: the noise-free signal a simulated rig run would give (the rig simulator itself is
-    too slow for a 5° full 4D plan inside ``--quick``)."""
+    too slow for a 5° full 4D plan inside ``--quick``). ``step`` "adaptive": isotropic
+    materials on their adaptive half/difference grid (what the RGL importer does), the
+    anisotropic ones on the 5° full grid (the adaptive grid is isotropic only)."""
     from resources.materials import make_materials as mm
+    from spectral.brdf import adaptive_grid
     from spectral.brdf.grid import AngleGrid
 
     spec = mm.MATERIALS[material]
-    grid = AngleGrid.isotropic3d(step) if spec.isotropic else AngleGrid.full4d(step)
     bands = spectral.BandModel.default()
-    signals = spectral.AnalyticMaterial(spec.model, bands).evaluate(*grid.nodes())
+    source = spectral.AnalyticMaterial(spec.model, bands)
+    if step == "adaptive" and spec.isotropic:
+        grid, signals = adaptive_grid.tabulate(source.evaluate)
+    else:
+        step = 5.0 if step == "adaptive" else step
+        grid = AngleGrid.isotropic3d(step) if spec.isotropic else AngleGrid.full4d(step)
+        signals = source.evaluate(*grid.nodes())
     return spectral.MeasuredBRDF(
         signals=signals.astype(np.float32), grid=grid, band_wavelengths=bands.wavelengths,
         H=bands.H, band_centers_nm=bands.centers_nm, isotropic=spec.isotropic, reciprocal=True,
-        name=f"{material}@{step:g}deg")
+        name=f"{material}@{step}deg")
 
 
 @knob("grid_step", "BRDF table angle step (tables re-tabulated from the virtual samples)",
@@ -237,14 +245,17 @@ def grid_step(ctx: Context) -> list[Point]:
     names = {p: s.material_map.get(p, s.material) for p in pipe.scene.part_names}
     bands, ms = timed(stages.shade, gb, pipe.materials(), s.interpolation)
     out = [point(ctx, "bundled", "bundled", ms, spectral.relight(bands, M), default=True)]
-    for step in (5.0, 10.0, 20.0, 30.0):
+    for step in ("adaptive", 5.0, 10.0, 20.0, 30.0):
         t0 = time.perf_counter()
         cache = {m: tabulated(m, step) for m in set(names.values())}
         build_ms = (time.perf_counter() - t0) * 1e3
         mats = {p: cache[m] for p, m in names.items()}
+        stages.shade(gb, mats, s.interpolation)  # builds the interpolators (cached per table)
         bands, ms = timed(stages.shade, gb, mats, s.interpolation)
-        p = point(ctx, f"{step:g}°", step, ms, spectral.relight(bands, M))
+        p = point(ctx, step if step == "adaptive" else f"{step:g}°", step, ms,
+                  spectral.relight(bands, M))
         p.extra["tabulate_ms"] = build_ms
+        p.extra["cells"] = {m: int(t.grid.size) for m, t in cache.items()}
         out.append(p)
     out.append(_rig_point(ctx, names, gb, M))
     return out
