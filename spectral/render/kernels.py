@@ -225,29 +225,31 @@ def _fold_dphi(phi_i, phi_o, out):
 
 def _halfdiff_rows(start, stop, theta_i, phi_i, theta_o, phi_o, th, td, pd):
     """(θh, θd, φd folded to [0, π]) of queries [start, stop): the "halfdiff3d" grid's
-    :meth:`AngleGrid.coordinates`, i.e. :func:`spectral.angles.angles_to_half_diff` (same
-    operations per sample) and the mirror fold, in one pass instead of ~40 array operations."""
+    :meth:`AngleGrid.coordinates`, in one pass instead of ~40 array operations.
+
+    :func:`spectral.angles.angles_to_half_diff`'s operations in the frame turned by −φi
+    about the normal (ωi in the x-z plane: 5 sines and cosines instead of 8). θh, θd and φd
+    do not change under that turn; only where h is the normal itself (θh = 0, φd
+    undefined) the φd returned may differ from the reference's.
+    """
     for p in range(start, stop):
         si, so = math.sin(theta_i[p]), math.sin(theta_o[p])
-        wx, wy, wz = si * math.cos(phi_i[p]), si * math.sin(phi_i[p]), math.cos(theta_i[p])
-        hx = wx + so * math.cos(phi_o[p])
-        hy = wy + so * math.sin(phi_o[p])
+        wx, wz = si, math.cos(theta_i[p])
+        dphi = phi_o[p] - phi_i[p]
+        hx = wx + so * math.cos(dphi)
+        hy = so * math.sin(dphi)
         hz = wz + math.cos(theta_o[p])
         rho = math.hypot(hx, hy)
         norm = math.hypot(rho, hz)
         th[p] = math.atan2(rho, hz)
         cp, sp = (hx / rho, hy / rho) if rho > 0 else (1.0, 0.0)
         ct, st = hz / norm, rho / norm
-        x = cp * wx + sp * wy
-        y = cp * wy - sp * wx
+        x = cp * wx
+        y = -sp * wx
         dx, dz = ct * x - st * wz, st * x + ct * wz
         td[p] = math.atan2(math.hypot(dx, y), dz)
-        phi = math.atan2(y, dx)  # in [-π, π]: np.mod(phi, 2π) is one conditional add
-        if phi < 0.0:
-            phi += _TWO_PI
-        if phi >= _TWO_PI:
-            phi = 0.0
-        pd[p] = math.pi - abs(math.pi - phi)
+        phi = abs(math.atan2(y, dx))  # the mirror fold of φd into [0, π]
+        pd[p] = phi
 
 
 def _all_inside(theta_i, phi_i, theta_o, phi_o, ti_max, to_max):

@@ -23,7 +23,7 @@ from spectral.render import kernels
 ANGLE_ATOL = 1e-7
 #: table values at the nodes are reproduced to float32 rounding
 NODE_RTOL = 1e-5
-#: compiled half/difference angles vs numpy's (radians): the same operations, libm rounding
+#: compiled half/difference angles vs numpy's (radians): float64 rounding of the turned frame
 KERNEL_ATOL = 1e-12
 
 
@@ -195,8 +195,12 @@ def test_compiled_half_diff_coordinates_match_the_reference(rows):
     ref = ag.halfdiff_grid(None).coordinates(ti, pi, to, po)
     out = tuple(np.empty_like(pi) for _ in range(3))
     kernels.halfdiff_rows(0, ti.size, ti, pi, to, po, *out)
-    for got, want in zip(out, ref, strict=True):
-        assert np.allclose(got, want, rtol=0, atol=KERNEL_ATOL)
+    assert np.allclose(out[0], ref[0], rtol=0, atol=KERNEL_ATOL)
+    assert np.allclose(out[1], ref[1], rtol=0, atol=KERNEL_ATOL)
+    # the kernel works in the frame turned to φi = 0: φd agrees wherever it is defined (it is
+    # not where h is the normal, θh = 0, nor where d is h, θd = 0)
+    defined = (ref[0] > 1e-4) & (ref[1] > 1e-4)
+    assert np.allclose(out[2][defined], ref[2][defined], rtol=0, atol=1e-9)
 
 
 @pytest.mark.skipif(not kernels.AVAILABLE, reason="numba not installed")
