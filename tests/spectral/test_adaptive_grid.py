@@ -212,3 +212,27 @@ def test_kernel_and_numpy_lookups_agree_on_satin(satin):
     reference = Multilinear(satin.table(), satin.grid)
     reference.use_kernel = False
     assert np.allclose(compiled, reference(*q), rtol=NODE_RTOL, atol=1e-7)
+
+
+def test_rusinkiewicz_on_a_halfdiff_table_is_its_multilinear_lookup(satin):
+    q = (np.array([0.3, 0.9]), np.array([0.0, 1.0]), np.array([0.3, 0.5]), np.array([np.pi, 4.0]))
+    assert np.array_equal(satin.evaluate(*q, method="rusinkiewicz"), satin.evaluate(*q))
+
+
+_rule_text = st.text(st.characters(blacklist_categories=("Cs",), blacklist_characters="\x00"),
+                     max_size=200)
+
+
+@settings(max_examples=25, deadline=None)
+@given(_rule_text, st.floats(0.2, 30.0))
+def test_any_rule_text_and_node_set_round_trips(tmp_path_factory, rule, hwhm):
+    g = ag.halfdiff_grid(hwhm)
+    grid = type(g)(g.kind, dict(g.axes), rule)
+    table = np.random.default_rng(5).uniform(0, 1, grid.shape + (2,)).astype(np.float32)
+    m = MeasuredBRDF(table, grid, np.array([400.0, 700.0]), np.ones((2, 2)),
+                     np.array([450.0, 650.0]), isotropic=True)
+    path = tmp_path_factory.mktemp("rule") / "m.h5"
+    m.save(path)
+    back = MeasuredBRDF.load(path)
+    assert back.grid == grid and back.grid.rule == rule
+    assert np.array_equal(back.signals, table)
