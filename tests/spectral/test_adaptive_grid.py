@@ -236,3 +236,10 @@ def test_any_rule_text_and_node_set_round_trips(tmp_path_factory, rule, hwhm):
     back = MeasuredBRDF.load(path)
     assert back.grid == grid and back.grid.rule == rule
     assert np.array_equal(back.signals, table)
+
+
+def test_files_written_before_1_1_read_as_before():
+    from spectral.brdf.library import LIBRARY_DIR
+
+    old = MeasuredBRDF.load(LIBRARY_DIR / "metal.h5")   # written by the 1.0 writer
+    assert old.format_version == "1.0" and old.grid.kind == "isotropic3d" and old.grid.rule == ""
