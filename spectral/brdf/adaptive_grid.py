@@ -34,6 +34,9 @@ THETA_D_MAX_DEG = 87.5
 NODES_PER_HWHM = 5.0
 #: θh spacing never exceeds this (degrees): off-specular detail, as a regular grid keeps it
 THETA_H_STEP_MAX_DEG = 2.0
+#: table cells at most: twice the regular 5° isotropic grid's (18 × 18 × 37); a lobe so
+#: narrow that its nodes would exceed it gets a coarser tail (the peak keeps its spacing)
+MAX_CELLS = 2 * 18 * 18 * 37
 #: regular steps of the other two axes (degrees)
 THETA_D_STEP_DEG = 5.0
 PHI_D_STEP_DEG = 10.0
@@ -86,20 +89,21 @@ def lobe_hwhm_deg(brightness: Callable) -> float | None:
     return min(widths) if widths else None
 
 
-def theta_h_nodes(hwhm_deg: float | None) -> np.ndarray:
+def theta_h_nodes(hwhm_deg: float | None, step_max_deg: float = THETA_H_STEP_MAX_DEG
+                  ) -> np.ndarray:
     """θh nodes (radians) for a lobe of half width ``hwhm_deg`` (None: no lobe).
 
     The spacing is w / NODES_PER_HWHM inside the lobe (θh < w), then grows in proportion
     to θh (θh / NODES_PER_HWHM: geometric nodes, the lobe's tail falls off on the scale of
-    θh) up to :data:`THETA_H_STEP_MAX_DEG`, kept to the last node at THETA_H_MAX_DEG.
+    θh) up to ``step_max_deg``, kept to the last node at THETA_H_MAX_DEG.
     No lobe: the maximum step throughout.
     """
     if hwhm_deg is not None and not hwhm_deg > 0:
         raise SpectralError(f"lobe half width must be > 0 degrees, got {hwhm_deg}")
-    w = THETA_H_STEP_MAX_DEG * NODES_PER_HWHM if hwhm_deg is None else float(hwhm_deg)
+    w = step_max_deg * NODES_PER_HWHM if hwhm_deg is None else float(hwhm_deg)
     nodes = [0.0]
     while nodes[-1] < THETA_H_MAX_DEG:
-        step = min(max(w, nodes[-1]) / NODES_PER_HWHM, THETA_H_STEP_MAX_DEG)
+        step = min(max(w, nodes[-1]) / NODES_PER_HWHM, step_max_deg)
         nodes.append(nodes[-1] + step)
     if THETA_H_MAX_DEG - nodes[-2] < 0.5 * (nodes[-1] - nodes[-2]) and len(nodes) > 2:
         nodes.pop(-2)   # a sliver of a last cell: merge it into the one before
@@ -110,18 +114,25 @@ def theta_h_nodes(hwhm_deg: float | None) -> np.ndarray:
 def halfdiff_grid(hwhm_deg: float | None) -> AngleGrid:
     """The adaptive "halfdiff3d" grid for a lobe of half width ``hwhm_deg`` (degrees).
 
-    θh: :func:`theta_h_nodes`; θd: 0..THETA_D_MAX_DEG in THETA_D_STEP_DEG steps (last
-    node at the maximum); φd: 0..180° in PHI_D_STEP_DEG. The rule (in the file) says how
-    the nodes were chosen.
+    θh: :func:`theta_h_nodes`, the tail's step raised from THETA_H_STEP_MAX_DEG in 0.5°
+    steps while the table would exceed :data:`MAX_CELLS`; θd: 0..THETA_D_MAX_DEG in
+    THETA_D_STEP_DEG steps (last node at the maximum); φd: 0..180° in PHI_D_STEP_DEG. The
+    rule (in the file) says how the nodes were chosen.
     """
-    th = theta_h_nodes(hwhm_deg)
     td = np.radians(np.append(np.arange(0.0, THETA_D_MAX_DEG - 1e-9, THETA_D_STEP_DEG),
                               THETA_D_MAX_DEG))
     pd = np.radians(np.arange(0.0, 180.0 + 1e-9, PHI_D_STEP_DEG))
-    lobe = "no lobe" if hwhm_deg is None else f"lobe HWHM {hwhm_deg:.2f}°"
-    rule = (f"adaptive: {th.size} theta_h nodes, step {np.degrees(th[1]):.2g}° at the "
-            f"specular peak ({lobe} / {NODES_PER_HWHM:g}) to {THETA_H_STEP_MAX_DEG:g}°; "
-            f"theta_d {THETA_D_STEP_DEG:g}°, phi_d {PHI_D_STEP_DEG:g}°")
+    step_max = THETA_H_STEP_MAX_DEG
+    th = theta_h_nodes(hwhm_deg, step_max)
+    while th.size * td.size * pd.size > MAX_CELLS:
+        step_max += 0.5
+        th = theta_h_nodes(hwhm_deg, step_max)
+    if hwhm_deg is None:
+        theta_h = f"{th.size} theta_h nodes every {step_max:g}° (no specular lobe)"
+    else:
+        theta_h = (f"{th.size} theta_h nodes, step {np.degrees(th[1]):.2g}° at the specular "
+                   f"peak (lobe HWHM {hwhm_deg:.2f}° / {NODES_PER_HWHM:g}) to {step_max:g}°")
+    rule = f"adaptive: {theta_h}; theta_d {THETA_D_STEP_DEG:g}°, phi_d {PHI_D_STEP_DEG:g}°"
     return AngleGrid("halfdiff3d", {"theta_h": th, "theta_d": td, "phi_d": pd}, rule)
 
 

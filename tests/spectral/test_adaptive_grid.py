@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from spectral import BandModel, MeasuredBRDF, SpectralError
+from spectral import AngleGrid, BandModel, MeasuredBRDF, SpectralError
 from spectral.brdf import adaptive_grid as ag
 from spectral.brdf.angles import angles_to_direction, half_diff_to_angles
 from spectral.brdf.importers import load_rgl_bsdf
@@ -243,3 +243,12 @@ def test_files_written_before_1_1_read_as_before():
 
     old = MeasuredBRDF.load(LIBRARY_DIR / "metal.h5")   # written by the 1.0 writer
     assert old.format_version == "1.0" and old.grid.kind == "isotropic3d" and old.grid.rule == ""
+
+
+@given(st.one_of(st.none(), st.floats(0.01, 80.0)))
+def test_the_adaptive_table_never_exceeds_twice_the_5_degree_one(hwhm):
+    grid = ag.halfdiff_grid(hwhm)
+    assert grid.size <= ag.MAX_CELLS == 2 * AngleGrid.isotropic3d(5.0, 85.0).size
+    if hwhm is not None and hwhm / ag.NODES_PER_HWHM <= ag.THETA_H_STEP_MAX_DEG:
+        # the peak keeps its spacing whatever the tail gets
+        assert np.degrees(grid["theta_h"][1]) == pytest.approx(hwhm / ag.NODES_PER_HWHM)
