@@ -28,8 +28,9 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, help="material file to write (.h5)")
     p.add_argument("--bands", default="default",
                    help="target band model: 'default' or a band-model JSON file")
-    p.add_argument("--grid-step", type=V.float_in(1, 45, unit="degrees"), default=5.0,
-                   help="grid step in degrees for .bsdf files (default 5)")
+    p.add_argument("--grid-step", type=V.float_in(1, 45, unit="degrees"), default=None,
+                   help="regular grid step in degrees for .bsdf files (default: the adaptive "
+                        "half/difference grid of the file's specular lobe)")
     p.set_defaults(func=run_import)
 
 
@@ -39,7 +40,7 @@ def summary(brdf) -> dict:
     return {
         "name": brdf.name,
         "format_version": brdf.format_version,
-        "grid": {"kind": g.kind, "shape": list(g.shape),
+        "grid": {"kind": g.kind, "shape": list(g.shape), "rule": g.rule,
                  "axes_deg": {n: [round(float(np.degrees(a[0])), 3),
                                   round(float(np.degrees(a[-1])), 3), int(a.size)]
                               for n, a in g.axes.items()}},
@@ -63,6 +64,8 @@ def _print_summary(s: dict) -> None:
     g = s["grid"]
     axes = ", ".join(f"{n} {lo:g}..{hi:g}° ({k})" for n, (lo, hi, k) in g["axes_deg"].items())
     print(f"grid       {g['kind']} {tuple(g['shape'])}: {axes}")
+    if g.get("rule"):
+        print(f"           {g['rule']}")
     b = s["bands"]
     print(f"bands      {b['n']}: " + " ".join(f"{c:g}" for c in b["centers_nm"]) + " nm"
           f"  (H on {b['wavelengths_nm'][0]:g}–{b['wavelengths_nm'][1]:g} nm, "
