@@ -20,6 +20,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from app.cli import values as V
+
 
 def register(sub) -> None:
     p = sub.add_parser("sample-prior", help="measure or show a material's sample prior",
@@ -32,7 +34,7 @@ def register(sub) -> None:
     what.add_argument("--errors", action="store_true",
                       help="training / validation ΔE00 under each booth illuminant")
     p.add_argument("--sample", default="red-satin", help="virtual sample (--simulate)")
-    p.add_argument("--seed", type=int, default=0, help="noise seed (--simulate)")
+    p.add_argument("--seed", type=V.seed, default=0, help="noise seed (--simulate)")
     p.add_argument("--run-dir", help="run directory of --simulate (default <material>.prior.run)")
     p.add_argument("--estimator", default="wiener,colour_fit",
                    help="comma-separated estimators for --errors (spectral.ESTIMATORS)")
