@@ -4,7 +4,9 @@ One plan step (a pose, or the white reference, with its bands) is the unit of wo
 of commit: move both stage controllers, confirm the positions (``Q:``), then per band
 select the filter (confirmed with ``pos?``), bracket the exposure (:mod:`rig.hdr`), merge
 with the epoch's dark frames and average the ROI; check the stages again; commit the
-step to the journal. A frame whose metadata reports a stage position other than the
+step to the journal. A move not confirmed is re-commanded, one stopped on a limit switch
+re-homed and re-commanded, within a bounded budget (:mod:`rig.stage_moves`); positions
+are read until two ``Q:`` readings agree. A frame whose metadata reports a stage position other than the
 target is refused, so no sample is ever recorded at a wrong position.
 
 Faults: a step that raises a :class:`RigError` (after the drivers' own retries) is
@@ -48,6 +50,7 @@ from rig.ordering import white_stage
 from rig.plan import Plan, Step
 from rig.rundir import RunLock, binding_meta, check_binding
 from rig.spectroradiometer import SpectroradiometerInstrument
+from rig.stage_moves import DEFAULT_BUDGET, MoveBudget, confirmed_positions, move_stages
 from rig.store import ImageStore
 
 log = logging.getLogger("rig.runner")
@@ -131,6 +134,8 @@ class Runner:
     max_step_attempts : tries of a failing step before the fault pause
     stop_on_fault : return from :meth:`run` in state "paused" instead of waiting for
         :meth:`resume` (command-line runs: the operator resumes from the journal later)
+    move_budget : re-commands and re-homings of a move not confirmed or stopped on a
+        limit switch (:class:`rig.stage_moves.MoveBudget`), before the step fails
     """
 
     def __init__(self, plan: Plan, devices, run_dir, *, config: RigConfig | None = None,
@@ -139,7 +144,7 @@ class Runner:
                  select_target: Callable[[str], None] | None = None,
                  on_progress: Callable[[Progress], None] | None = None,
                  meta: dict | None = None, max_step_attempts: int = 2,
-                 stop_on_fault: bool = False):
+                 stop_on_fault: bool = False, move_budget: MoveBudget = DEFAULT_BUDGET):
         if not plan.steps:
             raise RigError("plan has no steps: order it first (rig.ordering.order_plan)")
         config = config or RigConfig()
@@ -148,6 +153,7 @@ class Runner:
         self.hooks = hooks or HardwareHooks()
         self.select_target, self.on_progress = select_target, on_progress
         self.max_step_attempts, self.stop_on_fault = max_step_attempts, stop_on_fault
+        self.move_budget = move_budget
         meta = dict(meta or {})
         self._lock = RunLock(run_dir).acquire()
         try:
@@ -314,21 +320,20 @@ class Runner:
         return len(record.samples)
 
     def _move_to(self, target: np.ndarray) -> None:
+        """Move, confirm with Q:, re-command / re-home within the budget (rig.stage_moves)."""
         by_axis = dict(zip(AXES, target, strict=True))
-        moves = [(getattr(self.dev, f"{ctrl}_stage"),
-                  getattr(self.dev, f"{ctrl}_stage").move_absolute_deg(
-                      "W", tuple(float(by_axis[a]) for a in axes)))
-                 for ctrl, axes in STAGE_AXES.items()]
-        for _, status in moves:
-            status.wait()                      # Q: confirms each controller's position
-        self._check_position(target, "after the move")
+        reached = move_stages(self._stages(), {c: tuple(float(by_axis[a]) for a in axes)
+                                               for c, axes in STAGE_AXES.items()},
+                              self.move_budget)
+        self._check_position(target, "after the move", {
+            a: d for c, axes in STAGE_AXES.items()
+            for a, d in zip(axes, reached[c].positions_deg, strict=True)})
+
+    def _stages(self) -> dict:
+        return {ctrl: getattr(self.dev, f"{ctrl}_stage") for ctrl in STAGE_AXES}
 
     def _positions(self) -> dict[str, float]:
-        out = {}
-        for ctrl, axes in STAGE_AXES.items():
-            st = getattr(self.dev, f"{ctrl}_stage").status()
-            out.update(dict(zip(axes, st.positions_deg, strict=True)))
-        return out
+        return confirmed_positions(self._stages(), STAGE_AXES)   # agreeing Q: readings
 
     def _tolerance(self) -> dict[str, float]:
         return {a: 0.5 / p + 1e-9 for a, p in self.config.pulses_per_degree().items()}

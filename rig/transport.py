@@ -46,7 +46,8 @@ DEFAULT_TIMEOUT_S = 0.5
 
 @dataclass(frozen=True)
 class Exchange:
-    """One logged event on a port: ``direction`` is "tx", "rx", "flush" or "reconnect"."""
+    """One logged event on a port: ``direction`` is "tx", "rx", "flush", "reconnect" or
+    "retry" (``data``: why an exchange is repeated, e.g. ``b"Q: readings disagree"``)."""
 
     time: float
     port: str
@@ -167,6 +168,12 @@ class Transport:
         for listener in self.stats.listeners:
             listener(ex)
 
+    def log_retry(self, reason: str) -> None:
+        """Count and log a repeated exchange (``retry`` in :attr:`history`, with its reason)."""
+        self.stats.retries += 1
+        self._log("retry", reason.encode("ascii", errors="replace"))
+        log.warning("%s: retry: %s", self.url, reason)
+
     def _port(self) -> serial.SerialBase:
         if self._ser is None:
             raise PortLost(f"{self.url} is closed", sent=self.last_sent)
@@ -273,8 +280,8 @@ def with_retries(op: Callable[[], T], transport: Transport, *, attempts: int = 3
             last = exc
             transport.flush(settle_s)
         if attempt + 1 < attempts:
-            transport.stats.retries += 1
-            log.warning("%s: retry %d after %s", transport.url, attempt + 1, last)
+            transport.log_retry(f"attempt {attempt + 2}/{attempts} after {type(last).__name__}: "
+                                f"{last}")
     raise last
 
 

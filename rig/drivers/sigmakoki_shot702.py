@@ -158,6 +158,8 @@ class Shot702:
                                                        readings[-1].limits)
                     for r in readings[-self.confirm_reads:]):
                 return readings[-1]
+            if len(readings) >= self.confirm_reads:  # a corrupted digit: read once more
+                self.t.log_retry(f"Q: readings disagree {[r.raw for r in readings]}")
             readings.append(self.status())
         raise ProtocolError(f"Q: readings disagree: {[r.raw for r in readings]}", sent=b"Q:\r\n",
                             received=readings[-1].raw.encode())
@@ -229,7 +231,7 @@ class Shot702:
                 return  # the G: was executed; only its reply was lost
             if st.busy:
                 self.wait_until_ready()  # refused because another motion was running
-            self.t.stats.retries += 1
+            self.t.log_retry(f"G: not executed (reply {reply!r}): absolute set-up again")
             # not started: absolute set-up to the original target, safe to repeat
             self._command(f"A:{axis}" + "".join(_signed(p) for p in target))
         raise DeviceRejected(f"G: not executed after {self.retries} attempts", sent=b"G:\r\n",

@@ -6,7 +6,10 @@ sends the reply line of a query, then the prompt ``> ``; errors are reply lines
 ``pos=n``, ``pos?``, ``pcount?``, ``speed=0|1``, ``*idn?``.
 
 Every ``pos=n`` is confirmed with ``pos?``. ``pos=n`` is idempotent, so a garbled, lost or
-rejected reply is flushed and the command repeated (a bounded number of times).
+rejected reply is flushed and the command repeated (a bounded number of times). A ``pos?``
+reply is read until ``confirm_reads`` consecutive readings agree (a digit corrupted into
+another digit parses fine); a confirmed slot other than the commanded one re-commands
+``pos=n`` (bounded), then raises :class:`PositionMismatch`.
 Sixteen filters on two chained wheels: :class:`ChainedWheels`.
 """
 
@@ -30,14 +33,17 @@ class FW102C:
     positions : number of slots configured on the rig (6, 12, or 16 for the seed turret).
     retries : bounded attempts for garbled / missing replies.
     query_timeout_s, move_timeout_s : timeouts (wall clock) of a query and of ``pos=n``.
+    confirm_reads : consecutive agreeing ``pos?`` readings that confirm the slot.
     """
 
     def __init__(self, transport: Transport, positions: int = 16, *, retries: int = 3,
-                 query_timeout_s: float = 0.5, move_timeout_s: float = 5.0):
+                 query_timeout_s: float = 0.5, move_timeout_s: float = 5.0,
+                 confirm_reads: int = 2):
         if positions < 1:
             raise RigError(f"positions must be >= 1, got {positions}")
         self.t, self.positions, self.retries = transport, int(positions), retries
         self.query_timeout_s, self.move_timeout_s = query_timeout_s, move_timeout_s
+        self.confirm_reads = max(int(confirm_reads), 1)
 
     def exchange(self, command: str, timeout: float | None = None) -> list[str]:
         """Send one command; return the reply lines between the echo and the prompt."""
@@ -77,16 +83,39 @@ class FW102C:
             raise ProtocolError(f"pos? = {pos} outside 1..{self.positions}", sent=b"pos?\r")
         return pos
 
+    def confirmed_position(self) -> int:
+        """``pos?`` until ``confirm_reads`` consecutive readings agree (bounded).
+
+        Raises
+        ------
+        ProtocolError
+            When no ``confirm_reads`` consecutive readings agreed within the budget.
+        """
+        readings = [self.position()]
+        for _ in range(self.confirm_reads + self.retries):
+            tail = readings[-self.confirm_reads:]
+            if len(tail) == self.confirm_reads and len(set(tail)) == 1:
+                return tail[-1]
+            if len(readings) >= self.confirm_reads:
+                self.t.log_retry(f"pos? readings disagree {readings}")
+            readings.append(self.position())
+        raise ProtocolError(f"pos? readings disagree: {readings}", sent=b"pos?\r")
+
     def set_position(self, n: int, timeout: float | None = None) -> int:
-        """Turn to slot ``n`` (``pos=n``), wait for the prompt, confirm with ``pos?``."""
+        """Turn to slot ``n`` (``pos=n``), wait for the prompt, confirm with ``pos?``
+        (:meth:`confirmed_position`); another confirmed slot re-commands ``pos=n``,
+        at most ``retries`` times."""
         if not 1 <= int(n) <= self.positions:
             raise RigError(f"filter slot must be in 1..{self.positions}, got {n}")
-        self.exchange(f"pos={int(n)}", self.move_timeout_s if timeout is None else timeout)
-        got = self.position()
-        if got != int(n):
-            raise PositionMismatch("filter wheel position", expected=int(n), actual=got,
-                                   sent=b"pos?\r")
-        return got
+        for attempt in range(max(self.retries, 1)):
+            self.exchange(f"pos={int(n)}", self.move_timeout_s if timeout is None else timeout)
+            got = self.confirmed_position()
+            if got == int(n):
+                return got
+            if attempt + 1 < self.retries:
+                self.t.log_retry(f"pos? confirmed slot {got}, commanded {int(n)}: pos= again")
+        raise PositionMismatch("filter wheel position", expected=int(n), actual=got,
+                               sent=b"pos?\r")
 
     def set_speed(self, fast: bool = True) -> None:
         """``speed=1`` (high) or ``speed=0`` (slow)."""

@@ -15,9 +15,33 @@ def wheel(scripted, script, positions=16):
     return FW102C(t, positions, query_timeout_s=0.01, move_timeout_s=0.01)
 
 
-def test_set_position_waits_for_prompt_and_confirms(scripted):
-    drv = wheel(scripted, [(b"pos=7\r", b"pos=7\r> "), (b"pos?\r", b"pos?\r7\r> ")])
+POS7 = (b"pos?\r", b"pos?\r7\r> ")
+
+
+def test_set_position_waits_for_prompt_and_confirms_with_two_readings(scripted):
+    drv = wheel(scripted, [(b"pos=7\r", b"pos=7\r> "), POS7, POS7])
     assert drv.set_position(7) == 7
+
+
+def test_a_corrupted_pos_reply_is_read_again_and_logged(scripted):
+    """pos? answering 3 for 7 (one digit changed: valid ASCII) is out-voted by re-reads."""
+    t, port = scripted([(b"pos=7\r", b"pos=7\r> "), (b"pos?\r", b"pos?\r3\r> "), POS7, POS7],
+                       eol=EOL)
+    drv = FW102C(t, 16, query_timeout_s=0.01, move_timeout_s=0.01)
+    assert drv.set_position(7) == 7
+    retries = [e.data for e in t.history if e.direction == "retry"]
+    assert retries and b"pos? readings disagree" in retries[0]
+    port.assert_done()
+
+
+def test_a_confirmed_wrong_slot_is_commanded_again(scripted):
+    pos1 = (b"pos?\r", b"pos?\r1\r> ")
+    t, port = scripted([(b"pos=7\r", b"pos=7\r> "), pos1, pos1,
+                        (b"pos=7\r", b"pos=7\r> "), POS7, POS7], eol=EOL)
+    drv = FW102C(t, 16, query_timeout_s=0.01, move_timeout_s=0.01)
+    assert drv.set_position(7) == 7
+    assert any(b"pos= again" in e.data for e in t.history if e.direction == "retry")
+    port.assert_done()
 
 
 def test_queries_strip_echo_and_prompt(scripted):
@@ -50,7 +74,8 @@ def test_missing_echo_is_a_protocol_error(scripted):
 
 
 def test_wheel_that_did_not_move_raises(scripted):
-    drv = wheel(scripted, [(b"pos=2\r", b"pos=2\r> "), (b"pos?\r", b"pos?\r1\r> ")])
+    drv = wheel(scripted, [(b"pos=2\r", b"pos=2\r> "), (b"pos?\r", b"pos?\r1\r> "),
+                           (b"pos?\r", b"pos?\r1\r> ")] * 3)
     with pytest.raises(PositionMismatch):
         drv.set_position(2)
 
@@ -62,8 +87,10 @@ def test_slot_out_of_configured_range_raises_before_sending(scripted, slot):
 
 
 def test_chained_wheels_give_sixteen_filters_never_two_in_beam(scripted):
-    a = wheel(scripted, [(b"pos=1\r", b"pos=1\r> "), (b"pos?\r", b"pos?\r1\r> ")], positions=12)
-    b = wheel(scripted, [(b"pos=3\r", b"pos=3\r> "), (b"pos?\r", b"pos?\r3\r> ")], positions=6)
+    a = wheel(scripted, [(b"pos=1\r", b"pos=1\r> "), *[(b"pos?\r", b"pos?\r1\r> ")] * 2],
+              positions=12)
+    b = wheel(scripted, [(b"pos=3\r", b"pos=3\r> "), *[(b"pos?\r", b"pos?\r3\r> ")] * 2],
+              positions=6)
     turret = ChainedWheels(a, b)
     assert turret.positions == 16
     # _split on purpose: the chain's slot mapping at its edges, without a byte script each
