@@ -198,12 +198,14 @@ class PR655:
         try:
             self.t.write_line("M5")
             return self._read_reply(timeout), True
-        except ProtocolError:
+        except ProtocolError as exc:
             self.t.flush(0.05)           # measured, only the transfer failed
+            self.t.log_retry(f"M5 reply garbled ({exc}): read again with D5")
             return None, True
         except DeviceTimeout as exc:
             if exc.received:             # a truncated spectrum: the measurement exists
                 self.t.flush(0.05)
+                self.t.log_retry("M5 reply truncated: read again with D5")
                 return None, True
             self._reenter()              # silence: the instrument may have left remote mode
         except PortLost:

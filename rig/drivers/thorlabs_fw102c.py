@@ -45,29 +45,38 @@ class FW102C:
         self.query_timeout_s, self.move_timeout_s = query_timeout_s, move_timeout_s
         self.confirm_reads = max(int(confirm_reads), 1)
 
+    def _exchange_once(self, command: str, timeout: float | None = None) -> list[str]:
+        self.t.write(command.encode("ascii") + EOL)
+        raw = self.t.read_until(PROMPT, self.query_timeout_s if timeout is None else timeout)
+        lines = [ln for ln in decode_ascii(raw[: -len(PROMPT)], sent=self.t.last_sent,
+                                           received=raw).replace("\n", "").split("\r") if ln]
+        if not lines or lines[0] != command:
+            raise ProtocolError(f"{command}: echo missing", sent=self.t.last_sent, received=raw)
+        errors = [ln for ln in lines[1:] if ln.startswith("Command error")]
+        if errors:
+            raise DeviceRejected(f"{command}: {errors[0]}", sent=self.t.last_sent, received=raw)
+        return lines[1:]
+
     def exchange(self, command: str, timeout: float | None = None) -> list[str]:
         """Send one command; return the reply lines between the echo and the prompt."""
-        def once() -> list[str]:
-            self.t.write(command.encode("ascii") + EOL)
-            raw = self.t.read_until(PROMPT, self.query_timeout_s if timeout is None else timeout)
-            lines = [ln for ln in decode_ascii(raw[: -len(PROMPT)], sent=self.t.last_sent,
-                                               received=raw).replace("\n", "").split("\r") if ln]
-            if not lines or lines[0] != command:
-                raise ProtocolError(f"{command}: echo missing", sent=self.t.last_sent, received=raw)
-            errors = [ln for ln in lines[1:] if ln.startswith("Command error")]
-            if errors:
-                raise DeviceRejected(f"{command}: {errors[0]}", sent=self.t.last_sent, received=raw)
-            return lines[1:]
         # a rejection is retried too (bounded): a line hit by noise reads as CMD_NOT_DEFINED
-        return with_retries(once, self.t, attempts=self.retries)
+        return with_retries(lambda: self._exchange_once(command, timeout), self.t,
+                            attempts=self.retries)
 
-    def _query_int(self, command: str) -> int:
-        lines = self.exchange(command)
-        try:
-            return int(lines[0])
-        except (IndexError, ValueError) as exc:
-            raise ProtocolError(f"{command}: expected an integer, got {lines!r}",
-                                sent=self.t.last_sent) from exc
+    def _query_int(self, command: str, lo: int | None = None, hi: int | None = None) -> int:
+        """An integer query, retried (bounded) when the reply is not an integer in [lo, hi]."""
+        def once() -> int:
+            lines = self._exchange_once(command)
+            try:
+                value = int(lines[0])
+            except (IndexError, ValueError) as exc:
+                raise ProtocolError(f"{command}: expected an integer, got {lines!r}",
+                                    sent=self.t.last_sent) from exc
+            if (lo is not None and value < lo) or (hi is not None and value > hi):
+                raise ProtocolError(f"{command} = {value} outside {lo}..{hi}",
+                                    sent=self.t.last_sent)
+            return value
+        return with_retries(once, self.t, attempts=self.retries)
 
     def identify(self) -> str:
         return self.exchange("*idn?")[0]
@@ -78,10 +87,7 @@ class FW102C:
 
     def position(self) -> int:
         """Current slot, 1-based (``pos?``)."""
-        pos = self._query_int("pos?")
-        if not 1 <= pos <= self.positions:
-            raise ProtocolError(f"pos? = {pos} outside 1..{self.positions}", sent=b"pos?\r")
-        return pos
+        return self._query_int("pos?", 1, self.positions)  # out of range: a corrupted digit
 
     def confirmed_position(self) -> int:
         """``pos?`` until ``confirm_reads`` consecutive readings agree (bounded).

@@ -67,6 +67,13 @@ def test_garbled_reply_is_flushed_and_retried(scripted):
     assert drv.t.stats.retries == 1
 
 
+def test_a_pos_reply_out_of_range_is_read_again(scripted):
+    """pos? = 63 (the digit 3 after a corrupted 1 turned into 6): retried, not a failure."""
+    drv = wheel(scripted, [(b"pos?\r", b"pos?\r63\r> "), (b"pos?\r", b"pos?\r3\r> ")])
+    assert drv.position() == 3
+    assert [e.data for e in drv.t.history if e.direction == "retry"]
+
+
 def test_missing_echo_is_a_protocol_error(scripted):
     drv = wheel(scripted, [(b"pos?\r", b"3\r> ")] * 3)
     with pytest.raises(ProtocolError, match="echo"):

@@ -76,6 +76,18 @@ def test_confirmation_reads_until_two_readings_agree(scripted):
     assert drv.move_and_confirm(1, 1.0).positions_pulses == (400, 0)
 
 
+def test_a_corrupted_status_after_the_step_is_out_voted_and_logged(scripted):
+    """The runner's after-step Q: (confirmed_status): one digit changed is read again."""
+    drv, port = driver(scripted, [(b"Q:\r\n", q(400, 0)), (b"Q:\r\n", q(480, 0)),
+                                  (b"Q:\r\n", q(400, 0)), (b"Q:\r\n", q(400, 0))],
+                       confirm_reads=2)
+    assert drv.confirmed_status().positions_pulses == (400, 0)
+    retries = [e.data for e in drv.t.history if e.direction == "retry"]
+    assert len(retries) == 2 and all(b"Q: readings disagree" in r for r in retries)
+    assert drv.t.stats.retries == 2
+    port.assert_done()
+
+
 def test_readings_that_never_agree_raise(scripted):
     drv, _ = driver(scripted, [(b"Q:\r\n", q(k, 0)) for k in range(1 + 2 + 3)], confirm_reads=2)
     drv.retries = 3

@@ -73,6 +73,18 @@ def test_retries_are_bounded_and_flush_between(scripted):
     assert sum(e.direction == "flush" for e in t.history) == 3
 
 
+def test_a_retry_is_recorded_in_the_exchange_history_with_its_reason(scripted):
+    t, _ = scripted([(b"Q:\r\n", b"\xffK\r\n"), (b"Q:\r\n", b"OK\r\n")])
+    seen = []
+    t.stats.listeners.append(seen.append)
+    assert with_retries(lambda: t.query("Q:"), t, attempts=3) == "OK"
+    directions = [e.direction for e in t.history]
+    assert directions == ["tx", "rx", "flush", "retry", "tx", "rx"]
+    retry = t.history[3]
+    assert b"attempt 2/3" in retry.data and b"ProtocolError" in retry.data
+    assert retry in seen and t.stats.retries == 1
+
+
 def test_retry_succeeds_after_garbage(scripted):
     t, _ = scripted([(b"Q:\r\n", b"\xffK\r\n"), (b"Q:\r\n", b"OK\r\n")])
     assert with_retries(lambda: t.query("Q:"), t, attempts=3) == "OK"
