@@ -265,8 +265,9 @@ class PR655:
         try:
             self.t.write_line("D5")
             return self._read_reply(self.query_timeout_s)
-        except (ProtocolError, DeviceTimeout):
+        except (ProtocolError, DeviceTimeout) as exc:
             self.t.flush(0.05)
+            self.t.log_retry(f"D5 reply lost or garbled ({type(exc).__name__})")
         except PortLost:
             self.t.reconnect()
             self._reenter()

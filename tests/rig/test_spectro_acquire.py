@@ -146,7 +146,8 @@ def test_duration_estimate_bounds_the_simulated_duration(run):
     assert r.estimate_s == pytest.approx(upper)
 
 
-@pytest.mark.parametrize("faults", [{1: "ng", 3: "garble"}, {2: "disconnect"}, {2: "drop"}],
+# command indices of the M5s: PHOTO, then D5 twice (the baseline), then M5 + D5 per reading
+@pytest.mark.parametrize("faults", [{3: "ng", 7: "garble"}, {5: "disconnect"}, {5: "drop"}],
                          ids=["sync-lost+garbled", "port-lost", "timeout"])
 def test_spectroradiometer_faults_are_recovered(tmp_path, faults):
     plan = _plan(white_every=10)
