@@ -7,7 +7,11 @@ corrupted digit is valid ASCII). What the runner does when a move cannot be conf
 
 - **position not confirmed** (two agreeing readings differ from the target, the readings
   never agree, or ``G:`` was not executed): the absolute move is commanded again, at most
-  :attr:`MoveBudget.recommands` times. An absolute move is safe to repeat.
+  :attr:`MoveBudget.recommands` times. An absolute move is safe to repeat. An unanswered
+  ready poll (``!:``) is waited for again, from the same budget.
+- **positions read for the checks** (after the move, after the measurement): a
+  confirmation that fails is read again (:func:`confirmed_positions`), so a corrupted
+  reading never re-measures a step.
 - **limit switch** (the stage stopped on a switch inside the planned travel: an obstacle,
   a snagged cable, a missed step against the switch): the pulse count of that controller
   is no longer trusted, so it is homed (``H:``, the run's logical origin is the mechanical
@@ -26,7 +30,7 @@ import logging
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from rig.errors import LimitSwitchError, PositionMismatch, ProtocolError
+from rig.errors import DeviceTimeout, LimitSwitchError, PositionMismatch, ProtocolError
 
 log = logging.getLogger("rig.stage_moves")
 
@@ -104,6 +108,12 @@ def settle(stage, deg: tuple[float, float], status, budget: MoveBudget = DEFAULT
             stage.t.log_retry(f"limit switch on axis {exc.axis} at {exc.reached_deg:g} deg "
                               f"(target {exc.target_deg:g}): home, then re-command")
             stage.home(timeout=timeout)
+        except DeviceTimeout as exc:     # the ready poll went unanswered: wait again
+            if recommands <= 0 or status is None:
+                raise
+            recommands -= 1
+            stage.t.log_retry(f"move to {deg}: no ready reply ({exc}): wait again")
+            continue
         except (PositionMismatch, ProtocolError) as exc:
             if recommands <= 0:
                 raise
@@ -112,11 +122,23 @@ def settle(stage, deg: tuple[float, float], status, budget: MoveBudget = DEFAULT
         status = None
 
 
-def confirmed_positions(stages: Mapping[str, object],
-                        axes: Mapping[str, tuple[str, str]]) -> dict[str, float]:
+def confirmed_positions(stages: Mapping[str, object], axes: Mapping[str, tuple[str, str]],
+                        attempts: int = 3) -> dict[str, float]:
     """Axis name -> position (degrees) of every controller, each confirmed by agreeing
-    ``Q:`` readings (:meth:`Shot702.confirmed_status`)."""
+    ``Q:`` readings (:meth:`Shot702.confirmed_status`), the confirmation tried up to
+    ``attempts`` times (a re-read, not a re-measurement of the step)."""
     out: dict[str, float] = {}
     for name, names in axes.items():
-        out.update(zip(names, stages[name].confirmed_status().positions_deg, strict=True))
+        out.update(zip(names, _confirmed(stages[name], attempts).positions_deg, strict=True))
     return out
+
+
+def _confirmed(stage, attempts: int):
+    for k in range(attempts):
+        try:
+            return stage.confirmed_status()
+        except (ProtocolError, DeviceTimeout) as exc:   # readings never agreed / no reply
+            if k + 1 >= attempts:
+                raise
+            stage.t.log_retry(f"position not confirmed ({exc}): read again")
+    raise ValueError(f"attempts must be >= 1, got {attempts}")

@@ -94,7 +94,7 @@ class Shot702:
     query_timeout_s : float, timeout of one status exchange.
     poll_s : float, interval of ``!:`` polls while waiting.
     tolerance_pulses : int, accepted |reported − commanded| after a move.
-    confirm_reads : int, consecutive agreeing ``Q:`` readings that confirm a move (2: a
+    confirm_reads : int, agreeing ``Q:`` readings that confirm a move (2: a
         reply corrupted into other valid digits, which RS-232 cannot detect, is caught).
     """
 
@@ -150,13 +150,14 @@ class Shot702:
         return with_retries(once, self.t, attempts=self.retries)
 
     def confirmed_status(self) -> StageStatus:
-        """``Q:`` until ``confirm_reads`` consecutive readings agree (bounded)."""
+        """``Q:`` until ``confirm_reads`` readings agree on positions and limit flags
+        (bounded). The stage is at rest, so the readings need not be consecutive: with
+        corrupted replies, A B A confirms A."""
         readings = [self.status()]
         for _ in range(self.confirm_reads + self.retries):
-            if len(readings) >= self.confirm_reads and all(
-                    (r.positions_pulses, r.limits) == (readings[-1].positions_pulses,
-                                                       readings[-1].limits)
-                    for r in readings[-self.confirm_reads:]):
+            last = (readings[-1].positions_pulses, readings[-1].limits)
+            if sum((r.positions_pulses, r.limits) == last for r in readings) >= \
+                    self.confirm_reads:
                 return readings[-1]
             if len(readings) >= self.confirm_reads:  # a corrupted digit: read once more
                 self.t.log_retry(f"Q: readings disagree {[r.raw for r in readings]}")

@@ -7,7 +7,7 @@ sends the reply line of a query, then the prompt ``> ``; errors are reply lines
 
 Every ``pos=n`` is confirmed with ``pos?``. ``pos=n`` is idempotent, so a garbled, lost or
 rejected reply is flushed and the command repeated (a bounded number of times). A ``pos?``
-reply is read until ``confirm_reads`` consecutive readings agree (a digit corrupted into
+reply is read until ``confirm_reads`` readings agree (a digit corrupted into
 another digit parses fine); a confirmed slot other than the commanded one re-commands
 ``pos=n`` (bounded), then raises :class:`PositionMismatch`.
 Sixteen filters on two chained wheels: :class:`ChainedWheels`.
@@ -33,7 +33,7 @@ class FW102C:
     positions : number of slots configured on the rig (6, 12, or 16 for the seed turret).
     retries : bounded attempts for garbled / missing replies.
     query_timeout_s, move_timeout_s : timeouts (wall clock) of a query and of ``pos=n``.
-    confirm_reads : consecutive agreeing ``pos?`` readings that confirm the slot.
+    confirm_reads : agreeing ``pos?`` readings that confirm the slot.
     """
 
     def __init__(self, transport: Transport, positions: int = 16, *, retries: int = 3,
@@ -90,18 +90,18 @@ class FW102C:
         return self._query_int("pos?", 1, self.positions)  # out of range: a corrupted digit
 
     def confirmed_position(self) -> int:
-        """``pos?`` until ``confirm_reads`` consecutive readings agree (bounded).
+        """``pos?`` until ``confirm_reads`` readings agree (bounded; the wheel is at rest,
+        so they need not be consecutive).
 
         Raises
         ------
         ProtocolError
-            When no ``confirm_reads`` consecutive readings agreed within the budget.
+            When no ``confirm_reads`` readings agreed within the budget.
         """
         readings = [self.position()]
         for _ in range(self.confirm_reads + self.retries):
-            tail = readings[-self.confirm_reads:]
-            if len(tail) == self.confirm_reads and len(set(tail)) == 1:
-                return tail[-1]
+            if readings.count(readings[-1]) >= self.confirm_reads:
+                return readings[-1]
             if len(readings) >= self.confirm_reads:
                 self.t.log_retry(f"pos? readings disagree {readings}")
             readings.append(self.position())

@@ -79,12 +79,11 @@ def test_confirmation_reads_until_two_readings_agree(scripted):
 def test_a_corrupted_status_after_the_step_is_out_voted_and_logged(scripted):
     """The runner's after-step Q: (confirmed_status): one digit changed is read again."""
     drv, port = driver(scripted, [(b"Q:\r\n", q(400, 0)), (b"Q:\r\n", q(480, 0)),
-                                  (b"Q:\r\n", q(400, 0)), (b"Q:\r\n", q(400, 0))],
-                       confirm_reads=2)
-    assert drv.confirmed_status().positions_pulses == (400, 0)
+                                  (b"Q:\r\n", q(400, 0))], confirm_reads=2)
+    assert drv.confirmed_status().positions_pulses == (400, 0)   # A B A: A, the stage is at rest
     retries = [e.data for e in drv.t.history if e.direction == "retry"]
-    assert len(retries) == 2 and all(b"Q: readings disagree" in r for r in retries)
-    assert drv.t.stats.retries == 2
+    assert len(retries) == 1 and b"Q: readings disagree" in retries[0]
+    assert drv.t.stats.retries == 1
     port.assert_done()
 
 
