@@ -22,6 +22,7 @@ import argparse
 import json
 import logging
 import platform
+import re
 import tempfile
 from pathlib import Path
 
@@ -50,6 +51,17 @@ def cli_plan(step: float):
     return build_cli_plan(args, RigConfig())[0], " ".join([*CLI, "--step", f"{step:g}"])
 
 
+def retry_kind(reason: str) -> str:
+    """A retry reason without its particulars: "Q: readings disagree", "retried after
+    DeviceTimeout", "limit switch on axis 1"..."""
+    if reason.startswith("attempt "):
+        return "exchange retried after " + reason.split(" after ", 1)[1].split(":")[0]
+    if reason.startswith("move to"):
+        return "move not confirmed" if "not confirmed" in reason else "move: no ready reply"
+    return re.split(r" \(| \[| at | after |: D5 again|: M5 again|: read again|: home",
+                    reason)[0]
+
+
 def run_case(plan, make, seed: int, timeout: float) -> dict:
     faults = None if make is None else on_every_device(make, seed,
                                                         devices=("light", "sample", "spectro"))
@@ -60,8 +72,7 @@ def run_case(plan, make, seed: int, timeout: float) -> dict:
         for _, _, fault in events:
             injected.setdefault(dev, {}).setdefault(fault, 0)
             injected[dev][fault] += 1
-    reasons = [why.split(":")[0] if why.startswith(("M5", "D5", "PHOTO", "G")) else
-               " ".join(why.split()[:3]) for log in r.retry_log.values() for why in log]
+    reasons = [retry_kind(why) for log in r.retry_log.values() for why in log]
     return {"state": r.state, "fault": r.fault, "samples_done": int(len(r.samples)),
             "retries": r.retries, "reconnects": r.reconnects, "injected": injected,
             "retry_kinds": {k: reasons.count(k) for k in sorted(set(reasons))},

@@ -104,6 +104,7 @@ def run_on_ptys(plan: Plan, run_dir, *, instrument: str = "spectroradiometer",
                 camera_kwargs={"sensor_shape": tuple(sensor_shape)}) as rig:
         devices = connect_devices(rig.ports, config, instrument, rig.camera, timeout=timeout,
                                   measure_timeout_s=measure_timeout_s)
+        retry_log = _record_retries(devices)
 
         def select_target(name: str) -> None:
             world.sample = white if name == "white" else virtual
@@ -119,6 +120,7 @@ def run_on_ptys(plan: Plan, run_dir, *, instrument: str = "spectroradiometer",
                        "filters": devices.filters, "spectro": devices.spectro}
             drivers = {k: d for k, d in drivers.items() if d is not None}
             out = _outcome(runner, run_dir, drivers, rig, instrument)
+            out.retry_log = retry_log
         finally:
             devices.light_stage.t.close()
             devices.sample_stage.t.close()
@@ -143,9 +145,22 @@ def _outcome(runner: Runner, run_dir, drivers: dict, rig: SimRig, instrument: st
         spectra=spectra,
         retries={k: d.t.stats.retries for k, d in drivers.items()},
         reconnects={k: d.t.stats.reconnects for k, d in drivers.items()},
-        injected={k: list(rig.servers[k].faults.injected) for k in drivers},
-        retry_log={k: [e.data.decode() for e in d.t.history if e.direction == "retry"]
-                   for k, d in drivers.items()})
+        injected={k: list(rig.servers[k].faults.injected) for k in drivers})
+
+
+def _record_retries(devices: HardwareDevices) -> dict[str, list[str]]:
+    """Device -> reasons of its retries, as they happen (the history keeps only the last
+    exchanges of a long run)."""
+    drivers = {"light": devices.light_stage, "sample": devices.sample_stage,
+               "filters": devices.filters, "spectro": devices.spectro}
+    log: dict[str, list[str]] = {}
+    for name, d in drivers.items():
+        if d is not None:
+            reasons = log.setdefault(name, [])
+            d.t.stats.listeners.append(
+                lambda ex, reasons=reasons: ex.direction == "retry"
+                and reasons.append(ex.data.decode("ascii", errors="replace")))
+    return log
 
 
 #: the faults of a mixed storm (issue 18): the rate is split evenly over them
