@@ -153,15 +153,16 @@ class Shot702:
         """``Q:`` until ``confirm_reads`` readings agree on positions and limit flags
         (bounded). The stage is at rest, so the readings need not be consecutive: with
         corrupted replies, A B A confirms A."""
-        readings = [self.status()]
-        for _ in range(self.confirm_reads + self.retries):
+        readings: list[StageStatus] = []
+        budget = 1 + self.confirm_reads + self.retries
+        for k in range(budget):
+            readings.append(self.status())
             last = (readings[-1].positions_pulses, readings[-1].limits)
             if sum((r.positions_pulses, r.limits) == last for r in readings) >= \
                     self.confirm_reads:
                 return readings[-1]
-            if len(readings) >= self.confirm_reads:  # a corrupted digit: read once more
+            if len(readings) >= self.confirm_reads and k + 1 < budget:
                 self.t.log_retry(f"Q: readings disagree {[r.raw for r in readings]}")
-            readings.append(self.status())
         raise ProtocolError(f"Q: readings disagree: {[r.raw for r in readings]}", sent=b"Q:\r\n",
                             received=readings[-1].raw.encode())
 

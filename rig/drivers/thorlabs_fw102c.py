@@ -98,13 +98,14 @@ class FW102C:
         ProtocolError
             When no ``confirm_reads`` readings agreed within the budget.
         """
-        readings = [self.position()]
-        for _ in range(self.confirm_reads + self.retries):
+        readings: list[int] = []
+        budget = 1 + self.confirm_reads + self.retries
+        for k in range(budget):
+            readings.append(self.position())
             if readings.count(readings[-1]) >= self.confirm_reads:
                 return readings[-1]
-            if len(readings) >= self.confirm_reads:
+            if len(readings) >= self.confirm_reads and k + 1 < budget:
                 self.t.log_retry(f"pos? readings disagree {readings}")
-            readings.append(self.position())
         raise ProtocolError(f"pos? readings disagree: {readings}", sent=b"pos?\r")
 
     def set_position(self, n: int, timeout: float | None = None) -> int:
