@@ -46,7 +46,7 @@ def clean_runs(spectro, tmp_path_factory):
     for seed in SEEDS:
         r = run_on_ptys(spectro, tmp_path_factory.mktemp(f"clean{seed}"), seed=seed,
                         timeout=TIMEOUT_S)
-        assert r.state == "done" and not any(r.retries.values()), (r.fault, r.retry_log)
+        assert r.state == "done" and not any(r.injected.values()), r.fault
         runs[seed] = r
     return runs
 
