@@ -94,7 +94,7 @@ class Shot702:
     query_timeout_s : float, timeout of one status exchange.
     poll_s : float, interval of ``!:`` polls while waiting.
     tolerance_pulses : int, accepted |reported − commanded| after a move.
-    confirm_reads : int, consecutive agreeing ``Q:`` readings that confirm a move (2: a
+    confirm_reads : int, agreeing ``Q:`` readings that confirm a move (2: a
         reply corrupted into other valid digits, which RS-232 cannot detect, is caught).
     """
 
@@ -150,15 +150,19 @@ class Shot702:
         return with_retries(once, self.t, attempts=self.retries)
 
     def confirmed_status(self) -> StageStatus:
-        """``Q:`` until ``confirm_reads`` consecutive readings agree (bounded)."""
-        readings = [self.status()]
-        for _ in range(self.confirm_reads + self.retries):
-            if len(readings) >= self.confirm_reads and all(
-                    (r.positions_pulses, r.limits) == (readings[-1].positions_pulses,
-                                                       readings[-1].limits)
-                    for r in readings[-self.confirm_reads:]):
-                return readings[-1]
+        """``Q:`` until ``confirm_reads`` readings agree on positions and limit flags
+        (bounded). The stage is at rest, so the readings need not be consecutive: with
+        corrupted replies, A B A confirms A."""
+        readings: list[StageStatus] = []
+        budget = 1 + self.confirm_reads + self.retries
+        for k in range(budget):
             readings.append(self.status())
+            last = (readings[-1].positions_pulses, readings[-1].limits)
+            if sum((r.positions_pulses, r.limits) == last for r in readings) >= \
+                    self.confirm_reads:
+                return readings[-1]
+            if len(readings) >= self.confirm_reads and k + 1 < budget:
+                self.t.log_retry(f"Q: readings disagree {[r.raw for r in readings]}")
         raise ProtocolError(f"Q: readings disagree: {[r.raw for r in readings]}", sent=b"Q:\r\n",
                             received=readings[-1].raw.encode())
 
@@ -229,7 +233,7 @@ class Shot702:
                 return  # the G: was executed; only its reply was lost
             if st.busy:
                 self.wait_until_ready()  # refused because another motion was running
-            self.t.stats.retries += 1
+            self.t.log_retry(f"G: not executed (reply {reply!r}): absolute set-up again")
             # not started: absolute set-up to the original target, safe to repeat
             self._command(f"A:{axis}" + "".join(_signed(p) for p in target))
         raise DeviceRejected(f"G: not executed after {self.retries} attempts", sent=b"G:\r\n",

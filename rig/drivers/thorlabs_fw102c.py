@@ -6,7 +6,10 @@ sends the reply line of a query, then the prompt ``> ``; errors are reply lines
 ``pos=n``, ``pos?``, ``pcount?``, ``speed=0|1``, ``*idn?``.
 
 Every ``pos=n`` is confirmed with ``pos?``. ``pos=n`` is idempotent, so a garbled, lost or
-rejected reply is flushed and the command repeated (a bounded number of times).
+rejected reply is flushed and the command repeated (a bounded number of times). A ``pos?``
+reply is read until ``confirm_reads`` readings agree (a digit corrupted into
+another digit parses fine); a confirmed slot other than the commanded one re-commands
+``pos=n`` (bounded), then raises :class:`PositionMismatch`.
 Sixteen filters on two chained wheels: :class:`ChainedWheels`.
 """
 
@@ -30,38 +33,50 @@ class FW102C:
     positions : number of slots configured on the rig (6, 12, or 16 for the seed turret).
     retries : bounded attempts for garbled / missing replies.
     query_timeout_s, move_timeout_s : timeouts (wall clock) of a query and of ``pos=n``.
+    confirm_reads : agreeing ``pos?`` readings that confirm the slot.
     """
 
     def __init__(self, transport: Transport, positions: int = 16, *, retries: int = 3,
-                 query_timeout_s: float = 0.5, move_timeout_s: float = 5.0):
+                 query_timeout_s: float = 0.5, move_timeout_s: float = 5.0,
+                 confirm_reads: int = 2):
         if positions < 1:
             raise RigError(f"positions must be >= 1, got {positions}")
         self.t, self.positions, self.retries = transport, int(positions), retries
         self.query_timeout_s, self.move_timeout_s = query_timeout_s, move_timeout_s
+        self.confirm_reads = max(int(confirm_reads), 1)
+
+    def _exchange_once(self, command: str, timeout: float | None = None) -> list[str]:
+        self.t.write(command.encode("ascii") + EOL)
+        raw = self.t.read_until(PROMPT, self.query_timeout_s if timeout is None else timeout)
+        lines = [ln for ln in decode_ascii(raw[: -len(PROMPT)], sent=self.t.last_sent,
+                                           received=raw).replace("\n", "").split("\r") if ln]
+        if not lines or lines[0] != command:
+            raise ProtocolError(f"{command}: echo missing", sent=self.t.last_sent, received=raw)
+        errors = [ln for ln in lines[1:] if ln.startswith("Command error")]
+        if errors:
+            raise DeviceRejected(f"{command}: {errors[0]}", sent=self.t.last_sent, received=raw)
+        return lines[1:]
 
     def exchange(self, command: str, timeout: float | None = None) -> list[str]:
         """Send one command; return the reply lines between the echo and the prompt."""
-        def once() -> list[str]:
-            self.t.write(command.encode("ascii") + EOL)
-            raw = self.t.read_until(PROMPT, self.query_timeout_s if timeout is None else timeout)
-            lines = [ln for ln in decode_ascii(raw[: -len(PROMPT)], sent=self.t.last_sent,
-                                               received=raw).replace("\n", "").split("\r") if ln]
-            if not lines or lines[0] != command:
-                raise ProtocolError(f"{command}: echo missing", sent=self.t.last_sent, received=raw)
-            errors = [ln for ln in lines[1:] if ln.startswith("Command error")]
-            if errors:
-                raise DeviceRejected(f"{command}: {errors[0]}", sent=self.t.last_sent, received=raw)
-            return lines[1:]
         # a rejection is retried too (bounded): a line hit by noise reads as CMD_NOT_DEFINED
-        return with_retries(once, self.t, attempts=self.retries)
+        return with_retries(lambda: self._exchange_once(command, timeout), self.t,
+                            attempts=self.retries)
 
-    def _query_int(self, command: str) -> int:
-        lines = self.exchange(command)
-        try:
-            return int(lines[0])
-        except (IndexError, ValueError) as exc:
-            raise ProtocolError(f"{command}: expected an integer, got {lines!r}",
-                                sent=self.t.last_sent) from exc
+    def _query_int(self, command: str, lo: int | None = None, hi: int | None = None) -> int:
+        """An integer query, retried (bounded) when the reply is not an integer in [lo, hi]."""
+        def once() -> int:
+            lines = self._exchange_once(command)
+            try:
+                value = int(lines[0])
+            except (IndexError, ValueError) as exc:
+                raise ProtocolError(f"{command}: expected an integer, got {lines!r}",
+                                    sent=self.t.last_sent) from exc
+            if (lo is not None and value < lo) or (hi is not None and value > hi):
+                raise ProtocolError(f"{command} = {value} outside {lo}..{hi}",
+                                    sent=self.t.last_sent)
+            return value
+        return with_retries(once, self.t, attempts=self.retries)
 
     def identify(self) -> str:
         return self.exchange("*idn?")[0]
@@ -72,21 +87,42 @@ class FW102C:
 
     def position(self) -> int:
         """Current slot, 1-based (``pos?``)."""
-        pos = self._query_int("pos?")
-        if not 1 <= pos <= self.positions:
-            raise ProtocolError(f"pos? = {pos} outside 1..{self.positions}", sent=b"pos?\r")
-        return pos
+        return self._query_int("pos?", 1, self.positions)  # out of range: a corrupted digit
+
+    def confirmed_position(self) -> int:
+        """``pos?`` until ``confirm_reads`` readings agree (bounded; the wheel is at rest,
+        so they need not be consecutive).
+
+        Raises
+        ------
+        ProtocolError
+            When no ``confirm_reads`` readings agreed within the budget.
+        """
+        readings: list[int] = []
+        budget = 1 + self.confirm_reads + self.retries
+        for k in range(budget):
+            readings.append(self.position())
+            if readings.count(readings[-1]) >= self.confirm_reads:
+                return readings[-1]
+            if len(readings) >= self.confirm_reads and k + 1 < budget:
+                self.t.log_retry(f"pos? readings disagree {readings}")
+        raise ProtocolError(f"pos? readings disagree: {readings}", sent=b"pos?\r")
 
     def set_position(self, n: int, timeout: float | None = None) -> int:
-        """Turn to slot ``n`` (``pos=n``), wait for the prompt, confirm with ``pos?``."""
+        """Turn to slot ``n`` (``pos=n``), wait for the prompt, confirm with ``pos?``
+        (:meth:`confirmed_position`); another confirmed slot re-commands ``pos=n``,
+        at most ``retries`` times."""
         if not 1 <= int(n) <= self.positions:
             raise RigError(f"filter slot must be in 1..{self.positions}, got {n}")
-        self.exchange(f"pos={int(n)}", self.move_timeout_s if timeout is None else timeout)
-        got = self.position()
-        if got != int(n):
-            raise PositionMismatch("filter wheel position", expected=int(n), actual=got,
-                                   sent=b"pos?\r")
-        return got
+        for attempt in range(max(self.retries, 1)):
+            self.exchange(f"pos={int(n)}", self.move_timeout_s if timeout is None else timeout)
+            got = self.confirmed_position()
+            if got == int(n):
+                return got
+            if attempt + 1 < self.retries:
+                self.t.log_retry(f"pos? confirmed slot {got}, commanded {int(n)}: pos= again")
+        raise PositionMismatch("filter wheel position", expected=int(n), actual=got,
+                               sent=b"pos?\r")
 
     def set_speed(self, fast: bool = True) -> None:
         """``speed=1`` (high) or ``speed=0`` (slow)."""
