@@ -5,8 +5,9 @@ Two kinds, both regular products of 1-D node arrays (radians):
 - ``"full4d"``: axes ``theta_i, phi_i, theta_o, phi_o`` (anisotropic materials);
 - ``"isotropic3d"``: axes ``theta_i, theta_o, dphi`` with dphi = |φo − φi| folded to [0, π].
 
-θ nodes lie in [0, π/2) and increase; φ nodes lie in [0, 2π) and increase (periodic);
-dphi nodes lie in [0, π] and increase.
+θ nodes lie in [0, π/2] and increase (a node at π/2 holds the table's horizon limit,
+:mod:`spectral.brdf.grazing`; queries at θ ≥ π/2 still give 0); φ nodes lie in [0, 2π)
+and increase (periodic); dphi nodes lie in [0, π] and increase.
 """
 
 from __future__ import annotations
@@ -125,7 +126,8 @@ def _check_nodes(name: str, a: np.ndarray) -> None:
         raise SpectralError(f"grid axis {name}: nodes must be finite")
     if a.size > 1 and np.any(np.diff(a) <= 0):
         raise SpectralError(f"grid axis {name}: nodes must be strictly increasing")
-    upper_ok = a[-1] < hi if axis_type(name) != "dphi" else a[-1] <= hi + 1e-9
+    # φ is half-open (2π is φ = 0); θ and dphi are closed ranges
+    upper_ok = a[-1] < hi if axis_type(name) == "phi" else a[-1] <= hi + 1e-9
     if a[0] < lo - 1e-12 or not upper_ok:
         raise SpectralError(
             f"grid axis {name}: nodes must lie in [{lo:g}, {hi:g}] rad, "

@@ -41,6 +41,8 @@ IDW_CHUNK = 1 << 15
 IDW_EPS = 0.3
 #: isotropic tables with more samples (with symmetry copies) than this use IDW
 DELAUNAY_MAX = 6000
+#: table rows with cos θi below this are the horizon limit (spectral.brdf.grazing)
+HORIZON_COS = 1e-9
 
 
 class HalfDiff(Multilinear):
@@ -55,10 +57,12 @@ class HalfDiff(Multilinear):
         self.iso = grid.kind == "isotropic3d"
         self.n_bands = table.shape[-1]
         ti, pi, to, po = grid.nodes()
-        f = table / np.cos(ti)[..., None]
+        # a θi = 90° row (the horizon limit) has no finite f: the residual below keeps it
+        above = (np.cos(ti) > HORIZON_COS).ravel()
+        f = (table / np.maximum(np.cos(ti), HORIZON_COS)[..., None]).reshape(-1, self.n_bands)
         points = _hd_points(ti, pi, to, po, self.iso)
         axes_nodes = _hd_axes(ISO_SHAPE if self.iso else FULL_SHAPE, self.iso)
-        hd_table = _resample(points, f.reshape(-1, self.n_bands), axes_nodes, self.iso)
+        hd_table = _resample(points[above], f[above], axes_nodes, self.iso)
         self.flat = np.ascontiguousarray(hd_table.reshape(-1, self.n_bands)).astype(table.dtype)
         shape = hd_table.shape[:-1]
         self.strides = [int(np.prod(shape[k + 1:])) for k in range(len(shape))]

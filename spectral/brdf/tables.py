@@ -13,12 +13,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from spectral.brdf.grazing import extend_to_horizon, rule_for
 from spectral.brdf.grid import AngleGrid
 from spectral.brdf.interpolation import make_interpolator
 from spectral.brdf.io import read_brdf, validate_fields, write_brdf
 
 FORMAT_VERSION = "1.0"
 HALF_PI = 0.5 * np.pi
+BELOW_HORIZON = float(np.nextafter(HALF_PI, 0.0))
 
 
 @dataclass(eq=False)
@@ -51,6 +53,7 @@ class MeasuredBRDF:
 
     def __post_init__(self):
         self._interpolators: dict[str, object] = {}
+        self._horizon = None
         #: evaluate() calls and angle samples looked up (relighting tests count them)
         self.n_evaluations = 0
         self.n_samples = 0
@@ -88,19 +91,26 @@ class MeasuredBRDF:
         dtype = s.dtype if s.dtype in (np.float32, np.float64) else np.float64
         return np.maximum(s * dtype.type(self.calibration_scale), 0).astype(dtype, copy=False)
 
+    def horizon_table(self) -> tuple[np.ndarray, AngleGrid]:
+        """(table, grid) extended to θ = 90° (:func:`spectral.brdf.grazing.extend_to_horizon`,
+        rule of the material's model class), built once: what the interpolators look up."""
+        if getattr(self, "_horizon", None) is None:
+            self._horizon = extend_to_horizon(self.table(), self.grid, rule_for(self.provenance))
+        return self._horizon
+
     def interpolator(self, method: str):
-        """The cached interpolator ``method`` (built on first use)."""
+        """The cached interpolator ``method`` (built on first use, on :meth:`horizon_table`)."""
         if method not in self._interpolators:
-            self._interpolators[method] = make_interpolator(method, self.table(), self.grid)
+            self._interpolators[method] = make_interpolator(method, *self.horizon_table())
         return self._interpolators[method]
 
     def evaluate(self, theta_i, phi_i, theta_o, phi_o, method: str = "multilinear") -> np.ndarray:
         """Calibrated N-band signal c at query angles (radians), broadcasting: (..., N).
 
-        Grazing policy (docs/formats.md): a query beyond the last measured θ node is
-        evaluated at that node; beyond the last θi node the result is further scaled
-        by cos θi / cos θi_max (the cos θi the table contains), so it falls to 0 at 90°.
-        Directions at or below the horizon (θ ≥ 90°) and non-finite angles give 0.
+        Grazing policy (docs/formats.md): the lookup table reaches θ = 90°
+        (:meth:`horizon_table`: beyond the last measured node f follows its bounded trend,
+        and c = f cos θi falls to 0 at θi = 90°). Directions at or below the horizon
+        (θ ≥ 90°) and non-finite angles give 0.
         """
         arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in
                                        (theta_i, phi_i, theta_o, phi_o)))
@@ -119,26 +129,18 @@ class MeasuredBRDF:
         return out.reshape(shape + (self.n_bands,))
 
     def _grazing(self, ti, pi, to, po):
-        """Clamped angles and the row scale (None when every query is inside the measured range)."""
-        ti_max, to_max = self.grid["theta_i"][-1], self.grid["theta_o"][-1]
-        if ti.size and _all_inside(ti, pi, to, po, ti_max, to_max):
+        """Angles for the lookup and the row scale: 0 below the horizon and for non-finite
+        angles (None when every query is above it). The lookup table reaches 90°."""
+        if ti.size and _all_inside(ti, pi, to, po, BELOW_HORIZON, BELOW_HORIZON):
             return ti, pi, to, po, None   # common case: reductions only, no new arrays
         valid = (ti < HALF_PI) & (to < HALF_PI)  # False for NaN too
         valid &= np.isfinite(pi) & np.isfinite(po)
-        beyond = ti > ti_max
-        all_valid, any_beyond = bool(valid.all()), bool(beyond.any())
-        ti_c, to_c = np.minimum(ti, ti_max), np.minimum(to, to_max)
-        if all_valid and not any_beyond:
-            return ti_c, pi, to_c, po, None
-        scale = valid.astype(float)
-        if any_beyond:
-            scale[beyond] *= np.cos(np.minimum(ti[beyond], HALF_PI)) / np.cos(ti_max)
-        if not all_valid:
-            # keep the lookup in range; those rows are multiplied by 0 anyway
-            bad = ~valid
-            ti_c[bad], to_c[bad] = 0.0, 0.0
-            pi, po = np.where(bad, 0.0, pi), np.where(bad, 0.0, po)
-        return ti_c, pi, to_c, po, scale
+        if bool(valid.all()):
+            return ti, pi, to, po, None
+        # keep the lookup in range; those rows are multiplied by 0
+        bad = ~valid
+        ti, to, pi, po = (np.where(bad, 0.0, a) for a in (ti, to, pi, po))
+        return ti, pi, to, po, valid.astype(float)
 
     def _reciprocal_swap(self, ti, pi, to, po):
         """Where the grid measured fewer θi than θo, use c(i,o) = c(o,i) cosθi/cosθo."""

@@ -116,16 +116,17 @@ def test_continuous_at_the_pole(to, po, p1, p2, eps):
 
 @pytest.mark.parametrize("method", (*GRID_METHODS, "rusinkiewicz"))
 def test_grazing_policy_is_finite_and_fades(brdf, method):
-    """Beyond the last θ node: hold f, scale by cos θi; 0 at and below the horizon."""
+    """Beyond the last θ node (spectral.brdf.grazing): continuous there, c falls
+    monotonically along θi, f stays bounded along θo; 0 at and below the horizon."""
     t_max = brdf.grid["theta_i"][-1]
-    thetas = np.linspace(t_max, np.pi / 2, 12)
+    thetas = np.linspace(t_max, np.pi / 2 - 1e-9, 12)
     out = brdf.evaluate(thetas, 0.0, 0.4, np.pi, method=method)
-    assert np.all(np.isfinite(out))
-    expected = brdf.evaluate(t_max, 0.0, 0.4, np.pi, method=method) * (
-        np.cos(thetas) / np.cos(t_max))[:, None]
-    np.testing.assert_allclose(out, expected, rtol=1e-5, atol=1e-7)
+    assert np.all(np.isfinite(out)) and np.all(out >= 0)
+    np.testing.assert_allclose(out[0], brdf.evaluate(t_max, 0.0, 0.4, np.pi, method=method))
+    assert np.all(np.diff(out, axis=0) <= 1e-7)
+    assert np.abs(out[-1]).max() < 1e-6
     held = brdf.evaluate(0.4, 0.0, np.linspace(t_max, 1.5, 5), np.pi, method=method)
-    np.testing.assert_allclose(held, np.broadcast_to(held[0], held.shape), rtol=1e-6)
+    assert np.all(held >= 0.5 * held[0] - 1e-7) and np.all(held <= 2.0 * held[0] + 1e-7)
     below = brdf.evaluate([0.3, 1.7, np.nan], 0.0, [1.6, 0.3, 0.3], [0.0, 1.0, np.inf],
                           method=method)
     np.testing.assert_array_equal(below, 0.0)

@@ -20,26 +20,34 @@ from spectral.brdf.importers.tensor_file import read_tensor_file
 from spectral.core.errors import SpectralError
 
 REQUIRED = {"theta_i": 1, "phi_i": 1, "ndf": 2, "sigma": 2, "vndf": 4, "rgb": 5, "jacobian": 1}
-#: largest θ node of the imported grid (deg): the tensors cover the hemisphere
-THETA_MAX_DEG = 85.0
+#: largest θ node of the imported grid (deg): the tensors cover the hemisphere, so the
+#: table reaches the horizon from the data (no extrapolation, spectral.brdf.grazing)
+THETA_MAX_DEG = 90.0
+#: the tensor is sampled at most this high (deg): at exactly 90° its projected-area term
+#: σ(θ) is 0 (a node at 90° holds the data's limit, read just above the horizon)
+THETA_SAMPLE_MAX_DEG = 89.99
 
 
-def load_rgl_bsdf(path, bands=None, grid_step_deg: float = 5.0):
+def load_rgl_bsdf(path, bands=None, grid_step_deg: float = 5.0,
+                  theta_max_deg: float = THETA_MAX_DEG):
     """Import an isotropic RGB RGL ``.bsdf`` file as a MeasuredBRDF in ``bands``.
 
     Parameters
     ----------
     path : the .bsdf tensor file.
     bands : target band model (None: ``BandModel.default()``; a BandModel; a JSON path).
-    grid_step_deg : step of the isotropic grid θi, θo (0..85°) and dphi (0..180°).
+    grid_step_deg : step of the isotropic grid θi, θo (0..``theta_max_deg``) and dphi
+        (0..180°).
+    theta_max_deg : last θ node (deg, ≤ 90; 85 was the cut before issue 15, kept for the
+        before/after figures of bench.accuracy.grazing_compare).
     """
     path = Path(path)
     fields = read_tensor_file(path)
     _check(fields, path)
     model = RGLBRDF(fields)
-    theta_max = THETA_MAX_DEG - (THETA_MAX_DEG % grid_step_deg)
-    grid = AngleGrid.isotropic3d(grid_step_deg, theta_max)
+    grid = _grid(grid_step_deg, theta_max_deg, path)
     ti, pi, to, po = grid.nodes()
+    ti, to = (np.minimum(a, np.radians(THETA_SAMPLE_MAX_DEG)) for a in (ti, to))
     # Mitsuba: wi = towards the viewer (our o), wo = towards the light (our i)
     rgb = model.eval(angles_to_direction(to, po), angles_to_direction(ti, pi))
     if not np.all(np.isfinite(rgb)):
@@ -48,8 +56,19 @@ def load_rgl_bsdf(path, bands=None, grid_step_deg: float = 5.0):
     provenance = {"source_file": path.name, "source_sha256": file_digest(path),
                   "source_format": "RGL EPFL tensor file (Mitsuba measured, RGB)",
                   "description": description, "importer": "spectral.importers.load_rgl_bsdf",
-                  "grid_step_deg": grid_step_deg}
+                  "grid_step_deg": grid_step_deg, "theta_max_deg": float(theta_max_deg)}
     return brdf_from_rgb(rgb, grid, target_bands(bands), path.stem, provenance)
+
+
+def _grid(step_deg: float, theta_max_deg: float, path: Path) -> AngleGrid:
+    """Isotropic grid: θ 0..θmax (θmax a multiple of the step, or 90°), dphi 0..180°."""
+    if not 0 < step_deg <= 90 or not 0 < theta_max_deg <= 90:
+        raise SpectralError(f"{path}: grid step {step_deg}° / θ max {theta_max_deg}°: "
+                            f"expected 0 < step ≤ 90 and 0 < θ max ≤ 90")
+    theta = np.arange(0.0, theta_max_deg + 1e-9, step_deg)
+    dphi = np.arange(0.0, 180.0 + 1e-9, step_deg)
+    return AngleGrid("isotropic3d", {"theta_i": np.radians(theta), "theta_o": np.radians(theta),
+                                     "dphi": np.radians(dphi)})
 
 
 def _check(fields: dict, path: Path) -> None:
