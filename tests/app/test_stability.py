@@ -27,6 +27,7 @@ from spectral.core.errors import SpectralError, SpectralWarning
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "cad"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import stability_environment  # noqa: E402
+import stability_grazing  # noqa: E402
 from raycast_meshes import grid_plane, scaled, top_camera, uv_sphere  # noqa: E402
 
 DEG = np.pi / 180.0
@@ -362,8 +363,8 @@ def _other_rows():
 
 
 def cases() -> list[tuple]:
-    return [*_interp_rows(), *_estimator_rows(), *_other_rows(), *_light_rows(),
-            *stability_environment.rows()]
+    return [*_interp_rows(), *stability_grazing.rows(), *_estimator_rows(), *_other_rows(),
+            *_light_rows(), *stability_environment.rows()]
 
 
 def table() -> list[Row]:
