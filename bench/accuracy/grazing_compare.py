@@ -1,0 +1,191 @@
+"""Terminator and grazing light on a sphere (issue 15.3): ours against an analytic Lambertian
+answer and against Mitsuba 3 (``diffuse``; ``measured`` with an RGL file, RGB variant).
+
+The scene: a sphere (r = 10 mm, a cadquery BRep), a camera on −y, one directional light
+45° off the camera, so the terminator crosses the visible disk. Three comparisons:
+
+- ``lambert-analytic``: matte-paint (the bundled Lambertian table) against
+  :func:`bench.accuracy.ground_truth.reference` (its analytic model at 1 nm, fine mesh);
+- ``lambert-mitsuba``: the same against Mitsuba ``diffuse`` with the paint's spectral
+  reflectance (spectral variant, our mesh as PLY with its vertex normals);
+- ``rgl-mitsuba``: the RGL satin imported (``load_rgl_bsdf``) against Mitsuba ``measured``
+  on the same ``.bsdf`` (``llvm_ad_rgb``, white light: D65 under sRGB).
+
+ΔE00 statistics over all pixels both hit (eroded) and in the terminator bands of our
+G-buffer: cos θi < 0.02 and 0.02–0.05 (lit side of the shading normal), plus the mean Y
+there. ``--rgl-theta-max 85`` imports the RGL file with the old cut (then the evaluation
+extends it). Run on the main branch (its importer has no cut argument) for the figures
+before issue 15.3. Mitsuba: ``export DRJIT_LIBLLVM_PATH=/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+import cad
+import spectral
+from bench.accuracy import ground_truth, mitsuba_compare
+from spectral import colorimetry
+
+RADIUS = 10.0
+RGL = Path(__file__).resolve().parents[2] / "tests" / "data" / "brdf" / "satin_rosaline_rgb.bsdf"
+#: light travel direction: from +x, −y (45° off the camera on −y)
+LIGHT = (-1.0, 1.0, 0.0)
+BANDS = {"cos<0.02": (0.0, 0.02), "0.02-0.05": (0.02, 0.05)}
+WL = spectral.WAVELENGTHS
+
+
+def sphere_step(tmp: Path) -> Path:
+    import cadquery as cq
+
+    path = tmp / "sphere.step"
+    cq.exporters.export(cq.Workplane("XY").sphere(RADIUS), str(path))
+    return path
+
+
+def pipeline(step: Path, material: str, size):
+    from app.core.pipeline import Pipeline
+
+    pipe = Pipeline.from_file(step, size=size, material=material, illuminant="D65")
+    pipe.set_camera(cad.Camera(eye=(0.0, -80.0, 0.0), target=(0.0, 0.0, 0.0), up=(0.0, 0.0, 1.0),
+                               fov_deg=18.0, width=size[0], height=size[1]))
+    pipe.set_lights([cad.DirectionalLight(direction=LIGHT)])
+    return pipe
+
+
+def stats(d: np.ndarray, Y: np.ndarray, Y_ref: np.ndarray, masks: dict) -> dict:
+    """ΔE00 mean/p95/max and mean Y (ours, reference) per pixel set."""
+    out = {}
+    for name, m in masks.items():
+        if not m.any():
+            out[name] = {"pixels": 0}
+            continue
+        out[name] = {"pixels": int(m.sum()), "dE00_mean": float(d[m].mean()),
+                     "dE00_p95": float(np.percentile(d[m], 95)), "dE00_max": float(d[m].max()),
+                     "Y_ours": float(Y[m].mean()), "Y_ref": float(Y_ref[m].mean())}
+    return out
+
+
+def band_masks(pipe, mask: np.ndarray) -> dict:
+    """All compared pixels and the terminator bands of our G-buffer (cos θi of light 0)."""
+    cos_i = np.cos(pipe.gbuffer().theta_i[0].astype(float))
+    masks = {"all": mask}
+    for name, (lo, hi) in BANDS.items():
+        masks[name] = mask & (cos_i > lo) & (cos_i < hi)
+    return masks
+
+
+def compare_xyz(pipe, frame, XYZ_ref, mask) -> dict:
+    white = colorimetry.illuminant_white_XYZ(spectral.illuminant("D65", WL), WL)
+    d = np.zeros(mask.shape)
+    d[mask] = colorimetry.delta_E00_XYZ(frame.XYZ[mask].astype(float), XYZ_ref[mask], white)
+    return stats(d, frame.XYZ[..., 1], XYZ_ref[..., 1], band_masks(pipe, mask))
+
+
+def lambert_analytic(step: Path, size) -> dict:
+    pipe = pipeline(step, "matte-paint", size)
+    frame = pipe.render()
+    ref = ground_truth.reference(pipe)
+    mask = frame.hit & (ref.coverage >= 1.0 - 1e-9)
+    return compare_xyz(pipe, frame, ref.XYZ, mask)
+
+
+def _mitsuba_scene(mi, ply: Path, camera, bsdf: dict, spp: int, rgb: bool) -> dict:
+    S = spectral.illuminant("D65", WL)
+    return {
+        "type": "scene",
+        "integrator": {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0},
+        "sensor": {"type": "perspective", "fov": float(camera.fov_deg), "fov_axis": "y",
+                   "to_world": mi.ScalarTransform4f().look_at(
+                       origin=list(map(float, camera.eye)), target=list(map(float, camera.target)),
+                       up=list(map(float, camera.up))),
+                   "film": {"type": "hdrfilm", "width": camera.width, "height": camera.height,
+                            "pixel_format": "rgba" if rgb else "xyza", "rfilter": {"type": "box"}},
+                   "sampler": {"type": "independent", "sample_count": spp}},
+        "shape": {"type": "ply", "filename": str(ply), "bsdf": bsdf},
+        "light": {"type": "directional", "direction": list(LIGHT),
+                  "irradiance": 1.0 if rgb else mitsuba_compare.spectrum_dict(S)},
+    }
+
+
+def _mitsuba_XYZ(img: np.ndarray, rgb: bool) -> np.ndarray:
+    if not rgb:
+        return img[..., :3] * mitsuba_compare.mitsuba_scale()
+    import colour
+
+    # linear sRGB radiance of a unit white irradiance: a white diffuser gives 1/π -> Y = 100
+    return colour.RGB_to_XYZ(img[..., :3], "sRGB", apply_cctf_decoding=False) * 100.0 * np.pi
+
+
+def against_mitsuba(step: Path, tmp: Path, material: str, bsdf: dict, variant: str, size,
+                    spp: int) -> dict:
+    pipe = pipeline(step, material, size)
+    frame = pipe.render()
+    ply = tmp / "sphere.ply"
+    mitsuba_compare.write_ply(pipe._last_mesh, ply)
+    mi = mitsuba_compare.mitsuba(variant)
+    rgb = "rgb" in variant
+    img = np.array(mi.render(mi.load_dict(_mitsuba_scene(mi, ply, pipe.camera(), bsdf, spp, rgb))))
+    flip, _ = mitsuba_compare.orient(frame.hit, img[..., 3])
+    img = img[:, ::-1] if flip else img
+    mask = mitsuba_compare.erode(frame.hit & (img[..., 3] > 0.999))
+    return compare_xyz(pipe, frame, _mitsuba_XYZ(img, rgb), mask)
+
+
+def rgl_material(tmp: Path, theta_max: float | None) -> str:
+    from spectral.brdf.importers import load_rgl_bsdf
+
+    kw = {} if theta_max is None else {"theta_max_deg": theta_max}
+    brdf = load_rgl_bsdf(RGL, grid_step_deg=5.0, **kw)
+    path = tmp / "rgl-satin.h5"
+    brdf.save(path)
+    return str(path)
+
+
+def run(size=(320, 240), spp: int = 64, rgl_theta_max: float | None = None,
+        only=("lambert-analytic", "lambert-mitsuba", "rgl-mitsuba")) -> dict:
+    from resources.materials.make_materials import matte_paint_reflectance
+
+    out = {"size": list(size), "spp": spp, "rgl_theta_max": rgl_theta_max}
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        step = sphere_step(tmp)
+        if "lambert-analytic" in only:
+            out["lambert-analytic"] = lambert_analytic(step, size)
+        if "lambert-mitsuba" in only:
+            bsdf = {"type": "diffuse",
+                    "reflectance": mitsuba_compare.spectrum_dict(matte_paint_reflectance(WL))}
+            out["lambert-mitsuba"] = against_mitsuba(step, tmp, "matte-paint", bsdf,
+                                                     "llvm_ad_spectral", size, spp)
+        if "rgl-mitsuba" in only:
+            out["rgl-mitsuba"] = against_mitsuba(
+                step, tmp, rgl_material(tmp, rgl_theta_max),
+                {"type": "measured", "filename": str(RGL)}, "llvm_ad_rgb", size, spp)
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--size", type=int, nargs=2, default=(320, 240))
+    ap.add_argument("--spp", type=int, default=64)
+    ap.add_argument("--rgl-theta-max", type=float, default=None,
+                    help="cut the RGL import at this θ (deg); default: the importer's (90)")
+    ap.add_argument("--only", nargs="*", default=("lambert-analytic", "lambert-mitsuba",
+                                                  "rgl-mitsuba"))
+    ap.add_argument("--out", type=Path, default=None, help="also write the JSON here")
+    args = ap.parse_args(argv)
+    res = run(tuple(args.size), args.spp, args.rgl_theta_max, tuple(args.only))
+    text = json.dumps(res, indent=1)
+    print(text)
+    if args.out:
+        args.out.write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
