@@ -88,6 +88,7 @@ def mirror_profile(brdf, theta_i: float, phi_i: float = 0.0) -> tuple[np.ndarray
     s_deg : (K,) the ±θo nodes, increasing; brightness : (K,) sum of the band signals there.
     """
     to = np.asarray(brdf.grid["theta_o"], float)
+    to = to[to < 0.5 * np.pi]  # a 90° node is the horizon limit: evaluate gives 0 there
     s = np.unique(np.concatenate([-to, to]))
     phi_o = np.where(s >= 0, phi_i + np.pi, phi_i) % (2 * np.pi)
     c = np.asarray(brdf.evaluate(theta_i, phi_i, np.abs(s), phi_o), float)
