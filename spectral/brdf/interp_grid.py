@@ -40,6 +40,9 @@ class Axis:
         d = np.diff(x)
         uniform = d.size > 0 and np.allclose(d, d[0], rtol=UNIFORM_RTOL)
         self.inv_step = 1.0 / d[0] if uniform else None
+        # uniform run from the first node (kernel fast path of a non-uniform axis)
+        run = int(np.argmin(np.isclose(d, d[0], rtol=UNIFORM_RTOL))) if d.size else 0
+        self.prefix = (1.0 / d[0], float(x[run])) if not uniform and run >= 1 else (0.0, 0.0)
 
     def locate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(i0, i1, t): table indices of the bracketing nodes and the weight of i1, in [0, 1]."""
@@ -171,9 +174,11 @@ class _GridInterpolator:
 
 
 def _kernel_axes(axes: list[Axis], strides) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The axes as the kernel's arrays: (d, 4) rows (x size, n, periodic, 1/step or 0),
-    (d, M) node arrays (zero-padded) and (d,) int64 strides."""
-    rows = np.array([(ax.x.size, ax.n, ax.periodic, ax.inv_step or 0.0) for ax in axes], float)
+    """The axes as the kernel's arrays: (d, 6) rows (x size, n, periodic, 1/step or 0, and
+    1/step and last node of a uniform run from the first node, or 0, 0), (d, M) node arrays
+    (zero-padded) and (d,) int64 strides."""
+    rows = np.array([(ax.x.size, ax.n, ax.periodic, ax.inv_step or 0.0, *ax.prefix)
+                     for ax in axes], float)
     x = np.zeros((len(axes), max(ax.x.size for ax in axes)))
     for a, ax in enumerate(axes):
         x[a, :ax.x.size] = ax.x

@@ -61,13 +61,19 @@ def _locate_block(q, start, m, x, a, axes, stride, k0, k1, t, u):
         for j in range(m):
             u[j] = (q[start + j] - lo) * inv_step
     else:
+        # a uniform run of nodes from the first (a measured grid before its horizon
+        # extension, spectral.brdf.grazing): direct there, binary search only in the tail
+        prefix_inv, prefix_end = axes[a, 4], axes[a, 5]
         for j in range(m):
             v = q[start + j]
             if periodic:
                 v = v - lo
                 v = v - _TWO_PI * math.floor(v * _INV_TWO_PI)
                 v = v + lo
-            u[j] = _unit_nonuniform(v, x, a, xsize)
+            if prefix_inv != 0.0 and lo <= v <= prefix_end:  # False for NaN
+                u[j] = (v - lo) * prefix_inv
+            else:
+                u[j] = _unit_nonuniform(v, x, a, xsize)
     for j in range(m):
         ok = u[j] == u[j]
         uj = min(max(u[j], 0.0), top) if ok else 0.0
@@ -98,8 +104,9 @@ def _unit_nonuniform(q, x, a, xsize):
 def _grid_rows(start, stop, coords, axes, x, strides, scale, flat, out, nearest):
     """out[p] for p in [start, stop): multilinear (2^d corners) or nearest-node lookup.
 
-    coords: tuple of d (P,) float64 query coordinates, one per axis; axes (d, 4) rows
-    (x size, node count, periodic, 1/step or 0); x (d, M) node arrays (periodic axes
+    coords: tuple of d (P,) float64 query coordinates, one per axis; axes (d, 6) rows
+    (x size, node count, periodic, 1/step or 0, 1/step of the uniform run of nodes from the
+    first or 0, the run's last node); x (d, M) node arrays (periodic axes
     with their 2π extension); strides (d,) int64; scale (P,) row factors or (0,);
     flat (K, N) table; out (P, N), written whole.
     """
