@@ -168,3 +168,27 @@ def test_rgl_old_cut_is_still_available(rgl_path):
     assert old.horizon_table()[1]["theta_i"][-1] == np.pi / 2
     with pytest.raises(SpectralError, match="θ max"):
         load_rgl_bsdf(rgl_path, theta_max_deg=95.0)
+
+
+def test_kernel_uniform_run_matches_the_reference():
+    """The 20° grid + 85°, 90°: the kernel locates the 0..80° run directly and searches the
+    tail; it agrees with the numpy reference at the nodes, the run's end and in the tail."""
+    from spectral.render import kernels
+
+    if not kernels.AVAILABLE:
+        pytest.skip("numba not installed")
+    b = sampled(AngleGrid.full4d(20.0), width=(0.2, 0.3))
+    th = np.radians(np.concatenate([np.arange(0.0, 90.1, 5.0), [80 - 1e-9, 80 + 1e-9, 89.9]]))
+    rng = np.random.default_rng(3)
+    ti, to = np.meshgrid(th, th[::-1])
+    ti, to = ti.ravel(), to.ravel()
+    pi, po = rng.uniform(0, 2 * np.pi, ti.size), rng.uniform(0, 2 * np.pi, ti.size)
+    interp = b.interpolator("multilinear")
+    fast = b.evaluate(ti, pi, to, po)
+    interp.use_kernel = False
+    try:
+        ref = b.evaluate(ti, pi, to, po)
+    finally:
+        interp.use_kernel = True
+    assert interp.axes[0].prefix[1] == pytest.approx(np.radians(80.0))
+    np.testing.assert_allclose(fast, ref, rtol=1e-6, atol=1e-12)
