@@ -12,8 +12,9 @@ The scene: a sphere (r = 10 mm, a cadquery BRep), a camera on −y, one directio
   on the same ``.bsdf`` (``llvm_ad_rgb``, white light: D65 under sRGB).
 
 ΔE00 statistics over all pixels both hit (eroded) and in the terminator bands of our
-G-buffer: cos θi < 0.02 and 0.02–0.05 (lit side of the shading normal), plus the mean Y
-there. ``--rgl-theta-max 85`` imports the RGL file with the old cut (then the evaluation
+G-buffer: cos θi < 0.02 and 0.02–0.05 (lit side of the shading normal), each also without
+the pixels our shadow ray self-shadows (the terminator problem, not the table's), plus the
+mean Y there. ``--rgl-theta-max 85`` imports the RGL file with the old cut (then the evaluation
 extends it). Run on the main branch (its importer has no cut argument) for the figures
 before issue 15.3. Mitsuba: ``export DRJIT_LIBLLVM_PATH=/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1``.
 """
@@ -73,10 +74,14 @@ def stats(d: np.ndarray, Y: np.ndarray, Y_ref: np.ndarray, masks: dict) -> dict:
 
 def band_masks(pipe, mask: np.ndarray) -> dict:
     """All compared pixels and the terminator bands of our G-buffer (cos θi of light 0)."""
-    cos_i = np.cos(pipe.gbuffer().theta_i[0].astype(float))
+    gb = pipe.gbuffer()
+    cos_i = np.cos(gb.theta_i[0].astype(float))
+    lit = gb.visibility[0] > 0
     masks = {"all": mask}
     for name, (lo, hi) in BANDS.items():
         masks[name] = mask & (cos_i > lo) & (cos_i < hi)
+        # the table's share: pixels our shadow ray reaches (self-shadowing is the terminator's)
+        masks[name + " unshadowed"] = masks[name] & lit
     return masks
 
 

@@ -41,9 +41,10 @@ HALF_PI = 0.5 * np.pi
 AT_HORIZON = 1e-9
 #: a falling f trend is held at this fraction of the last node's f
 FALL_MIN = 0.5
-#: largest spacing of the appended θ nodes (radians) when the grid step does not divide
-#: the gap to 90°: c is linear between nodes, f cos θ nearly so over 5°
-MAX_STEP = np.radians(5.0)
+#: largest spacing of the appended θ nodes (radians): c is linear between nodes, and over
+#: 2.5° linear interpolation of cos θ near 90° is within 0.03 % (a Lambertian stays exact
+#: to that); the kernel locates the measured uniform run directly, the tail by search
+MAX_STEP = np.radians(2.5)
 
 
 def _linear(f_last: np.ndarray, f_prev: np.ndarray, dtheta: float, t: np.ndarray,
@@ -81,17 +82,13 @@ def rule_for(provenance: dict | None) -> str:
 def horizon_nodes(nodes: np.ndarray) -> np.ndarray:
     """θ nodes (radians) to append so that the axis ends at exactly π/2; empty if it does.
 
-    The grid's own last step is kept where it divides the gap (the axis stays uniform: the
-    fast lookup path); otherwise the gap is split into steps of at most :data:`MAX_STEP`.
+    The gap from the last node to 90° is split evenly into steps of at most :data:`MAX_STEP`.
     """
     last = float(nodes[-1])
     gap = HALF_PI - last
     if gap <= AT_HORIZON:
         return np.empty(0)
-    step = float(nodes[-1] - nodes[-2]) if nodes.size > 1 else MAX_STEP
-    k = gap / step
-    whole = abs(k - round(k)) < 1e-6 and round(k) >= 1
-    n = int(round(k)) if whole else int(np.ceil(gap / MAX_STEP - 1e-6))
+    n = int(np.ceil(gap / MAX_STEP - 1e-6))
     out = last + gap * np.arange(1, n + 1) / n
     out[-1] = HALF_PI
     return out

@@ -44,9 +44,11 @@ def lobe85():
     return sampled(_iso85(), width=(0.35, 0.35), peak=0.5)
 
 
-def test_horizon_nodes_keep_a_dividing_step_and_end_at_90():
-    np.testing.assert_allclose(np.degrees(horizon_nodes(np.radians([75.0, 80.0]))), [85, 90])
-    np.testing.assert_allclose(np.degrees(horizon_nodes(np.radians([60.0, 80.0]))), [85, 90])
+def test_horizon_nodes_split_the_gap_and_end_at_90():
+    np.testing.assert_allclose(np.degrees(horizon_nodes(np.radians([75.0, 80.0]))),
+                               [82.5, 85, 87.5, 90])
+    np.testing.assert_allclose(np.degrees(horizon_nodes(np.radians([60.0, 85.0]))), [87.5, 90])
+    np.testing.assert_allclose(np.degrees(horizon_nodes(np.radians([0.0, 84.0]))), [86, 88, 90])
     assert horizon_nodes(np.radians([80.0, 90.0])).size == 0
     assert horizon_nodes(np.radians([80.0, 85.0]))[-1] == np.pi / 2
 

@@ -26,6 +26,9 @@ THETA_MAX_DEG = 90.0
 #: the tensor is sampled at most this high (deg): at exactly 90° its projected-area term
 #: σ(θ) is 0 (a node at 90° holds the data's limit, read just above the horizon)
 THETA_SAMPLE_MAX_DEG = 89.99
+#: from here to θmax the θ nodes are 1° apart: the tensor's c = f cos θi is strongly convex
+#: there (satin, θo = 0: 0.0101 at 85°, 0.0063 at 87°, 0.0046 at 90°)
+TAIL_FROM_DEG = 85.0
 
 
 def load_rgl_bsdf(path, bands=None, grid_step_deg: float = 5.0,
@@ -36,8 +39,8 @@ def load_rgl_bsdf(path, bands=None, grid_step_deg: float = 5.0,
     ----------
     path : the .bsdf tensor file.
     bands : target band model (None: ``BandModel.default()``; a BandModel; a JSON path).
-    grid_step_deg : step of the isotropic grid θi, θo (0..``theta_max_deg``) and dphi
-        (0..180°).
+    grid_step_deg : step of the isotropic grid θi, θo (to 85°, then 1° to ``theta_max_deg``)
+        and dphi (0..180°).
     theta_max_deg : last θ node (deg, ≤ 90; 85 was the cut before issue 15, kept for the
         before/after figures of bench.accuracy.grazing_compare).
     """
@@ -61,11 +64,14 @@ def load_rgl_bsdf(path, bands=None, grid_step_deg: float = 5.0,
 
 
 def _grid(step_deg: float, theta_max_deg: float, path: Path) -> AngleGrid:
-    """Isotropic grid: θ 0..θmax (θmax a multiple of the step, or 90°), dphi 0..180°."""
+    """Isotropic grid: θ every ``step_deg`` to 85°, then every 1° to θmax; dphi 0..180°."""
     if not 0 < step_deg <= 90 or not 0 < theta_max_deg <= 90:
         raise SpectralError(f"{path}: grid step {step_deg}° / θ max {theta_max_deg}°: "
                             f"expected 0 < step ≤ 90 and 0 < θ max ≤ 90")
-    theta = np.arange(0.0, theta_max_deg + 1e-9, step_deg)
+    theta = np.arange(0.0, min(theta_max_deg, TAIL_FROM_DEG) + 1e-9, step_deg)
+    if theta_max_deg > TAIL_FROM_DEG:  # the data's fall towards the horizon, 1° apart
+        start = theta[-1] + 1.0 if theta[-1] >= TAIL_FROM_DEG else TAIL_FROM_DEG
+        theta = np.concatenate([theta, np.arange(start, theta_max_deg + 1e-9, 1.0)])
     dphi = np.arange(0.0, 180.0 + 1e-9, step_deg)
     return AngleGrid("isotropic3d", {"theta_i": np.radians(theta), "theta_o": np.radians(theta),
                                      "dphi": np.radians(dphi)})
