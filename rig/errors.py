@@ -121,3 +121,24 @@ class ResumeMismatch(OperatorError):
     def __init__(self, message: str, *, field: str, recorded=None, current=None):
         self.field, self.recorded, self.current = field, recorded, current
         super().__init__(message)
+
+
+class StorageError(OperatorError):
+    """The run directory's file system refused a write: full, read-only, or an I/O error.
+
+    Raised at the two places a run writes (the journal commit, the image store); what was
+    committed before stays, and the run continues with a resume once the disk is fixed.
+
+    Attributes
+    ----------
+    path : str
+        The file that could not be written.
+    reason : str
+        ``"full"``, ``"read-only"`` or ``"io"``.
+    free_bytes : int or None
+        Free space of its file system when the write failed (bytes; None: unknown).
+    """
+
+    def __init__(self, message: str, *, path: str, reason: str, free_bytes: int | None):
+        self.path, self.reason, self.free_bytes = path, reason, free_bytes
+        super().__init__(message)

@@ -17,6 +17,7 @@ darks(epoch, k, level, file)     dark frames (level: ROI mean, DN), epoch = whit
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sqlite3
 from collections.abc import Iterable
@@ -96,9 +97,25 @@ class Journal:
     def __exit__(self, *exc) -> None:
         self.close()
 
+    @contextlib.contextmanager
+    def _writing(self):
+        """A write transaction whose refusal by the disk (full, read-only, I/O error) is
+        one :class:`rig.errors.StorageError`; SQLite has rolled the transaction back, so
+        the journal holds what it held before."""
+        from rig.storage import from_sqlite_error
+
+        try:
+            with self.db:
+                yield
+        except sqlite3.OperationalError as exc:
+            fault = from_sqlite_error(exc, self.path)
+            if fault is None:
+                raise
+            raise fault from exc
+
     # -- run description ---------------------------------------------------------------
     def set_meta(self, **items) -> None:
-        with self.db:
+        with self._writing():
             self.db.execute("BEGIN")
             self.db.executemany("INSERT OR REPLACE INTO meta VALUES (?, ?)",
                                 [(k, json.dumps(v)) for k, v in items.items()])
@@ -112,7 +129,7 @@ class Journal:
         RigError
             The journal already holds a committed step.
         """
-        with self.db:
+        with self._writing():
             self.db.execute("BEGIN IMMEDIATE")
             if self.db.execute("SELECT 1 FROM steps LIMIT 1").fetchone() is not None:
                 raise RigError(f"{self.path} already holds measured steps: not re-bound")
@@ -134,9 +151,11 @@ class Journal:
         ------
         RigError
             The step is already recorded (a duplicate would mean the resume logic is wrong).
+        StorageError
+            The disk refused the write (full, read-only): nothing of the step is recorded.
         """
         try:
-            with self.db:
+            with self._writing():
                 self.db.execute("BEGIN IMMEDIATE")
                 self.db.execute("INSERT INTO steps VALUES (?, ?, ?, ?, ?)",
                                 (step, pose, t_start, t_end, json.dumps(state)))

@@ -12,6 +12,8 @@ target is refused, so no sample is ever recorded at a wrong position.
 Faults: a step that raises a :class:`RigError` (after the drivers' own retries) is
 retried ``max_step_attempts`` times; then the runner pauses cleanly with the message
 (:attr:`Runner.fault`); :meth:`Runner.resume` retries, :meth:`Runner.abort` stops.
+A storage fault (:class:`rig.errors.StorageError`: the disk is full or read-only) pauses at
+once, without retrying, until the operator has freed space (:mod:`rig.storage`).
 Everything committed stays in the journal: ``Runner(..., run_dir)`` on an existing run
 directory resumes after the last committed step. The journal alone says what is done: a
 step whose row is committed is skipped, and an error surfacing after its commit does not
@@ -40,7 +42,7 @@ import numpy as np
 
 from rig.camera_acquire import CameraInstrument, seed_camera  # noqa: F401 (public name)
 from rig.config import STAGE_AXES, RigConfig
-from rig.errors import PositionMismatch, RigError
+from rig.errors import PositionMismatch, RigError, StorageError
 from rig.hooks import HardwareHooks, RunHooks
 from rig.instrument import INSTRUMENTS, Instrument, StepContext
 from rig.journal import Journal
@@ -177,6 +179,7 @@ class Runner:
             self._lock.release()
             raise
         self.state, self.fault, self.error = RunState.IDLE, "", None
+        self.fault_error: RigError | None = None     # the exception behind ``fault``
         self._pause, self._abort = threading.Event(), threading.Event()
         self._wake = threading.Condition()
         self._thread: threading.Thread | None = None
@@ -265,6 +268,11 @@ class Runner:
                 n_samples = self._run_step(index, step)
             except _Aborted:
                 raise
+            except StorageError as exc:
+                # a full or read-only disk stays so until the operator acts: no blind retry
+                log.info("step %d: %s", index, exc)   # reported once, by the fault pause
+                self._fault_pause(index, step, exc)
+                continue
             except RigError as exc:
                 if not self.journal.has_step(index):
                     attempt += 1
@@ -283,6 +291,7 @@ class Runner:
     def _fault_pause(self, index: int, step: Step, exc: RigError) -> None:
         """Pause on a step that failed every attempt (or stop, with ``stop_on_fault``)."""
         self.fault = f"paused at step {index} (pose {step.pose}): {exc}"
+        self.fault_error = exc
         if self.stop_on_fault:
             raise _Stopped() from exc
         self._pause.set()
@@ -292,7 +301,7 @@ class Runner:
     def _after_commit(self, index: int, n_samples: int) -> None:
         """Bookkeeping of a committed step, outside the retry: nothing raised here may
         re-run a step the journal already holds."""
-        self.fault = ""
+        self.fault, self.fault_error = "", None
         self.instrument.committed()
         self._done.add(index)
         self._samples_done += n_samples

@@ -13,6 +13,7 @@ committed are orphans: :meth:`ImageStore.discard_uncommitted` removes them on re
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 from pathlib import Path
@@ -31,14 +32,31 @@ def _fsync_dir(path: Path) -> None:
 
 
 def write_atomic(path: Path, array: np.ndarray) -> Path:
-    """Write ``array`` as ``.npy`` at ``path`` so that it is never seen half-written."""
+    """Write ``array`` as ``.npy`` at ``path`` so that it is never seen half-written.
+
+    Raises
+    ------
+    StorageError
+        The disk refused the write (full, read-only, I/O error); the temporary file is
+        removed (its space is given back) and ``path`` is untouched.
+    """
+    from rig.storage import from_os_error
+
     tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        np.save(f, np.asarray(array), allow_pickle=False)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    _fsync_dir(path.parent)
+    try:
+        with open(tmp, "wb") as f:
+            np.save(f, np.asarray(array), allow_pickle=False)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+        _fsync_dir(path.parent)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        fault = from_os_error(exc, path)
+        if fault is None:
+            raise
+        raise fault from exc
     return path
 
 

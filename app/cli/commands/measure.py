@@ -340,6 +340,7 @@ def _finish(runner, run_dir: Path, out: str) -> int:
     from rig.runner import RunState
 
     print(file=sys.stderr)
+    _raise_storage_fault(runner, run_dir)
     if runner.state != RunState.DONE:
         reason = runner.fault or (repr(runner.error) if runner.error else runner.state)
         print(f"acquisition {runner.state}: {reason}\ncontinue with: spectracad measure "
@@ -347,6 +348,18 @@ def _finish(runner, run_dir: Path, out: str) -> int:
         return 1
     runner.journal.close()
     return _save(run_dir, out, runner.instrument.name)
+
+
+def _raise_storage_fault(runner, run_dir: Path) -> None:
+    """A run stopped by a full or read-only disk: one line (exit 2) saying what is kept."""
+    from rig.errors import OperatorError, StorageError
+    from rig.storage import stop_message
+
+    exc = getattr(runner, "fault_error", None)
+    if isinstance(exc, StorageError):
+        runner.journal.close()
+        line = stop_message(exc, run_dir, runner.progress().steps_done, len(runner.plan.steps))
+        raise OperatorError(f"{line}: spectracad measure --resume {run_dir}")
 
 
 def _save(run_dir: Path, out: str, instrument: str) -> int:
