@@ -7,7 +7,8 @@ starts. :func:`preflight` checks, in order:
 1. the ``--out`` folder exists (or can be created) and a file can be written in it;
 2. the run directory can be written;
 3. the run directory's file system has room for the estimated data volume
-   (:func:`estimate_bytes`, with a 2x margin);
+   (:func:`estimate_bytes`, with a 2x margin), and the ``--out`` folder's, when it is
+   another file system, for the material file (:func:`material_bytes`);
 4. every pose of the plan and the white-reference pose lie within the stages' limits
    (``[geometry] limits_deg`` of the configuration).
 
@@ -42,11 +43,29 @@ def estimate_bytes(plan, config, *, store_images: bool = False) -> int:
     """Estimated data volume of ``plan`` (bytes): journal + material (+ raw frames)."""
     n = plan.n_measurements
     total = n * ROW_BYTES + len(plan.steps) * STEP_BYTES
-    total += plan.n_poses * max(len(plan.bands), 101) * MATERIAL_BYTES
+    total += material_bytes(plan)
     if store_images:
         frame = FRAME_BYTES if config.roi is None else int(config.roi[2] * config.roi[3] * 2)
         total += n * int(plan.hdr.max_frames) * frame
     return int(total)
+
+
+def material_bytes(plan) -> int:
+    """Estimated size of the material file of ``plan`` (bytes)."""
+    return int(plan.n_poses * max(len(plan.bands), 101) * MATERIAL_BYTES)
+
+
+def _check_out_space(plan, out_dir: Path, run_dir) -> None:
+    """The --out folder on another file system than the run directory needs room for the
+    material file (on the same one, the run directory's check counted it)."""
+    if out_dir.stat().st_dev == Path(run_dir).stat().st_dev:
+        return
+    need, free = material_bytes(plan), shutil.disk_usage(out_dir).free
+    if free < SPACE_MARGIN * need:
+        raise OperatorError(f"not enough free space for the material file in {out_dir}: "
+                            f"about {_mb(need)} (x{SPACE_MARGIN:g} margin required), "
+                            f"{_mb(free)} free: free some space or choose another --out "
+                            "(nothing was moved)")
 
 
 def _probe(folder: Path, what: str, hint: str) -> None:
@@ -80,7 +99,8 @@ def check_limits(plan, geometry, white=None) -> None:
                             "plan with this configuration's [geometry]")
 
 
-def preflight(plan, config, *, out, run_dir, store_images: bool = False) -> str:
+def preflight(plan, config, *, out, run_dir, store_images: bool = False,
+              resume: bool = False) -> str:
     """Run the checks of the module docstring; returns the one-line summary.
 
     Raises
@@ -92,14 +112,19 @@ def preflight(plan, config, *, out, run_dir, store_images: bool = False) -> str:
 
     out_dir = Path(out).resolve().parent
     _probe(out_dir, "the --out folder", "choose another --out (nothing was moved)")
-    _probe(Path(run_dir), "the run directory", "choose another --run-dir (nothing was moved)")
+    elsewhere = ("free some space, or copy the run directory to a larger disk "
+                 "(cp -a RUN_DIR NEW) and resume the copy" if resume
+                 else "free some space or choose another --run-dir")
+    _probe(Path(run_dir), "the run directory",
+           ("copy it to a writable disk (cp -a RUN_DIR NEW) and resume the copy" if resume
+            else "choose another --run-dir") + " (nothing was moved)")
     need = estimate_bytes(plan, config, store_images=store_images)
     free = shutil.disk_usage(run_dir).free
     if free < SPACE_MARGIN * need:
         raise OperatorError(f"not enough free space for {run_dir}: the run needs about "
                             f"{_mb(need)} (estimated data volume, x{SPACE_MARGIN:g} margin "
-                            f"required), {_mb(free)} free: free some space or choose another "
-                            "--run-dir")
+                            f"required), {_mb(free)} free: {elsewhere} (nothing was moved)")
+    _check_out_space(plan, out_dir, run_dir)
     white = white_stage(plan) if plan.n_white_samples else None
     check_limits(plan, config.geometry, white)
     return (f"pre-flight: {out_dir} writable; {_mb(free)} free for about {_mb(need)} of data; "

@@ -67,7 +67,7 @@ class RunLock:
                 _held[key][1] += 1
                 self._key = key
                 return self
-            fd = os.open(self.run_dir / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
+            fd = self._open_lock_file()
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except OSError as exc:
@@ -83,6 +83,21 @@ class RunLock:
             _held[key] = [fd, 1]
             self._key = key
         return self
+
+    def _open_lock_file(self) -> int:
+        """The lock file's descriptor; a run directory that cannot be written (read-only
+        file system, no permission) is one line saying its data are intact and how to go on."""
+        try:
+            return os.open(self.run_dir / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            if exc.errno not in (errno.EROFS, errno.EACCES, errno.EPERM):
+                raise
+            reason = (exc.strerror or str(exc)).lower()
+            raise OperatorError(
+                f"the run directory {self.run_dir} cannot be written ({reason}); what it "
+                "holds is untouched: make it writable again (remount the file system "
+                "read-write), or copy it to a writable disk (cp -a RUN_DIR NEW) and resume "
+                "the copy (spectracad measure --resume NEW)") from None
 
     def release(self) -> None:
         if self._key is None:

@@ -150,18 +150,24 @@ def reduce_spectro_run(run_dir, bands=None, *, white_reflectance=None,
 
 
 def write_spectral_samples(path, samples: SpectralSamples) -> None:
-    """Add (or replace) the ``/spectral_samples`` group of the material file ``path``."""
+    """Add (or replace) the ``/spectral_samples`` group of the material file ``path``
+    (in place; :func:`save_spectro_material` writes it atomically with the material)."""
     import h5py
 
     with h5py.File(path, "a") as f:
-        if GROUP in f:
-            del f[GROUP]
-        g = f.create_group(GROUP)
-        g.attrs["units"] = "sr^-1"
-        g.attrs["axes"] = "pose,wavelength"
-        g.attrs["provenance"] = json.dumps(samples.provenance, sort_keys=True, default=str)
-        for key in ("wavelengths", "brdf", "angles", "times", "white_radiance", "white_times"):
-            g.create_dataset(key, data=np.asarray(getattr(samples, key), float))
+        spectral_samples_group(f, samples)
+
+
+def spectral_samples_group(f, samples: SpectralSamples) -> None:
+    """Write (or replace) the ``/spectral_samples`` group into the open h5py file ``f``."""
+    if GROUP in f:
+        del f[GROUP]
+    g = f.create_group(GROUP)
+    g.attrs["units"] = "sr^-1"
+    g.attrs["axes"] = "pose,wavelength"
+    g.attrs["provenance"] = json.dumps(samples.provenance, sort_keys=True, default=str)
+    for key in ("wavelengths", "brdf", "angles", "times", "white_radiance", "white_times"):
+        g.create_dataset(key, data=np.asarray(getattr(samples, key), float))
 
 
 def read_spectral_samples(path) -> SpectralSamples:
@@ -179,7 +185,9 @@ def read_spectral_samples(path) -> SpectralSamples:
 
 def save_spectro_material(run_dir, out, **kwargs) -> spectral.MeasuredBRDF:
     """Reduce ``run_dir`` and write the material with its spectral samples to ``out``."""
+    from spectral.brdf.io import write_brdf
+
     material, samples = reduce_spectro_run(run_dir, **kwargs)
-    material.save(out)
-    write_spectral_samples(out, samples)
+    # one atomic file: the samples are never appended to a material already in place
+    write_brdf(out, material.validate(), extra=lambda f: spectral_samples_group(f, samples))
     return material

@@ -6,6 +6,7 @@ pickled objects, no object or opaque dtypes (h5py never unpickles anything).
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import shutil
@@ -16,7 +17,7 @@ import numpy as np
 from spectral.brdf import h5_checks as h5
 from spectral.brdf import sample_prior_io
 from spectral.brdf.grid import AXES, AngleGrid
-from spectral.core.errors import SpectralError
+from spectral.core.errors import SpectralError, SpectralWriteError
 
 FORMAT_NAME = "spectracad-measured-brdf"
 SUPPORTED_MAJOR = "1"
@@ -24,33 +25,85 @@ SUPPORTED_MAJOR = "1"
 NEGATIVE_TOLERANCE = 0.02
 #: every band must respond somewhere in this range (nm)
 VISIBLE_NM = (380.0, 780.0)
-#: free space kept beyond the table's size when writing (bytes)
-FREE_SPACE_MARGIN = 1 << 20
+#: free space kept beyond the file's size when writing (bytes: the directory entry, the
+#: file system's own bookkeeping)
+FREE_SPACE_MARGIN = 64 << 10
 #: the first format version of each grid kind (older readers reject newer kinds by name)
 KIND_VERSION = {"full4d": (1, 0), "isotropic3d": (1, 0), "halfdiff3d": (1, 1)}
 _REQUIRED_ROOT_ATTRS = ("format", "format_version", "calibration_scale", "isotropic",
                         "reciprocal")
 
 
-def write_brdf(path, brdf) -> None:
-    """Write ``brdf`` to ``path`` atomically: to a temporary file beside it, read back and
-    checked, then renamed over ``path`` (never a half-written file under the final name).
+def write_brdf(path, brdf, *, extra=None) -> None:
+    """Write ``brdf`` to ``path`` atomically and safely on a full disk.
 
-    Refuses up front (SpectralError) when the folder lacks the free space of the uncompressed
-    table plus a margin: HDF5 does not always survive a full disk in the middle of a write.
+    The HDF5 file is built in memory first: HDF5 itself never writes to the disk, because
+    a full disk in the middle of an HDF5 write can crash the process when the file is
+    closed (h5py 3.16 / HDF5 2.0 with a gzip dataset: SIGSEGV, measured in
+    ``docs/rig.md``). The image's exact size is checked against the free space, written
+    to a temporary file beside ``path`` with plain writes (a full disk is then an
+    ordinary ``ENOSPC``), fsynced, read back and checked, then renamed over ``path``:
+    never a half-written file under the final name, and an existing file is replaced only
+    by a complete one.
+
+    Parameters
+    ----------
+    path : str or Path
+    brdf : MeasuredBRDF
+    extra : callable(h5py.File), optional
+        Writes further groups into the same file before it is committed (the spectral
+        samples of a spectroradiometer run), so the whole file is atomic.
+
+    Raises
+    ------
+    SpectralWriteError
+        One line naming the file and the cause (the free space when the disk is full).
     """
     path = Path(path)
-    _check_free_space(path, np.asarray(brdf.signals).nbytes)
+    image = _file_image(brdf, extra)
+    _check_free_space(path, len(image))
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        _write_open(tmp, brdf)
+        _write_bytes(tmp, image)
         read_brdf(tmp)  # what was written reads back
         os.replace(tmp, path)
     except OSError as exc:
-        raise SpectralError(f"{path}: cannot write the material file ({exc.strerror or exc})") \
-            from exc
+        reason = os.strerror(exc.errno) if exc.errno else str(exc).splitlines()[0]
+        raise SpectralWriteError(f"{path}: cannot write the material file ({reason}; "
+                            f"{_free_mib(path)} free)") from exc
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def _file_image(brdf, extra) -> bytes:
+    """The bytes of the HDF5 file of ``brdf`` (+ ``extra`` groups), built in memory."""
+    import h5py
+
+    buffer = io.BytesIO()
+    with h5py.File(buffer, "w") as f:
+        _write_open(f, brdf)
+        if extra is not None:
+            extra(f)
+    return buffer.getvalue()
+
+
+def _write_bytes(path: Path, image: bytes) -> None:
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    try:
+        view = memoryview(image)
+        while view:
+            view = view[os.write(fd, view):]
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _free_mib(path: Path) -> str:
+    folder = path.parent if str(path.parent) else Path(".")
+    try:
+        return f"{shutil.disk_usage(folder).free / 2**20:.2f} MiB"
+    except OSError:
+        return "unknown"
 
 
 def _check_free_space(path: Path, nbytes: int) -> None:
@@ -58,41 +111,40 @@ def _check_free_space(path: Path, nbytes: int) -> None:
     try:
         free = shutil.disk_usage(folder).free
     except OSError as exc:
-        raise SpectralError(f"{path}: cannot write there ({exc.strerror or exc})") from exc
-    need = int(nbytes * 1.1) + FREE_SPACE_MARGIN
+        raise SpectralWriteError(f"{path}: cannot write there ({exc.strerror or exc})") \
+            from exc
+    need = int(nbytes) + FREE_SPACE_MARGIN
     if free < need:
-        raise SpectralError(f"{path}: not enough free disk space ({free / 2**20:.1f} MiB free, "
-                            f"{need / 2**20:.1f} MiB needed): free some space or choose "
-                            "another folder")
+        raise SpectralWriteError(f"{path}: not enough free disk space ({free / 2**20:.2f} "
+                                 f"MiB free, {need / 2**20:.2f} MiB needed): free some space "
+                                 "or choose another folder")
 
 
-def _write_open(path: Path, brdf) -> None:
-    import h5py
-
-    with h5py.File(path, "w") as f:
-        f.attrs["format"] = FORMAT_NAME
-        f.attrs["format_version"] = written_version(brdf.format_version, brdf.grid.kind)
-        f.attrs["name"] = str(brdf.name)
-        f.attrs["calibration_scale"] = float(brdf.calibration_scale)
-        f.attrs["isotropic"] = bool(brdf.isotropic)
-        f.attrs["reciprocal"] = bool(brdf.reciprocal)
-        f.attrs["provenance"] = json.dumps(brdf.provenance, sort_keys=True, default=str)
-        ds = f.create_dataset("signals", data=np.asarray(brdf.signals), compression="gzip",
-                              shuffle=True)
-        ds.attrs["axes"] = ",".join(brdf.grid.names + ("band",))
-        g = f.create_group("grid")
-        g.attrs["kind"] = brdf.grid.kind
-        g.attrs["units"] = "rad"
-        if brdf.grid.rule:
-            g.attrs["rule"] = str(brdf.grid.rule)
-        for name in brdf.grid.names:
-            g.create_dataset(name, data=brdf.grid[name])
-        b = f.create_group("bands")
-        b.create_dataset("wavelengths", data=np.asarray(brdf.band_wavelengths, float))
-        b.create_dataset("H", data=np.asarray(brdf.H, float))
-        b.create_dataset("centers_nm", data=np.asarray(brdf.band_centers_nm, float))
-        if getattr(brdf, "sample_prior", None) is not None:
-            sample_prior_io.write_group(f, brdf.sample_prior)
+def _write_open(f, brdf) -> None:
+    """The datasets and attributes of ``brdf`` into the open h5py file ``f``."""
+    f.attrs["format"] = FORMAT_NAME
+    f.attrs["format_version"] = written_version(brdf.format_version, brdf.grid.kind)
+    f.attrs["name"] = str(brdf.name)
+    f.attrs["calibration_scale"] = float(brdf.calibration_scale)
+    f.attrs["isotropic"] = bool(brdf.isotropic)
+    f.attrs["reciprocal"] = bool(brdf.reciprocal)
+    f.attrs["provenance"] = json.dumps(brdf.provenance, sort_keys=True, default=str)
+    ds = f.create_dataset("signals", data=np.asarray(brdf.signals), compression="gzip",
+                          shuffle=True)
+    ds.attrs["axes"] = ",".join(brdf.grid.names + ("band",))
+    g = f.create_group("grid")
+    g.attrs["kind"] = brdf.grid.kind
+    g.attrs["units"] = "rad"
+    if brdf.grid.rule:
+        g.attrs["rule"] = str(brdf.grid.rule)
+    for name in brdf.grid.names:
+        g.create_dataset(name, data=brdf.grid[name])
+    b = f.create_group("bands")
+    b.create_dataset("wavelengths", data=np.asarray(brdf.band_wavelengths, float))
+    b.create_dataset("H", data=np.asarray(brdf.H, float))
+    b.create_dataset("centers_nm", data=np.asarray(brdf.band_centers_nm, float))
+    if getattr(brdf, "sample_prior", None) is not None:
+        sample_prior_io.write_group(f, brdf.sample_prior)
 
 
 def _version_tuple(version: str) -> tuple[int, int]:

@@ -7,3 +7,9 @@ class SpectralError(ValueError):
 
 class SpectralWarning(UserWarning):
     """A result is usable but approximated (extrapolated, ill-conditioned, clipped)."""
+
+
+class SpectralWriteError(SpectralError):
+    """A file could not be written (full disk, read-only folder); nothing was left under
+    its name. Also an ``OSError`` in spirit, but kept a SpectralError for callers that
+    catch those."""

@@ -306,7 +306,7 @@ def _resume(args) -> int:
         out = args.out or rec["out"] or str(run_dir).removesuffix(".run")
         plan, config = Plan.from_dict(rec["plan"]), config_from_dict(rec["config"])
         print(preflight(plan, config, out=out, run_dir=run_dir,
-                        store_images=rec["store_images"]))
+                        store_images=rec["store_images"], resume=True))
         if rec["done"] >= len(plan.steps):                # measured: only the saving is left
             return _save(run_dir, out, rec["instrument"])
         with _how_to_proceed(run_dir):
@@ -368,6 +368,7 @@ def _save(run_dir: Path, out: str, instrument: str) -> int:
     from rig.errors import OperatorError
     from rig.journal import Journal
     from rig.reduce import reduce_run
+    from spectral.core.errors import SpectralWriteError
 
     with Journal(run_dir) as j:
         j.set_meta(out=str(out))
@@ -380,11 +381,12 @@ def _save(run_dir: Path, out: str, instrument: str) -> int:
         else:
             material = reduce_run(run_dir)
             material.save(out)
-    except OSError as exc:
-        reason = (exc.strerror or str(exc)).lower()
-        raise OperatorError(f"cannot write {out} ({reason}); the measurement is kept in "
-                            f"{run_dir}: spectracad measure --resume {run_dir} --out "
-                            "ELSEWHERE.h5 writes it elsewhere") from None
+    except (OSError, SpectralWriteError) as exc:
+        reason = str(exc) if isinstance(exc, SpectralWriteError) else \
+            f"cannot write {out} ({(exc.strerror or str(exc)).lower()})"
+        raise OperatorError(f"{reason}; the measurement is kept in {run_dir}: spectracad "
+                            f"measure --resume {run_dir} --out ELSEWHERE.h5 writes it "
+                            "elsewhere") from None
     if instrument != "spectroradiometer":
         _print_symmetry_check(material.provenance.get("symmetry_check") or {})
     print(f"wrote {out} ({material.grid.kind} {material.grid.shape}, {material.n_bands} bands)")
