@@ -248,3 +248,47 @@ def test_hardware_run_on_a_disk_that_fills_stops_with_one_line_and_resumes(
     operator.at_prompt = lambda n: None
     assert main(["measure", "--resume", str(run_dir)]) == 0
     assert journal_rows(run_dir)[:FILL_AFTER] == kept and (disk / "a.h5").is_file()
+
+
+# -- the runner without stop_on_fault (the GUI's): the fault pause waits for the operator ----
+def _small_plan():
+    from rig.ordering import order_plan
+    from rig.plan import build_plan, make_grid
+
+    return order_plan(build_plan(make_grid(45.0, theta_max_deg=80.0, isotropic=True),
+                                 (0, 7, 15), white_every=5))
+
+
+def test_the_runner_pauses_on_a_full_disk_and_continues_after_space_is_freed(
+        mount, tmp_path):
+    import threading
+
+    from rig.errors import StorageError
+    from rig.runner import RunState
+    from rig.simulate import run_simulated
+
+    plan, disk = _small_plan(), mount("run")
+    reference = run_simulated(plan, tmp_path / "ref", seed=2, stop_on_fault=True)
+    assert reference.state == RunState.DONE
+    paused, holder = threading.Event(), {}
+
+    def progress(p):
+        if p.steps_done == FILL_AFTER and "filler" not in holder:
+            holder["filler"] = fill(disk)
+        if p.state == RunState.PAUSED:
+            paused.set()
+
+    worker = threading.Thread(target=lambda: holder.update(final=run_simulated(
+        plan, disk / "R", seed=2, on_progress=progress,
+        runner_hook=lambda r: holder.update(runner=r))))
+    worker.start()
+    assert paused.wait(120), "the runner did not pause on the full disk"
+    runner = holder["runner"]
+    assert isinstance(runner.fault_error, StorageError)
+    assert runner.fault_error.reason == "full" and runner.fault_error.free_bytes is not None
+    assert f"step {FILL_AFTER}" in runner.fault and "no space left on device" in runner.fault
+    holder["filler"].unlink()
+    runner.resume()                                  # the operator freed space: retry
+    worker.join(120)
+    assert holder["final"].state == RunState.DONE and runner.fault_error is None
+    assert journal_rows(disk / "R") == journal_rows(tmp_path / "ref")
