@@ -112,18 +112,17 @@ def preflight(plan, config, *, out, run_dir, store_images: bool = False,
 
     out_dir = Path(out).resolve().parent
     _probe(out_dir, "the --out folder", "choose another --out (nothing was moved)")
-    elsewhere = ("free some space, or copy the run directory to a larger disk "
-                 "(cp -a RUN_DIR NEW) and resume the copy" if resume
-                 else "free some space or choose another --run-dir")
-    _probe(Path(run_dir), "the run directory",
-           ("copy it to a writable disk (cp -a RUN_DIR NEW) and resume the copy" if resume
-            else "choose another --run-dir") + " (nothing was moved)")
+    # a resume continues in its own directory: the way out is a copy on another disk
+    where = ("copy the run directory to another disk (cp -a RUN_DIR NEW) and resume the copy"
+             if resume else "choose another --run-dir")
+    _probe(Path(run_dir), "the run directory", f"{where} (nothing was moved)")
     need = estimate_bytes(plan, config, store_images=store_images)
     free = shutil.disk_usage(run_dir).free
     if free < SPACE_MARGIN * need:
         raise OperatorError(f"not enough free space for {run_dir}: the run needs about "
                             f"{_mb(need)} (estimated data volume, x{SPACE_MARGIN:g} margin "
-                            f"required), {_mb(free)} free: {elsewhere} (nothing was moved)")
+                            f"required), {_mb(free)} free: free some space or {where} "
+                            "(nothing was moved)")
     _check_out_space(plan, out_dir, run_dir)
     white = white_stage(plan) if plan.n_white_samples else None
     check_limits(plan, config.geometry, white)
