@@ -12,7 +12,8 @@ file systems (2 MB tmpfs mounts, needs root) and is classed ``clean`` (exit 2, o
 - ``hdf5-full``: the HDF5 library alone (h5py, 16 MB gzip dataset) writing to an empty
   2 MB tmpfs (full mid-write): what a material write met before it was built in memory
 - ``material-full-in-memory``: :func:`spectral.brdf.io.write_brdf` writing the same
-  dataset (its ``extra`` writer) to the same disk (trees that have it)
+  dataset (its ``extra`` writer) to the same disk with its free-space check switched off
+  (as when another process fills the disk after the check; trees that have it)
 - ``journal-truncated`` / ``journal-garbage`` / ``journal-zero``: a damaged journal
 
 Usage: python -m bench.storage_faults [--tree /work/main] [--label before]   (the code
@@ -51,8 +52,12 @@ import sys, numpy as np
 sys.path.insert(0, "tests/spectral")
 from brdf_testing import sampled
 from spectral import AngleGrid
+import spectral.brdf.io as brdf_io
 from spectral.brdf.io import write_brdf
 from spectral.core.errors import SpectralError
+# the free-space check beaten, as by another process filling the disk after it: the
+# write itself meets the full disk (what HDF5 met in hdf5-full)
+brdf_io._check_free_space = lambda path, nbytes: None
 data = np.random.default_rng(0).random((20, 40, 20, 40, 16)).astype(np.float32)
 big = lambda f: f.create_dataset("big", data=data, compression="gzip", shuffle=True)
 try:
@@ -64,14 +69,16 @@ except SpectralError as exc:
 
 
 def classify(rc: int, err: str) -> str:
-    if rc < 0:
-        return f"crash (signal {-rc})"
-    if "Traceback" in err:
-        return f"traceback (exit {rc})"
+    """The verdict, then `` | `` and the last message line (what the operator reads)."""
     lines = [x for x in err.split("\n") if x.strip() and not x.startswith("\r")]
+    last = f" | {lines[-1][:200]}" if lines else ""
+    if rc < 0:
+        return f"crash (signal {-rc}){last}"
+    if "Traceback" in err:
+        return f"traceback (exit {rc}){last}"
     if rc == 2 and len(lines) == 1 and lines[0].startswith("error:"):
-        return "clean"
-    return f"exit {rc}, {len(lines)} lines"
+        return f"clean{last}"
+    return f"exit {rc}, {len(lines)} lines{last}"
 
 
 def mount(d: Path, opts: str = "size=2m") -> Path:
@@ -177,7 +184,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="spectracad-storage-") as work:
         result = measure(args.tree.resolve(), Path(work))
     for case, verdict in result.items():
-        print(f"{case:26s} {verdict}")
+        print(f"{case:26s} {verdict.split(' | ')[0]}")
     label = args.label or args.tree.resolve().name
     dest = ROOT / "bench" / "results" / f"storage_faults_{label}.json"
     dest.write_text(json.dumps({"tree": str(args.tree), "cases": result}, indent=1) + "\n")
