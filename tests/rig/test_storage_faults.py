@@ -292,3 +292,28 @@ def test_the_runner_pauses_on_a_full_disk_and_continues_after_space_is_freed(
     worker.join(120)
     assert holder["final"].state == RunState.DONE and runner.fault_error is None
     assert journal_rows(disk / "R") == journal_rows(tmp_path / "ref")
+
+
+def test_a_spectroradiometer_material_on_a_full_disk_keeps_the_older_file(mount, tmp_path):
+    """The material and its spectral samples are one atomic file: a save that does not
+    fit leaves the older file whole (the samples used to be appended in place, after the
+    material had replaced it)."""
+    from rig.plan import make_grid
+    from rig.spectro_acquire import run_simulated_spectro, spectro_plan
+    from rig.spectro_reduce import read_spectral_samples, save_spectro_material
+    from spectral.core.errors import SpectralWriteError
+
+    run_dir = tmp_path / "R"
+    plan = spectro_plan(make_grid(30.0, isotropic=True), white_every=10)
+    assert run_simulated_spectro(plan, run_dir, sample="plastic", seed=3).state == "done"
+    save_spectro_material(run_dir, tmp_path / "whole.h5")
+    size = (tmp_path / "whole.h5").stat().st_size
+    disk = mount("out")
+    out = disk / "m.h5"
+    shutil.copy(tmp_path / "whole.h5", out)             # the older material
+    older = out.read_bytes()
+    fill(disk, leave=size // 2)
+    with pytest.raises(SpectralWriteError, match="not enough free disk space"):
+        save_spectro_material(run_dir, out)
+    assert out.read_bytes() == older and read_spectral_samples(out).brdf.size
+    assert sorted(p.name for p in disk.iterdir()) == ["filler", "m.h5"]
