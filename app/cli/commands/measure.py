@@ -306,7 +306,7 @@ def _resume(args) -> int:
         out = args.out or rec["out"] or str(run_dir).removesuffix(".run")
         plan, config = Plan.from_dict(rec["plan"]), config_from_dict(rec["config"])
         print(preflight(plan, config, out=out, run_dir=run_dir,
-                        store_images=rec["store_images"]))
+                        store_images=rec["store_images"], resume=True))
         if rec["done"] >= len(plan.steps):                # measured: only the saving is left
             return _save(run_dir, out, rec["instrument"])
         with _how_to_proceed(run_dir):
@@ -340,6 +340,7 @@ def _finish(runner, run_dir: Path, out: str) -> int:
     from rig.runner import RunState
 
     print(file=sys.stderr)
+    _raise_storage_fault(runner, run_dir)
     if runner.state != RunState.DONE:
         reason = runner.fault or (repr(runner.error) if runner.error else runner.state)
         print(f"acquisition {runner.state}: {reason}\ncontinue with: spectracad measure "
@@ -349,12 +350,25 @@ def _finish(runner, run_dir: Path, out: str) -> int:
     return _save(run_dir, out, runner.instrument.name)
 
 
+def _raise_storage_fault(runner, run_dir: Path) -> None:
+    """A run stopped by a full or read-only disk: one line (exit 2) saying what is kept."""
+    from rig.errors import OperatorError, StorageError
+    from rig.storage import stop_message
+
+    exc = getattr(runner, "fault_error", None)
+    if isinstance(exc, StorageError):
+        runner.journal.close()
+        line = stop_message(exc, run_dir, runner.progress().steps_done, len(runner.plan.steps))
+        raise OperatorError(f"{line}: spectracad measure --resume {run_dir}")
+
+
 def _save(run_dir: Path, out: str, instrument: str) -> int:
     """Reduce the complete run and write ``out``; a storage fault is one line saying how
     to recover the data (they stay in the run directory)."""
     from rig.errors import OperatorError
     from rig.journal import Journal
     from rig.reduce import reduce_run
+    from spectral.core.errors import SpectralWriteError
 
     with Journal(run_dir) as j:
         j.set_meta(out=str(out))
@@ -367,11 +381,12 @@ def _save(run_dir: Path, out: str, instrument: str) -> int:
         else:
             material = reduce_run(run_dir)
             material.save(out)
-    except OSError as exc:
-        reason = (exc.strerror or str(exc)).lower()
-        raise OperatorError(f"cannot write {out} ({reason}); the measurement is kept in "
-                            f"{run_dir}: spectracad measure --resume {run_dir} --out "
-                            "ELSEWHERE.h5 writes it elsewhere") from None
+    except (OSError, SpectralWriteError) as exc:
+        reason = str(exc) if isinstance(exc, SpectralWriteError) else \
+            f"cannot write {out} ({(exc.strerror or str(exc)).lower()})"
+        raise OperatorError(f"{reason}; the measurement is kept in {run_dir}: spectracad "
+                            f"measure --resume {run_dir} --out ELSEWHERE.h5 writes it "
+                            "elsewhere") from None
     if instrument != "spectroradiometer":
         _print_symmetry_check(material.provenance.get("symmetry_check") or {})
     print(f"wrote {out} ({material.grid.kind} {material.grid.shape}, {material.n_bands} bands)")
