@@ -42,7 +42,7 @@ import numpy as np
 
 from rig.camera_acquire import CameraInstrument, seed_camera  # noqa: F401 (public name)
 from rig.config import STAGE_AXES, RigConfig
-from rig.errors import PositionMismatch, RigError, StorageError
+from rig.errors import RigError, StorageError
 from rig.hooks import HardwareHooks, RunHooks
 from rig.instrument import INSTRUMENTS, Instrument, StepContext
 from rig.journal import Journal
@@ -52,7 +52,7 @@ from rig.ordering import white_stage
 from rig.plan import Plan, Step
 from rig.rundir import RunLock, binding_meta, check_binding
 from rig.spectroradiometer import SpectroradiometerInstrument
-from rig.stage_moves import DEFAULT_BUDGET, MoveBudget, confirmed_positions, move_stages
+from rig.stage_moves import DEFAULT_BUDGET, MoveBudget, check_position, confirmed_positions, move_stages
 from rig.store import ImageStore
 
 log = logging.getLogger("rig.runner")
@@ -344,18 +344,9 @@ class Runner:
     def _positions(self) -> dict[str, float]:
         return confirmed_positions(self._stages(), STAGE_AXES)   # agreeing Q: readings
 
-    def _tolerance(self) -> dict[str, float]:
-        return {a: 0.5 / p + 1e-9 for a, p in self.config.pulses_per_degree().items()}
-
     def _check_position(self, target: np.ndarray, when: str, reported=None) -> None:
-        here = self._positions() if reported is None else reported
-        tol = self._tolerance()
-        wrong = {a: (float(t), float(here[a])) for a, t in zip(AXES, target, strict=True)
-                 if abs(here[a] - t) > tol[a]}
-        if wrong:
-            raise PositionMismatch(f"stage position {when}: axis -> (target, reported) {wrong}",
-                                   expected=tuple(float(t) for t in target),
-                                   actual=tuple(float(here[a]) for a in AXES))
+        check_position(AXES, target, self._positions() if reported is None else reported,
+                       self.config.pulses_per_degree(), when)
 
     # -- bookkeeping ------------------------------------------------------------------------
     def _check_marked_instrument(self) -> None:

@@ -142,3 +142,15 @@ def _confirmed(stage, attempts: int):
                 raise
             stage.t.log_retry(f"position not confirmed ({exc}): read again")
     raise ValueError(f"attempts must be >= 1, got {attempts}")
+
+
+def check_position(axes, target, here: Mapping[str, float], pulses_per_degree: Mapping[str, float],
+                   when: str) -> None:
+    """Raise :class:`PositionMismatch` unless every axis reads its target (deg) within half
+    a pulse (``pulses_per_degree`` per axis): a wrong position is never recorded."""
+    wrong = {a: (float(t), float(here[a])) for a, t in zip(axes, target, strict=True)
+             if abs(here[a] - t) > 0.5 / pulses_per_degree[a] + 1e-9}
+    if wrong:
+        raise PositionMismatch(f"stage position {when}: axis -> (target, reported) {wrong}",
+                               expected=tuple(float(t) for t in target),
+                               actual=tuple(float(here[a]) for a in axes))
