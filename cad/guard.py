@@ -5,9 +5,10 @@ fuzzing screw.step: ``STEPCAFControl_Reader.Transfer`` crashes on several mutila
 and coordinates out of double range (``1.E+400``) make ``STEPControl_ActorRead::Transfer``
 run for many minutes. So STEP, IGES and BREP translations run in a child, which hands the
 shapes back as one binary BRep compound (topology sharing survives, so sub-shape colours
-still match) and the names, colours and notes as JSON; only sound files under
-:data:`IN_PROCESS_MAX_BYTES` stay in process, where the fork would cost more than the
-reading. The child has a wall-time limit (:data:`TIMEOUT_S`, or ``SPECTRACAD_CAD_TIMEOUT_S``)
+still match) and the names, colours and notes as JSON. Every file goes there (issue 14:
+"every translation"); ``SPECTRACAD_CAD_IN_PROCESS=1`` keeps sound files under
+:data:`IN_PROCESS_MAX_BYTES` in process, with no limit (profiling, debugging). The child
+has a wall-time limit (:data:`TIMEOUT_S`, or ``SPECTRACAD_CAD_TIMEOUT_S``)
 and an address-space limit (``RLIMIT_AS``: its size at the fork plus
 :func:`memory_allowance`, or ``SPECTRACAD_CAD_MEMORY_GB``); a crash, an overrun or an
 exhausted limit becomes one :class:`CADLoadError` line.
@@ -45,13 +46,12 @@ MEMORY_ENV = "SPECTRACAD_CAD_MEMORY_GB"
 #: cap of the default allowance (bytes): the largest test part needs well under 1 GB
 MAX_DEFAULT_ALLOWANCE = 16 << 30
 _EXIT_LOAD_ERROR, _EXIT_NO_MEMORY = 2, 3
-#: files up to this size are translated in process when sound (bytes; ``SPECTRACAD_CAD_GUARD_ALL=1``
-#: sends every file to the child). The fork and the hand-back cost a fixed 40-60 ms, more than
-#: 30 % of the translation of every test part under 400 kB (bench/cad_guard.py); the STEP
-#: pre-scan (cad.exchange_text) and the damage check still run on them, and a damaged file goes
-#: to the child whatever its size
+#: with ``SPECTRACAD_CAD_IN_PROCESS=1``, sound files up to this size are translated in
+#: process, without limits (bytes): the fork and the hand-back cost a fixed 40-130 ms a file
+#: (bench/cad_guard.py), more than the reading of a small part; a damaged file goes to the
+#: child whatever its size and setting
 IN_PROCESS_MAX_BYTES = 256 * 1024
-GUARD_ALL_ENV = "SPECTRACAD_CAD_GUARD_ALL"
+IN_PROCESS_ENV = "SPECTRACAD_CAD_IN_PROCESS"
 
 
 def _env_number(name: str, default: float) -> float:
@@ -92,8 +92,9 @@ def memory_allowance() -> int:
 
 
 def in_process(path: Path) -> bool:
-    """Whether a sound file this small is read in process (see :data:`IN_PROCESS_MAX_BYTES`)."""
-    if os.environ.get(GUARD_ALL_ENV, "") not in ("", "0"):
+    """Whether a sound file is read in process: only on request (``SPECTRACAD_CAD_IN_PROCESS=1``)
+    and under :data:`IN_PROCESS_MAX_BYTES`; every other translation has the child's limits."""
+    if os.environ.get(IN_PROCESS_ENV, "") in ("", "0"):
         return False
     return path.stat().st_size <= IN_PROCESS_MAX_BYTES
 

@@ -32,7 +32,7 @@ from cad.step_xcaf import RawShape
 
 
 def _read_exchange(read, path: Path) -> tuple[list[RawShape], list[str]]:
-    """Small sound files in process; larger or damaged ones in the limited child (cad.guard)."""
+    """In the limited child (cad.guard); in process only on request, and a damaged file never."""
     if in_process(path):
         try:
             return read(path)

@@ -78,9 +78,9 @@ def test_a_frame_from_the_process_equals_the_same_render_in_process(service, set
 def test_a_part_read_in_the_guarded_child_loads_in_the_render_process(settings, monkeypatch):
     """CAD files are translated in a forked child with limits (cad.guard): the render process
     may start it (it is no daemon to its own children)."""
-    from cad.guard import GUARD_ALL_ENV
+    from cad.guard import IN_PROCESS_ENV
 
-    monkeypatch.setenv(GUARD_ALL_ENV, "1")  # the demo is small: sent to the child all the same
+    monkeypatch.delenv(IN_PROCESS_ENV, raising=False)  # every file goes to the child
     inbox = Inbox()
     svc = RenderProcess(inbox.on_result, inbox.on_error)
     try:

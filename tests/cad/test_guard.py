@@ -13,7 +13,7 @@ from app.cli import main
 from cad import step_xcaf
 from cad.errors import CADLoadError
 from cad.guard import (
-    GUARD_ALL_ENV,
+    IN_PROCESS_ENV,
     IN_PROCESS_MAX_BYTES,
     MEMORY_ENV,
     TIMEOUT_ENV,
@@ -64,16 +64,16 @@ def test_overflowing_coordinates_in_the_kernel_end_at_the_time_limit(data_dir, t
     assert re.search(r"time limit of 0\.5 s|crashed|garbled", str(info.value))
 
 
-def test_small_sound_files_stay_in_process_unless_told(data_dir, monkeypatch):
-    """Below IN_PROCESS_MAX_BYTES a sound file skips the child (so no limit applies to it);
-    SPECTRACAD_CAD_GUARD_ALL=1 sends it there too."""
+def test_every_file_has_the_limits_unless_told(data_dir, monkeypatch):
+    """A small sound file goes to the child too (its time limit applies); only
+    SPECTRACAD_CAD_IN_PROCESS=1 keeps it in process, where no limit applies."""
     path = data_dir / "cad" / "red_cube_blue_cylinder.step"
     assert path.stat().st_size <= IN_PROCESS_MAX_BYTES
     monkeypatch.setenv(TIMEOUT_ENV, "1e-9")
-    assert len(cad.load(path).parts) == 2
-    monkeypatch.setenv(GUARD_ALL_ENV, "1")
     with pytest.raises(CADLoadError, match="time limit"):
         cad.load(path)
+    monkeypatch.setenv(IN_PROCESS_ENV, "1")
+    assert len(cad.load(path).parts) == 2
 
 
 def _read_after_allocating(path):
