@@ -27,7 +27,9 @@ AUTO_SPP_TIP = "Samples per pixel chosen by auto quality (Quality dock); Manual 
 
 
 class QtBooth(QWidget):
-    """Booth preset combo, one check box per light group, the spp box and the sampling combo.
+    """Booth preset combo, one check box per light group, the spp box, the sampling combo and
+    the terminator box (``RenderQualityModel.terminator``: shadow rays the flat triangles block
+    retried from the smooth surface, cad.terminator).
 
     ``auto_model``: the :class:`app.core.state.QualityModel` whose chosen ``spp`` the box
     shows instead of ``quality_model``'s while there is one.
@@ -49,6 +51,8 @@ class QtBooth(QWidget):
             self.sampling.addItem(name)
             self.sampling.setItemData(i, f"{name}: {text}", 3)  # Qt.ToolTipRole
         self.sampling.setToolTip(knob_doc("quality", "sampling").capitalize())
+        self.terminator = QCheckBox("Smooth")
+        self.terminator.setToolTip(knob_doc("quality", "terminator").capitalize())
         self.tubes = QGridLayout()  # two tubes per row: the dock stays narrow
         self.checks: dict[str, QCheckBox] = {}
         form = QFormLayout(self)
@@ -56,15 +60,18 @@ class QtBooth(QWidget):
         form.addRow("Tubes", self.tubes)
         form.addRow("Samples/px", self.spp)
         form.addRow("Sampling", self.sampling)
+        form.addRow("Terminator", self.terminator)
         self.booth.activated.connect(lambda _i: self.on_booth(self._chosen()))
         self.booth.setSizeAdjustPolicy(QComboBox.AdjustToMinimumContentsLengthWithIcon)
         self.spp.valueChanged.connect(lambda v: setattr(self.quality, "spp", int(v)))
         self.sampling.activated.connect(
             lambda i: setattr(self.quality, "sampling", self.sampling.itemText(i)))
+        self.terminator.toggled.connect(lambda on: setattr(self.quality, "terminator", bool(on)))
         lights_model.events.sources.connect(self._rebuild)
         lights_model.events.group_scale.connect(self._sync)
         quality_model.events.spp.connect(self._sync)
         quality_model.events.sampling.connect(self._sync)
+        quality_model.events.terminator.connect(self._sync)
         if auto_model is not None:
             auto_model.events.changes.connect(self._sync)
         self._rebuild()
@@ -108,7 +115,8 @@ class QtBooth(QWidget):
 
     def _sync(self, *_) -> None:
         chosen = self.chosen_spp()
-        with signals_blocked(self.spp, self.sampling, *self.checks.values()):
+        with signals_blocked(self.spp, self.sampling, self.terminator, *self.checks.values()):
+            self.terminator.setChecked(bool(self.quality.terminator))
             for group, check in self.checks.items():
                 check.setChecked(self.lights.group_scale.get(group, 1.0) > 0)
             self.spp.setValue(min(int(chosen or self.quality.spp), GUI_MAX_SPP))
@@ -125,5 +133,6 @@ class QtBooth(QWidget):
         self.lights.events.group_scale.disconnect(self._sync)
         self.quality.events.spp.disconnect(self._sync)
         self.quality.events.sampling.disconnect(self._sync)
+        self.quality.events.terminator.disconnect(self._sync)
         if self.auto is not None:
             self.auto.events.changes.disconnect(self._sync)

@@ -71,3 +71,19 @@ def test_the_spectral_panel_sets_one_tubes_illuminant_as_a_relight(opened, qtbot
     assert worker_counters(w)["raycast"] == before["raycast"]
     panel.select_group(None)
     assert panel.illuminant.currentText() == s.illuminant
+
+
+def test_the_terminator_box_sets_the_knob_and_casts_again(opened, qtbot):
+    """Unticked: the next frame is ray cast with the flat-triangle shadows; ticked again: back."""
+    w = opened
+    box = w.booth_panel.terminator
+    assert box.isChecked() and w.session.state.render_quality.terminator
+    before = worker_counters(w)
+    request, _ = wait_full_frame(qtbot, w, lambda: box.setChecked(False))
+    assert request.settings.terminator is False and not w.session.state.render_quality.terminator
+    assert worker_counters(w)["raycast"] > before["raycast"]
+    request, _ = wait_full_frame(qtbot, w, lambda: box.setChecked(True))
+    assert request.settings.terminator is True
+    w.session.state.render_quality.terminator = False  # the model drives the box too
+    assert not box.isChecked()
+    wait_full_frame(qtbot, w, lambda: setattr(w.session.state.render_quality, "terminator", True))
