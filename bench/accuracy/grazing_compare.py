@@ -15,8 +15,14 @@ The scene: a sphere (r = 10 mm, a cadquery BRep), a camera on −y, one directio
 G-buffer: cos θi < 0.02 and 0.02–0.05 (lit side of the shading normal), each also without
 the pixels our shadow ray self-shadows (the terminator problem, not the table's), plus the
 mean Y there. ``--rgl-theta-max 85`` imports the RGL file with the old cut (then the evaluation
-extends it). Run on the main branch (its importer has no cut argument) for the figures
-before issue 15.3. Mitsuba: ``export DRJIT_LIBLLVM_PATH=/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1``.
+extends it). ``--mitsuba-shape sphere`` (default) gives Mitsuba its analytic ``sphere``
+shape (the mesh's centre and radius, exact normals, shadow rays leaving the true surface),
+the fair reference at the terminator; ``mesh`` gives it our mesh as PLY, whose flat
+triangles self-shadow Mitsuba's terminator as ours did before :mod:`cad.terminator`. With
+the sphere, ``lambert-mitsuba`` also reports ``mitsuba-vs-analytic`` (Mitsuba ``diffuse``
+against the analytic answer: the reference checked first). Run on the main branch (its
+importer has no cut argument) for the figures before issue 15.3.
+Mitsuba: ``export DRJIT_LIBLLVM_PATH=/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1``.
 """
 
 from __future__ import annotations
@@ -39,6 +45,7 @@ RGL = Path(__file__).resolve().parents[2] / "tests" / "data" / "brdf" / "satin_r
 LIGHT = (-1.0, 1.0, 0.0)
 BANDS = {"cos<0.02": (0.0, 0.02), "0.02-0.05": (0.02, 0.05)}
 WL = spectral.WAVELENGTHS
+SHAPES = ("sphere", "mesh")
 
 
 def sphere_step(tmp: Path) -> Path:
@@ -85,11 +92,12 @@ def band_masks(pipe, mask: np.ndarray) -> dict:
     return masks
 
 
-def compare_xyz(pipe, frame, XYZ_ref, mask) -> dict:
+def compare_xyz(pipe, XYZ, XYZ_ref, mask) -> dict:
+    """Statistics of ΔE00 between ``XYZ`` and ``XYZ_ref`` ((H, W, 3), our scale) over ``mask``."""
     white = colorimetry.illuminant_white_XYZ(spectral.illuminant("D65", WL), WL)
     d = np.zeros(mask.shape)
-    d[mask] = colorimetry.delta_E00_XYZ(frame.XYZ[mask].astype(float), XYZ_ref[mask], white)
-    return stats(d, frame.XYZ[..., 1], XYZ_ref[..., 1], band_masks(pipe, mask))
+    d[mask] = colorimetry.delta_E00_XYZ(np.asarray(XYZ, float)[mask], XYZ_ref[mask], white)
+    return stats(d, XYZ[..., 1], XYZ_ref[..., 1], band_masks(pipe, mask))
 
 
 def lambert_analytic(step: Path, size) -> dict:
@@ -97,10 +105,25 @@ def lambert_analytic(step: Path, size) -> dict:
     frame = pipe.render()
     ref = ground_truth.reference(pipe)
     mask = frame.hit & (ref.coverage >= 1.0 - 1e-9)
-    return compare_xyz(pipe, frame, ref.XYZ, mask)
+    return compare_xyz(pipe, frame.XYZ, ref.XYZ, mask)
 
 
-def _mitsuba_scene(mi, ply: Path, camera, bsdf: dict, spp: int, rgb: bool) -> dict:
+def mitsuba_shape(kind: str, mesh, ply: Path, bsdf: dict) -> dict:
+    """Mitsuba's analytic ``sphere`` through the mesh's vertices (centre: bounding-box
+    middle, radius: largest distance, mm; the tessellation's vertices lie on the BRep
+    sphere) or the mesh itself as ``ply``."""
+    if kind == "mesh":
+        mitsuba_compare.write_ply(mesh, ply)
+        return {"type": "ply", "filename": str(ply), "bsdf": bsdf}
+    if kind != "sphere":
+        raise ValueError(f"mitsuba shape: expected one of {SHAPES}, got {kind!r}")
+    v = np.asarray(mesh.vertices, float)
+    centre = 0.5 * (v.min(axis=0) + v.max(axis=0))
+    radius = float(np.linalg.norm(v - centre, axis=1).max())
+    return {"type": "sphere", "center": centre.tolist(), "radius": radius, "bsdf": bsdf}
+
+
+def _mitsuba_scene(mi, shape: dict, camera, spp: int, rgb: bool) -> dict:
     S = spectral.illuminant("D65", WL)
     return {
         "type": "scene",
@@ -112,7 +135,7 @@ def _mitsuba_scene(mi, ply: Path, camera, bsdf: dict, spp: int, rgb: bool) -> di
                    "film": {"type": "hdrfilm", "width": camera.width, "height": camera.height,
                             "pixel_format": "rgba" if rgb else "xyza", "rfilter": {"type": "box"}},
                    "sampler": {"type": "independent", "sample_count": spp}},
-        "shape": {"type": "ply", "filename": str(ply), "bsdf": bsdf},
+        "shape": shape,
         "light": {"type": "directional", "direction": list(LIGHT),
                   "irradiance": 1.0 if rgb else mitsuba_compare.spectrum_dict(S)},
     }
@@ -128,18 +151,27 @@ def _mitsuba_XYZ(img: np.ndarray, rgb: bool) -> np.ndarray:
 
 
 def against_mitsuba(step: Path, tmp: Path, material: str, bsdf: dict, variant: str, size,
-                    spp: int) -> dict:
+                    spp: int, shape: str = "sphere", analytic: bool = False) -> dict:
+    """Ours against Mitsuba on ``shape``; ``analytic``: also Mitsuba against the analytic
+    Lambertian answer (``mitsuba-vs-analytic``, same pixels plus the reference's full cover)."""
     pipe = pipeline(step, material, size)
     frame = pipe.render()
-    ply = tmp / "sphere.ply"
-    mitsuba_compare.write_ply(pipe._last_mesh, ply)
     mi = mitsuba_compare.mitsuba(variant)
     rgb = "rgb" in variant
-    img = np.array(mi.render(mi.load_dict(_mitsuba_scene(mi, ply, pipe.camera(), bsdf, spp, rgb))))
+    scene = _mitsuba_scene(mi, mitsuba_shape(shape, pipe._last_mesh, tmp / "sphere.ply", bsdf),
+                           pipe.camera(), spp, rgb)
+    img = np.array(mi.render(mi.load_dict(scene)))
     flip, _ = mitsuba_compare.orient(frame.hit, img[..., 3])
     img = img[:, ::-1] if flip else img
     mask = mitsuba_compare.erode(frame.hit & (img[..., 3] > 0.999))
-    return compare_xyz(pipe, frame, _mitsuba_XYZ(img, rgb), mask)
+    XYZ_mi = _mitsuba_XYZ(img, rgb)
+    out = compare_xyz(pipe, frame.XYZ, XYZ_mi, mask)
+    out["mitsuba_shape"] = shape
+    if analytic:
+        ref = ground_truth.reference(pipe)
+        both = mask & (ref.coverage >= 1.0 - 1e-9)
+        out["mitsuba-vs-analytic"] = compare_xyz(pipe, XYZ_mi, ref.XYZ, both)
+    return out
 
 
 def rgl_material(tmp: Path, theta_max: float | None) -> str:
@@ -153,10 +185,10 @@ def rgl_material(tmp: Path, theta_max: float | None) -> str:
 
 
 def run(size=(320, 240), spp: int = 64, rgl_theta_max: float | None = None,
-        only=("lambert-analytic", "lambert-mitsuba", "rgl-mitsuba")) -> dict:
+        only=("lambert-analytic", "lambert-mitsuba", "rgl-mitsuba"), shape: str = "sphere") -> dict:
     from resources.materials.make_materials import matte_paint_reflectance
 
-    out = {"size": list(size), "spp": spp, "rgl_theta_max": rgl_theta_max}
+    out = {"size": list(size), "spp": spp, "rgl_theta_max": rgl_theta_max, "mitsuba_shape": shape}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         step = sphere_step(tmp)
@@ -166,11 +198,12 @@ def run(size=(320, 240), spp: int = 64, rgl_theta_max: float | None = None,
             bsdf = {"type": "diffuse",
                     "reflectance": mitsuba_compare.spectrum_dict(matte_paint_reflectance(WL))}
             out["lambert-mitsuba"] = against_mitsuba(step, tmp, "matte-paint", bsdf,
-                                                     "llvm_ad_spectral", size, spp)
+                                                     "llvm_ad_spectral", size, spp, shape,
+                                                     analytic=shape == "sphere")
         if "rgl-mitsuba" in only:
             out["rgl-mitsuba"] = against_mitsuba(
                 step, tmp, rgl_material(tmp, rgl_theta_max),
-                {"type": "measured", "filename": str(RGL)}, "llvm_ad_rgb", size, spp)
+                {"type": "measured", "filename": str(RGL)}, "llvm_ad_rgb", size, spp, shape)
     return out
 
 
@@ -182,9 +215,11 @@ def main(argv=None) -> int:
                     help="cut the RGL import at this θ (deg); default: the importer's (90)")
     ap.add_argument("--only", nargs="*", default=("lambert-analytic", "lambert-mitsuba",
                                                   "rgl-mitsuba"))
+    ap.add_argument("--mitsuba-shape", choices=SHAPES, default="sphere",
+                    help="Mitsuba's analytic sphere (the fair reference) or our mesh as PLY")
     ap.add_argument("--out", type=Path, default=None, help="also write the JSON here")
     args = ap.parse_args(argv)
-    res = run(tuple(args.size), args.spp, args.rgl_theta_max, tuple(args.only))
+    res = run(tuple(args.size), args.spp, args.rgl_theta_max, tuple(args.only), args.mitsuba_shape)
     text = json.dumps(res, indent=1)
     print(text)
     if args.out:
