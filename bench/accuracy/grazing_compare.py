@@ -24,7 +24,10 @@ against the analytic answer: the reference checked first). ``--ours-spp N`` rend
 with N jittered passes (the product's box filter, ``quality.spp``) instead of the pixel
 centre: Mitsuba and the analytic reference average each pixel's area, and where the
 radiance steps (the satin is bright up to the terminator, black past it) a centre sample
-differs from the area mean by up to the step. Run on the main branch (its
+differs from the area mean by up to the step. ``--ours-pixel-fraction`` sets our
+tessellation's chord error (px; the product's default 0.5): at the terminator the shading
+normal interpolated on the coarser mesh is a few thousandths off in cos θi, which the
+near-black lightness there magnifies. Run on the main branch (its
 importer has no cut argument) for the figures before issue 15.3.
 Mitsuba: ``export DRJIT_LIBLLVM_PATH=/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1``.
 """
@@ -60,10 +63,11 @@ def sphere_step(tmp: Path) -> Path:
     return path
 
 
-def pipeline(step: Path, material: str, size, spp: int = 1):
+def pipeline(step: Path, material: str, size, spp: int = 1, pixel_fraction: float | None = None):
     from app.core.pipeline import Pipeline
 
-    pipe = Pipeline.from_file(step, size=size, material=material, illuminant="D65", spp=spp)
+    kw = {} if pixel_fraction is None else {"pixel_fraction": pixel_fraction}
+    pipe = Pipeline.from_file(step, size=size, material=material, illuminant="D65", spp=spp, **kw)
     pipe.set_camera(cad.Camera(eye=(0.0, -80.0, 0.0), target=(0.0, 0.0, 0.0), up=(0.0, 0.0, 1.0),
                                fov_deg=18.0, width=size[0], height=size[1]))
     pipe.set_lights([cad.DirectionalLight(direction=LIGHT)])
@@ -104,8 +108,8 @@ def compare_xyz(pipe, XYZ, XYZ_ref, mask) -> dict:
     return stats(d, XYZ[..., 1], XYZ_ref[..., 1], band_masks(pipe, mask))
 
 
-def lambert_analytic(step: Path, size, ours_spp: int = 1) -> dict:
-    pipe = pipeline(step, "matte-paint", size, ours_spp)
+def lambert_analytic(step: Path, size, ours: dict) -> dict:
+    pipe = pipeline(step, "matte-paint", size, **ours)
     frame = pipe.render()
     ref = ground_truth.reference(pipe)
     mask = frame.hit & (ref.coverage >= 1.0 - 1e-9)
@@ -156,10 +160,10 @@ def _mitsuba_XYZ(img: np.ndarray, rgb: bool) -> np.ndarray:
 
 def against_mitsuba(step: Path, tmp: Path, material: str, bsdf: dict, variant: str, size,
                     spp: int, shape: str = "sphere", analytic: bool = False,
-                    ours_spp: int = 1) -> dict:
+                    ours: dict | None = None) -> dict:
     """Ours against Mitsuba on ``shape``; ``analytic``: also Mitsuba against the analytic
     Lambertian answer (``mitsuba-vs-analytic``, same pixels plus the reference's full cover)."""
-    pipe = pipeline(step, material, size, ours_spp)
+    pipe = pipeline(step, material, size, **(ours or {}))
     frame = pipe.render()
     mi = mitsuba_compare.mitsuba(variant)
     rgb = "rgb" in variant
@@ -191,27 +195,28 @@ def rgl_material(tmp: Path, theta_max: float | None) -> str:
 
 def run(size=(320, 240), spp: int = 64, rgl_theta_max: float | None = None,
         only=("lambert-analytic", "lambert-mitsuba", "rgl-mitsuba"), shape: str = "sphere",
-        ours_spp: int = 1) -> dict:
+        ours_spp: int = 1, ours_pixel_fraction: float | None = None) -> dict:
     from resources.materials.make_materials import matte_paint_reflectance
 
     out = {"size": list(size), "spp": spp, "rgl_theta_max": rgl_theta_max, "mitsuba_shape": shape,
-           "ours_spp": ours_spp}
+           "ours_spp": ours_spp, "ours_pixel_fraction": ours_pixel_fraction}
+    ours = {"spp": ours_spp, "pixel_fraction": ours_pixel_fraction}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         step = sphere_step(tmp)
         if "lambert-analytic" in only:
-            out["lambert-analytic"] = lambert_analytic(step, size, ours_spp)
+            out["lambert-analytic"] = lambert_analytic(step, size, ours)
         if "lambert-mitsuba" in only:
             bsdf = {"type": "diffuse",
                     "reflectance": mitsuba_compare.spectrum_dict(matte_paint_reflectance(WL))}
             out["lambert-mitsuba"] = against_mitsuba(step, tmp, "matte-paint", bsdf,
                                                      "llvm_ad_spectral", size, spp, shape,
-                                                     analytic=shape == "sphere", ours_spp=ours_spp)
+                                                     analytic=shape == "sphere", ours=ours)
         if "rgl-mitsuba" in only:
             out["rgl-mitsuba"] = against_mitsuba(
                 step, tmp, rgl_material(tmp, rgl_theta_max),
                 {"type": "measured", "filename": str(RGL)}, "llvm_ad_rgb", size, spp, shape,
-                ours_spp=ours_spp)
+                ours=ours)
     return out
 
 
@@ -227,10 +232,12 @@ def main(argv=None) -> int:
                     help="Mitsuba's analytic sphere (the fair reference) or our mesh as PLY")
     ap.add_argument("--ours-spp", type=int, default=1,
                     help="our passes per pixel (jittered, box filter); 1: the pixel centre")
+    ap.add_argument("--ours-pixel-fraction", type=float, default=None,
+                    help="our tessellation chord error, px; default: the product's")
     ap.add_argument("--out", type=Path, default=None, help="also write the JSON here")
     args = ap.parse_args(argv)
     res = run(tuple(args.size), args.spp, args.rgl_theta_max, tuple(args.only), args.mitsuba_shape,
-              args.ours_spp)
+              args.ours_spp, args.ours_pixel_fraction)
     text = json.dumps(res, indent=1)
     print(text)
     if args.out:
