@@ -305,6 +305,8 @@ class QtMainWindow(QMainWindow):
                          "rights.\nOpen it only if you trust where it comes from. Run it?")
 
     def _confirm_partial(self, path: str, reason: str) -> bool:
+        if not self.notifier.dialogs:  # a window without dialogs (scripted, tests) never asks
+            return False
         return self._ask("Open a damaged file?",
                          f"{Path(path).name} looks truncated or damaged:\n{reason}\n\nOpen what it "
                          "holds? Parts may be missing or incomplete (a warning says so when it opens).")
