@@ -189,7 +189,7 @@ def run_state(run_dir: str | Path) -> tuple[str, int]:
     if not path.is_file():
         return "none", 0
     if path.stat().st_size == 0:
-        return "unbound", 0
+        return _unbound(run_dir), 0
     try:
         db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
         try:
@@ -202,7 +202,20 @@ def run_state(run_dir: str | Path) -> tuple[str, int]:
     except sqlite3.DatabaseError as exc:
         raise RigError(f"journal {path} is damaged ({exc}): its steps cannot be read; move "
                        f"{Path(run_dir)} aside and start a new run") from None
-    return ("bound" if plan is not None or n else "unbound"), int(n)
+    return ("bound" if plan is not None or n else _unbound(run_dir)), int(n)
+
+
+def _unbound(run_dir) -> str:
+    """``"unbound"`` for a journal without binding or step, unless the directory holds
+    measured files: the binding is written before the first move, so frames or darks beside
+    an unbound journal mean the journal was wiped or damaged, and nothing may be cleared."""
+    measured = [p for sub in ("images", "darks") for p in (Path(run_dir) / sub).glob("*.npy")]
+    if measured:
+        raise RigError(f"journal {Path(run_dir) / JOURNAL_NAME} records no run, but {run_dir} "
+                       f"holds {len(measured)} measured image files: the journal was wiped or "
+                       f"damaged. Nothing was removed; move {run_dir} aside (its images are "
+                       "kept) and start a new run")
+    return "unbound"
 
 
 def clear_unstarted(run_dir: str | Path) -> None:

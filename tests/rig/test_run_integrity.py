@@ -328,3 +328,25 @@ def test_a_silent_stage_controller_is_refused_before_any_motion(rig, tmp_path, c
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"light stage controller on {silent} does not answer" in err[0]
     assert operator.prompts == 0 and not (tmp_path / "R" / "journal.sqlite").exists()
+
+
+def test_a_wiped_journal_beside_measured_files_is_never_cleared(tmp_path, capsys):
+    """An empty journal reads as 'stopped before its first step' only when the directory holds
+    nothing measured: beside frames or darks it was wiped, and no command removes them."""
+    out = tmp_path / "a.h5"
+    assert main(["measure", "--simulate", "--sample", "red-satin", "--step", "45", "--seed", "1",
+                 "--out", str(out)]) == 0
+    run_dir = tmp_path / "a.h5.run"
+    measured = sorted(p.name for p in (run_dir / "darks").glob("*.npy"))
+    assert measured
+    for extra in ("journal.sqlite-wal", "journal.sqlite-shm"):
+        (run_dir / extra).unlink(missing_ok=True)
+    (run_dir / "journal.sqlite").write_bytes(b"")
+    capsys.readouterr()
+    for argv in (["--resume", str(run_dir)], ["--discard", str(run_dir)],
+                 ["--simulate", "--sample", "red-satin", "--step", "45", "--run-dir", str(run_dir),
+                  "--out", str(tmp_path / "b.h5")]):
+        assert main(["measure", *argv]) == 2
+        err = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("error:")]
+        assert len(err) == 1 and "wiped or damaged" in err[0] and "Nothing was removed" in err[0]
+        assert sorted(p.name for p in (run_dir / "darks").glob("*.npy")) == measured
