@@ -12,37 +12,23 @@ from rig.drivers.thorlabs_fw102c import EOL, FW102C
 from rig.errors import ProtocolError
 from rig.sim.sim_shot702 import format_position
 from rig.transport import Transport
+from tests.rig.conftest import BufferedPort
 
 #: readings a confirmation may take: 1 + confirm_reads (2) + retries (3)
 BUDGET = 6
 
 
-class Replay:
+class Replay(BufferedPort):
     """A pyserial stand-in answering each write with the next reply of a list."""
 
     def __init__(self, replies: list[bytes]):
-        self.replies, self.used, self.rx = list(replies), 0, b""
-        self.timeout, self.is_open, self.in_waiting = None, True, 0
+        super().__init__()
+        self.replies, self.used = list(replies), 0
 
     def write(self, data: bytes) -> int:
         self.rx += self.replies[self.used]
         self.used += 1
         return len(data)
-
-    def flush(self) -> None:
-        pass
-
-    def read_until(self, marker: bytes = b"\n", size=None) -> bytes:
-        i = self.rx.find(marker)
-        end = len(self.rx) if i < 0 else i + len(marker)
-        data, self.rx = self.rx[:end], self.rx[end:]
-        return data
-
-    def reset_input_buffer(self) -> None:
-        self.rx = b""
-
-    def close(self) -> None:
-        self.is_open = False
 
 
 def first_read_twice(seq: list[int]):

@@ -17,19 +17,20 @@ from rig.sim.sim_pr655 import SimPR655
 from rig.sim.timing import SimClock
 from rig.sim.world import SimWorld
 from rig.transport import Transport
+from tests.rig.conftest import BufferedPort
 
 #: what can happen to one command (no port loss: the direct port below has no pty)
 FAULTS = (None, None, None, "drop", "ignore", "garble", "corrupt", "ng")
 
 
-class DirectPort:
+class DirectPort(BufferedPort):
     """The simulator behind a pyserial stand-in, served in the calling thread: each
     command gets the next fault of a list (then none), as :class:`PtyServer` applies it."""
 
     def __init__(self, sim: SimPR655, faults: list[str | None]):
-        self.sim, self.faults, self.rx = sim, list(faults), b""
+        super().__init__()
+        self.sim, self.faults = sim, list(faults)
         self.inj = FaultInjector(FaultPlan(seed=len(faults)))
-        self.timeout, self.is_open = None, True
 
     def write(self, data: bytes) -> int:
         for command in self.sim.feed(data):
@@ -45,29 +46,6 @@ class DirectPort:
                 reply = self.inj.corrupt(reply)
             self.rx += reply
         return len(data)
-
-    def flush(self) -> None:
-        pass
-
-    def read_until(self, marker: bytes = b"\n", size=None) -> bytes:
-        i = self.rx.find(marker)
-        end = len(self.rx) if i < 0 else i + len(marker)
-        data, self.rx = self.rx[:end], self.rx[end:]
-        return data
-
-    @property
-    def in_waiting(self) -> int:
-        return len(self.rx)
-
-    def read(self, n: int = 1) -> bytes:
-        data, self.rx = self.rx[:n], self.rx[n:]
-        return data
-
-    def reset_input_buffer(self) -> None:
-        self.rx = b""
-
-    def close(self) -> None:
-        self.is_open = False
 
 
 def as_received(values: np.ndarray) -> np.ndarray:

@@ -5,16 +5,11 @@ is recognised and can be discarded; one process at a time; pre-flight before any
 
 from __future__ import annotations
 
-import math
-
 import pytest
 
 from app.cli import main
 from rig.journal import Journal
-from rig.sim.rig import SimRig
-from rig.sim.samples import sample_from_spec, spectralon
-from rig.sim.timing import SimClock
-from rig.sim.world import SimWorld
+from tests.rig.conftest import spectro_rig
 
 
 class Stop(Exception):
@@ -25,29 +20,7 @@ class Stop(Exception):
 def rig(tmp_path, monkeypatch):
     """(rig.toml path, operator) with the pty simulators on the configured ports;
     ``operator.stop_after = n`` makes the n+1-th target prompt stop the process."""
-    virtual, white = sample_from_spec("plastic"), spectralon()
-    world = SimWorld(virtual, clock=SimClock(math.inf))
-    with SimRig(virtual, world=world, seed=1) as sim:
-        ports = sim.ports
-        cfg = tmp_path / "rig.toml"
-        cfg.write_text(f'[stages.light]\nport = "{ports["light"]}"\n[stages.sample]\n'
-                       f'port = "{ports["sample"]}"\n[spectroradiometer]\n'
-                       f'port = "{ports["spectro"]}"\n')
-
-        class Operator:
-            stop_after = None
-            prompts = 0
-
-            def __call__(self, prompt):
-                if self.stop_after is not None and self.prompts >= self.stop_after:
-                    raise Stop("operator stopped the run")
-                self.prompts += 1
-                world.sample = white if "white reference" in prompt else virtual
-                return ""
-
-        operator = Operator()
-        monkeypatch.setattr("builtins.input", operator)
-        yield cfg, operator
+    yield from spectro_rig(tmp_path, monkeypatch, stop=Stop)
 
 
 def hw(cfg, run_dir, out, step="45", *extra):

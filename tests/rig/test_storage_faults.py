@@ -7,7 +7,6 @@ the pty simulators. Mounting needs root."""
 
 from __future__ import annotations
 
-import math
 import os
 import re
 import select
@@ -21,6 +20,7 @@ import pytest
 
 from app.cli import main
 from rig.journal_check import check_journal
+from tests.rig.conftest import spectro_rig
 
 pytestmark = pytest.mark.skipif(os.geteuid() != 0,
                                 reason="mounting a tmpfs (mount -t tmpfs) needs root")
@@ -201,32 +201,7 @@ def test_a_corrupted_journal_is_one_line(reference, tmp_path, damage):
 def hardware(tmp_path, monkeypatch):
     """(rig.toml, operator): pty simulators on the configured ports; the operator's
     target prompts call ``operator.at_prompt(n)`` before answering."""
-    from rig.sim.rig import SimRig
-    from rig.sim.samples import sample_from_spec, spectralon
-    from rig.sim.timing import SimClock
-    from rig.sim.world import SimWorld
-
-    virtual, white = sample_from_spec("plastic"), spectralon()
-    world = SimWorld(virtual, clock=SimClock(math.inf))
-    with SimRig(virtual, world=world, seed=1) as sim:
-        cfg = tmp_path / "rig.toml"
-        cfg.write_text(f'[stages.light]\nport = "{sim.ports["light"]}"\n[stages.sample]\n'
-                       f'port = "{sim.ports["sample"]}"\n[spectroradiometer]\n'
-                       f'port = "{sim.ports["spectro"]}"\n')
-
-        class Operator:
-            prompts = 0
-            at_prompt = staticmethod(lambda n: None)
-
-            def __call__(self, prompt):
-                self.at_prompt(self.prompts)
-                self.prompts += 1
-                world.sample = white if "white reference" in prompt else virtual
-                return ""
-
-        operator = Operator()
-        monkeypatch.setattr("builtins.input", operator)
-        yield cfg, operator
+    yield from spectro_rig(tmp_path, monkeypatch)
 
 
 def test_hardware_run_on_a_disk_that_fills_stops_with_one_line_and_resumes(
