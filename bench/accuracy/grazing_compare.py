@@ -136,13 +136,7 @@ def _mitsuba_scene(mi, shape: dict, camera, spp: int, rgb: bool) -> dict:
     return {
         "type": "scene",
         "integrator": {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0},
-        "sensor": {"type": "perspective", "fov": float(camera.fov_deg), "fov_axis": "y",
-                   "to_world": mi.ScalarTransform4f().look_at(
-                       origin=list(map(float, camera.eye)), target=list(map(float, camera.target)),
-                       up=list(map(float, camera.up))),
-                   "film": {"type": "hdrfilm", "width": camera.width, "height": camera.height,
-                            "pixel_format": "rgba" if rgb else "xyza", "rfilter": {"type": "box"}},
-                   "sampler": {"type": "independent", "sample_count": spp}},
+        "sensor": mitsuba_compare.sensor_dict(mi, camera, spp, "rgba" if rgb else "xyza"),
         "shape": shape,
         "light": {"type": "directional", "direction": list(LIGHT),
                   "irradiance": 1.0 if rgb else mitsuba_compare.spectrum_dict(S)},

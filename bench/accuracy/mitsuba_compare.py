@@ -128,18 +128,23 @@ def write_ply(mesh, path: Path) -> None:
         fh.write(faces.tobytes())
 
 
+def sensor_dict(mi, camera, spp: int, pixel_format: str = "xyza") -> dict:
+    """Mitsuba's perspective sensor for our camera (box filter, independent sampler)."""
+    return {"type": "perspective", "fov": float(camera.fov_deg), "fov_axis": "y",
+            "to_world": mi.ScalarTransform4f().look_at(
+                origin=list(map(float, camera.eye)), target=list(map(float, camera.target)),
+                up=list(map(float, camera.up))),
+            "film": {"type": "hdrfilm", "width": camera.width, "height": camera.height,
+                     "pixel_format": pixel_format, "rfilter": {"type": "box"}},
+            "sampler": {"type": "independent", "sample_count": spp}}
+
+
 def scene_dict(mi, ply: Path, camera, light, spp: int) -> dict:
     S = spectral.illuminant("D65", WL)
     return {
         "type": "scene",
         "integrator": {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0},
-        "sensor": {"type": "perspective", "fov": float(camera.fov_deg), "fov_axis": "y",
-                   "to_world": mi.ScalarTransform4f().look_at(
-                       origin=list(map(float, camera.eye)), target=list(map(float, camera.target)),
-                       up=list(map(float, camera.up))),
-                   "film": {"type": "hdrfilm", "width": camera.width, "height": camera.height,
-                            "pixel_format": "xyza", "rfilter": {"type": "box"}},
-                   "sampler": {"type": "independent", "sample_count": spp}},
+        "sensor": sensor_dict(mi, camera, spp),
         "shape": {"type": "ply", "filename": str(ply), "bsdf": bsdf_dict()},
         "light": {"type": "directional", "direction": list(map(float, light.direction)),
                   "irradiance": spectrum_dict(S)},
